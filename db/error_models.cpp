@@ -82,7 +82,11 @@ std::optional<std::string> newest_option_key(Catalog& catalog, const char* table
 std::string stats_option_key(const StatsOptionSet& o) {
     std::set<int> months(o.months.begin(), o.months.end());
     std::string m;
-    for (int x : months) m += (m.empty() ? "" : ",") + std::to_string(x);
+    for (int x : months) {
+        // Appended in two steps: g++ 12 at -O3 raises a false -Wrestrict on `m += (a ? "" : ",") + s`.
+        if (!m.empty()) m += ',';
+        m += std::to_string(x);
+    }
     return fmt::format("dz={} zmin={} zmax={} max_lag={} months={} from={} to={}", o.dz_m, o.zmin_m, o.zmax_m,
                        o.max_lag_m, m.empty() ? "all" : m, o.from ? format_iso8601(*o.from) : "-",
                        o.to ? format_iso8601(*o.to) : "-");
