@@ -16,9 +16,7 @@
 
 namespace bdisp::model {
 
-namespace {
-
-std::vector<std::string> split(const std::string& line) {
+std::vector<std::string> split_csv_line(const std::string& line) {
     std::vector<std::string> out;
     std::string cell;
     std::stringstream ss(line);
@@ -31,14 +29,12 @@ std::vector<std::string> split(const std::string& line) {
     return out;
 }
 
-}  // namespace
-
 TrajectoryTable read_trajectory_csv(const std::filesystem::path& path) {
     std::ifstream in(path);
     if (!in) throw DataError(fmt::format("cannot open the trajectory {}", path.string()));
     std::string line;
     if (!std::getline(in, line)) throw DataError(fmt::format("{} is empty: no header row", path.string()));
-    const auto header = split(line);
+    const auto header = split_csv_line(line);
     std::map<std::string, std::size_t> col;
     for (std::size_t i = 0; i < header.size(); ++i) col[header[i]] = i;
     TrajectoryTable t;
@@ -63,7 +59,7 @@ TrajectoryTable read_trajectory_csv(const std::filesystem::path& path) {
     while (std::getline(in, line)) {
         ++row;
         if (line.empty() || line == "\r") continue;
-        const auto cells = split(line);
+        const auto cells = split_csv_line(line);
         auto value = [&](const char* name, bool allow_empty) {
             const std::size_t c = col.at(name);
             const std::string cell = c < cells.size() ? cells[c] : "";

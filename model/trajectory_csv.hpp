@@ -32,6 +32,10 @@ TrajectoryTable to_table(const std::vector<TrajectoryPoint>& points, const std::
 struct Balloon;
 void add_analytic_sensitivities(TrajectoryTable& table, const Balloon& balloon);
 
+/// The cells of one CSV line (no quoting), blanks and a trailing CR trimmed; a trailing comma
+/// gives a last empty cell.
+std::vector<std::string> split_csv_line(const std::string& line);
+
 /// Throws DataError naming the file, the row and the column at fault.
 TrajectoryTable read_trajectory_csv(const std::filesystem::path& path);
 

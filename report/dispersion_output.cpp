@@ -1,7 +1,9 @@
 #include "report/dispersion_output.hpp"
 
 #include "core/geodesy.hpp"
+#include "report/coastline.hpp"
 #include "report/gnuplot.hpp"
+#include "core/error.hpp"
 
 #include <fmt/core.h>
 
@@ -12,6 +14,45 @@ namespace bdisp::report {
 
 namespace {
 double sd(double var) { return std::sqrt(std::max(var, 0.0)); }
+
+struct KmBox {
+    double x0 = 1e300, x1 = -1e300, y0 = 1e300, y1 = -1e300;
+    void add(double x, double y) { x0 = std::min(x0, x), x1 = std::max(x1, x), y0 = std::min(y0, y), y1 = std::max(y1, y); }
+    /// Grown by `frac` of the larger side on every side, so that the map is not cut at the data.
+    KmBox grown(double frac) const {
+        const double m = frac * std::max({x1 - x0, y1 - y0, 1.0});
+        return {x0 - m, x1 + m, y0 - m, y1 + m};
+    }
+};
+
+/// The GSHHG shorelines within `box` (km east and north of lat0, lon0) as one broken series under
+/// the map, and the gnuplot ranges that hold the box. When the coastline files are missing the map
+/// says so in a label rather than leaving the sea and the land alike.
+void add_coastlines(Figure& f, double lat0, double lon0, const KmBox& box) {
+    f.extra_commands.push_back(fmt::format("set xrange [{:.3f}:{:.3f}]", box.x0, box.x1));
+    f.extra_commands.push_back(fmt::format("set yrange [{:.3f}:{:.3f}]", box.y0, box.y1));
+    const double dlat = 1.0 / (metres_per_degree_lat(lat0) / 1000.0), dlon = 1.0 / (metres_per_degree_lon(lat0) / 1000.0);
+    const LonLatBox ll{lon0 + box.x0 * dlon, lon0 + box.x1 * dlon, lat0 + box.y0 * dlat, lat0 + box.y1 * dlat};
+    std::vector<Polyline> lines;
+    try {
+        lines = coastlines(ll, coastline_resolution_for(ll));
+    } catch (const DataError& e) {
+        f.extra_commands.push_back(fmt::format("set label 'no coastlines: {}' at graph 0.01,0.02 left front font ',8'",
+                                               std::string(e.what()).substr(0, 90)));
+        return;
+    }
+    Series coast{"coastline (GSHHG)", {}, {}, "lines", "lw 1 lc rgb '#8c8c8c'"};
+    for (const auto& line : lines) {
+        for (const auto& [lon, lat] : line) {
+            const auto [e, n] = east_north_m(lat0, lon0, lat, lon);
+            coast.x.push_back(e / 1000.0);
+            coast.y.push_back(n / 1000.0);
+        }
+        coast.x.push_back(std::nan(""));
+        coast.y.push_back(0.0);
+    }
+    if (!coast.x.empty()) f.series.insert(f.series.begin(), coast);
+}
 
 nlohmann::ordered_json ellipse_json(const model::Ellipse& e) {
     return {{"semi_major_m", e.semi_major_m}, {"semi_minor_m", e.semi_minor_m}, {"azimuth_deg", e.azimuth_deg}, {"k", e.k}};
@@ -145,34 +186,41 @@ void draw_dispersion_map(const model::TrajectoryTable& t, const model::Dispersio
         track.y.push_back(n / 1000.0);
     }
     f.series.push_back(track);
+    KmBox box;
+    for (std::size_t i = 0; i < track.x.size(); ++i) box.add(track.x[i], track.y[i]);
     for (std::size_t k = 0; k < r.ellipses.size(); ++k) {
         const auto& el = r.ellipses[k];
         const auto [ce, cn] = east_north_m(lat0, lon0, el.row.lat_deg, el.row.lon_deg);
         const bool first = k == 0;
-        f.extra_commands.push_back(fmt::format("set label '{:.0f} km' at {:.3f},{:.3f} center front", el.row.altitude_m / 1000.0,
-                                               ce / 1000.0, (cn - el.covariance.semi_major_m * 1.08) / 1000.0));
         if (k < points.size() && !points[k].empty()) {
             Series p{first ? "Monte Carlo positions" : "", {}, {}, "points", "pt 7 ps 0.4 lc rgb '#888888'"};
-            for (const auto& [e, n] : points[k]) p.x.push_back(e / 1000.0), p.y.push_back(n / 1000.0);
+            for (const auto& [e, n] : points[k]) p.x.push_back(e / 1000.0), p.y.push_back(n / 1000.0), box.add(e / 1000.0, n / 1000.0);
             f.series.push_back(p);
         }
         const std::pair<const model::Ellipse*, const char*> shapes[3] = {
             {&el.covariance, "lw 2 lc rgb '#d62728'"}, {&el.paper, "lw 2 dt 2 lc rgb '#1f77b4'"}, {&el.wind_only, "lw 1 dt 3 lc rgb '#2ca02c'"}};
         const char* names[3] = {"covariance ellipse", "paper ellipse", "wind-only ellipse"};
+        double label_x = -1e300, label_y = 0.0;  // the east-most point of the widest ring: the label goes beside it
         for (int s = 0; s < 3; ++s) {
             Series ring{first ? names[s] : "", {}, {}, "lines", shapes[s].second};
             auto outline = model::ellipse_outline(*shapes[s].first, 90);
             outline.push_back(outline.front());
-            for (const auto& [e, n] : outline) ring.x.push_back((ce + e) / 1000.0), ring.y.push_back((cn + n) / 1000.0);
+            for (const auto& [e, n] : outline) {
+                const double x = (ce + e) / 1000.0, y = (cn + n) / 1000.0;
+                ring.x.push_back(x), ring.y.push_back(y), box.add(x, y);
+                if (x > label_x) label_x = x, label_y = y;
+            }
             f.series.push_back(ring);
         }
+        f.extra_commands.push_back(fmt::format("set label '{:g} km' at {:.3f},{:.3f} left offset 0.6,0 front textcolor rgb '#d62728'",
+                                               std::round(el.row.altitude_m / 100.0) / 10.0, label_x, label_y));
     }
+    f.series.push_back(Series{"launch", {0.0}, {0.0}, "points", "pt 9 ps 2.2 lc rgb '#1a9641'"});
+    const KmBox view = box.grown(0.08);
+    add_coastlines(f, lat0, lon0, view);
     // Equal axes: give the canvas the data's aspect so that the map fills it.
-    double x0 = 1e300, x1 = -1e300, y0 = 1e300, y1 = -1e300;
-    for (const auto& ser : f.series)
-        for (std::size_t i = 0; i < ser.x.size(); ++i)
-            x0 = std::min(x0, ser.x[i]), x1 = std::max(x1, ser.x[i]), y0 = std::min(y0, ser.y[i]), y1 = std::max(y1, ser.y[i]);
-    if (x1 > x0 && y1 > y0) f.height_px = static_cast<int>(std::clamp(260.0 + 820.0 * (y1 - y0) / (x1 - x0), 480.0, 1100.0));
+    if (view.x1 > view.x0 && view.y1 > view.y0)
+        f.height_px = static_cast<int>(std::clamp(260.0 + 820.0 * (view.y1 - view.y0) / (view.x1 - view.x0), 480.0, 1100.0));
     draw(f, out);
 }
 
@@ -229,6 +277,10 @@ void draw_monte_carlo(const model::MonteCarloResult& mc, const model::Dispersion
             for (const auto& [e, n] : outline) ring.x.push_back(e / 1000.0), ring.y.push_back(n / 1000.0);
             f.series.push_back(ring);
         }
+        KmBox box;
+        for (const auto& ser : f.series)
+            for (std::size_t i = 0; i < ser.x.size(); ++i) box.add(ser.x[i], ser.y[i]);
+        add_coastlines(f, lat0, lon0, box.grown(0.08));
         panels.push_back(f);
     }
     const int n = static_cast<int>(panels.size());

@@ -4,6 +4,8 @@
 
 #include <fmt/core.h>
 
+#include <cmath>
+
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -46,7 +48,9 @@ std::string figure_script(const Figure& f, std::ofstream& data, const fs::path& 
         if (ser.x.size() != ser.y.size())
             throw DataError(fmt::format("figure '{}': series '{}' has {} x and {} y values", f.title, ser.title,
                                         ser.x.size(), ser.y.size()));
-        for (std::size_t i = 0; i < ser.x.size(); ++i) data << fmt::format("{:.10g} {:.10g}\n", ser.x[i], ser.y[i]);
+        // A NaN x breaks the line there (one blank line: a new piece of the same data block).
+        for (std::size_t i = 0; i < ser.x.size(); ++i)
+            data << (std::isnan(ser.x[i]) ? std::string("\n") : fmt::format("{:.10g} {:.10g}\n", ser.x[i], ser.y[i]));
         data << "\n\n";
         if (!plot.empty()) plot += ", \\\n  ";
         plot += fmt::format("{} index {} using 1:2 with {} {} title {}", quote(data_path.string()), block, ser.style,

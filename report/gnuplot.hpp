@@ -10,7 +10,7 @@ namespace bdisp::report {
 
 struct Series {
     std::string title;
-    std::vector<double> x, y;
+    std::vector<double> x, y;  ///< a NaN x breaks a line into pieces (coastlines)
     /// gnuplot style: "lines", "points", "linespoints"; plus extra gnuplot words ("lw 2", "pt 7 ps 0.5", "dt 2").
     std::string style = "lines";
     std::string extra;

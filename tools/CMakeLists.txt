@@ -12,7 +12,9 @@ add_library(bdisp_tools
   cmd_disperse.cpp
   cmd_predict.cpp
   cmd_montecarlo.cpp
+  cmd_report.cpp
   atmosphere_source.cpp
+  launch_site.cpp
   error_model_source.cpp
   cmd_demo.cpp
 )

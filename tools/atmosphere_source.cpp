@@ -86,6 +86,12 @@ std::unique_ptr<model::AtmosphereField> AtmosphereSource::build(const model::Bal
         return std::make_unique<model::ProfileAtmosphereField>(model::read_site_profiles_csv(m_profile));
     }
     m_description = m_wind_profile.empty() ? "US Standard Atmosphere 1976, calm" : "US Standard Atmosphere 1976, wind " + m_wind_profile;
+    // Never silent about the air it flies in: no atmosphere at all is legal but rarely meant.
+    if (!m_standard && m_wind_profile.empty())
+        fmt::print(stderr, "bdisp {}: no --forecast, --profile or --standard-atmosphere: the balloon flies in calm standard air "
+                           "(US Standard Atmosphere 1976, no wind)\n", command);
+    else if (m_wind_profile.empty())
+        fmt::print(stderr, "bdisp {}: --standard-atmosphere without --wind-profile: calm air (no wind)\n", command);
     return std::make_unique<model::StandardAtmosphereField>(
         m_wind_profile.empty() ? model::WindProfile{} : model::read_wind_profile_csv(m_wind_profile));
 }

@@ -1,5 +1,5 @@
 // bdisp demo: the whole pipeline on shipped inputs, by running the commands themselves
-// (synth -> ingest -> stats -> predict -> disperse -> montecarlo) into a fresh folder.
+// (synth -> ingest -> stats -> predict -> disperse -> montecarlo -> report) into a fresh folder.
 
 #include "tools/cmd_demo.hpp"
 
@@ -27,7 +27,7 @@ public:
             "into a catalog, fits the error models, predicts the ascent of the sample balloon\n"
             "(samples/balloon-dtft1.json) on the 18 h forecast for 2007-02-24, propagates the errors onto it\n"
             "(Eq. 10) and checks the ellipse by Monte Carlo. Prints sigma and the ellipse at 30 km, the\n"
-            "coverage of both ellipses, and where the files are.");
+            "coverage of both ellipses, and where the files are; report.html shows it all on a map.");
         m_app.add_option("--out", m_out, "output folder (must not exist, or be empty)")->capture_default_str();
         m_app.add_option("--samples", m_samples, "folder with balloon-dtft1.json")->capture_default_str();
         m_app.add_option("--days", m_days, "days of archive (more: tighter statistics, slower)")
@@ -66,6 +66,9 @@ public:
              {"--db", db, "--site", "arbatax", "--lead", "18", "--balloon", balloon, "--launch", "2007-02-24T06:00Z",
               "--forecast", archive + "/fc", "--base", "2007-02-23T12:00Z", "--sensitivity", "numeric", "--runs",
               std::to_string(m_runs), "--seed", "1", "--altitudes", "30000", "--out", mc, "--force"});
+        const std::string report = (out / "report.html").string();
+        step("report", {"--disperse", disp, "--montecarlo", mc, "--trajectory", traj, "--title",
+                        "bdisp demo: Arbatax, launch 2007-02-24 06 UTC, lead 18 h", "--out", report, "--force"});
         const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
         // The short table.
@@ -85,7 +88,7 @@ public:
                        r["altitude_m"].get<double>(), r["n_runs"].get<int>(), 100 * r["inside_frac"].get<double>(),
                        100 * r["inside_frac_paper"].get<double>(), 100 * r["inside_frac_wind_only"].get<double>(),
                        r["sigma_ratio_east"].get<double>(), r["sigma_ratio_north"].get<double>());
-        fmt::print("files: {}/ (archive/, catalog.sqlite, trajectory.csv, disperse/: sigma.csv summary.json "
+        fmt::print("files: {}/ (report.html, archive/, catalog.sqlite, trajectory.csv, disperse/: sigma.csv summary.json "
                    "dispersion.geojson dispersion.kml sigma.png dispersion.png; montecarlo/: points.csv "
                    "coverage.json montecarlo.png)\n",
                    m_out);

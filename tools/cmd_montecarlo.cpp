@@ -5,6 +5,7 @@
 #include "model/sensitivity.hpp"
 #include "report/dispersion_output.hpp"
 #include "tools/atmosphere_source.hpp"
+#include "tools/launch_site.hpp"
 #include "tools/error_model_source.hpp"
 #include "tools/options.hpp"
 
@@ -36,6 +37,7 @@ public:
         m_app.add_option("--balloon", m_balloon, "balloon description (JSON, see samples/balloon-dtft1.json)")->required();
         m_app.add_option("--launch", m_launch, "launch time, ISO 8601 UTC")->required();
         m_atmosphere.add_options(m_app);
+        m_launch_site.add_options(m_app);
         m_app.add_option("--runs", m_runs, "number of Monte Carlo runs")->check(CLI::Range(1, 1000000))->capture_default_str();
         m_app.add_option("--seed", m_seed, "random seed")->capture_default_str();
         m_app.add_option("--probability", m_probability, "probability of the ellipses, in (0, 1)")->capture_default_str();
@@ -56,7 +58,8 @@ public:
     }
 
     int run() override {
-        const model::Balloon balloon = model::load_balloon(m_balloon);
+        model::Balloon balloon = model::load_balloon(m_balloon);
+        if (const std::string note = m_launch_site.apply(balloon); !note.empty()) fmt::print(stderr, "montecarlo: launch site from the command line: {}\n", note);
         const auto atmosphere = m_atmosphere.build(balloon, m_launch_s, "montecarlo");
         model::PropagationModels models = m_source.load(m_lead_h);
         models.sigma_gas_mass_kg = balloon.gas_mass_kg * m_gas_error_frac / 3.0;
@@ -176,6 +179,7 @@ private:
     std::uint64_t m_seed = 1;
     bool m_force = false, m_no_plots = false;
     AtmosphereSource m_atmosphere;
+    LaunchSite m_launch_site;
     ErrorModelSource m_source;
 };
 

@@ -1,6 +1,7 @@
 #include "tools/cmd_predict.hpp"
 
 #include "tools/atmosphere_source.hpp"
+#include "tools/launch_site.hpp"
 
 #include "core/datetime.hpp"
 #include "core/error.hpp"
@@ -32,6 +33,7 @@ public:
         m_app.add_option("--to-altitude", m_to_altitude_m, "stop at this altitude, m above sea level (default: float)")
             ->check(CLI::Range(0.0, 60000.0));
         m_atmosphere.add_options(m_app);
+        m_launch_site.add_options(m_app);
         m_app.add_option("--sensitivity", m_sensitivity, "dvz_dp, dvz_dt, dvz_dm columns: analytic, numeric or none")
             ->check(CLI::IsMember({"analytic", "numeric", "none"}));
         m_app.add_option("--numeric-layer-m", m_numeric_layer_m,
@@ -64,7 +66,8 @@ public:
     int run() override {
         if (std::filesystem::exists(m_out) && !m_overwrite)
             throw DataError(fmt::format("the output file '{}' exists; use --overwrite to replace it", m_out));
-        const model::Balloon balloon = model::load_balloon(m_balloon);
+        model::Balloon balloon = model::load_balloon(m_balloon);
+        if (const std::string note = m_launch_site.apply(balloon); !note.empty()) fmt::print(stderr, "predict: launch site from the command line: {}\n", note);
         const std::unique_ptr<model::AtmosphereField> atmosphere = m_atmosphere.build(balloon, m_launch_s, "predict");
 
         model::SimulationOptions options;
@@ -139,6 +142,7 @@ private:
     std::string m_format = "csv";
     bool m_overwrite = false;
     AtmosphereSource m_atmosphere;
+    LaunchSite m_launch_site;
 };
 
 }  // namespace

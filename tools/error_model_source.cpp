@@ -84,8 +84,12 @@ model::PropagationModels ErrorModelSource::load(double lead_h) const {
         if (k < 0) continue;
         (k == 0 ? m.u : k == 1 ? m.v : k == 2 ? m.t : m.p) = e;
         seen[k] = true;
-        used.push_back({{"variable", r.variable}, {"r0", r.r0}, {"z_m", r.z_m}, {"n_pairs", r.n_pairs},
-                        {"run", r.run_id}, {"option_key", r.option_key}});
+        nlohmann::ordered_json u{{"variable", r.variable}, {"r0", r.r0}, {"z_m", r.z_m}, {"n_pairs", r.n_pairs},
+                                 {"run", r.run_id}, {"option_key", r.option_key}};
+        // The 95% bootstrap intervals, where the fit has them (the report shows them).
+        if (r.r0_ci_lo && r.r0_ci_hi) u["r0_ci_lo"] = *r.r0_ci_lo, u["r0_ci_hi"] = *r.r0_ci_hi;
+        if (r.z_ci_lo_m && r.z_ci_hi_m) u["z_ci_lo_m"] = *r.z_ci_lo_m, u["z_ci_hi_m"] = *r.z_ci_hi_m;
+        used.push_back(u);
     }
     const char* names[4] = {"u", "v", "t", "p"};
     for (int k = 0; k < 4; ++k)

@@ -19,3 +19,8 @@ add_dependencies(test_cli_stats_slow bdisp)
 bdisp_add_test(test_cli_demo SOURCES test_cli_demo.cpp LIBS bdisp::core nlohmann_json::nlohmann_json LABELS slow)
 target_include_directories(test_cli_demo PRIVATE ${PROJECT_SOURCE_DIR})
 add_dependencies(test_cli_demo bdisp example_dispersion)
+# The HTML report in headless Chromium; the screenshot is read with libpng.
+find_package(PNG REQUIRED)
+bdisp_add_test(test_cli_report SOURCES test_cli_report.cpp test_cli_launch_site.cpp LIBS nlohmann_json::nlohmann_json PNG::PNG)
+target_include_directories(test_cli_report PRIVATE ${PROJECT_SOURCE_DIR})
+add_dependencies(test_cli_report bdisp)

@@ -1,0 +1,55 @@
+// --launch-lat, --launch-lon, --launch-altitude-m override the balloon file's launch site.
+
+#include "tests/support/cli.hpp"
+
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <sstream>
+
+using bdisp::test::run_bdisp;
+using bdisp::test::temp_dir;
+
+TEST(CliLaunchSite, CommandLineSiteOverridesTheBalloonFileAndIsSaid) {
+    const auto dir = temp_dir("cli-launch-site");
+    const std::string samples = std::string(BDISP_SOURCE_DIR) + "/samples";
+    const auto out = dir / "t.csv";
+    const auto r = run_bdisp("predict --balloon '" + samples +
+                             "/balloon-dtft1.json' --launch 2007-02-24T10:00Z "
+                             "--standard-atmosphere --to-altitude 2000 --sensitivity none --launch-lat 45.5 "
+                             "--launch-lon -20.25 --launch-altitude-m 300 --out '" +
+                             out.string() + "'");
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_NE(r.err.find("--launch-lat 45.5 (the balloon file says 39.93)"), std::string::npos) << r.err;
+    std::ifstream in(out);
+    std::string header, first;
+    std::getline(in, header);
+    std::getline(in, first);
+    EXPECT_EQ(header.rfind("time_s,altitude_m,lat_deg,lon_deg", 0), 0u) << header;
+    std::stringstream ss(first);
+    std::string t, z, lat, lon;
+    std::getline(ss, t, ','), std::getline(ss, z, ','), std::getline(ss, lat, ','), std::getline(ss, lon, ',');
+    EXPECT_DOUBLE_EQ(std::stod(z), 300.0);
+    EXPECT_DOUBLE_EQ(std::stod(lat), 45.5);
+    EXPECT_DOUBLE_EQ(std::stod(lon), -20.25);
+    const auto bad = run_bdisp("predict --balloon '" + samples +
+                               "/balloon-dtft1.json' --launch 2007-02-24T10:00Z "
+                               "--standard-atmosphere --launch-lat 95 --out '" +
+                               (dir / "u.csv").string() + "'");
+    EXPECT_EQ(bad.exit_code, 2) << bad.err;
+    EXPECT_NE(bad.err.find("--launch-lat"), std::string::npos) << bad.err;
+}
+
+TEST(CliLaunchSite, PredictWithoutAnAtmosphereSaysItFliesInCalmStandardAir) {
+    const auto dir = temp_dir("cli-calm");
+    const std::string samples = std::string(BDISP_SOURCE_DIR) + "/samples";
+    const auto r = run_bdisp("predict --balloon '" + samples +
+                             "/balloon-dtft1.json' --launch 2007-02-24T10:00Z "
+                             "--to-altitude 1000 --sensitivity none --out '" +
+                             (dir / "t.csv").string() + "'");
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_NE(r.err.find("bdisp predict: no --forecast, --profile or --standard-atmosphere: the balloon flies in calm "
+                         "standard air"),
+              std::string::npos)
+        << r.err;
+}
