@@ -15,6 +15,9 @@ add_library(bdisp_model
   sensitivity.cpp
   trajectory_writer.cpp
   profile_csv.cpp
+  gaussian_polygon.cpp
+  target_area.cpp
+  float_phase.cpp
 )
 add_library(bdisp::model ALIAS bdisp_model)
 find_package(Boost 1.74 REQUIRED)
