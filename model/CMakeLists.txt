@@ -18,6 +18,7 @@ add_library(bdisp_model
   gaussian_polygon.cpp
   target_area.cpp
   float_phase.cpp
+  float_drift.cpp
 )
 add_library(bdisp::model ALIAS bdisp_model)
 find_package(Boost 1.74 REQUIRED)

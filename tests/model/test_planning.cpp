@@ -3,6 +3,8 @@
 
 #include "core/error.hpp"
 #include "core/random.hpp"
+#include "core/geodesy.hpp"
+#include "model/float_drift.hpp"
 #include "model/float_phase.hpp"
 #include "model/gaussian_polygon.hpp"
 #include "model/target_area.hpp"
@@ -203,4 +205,48 @@ TEST(FloatPhase, GrowsLinearlyForLongTauAndAsSquareRootForShortTau) {
 TEST(FloatPhase, RefusesNonPositiveTau) {
     EXPECT_THROW(float_step({1, 1, 0.0, 1.0, 0.0}, 60.0), bdisp::DataError);
     EXPECT_THROW(float_step({1, 1, 1.0, 1.0, 1.5}, 60.0), bdisp::DataError);
+}
+
+TEST(FloatDrift, ConstantWindDriftsAlongTheParallelAtTheExpectedSpeed) {
+    // A 20 m/s east wind at 40°N, 30 km: after 6 h the longitude has moved by
+    // 20 m/s × 21600 s / ((N + h) cos φ · π/180) and the latitude not at all.
+    const StandardAtmosphereField air(WindProfile::constant(20.0, 0.0));
+    TrajectoryPoint start;
+    start.time_s = 7200.0;
+    start.altitude_m = 30000.0;
+    start.lat_deg = 40.0;
+    start.lon_deg = 9.0;
+    const auto pts = drift_at_float(air, 1.2e9, start, 6 * 3600.0, 600.0);
+    ASSERT_EQ(pts.size(), 36u);
+    EXPECT_DOUBLE_EQ(pts.back().time_s, 7200.0 + 6 * 3600.0);
+    const double dlon = 20.0 * 6 * 3600.0 / bdisp::metres_per_degree_lon(40.0, 30000.0);
+    EXPECT_NEAR(pts.back().lon_deg - 9.0, dlon, 1e-9);
+    EXPECT_NEAR(pts.back().lat_deg, 40.0, 1e-12);
+    EXPECT_EQ(pts.back().v_up_m_s, 0.0);
+}
+
+TEST(FloatDrift, NorthWindFollowsTheMeridianArc) {
+    const StandardAtmosphereField air(WindProfile::constant(0.0, 15.0));
+    TrajectoryPoint start;
+    start.altitude_m = 25000.0;
+    start.lat_deg = 39.9;
+    start.lon_deg = 9.7;
+    const auto pts = drift_at_float(air, 1.2e9, start, 3 * 3600.0, 3600.0, 30.0);
+    // ∫ dφ (M(φ) + h) = 15 m/s × t: invert by Newton on the meridian arc, numerically.
+    double lat = 39.9, s = 0.0;
+    const double target = 15.0 * 3 * 3600.0;
+    const int n = 200000;
+    const double dlat = 2.0 / n;
+    for (int i = 0; i < n && s < target; ++i) {
+        const double step = bdisp::metres_per_degree_lat(lat + 0.5 * dlat, 25000.0) * dlat;
+        if (s + step > target) {
+            lat += dlat * (target - s) / step;
+            s = target;
+            break;
+        }
+        s += step;
+        lat += dlat;
+    }
+    EXPECT_NEAR(pts.back().lat_deg, lat, 1e-7);
+    EXPECT_NEAR(pts.back().lon_deg, 9.7, 1e-12);
 }
