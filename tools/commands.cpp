@@ -13,6 +13,7 @@
 #include "tools/cmd_query.hpp"
 #include "tools/cmd_plot.hpp"
 #include "tools/cmd_report.hpp"
+#include "tools/cmd_sources.hpp"
 
 namespace bdisp::tools {
 
@@ -21,6 +22,7 @@ std::vector<std::unique_ptr<Command>> make_commands() {
     c.push_back(make_synth_command());
     c.push_back(make_ingest_command());
     c.push_back(make_profiles_command());
+    c.push_back(make_sources_command());
     c.push_back(make_stats_command());
     c.push_back(make_query_command());
     c.push_back(make_plot_command());

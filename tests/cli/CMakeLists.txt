@@ -21,6 +21,6 @@ target_include_directories(test_cli_demo PRIVATE ${PROJECT_SOURCE_DIR})
 add_dependencies(test_cli_demo bdisp example_dispersion)
 # The HTML report in headless Chromium; the screenshot is read with libpng.
 find_package(PNG REQUIRED)
-bdisp_add_test(test_cli_report SOURCES test_cli_report.cpp test_cli_launch_site.cpp LIBS nlohmann_json::nlohmann_json PNG::PNG)
+bdisp_add_test(test_cli_report SOURCES test_cli_report.cpp test_cli_launch_site.cpp test_cli_sources.cpp LIBS nlohmann_json::nlohmann_json PNG::PNG)
 target_include_directories(test_cli_report PRIVATE ${PROJECT_SOURCE_DIR})
 add_dependencies(test_cli_report bdisp)
