@@ -80,6 +80,7 @@ MonteCarloResult run_monte_carlo(const AscentSimulator& simulator, const Atmosph
     r.runs.resize(static_cast<std::size_t>(o.runs));
     std::atomic<int> next{0};
     std::mutex mutex;
+    int n_done = 0;  // under mutex
     std::exception_ptr error;
     auto worker = [&]() {
         try {
@@ -99,6 +100,10 @@ MonteCarloResult run_monte_carlo(const AscentSimulator& simulator, const Atmosph
                 } catch (const DataError& e) {
                     run.lat_lon_deg.assign(o.altitudes_m.size(), std::nullopt);
                     run.failure = e.what();
+                }
+                if (o.on_progress) {
+                    std::lock_guard<std::mutex> lock(mutex);
+                    o.on_progress(++n_done, o.runs);
                 }
             }
         } catch (...) {

@@ -9,6 +9,7 @@
 #include "model/error_draw.hpp"
 
 #include <cstdint>
+#include <functional>
 #include <optional>
 #include <vector>
 
@@ -35,6 +36,9 @@ struct MonteCarloOptions {
     double draw_step_m = 50.0;       ///< altitude spacing of the drawn error samples (linear between)
     std::vector<double> altitudes_m; ///< where positions are taken, increasing
     int threads = 2;
+    /// Called after each finished run with (runs done, runs in all), serialised; may be empty.
+    /// Progress only: the results do not depend on it.
+    std::function<void(int, int)> on_progress;
 };
 
 /// One run's positions at the asked altitudes (nullopt where the run did not get there).

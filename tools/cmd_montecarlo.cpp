@@ -11,6 +11,8 @@
 
 #include <fmt/core.h>
 
+#include <unistd.h>
+
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -55,6 +57,8 @@ public:
         m_app.add_option("--out", m_out, "output directory")->required();
         m_app.add_flag("--force", m_force, "overwrite the outputs in --out");
         m_app.add_flag("--no-plots", m_no_plots, "skip montecarlo.png");
+        auto* on = m_app.add_flag("--progress", m_progress_on, "show progress on stderr (default: when a terminal)");
+        m_app.add_flag("--no-progress", m_progress_off, "never show progress")->excludes(on);
     }
 
     int run() override {
@@ -94,6 +98,11 @@ public:
         mo.axis = m_axis == "time" ? model::ErrorAxis::time : model::ErrorAxis::altitude;
         mo.altitudes_m = m_altitudes_m;
         mo.threads = m_threads;
+        if (m_progress_on || (!m_progress_off && ::isatty(STDERR_FILENO) == 1))
+            mo.on_progress = [](int done, int total) {
+                if (done % 10 == 0 || done == total)
+                    fmt::print(stderr, "\rmontecarlo: {}/{} runs{}", done, total, done == total ? "\n" : "");
+            };
         const model::MonteCarloResult mc = model::run_monte_carlo(simulator, *atmosphere, launch_s, models, analytic, mo);
         const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
@@ -177,7 +186,7 @@ private:
     std::vector<double> m_altitudes_m;
     int m_runs = 1000, m_threads = 2;
     std::uint64_t m_seed = 1;
-    bool m_force = false, m_no_plots = false;
+    bool m_force = false, m_no_plots = false, m_progress_on = false, m_progress_off = false;
     AtmosphereSource m_atmosphere;
     LaunchSite m_launch_site;
     ErrorModelSource m_source;

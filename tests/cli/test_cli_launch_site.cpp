@@ -53,3 +53,26 @@ TEST(CliLaunchSite, PredictWithoutAnAtmosphereSaysItFliesInCalmStandardAir) {
               std::string::npos)
         << r.err;
 }
+
+// Monte Carlo progress: on stderr with --progress, never when stderr is not a terminal by default.
+TEST(CliProgress, MonteCarloShowsRunsDoneOnlyWhenAsked) {
+    const auto dir = temp_dir("cli-mc-progress");
+    const std::string src = BDISP_SOURCE_DIR;
+    const auto models = dir / "models.json";
+    std::ofstream(models) << R"({"models": [{"lead_h": 18, "variable": "u", "r0": 4.0, "z_m": 1500},
+       {"lead_h": 18, "variable": "v", "r0": 1.0, "z_m": 1500}, {"lead_h": 18, "variable": "t", "r0": 0.5, "z_m": 1000},
+       {"lead_h": 18, "variable": "p", "r0": 100.0, "z_m": 3000}]})";
+    const std::string base =
+        "montecarlo --models '" + models.string() + "' --lead 18 --balloon '" + src +
+        "/samples/balloon-dtft1.json' --launch 2007-02-24T10:00Z --standard-atmosphere --runs 20 --seed 3 "
+        "--altitudes 5000 --no-plots --force --out '" +
+        (dir / "out").string() + "'";
+    const auto quiet = run_bdisp(base);
+    ASSERT_EQ(quiet.exit_code, 0) << quiet.err;
+    EXPECT_EQ(quiet.err.find("runs\r"), std::string::npos);
+    EXPECT_EQ(quiet.err.find("\rmontecarlo:"), std::string::npos) << quiet.err;
+    const auto shown = run_bdisp(base + " --progress");
+    ASSERT_EQ(shown.exit_code, 0) << shown.err;
+    EXPECT_NE(shown.err.find("\rmontecarlo: 10/20 runs"), std::string::npos) << shown.err;
+    EXPECT_NE(shown.err.find("\rmontecarlo: 20/20 runs\n"), std::string::npos) << shown.err;
+}
