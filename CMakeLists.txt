@@ -13,6 +13,7 @@ option(BDISP_WERROR "Treat warnings as errors" OFF)
 option(BDISP_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(BDISP_BUILD_BENCH "Build the benchmarks in bench/" OFF)
 option(BDISP_BUILD_TESTS "Build the GoogleTest suites" ON)
+option(BDISP_BUILD_FUZZ "Build the libFuzzer targets in tests/fuzz (clang; ./run fuzz)" OFF)
 
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 
@@ -25,6 +26,11 @@ endif()
 if(BDISP_SANITIZE)
   target_compile_options(bdisp_options INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   target_link_options(bdisp_options INTERFACE -fsanitize=address,undefined)
+endif()
+if(BDISP_BUILD_FUZZ)
+  # Every library the fuzz targets link is instrumented for coverage and sanitized.
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
 endif()
 target_compile_definitions(bdisp_options INTERFACE BDISP_VERSION="${PROJECT_VERSION}")
 
@@ -56,4 +62,8 @@ endif()
 
 if(BDISP_BUILD_BENCH)
   add_subdirectory(bench)
+endif()
+
+if(BDISP_BUILD_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()

@@ -4,7 +4,8 @@
 // u v t z, an and fc), at least 20 000 messages by default.
 //
 //   bench_ingest [--days N] [--dir DIR] [--threads T]
-// Prints messages per second of the floor and of ingest (T threads and 1 thread), and the ratios.
+// Prints messages per second of the floor and of ingest (T threads and 1 thread), and the ratios;
+// and ingest --no-isolation (decoding in the ingest process), the cost of the worker processes.
 
 #include "bench/grib_floor.hpp"
 
@@ -31,12 +32,12 @@ void run_or_die(const std::string& cmd) {
     }
 }
 
-double ingest_run(const fs::path& dir, int threads) {
+double ingest_run(const fs::path& dir, int threads, const std::string& extra = "") {
     const fs::path db = dir / "bench.sqlite";
     for (const char* suffix : {"", "-wal", "-shm"}) fs::remove(db.string() + suffix);
     const auto t0 = std::chrono::steady_clock::now();
     run_or_die("'" BDISP_BINARY "' ingest --no-progress --db '" + db.string() +
-               "' --site bench --lat 39.93 --lon 9.70 --threads " + std::to_string(threads) + " '" +
+               "' --site bench --lat 39.93 --lon 9.70 --threads " + std::to_string(threads) + " " + extra + " '" +
                (dir / "archive").string() + "' 2>'" + (dir / "ingest.log").string() + "'");
     return seconds_since(t0);
 }
@@ -66,11 +67,12 @@ int main(int argc, char** argv) {
 
     long n = 0;
     bdisp::bench::floor_loop(files, n);  // warm the page cache
-    double t_floor = 1e300, t_ingest = 1e300, t_ingest1 = 1e300;
+    double t_floor = 1e300, t_ingest = 1e300, t_ingest1 = 1e300, t_inproc = 1e300;
     for (int rep = 0; rep < 2; ++rep) {
         t_floor = std::min(t_floor, bdisp::bench::floor_loop(files, n));
         t_ingest = std::min(t_ingest, ingest_run(dir, threads));
         t_ingest1 = std::min(t_ingest1, ingest_run(dir, 1));
+        t_inproc = std::min(t_inproc, ingest_run(dir, threads, "--no-isolation"));
     }
     const double floor_rate = static_cast<double>(n) / t_floor;
     std::printf("archive: %zu files, %ld messages (bdisp synth --days %d)\n", files.size(), n, days);
@@ -79,5 +81,8 @@ int main(int argc, char** argv) {
                 static_cast<double>(n) / t_ingest, t_floor / t_ingest);
     std::printf("bdisp ingest --threads 1:             %8.0f messages/s  (%.2fx the floor)\n",
                 static_cast<double>(n) / t_ingest1, t_floor / t_ingest1);
+    // The cost of decoding in supervised worker processes (the default) against --no-isolation.
+    std::printf("bdisp ingest --threads %d --no-isolation: %8.0f messages/s  (isolation costs %+.1f%%)\n", threads,
+                static_cast<double>(n) / t_inproc, 100.0 * (t_ingest / t_inproc - 1.0));
     return 0;
 }

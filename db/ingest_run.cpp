@@ -34,7 +34,9 @@ SourceFile describe_file(const std::filesystem::path& path, const std::string& d
     f.size_bytes = static_cast<std::int64_t>(st.st_size);
     f.mtime = static_cast<UtcSeconds>(st.st_mtime);
     f.decode_options = decode_options;
-    f.content_hash = file_content_hash(path);
+    // A device or pipe (/dev/zero) is not hashed (its reading may never end); its decoding says
+    // what it holds.
+    if (S_ISREG(st.st_mode)) f.content_hash = file_content_hash(path);
     return f;
 }
 

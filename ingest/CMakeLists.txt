@@ -1,8 +1,10 @@
 add_library(bdisp_ingest
+  grib_scan.cpp
   grib_file.cpp
   message_info.cpp
   site_interpolator.cpp
   grib_decoder.cpp
+  isolated_decoder.cpp
   hybrid_levels.cpp
   profile_assembler.cpp
   grib_writer.cpp

@@ -128,12 +128,14 @@ std::optional<double> site_value(codes_handle* h, const SiteWeights& w, const st
 
 }  // namespace
 
-FileDecodeResult SiteDecoder::decode_file(const std::filesystem::path& path) const {
+FileDecodeResult SiteDecoder::decode_file(const std::filesystem::path& path,
+                                          const std::function<void(long)>& on_message) const {
     FileDecodeResult out;
     out.path = path.string();
     GribFile file(path);
     const SelectOptions select{m_options.analysis_from_step0};
     std::shared_ptr<const std::vector<double>> last_pv;
+    if (on_message) on_message(1);
     while (auto msg = file.next()) {
         codes_handle* h = msg->get();
         ++out.n_messages;
@@ -141,13 +143,15 @@ FileDecodeResult SiteDecoder::decode_file(const std::filesystem::path& path) con
         if (!c.slot) {
             ++out.n_skipped;
             ++out.skip_reasons[c.skip_reason];
+            if (on_message) on_message(msg->index + 1);
             continue;
         }
-        const auto weights = m_cache->weights(h, out.path, msg->index);
+        const auto weights = m_cache->weights(h, msg->grid_key, out.path, msg->index);
         const std::optional<double> value = site_value(h, *weights, out.path, msg->index);
         if (!value) {
             ++out.n_skipped;
             ++out.skip_reasons["missing at the site (bitmap)"];
+            if (on_message) on_message(msg->index + 1);
             continue;
         }
         FieldValue fv;
@@ -170,6 +174,7 @@ FileDecodeResult SiteDecoder::decode_file(const std::filesystem::path& path) con
         }
         out.values.push_back(std::move(fv));
         ++out.n_used;
+        if (on_message) on_message(msg->index + 1);
     }
     return out;
 }

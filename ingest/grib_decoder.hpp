@@ -6,6 +6,7 @@
 #include "ingest/site_interpolator.hpp"
 
 #include <filesystem>
+#include <functional>
 #include <map>
 #include <memory>
 #include <string>
@@ -40,7 +41,10 @@ public:
     /// of wanted messages only at the few grid points the site needs. Throws DataError/GribError
     /// naming the file (and the message number) for a file that is not GRIB, a truncated message,
     /// a spectral field, a site outside the grid; nothing is returned for a file that fails.
-    FileDecodeResult decode_file(const std::filesystem::path& path) const;
+    /// on_message (optional) is called with each message's number before it is decoded (the
+    /// supervisor of an isolated decode names the message a crash happened in).
+    FileDecodeResult decode_file(const std::filesystem::path& path,
+                                 const std::function<void(long)>& on_message = {}) const;
 
     const DecodeOptions& options() const noexcept { return m_options; }
     /// Number of distinct grid geometries seen so far.

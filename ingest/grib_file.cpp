@@ -1,35 +1,14 @@
 #include "ingest/grib_file.hpp"
 
+#include "ingest/grib_scan.hpp"
+
+#include <fmt/format.h>
+
 #include <cerrno>
 #include <cstring>
 #include <fstream>
-#include <mutex>
-#include <shared_mutex>
 
 namespace bdisp::ingest {
-
-namespace {
-
-// ecCodes' multi-field support is a flag of its (shared) default context, and its per-file state
-// is a list in that context that is not locked. Files are read in the ordinary mode under a shared
-// lock (several threads at once); a file found to hold a multi-field message is read under the
-// exclusive lock with the flag switched on only for the duration of each call.
-std::shared_mutex& read_mutex() {
-    static std::shared_mutex m;
-    return m;
-}
-
-// A GRIB2 message whose end section "7777" is not at its end holds further fields (WMO GRIB2
-// regulation 92.1.3: sections 2-7 may repeat).
-bool is_multi_field(codes_handle* h) {
-    long edition = 0, total = 0, offset8 = 0;
-    if (codes_get_long(h, "edition", &edition) != CODES_SUCCESS || edition != 2) return false;
-    if (codes_get_long(h, "totalLength", &total) != CODES_SUCCESS) return false;
-    if (codes_get_long(h, "offsetSection8", &offset8) != CODES_SUCCESS) return false;
-    return offset8 + 4 != total;
-}
-
-}  // namespace
 
 GribFile::GribFile(const std::filesystem::path& path) : m_path(path.string()) {
     std::error_code ec;
@@ -39,57 +18,57 @@ GribFile::GribFile(const std::filesystem::path& path) : m_path(path.string()) {
     if (!m_file) throw DataError("cannot open GRIB file " + m_path + ": " + std::strerror(errno));
 }
 
-GribFile::~GribFile() {
-    if (!m_file || !m_multi) return;
-    std::unique_lock lock(read_mutex());
-    codes_grib_multi_support_reset_file(nullptr, m_file.get());
-}
+GribFile::~GribFile() = default;
 
-CodesHandle GribFile::read_handle(int& rc) {
-    rc = CODES_SUCCESS;
-    if (!m_multi) {
-        std::shared_lock lock(read_mutex());
-        return CodesHandle(codes_handle_new_from_file(nullptr, m_file.get(), PRODUCT_GRIB, &rc));
+void GribFile::read_next_message() {
+    const long index = m_count + 1;
+    RawMessage raw;
+    try {
+        raw = read_raw_message(m_file.get(), max_gap_bytes);
+    } catch (const DataError& e) {
+        const std::string what = e.what();
+        throw GribError(fmt::format("{}, message {}: {}", m_path, index, what), 0, m_path, index, {});
     }
-    std::unique_lock lock(read_mutex());
-    codes_grib_multi_support_on(nullptr);
-    CodesHandle h(codes_handle_new_from_file(nullptr, m_file.get(), PRODUCT_GRIB, &rc));
-    codes_grib_multi_support_off(nullptr);
-    return h;
+    if (raw.status == RawMessage::Status::end) {
+        if (m_count == 0) throw DataError(m_path + " is not a GRIB file: no GRIB message found in it");
+        return;
+    }
+    if (raw.status == RawMessage::Status::no_indicator) {
+        if (m_count == 0)
+            throw DataError(fmt::format("{} is not a GRIB file: no GRIB message found in its first {} MiB", m_path,
+                                        max_gap_bytes >> 20));
+        throw GribError(fmt::format("{}: no GRIB message found in the {} MiB after message {}; the rest of the file "
+                                    "is not read",
+                                    m_path, max_gap_bytes >> 20, m_count),
+                        0, m_path, index, {});
+    }
+    try {
+        for (auto& f : check_and_split_message(std::move(raw.bytes))) m_pending.push_back(std::move(f));
+    } catch (const DataError& e) {
+        const std::string what = e.what();
+        throw GribError(fmt::format("{}, message {} (at byte {}) is corrupt: {}", m_path, index, raw.offset + 1, what),
+                        0, m_path, index, {});
+    }
 }
 
 std::optional<GribMessage> GribFile::next() {
-    int rc = CODES_SUCCESS;
-    CodesHandle h = read_handle(rc);
+    if (m_pending.empty()) read_next_message();
+    if (m_pending.empty()) return std::nullopt;
+    GribFieldBytes field = std::move(m_pending.front());
+    m_pending.pop_front();
     const long index = m_count + 1;
-    if (rc != CODES_SUCCESS) {
-        // A message that starts ("GRIB" found) but cannot be read whole: truncated or corrupt.
-        std::string what = "cannot read GRIB message";
-        if (rc == CODES_PREMATURE_END_OF_FILE || rc == CODES_END_OF_FILE)
-            what = "truncated GRIB message (the file ends inside it)";
-        check(rc, what, m_path, index);
-    }
-    if (!h) {
-        if (m_count == 0) throw DataError(m_path + " is not a GRIB file: no GRIB message found in it");
-        return std::nullopt;
-    }
-    if (!m_multi && is_multi_field(h.get())) {
-        // Every message before this one had one field: reread from the start in multi-field mode
-        // and skip the m_count fields already returned.
-        h.reset();
-        if (std::fseek(m_file.get(), 0, SEEK_SET) != 0)
-            throw DataError("cannot rewind GRIB file " + m_path + ": " + std::strerror(errno));
-        m_multi = true;
-        for (long i = 0; i < m_count; ++i) {
-            CodesHandle skip = read_handle(rc);
-            check(rc, "cannot reread GRIB message", m_path, i + 1);
-        }
-        h = read_handle(rc);
-        check(rc, "cannot read GRIB message", m_path, index);
-        if (!h) throw DataError(m_path + ": message " + std::to_string(index) + " vanished when reread");
-    }
+    GribMessage msg;
+    msg.bytes = std::move(field.bytes);
+    msg.grid_key = std::move(field.grid_key);
+    msg.index = index;
+    // The handle reads the bytes the message owns (declared before it, so they outlive it) and
+    // never frees them: one owner for each allocation.
+    msg.handle.reset(codes_handle_new_from_message(nullptr, msg.bytes.data(), msg.bytes.size()));
+    if (!msg.handle)
+        throw GribError(fmt::format("{}, message {}: ecCodes cannot read it", m_path, index), CODES_INVALID_MESSAGE,
+                        m_path, index, {});
     m_count = index;
-    return GribMessage{std::move(h), index};
+    return msg;
 }
 
 bool looks_like_grib(const std::filesystem::path& path) {

@@ -70,6 +70,27 @@ struct LonAxis {
     }
 };
 
+/// The 2N Gaussian latitudes (north to south) of a grid of n_rows rows between lat1 and lat2,
+/// deg, after bounding N by what those rows allow (issue 16.2: N = 1e6 made ecCodes compute for
+/// minutes, N near 2^31 allocated 32 GB). The 2N latitudes of a Gaussian grid are spaced about
+/// 180/(2N) = 90/N deg apart, so rows spanning dlat = |lat1 - lat2| deg number about dlat N / 90 + 1;
+/// n_rows rows allow at most N = 90 (n_rows + 1) / dlat (one row of slack for the ends). A grid
+/// also has at most 2N rows (N >= n_rows / 2). Whatever the span, N is at most max_gaussian_n.
+std::vector<double> gaussian_latitudes(long n, long n_rows, double lat1, double lat2, const std::string& file,
+                                       long index) {
+    constexpr long max_gaussian_n = 16000;  // twice the largest operational grid (O8000 / TCo7999)
+    const double dlat = std::fabs(lat1 - lat2);
+    long bound = max_gaussian_n;
+    if (dlat > 1e-3) bound = std::min<long>(bound, static_cast<long>(std::ceil(90.0 * (n_rows + 1) / dlat)) + 1);
+    if (n < 1 || 2 * n < n_rows || n > bound)
+        throw DataError(fmt::format("{}, message {}: its Gaussian number N = {} does not fit its {} rows between "
+                                    "latitudes {:g} and {:g} (N must be {}..{})",
+                                    file, index, n, n_rows, lat1, lat2, std::max(1L, (n_rows + 1) / 2), bound));
+    std::vector<double> gauss(static_cast<std::size_t>(2 * n));
+    check(codes_get_gaussian_latitudes(n, gauss.data()), "cannot compute Gaussian latitudes", file, index, "N");
+    return gauss;
+}
+
 /// A regular (lat-lon or Gaussian) grid's geometry.
 struct RegularGrid {
     long ni = 0, nj = 0;
@@ -112,8 +133,7 @@ RegularGrid read_regular_grid(codes_handle* h, const std::string& grid_type, con
                 g.nj > 1 ? lat1 + (lat2 - lat1) * static_cast<double>(j) / static_cast<double>(g.nj - 1) : lat1;
     } else {  // regular_gg: the rows are Gaussian latitudes between the first and the last
         const long n = get_long(h, "N", file, index);
-        std::vector<double> gauss(static_cast<std::size_t>(2 * n));
-        check(codes_get_gaussian_latitudes(n, gauss.data()), "cannot compute Gaussian latitudes", file, index, "N");
+        const std::vector<double> gauss = gaussian_latitudes(n, g.nj, lat1, lat2, file, index);
         const double lo = std::min(lat1, lat2) - 2e-3, hi = std::max(lat1, lat2) + 2e-3;  // GRIB1: millidegrees
         std::vector<double> rows;                                                         // north to south
         for (double x : gauss)
@@ -235,8 +255,7 @@ Neighbours reduced_neighbours(codes_handle* h, const std::string& grid_type, dou
     bool lat_global = false;
     if (grid_type == "reduced_gg") {
         const long n = get_long(h, "N", file, index);
-        std::vector<double> gauss(static_cast<std::size_t>(2 * n));
-        check(codes_get_gaussian_latitudes(n, gauss.data()), "cannot compute Gaussian latitudes", file, index, "N");
+        const std::vector<double> gauss = gaussian_latitudes(n, static_cast<long>(n_pl), lat1, lat2, file, index);
         const double lo = std::min(lat1, lat2) - 2e-3, hi = std::max(lat1, lat2) + 2e-3;
         for (double x : gauss)
             if (x >= lo && x <= hi) rows.push_back(x);
@@ -389,8 +408,11 @@ SiteWeights compute_site_weights(codes_handle* h, double site_lat_deg, double si
 SiteWeightCache::SiteWeightCache(double site_lat_deg, double site_lon_deg, InterpMethod method)
     : m_lat(site_lat_deg), m_lon(site_lon_deg), m_method(method) {}
 
-std::shared_ptr<const SiteWeights> SiteWeightCache::weights(codes_handle* h, const std::string& file, long index) {
-    std::string key = get_string(h, "md5GridSection", file, index);
+std::shared_ptr<const SiteWeights> SiteWeightCache::weights(codes_handle* h, const std::string& grid_key,
+                                                            const std::string& file, long index) {
+    // The key is the grid section's bytes as bdisp read and checked them (GribMessage::grid_key),
+    // not ecCodes' md5GridSection: that key read past a corrupt section 3 (issue 14).
+    std::string key = grid_key;
     {
         std::lock_guard lock(m_mutex);
         auto it = m_cache.find(key);

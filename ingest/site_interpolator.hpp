@@ -37,13 +37,15 @@ struct SiteWeights {
 SiteWeights compute_site_weights(codes_handle* h, double site_lat_deg, double site_lon_deg, InterpMethod method,
                                  const std::string& file, long index);
 
-/// Weights cached per grid geometry (ecCodes md5GridSection) for one site and method.
+/// Weights cached per grid geometry (the bytes of the grid section) for one site and method.
 /// Thread-safe: decoding threads may share one cache.
 class SiteWeightCache {
 public:
     SiteWeightCache(double site_lat_deg, double site_lon_deg, InterpMethod method);
-    /// Weights for the grid of this message, computed on first use of its geometry.
-    std::shared_ptr<const SiteWeights> weights(codes_handle* h, const std::string& file, long index);
+    /// Weights for the grid of this message, computed on first use of its geometry; grid_key
+    /// identifies the geometry (GribMessage::grid_key).
+    std::shared_ptr<const SiteWeights> weights(codes_handle* h, const std::string& grid_key, const std::string& file,
+                                               long index);
     double site_lat_deg() const noexcept { return m_lat; }
     double site_lon_deg() const noexcept { return m_lon; }
     InterpMethod method() const noexcept { return m_method; }

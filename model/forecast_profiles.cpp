@@ -240,7 +240,7 @@ ForecastLattice load_forecast_lattice(const std::vector<fs::path>& paths, double
                 if (outside[s]) continue;
                 std::shared_ptr<const ingest::SiteWeights> w;
                 try {
-                    w = caches[s]->weights(h, path, msg->index);
+                    w = caches[s]->weights(h, msg->grid_key, path, msg->index);
                 } catch (const DataError&) {
                     outside[s] = true;  // this lattice point is not covered by the grid
                     continue;

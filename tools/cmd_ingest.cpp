@@ -7,6 +7,7 @@
 #include "db/catalog.hpp"
 #include "db/ingest_run.hpp"
 #include "ingest/grib_decoder.hpp"
+#include "ingest/isolated_decoder.hpp"
 #include "ingest/profile_assembler.hpp"
 
 #include <fmt/core.h>
@@ -76,6 +77,15 @@ public:
         m_app.add_option("--threads", m_threads, "decoding threads (1..64); one writer either way")
             ->check(CLI::Range(1, 64))
             ->capture_default_str();
+        m_app
+            .add_option("--decode-timeout", m_decode_timeout_s,
+                        "seconds (1..86400) a file's decoding may take in its worker process before it is "
+                        "stopped and the file fails")
+            ->check(CLI::Range(1.0, 86400.0))
+            ->capture_default_str();
+        m_app.add_flag("--no-isolation", m_no_isolation,
+                       "decode in the ingest process itself (no worker processes): a crash of ecCodes on a corrupt "
+                       "file then ends the run (docs/robustness.md)");
         auto* on = m_app.add_flag("--progress", m_progress_on, "show progress on stderr (default: when a terminal)");
         auto* off = m_app.add_flag("--no-progress", m_progress_off, "never show progress");
         on->excludes(off);
@@ -119,7 +129,15 @@ public:
         ingest::DecodeOptions dopt;
         dopt.interp = m_interp == "nearest" ? ingest::InterpMethod::nearest : ingest::InterpMethod::bilinear;
         dopt.analysis_from_step0 = m_analysis_from_step0;
-        const ingest::SiteDecoder decoder(m_lat, m_lon, dopt);
+        // Each file is decoded in a supervised worker process: a crash or hang inside ecCodes costs
+        // that file, never the run (issue 14).
+        ingest::IsolationOptions isolation;
+        isolation.timeout_s = m_decode_timeout_s;
+        const ingest::IsolatedDecoder isolated(m_lat, m_lon, dopt, isolation);
+        const ingest::SiteDecoder in_process(m_lat, m_lon, dopt);
+        auto decode_one = [&](const fs::path& path) {
+            return m_no_isolation ? in_process.decode_file(path) : isolated.decode_file(path);
+        };
 
         db::IngestOptions iopt;
         iopt.n_threads = m_threads;
@@ -161,7 +179,7 @@ public:
         db::IngestSummary sum;
         try {
             sum = db::ingest_files(
-                catalog, site, files, [&](const fs::path& path) { return decode(decoder, path); },
+                catalog, site, files, [&](const fs::path& path) { return decode(decode_one(path)); },
                 [](const ingest::ProfileKey& key, const std::vector<ingest::FieldValue>& values) {
                     ingest::AssemblyResult r = ingest::assemble_profile(key, values);
                     return db::AssembledProfile{std::move(r.profile), r.missing_text()};
@@ -213,8 +231,7 @@ public:
     }
 
 private:
-    static db::DecodedFile decode(const ingest::SiteDecoder& decoder, const fs::path& path) {
-        ingest::FileDecodeResult r = decoder.decode_file(path);
+    static db::DecodedFile decode(ingest::FileDecodeResult r) {
         db::DecodedFile d;
         d.values = std::move(r.values);
         d.n_messages = r.n_messages;
@@ -229,6 +246,8 @@ private:
     std::string m_interp = "bilinear";
     bool m_analysis_from_step0 = false;
     int m_threads = 2;
+    double m_decode_timeout_s = 60.0;
+    bool m_no_isolation = false;
     bool m_progress_on = false;
     bool m_progress_off = false;
     std::vector<std::string> m_paths;

@@ -2,6 +2,7 @@
 // exit codes: 0 success, 1 runtime/data error, 2 bad usage.
 
 #include "core/error.hpp"
+#include "ingest/isolated_decoder.hpp"
 #include "tools/command.hpp"
 
 #include <fmt/core.h>
@@ -43,6 +44,8 @@ int main(int argc, char** argv) {
         print_overview(commands);
         return 0;
     }
+    // Not a user command: the supervised decoding process ingest starts (ingest/isolated_decoder.hpp).
+    if (name == "decode-worker" && argc == 2) return bdisp::ingest::run_decode_worker(3);
     if (name == "--version") {
         fmt::print("bdisp {}\n", BDISP_VERSION);
         return 0;

@@ -528,3 +528,59 @@ TEST(CliIngest, RealFilesThatCannotBeUsedAreRecordedAndTheRunGoesOn) {
     EXPECT_EQ(src.at(small.string()).status, "failed");
     EXPECT_EQ(src.at(good.string()).status, "ok");
 }
+
+// --- Hostile input (issue 14, 16.1-16.3): each file decoded in a supervised worker process. ---
+
+TEST(CliIngest, DevZeroEndsQuicklyWithNoGribMessageFound) {
+    TempDir dir;
+    const auto db = dir / "cat.sqlite";
+    const auto r = run_bdisp(ingest_args(db, "/dev/zero"));
+    EXPECT_EQ(r.exit_code, 1);
+    EXPECT_NE(r.err.find("/dev/zero is not a GRIB file: no GRIB message found in its first 1 MiB"), std::string::npos)
+        << r.err;
+}
+
+TEST(CliIngest, AFileWhoseDecodingHangsStopsAfterTheTimeoutAndTheRunGoesOn) {
+    // A named pipe nobody writes to: opening it blocks the worker for ever, a real hang.
+    TempDir dir;
+    write_archive(dir / "a", 1);
+    const auto fifo = dir / "a" / "hang.grib";
+    ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+    const auto db = dir / "cat.sqlite";
+    // Named explicitly: a folder walk takes regular files only.
+    const auto r = run_bdisp(ingest_args(db, q(dir / "a") + " " + q(fifo), "--decode-timeout 1"));
+    EXPECT_EQ(r.exit_code, 1);
+    EXPECT_NE(r.err.find("decoding " + fifo.string() + " stopped after 1 s (at message 1)"), std::string::npos)
+        << r.err;
+    EXPECT_NE(r.err.find("5 files: 4 ok, 1 failed, 0 skipped"), std::string::npos) << r.err;
+    db::Catalog cat(db, db::OpenMode::read_only);
+    const auto site = cat.require_site("arbatax");
+    EXPECT_EQ(cat.count_profiles(site.id), 4);
+    EXPECT_EQ(cat.sources(site.id).at(fifo.string()).status, "failed");
+}
+
+TEST(CliIngest, AWorkerKilledByASignalFailsItsFileNamingTheSignal) {
+    // The worker blocked on a named pipe gets SIGSEGV from outside, as a crash inside ecCodes would.
+    TempDir dir;
+    write_archive(dir / "a", 1);
+    const auto fifo = dir / "a" / "crash.grib";
+    ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+    const auto db = dir / "cat.sqlite";
+    // The only worker (--threads 1) takes the files in path order: the pipe first, where it blocks.
+    test::write_text(dir / "kill.sh", q(BDISP_BINARY) + " " +
+                                          ingest_args(db, q(dir / "a") + " " + q(fifo), "--threads 1") +
+                                          " & pid=$!\n"
+                                          "for i in $(seq 200); do\n"
+                                          "  w=$(pgrep -P $pid -f decode-worker) && break\n"
+                                          "  sleep 0.05\n"
+                                          "done\n"
+                                          "sleep 0.2\nkill -SEGV $w\nwait $pid\n");
+    const auto r = run_shell("bash " + q(dir / "kill.sh"));
+    EXPECT_EQ(r.exit_code, 1);
+    EXPECT_NE(r.err.find("ecCodes crashed on message 1 of " + fifo.string() + " (signal 11, SIGSEGV)"),
+              std::string::npos)
+        << r.err;
+    EXPECT_NE(r.err.find("5 files: 4 ok, 1 failed, 0 skipped"), std::string::npos) << r.err;
+    db::Catalog cat(db, db::OpenMode::read_only);
+    EXPECT_EQ(cat.count_profiles(cat.require_site("arbatax").id), 4);
+}

@@ -1,0 +1,528 @@
+#include "ingest/grib_scan.hpp"
+
+#include "core/error.hpp"
+
+#include <fmt/format.h>
+
+#include <sys/stat.h>
+
+#include <algorithm>
+#include <cstring>
+#include <optional>
+
+namespace bdisp::ingest {
+
+namespace {
+
+using Bytes = std::vector<unsigned char>;
+
+std::uint64_t be(const unsigned char* p, int n) {
+    std::uint64_t v = 0;
+    for (int i = 0; i < n; ++i) v = (v << 8) | p[i];
+    return v;
+}
+
+[[noreturn]] void bad(const std::string& what) { throw DataError(what); }
+
+constexpr std::uint32_t missing32 = 0xFFFFFFFFU;
+constexpr unsigned max_bits_per_value = 64;
+
+// Byte ranges [begin, begin + size) inside the message.
+struct Range {
+    std::size_t begin = 0, size = 0;
+};
+
+void check_bits_per_value(unsigned bpv) {
+    if (bpv > max_bits_per_value) bad(fmt::format("its bits per value {} is outside 0..{}", bpv, max_bits_per_value));
+}
+
+void check_points(std::uint64_t points) {
+    if (points == 0) bad("its grid declares 0 data points");
+    if (points > max_data_points)
+        bad(fmt::format("its grid declares {} data points, more than the {} bdisp decodes", points, max_data_points));
+}
+
+// ---------------------------------------------------------------------------------------------
+// GRIB2. Section layout (1-based octets): 1-4 length, 5 number. Section 3: 7-10 number of data
+// points, 11 octets per number of the optional list, 12 its interpretation, 13-14 template; in
+// templates 3.0-3.3, 3.10, 3.20, 3.30, 3.31, 3.40-3.43: 31-34 Ni (Nx), 35-38 Nj (Ny). Section 5:
+// 6-9 number of values, 10-11 template, 20 bits per value (templates 5.0-5.3, 5.40-5.42, 5.50,
+// 5.51, 5.61). Section 6: 6 bitmap indicator (0 follows, 254 previously defined, 255 none).
+
+struct Grib2Grid {
+    std::uint64_t points = 0;
+};
+
+bool grid_template_has_nij(std::uint64_t t) {
+    switch (t) {
+        case 0:
+        case 1:
+        case 2:
+        case 3:
+        case 10:
+        case 20:
+        case 30:
+        case 31:
+        case 40:
+        case 41:
+        case 42:
+        case 43:
+            return true;
+        default:
+            return false;
+    }
+}
+
+Grib2Grid check_grib2_section3(const unsigned char* s, std::size_t len) {
+    if (len < 14) bad(fmt::format("its section 3 is {} bytes long, shorter than the 14 of its fixed part", len));
+    Grib2Grid g;
+    g.points = be(s + 6, 4);
+    check_points(g.points);
+    const unsigned list_octets = s[10];
+    const unsigned list_meaning = s[11];
+    const std::uint64_t templ = be(s + 12, 2);
+    if (!grid_template_has_nij(templ)) return g;
+    if (len < 38)
+        bad(fmt::format("its section 3 (grid template 3.{}) is {} bytes long, too short for Ni and Nj", templ, len));
+    const std::uint64_t ni = be(s + 30, 4), nj = be(s + 34, 4);
+    if (ni != missing32 && nj != missing32) {
+        if (ni * nj != g.points)
+            bad(fmt::format("it declares {} data points but its grid is {} x {} = {} points", g.points, ni, nj,
+                            ni * nj));
+        return g;
+    }
+    // Reduced grids (Ni missing): the points per row follow the template (72 octets for 3.0 and 3.40).
+    if ((templ == 0 || templ == 40) && list_octets > 0 && list_meaning == 1 && len >= 72) {
+        const std::size_t list_bytes = len - 72;
+        if (list_bytes % list_octets != 0 || list_bytes == 0)
+            bad(
+                fmt::format("its reduced grid's list of points per row ({} bytes) is not a whole number of {}-byte "
+                            "entries",
+                            list_bytes, list_octets));
+        const std::size_t n_rows = list_bytes / list_octets;
+        if (nj != missing32 && nj != n_rows)
+            bad(fmt::format("its reduced grid declares Nj = {} rows but lists {} rows", nj, n_rows));
+        std::uint64_t sum = 0;
+        for (std::size_t r = 0; r < n_rows; ++r) sum += be(s + 72 + r * list_octets, static_cast<int>(list_octets));
+        if (sum != g.points)
+            bad(fmt::format("it declares {} data points but the rows of its reduced grid hold {}", g.points, sum));
+    }
+    return g;
+}
+
+struct Grib2Packing {
+    std::uint64_t n_values = 0;
+    std::uint64_t templ = 0;
+    std::optional<unsigned> bpv;
+};
+
+Grib2Packing check_grib2_section5(const unsigned char* s, std::size_t len, std::uint64_t points) {
+    if (len < 11) bad(fmt::format("its section 5 is {} bytes long, shorter than the 11 of its fixed part", len));
+    Grib2Packing p;
+    p.n_values = be(s + 5, 4);
+    p.templ = be(s + 9, 2);
+    if (p.n_values > points) bad(fmt::format("it declares {} values for a grid of {} points", p.n_values, points));
+    switch (p.templ) {
+        case 0:
+        case 1:
+        case 2:
+        case 3:
+        case 40:
+        case 41:
+        case 42:
+        case 50:
+        case 51:
+        case 61:
+            if (len < 20)
+                bad(fmt::format("its section 5 (template 5.{}) is {} bytes long, too short for its bits per value",
+                                p.templ, len));
+            p.bpv = s[19];
+            check_bits_per_value(*p.bpv);
+            break;
+        default:
+            break;
+    }
+    return p;
+}
+
+struct Grib2Sections {
+    std::optional<Range> s2, s3, s4, s5, s6, s7;
+};
+
+Bytes build_grib2_field(const Bytes& m, const Grib2Sections& f, const Range& s1, const Range& bitmap6) {
+    Bytes out;
+    std::uint64_t total =
+        16 + s1.size + (f.s2 ? f.s2->size : 0) + f.s3->size + f.s4->size + f.s5->size + bitmap6.size + f.s7->size + 4;
+    out.reserve(total);
+    out.insert(out.end(), m.begin(), m.begin() + 8);
+    for (int i = 7; i >= 0; --i) out.push_back(static_cast<unsigned char>((total >> (8 * i)) & 0xFF));
+    auto add = [&](const Range& r) {
+        out.insert(out.end(), m.begin() + static_cast<std::ptrdiff_t>(r.begin),
+                   m.begin() + static_cast<std::ptrdiff_t>(r.begin + r.size));
+    };
+    add(s1);
+    if (f.s2) add(*f.s2);
+    add(*f.s3);
+    add(*f.s4);
+    add(*f.s5);
+    add(bitmap6);
+    add(*f.s7);
+    out.insert(out.end(), {'7', '7', '7', '7'});
+    return out;
+}
+
+std::vector<GribFieldBytes> check_grib2(Bytes m) {
+    const std::size_t total = m.size();
+    if (total < 16 + 21 + 4)
+        bad(fmt::format("its declared length of {} bytes is too short for a GRIB2 message", total));
+    const unsigned char* d = m.data();
+    std::size_t pos = 16;
+    const std::size_t end = total - 4;  // where 7777 must be
+    auto section_at = [&](std::size_t at, unsigned& number) -> std::size_t {
+        if (at + 5 > end)
+            bad(fmt::format("its section at byte {} runs past the end section at byte {}", at + 1, end + 1));
+        const std::uint64_t len = be(d + at, 4);
+        number = d[at + 4];
+        if (len < 5) bad(fmt::format("its section {} at byte {} declares a length of {} bytes", number, at + 1, len));
+        if (at + len > end)
+            bad(fmt::format("its section {} at byte {} declares {} bytes, past the end of the message ({} bytes)",
+                            number, at + 1, len, total));
+        return static_cast<std::size_t>(len);
+    };
+    unsigned num = 0;
+    const std::size_t len1 = section_at(pos, num);
+    if (num != 1) bad(fmt::format("its section after the indicator is number {}, not 1", num));
+    if (len1 < 21) bad(fmt::format("its section 1 is {} bytes long, shorter than the 21 it needs", len1));
+    const Range s1{pos, len1};
+    pos += len1;
+
+    std::vector<Grib2Sections> fields;
+    Grib2Sections cur;
+    std::optional<Grib2Grid> grid;
+    std::optional<Grib2Packing> packing;
+    std::optional<Range> defined_bitmap;  // the last section 6 with indicator 0
+    std::vector<Range> bitmap_of_field;
+    unsigned last = 1;
+    for (;;) {
+        if (pos == end) {
+            if (std::memcmp(d + end, "7777", 4) != 0) bad("it does not end with the end section 7777");
+            break;
+        }
+        if (pos + 4 <= end && std::memcmp(d + pos, "7777", 4) == 0)
+            bad(fmt::format("its end section 7777 is at byte {} but it declares a length of {} bytes", pos + 1, total));
+        const std::size_t len = section_at(pos, num);
+        // Allowed successors (regulation 92.1.3): 1 -> 2|3, 2 -> 3, 3 -> 4, 4 -> 5, 5 -> 6, 6 -> 7,
+        // 7 -> 2|3|4 (a further field) or 8.
+        const bool ok = (last == 1 && (num == 2 || num == 3)) || (last == 2 && num == 3) || (last == 3 && num == 4) ||
+                        (last == 4 && num == 5) || (last == 5 && num == 6) || (last == 6 && num == 7) ||
+                        (last == 7 && (num == 2 || num == 3 || num == 4));
+        if (!ok) bad(fmt::format("its section {} at byte {} follows section {}", num, pos + 1, last));
+        const Range r{pos, len};
+        const unsigned char* s = d + pos;
+        switch (num) {
+            case 2:
+                cur.s2 = r;
+                cur.s3.reset();
+                break;
+            case 3:
+                grid = check_grib2_section3(s, len);
+                cur.s3 = r;
+                break;
+            case 4:
+                if (len < 9) bad(fmt::format("its section 4 is {} bytes long, shorter than the 9 it needs", len));
+                cur.s4 = r;
+                break;
+            case 5:
+                packing = check_grib2_section5(s, len, grid->points);
+                cur.s5 = r;
+                break;
+            case 6: {
+                if (len < 6) bad(fmt::format("its section 6 is {} bytes long, shorter than the 6 it needs", len));
+                const unsigned indicator = s[5];
+                if (indicator == 0) {
+                    if ((len - 6) * 8 < grid->points)
+                        bad(fmt::format("its bitmap holds {} bits for a grid of {} points", (len - 6) * 8,
+                                        grid->points));
+                    defined_bitmap = r;
+                    cur.s6 = r;
+                } else if (indicator == 254) {
+                    if (!defined_bitmap)
+                        bad("its section 6 refers to a previously defined bitmap but none precedes it");
+                    cur.s6 = *defined_bitmap;
+                } else {
+                    if (indicator == 255 && packing->n_values != grid->points)
+                        bad(fmt::format("it declares {} values without a bitmap for a grid of {} points",
+                                        packing->n_values, grid->points));
+                    cur.s6 = r;
+                }
+                break;
+            }
+            case 7:
+                if (packing->templ == 0 && packing->bpv) {
+                    const std::uint64_t need_bits = packing->n_values * *packing->bpv;
+                    if (static_cast<std::uint64_t>(len - 5) * 8 < need_bits)
+                        bad(fmt::format("its data section holds {} bytes but {} values of {} bits need {}", len - 5,
+                                        packing->n_values, *packing->bpv, (need_bits + 7) / 8));
+                }
+                cur.s7 = r;
+                fields.push_back(cur);
+                bitmap_of_field.push_back(*cur.s6);
+                break;
+            default:
+                bad(fmt::format("its section at byte {} has the number {}", pos + 1, num));
+        }
+        last = num;
+        pos += len;
+    }
+    if (fields.empty()) bad("it holds no data section (section 7)");
+    if (last != 7) bad(fmt::format("its last section before 7777 is section {}, not 7", last));
+
+    std::vector<GribFieldBytes> out;
+    auto grid_key = [&](const Grib2Sections& f) {
+        std::string key = "2:";
+        key.append(reinterpret_cast<const char*>(d + f.s3->begin), f.s3->size);
+        return key;
+    };
+    const bool single =
+        fields.size() == 1 && bitmap_of_field[0].begin == fields[0].s6->begin && d[fields[0].s6->begin + 5] != 254;
+    if (single) {
+        std::string key = grid_key(fields[0]);
+        out.push_back({std::move(m), std::move(key)});
+        return out;
+    }
+    for (std::size_t i = 0; i < fields.size(); ++i)
+        out.push_back({build_grib2_field(m, fields[i], s1, bitmap_of_field[i]), grid_key(fields[i])});
+    return out;
+}
+
+// ---------------------------------------------------------------------------------------------
+// GRIB1 (1-based octets). Section 0: 5-7 total length, 8 edition. PDS: 1-3 length, 5 centre, 7 grid
+// id, 8 flags (0x80 GDS, 0x40 BMS). GDS: 1-3 length, 4 NV, 5 PV/PL location, 6 type; types 0, 4, 10,
+// 14: 7-8 Ni, 9-10 Nj (0xFFFF: reduced, PL list of Nj 2-byte counts). BMS: 1-3 length, 4 unused
+// bits. BDS: 1-3 length, 4 flags (0x80 spherical harmonics, 0x40 complex/second order) and unused
+// bits (low 4), 11 bits per value. ECMWF's large messages (>= 8 MiB) set 0x800000 in the total
+// length: total = (L & 0x7FFFFF) * 120 - (BDS length) + 4 when the BDS length is below 120.
+
+std::vector<GribFieldBytes> check_grib1(Bytes m) {
+    const std::size_t total = m.size();
+    const unsigned char* d = m.data();
+    const std::size_t end = total - 4;
+    std::size_t pos = 8;
+    auto section = [&](const char* name, std::size_t min_len) -> std::size_t {
+        if (pos + 3 > end) bad(fmt::format("its {} at byte {} runs past the end of the message", name, pos + 1));
+        const std::size_t len = static_cast<std::size_t>(be(d + pos, 3));
+        if (len < min_len)
+            bad(fmt::format("its {} at byte {} declares {} bytes, fewer than the {} it needs", name, pos + 1, len,
+                            min_len));
+        if (pos + len > end)
+            bad(fmt::format("its {} at byte {} declares {} bytes, past the end of the message ({} bytes)", name,
+                            pos + 1, len, total));
+        return len;
+    };
+    const std::size_t pds_len = section("section 1 (PDS)", 28);
+    const unsigned char* pds = d + pos;
+    const bool has_gds = (pds[7] & 0x80) != 0, has_bms = (pds[7] & 0x40) != 0;
+    pos += pds_len;
+    std::string key = "1:";
+    std::optional<std::uint64_t> points;
+    if (has_gds) {
+        const std::size_t len = section("section 2 (GDS)", 32);
+        const unsigned char* g = d + pos;
+        key.append(reinterpret_cast<const char*>(g), len);
+        const unsigned type = g[5];
+        if (type == 0 || type == 4 || type == 10 || type == 14) {
+            const std::uint64_t ni = be(g + 6, 2), nj = be(g + 8, 2);
+            if (ni != 0xFFFF) {
+                points = ni * nj;
+            } else {
+                const unsigned nv = g[3], pvpl = g[4];
+                const std::size_t pl_at = (pvpl == 255 ? 33 : pvpl) + 4 * static_cast<std::size_t>(nv) - 1;
+                if (pl_at + 2 * nj > len)
+                    bad(fmt::format("its reduced grid's {} row counts run past the end of its GDS", nj));
+                std::uint64_t sum = 0;
+                for (std::size_t r = 0; r < nj; ++r) sum += be(g + pl_at + 2 * r, 2);
+                points = sum;
+            }
+            check_points(*points);
+        }
+        pos += len;
+    } else {
+        key += fmt::format("centre {} grid {}", pds[4], pds[6]);
+    }
+    std::optional<std::uint64_t> bitmap_bits;
+    if (has_bms) {
+        const std::size_t len = section("section 3 (BMS)", 6);
+        const unsigned char* b = d + pos;
+        if (be(b + 4, 2) == 0) bitmap_bits = static_cast<std::uint64_t>(len - 6) * 8 - b[3];
+        pos += len;
+    }
+    // A large message's BDS length is a remainder; its real length runs to the 7777.
+    const bool large = (be(d + 4, 3) & 0x800000) != 0;
+    if (large && pos + 11 > end)
+        bad(fmt::format("its section 4 (BDS) at byte {} runs past the end of the message", pos + 1));
+    const std::size_t len4 = large ? end - pos : section("section 4 (BDS)", 11);
+    const unsigned char* bds = d + pos;
+    const unsigned bpv = bds[10];
+    check_bits_per_value(bpv);
+    if (points && bitmap_bits && *bitmap_bits < *points)
+        bad(fmt::format("its bitmap holds {} bits for a grid of {} points", *bitmap_bits, *points));
+    const bool grid_simple = (bds[3] & 0xC0) == 0;
+    if (points && !has_bms && grid_simple && bpv > 0) {
+        const std::uint64_t bits = static_cast<std::uint64_t>(len4 - 11) * 8;
+        const unsigned unused = bds[3] & 0x0F;
+        if (bits < unused || (bits - unused) / bpv < *points)
+            bad(fmt::format("its data section holds {} bytes but {} values of {} bits need {}", len4 - 11, *points, bpv,
+                            (*points * bpv + 7) / 8));
+    }
+    pos += len4;
+    if (pos != end)
+        bad(fmt::format("its sections end at byte {} but it declares a length of {} bytes", pos + 4, total));
+    if (std::memcmp(d + end, "7777", 4) != 0) bad("it does not end with the end section 7777");
+    std::vector<GribFieldBytes> out;
+    out.push_back({std::move(m), std::move(key)});
+    return out;
+}
+
+}  // namespace
+
+std::uint64_t grib1_total_length(const unsigned char* d, std::size_t n) {
+    if (n < 8) bad("it is shorter than the 8 bytes of a GRIB1 indicator section");
+    const std::uint64_t len = be(d + 4, 3);
+    if ((len & 0x800000) == 0) return len;
+    // Large message: walk PDS, GDS, BMS to the BDS, whose length is the remainder.
+    std::size_t pos = 8;
+    auto skip = [&](const char* name) {
+        if (pos + 3 > n) bad(fmt::format("it ends inside its {}", name));
+        const std::size_t l = static_cast<std::size_t>(be(d + pos, 3));
+        if (l < 3) bad(fmt::format("its {} at byte {} declares {} bytes", name, pos + 1, l));
+        return l;
+    };
+    const std::size_t pds_len = skip("section 1 (PDS)");
+    if (pos + 8 > n) bad("it ends inside its section 1 (PDS)");
+    const unsigned flags = d[pos + 7];
+    pos += pds_len;
+    if (flags & 0x80) pos += skip("section 2 (GDS)");
+    if (flags & 0x40) pos += skip("section 3 (BMS)");
+    const std::uint64_t bds_len = skip("section 4 (BDS)");
+    std::uint64_t total = (len & 0x7FFFFF) * 120;
+    if (bds_len < 120) total = total - bds_len + 4;
+    return total;
+}
+
+namespace {
+
+bool read_exact(std::FILE* f, unsigned char* p, std::size_t n) { return std::fread(p, 1, n, f) == n; }
+
+[[noreturn]] void truncated(std::uint64_t declared, std::uint64_t present) {
+    bad(fmt::format("truncated GRIB message (it declares {} bytes, the file ends after {})", declared, present));
+}
+
+}  // namespace
+
+RawMessage read_raw_message(std::FILE* f, std::uint64_t max_gap_bytes) {
+    RawMessage out;
+    const off_t here = ::ftello(f);
+    std::uint64_t pos = here < 0 ? 0 : static_cast<std::uint64_t>(here);
+    std::optional<std::uint64_t> file_size;
+    struct stat st {};
+    if (::fstat(::fileno(f), &st) == 0 && S_ISREG(st.st_mode)) file_size = static_cast<std::uint64_t>(st.st_size);
+
+    // A sliding window of the last four bytes read, looking for "GRIB".
+    const std::uint64_t gap_start = pos;
+    std::uint32_t window = 0;
+    std::uint64_t seen = 0;
+    constexpr std::uint32_t grib = 0x47524942U;  // "GRIB"
+    for (;;) {
+        const int c = std::getc(f);
+        if (c == EOF) {
+            out.status = RawMessage::Status::end;
+            return out;
+        }
+        ++pos;
+        ++seen;
+        window = (window << 8) | static_cast<std::uint32_t>(c);
+        if (seen >= 4 && window == grib) {
+            const std::uint64_t start = pos - 4;
+            unsigned char head[16];
+            std::memcpy(head, "GRIB", 4);
+            if (!read_exact(f, head + 4, 4)) bad("truncated GRIB message (the file ends inside its indicator section)");
+            const unsigned edition = head[7];
+            if (edition == 1 || edition == 2) {
+                std::uint64_t declared = 0;
+                std::size_t have = 8;
+                if (edition == 2) {
+                    if (!read_exact(f, head + 8, 8))
+                        bad("truncated GRIB message (the file ends inside its indicator section)");
+                    declared = be(head + 8, 8);
+                    have = 16;
+                } else {
+                    declared = be(head + 4, 3);
+                    if (declared & 0x800000) declared = (declared & 0x7FFFFF) * 120;  // an upper bound, see below
+                }
+                if (declared > max_message_bytes)
+                    bad(fmt::format("it declares a length of {} bytes, more than the {} bdisp reads", declared,
+                                    max_message_bytes));
+                if (declared < have) bad(fmt::format("it declares a length of {} bytes", declared));
+                const bool large1 = edition == 1 && (be(head + 4, 3) & 0x800000) != 0;
+                if (file_size && start + declared > *file_size && !large1) truncated(declared, *file_size - start);
+                out.bytes.assign(head, head + have);
+                // Read in steps so that a stream of unknown size cannot make us allocate a huge length at once.
+                constexpr std::size_t step = std::size_t{16} << 20;
+                while (out.bytes.size() < declared) {
+                    const std::size_t at = out.bytes.size();
+                    const std::size_t n = static_cast<std::size_t>(std::min<std::uint64_t>(declared - at, step));
+                    out.bytes.resize(at + n);
+                    const std::size_t got = std::fread(out.bytes.data() + at, 1, n, f);
+                    if (got < n) {
+                        out.bytes.resize(at + got);
+                        if (!large1) truncated(declared, out.bytes.size());
+                        break;
+                    }
+                }
+                if (large1) {
+                    const std::uint64_t real = grib1_total_length(out.bytes.data(), out.bytes.size());
+                    if (real > out.bytes.size()) truncated(real, out.bytes.size());
+                    out.bytes.resize(static_cast<std::size_t>(real));
+                    if (::fseeko(f, static_cast<off_t>(start + real), SEEK_SET) != 0)
+                        bad("cannot seek past a large GRIB1 message");
+                }
+                out.status = RawMessage::Status::message;
+                out.offset = start;
+                return out;
+            }
+            // "GRIB" inside other bytes: go on looking from the byte after its G.
+            if (::fseeko(f, static_cast<off_t>(start + 1), SEEK_SET) != 0) {
+                out.status = RawMessage::Status::end;
+                return out;
+            }
+            pos = start + 1;
+            seen = 0;
+            window = 0;
+        }
+        if (pos - gap_start >= max_gap_bytes) {
+            out.status = RawMessage::Status::no_indicator;
+            return out;
+        }
+    }
+}
+
+std::vector<GribFieldBytes> check_and_split_message(std::vector<unsigned char> message) {
+    if (message.size() < 8 || std::memcmp(message.data(), "GRIB", 4) != 0) bad("it does not start with GRIB");
+    const unsigned edition = message[7];
+    if (edition == 2) {
+        if (message.size() < 16) bad("it is shorter than the 16 bytes of a GRIB2 indicator section");
+        const std::uint64_t declared = be(message.data() + 8, 8);
+        if (declared != message.size())
+            bad(fmt::format("it declares {} bytes but {} were given", declared, message.size()));
+        return check_grib2(std::move(message));
+    }
+    if (edition == 1) {
+        const std::uint64_t declared = grib1_total_length(message.data(), message.size());
+        if (declared != message.size())
+            bad(fmt::format("it declares {} bytes but {} were given", declared, message.size()));
+        return check_grib1(std::move(message));
+    }
+    bad(fmt::format("its edition number is {}, not 1 or 2", edition));
+}
+
+}  // namespace bdisp::ingest

@@ -1,0 +1,395 @@
+#include "ingest/isolated_decoder.hpp"
+
+#include "core/error.hpp"
+
+#include <fmt/format.h>
+
+#include <poll.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/socket.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <chrono>
+#include <cstring>
+#include <optional>
+
+extern char** environ;
+
+namespace bdisp::ingest {
+
+namespace {
+
+// Frames on the socket: type (1 byte), payload length (8 bytes, little-endian host order: both
+// ends are the same binary), payload. Parent -> worker: 'Q' request. Worker -> parent: 'M' the
+// number of the message about to be read, 'R' the result, 'E' the error.
+class Out {
+public:
+    void u8(unsigned v) { m_b.push_back(static_cast<char>(v)); }
+    template <class T>
+    void raw(const T& v) {
+        const char* p = reinterpret_cast<const char*>(&v);
+        m_b.append(p, sizeof v);
+    }
+    void str(const std::string& s) {
+        raw<std::uint64_t>(s.size());
+        m_b += s;
+    }
+    std::string frame(char type) const {
+        std::string f(1, type);
+        const std::uint64_t n = m_b.size();
+        f.append(reinterpret_cast<const char*>(&n), sizeof n);
+        return f + m_b;
+    }
+
+private:
+    std::string m_b;
+};
+
+class In {
+public:
+    explicit In(const std::string& b) : m_b(b) {}
+    unsigned u8() { return static_cast<unsigned char>(take(1)[0]); }
+    template <class T>
+    T raw() {
+        T v;
+        std::memcpy(&v, take(sizeof v), sizeof v);
+        return v;
+    }
+    std::string str() {
+        const auto n = raw<std::uint64_t>();
+        return std::string(take(n), n);
+    }
+
+private:
+    const char* take(std::uint64_t n) {
+        if (n > m_b.size() - m_pos) throw std::runtime_error("decode worker: short frame");
+        const char* p = m_b.data() + m_pos;
+        m_pos += n;
+        return p;
+    }
+    const std::string& m_b;
+    std::size_t m_pos = 0;
+};
+
+bool write_all(int fd, const std::string& s) {
+    std::size_t done = 0;
+    while (done < s.size()) {
+        const ssize_t n = ::send(fd, s.data() + done, s.size() - done, MSG_NOSIGNAL);
+        if (n < 0 && errno == EINTR) continue;
+        if (n <= 0) return false;
+        done += static_cast<std::size_t>(n);
+    }
+    return true;
+}
+
+// Reads n bytes; deadline empty: block. Returns false at the end of the stream or on an error,
+// and sets timed_out when the deadline passed.
+bool read_all(int fd, char* p, std::size_t n, const std::optional<std::chrono::steady_clock::time_point>& deadline,
+              bool& timed_out) {
+    std::size_t done = 0;
+    while (done < n) {
+        if (deadline) {
+            const auto left =
+                std::chrono::duration_cast<std::chrono::milliseconds>(*deadline - std::chrono::steady_clock::now())
+                    .count();
+            if (left <= 0) {
+                timed_out = true;
+                return false;
+            }
+            pollfd pfd{fd, POLLIN, 0};
+            const int r = ::poll(&pfd, 1, static_cast<int>(std::min<long long>(left, 1 << 30)));
+            if (r < 0 && errno == EINTR) continue;
+            if (r < 0) return false;
+            if (r == 0) continue;  // deadline checked above
+        }
+        const ssize_t got = ::recv(fd, p + done, n - done, 0);
+        if (got < 0 && errno == EINTR) continue;
+        if (got <= 0) return false;
+        done += static_cast<std::size_t>(got);
+    }
+    return true;
+}
+
+bool read_frame(int fd, char& type, std::string& payload,
+                const std::optional<std::chrono::steady_clock::time_point>& deadline, bool& timed_out) {
+    char head[9];
+    if (!read_all(fd, head, sizeof head, deadline, timed_out)) return false;
+    type = head[0];
+    std::uint64_t n = 0;
+    std::memcpy(&n, head + 1, sizeof n);
+    if (n > (std::uint64_t{1} << 34)) return false;
+    payload.resize(n);
+    return read_all(fd, payload.data(), n, deadline, timed_out);
+}
+
+void put_result(Out& o, const FileDecodeResult& r) {
+    o.str(r.path);
+    o.raw<long>(r.n_messages);
+    o.raw<long>(r.n_used);
+    o.raw<long>(r.n_skipped);
+    o.raw<std::uint64_t>(r.skip_reasons.size());
+    for (const auto& [reason, n] : r.skip_reasons) {
+        o.str(reason);
+        o.raw<long>(n);
+    }
+    // The PV arrays a file's values share are sent once each.
+    std::vector<const std::vector<double>*> pvs;
+    o.raw<std::uint64_t>(r.values.size());
+    for (const auto& v : r.values) {
+        o.raw<int>(static_cast<int>(v.key.kind));
+        o.raw(v.key.base_time);
+        o.raw(v.key.step_h);
+        o.raw(v.key.ensemble_number);
+        o.raw<int>(static_cast<int>(v.level_type));
+        o.raw(v.level);
+        o.str(v.variable);
+        o.raw(v.value);
+        o.raw(v.message_index);
+        o.str(v.file);
+        long pv_index = -1;
+        if (v.pv) {
+            for (std::size_t k = 0; k < pvs.size(); ++k)
+                if (pvs[k] == v.pv.get()) pv_index = static_cast<long>(k);
+            if (pv_index < 0) {
+                pv_index = static_cast<long>(pvs.size());
+                pvs.push_back(v.pv.get());
+                o.raw<long>(-2);  // a new PV array follows
+                o.raw<std::uint64_t>(v.pv->size());
+                for (double x : *v.pv) o.raw(x);
+                continue;
+            }
+        }
+        o.raw<long>(pv_index);
+    }
+}
+
+FileDecodeResult get_result(In& in) {
+    FileDecodeResult r;
+    r.path = in.str();
+    r.n_messages = in.raw<long>();
+    r.n_used = in.raw<long>();
+    r.n_skipped = in.raw<long>();
+    const auto n_reasons = in.raw<std::uint64_t>();
+    for (std::uint64_t i = 0; i < n_reasons; ++i) {
+        std::string reason = in.str();
+        r.skip_reasons[reason] = in.raw<long>();
+    }
+    std::vector<std::shared_ptr<const std::vector<double>>> pvs;
+    const auto n_values = in.raw<std::uint64_t>();
+    r.values.reserve(n_values);
+    for (std::uint64_t i = 0; i < n_values; ++i) {
+        FieldValue v;
+        v.key.kind = static_cast<ProfileKind>(in.raw<int>());
+        v.key.base_time = in.raw<decltype(v.key.base_time)>();
+        v.key.step_h = in.raw<double>();
+        v.key.ensemble_number = in.raw<long>();
+        v.level_type = static_cast<LevelType>(in.raw<int>());
+        v.level = in.raw<double>();
+        v.variable = in.str();
+        v.value = in.raw<double>();
+        v.message_index = in.raw<long>();
+        v.file = in.str();
+        const long pv = in.raw<long>();
+        if (pv == -2) {
+            auto a = std::make_shared<std::vector<double>>(in.raw<std::uint64_t>());
+            for (double& x : *a) x = in.raw<double>();
+            pvs.push_back(std::move(a));
+            v.pv = pvs.back();
+        } else if (pv >= 0 && static_cast<std::size_t>(pv) < pvs.size()) {
+            v.pv = pvs[static_cast<std::size_t>(pv)];
+        }
+        r.values.push_back(std::move(v));
+    }
+    return r;
+}
+
+std::string signal_text(int sig) {
+    const char* abbrev = ::sigabbrev_np(sig);
+    return abbrev ? fmt::format("signal {}, SIG{}", sig, abbrev) : fmt::format("signal {}", sig);
+}
+
+}  // namespace
+
+struct IsolatedDecoder::Worker {
+    pid_t pid = -1;
+    int fd = -1;
+
+    ~Worker() { stop(false); }
+    /// Closes the socket (the worker exits at its end) or kills it, and reaps it.
+    /// Returns the wait status.
+    int stop(bool kill) {
+        int status = 0;
+        if (fd >= 0) ::close(fd);
+        fd = -1;
+        if (pid > 0) {
+            if (kill) ::kill(pid, SIGKILL);
+            while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+            }
+        }
+        pid = -1;
+        return status;
+    }
+};
+
+IsolatedDecoder::IsolatedDecoder(double site_lat_deg, double site_lon_deg, DecodeOptions options,
+                                 IsolationOptions isolation)
+    : m_lat(site_lat_deg), m_lon(site_lon_deg), m_options(options), m_isolation(std::move(isolation)) {
+    if (!(m_isolation.timeout_s > 0.0))
+        throw UsageError(fmt::format("the decode timeout {} s must be positive", m_isolation.timeout_s));
+    (void)SiteDecoder(site_lat_deg, site_lon_deg, options);  // the same checks of the site, here
+}
+
+IsolatedDecoder::~IsolatedDecoder() = default;
+
+long IsolatedDecoder::n_workers_started() const {
+    std::lock_guard lock(m_mutex);
+    return m_started;
+}
+
+FileDecodeResult IsolatedDecoder::decode_file(const std::filesystem::path& path) const {
+    const std::string file = path.string();
+    std::unique_ptr<Worker> w;
+    {
+        std::lock_guard lock(m_mutex);
+        if (!m_idle.empty()) {
+            w = std::move(m_idle.back());
+            m_idle.pop_back();
+        }
+    }
+    if (!w) {
+        int sv[2];
+        if (::socketpair(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0, sv) != 0)
+            throw DataError(fmt::format("cannot start a decoding worker for {}: {}", file, std::strerror(errno)));
+        posix_spawn_file_actions_t fa;
+        posix_spawn_file_actions_init(&fa);
+        posix_spawn_file_actions_adddup2(&fa, sv[1], 3);  // dup2 clears close-on-exec on fd 3
+        const std::string exe = m_isolation.worker_executable.string();
+        std::string arg1 = "decode-worker";
+        char* argv[] = {const_cast<char*>(exe.c_str()), arg1.data(), nullptr};
+        pid_t pid = -1;
+        const int rc = ::posix_spawn(&pid, exe.c_str(), &fa, nullptr, argv, environ);
+        posix_spawn_file_actions_destroy(&fa);
+        ::close(sv[1]);
+        if (rc != 0) {
+            ::close(sv[0]);
+            throw DataError(
+                fmt::format("cannot start the decoding worker {} for {}: {}", exe, file, std::strerror(rc)));
+        }
+        w = std::make_unique<Worker>();
+        w->pid = pid;
+        w->fd = sv[0];
+        std::lock_guard lock(m_mutex);
+        ++m_started;
+    }
+
+    Out q;
+    q.raw(m_lat);
+    q.raw(m_lon);
+    q.u8(m_options.interp == InterpMethod::nearest ? 1 : 0);
+    q.u8(m_options.analysis_from_step0 ? 1 : 0);
+    q.str(file);
+    long message = 1;  // the message the worker is at
+    auto died = [&]() -> DataError {
+        const int status = w->stop(false);
+        if (WIFSIGNALED(status))
+            return DataError(
+                fmt::format("ecCodes crashed on message {} of {} ({})", message, file, signal_text(WTERMSIG(status))));
+        return DataError(fmt::format("the decoding worker of {} stopped at message {} (exit status {})", file, message,
+                                     WIFEXITED(status) ? WEXITSTATUS(status) : -1));
+    };
+    if (!write_all(w->fd, q.frame('Q'))) throw died();
+
+    const auto deadline =
+        std::chrono::steady_clock::now() + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                               std::chrono::duration<double>(m_isolation.timeout_s));
+    for (;;) {
+        char type = 0;
+        std::string payload;
+        bool timed_out = false;
+        if (!read_frame(w->fd, type, payload, deadline, timed_out)) {
+            if (timed_out) {
+                w->stop(true);
+                throw DataError(fmt::format("decoding {} stopped after {:g} s (at message {})", file,
+                                            m_isolation.timeout_s, message));
+            }
+            throw died();
+        }
+        In in(payload);
+        if (type == 'M') {
+            message = in.raw<long>();
+            continue;
+        }
+        auto give_back = [&] {
+            std::lock_guard lock(m_mutex);
+            m_idle.push_back(std::move(w));
+        };
+        if (type == 'R') {
+            FileDecodeResult r = get_result(in);
+            give_back();
+            return r;
+        }
+        if (type == 'E') {
+            const unsigned kind = in.u8();
+            const int rc = in.raw<int>();
+            const long index = in.raw<long>();
+            std::string efile = in.str(), key = in.str(), what = in.str();
+            give_back();
+            if (kind == 1) throw GribError(what, rc, std::move(efile), index, std::move(key));
+            if (kind == 2) throw UsageError(what);
+            throw DataError(what);
+        }
+        w->stop(true);
+        throw DataError(fmt::format("the decoding worker of {} sent an unknown reply", file));
+    }
+}
+
+int run_decode_worker(int fd) {
+    std::optional<SiteDecoder> decoder;
+    double lat = 0.0, lon = 0.0;
+    DecodeOptions options;
+    for (;;) {
+        char type = 0;
+        std::string payload;
+        bool timed_out = false;
+        if (!read_frame(fd, type, payload, std::nullopt, timed_out) || type != 'Q') return 0;
+        In in(payload);
+        const double qlat = in.raw<double>(), qlon = in.raw<double>();
+        DecodeOptions qopt;
+        qopt.interp = in.u8() == 1 ? InterpMethod::nearest : InterpMethod::bilinear;
+        qopt.analysis_from_step0 = in.u8() == 1;
+        const std::string path = in.str();
+        Out o;
+        char reply = 'R';
+        try {
+            if (!decoder || qlat != lat || qlon != lon || qopt.interp != options.interp ||
+                qopt.analysis_from_step0 != options.analysis_from_step0) {
+                decoder.emplace(qlat, qlon, qopt);
+                lat = qlat;
+                lon = qlon;
+                options = qopt;
+            }
+            const FileDecodeResult r = decoder->decode_file(path, [fd](long index) {
+                Out m;
+                m.raw(index);
+                (void)write_all(fd, m.frame('M'));
+            });
+            put_result(o, r);
+        } catch (const std::exception& e) {
+            reply = 'E';
+            o = Out();
+            const auto* g = dynamic_cast<const GribError*>(&e);
+            o.u8(g ? 1 : dynamic_cast<const UsageError*>(&e) ? 2 : 0);
+            o.raw<int>(g ? g->rc() : 0);
+            o.raw<long>(g ? g->message_index() : 0);
+            o.str(g ? g->file() : std::string());
+            o.str(g ? g->key() : std::string());
+            o.str(dynamic_cast<const Error*>(&e) ? e.what() : fmt::format("decoding {} failed: {}", path, e.what()));
+        }
+        if (!write_all(fd, o.frame(reply))) return 0;
+    }
+}
+
+}  // namespace bdisp::ingest
