@@ -362,6 +362,8 @@ std::vector<GribFieldBytes> check_grib1(Bytes m) {
         bad(fmt::format("its section 4 (BDS) at byte {} runs past the end of the message", pos + 1));
     const std::size_t len4 = large ? end - pos : section("section 4 (BDS)", 11);
     const unsigned char* bds = d + pos;
+    if (pos + len4 != end)
+        bad(fmt::format("its sections end at byte {} but it declares a length of {} bytes", pos + len4 + 4, total));
     const unsigned bpv = bds[10];
     check_bits_per_value(bpv);
     if (points && bitmap_bits && *bitmap_bits < *points)
@@ -374,9 +376,6 @@ std::vector<GribFieldBytes> check_grib1(Bytes m) {
             bad(fmt::format("its data section holds {} bytes but {} values of {} bits need {}", len4 - 11, *points, bpv,
                             (*points * bpv + 7) / 8));
     }
-    pos += len4;
-    if (pos != end)
-        bad(fmt::format("its sections end at byte {} but it declares a length of {} bytes", pos + 4, total));
     if (std::memcmp(d + end, "7777", 4) != 0) bad("it does not end with the end section 7777");
     std::vector<GribFieldBytes> out;
     out.push_back({std::move(m), std::move(key)});

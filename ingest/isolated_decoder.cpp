@@ -23,8 +23,8 @@ namespace bdisp::ingest {
 namespace {
 
 // Frames on the socket: type (1 byte), payload length (8 bytes, little-endian host order: both
-// ends are the same binary), payload. Parent -> worker: 'Q' request. Worker -> parent: 'M' the
-// number of the message about to be read, 'R' the result, 'E' the error.
+// ends are the same binary), payload. Parent -> worker: 'Q' request. Worker -> parent: 'W' ready
+// (once, after start), 'M' the number of the message about to be read, 'R' the result, 'E' the error.
 class Out {
 public:
     void u8(unsigned v) { m_b.push_back(static_cast<char>(v)); }
@@ -281,8 +281,20 @@ FileDecodeResult IsolatedDecoder::decode_file(const std::filesystem::path& path)
         w = std::make_unique<Worker>();
         w->pid = pid;
         w->fd = sv[0];
-        std::lock_guard lock(m_mutex);
-        ++m_started;
+        {
+            std::lock_guard lock(m_mutex);
+            ++m_started;
+        }
+        // The worker says 'W' once ecCodes has loaded its definitions: the file's timeout counts
+        // decoding only, not the start of a process on a loaded machine.
+        const auto ready_by = std::chrono::steady_clock::now() + std::chrono::seconds(120);
+        char type = 0;
+        std::string payload;
+        bool timed_out = false;
+        if (!read_frame(w->fd, type, payload, ready_by, timed_out) || type != 'W') {
+            w->stop(true);
+            throw DataError(fmt::format("the decoding worker {} did not start (for {})", exe, file));
+        }
     }
 
     Out q;
@@ -347,6 +359,16 @@ FileDecodeResult IsolatedDecoder::decode_file(const std::filesystem::path& path)
 }
 
 int run_decode_worker(int fd) {
+    // Load ecCodes' definitions (tables, concepts of both editions) before saying ready.
+    for (const char* sample : {"regular_ll_pl_grib2", "regular_ll_pl_grib1"}) {
+        CodesHandle h(codes_grib_handle_new_from_samples(nullptr, sample));
+        char text[64];
+        for (const char* key : {"shortName", "typeOfLevel", "gridType"}) {
+            size_t len = sizeof text;
+            if (h) (void)codes_get_string(h.get(), key, text, &len);
+        }
+    }
+    if (!write_all(fd, Out().frame('W'))) return 0;
     std::optional<SiteDecoder> decoder;
     double lat = 0.0, lon = 0.0;
     DecodeOptions options;

@@ -5,11 +5,14 @@
 #include "core/constants.hpp"
 #include "core/random.hpp"
 #include "db/catalog.hpp"
+#include "ingest/grib_file.hpp"
+#include "ingest/grib_scan.hpp"
 #include "tests/cli/archive.hpp"
 #include "tests/db/catalog_dump.hpp"
 #include "tests/ingest/fixtures.hpp"
 #include "tests/support/cli.hpp"  // CliResult
 
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
@@ -20,7 +23,9 @@
 
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <fstream>
+#include <map>
 #include <sstream>
 #include <thread>
 
@@ -548,9 +553,9 @@ TEST(CliIngest, AFileWhoseDecodingHangsStopsAfterTheTimeoutAndTheRunGoesOn) {
     ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
     const auto db = dir / "cat.sqlite";
     // Named explicitly: a folder walk takes regular files only.
-    const auto r = run_bdisp(ingest_args(db, q(dir / "a") + " " + q(fifo), "--decode-timeout 1"));
+    const auto r = run_bdisp(ingest_args(db, q(dir / "a") + " " + q(fifo), "--decode-timeout 5"));
     EXPECT_EQ(r.exit_code, 1);
-    EXPECT_NE(r.err.find("decoding " + fifo.string() + " stopped after 1 s (at message 1)"), std::string::npos)
+    EXPECT_NE(r.err.find("decoding " + fifo.string() + " stopped after 5 s (at message 1)"), std::string::npos)
         << r.err;
     EXPECT_NE(r.err.find("5 files: 4 ok, 1 failed, 0 skipped"), std::string::npos) << r.err;
     db::Catalog cat(db, db::OpenMode::read_only);
@@ -570,11 +575,13 @@ TEST(CliIngest, AWorkerKilledByASignalFailsItsFileNamingTheSignal) {
     test::write_text(dir / "kill.sh", q(BDISP_BINARY) + " " +
                                           ingest_args(db, q(dir / "a") + " " + q(fifo), "--threads 1") +
                                           " & pid=$!\n"
-                                          "for i in $(seq 200); do\n"
-                                          "  w=$(pgrep -P $pid -f decode-worker) && break\n"
+                                          "for i in $(seq 1200); do\n"
+                                          "  w=$(pgrep -P $pid -f decode-worker)\n"
+                                          // blocked opening the pipe (the kernel waits for a writer)
+                                          "  [ -n \"$w\" ] && grep -q wait_for_partner /proc/$w/wchan && break\n"
                                           "  sleep 0.05\n"
                                           "done\n"
-                                          "sleep 0.2\nkill -SEGV $w\nwait $pid\n");
+                                          "kill -SEGV $w\nwait $pid\n");
     const auto r = run_shell("bash " + q(dir / "kill.sh"));
     EXPECT_EQ(r.exit_code, 1);
     EXPECT_NE(r.err.find("ecCodes crashed on message 1 of " + fifo.string() + " (signal 11, SIGSEGV)"),
@@ -583,4 +590,99 @@ TEST(CliIngest, AWorkerKilledByASignalFailsItsFileNamingTheSignal) {
     EXPECT_NE(r.err.find("5 files: 4 ok, 1 failed, 0 skipped"), std::string::npos) << r.err;
     db::Catalog cat(db, db::OpenMode::read_only);
     EXPECT_EQ(cat.count_profiles(cat.require_site("arbatax").id), 4);
+}
+
+TEST(CliIngest, AFolderOfCorruptMutantsOfARealFileFailsEachWithItsSentenceAndStoresTheGoodFiles) {
+    // The crash kinds of issue 14 and 16.1-16.3, made here from the first message of a real NCEP
+    // file (and its first multi-field message), next to a good archive.
+    const auto real = test::realdata("jswhit__pygrib__gfs.t12z.pgrbf120.2p5deg.grib2");
+    if (!fs::exists(real)) GTEST_SKIP() << real << " is absent (../shared/realdata holds the real GRIB files)";
+    using Bytes = std::vector<unsigned char>;
+    Bytes first, multi;
+    {
+        std::unique_ptr<std::FILE, int (*)(std::FILE*)> f(std::fopen(real.c_str(), "rb"), &std::fclose);
+        ASSERT_TRUE(f);
+        for (;;) {
+            auto raw = ingest::read_raw_message(f.get(), ingest::GribFile::max_gap_bytes);
+            ASSERT_EQ(raw.status, ingest::RawMessage::Status::message);
+            if (first.empty()) first = raw.bytes;
+            if (ingest::check_and_split_message(raw.bytes).size() > 1) {
+                multi = raw.bytes;
+                break;
+            }
+        }
+    }
+    ingest::CodesHandle h(codes_handle_new_from_message_copy(nullptr, first.data(), first.size()));
+    ASSERT_TRUE(h);
+    auto at = [&](const char* k) { return static_cast<std::size_t>(test::long_key(h.get(), k)); };
+    TempDir dir;
+    write_archive(dir / "a", 1);
+    const fs::path bad = dir / "a" / "bad";
+    fs::create_directories(bad);
+    std::map<std::string, std::string> expected;  // file -> part of its sentence
+    auto mutant = [&](const std::string& name, Bytes m, const std::string& sentence) {
+        test::append_bytes(bad / name, m);
+        expected[(bad / name).string()] = sentence;
+    };
+    {
+        Bytes m = first;
+        m.insert(m.end(), {0, 0, 0, 0, '7', '7', '7', '7'});
+        test::put_be(m, 8, m.size(), 8);
+        mutant("length_mismatch.grib2", m, "its end section 7777 is at byte");
+    }
+    {
+        Bytes m = first;
+        test::put_be(m, at("offsetSection4"), 0, 4);
+        mutant("zero_section.grib2", m, "section 4 at byte");
+    }
+    {
+        Bytes m = first;
+        test::put_be(m, at("offsetSection3"), m.size() * 2, 4);
+        mutant("grid_section_past_end.grib2", m, "past the end of the message");
+    }
+    {
+        Bytes m = first;
+        test::put_be(m, at("offsetSection3") + 30, test::long_key(h.get(), "Ni") + 3, 4);
+        mutant("points.grib2", m, "data points but its grid is");
+    }
+    {
+        Bytes m = first;
+        m[at("offsetSection5") + 19] = 200;
+        mutant("bits_per_value.grib2", m, "bits per value 200 is outside 0..64");
+    }
+    {
+        Bytes m = first;
+        m[at("offsetSection6") + 5] = 254;
+        mutant("bitmap.grib2", m, "previously defined bitmap");
+    }
+    mutant("truncated.grib2", Bytes(first.begin(), first.begin() + static_cast<std::ptrdiff_t>(first.size() / 2)),
+           "truncated GRIB message");
+    {
+        // A zero length in the second field of the multi-field message: the first field's
+        // section 8 offset in its own (split) copy is where the second field starts.
+        const auto fields = ingest::check_and_split_message(multi);
+        ingest::CodesHandle h1(
+            codes_handle_new_from_message_copy(nullptr, fields[0].bytes.data(), fields[0].bytes.size()));
+        Bytes m = multi;
+        test::put_be(m, static_cast<std::size_t>(test::long_key(h1.get(), "offsetSection8")), 0, 4);
+        mutant("multi_field.grib2", m, "declares a length of 0 bytes");
+    }
+    mutant("zeros.grib", Bytes(std::size_t{3} << 19, 0), "no GRIB message found in its first 1 MiB");
+
+    const auto db = dir / "cat.sqlite";
+    const auto r = run_bdisp(ingest_args(db, q(dir / "a")));
+    EXPECT_EQ(r.exit_code, 1);
+    EXPECT_NE(r.err.find(fmt::format("{} files: 4 ok, {} failed, 0 skipped", 4 + expected.size(), expected.size())),
+              std::string::npos)
+        << r.err;
+    db::Catalog cat(db, db::OpenMode::read_only);
+    const auto site = cat.require_site("arbatax");
+    EXPECT_EQ(cat.count_profiles(site.id), 4);
+    const auto src = cat.sources(site.id);
+    for (const auto& [file, sentence] : expected) {
+        ASSERT_TRUE(src.count(file)) << file;
+        EXPECT_EQ(src.at(file).status, "failed") << file;
+        EXPECT_NE(src.at(file).error_text.find(sentence), std::string::npos) << file << ": " << src.at(file).error_text;
+        EXPECT_NE(r.err.find(file), std::string::npos) << file;
+    }
 }

@@ -1,5 +1,7 @@
 #include "tests/ingest/fixtures.hpp"
 
+#include <gtest/gtest.h>
+
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
@@ -97,6 +99,30 @@ std::vector<double> grib_get_nearest(const std::filesystem::path& file, double l
     double v = 0;
     while (in >> v) values.push_back(v);
     return values;
+}
+
+std::vector<unsigned char> message_bytes(codes_handle* h) {
+    const void* p = nullptr;
+    size_t n = 0;
+    EXPECT_EQ(codes_get_message(h, &p, &n), CODES_SUCCESS);
+    const auto* b = static_cast<const unsigned char*>(p);
+    return std::vector<unsigned char>(b, b + n);
+}
+
+long long_key(codes_handle* h, const char* key) {
+    long v = 0;
+    EXPECT_EQ(codes_get_long(h, key, &v), CODES_SUCCESS) << key;
+    return v;
+}
+
+void put_be(std::vector<unsigned char>& m, std::size_t at, std::uint64_t v, int n) {
+    for (int i = n - 1; i >= 0; --i, v >>= 8) m[at + static_cast<std::size_t>(i)] = static_cast<unsigned char>(v & 0xFF);
+}
+
+void append_bytes(const std::filesystem::path& path, const std::vector<unsigned char>& bytes) {
+    std::ofstream out(path, std::ios::binary | std::ios::app);
+    out.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
+    if (!out) throw std::runtime_error("cannot write " + path.string());
 }
 
 }  // namespace bdisp::test

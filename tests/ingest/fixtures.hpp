@@ -5,6 +5,7 @@
 #include "ingest/codes.hpp"
 #include "tests/db/temp_dir.hpp"  // TempDir (shared with the catalog tests)
 
+#include <cstdint>
 #include <filesystem>
 #include <functional>
 #include <string>
@@ -27,6 +28,18 @@ std::vector<std::pair<double, double>> grid_points(codes_handle* h);
 
 /// Appends the message to the file (created when absent).
 void append_message(const std::filesystem::path& path, codes_handle* h);
+
+/// The bytes of the message (a copy).
+std::vector<unsigned char> message_bytes(codes_handle* h);
+
+/// A long key of the message (fails the test when it cannot be read).
+long long_key(codes_handle* h, const char* key);
+
+/// Writes v big-endian into n bytes of m at `at` (GRIB's integers), to corrupt a message.
+void put_be(std::vector<unsigned char>& m, std::size_t at, std::uint64_t v, int n);
+
+/// Appends the bytes to the file (created when absent).
+void append_bytes(const std::filesystem::path& path, const std::vector<unsigned char>& bytes);
 
 /// Writes the text to a file.
 void write_text(const std::filesystem::path& path, const std::string& text);

@@ -20,24 +20,11 @@ namespace {
 
 using Bytes = std::vector<unsigned char>;
 
-Bytes message_bytes(codes_handle* h) {
-    const void* p = nullptr;
-    size_t n = 0;
-    EXPECT_EQ(codes_get_message(h, &p, &n), CODES_SUCCESS);
-    const auto* b = static_cast<const unsigned char*>(p);
-    return Bytes(b, b + n);
-}
+using test::long_key;
+using test::message_bytes;
+using test::put_be;
 
-long key(codes_handle* h, const char* k) {
-    long v = 0;
-    EXPECT_EQ(codes_get_long(h, k, &v), CODES_SUCCESS) << k;
-    return v;
-}
-
-void put_be(Bytes& m, std::size_t at, std::uint64_t v, int n) {
-    for (int i = n - 1; i >= 0; --i, v >>= 8)
-        m[at + static_cast<std::size_t>(i)] = static_cast<unsigned char>(v & 0xFF);
-}
+long key(codes_handle* h, const char* k) { return long_key(h, k); }
 
 /// A GRIB2 temperature at `level` hPa on the sample's regular lat-lon grid, t = base + lat (K).
 CodesHandle t_message(long level, double base) {
@@ -46,10 +33,7 @@ CodesHandle t_message(long level, double base) {
     return h;
 }
 
-void write_bytes(const std::filesystem::path& p, const Bytes& b) {
-    std::ofstream out(p, std::ios::binary | std::ios::app);
-    out.write(reinterpret_cast<const char*>(b.data()), static_cast<std::streamsize>(b.size()));
-}
+void write_bytes(const std::filesystem::path& p, const Bytes& b) { test::append_bytes(p, b); }
 
 /// Expects check_and_split_message to refuse the bytes with a sentence containing `what`.
 void expect_refused(const Bytes& m, const std::string& what) {
@@ -116,11 +100,11 @@ TEST(GribScan, RepeatedSectionsAreSplitIntoFieldsWithTheirOwnValues) {
 }
 
 TEST(GribScan, LengthMismatchIsACorruptMessageNotAMultiFieldOne) {
-    // Issue 16.1: a declared length 8 bytes longer than the sections (zeros before the end
-    // section) once switched ecCodes' multi-field mode on.
+    // Issue 16.1: a 7777 before the declared end (8 more bytes, the last four 7777 again) once
+    // switched ecCodes' multi-field mode on.
     auto h = t_message(500, 250.0);
     Bytes m = message_bytes(h.get());
-    m.insert(m.end() - 4, 8, 0);
+    m.insert(m.end(), {0, 0, 0, 0, '7', '7', '7', '7'});
     put_be(m, 8, m.size(), 8);
     expect_refused(m, "its end section 7777 is at byte");
 }
@@ -224,7 +208,8 @@ TEST(GribFile, DeclaredLengthBeyondTheFileIsTruncatedNotRead) {
 
 TEST(SiteInterpolator, GaussianNumberBeyondWhatTheRowsAllowIsRefused) {
     // Issue 16.2: N = 10^6 made ecCodes compute Gaussian latitudes for minutes.
-    auto h = test::make_message("regular_gg_pl_grib2", {{"shortName", std::string("t")}, {"level", 500L}});
+    auto h = test::make_message("regular_gg_pl_grib2",
+                                {{"dataType", std::string("an")}, {"shortName", std::string("t")}, {"level", 500L}});
     const long n = key(h.get(), "N");
     Bytes m = message_bytes(h.get());
     put_be(m, static_cast<std::size_t>(key(h.get(), "offsetSection3")) + 67, 1000000, 4);  // octets 68-71: N
