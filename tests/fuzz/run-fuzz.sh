@@ -26,7 +26,7 @@ status=0
 for target in fuzz_grib fuzz_inputs; do
     corpus="$work/grib"; [ "$target" = fuzz_inputs ] && corpus="$work/inputs"
     log="$work/$target.log"
-    if ASAN_OPTIONS=detect_leaks=0 "$build/tests/fuzz/$target" -max_total_time="$seconds" -timeout=30 \
+    if ASAN_OPTIONS=detect_leaks=0 "$build/bin/$target" -max_total_time="$seconds" -timeout=30 \
         -rss_limit_mb=4096 -artifact_prefix="$work/findings/$target-" -print_final_stats=1 "$corpus" >"$log" 2>&1; then
         echo "run-fuzz: $target: $(grep -E '^stat::number_of_executed_units' "$log" | awk '{print $2}') executions in ${seconds} s, 0 crashes"
     else
