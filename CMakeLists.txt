@@ -34,6 +34,27 @@ if(BDISP_BUILD_FUZZ)
 endif()
 target_compile_definitions(bdisp_options INTERFACE BDISP_VERSION="${PROJECT_VERSION}")
 
+# Each folder's headers are reachable only through its own include directory,
+# <build>/include/<folder>, which holds one symbolic link <folder> -> the source folder; the
+# repository root is on no target's include path. A target therefore sees the headers of itself and
+# of the targets it links (PUBLIC usage requirements, transitively), and an include of a stage that
+# its CMakeLists.txt does not declare fails to compile ("fatal error: ingest/grib_file.hpp: No such
+# file or directory"). Quoted includes are also searched beside the including file, but every
+# include names its folder ("model/x.hpp"), so that finds nothing either.
+function(bdisp_folder_headers target folder)
+  set(dir ${PROJECT_BINARY_DIR}/include/${folder})
+  if(NOT EXISTS ${dir}/${folder})
+    file(MAKE_DIRECTORY ${dir})
+    file(CREATE_LINK ${PROJECT_SOURCE_DIR}/${folder} ${dir}/${folder} SYMBOLIC)
+  endif()
+  get_target_property(type ${target} TYPE)
+  if(type STREQUAL "INTERFACE_LIBRARY")
+    target_include_directories(${target} INTERFACE ${dir})
+  else()
+    target_include_directories(${target} PUBLIC ${dir})
+  endif()
+endfunction()
+
 find_package(eccodes REQUIRED)
 find_package(Eigen3 REQUIRED NO_MODULE)
 find_package(SQLite3 REQUIRED)
@@ -47,7 +68,9 @@ find_package(Threads REQUIRED)
 add_subdirectory(core)
 add_subdirectory(model)
 add_subdirectory(ingest)
+add_subdirectory(forecast)
 add_subdirectory(db)
+add_subdirectory(pipeline)
 add_subdirectory(stats)
 add_subdirectory(synth)
 add_subdirectory(report)

@@ -7,7 +7,7 @@
 
 #include "core/datetime.hpp"
 #include "model/ascent_simulator.hpp"
-#include "model/forecast_profiles.hpp"
+#include "forecast/forecast_profiles.hpp"
 #include "model/sensitivity.hpp"
 
 #include <benchmark/benchmark.h>
@@ -17,6 +17,7 @@
 
 using namespace bdisp;
 using namespace bdisp::model;
+using namespace bdisp::forecast;
 
 namespace {
 

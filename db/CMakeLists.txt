@@ -1,4 +1,5 @@
-# The SQLite catalog: the only code that includes sqlite3.h.
+# The SQLite catalog: the only code that includes sqlite3.h. Takes the profile vocabulary from
+# bdisp::core, not from ingest.
 add_library(bdisp_db
   database.cpp
   statement.cpp
@@ -6,9 +7,8 @@ add_library(bdisp_db
   schema.cpp
   content_hash.cpp
   catalog.cpp
-  ingest_run.cpp
   error_models.cpp
 )
 add_library(bdisp::db ALIAS bdisp_db)
+bdisp_folder_headers(bdisp_db db)
 target_link_libraries(bdisp_db PUBLIC bdisp::core PRIVATE SQLite::SQLite3)
-target_link_libraries(bdisp_db PUBLIC Threads::Threads)

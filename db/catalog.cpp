@@ -19,10 +19,6 @@
 namespace bdisp::db {
 namespace {
 
-using ingest::FieldValue;
-using ingest::LevelType;
-using ingest::ProfileKey;
-using ingest::ProfileKind;
 
 UtcSeconds now_utc() { return static_cast<UtcSeconds>(std::time(nullptr)); }
 
@@ -33,7 +29,7 @@ ProfileKind parse_kind(const std::string& s) {
 }
 
 LevelType level_type_of(const std::string& s) {
-    if (auto t = ingest::parse_level_type(s)) return *t;
+    if (auto t = parse_level_type(s)) return *t;
     throw DataError("the catalog holds an unknown level type '" + s + "'");
 }
 
@@ -86,7 +82,7 @@ Database open_database(const std::filesystem::path& path, OpenMode mode) {
 
 }  // namespace
 
-std::vector<std::byte> encode_levels(const std::vector<ingest::ProfileLevel>& levels) {
+std::vector<std::byte> encode_levels(const std::vector<ProfileLevel>& levels) {
     std::vector<std::byte> out(levels.size() * 5 * sizeof(double));
     std::byte* p = out.data();
     for (const auto& l : levels) {
@@ -97,12 +93,12 @@ std::vector<std::byte> encode_levels(const std::vector<ingest::ProfileLevel>& le
     return out;
 }
 
-std::vector<ingest::ProfileLevel> decode_levels(const std::vector<std::byte>& blob) {
+std::vector<ProfileLevel> decode_levels(const std::vector<std::byte>& blob) {
     constexpr std::size_t rec_bytes = 5 * sizeof(double);
     if (blob.size() % rec_bytes != 0)
         throw DataError(
             fmt::format("a profile's levels blob has {} bytes, not a multiple of {}", blob.size(), rec_bytes));
-    std::vector<ingest::ProfileLevel> levels(blob.size() / rec_bytes);
+    std::vector<ProfileLevel> levels(blob.size() / rec_bytes);
     const std::byte* p = blob.data();
     for (auto& l : levels) {
         double rec[5];
@@ -238,36 +234,36 @@ std::map<std::string, SourceRecord> Catalog::sources(std::int64_t site_id) {
     return out;
 }
 
-FileIngestResult Catalog::ingest_file(const Site& site, const SourceFile& file, const DecodedFile& decoded,
-                                      const ProfileAssembler& assemble, std::optional<std::int64_t> run_id) {
-    FileIngestResult result;
-    Transaction tx(m_db);
-    std::set<ProfileKey> touched;
+namespace {
 
+// The four steps of Catalog::ingest_file, each inside the caller's transaction.
+
+// 1. The sources row of `file` (inserted, or updated when the path was ingested before, whose
+// values are then deleted). Returns its id; the keys the old version gave go into `touched`.
+std::int64_t write_source_row(Database& db, const Site& site, const SourceFile& file, const DecodedFile& decoded,
+                              std::optional<std::int64_t> run_id, std::set<ProfileKey>& touched, bool& replaced) {
     long n_used = 0;
     {
         std::set<long> messages;
         for (const auto& fv : decoded.values) messages.insert(fv.message_index);
         n_used = static_cast<long>(messages.size());
     }
-
-    // 1. The sources row; an earlier version of the path loses its values (keys remembered).
     std::int64_t source_id = 0;
     {
-        Statement find(m_db, "SELECT source_id FROM sources WHERE site_id = ?1 AND path = ?2");
+        Statement find(db, "SELECT source_id FROM sources WHERE site_id = ?1 AND path = ?2");
         find.bind(1, site.id).bind(2, file.path);
         if (find.step()) source_id = find.column_int64(0);
     }
+    replaced = source_id != 0;
     if (source_id != 0) {
-        result.replaced = true;
-        Statement keys(
-            m_db, "SELECT DISTINCT kind, base_time, step_h, ensemble_number FROM site_values WHERE source_id = ?1");
+        Statement keys(db,
+                       "SELECT DISTINCT kind, base_time, step_h, ensemble_number FROM site_values WHERE source_id = ?1");
         keys.bind(1, source_id);
         while (keys.step()) touched.insert(read_key(keys, 0));
-        Statement del(m_db, "DELETE FROM site_values WHERE source_id = ?1");
+        Statement del(db, "DELETE FROM site_values WHERE source_id = ?1");
         del.bind(1, source_id);
         del.run();
-        Statement upd(m_db,
+        Statement upd(db,
                       "UPDATE sources SET size_bytes = ?2, mtime = ?3, content_hash = ?4, decode_options = ?5, "
                       "status = 'ok', n_messages = ?6, n_used = ?7, n_skipped = ?8, error_text = NULL, "
                       "ingested_at = ?9, run_id = ?10 WHERE source_id = ?1");
@@ -275,133 +271,102 @@ FileIngestResult Catalog::ingest_file(const Site& site, const SourceFile& file, 
         upd.bind(4, file.content_hash).bind(5, file.decode_options).bind(6, decoded.n_messages).bind(7, n_used);
         upd.bind(8, decoded.n_skipped).bind(9, static_cast<std::int64_t>(now_utc())).bind(10, run_id);
         upd.run();
-    } else {
-        Statement ins(m_db,
-                      "INSERT INTO sources (site_id, path, size_bytes, mtime, content_hash, decode_options, status, "
-                      "n_messages, n_used, n_skipped, error_text, ingested_at, run_id) "
-                      "VALUES (?1, ?2, ?3, ?4, ?5, ?6, 'ok', ?7, ?8, ?9, NULL, ?10, ?11)");
-        ins.bind(1, site.id).bind(2, file.path).bind(3, file.size_bytes).bind(4, static_cast<std::int64_t>(file.mtime));
-        ins.bind(5, file.content_hash).bind(6, file.decode_options).bind(7, decoded.n_messages).bind(8, n_used);
-        ins.bind(9, decoded.n_skipped).bind(10, static_cast<std::int64_t>(now_utc())).bind(11, run_id);
-        ins.run();
-        source_id = m_db.last_insert_rowid();
+        return source_id;
     }
+    Statement ins(db,
+                  "INSERT INTO sources (site_id, path, size_bytes, mtime, content_hash, decode_options, status, "
+                  "n_messages, n_used, n_skipped, error_text, ingested_at, run_id) "
+                  "VALUES (?1, ?2, ?3, ?4, ?5, ?6, 'ok', ?7, ?8, ?9, NULL, ?10, ?11)");
+    ins.bind(1, site.id).bind(2, file.path).bind(3, file.size_bytes).bind(4, static_cast<std::int64_t>(file.mtime));
+    ins.bind(5, file.content_hash).bind(6, file.decode_options).bind(7, decoded.n_messages).bind(8, n_used);
+    ins.bind(9, decoded.n_skipped).bind(10, static_cast<std::int64_t>(now_utc())).bind(11, run_id);
+    ins.run();
+    return db.last_insert_rowid();
+}
 
-    // 2. The new values (PV arrays stored once).
-    {
-        std::unordered_map<const std::vector<double>*, std::int64_t> pv_ids;
-        Statement find_pv(m_db, "SELECT pv_id FROM pv_arrays WHERE pv_hash = ?1");
-        Statement ins_pv(m_db, "INSERT INTO pv_arrays (pv_hash, n_pv, pv) VALUES (?1, ?2, ?3)");
-        Statement ins(m_db,
-                      "INSERT INTO site_values (source_id, site_id, kind, base_time, step_h, ensemble_number, "
-                      "level_type, level, variable, value, message_index, pv_id) "
-                      "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12)");
-        for (const FieldValue& fv : decoded.values) {
-            std::optional<std::int64_t> pv_id;
-            if (fv.pv) {
-                auto it = pv_ids.find(fv.pv.get());
-                if (it == pv_ids.end()) {
-                    const auto bytes = std::as_bytes(std::span<const double>(*fv.pv));
-                    const std::string hash = fmt::format("{:016x}-{}", xxh64(bytes), fv.pv->size());
-                    find_pv.bind(1, hash);
-                    std::int64_t id = 0;
-                    if (find_pv.step()) {
-                        id = find_pv.column_int64(0);
-                    } else {
-                        ins_pv.bind(1, hash).bind(2, static_cast<std::int64_t>(fv.pv->size())).bind_blob(3, bytes);
-                        ins_pv.run();
-                        id = m_db.last_insert_rowid();
-                    }
-                    find_pv.reset();
-                    it = pv_ids.emplace(fv.pv.get(), id).first;
+// 2. The file's values (PV arrays stored once, by content hash); their keys go into `touched`.
+// Returns the number of values stored. A value that is not finite fails the file.
+long insert_values(Database& db, const Site& site, std::int64_t source_id, const SourceFile& file,
+                   const DecodedFile& decoded, std::set<ProfileKey>& touched) {
+    std::unordered_map<const std::vector<double>*, std::int64_t> pv_ids;
+    Statement find_pv(db, "SELECT pv_id FROM pv_arrays WHERE pv_hash = ?1");
+    Statement ins_pv(db, "INSERT INTO pv_arrays (pv_hash, n_pv, pv) VALUES (?1, ?2, ?3)");
+    Statement ins(db,
+                  "INSERT INTO site_values (source_id, site_id, kind, base_time, step_h, ensemble_number, "
+                  "level_type, level, variable, value, message_index, pv_id) "
+                  "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12)");
+    long n_values = 0;
+    for (const FieldValue& fv : decoded.values) {
+        std::optional<std::int64_t> pv_id;
+        if (fv.pv) {
+            auto it = pv_ids.find(fv.pv.get());
+            if (it == pv_ids.end()) {
+                const auto bytes = std::as_bytes(std::span<const double>(*fv.pv));
+                const std::string hash = fmt::format("{:016x}-{}", xxh64(bytes), fv.pv->size());
+                find_pv.bind(1, hash);
+                std::int64_t id = 0;
+                if (find_pv.step()) {
+                    id = find_pv.column_int64(0);
+                } else {
+                    ins_pv.bind(1, hash).bind(2, static_cast<std::int64_t>(fv.pv->size())).bind_blob(3, bytes);
+                    ins_pv.run();
+                    id = db.last_insert_rowid();
                 }
-                pv_id = it->second;
+                find_pv.reset();
+                it = pv_ids.emplace(fv.pv.get(), id).first;
             }
-            if (!std::isfinite(fv.value))
-                throw DataError(fmt::format("{} message {}: {} of {} is not a finite number", file.path,
-                                            fv.message_index, describe_field(fv.level_type, fv.level, fv.variable),
-                                            describe_key(fv.key)));
-            ins.bind(1, source_id).bind(2, site.id);
-            bind_key(ins, 3, fv.key);
-            ins.bind(7, to_string(fv.level_type)).bind(8, fv.level).bind(9, fv.variable).bind(10, fv.value);
-            ins.bind(11, fv.message_index).bind(12, pv_id);
-            ins.run();
-            touched.insert(fv.key);
-            ++result.n_values;
+            pv_id = it->second;
         }
+        if (!std::isfinite(fv.value))
+            throw DataError(fmt::format("{} message {}: {} of {} is not a finite number", file.path, fv.message_index,
+                                        describe_field(fv.level_type, fv.level, fv.variable), describe_key(fv.key)));
+        ins.bind(1, source_id).bind(2, site.id);
+        bind_key(ins, 3, fv.key);
+        ins.bind(7, to_string(fv.level_type)).bind(8, fv.level).bind(9, fv.variable).bind(10, fv.value);
+        ins.bind(11, fv.message_index).bind(12, pv_id);
+        ins.run();
+        touched.insert(fv.key);
+        ++n_values;
     }
+    return n_values;
+}
 
-    // 3. Re-assemble every touched key from the union of all sources' values.
-    Statement gather(m_db,
-                     "SELECT v.level_type, v.level, v.variable, v.value, v.message_index, v.pv_id, s.path "
-                     "FROM site_values v JOIN sources s ON s.source_id = v.source_id "
-                     "WHERE v.site_id = ?1 AND v.kind = ?2 AND v.base_time = ?3 AND v.step_h = ?4 "
-                     "AND v.ensemble_number = ?5 "
-                     "ORDER BY v.level_type, v.level, v.variable, s.path, v.message_index");
-    Statement read_pv(m_db, "SELECT pv FROM pv_arrays WHERE pv_id = ?1");
-    Statement upsert(m_db,
-                     "INSERT INTO profiles (site_id, kind, base_time, step_h, ensemble_number, valid_time, "
-                     "level_type, n_levels, levels) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9) "
-                     "ON CONFLICT (site_id, kind, base_time, step_h, ensemble_number) DO UPDATE SET "
-                     "valid_time = excluded.valid_time, level_type = excluded.level_type, "
-                     "n_levels = excluded.n_levels, levels = excluded.levels");
-    Statement del_profile(m_db,
-                          "DELETE FROM profiles WHERE site_id = ?1 AND kind = ?2 AND base_time = ?3 AND step_h = ?4 "
-                          "AND ensemble_number = ?5");
-    Statement del_incomplete(m_db,
-                             "DELETE FROM incomplete_profiles WHERE site_id = ?1 AND kind = ?2 AND base_time = ?3 "
-                             "AND step_h = ?4 AND ensemble_number = ?5");
-    Statement upsert_incomplete(m_db,
-                                "INSERT INTO incomplete_profiles (site_id, kind, base_time, step_h, ensemble_number, "
-                                "valid_time, missing) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7) "
-                                "ON CONFLICT (site_id, kind, base_time, step_h, ensemble_number) DO UPDATE SET "
-                                "valid_time = excluded.valid_time, missing = excluded.missing");
-    std::unordered_map<std::int64_t, std::shared_ptr<const std::vector<double>>> pv_cache;
-    auto run_for_key = [&](Statement& st, const ProfileKey& key) {
-        st.bind(1, site.id);
-        bind_key(st, 2, key);
-        st.run();
-    };
+// 3. Every value the catalog holds for one key, from all sources: one per (level type, level,
+// variable), the first by path and message (the same one whatever order the files came in); a
+// later value of the same field that disagrees with it fails the file.
+class ValueGatherer {
+public:
+    ValueGatherer(Database& db, const Site& site)
+        : m_site(site),
+          m_gather(db,
+                   "SELECT v.level_type, v.level, v.variable, v.value, v.message_index, v.pv_id, s.path "
+                   "FROM site_values v JOIN sources s ON s.source_id = v.source_id "
+                   "WHERE v.site_id = ?1 AND v.kind = ?2 AND v.base_time = ?3 AND v.step_h = ?4 "
+                   "AND v.ensemble_number = ?5 "
+                   "ORDER BY v.level_type, v.level, v.variable, s.path, v.message_index"),
+          m_read_pv(db, "SELECT pv FROM pv_arrays WHERE pv_id = ?1") {}
 
-    for (const ProfileKey& key : touched) {
-        ++result.n_keys;
+    std::vector<FieldValue> values(const ProfileKey& key) {
         std::vector<FieldValue> values;
         std::string prev_path;
         long prev_message = 0;
-        gather.bind(1, site.id);
-        bind_key(gather, 2, key);
-        while (gather.step()) {
+        m_gather.bind(1, m_site.id);
+        bind_key(m_gather, 2, key);
+        while (m_gather.step()) {
             FieldValue fv;
             fv.key = key;
-            fv.level_type = level_type_of(gather.column_text(0));
-            fv.level = gather.column_double(1);
-            fv.variable = gather.column_text(2);
-            fv.value = gather.column_double(3);
-            fv.message_index = static_cast<long>(gather.column_int64(4));
-            const std::string path = gather.column_text(6);
+            fv.level_type = level_type_of(m_gather.column_text(0));
+            fv.level = m_gather.column_double(1);
+            fv.variable = m_gather.column_text(2);
+            fv.value = m_gather.column_double(3);
+            fv.message_index = static_cast<long>(m_gather.column_int64(4));
+            const std::string path = m_gather.column_text(6);
             fv.file = path;
-            if (!gather.column_is_null(5)) {
-                const std::int64_t pv_id = gather.column_int64(5);
-                auto it = pv_cache.find(pv_id);
-                if (it == pv_cache.end()) {
-                    read_pv.bind(1, pv_id);
-                    std::vector<double> pv;
-                    if (read_pv.step()) {
-                        const auto blob = read_pv.column_blob(0);
-                        pv.resize(blob.size() / sizeof(double));
-                        if (!pv.empty()) std::memcpy(pv.data(), blob.data(), pv.size() * sizeof(double));
-                    }
-                    read_pv.reset();
-                    it = pv_cache.emplace(pv_id, std::make_shared<const std::vector<double>>(std::move(pv))).first;
-                }
-                fv.pv = it->second;
-            }
-            // Rows come sorted by field, then by path and message: the first of a field is kept
-            // (the same one whatever order the files came in); later ones must agree with it.
+            if (!m_gather.column_is_null(5)) fv.pv = pv(m_gather.column_int64(5));
             if (!values.empty() && values.back().level_type == fv.level_type && values.back().level == fv.level &&
                 values.back().variable == fv.variable) {
                 if (!values_agree(values.back().value, fv.value)) {
-                    gather.reset();
+                    m_gather.reset();
                     throw DataError(
                         fmt::format("two messages disagree on {} of {}: {} in {} message {}, {} in {} message {}",
                                     describe_field(fv.level_type, fv.level, fv.variable), describe_key(key),
@@ -413,35 +378,116 @@ FileIngestResult Catalog::ingest_file(const Site& site, const SourceFile& file, 
             prev_message = fv.message_index;
             values.push_back(std::move(fv));
         }
-        gather.reset();
+        m_gather.reset();
+        return values;
+    }
 
-        if (values.empty()) {
-            run_for_key(del_profile, key);
-            run_for_key(del_incomplete, key);
-            ++result.n_removed;
-            result.removed_keys.push_back(key);
-            continue;
+private:
+    std::shared_ptr<const std::vector<double>> pv(std::int64_t pv_id) {
+        auto it = m_pv_cache.find(pv_id);
+        if (it != m_pv_cache.end()) return it->second;
+        m_read_pv.bind(1, pv_id);
+        std::vector<double> pv;
+        if (m_read_pv.step()) {
+            const auto blob = m_read_pv.column_blob(0);
+            pv.resize(blob.size() / sizeof(double));
+            if (!pv.empty()) std::memcpy(pv.data(), blob.data(), pv.size() * sizeof(double));
         }
-        AssembledProfile assembled = assemble(key, values);
+        m_read_pv.reset();
+        return m_pv_cache.emplace(pv_id, std::make_shared<const std::vector<double>>(std::move(pv))).first->second;
+    }
+
+    const Site& m_site;
+    Statement m_gather;
+    Statement m_read_pv;
+    std::unordered_map<std::int64_t, std::shared_ptr<const std::vector<double>>> m_pv_cache;
+};
+
+// 4. What the assembler made of one key's values, stored: a complete profile (and no incomplete
+// record), an incomplete record with what is missing (and no profile), or, without values, neither.
+class ProfileWriter {
+public:
+    ProfileWriter(Database& db, const Site& site)
+        : m_site(site),
+          m_upsert(db,
+                   "INSERT INTO profiles (site_id, kind, base_time, step_h, ensemble_number, valid_time, "
+                   "level_type, n_levels, levels) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9) "
+                   "ON CONFLICT (site_id, kind, base_time, step_h, ensemble_number) DO UPDATE SET "
+                   "valid_time = excluded.valid_time, level_type = excluded.level_type, "
+                   "n_levels = excluded.n_levels, levels = excluded.levels"),
+          m_del_profile(db,
+                        "DELETE FROM profiles WHERE site_id = ?1 AND kind = ?2 AND base_time = ?3 AND step_h = ?4 "
+                        "AND ensemble_number = ?5"),
+          m_del_incomplete(db,
+                           "DELETE FROM incomplete_profiles WHERE site_id = ?1 AND kind = ?2 AND base_time = ?3 "
+                           "AND step_h = ?4 AND ensemble_number = ?5"),
+          m_upsert_incomplete(db,
+                              "INSERT INTO incomplete_profiles (site_id, kind, base_time, step_h, ensemble_number, "
+                              "valid_time, missing) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7) "
+                              "ON CONFLICT (site_id, kind, base_time, step_h, ensemble_number) DO UPDATE SET "
+                              "valid_time = excluded.valid_time, missing = excluded.missing") {}
+
+    void remove(const ProfileKey& key, FileIngestResult& result) {
+        run_for_key(m_del_profile, key);
+        run_for_key(m_del_incomplete, key);
+        ++result.n_removed;
+        result.removed_keys.push_back(key);
+    }
+
+    void store(const ProfileKey& key, AssembledProfile assembled, FileIngestResult& result) {
         if (assembled.profile && !assembled.profile->levels.empty()) {
             const auto blob = encode_levels(assembled.profile->levels);
-            upsert.bind(1, site.id);
-            bind_key(upsert, 2, key);
-            upsert.bind(6, static_cast<std::int64_t>(key.valid_time())).bind(7, assembled.profile->level_type);
-            upsert.bind(8, static_cast<std::int64_t>(assembled.profile->levels.size())).bind_blob(9, blob);
-            upsert.run();
-            run_for_key(del_incomplete, key);
+            m_upsert.bind(1, m_site.id);
+            bind_key(m_upsert, 2, key);
+            m_upsert.bind(6, static_cast<std::int64_t>(key.valid_time())).bind(7, assembled.profile->level_type);
+            m_upsert.bind(8, static_cast<std::int64_t>(assembled.profile->levels.size())).bind_blob(9, blob);
+            m_upsert.run();
+            run_for_key(m_del_incomplete, key);
             ++result.n_complete;
             result.complete_keys.push_back(key);
-        } else {
-            if (assembled.missing.empty()) assembled.missing = "no levels";
-            run_for_key(del_profile, key);
-            upsert_incomplete.bind(1, site.id);
-            bind_key(upsert_incomplete, 2, key);
-            upsert_incomplete.bind(6, static_cast<std::int64_t>(key.valid_time())).bind(7, assembled.missing);
-            upsert_incomplete.run();
-            result.incomplete.push_back({key, assembled.missing});
+            return;
         }
+        if (assembled.missing.empty()) assembled.missing = "no levels";
+        run_for_key(m_del_profile, key);
+        m_upsert_incomplete.bind(1, m_site.id);
+        bind_key(m_upsert_incomplete, 2, key);
+        m_upsert_incomplete.bind(6, static_cast<std::int64_t>(key.valid_time())).bind(7, assembled.missing);
+        m_upsert_incomplete.run();
+        result.incomplete.push_back({key, assembled.missing});
+    }
+
+private:
+    void run_for_key(Statement& st, const ProfileKey& key) {
+        st.bind(1, m_site.id);
+        bind_key(st, 2, key);
+        st.run();
+    }
+
+    const Site& m_site;
+    Statement m_upsert;
+    Statement m_del_profile;
+    Statement m_del_incomplete;
+    Statement m_upsert_incomplete;
+};
+
+}  // namespace
+
+FileIngestResult Catalog::ingest_file(const Site& site, const SourceFile& file, const DecodedFile& decoded,
+                                      const ProfileAssembler& assemble, std::optional<std::int64_t> run_id) {
+    FileIngestResult result;
+    Transaction tx(m_db);
+    std::set<ProfileKey> touched;  // this file's keys and its old version's
+    const std::int64_t source_id = write_source_row(m_db, site, file, decoded, run_id, touched, result.replaced);
+    result.n_values = insert_values(m_db, site, source_id, file, decoded, touched);
+    ValueGatherer gather(m_db, site);
+    ProfileWriter writer(m_db, site);
+    for (const ProfileKey& key : touched) {
+        ++result.n_keys;
+        const std::vector<FieldValue> values = gather.values(key);
+        if (values.empty())
+            writer.remove(key, result);
+        else
+            writer.store(key, assemble(key, values), result);
     }
     tx.commit();
     return result;
@@ -486,7 +532,7 @@ void Catalog::end_run(std::int64_t run_id, UtcSeconds ended_at, int exit_code, c
     tx.commit();
 }
 
-void Catalog::for_each_profile(const ProfileQuery& q, const std::function<void(const ingest::SiteProfile&)>& fn) {
+void Catalog::for_each_profile(const ProfileQuery& q, const std::function<void(const SiteProfile&)>& fn) {
     const Site site = require_site(q.site);
     std::string sql =
         "SELECT kind, base_time, step_h, ensemble_number, level_type, levels FROM profiles WHERE site_id = ?1";
@@ -504,7 +550,7 @@ void Catalog::for_each_profile(const ProfileQuery& q, const std::function<void(c
     if (q.valid_to) st.bind(5, static_cast<std::int64_t>(*q.valid_to));
     if (q.ensemble_number) st.bind(6, static_cast<std::int64_t>(*q.ensemble_number));
     while (st.step()) {
-        ingest::SiteProfile p;
+        SiteProfile p;
         p.key = read_key(st, 0);
         if (!q.months.empty() &&
             std::find(q.months.begin(), q.months.end(), month_of(p.key.valid_time())) == q.months.end())
@@ -515,9 +561,9 @@ void Catalog::for_each_profile(const ProfileQuery& q, const std::function<void(c
     }
 }
 
-std::vector<ingest::SiteProfile> Catalog::profiles(const ProfileQuery& query) {
-    std::vector<ingest::SiteProfile> out;
-    for_each_profile(query, [&](const ingest::SiteProfile& p) { out.push_back(p); });
+std::vector<SiteProfile> Catalog::profiles(const ProfileQuery& query) {
+    std::vector<SiteProfile> out;
+    for_each_profile(query, [&](const SiteProfile& p) { out.push_back(p); });
     return out;
 }
 

@@ -4,8 +4,8 @@
 
 #include "core/datetime.hpp"
 #include "db/database.hpp"
-#include "ingest/field_value.hpp"
-#include "ingest/site_profile.hpp"
+#include "core/field_value.hpp"
+#include "core/site_profile.hpp"
 
 #include <cstdint>
 #include <filesystem>
@@ -47,24 +47,24 @@ struct SourceRecord {
 
 /// What the decoder made of one file.
 struct DecodedFile {
-    std::vector<ingest::FieldValue> values;
+    std::vector<FieldValue> values;
     long n_messages = 0;  ///< messages in the file
     long n_skipped = 0;   ///< messages that are not used
 };
 
 /// The assembler's answer for one key: a complete profile, or what is missing.
 struct AssembledProfile {
-    std::optional<ingest::SiteProfile> profile;
+    std::optional<SiteProfile> profile;
     std::string missing;  ///< when !profile: e.g. "z at 50000 Pa"
 };
 
 /// Builds the profile of `key` from every value the catalog holds for it (all sources, one value
 /// per (level type, level, variable), sorted by level type, level, variable). May throw DataError.
 using ProfileAssembler =
-    std::function<AssembledProfile(const ingest::ProfileKey& key, const std::vector<ingest::FieldValue>& values)>;
+    std::function<AssembledProfile(const ProfileKey& key, const std::vector<FieldValue>& values)>;
 
 struct IncompleteProfile {
-    ingest::ProfileKey key;
+    ProfileKey key;
     std::string missing;
 };
 
@@ -76,14 +76,14 @@ struct FileIngestResult {
     long n_complete = 0;                            ///< of those, complete and stored
     long n_removed = 0;                             ///< of those, with no value left (profile and record deleted)
     std::vector<IncompleteProfile> incomplete;      ///< of those, incomplete (kept aside)
-    std::vector<ingest::ProfileKey> complete_keys;  ///< the n_complete keys
-    std::vector<ingest::ProfileKey> removed_keys;   ///< the n_removed keys
+    std::vector<ProfileKey> complete_keys;  ///< the n_complete keys
+    std::vector<ProfileKey> removed_keys;   ///< the n_removed keys
 };
 
 /// Which profiles to read. Times filter the valid time, inclusive.
 struct ProfileQuery {
     std::string site;
-    std::optional<ingest::ProfileKind> kind{};
+    std::optional<ProfileKind> kind{};
     std::optional<double> step_h{};
     std::optional<UtcSeconds> valid_from{};
     std::optional<UtcSeconds> valid_to{};
@@ -147,9 +147,9 @@ public:
 
     /// The profiles matching `query`, ordered by kind (an first), base time, step, member.
     /// Throws DataError when the site does not exist.
-    std::vector<ingest::SiteProfile> profiles(const ProfileQuery& query);
+    std::vector<SiteProfile> profiles(const ProfileQuery& query);
     /// The same, one at a time (memory does not grow with the catalog).
-    void for_each_profile(const ProfileQuery& query, const std::function<void(const ingest::SiteProfile&)>& fn);
+    void for_each_profile(const ProfileQuery& query, const std::function<void(const SiteProfile&)>& fn);
 
     /// The keys kept aside as incomplete, with what is missing.
     std::vector<IncompleteProfile> incomplete_profiles(std::int64_t site_id);
@@ -163,7 +163,7 @@ private:
 };
 
 /// Serialized levels (5 little-endian doubles per level) and back.
-std::vector<std::byte> encode_levels(const std::vector<ingest::ProfileLevel>& levels);
-std::vector<ingest::ProfileLevel> decode_levels(const std::vector<std::byte>& blob);
+std::vector<std::byte> encode_levels(const std::vector<ProfileLevel>& levels);
+std::vector<ProfileLevel> decode_levels(const std::vector<std::byte>& blob);
 
 }  // namespace bdisp::db

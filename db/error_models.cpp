@@ -371,7 +371,7 @@ void for_each_forecast_pair(Catalog& catalog, const std::string& site_name, doub
         const UtcSeconds valid = st.column_int64(5);
         if (!months.empty() && std::find(months.begin(), months.end(), month_of(valid)) == months.end()) continue;
         auto& f = pair.forecast;
-        f.key.kind = ingest::ProfileKind::forecast;
+        f.key.kind = ProfileKind::forecast;
         f.key.base_time = st.column_int64(0);
         f.key.step_h = st.column_double(1);
         f.key.ensemble_number = static_cast<long>(st.column_int64(2));
@@ -380,8 +380,8 @@ void for_each_forecast_pair(Catalog& catalog, const std::string& site_name, doub
         if (st.column_is_null(6)) {
             pair.analysis.reset();
         } else {
-            ingest::SiteProfile a;
-            a.key.kind = ingest::ProfileKind::analysis;
+            SiteProfile a;
+            a.key.kind = ProfileKind::analysis;
             a.key.base_time = st.column_int64(6);
             a.key.step_h = 0.0;
             a.key.ensemble_number = static_cast<long>(st.column_int64(7));

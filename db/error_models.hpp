@@ -149,8 +149,8 @@ std::vector<StoredLeadSummary> current_lead_summaries(Catalog& catalog, const st
 /// One forecast and the analysis valid at its base time + step (kind an, step 0; of several
 /// members the lowest number), or none.
 struct ForecastPair {
-    ingest::SiteProfile forecast;
-    std::optional<ingest::SiteProfile> analysis;
+    SiteProfile forecast;
+    std::optional<SiteProfile> analysis;
 };
 
 /// Streams the forecasts of step `lead_h` of a site whose valid time is in [from, to] and in

@@ -1,3 +1,4 @@
+# GRIB (ecCodes) -> field values and site profiles.
 add_library(bdisp_ingest
   grib_scan.cpp
   grib_file.cpp
@@ -10,4 +11,5 @@ add_library(bdisp_ingest
   grib_writer.cpp
 )
 add_library(bdisp::ingest ALIAS bdisp_ingest)
+bdisp_folder_headers(bdisp_ingest ingest)
 target_link_libraries(bdisp_ingest PUBLIC bdisp::core eccodes fmt::fmt)

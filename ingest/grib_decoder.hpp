@@ -1,7 +1,7 @@
 #pragma once
 // Decoding one GRIB file into the values its messages contribute at the launch site.
 
-#include "ingest/field_value.hpp"
+#include "core/field_value.hpp"
 #include "ingest/message_info.hpp"
 #include "ingest/site_interpolator.hpp"
 

@@ -2,7 +2,7 @@
 // The metadata of one GRIB message that decides whether and where it enters a site profile.
 
 #include "ingest/codes.hpp"
-#include "ingest/field_value.hpp"
+#include "core/field_value.hpp"
 
 #include <mutex>
 #include <optional>

@@ -2,8 +2,8 @@
 // Assembling the site profile of one ProfileKey from the values of its messages, gathered from
 // any number of files in any order. Pure: no I/O.
 
-#include "ingest/field_value.hpp"
-#include "ingest/site_profile.hpp"
+#include "core/field_value.hpp"
+#include "core/site_profile.hpp"
 
 #include <map>
 #include <optional>

@@ -1,6 +1,6 @@
+# The physics and the dispersion: knows no GRIB and no catalog (only bdisp::core).
 add_library(bdisp_model
   standard_atmosphere.cpp
-  exponential_process.cpp
   error_propagation.cpp
   ellipse.cpp
   trajectory_csv.cpp
@@ -21,11 +21,6 @@ add_library(bdisp_model
   float_drift.cpp
 )
 add_library(bdisp::model ALIAS bdisp_model)
+bdisp_folder_headers(bdisp_model model)
 find_package(Boost 1.74 REQUIRED)
 target_link_libraries(bdisp_model PUBLIC bdisp::core Eigen3::Eigen PRIVATE Boost::headers nlohmann_json::nlohmann_json)
-
-# GRIB-backed site profiles for the simulator (ecCodes through bdisp::ingest), kept apart so that
-# bdisp::model and the simulator benchmark do not depend on ecCodes.
-add_library(bdisp_model_forecast forecast_profiles.cpp)
-add_library(bdisp::model_forecast ALIAS bdisp_model_forecast)
-target_link_libraries(bdisp_model_forecast PUBLIC bdisp::model bdisp::ingest)

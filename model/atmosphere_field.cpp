@@ -47,7 +47,7 @@ AtmosphereSample StandardAtmosphereField::at(double /*lat_deg*/, double /*lon_de
     return {w.u_m_s, w.v_m_s, s.temperature_k, s.pressure_pa, s.density_kg_m3};
 }
 
-ProfileAtmosphereField::ProfileAtmosphereField(std::vector<ingest::SiteProfile> profiles)
+ProfileAtmosphereField::ProfileAtmosphereField(std::vector<SiteProfile> profiles)
     : m_profiles(std::move(profiles)) {
     if (m_profiles.empty()) throw DataError("the atmosphere needs at least one vertical profile");
     std::sort(m_profiles.begin(), m_profiles.end(), [](const auto& a, const auto& b) {
@@ -85,7 +85,7 @@ ProfileAtmosphereField::ProfileAtmosphereField(std::vector<ingest::SiteProfile> 
 AtmosphereSample ProfileAtmosphereField::at_profile(std::size_t i, double altitude_m) const {
     const auto& levels = m_profiles[i].levels;
     const auto it = std::upper_bound(levels.begin(), levels.end(), altitude_m,
-                                     [](double z, const ingest::ProfileLevel& l) { return z < l.altitude_m; });
+                                     [](double z, const ProfileLevel& l) { return z < l.altitude_m; });
     // altitude_m is inside [bottom, top] (checked by the caller), so lo and hi exist.
     const auto hi_it = it == levels.end() ? it - 1 : it;
     const auto& hi = *hi_it;

@@ -3,7 +3,7 @@
 // care whether the numbers come from the US Standard Atmosphere, a site profile or (later) the
 // forecast GRIB fields of the ingest stage.
 
-#include "ingest/site_profile.hpp"
+#include "core/site_profile.hpp"
 
 #include <memory>
 #include <vector>
@@ -70,7 +70,7 @@ private:
 class ProfileAtmosphereField final : public AtmosphereField {
 public:
     /// At least one profile with at least two levels; levels need not be sorted. Throws DataError.
-    explicit ProfileAtmosphereField(std::vector<ingest::SiteProfile> profiles);
+    explicit ProfileAtmosphereField(std::vector<SiteProfile> profiles);
     AtmosphereSample at(double lat_deg, double lon_deg, double altitude_m, double time_s) const override;
     /// Lowest and highest altitude covered by every profile, m.
     double bottom_m() const noexcept { return m_bottom_m; }
@@ -78,7 +78,7 @@ public:
 
 private:
     AtmosphereSample at_profile(std::size_t i, double altitude_m) const;
-    std::vector<ingest::SiteProfile> m_profiles;  // sorted by valid time, levels by altitude
+    std::vector<SiteProfile> m_profiles;  // sorted by valid time, levels by altitude
     double m_bottom_m = 0.0;
     double m_top_m = 0.0;
 };

@@ -2,7 +2,7 @@
 
 #include "core/error.hpp"
 #include "core/random.hpp"
-#include "model/exponential_process.hpp"
+#include "core/exponential_process.hpp"
 
 #include <fmt/core.h>
 

@@ -88,13 +88,13 @@ WindProfile read_wind_profile_csv(const std::filesystem::path& path) {
     }
 }
 
-std::vector<ingest::SiteProfile> read_site_profiles_csv(const std::filesystem::path& path) {
+std::vector<SiteProfile> read_site_profiles_csv(const std::filesystem::path& path) {
     const Table t = read_table(path);
     const std::size_t cz = t.column("altitude_m"), cp = t.column("pressure_pa"), ct = t.column("temperature_k"),
                       cu = t.column("u_m_s"), cv = t.column("v_m_s");
     const bool timed = t.has("valid_time");
     const std::size_t ctime = timed ? t.column("valid_time") : 0;
-    std::map<UtcSeconds, ingest::SiteProfile> by_time;
+    std::map<UtcSeconds, SiteProfile> by_time;
     for (std::size_t i = 0; i < t.rows.size(); ++i) {
         UtcSeconds valid = 0;
         if (timed) {
@@ -103,12 +103,12 @@ std::vector<ingest::SiteProfile> read_site_profiles_csv(const std::filesystem::p
             valid = parse_iso8601(cells[ctime], fmt::format("{}:{} valid_time", t.file, line));
         }
         auto& prof = by_time[valid];
-        prof.key.kind = ingest::ProfileKind::forecast;
+        prof.key.kind = ProfileKind::forecast;
         prof.key.base_time = valid;
         prof.level_type = "csv";
         prof.levels.push_back({t.number(i, cp), t.number(i, cz), t.number(i, cu), t.number(i, cv), t.number(i, ct)});
     }
-    std::vector<ingest::SiteProfile> out;
+    std::vector<SiteProfile> out;
     for (auto& [time, p] : by_time) out.push_back(std::move(p));
     return out;
 }

@@ -1,7 +1,7 @@
 #pragma once
 // Reading atmosphere profiles from CSV for `bdisp predict` (docs/model.md, "Profile files").
 
-#include "ingest/site_profile.hpp"
+#include "core/site_profile.hpp"
 #include "model/atmosphere_field.hpp"
 
 #include <filesystem>
@@ -16,6 +16,6 @@ WindProfile read_wind_profile_csv(const std::filesystem::path& path);
 /// Site profiles from a CSV with columns altitude_m,pressure_pa,temperature_k,u_m_s,v_m_s and an
 /// optional valid_time (ISO 8601, UTC): one profile per distinct valid time (all rows one profile
 /// when the column is absent). Throws DataError naming the file, line and column.
-std::vector<ingest::SiteProfile> read_site_profiles_csv(const std::filesystem::path& path);
+std::vector<SiteProfile> read_site_profiles_csv(const std::filesystem::path& path);
 
 }  // namespace bdisp::model

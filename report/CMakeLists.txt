@@ -36,5 +36,6 @@ add_library(bdisp_report
   ${CMAKE_CURRENT_BINARY_DIR}/web_assets.cpp
 )
 add_library(bdisp::report ALIAS bdisp_report)
+bdisp_folder_headers(bdisp_report report)
 target_link_libraries(bdisp_report PUBLIC bdisp::core bdisp::model nlohmann_json::nlohmann_json PRIVATE PkgConfig::NETCDF)
 target_compile_definitions(bdisp_report PRIVATE BDISP_GSHHG_DIR="${BDISP_GSHHG_DIR}" BDISP_LEAFLET_VERSION="${BDISP_LEAFLET_VERSION}")

@@ -8,4 +8,5 @@ add_library(bdisp_stats
   lead_statistics.cpp
 )
 add_library(bdisp::stats ALIAS bdisp_stats)
+bdisp_folder_headers(bdisp_stats stats)
 target_link_libraries(bdisp_stats PUBLIC bdisp::core Eigen3::Eigen PkgConfig::FFTW3)

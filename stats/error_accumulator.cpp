@@ -125,7 +125,7 @@ void ErrorAccumulator::init_levels(int n_classes) {
         detail::BlockBootstrap(m_options.n_bootstrap, l * (1 + n_variables) + n_variables * l * c, m_options.seed);
 }
 
-bool ErrorAccumulator::accept_levels(const ingest::SiteProfile& analysis) {
+bool ErrorAccumulator::accept_levels(const SiteProfile& analysis) {
     const bool isobaric = analysis.level_type == "isobaric";
     std::vector<long> keys(analysis.levels.size());
     for (std::size_t k = 0; k < keys.size(); ++k)
@@ -139,7 +139,7 @@ bool ErrorAccumulator::accept_levels(const ingest::SiteProfile& analysis) {
     return analysis.level_type == m_levels.level_type && keys == m_levels.level_keys;
 }
 
-PairStatus ErrorAccumulator::add(const ingest::SiteProfile& forecast, const ingest::SiteProfile& analysis) {
+PairStatus ErrorAccumulator::add(const SiteProfile& forecast, const SiteProfile& analysis) {
     if (profile_problem(forecast) || profile_problem(analysis)) {
         ++m_n_invalid;
         return PairStatus::invalid;

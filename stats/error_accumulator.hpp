@@ -7,7 +7,7 @@
 // Memory depends on the options and the number of levels, never on the number of profiles.
 // Formulas: docs/stats.md.
 
-#include "ingest/site_profile.hpp"
+#include "core/site_profile.hpp"
 #include "stats/block_bootstrap.hpp"
 #include "stats/error_profile.hpp"
 #include "stats/lag_products.hpp"
@@ -61,7 +61,7 @@ public:
     /// time + step: see match_pairs). Returns why the pair was left out, or PairStatus::used.
     /// The first used analysis fixes the level set (pressures of isobaric levels, else the level
     /// count); analyses with other levels are left out (PairStatus::level_set_differs).
-    PairStatus add(const ingest::SiteProfile& forecast, const ingest::SiteProfile& analysis);
+    PairStatus add(const SiteProfile& forecast, const SiteProfile& analysis);
 
     /// Adds the sums of an accumulator over other pairs: the result equals one accumulator over all
     /// pairs, to rounding. Throws DataError when the options or level sets differ.
@@ -122,7 +122,7 @@ private:
 
     void check_estimator(Estimator estimator) const;
     bool with_covariance() const noexcept { return m_options.covariance && m_options.grid_estimator; }
-    bool accept_levels(const ingest::SiteProfile& analysis);
+    bool accept_levels(const SiteProfile& analysis);
     void init_levels(int n_classes);
     void add_levels(const LevelErrors& e);
     void add_grid(const GridErrors& e);

@@ -22,7 +22,7 @@ const char* to_string(PairStatus s) noexcept {
     return "?";
 }
 
-std::optional<std::string> profile_problem(const ingest::SiteProfile& profile) {
+std::optional<std::string> profile_problem(const SiteProfile& profile) {
     const auto& lv = profile.levels;
     if (lv.size() < 2) return fmt::format("profile has {} level(s), at least 2 are needed", lv.size());
     for (std::size_t k = 0; k < lv.size(); ++k) {
@@ -38,13 +38,13 @@ std::optional<std::string> profile_problem(const ingest::SiteProfile& profile) {
     return std::nullopt;
 }
 
-bool covers_range(const ingest::SiteProfile& profile, const StatsOptions& options) noexcept {
+bool covers_range(const SiteProfile& profile, const StatsOptions& options) noexcept {
     if (profile.levels.empty()) return false;
     return profile.levels.front().altitude_m <= options.zmin_m + options.coverage_tolerance_m &&
            profile.levels.back().altitude_m >= options.zmax_m - options.coverage_tolerance_m;
 }
 
-std::vector<VariableValues> interpolate_profile(const ingest::SiteProfile& profile,
+std::vector<VariableValues> interpolate_profile(const SiteProfile& profile,
                                                 std::span<const double> altitudes_m) {
     const auto& lv = profile.levels;
     std::vector<VariableValues> out(altitudes_m.size());
@@ -64,7 +64,7 @@ std::vector<VariableValues> interpolate_profile(const ingest::SiteProfile& profi
     return out;
 }
 
-LevelErrors level_errors(const ingest::SiteProfile& forecast, const ingest::SiteProfile& analysis,
+LevelErrors level_errors(const SiteProfile& forecast, const SiteProfile& analysis,
                          const StatsOptions& options) {
     LevelErrors out;
     const auto& an = analysis.levels;
@@ -82,7 +82,7 @@ LevelErrors level_errors(const ingest::SiteProfile& forecast, const ingest::Site
     return out;
 }
 
-GridErrors grid_errors(const ingest::SiteProfile& forecast, const ingest::SiteProfile& analysis,
+GridErrors grid_errors(const SiteProfile& forecast, const SiteProfile& analysis,
                        const StatsOptions& options) {
     const int n = options.n_grid();
     std::vector<double> z(static_cast<std::size_t>(n));
@@ -96,15 +96,15 @@ GridErrors grid_errors(const ingest::SiteProfile& forecast, const ingest::SitePr
     return out;
 }
 
-Pairing match_pairs(std::span<const ingest::SiteProfile> forecasts, std::span<const ingest::SiteProfile> analyses,
+Pairing match_pairs(std::span<const SiteProfile> forecasts, std::span<const SiteProfile> analyses,
                     double lead_h) {
     std::map<UtcSeconds, std::size_t> by_valid;  // first analysis at each valid time
     for (std::size_t i = 0; i < analyses.size(); ++i)
-        if (analyses[i].key.kind == ingest::ProfileKind::analysis) by_valid.emplace(analyses[i].key.valid_time(), i);
+        if (analyses[i].key.kind == ProfileKind::analysis) by_valid.emplace(analyses[i].key.valid_time(), i);
     Pairing out;
     for (std::size_t i = 0; i < forecasts.size(); ++i) {
         const auto& key = forecasts[i].key;
-        if (key.kind != ingest::ProfileKind::forecast || std::abs(key.step_h - lead_h) * 3600.0 > 1.0) continue;
+        if (key.kind != ProfileKind::forecast || std::abs(key.step_h - lead_h) * 3600.0 > 1.0) continue;
         const auto it = by_valid.find(key.valid_time());
         if (it == by_valid.end())
             ++out.n_without_analysis;

@@ -2,7 +2,7 @@
 // Pairing a forecast profile with its verifying analysis and the forecast error e = fc - an of
 // u, v, T and p (pressure at fixed altitude), on the analysis levels or on the uniform grid.
 
-#include "ingest/site_profile.hpp"
+#include "core/site_profile.hpp"
 #include "stats/stats_options.hpp"
 #include "stats/variable.hpp"
 
@@ -23,16 +23,16 @@ const char* to_string(PairStatus s) noexcept;
 
 /// A sentence saying what is wrong with a profile (fewer than 2 levels, altitudes not strictly
 /// increasing, a non-finite value, a pressure <= 0), or nullopt when it is usable.
-std::optional<std::string> profile_problem(const ingest::SiteProfile& profile);
+std::optional<std::string> profile_problem(const SiteProfile& profile);
 
 /// True when the profile's levels span [zmin_m, zmax_m] within options.coverage_tolerance_m.
-bool covers_range(const ingest::SiteProfile& profile, const StatsOptions& options) noexcept;
+bool covers_range(const SiteProfile& profile, const StatsOptions& options) noexcept;
 
 /// Values at strictly increasing altitudes (m): u, v, T linear in altitude, p by interpolating ln p
 /// linearly in altitude (p = exp of the interpolated ln p: exact for an isothermal layer, where
 /// ln p is linear in z). Outside the profile the two nearest levels are extrapolated linearly.
 /// The profile must satisfy profile_problem() == nullopt.
-std::vector<VariableValues> interpolate_profile(const ingest::SiteProfile& profile,
+std::vector<VariableValues> interpolate_profile(const SiteProfile& profile,
                                                 std::span<const double> altitudes_m);
 
 /// The error at the analysis levels inside [zmin_m, zmax_m] (levels estimator): the analysis
@@ -42,13 +42,13 @@ struct LevelErrors {
     std::vector<double> altitude_m;     ///< the analysis level's altitude
     std::vector<VariableValues> error;  ///< fc - an per point
 };
-LevelErrors level_errors(const ingest::SiteProfile& forecast, const ingest::SiteProfile& analysis,
+LevelErrors level_errors(const SiteProfile& forecast, const SiteProfile& analysis,
                          const StatsOptions& options);
 
 /// The error on the grid zmin_m + c dz_m, c = 0..n_grid()-1 (grid estimator): both profiles
 /// interpolated. error[variable][node].
 using GridErrors = std::array<std::vector<double>, n_variables>;
-GridErrors grid_errors(const ingest::SiteProfile& forecast, const ingest::SiteProfile& analysis,
+GridErrors grid_errors(const SiteProfile& forecast, const SiteProfile& analysis,
                        const StatsOptions& options);
 
 /// One forecast matched with the analysis valid at its base time + step.
@@ -62,7 +62,7 @@ struct Pairing {
 };
 /// Pairs each forecast of step `lead_h` (to 1 second) with the analysis whose valid time equals
 /// the forecast's base time + lead (analyses: kind analysis, step 0; ensemble member ignored).
-Pairing match_pairs(std::span<const ingest::SiteProfile> forecasts, std::span<const ingest::SiteProfile> analyses,
+Pairing match_pairs(std::span<const SiteProfile> forecasts, std::span<const SiteProfile> analyses,
                     double lead_h);
 
 }  // namespace bdisp::stats

@@ -4,4 +4,5 @@ add_library(bdisp_synth
   archive_writer.cpp
 )
 add_library(bdisp::synth ALIAS bdisp_synth)
+bdisp_folder_headers(bdisp_synth synth)
 target_link_libraries(bdisp_synth PUBLIC bdisp::core bdisp::model bdisp::ingest nlohmann_json::nlohmann_json Threads::Threads)

@@ -3,7 +3,7 @@
 #include "core/constants.hpp"
 #include "core/error.hpp"
 #include "core/random.hpp"
-#include "model/exponential_process.hpp"
+#include "core/exponential_process.hpp"
 #include "synth/synthetic_weather.hpp"
 
 #include <fmt/core.h>
@@ -110,7 +110,7 @@ public:
         auto stream = [&](int var) { return Rng(derive_seed(m_o.seed, {base, step_h, var})); };
         const auto& mp = m_o.truth.find(lead, "p");
         Rng rng_p = stream(3);
-        std::vector<double> dp = model::sample_exponential_process(z_an, mp.r0, mp.z_m, rng_p);
+        std::vector<double> dp = sample_exponential_process(z_an, mp.r0, mp.z_m, rng_p);
         // The forecast's level k sits where the analysis pressure is p_k - dp_k, so that
         // p_fc(z) - p_an(z) = dp there (the error frozen over the shift of metres to hundreds of metres).
         std::vector<double> h_fc(n), z_fc(n);
@@ -131,7 +131,7 @@ public:
         for (int var = 0; var < 3; ++var) {
             const auto& m = m_o.truth.find(lead, names[var]);
             Rng rng = stream(var);
-            err[var] = model::sample_exponential_process(z_fc, m.r0, m.z_m, rng);
+            err[var] = sample_exponential_process(z_fc, m.r0, m.z_m, rng);
         }
         SiteLevels s;
         // Back to the writer's order (increasing hPa: top first).

@@ -20,8 +20,9 @@ add_library(bdisp_tools
   cmd_demo.cpp
 )
 add_library(bdisp::tools ALIAS bdisp_tools)
-target_link_libraries(bdisp_tools PUBLIC bdisp::core bdisp::synth bdisp::report bdisp::model bdisp::model_forecast CLI11::CLI11 nlohmann_json::nlohmann_json)
-target_link_libraries(bdisp_tools PUBLIC bdisp::db bdisp::ingest)
+bdisp_folder_headers(bdisp_tools tools)
+target_link_libraries(bdisp_tools PUBLIC bdisp::core bdisp::synth bdisp::report bdisp::model bdisp::forecast CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(bdisp_tools PUBLIC bdisp::db bdisp::pipeline bdisp::ingest)
 target_link_libraries(bdisp_tools PUBLIC bdisp::stats)
 
 add_executable(bdisp main.cpp)

@@ -1,7 +1,7 @@
 #include "tools/atmosphere_source.hpp"
 
 #include "core/error.hpp"
-#include "model/forecast_profiles.hpp"
+#include "forecast/forecast_profiles.hpp"
 #include "model/profile_csv.hpp"
 
 #include <fmt/core.h>
@@ -62,7 +62,7 @@ std::unique_ptr<model::AtmosphereField> AtmosphereSource::build(const model::Bal
             return o.empty() ? std::string{} : fmt::format("; {} other run(s) ignored", o.size());
         };
         if (m_profile_only) {
-            model::ForecastProfiles fc = model::load_forecast_profiles(paths, balloon.launch_lat_deg, balloon.launch_lon_deg,
+            forecast::ForecastProfiles fc = forecast::load_forecast_profiles(paths, balloon.launch_lat_deg, balloon.launch_lon_deg,
                                                                        launch, balloon.launch_altitude_m, base);
             fmt::print(stderr, "bdisp {}: forecast run {} at the launch site ({} step(s), {} message(s) in {} file(s)){}\n",
                        command, format_iso8601(fc.base_time), fc.profiles.size(), fc.n_messages, fc.n_files,
@@ -70,7 +70,7 @@ std::unique_ptr<model::AtmosphereField> AtmosphereSource::build(const model::Bal
             m_description = "forecast run " + format_iso8601(fc.base_time) + ", site profile";
             return std::make_unique<model::ProfileAtmosphereField>(std::move(fc.profiles));
         }
-        model::ForecastLattice fc = model::load_forecast_lattice(paths, balloon.launch_lat_deg, balloon.launch_lon_deg,
+        forecast::ForecastLattice fc = forecast::load_forecast_lattice(paths, balloon.launch_lat_deg, balloon.launch_lon_deg,
                                                                  launch, balloon.launch_altitude_m, base, m_area);
         fmt::print(stderr,
                    "bdisp {}: forecast run {} on {} x {} points {:.2f}..{:.2f}N {:.2f}..{:.2f}E ({} without a complete "
@@ -79,7 +79,7 @@ std::unique_ptr<model::AtmosphereField> AtmosphereSource::build(const model::Bal
                    fc.lats_deg.back(), fc.lons_deg.front(), fc.lons_deg.back(), fc.n_sites_missing, fc.n_messages,
                    fc.n_files, others(fc.other_runs));
         m_description = "forecast run " + format_iso8601(fc.base_time) + ", interpolated horizontally";
-        return std::make_unique<model::AreaAtmosphereField>(std::move(fc));
+        return std::make_unique<forecast::AreaAtmosphereField>(std::move(fc));
     }
     if (!m_profile.empty()) {
         m_description = "site profiles " + m_profile;

@@ -5,7 +5,7 @@
 #include "core/datetime.hpp"
 #include "model/atmosphere_field.hpp"
 #include "model/balloon.hpp"
-#include "model/forecast_profiles.hpp"
+#include "forecast/forecast_profiles.hpp"
 
 #include <CLI/CLI.hpp>
 
@@ -34,7 +34,7 @@ private:
     std::string m_base;
     UtcSeconds m_base_s = 0;
     bool m_profile_only = false;
-    model::ForecastArea m_area;
+    forecast::ForecastArea m_area;
     std::string m_profile;
     bool m_standard = false;
     std::string m_wind_profile;

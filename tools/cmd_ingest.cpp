@@ -1,11 +1,11 @@
 // bdisp ingest: walks the inputs, decodes GRIB files on worker threads (ingest::SiteDecoder) and
-// writes one transaction per file into the catalog (db::ingest_files). docs/catalog.md.
+// writes one transaction per file into the catalog (pipeline::ingest_files). docs/catalog.md.
 
 #include "tools/cmd_ingest.hpp"
 
 #include "core/error.hpp"
 #include "db/catalog.hpp"
-#include "db/ingest_run.hpp"
+#include "pipeline/ingest_run.hpp"
 #include "ingest/grib_decoder.hpp"
 #include "ingest/isolated_decoder.hpp"
 #include "ingest/profile_assembler.hpp"
@@ -139,7 +139,7 @@ public:
             return m_no_isolation ? in_process.decode_file(path) : isolated.decode_file(path);
         };
 
-        db::IngestOptions iopt;
+        pipeline::IngestOptions iopt;
         iopt.n_threads = m_threads;
         iopt.decode_options = fmt::format("interp={} analysis_from_step0={}", m_interp, m_analysis_from_step0 ? 1 : 0);
 
@@ -154,8 +154,8 @@ public:
         const bool progress = m_progress_on || (!m_progress_off && ::isatty(STDERR_FILENO) == 1);
         auto last_draw = std::chrono::steady_clock::now() - std::chrono::seconds(1);
         bool drawn = false;
-        db::IngestProgress last;
-        auto on_progress = [&](const db::IngestProgress& p) {
+        pipeline::IngestProgress last;
+        auto on_progress = [&](const pipeline::IngestProgress& p) {
             last = p;
             if (!progress) return;
             const auto t = std::chrono::steady_clock::now();
@@ -176,11 +176,11 @@ public:
             fmt::print(stderr, "bdisp ingest: {}\n", msg);
         };
 
-        db::IngestSummary sum;
+        pipeline::IngestSummary sum;
         try {
-            sum = db::ingest_files(
+            sum = pipeline::ingest_files(
                 catalog, site, files, [&](const fs::path& path) { return decode(decode_one(path)); },
-                [](const ingest::ProfileKey& key, const std::vector<ingest::FieldValue>& values) {
+                [](const ProfileKey& key, const std::vector<FieldValue>& values) {
                     ingest::AssemblyResult r = ingest::assemble_profile(key, values);
                     return db::AssembledProfile{std::move(r.profile), r.missing_text()};
                 },

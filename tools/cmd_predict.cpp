@@ -8,7 +8,7 @@
 #include "model/ascent_simulator.hpp"
 #include "model/atmosphere_field.hpp"
 #include "model/balloon.hpp"
-#include "model/forecast_profiles.hpp"
+#include "forecast/forecast_profiles.hpp"
 #include "model/profile_csv.hpp"
 #include "model/sensitivity.hpp"
 #include "model/trajectory_writer.hpp"

@@ -43,7 +43,7 @@ protected:
             throw UsageError("--from " + m_from + " is after --to " + m_to);
         m_query.site = m_site;
         if (!m_kind.empty())
-            m_query.kind = m_kind == "an" ? ingest::ProfileKind::analysis : ingest::ProfileKind::forecast;
+            m_query.kind = m_kind == "an" ? ProfileKind::analysis : ProfileKind::forecast;
         if (m_step_h >= 0) m_query.step_h = m_step_h;
     }
 
@@ -56,7 +56,7 @@ public:
             std::fputs(
                 "kind,base_time,step_h,valid_time,number,level_type,level,pressure_pa,altitude_m,u_m_s,v_m_s,t_k\n",
                 stdout);
-            catalog.for_each_profile(m_query, [&](const ingest::SiteProfile& p) {
+            catalog.for_each_profile(m_query, [&](const SiteProfile& p) {
                 ++n;
                 const std::string head =
                     fmt::format("{},{},{},{},{},{}", to_string(p.key.kind), format_iso8601(p.key.base_time),
@@ -70,7 +70,7 @@ public:
         } else {
             // One JSON array, written profile by profile so memory does not grow with the catalog.
             std::fputs("[", stdout);
-            catalog.for_each_profile(m_query, [&](const ingest::SiteProfile& p) {
+            catalog.for_each_profile(m_query, [&](const SiteProfile& p) {
                 nlohmann::json levels = nlohmann::json::array();
                 for (const auto& l : p.levels)
                     levels.push_back({{"pressure_pa", l.pressure_pa},

@@ -235,7 +235,7 @@ TEST(CliPredictRealData, IfsModelLevelForecastOverSardinia) {
     const auto& lv = a.profile->levels;
     for (std::size_t i = 10; i < k.z.size(); i += 50) {
         const auto hi = std::upper_bound(lv.begin(), lv.end(), k.z[i],
-                                         [](double z, const bdisp::ingest::ProfileLevel& l) { return z < l.altitude_m; });
+                                         [](double z, const bdisp::ProfileLevel& l) { return z < l.altitude_m; });
         ASSERT_TRUE(hi != lv.begin() && hi != lv.end());
         const auto lo = hi - 1;
         const double w = (k.z[i] - lo->altitude_m) / (hi->altitude_m - lo->altitude_m);

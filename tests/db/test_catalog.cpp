@@ -5,9 +5,9 @@
 #include "core/constants.hpp"
 #include "core/error.hpp"
 #include "db/catalog.hpp"
-#include "db/ingest_run.hpp"
 #include "db/statement.hpp"
 #include "tests/db/catalog_dump.hpp"
+#include "tests/db/catalog_test_data.hpp"
 #include "tests/db/temp_dir.hpp"
 
 #include <gtest/gtest.h>
@@ -23,81 +23,9 @@
 
 using namespace bdisp;
 using namespace bdisp::db;
-using bdisp::ingest::FieldValue;
-using bdisp::ingest::LevelType;
-using bdisp::ingest::ProfileKey;
-using bdisp::ingest::ProfileKind;
-using bdisp::test::TempDir;
+using namespace bdisp::test;
 
 namespace {
-
-const std::vector<double> levels_pa = {100000, 85000, 50000, 10000};
-
-// Closed forms of the test atmosphere at pressure p for a key.
-double t_of(double p, const ProfileKey& k) { return 200.0 + p / 1000.0 + 0.01 * k.step_h; }
-double u_of(double p, const ProfileKey& k) { return 5.0 + p / 1e4 + static_cast<double>(k.ensemble_number); }
-double v_of(double p, const ProfileKey&) { return -p / 1e4; }
-double z_of(double p, const ProfileKey&) { return constants::g0_m_s2 * 7000.0 * std::log(1e5 / p); }
-
-std::vector<FieldValue> values_for(const ProfileKey& k, const std::vector<std::string>& vars, long first_message = 1) {
-    std::vector<FieldValue> out;
-    long m = first_message;
-    for (const auto& var : vars)
-        for (double p : levels_pa) {
-            FieldValue fv;
-            fv.key = k;
-            fv.level = p;
-            fv.variable = var;
-            fv.value = var == "t" ? t_of(p, k) : var == "u" ? u_of(p, k) : var == "v" ? v_of(p, k) : z_of(p, k);
-            fv.message_index = m++;
-            out.push_back(fv);
-        }
-    return out;
-}
-
-AssembledProfile test_assembler(const ProfileKey& key, const std::vector<FieldValue>& values) {
-    std::map<double, std::map<std::string, double>> by_level;
-    for (const auto& fv : values)
-        if (fv.level_type == LevelType::isobaric) by_level[fv.level][fv.variable] = fv.value;
-    AssembledProfile out;
-    ingest::SiteProfile p;
-    p.key = key;
-    p.level_type = "isobaric";
-    for (auto it = by_level.rbegin(); it != by_level.rend(); ++it) {
-        for (const char* var : {"t", "u", "v", "z"})
-            if (!it->second.count(var)) {
-                out.missing += fmt::format("{}{} at {} Pa", out.missing.empty() ? "" : ", ", var, it->first);
-            }
-        if (!out.missing.empty()) continue;
-        auto& m = it->second;
-        p.levels.push_back(
-            {it->first, geometric_from_geopotential_height_m(m["z"] / constants::g0_m_s2), m["u"], m["v"], m["t"]});
-    }
-    if (out.missing.empty()) out.profile = p;
-    return out;
-}
-
-SourceFile file_named(const std::string& path, const std::string& hash = "0000000000000001") {
-    return SourceFile{path, 1234, 1700000000, hash, "interp=bilinear"};
-}
-
-DecodedFile decoded(std::vector<FieldValue> v) {
-    DecodedFile d;
-    d.n_messages = static_cast<long>(v.size()) + 2;
-    d.n_skipped = 2;
-    d.values = std::move(v);
-    return d;
-}
-
-ProfileKey an_key(UtcSeconds base) { return ProfileKey{ProfileKind::analysis, base, 0.0, 0}; }
-ProfileKey fc_key(UtcSeconds base, double step_h) { return ProfileKey{ProfileKind::forecast, base, step_h, 0}; }
-
-const UtcSeconds t0 = 1577836800;  // 2020-01-01T00:00:00Z
-
-std::string dump(Catalog& cat) {
-    EXPECT_EQ(test::catalog_invariant_violation(cat), "");
-    return test::catalog_content(cat);
-}
 
 class CatalogIngest : public ::testing::Test {
 protected:
@@ -339,7 +267,7 @@ TEST_F(CatalogIngest, ReadsFilterByKindStepValidTimeAndMonth) {
     // February: days 31..39 of the 40 (2020-02-01 .. 2020-02-09).
     EXPECT_EQ(cat.profiles({.site = "arbatax", .kind = ProfileKind::analysis, .months = {2}}).size(), 18u);
     long n = 0;
-    cat.for_each_profile({.site = "arbatax", .step_h = 6.0}, [&](const ingest::SiteProfile& p) {
+    cat.for_each_profile({.site = "arbatax", .step_h = 6.0}, [&](const SiteProfile& p) {
         EXPECT_EQ(p.key.step_h, 6.0);
         ++n;
     });
@@ -348,7 +276,7 @@ TEST_F(CatalogIngest, ReadsFilterByKindStepValidTimeAndMonth) {
 }
 
 TEST(CatalogLevels, BlobRoundTripsEveryDoubleBitForBit) {
-    std::vector<ingest::ProfileLevel> levels = {{100000.0, 110.5, -3.25, 1e-300, 288.15},
+    std::vector<ProfileLevel> levels = {{100000.0, 110.5, -3.25, 1e-300, 288.15},
                                                 {1000.0, 31000.0, 40.0, -0.0, 226.5}};
     const auto blob = encode_levels(levels);
     EXPECT_EQ(blob.size(), 80u);
@@ -356,97 +284,4 @@ TEST(CatalogLevels, BlobRoundTripsEveryDoubleBitForBit) {
     ASSERT_EQ(back.size(), 2u);
     EXPECT_EQ(std::memcmp(back.data(), levels.data(), 80), 0);
     EXPECT_THROW(decode_levels(std::vector<std::byte>(41)), DataError);
-}
-
-// db::ingest_files with a decoder written here: files are real (their bytes are hashed), their
-// "decoding" is a table. Several threads, a decoder that sleeps at random, failures in between:
-// the catalog content must be the same for 1, 2 and 4 threads.
-namespace {
-
-struct FakeArchive {
-    TempDir dir;
-    std::vector<std::filesystem::path> files;
-    std::map<std::string, std::vector<FieldValue>> values;  // by path
-    std::set<std::string> bad;                              // decoding throws
-
-    explicit FakeArchive(int n_files) {
-        for (int i = 0; i < n_files; ++i) {
-            const auto path = dir / fmt::format("f{:03}.grib", i);
-            std::ofstream(path) << "file " << i;
-            files.push_back(path);
-            // Split archive: file 2k has t, u, v of key k; file 2k+1 its z. Every 7th file fails.
-            const ProfileKey k = an_key(t0 + (i / 2) * 21600);
-            values[path.string()] =
-                values_for(k, i % 2 == 0 ? std::vector<std::string>{"t", "u", "v"} : std::vector<std::string>{"z"});
-            if (i % 7 == 3) bad.insert(path.string());
-        }
-    }
-    FileDecoder decoder() const {
-        return [this](const std::filesystem::path& p) {
-            // Finish in a scrambled order: sleep 0..2 ms by a hash of the name.
-            std::this_thread::sleep_for(std::chrono::microseconds(std::hash<std::string>{}(p.string()) % 2000));
-            if (bad.count(p.string())) throw DataError(p.string() + ": not GRIB (test)");
-            return decoded(values.at(p.string()));
-        };
-    }
-};
-
-std::string ingest_fake(const FakeArchive& a, int n_threads, IngestSummary* out = nullptr) {
-    TempDir dir;
-    Catalog cat(dir / "cat.sqlite", OpenMode::create);
-    const Site site = cat.ensure_site("arbatax", 39.9, 9.7);
-    std::vector<std::filesystem::path> files(a.files.rbegin(), a.files.rend());  // any order in
-    std::vector<std::string> errors;
-    const IngestSummary sum = ingest_files(cat, site, files, a.decoder(), test_assembler, {n_threads, "interp=test"},
-                                           std::nullopt, nullptr, [&](const std::string& e) { errors.push_back(e); });
-    EXPECT_EQ(static_cast<long>(errors.size()), sum.n_failed);
-    if (out) *out = sum;
-    std::string content = dump(cat);
-    // Paths differ per temporary folder: keep the file names only.
-    for (std::size_t pos; (pos = content.find(a.dir.path().string())) != std::string::npos;)
-        content.erase(pos, a.dir.path().string().size());
-    return content;
-}
-
-}  // namespace
-
-TEST(IngestFiles, ContentIsTheSameForAnyThreadCountAndDecodeOrder) {
-    FakeArchive a(40);
-    IngestSummary sum;
-    const std::string one = ingest_fake(a, 1, &sum);
-    EXPECT_EQ(sum.n_files, 40);
-    EXPECT_EQ(sum.n_failed, 6);  // files 3, 10, 17, 24, 31, 38
-    EXPECT_EQ(sum.n_ok, 34);
-    // Keys 1, 5, 8, 12, 15, 19 lost one half to a failed file: incomplete; the other 14 complete.
-    EXPECT_EQ(sum.n_profiles_stored, 14);
-    EXPECT_EQ(sum.n_incomplete, 6);
-    EXPECT_EQ(ingest_fake(a, 2), one);
-    EXPECT_EQ(ingest_fake(a, 4), one);
-}
-
-TEST(IngestFiles, UnchangedFilesAreSkippedAndChangedOnesReingested) {
-    FakeArchive a(6);
-    TempDir dir;
-    Catalog cat(dir / "cat.sqlite", OpenMode::create);
-    const Site site = cat.ensure_site("arbatax", 39.9, 9.7);
-    auto run = [&](const std::string& options) {
-        return ingest_files(cat, site, a.files, a.decoder(), test_assembler, {2, options}, std::nullopt, nullptr,
-                            nullptr);
-    };
-    auto s = run("interp=test");
-    EXPECT_EQ(s.n_ok, 6 - 1);  // file 3 fails
-    const std::string before = dump(cat);
-    s = run("interp=test");
-    EXPECT_EQ(s.n_skipped, 5);
-    EXPECT_EQ(s.n_failed, 1) << "failed files are retried";
-    EXPECT_EQ(dump(cat), before);
-    std::ofstream(a.files[0], std::ios::app) << " changed";
-    s = run("interp=test");
-    EXPECT_EQ(s.n_ok, 1);
-    EXPECT_EQ(s.n_replaced, 1);
-    s = run("interp=other");
-    EXPECT_EQ(s.n_ok, 5) << "other decode options re-ingest every file";
-    EXPECT_THROW(
-        ingest_files(cat, site, a.files, a.decoder(), test_assembler, {0, "x"}, std::nullopt, nullptr, nullptr),
-        UsageError);
 }

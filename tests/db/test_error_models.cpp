@@ -64,7 +64,7 @@ StatsRunResults run_of(const std::string& key, std::vector<double> leads, std::v
 TEST(SchemaV2, MigratingAV1CatalogWithProfilesKeepsThemAndAddsTheErrorTables) {
     TempDir dir;
     const auto path = dir / "v1.sqlite";
-    const std::vector<ingest::ProfileLevel> levels = {{100000.0, 111.0, 1.25, -2.5, 288.0},
+    const std::vector<ProfileLevel> levels = {{100000.0, 111.0, 1.25, -2.5, 288.0},
                                                       {50000.0, 5574.0, 10.0 / 3.0, 0.1, 252.0}};
     {
         // A catalog as a build of schema v1 left it: only the first step, one site, one profile.

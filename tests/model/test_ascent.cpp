@@ -201,7 +201,7 @@ TEST(AscentSimulator, BadFlightsAreClearErrors) {
     small.design_volume_m3 = 4000.0;  // smaller than the launch bubble
     EXPECT_THROW(AscentSimulator(small, {}).run(atm, launch_time()), DataError);
     // A profile that ends at 10 km: the flight stops there, incomplete, and says why.
-    ingest::SiteProfile p;
+    SiteProfile p;
     for (double z = 0.0; z <= 10000.0; z += 500.0) {
         const AtmosphereState s = ussa1976(z);
         p.levels.push_back({s.pressure_pa, z, 0.0, 0.0, s.temperature_k});

@@ -14,8 +14,8 @@ using namespace bdisp::model;
 namespace {
 
 // An isothermal, exponential atmosphere with linear winds, sampled every `dz_m`.
-ingest::SiteProfile isothermal_profile(UtcSeconds valid, double t_k, double u0, double dz_m) {
-    ingest::SiteProfile p;
+SiteProfile isothermal_profile(UtcSeconds valid, double t_k, double u0, double dz_m) {
+    SiteProfile p;
     p.key.base_time = valid;
     p.level_type = "test";
     const double h = constants::r_air_j_kg_k * t_k / constants::g0_m_s2;

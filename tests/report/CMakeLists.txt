@@ -1,2 +1,1 @@
 bdisp_add_test(test_report SOURCES test_gnuplot.cpp test_geo_output.cpp LIBS bdisp::report)
-target_include_directories(test_report PRIVATE ${PROJECT_SOURCE_DIR})

@@ -6,8 +6,8 @@
 
 #include "core/constants.hpp"
 #include "core/random.hpp"
-#include "ingest/site_profile.hpp"
-#include "model/exponential_process.hpp"
+#include "core/site_profile.hpp"
+#include "core/exponential_process.hpp"
 #include "model/standard_atmosphere.hpp"
 #include "stats/variable.hpp"
 
@@ -70,7 +70,7 @@ inline std::array<ErrorTruth, n_variables> default_truths() {
 }
 
 struct SyntheticPair {
-    ingest::SiteProfile forecast, analysis;
+    SiteProfile forecast, analysis;
 };
 
 /// The pair of base time `base_time` and lead `lead_h`. The errors are drawn from a stream seeded by
@@ -82,8 +82,8 @@ inline SyntheticPair make_pair(const std::vector<Level>& levels, const std::arra
                                UtcSeconds base_time, double lead_h, std::uint64_t seed, double jitter_m = 0.0,
                                double correlation_uv = 0.0) {
     SyntheticPair out;
-    out.analysis.key = {ingest::ProfileKind::analysis, base_time + static_cast<UtcSeconds>(lead_h * 3600.0), 0.0, 0};
-    out.forecast.key = {ingest::ProfileKind::forecast, base_time, lead_h, 0};
+    out.analysis.key = {ProfileKind::analysis, base_time + static_cast<UtcSeconds>(lead_h * 3600.0), 0.0, 0};
+    out.forecast.key = {ProfileKind::forecast, base_time, lead_h, 0};
     out.analysis.level_type = out.forecast.level_type = "isobaric";
     std::vector<double> z(levels.size());
     Rng jitter(derive_seed(seed, {base_time, 99}));
@@ -96,7 +96,7 @@ inline SyntheticPair make_pair(const std::vector<Level>& levels, const std::arra
     std::array<std::vector<double>, n_variables> e;
     for (std::size_t v = 0; v < n_variables; ++v) {
         Rng rng(derive_seed(seed, {base_time, static_cast<std::int64_t>(v)}));
-        e[v] = model::sample_exponential_process(z, truth[v].r0, truth[v].z_m, rng);
+        e[v] = sample_exponential_process(z, truth[v].r0, truth[v].z_m, rng);
         for (std::size_t k = 0; k < z.size(); ++k) e[v][k] += truth[v].bias0 + truth[v].bias_slope_per_m * z[k];
     }
     if (correlation_uv != 0.0) {  // v error = rho u' + sqrt(1 - rho^2) v' (same R0, Z needed for stationarity)
@@ -104,8 +104,8 @@ inline SyntheticPair make_pair(const std::vector<Level>& levels, const std::arra
             e[1][k] = correlation_uv * e[0][k] + std::sqrt(1.0 - correlation_uv * correlation_uv) * e[1][k];
     }
     for (std::size_t k = 0; k < levels.size(); ++k) {
-        ingest::ProfileLevel an{levels[k].pressure_pa, z[k], 10.0 + 0.001 * z[k], -3.0, levels[k].temperature_k};
-        ingest::ProfileLevel fc = an;
+        ProfileLevel an{levels[k].pressure_pa, z[k], 10.0 + 0.001 * z[k], -3.0, levels[k].temperature_k};
+        ProfileLevel fc = an;
         fc.u_m_s += e[0][k];
         fc.v_m_s += e[1][k];
         fc.temperature_k += e[2][k];

@@ -11,8 +11,8 @@ using namespace bdisp::stats;
 namespace {
 
 // Isothermal atmosphere: p(z) = p0 exp(-z/H), so ln p is exactly linear in z.
-ingest::SiteProfile isothermal(double p0, double scale_height_m, std::vector<double> z, double u0 = 0.0) {
-    ingest::SiteProfile p;
+SiteProfile isothermal(double p0, double scale_height_m, std::vector<double> z, double u0 = 0.0) {
+    SiteProfile p;
     p.level_type = "isobaric";
     for (double zi : z) p.levels.push_back({p0 * std::exp(-zi / scale_height_m), zi, u0 + 0.01 * zi, -2.0, 250.0});
     return p;
@@ -90,14 +90,14 @@ TEST(ErrorProfiles, ProblemsAreNamed) {
 }
 
 TEST(Pairing, EachForecastMeetsTheAnalysisValidAtBasePlusLead) {
-    std::vector<ingest::SiteProfile> fc(3), an(3);
+    std::vector<SiteProfile> fc(3), an(3);
     const UtcSeconds day = 86400;
     for (int i = 0; i < 3; ++i) {
-        fc[static_cast<std::size_t>(i)].key = {ingest::ProfileKind::forecast, i * day, 18.0, 0};
-        an[static_cast<std::size_t>(i)].key = {ingest::ProfileKind::analysis, i * day + 18 * 3600, 0.0, 0};
+        fc[static_cast<std::size_t>(i)].key = {ProfileKind::forecast, i * day, 18.0, 0};
+        an[static_cast<std::size_t>(i)].key = {ProfileKind::analysis, i * day + 18 * 3600, 0.0, 0};
     }
     fc.push_back({});
-    fc.back().key = {ingest::ProfileKind::forecast, 0, 6.0, 0};  // another lead: ignored
+    fc.back().key = {ProfileKind::forecast, 0, 6.0, 0};  // another lead: ignored
     an[2].key.base_time += 6 * 3600;                             // no analysis for the third forecast
     const auto pairing = match_pairs(fc, an, 18.0);
     ASSERT_EQ(pairing.pairs.size(), 2u);

@@ -44,16 +44,16 @@ TEST(StatsOnSynthArchive, RecoversTheInjectedModelsOfEveryLead) {
     synth::write_archive(so);
 
     ingest::SiteDecoder decoder(so.site_lat_deg, so.site_lon_deg);
-    std::map<ingest::ProfileKey, std::vector<ingest::FieldValue>> by_key;
+    std::map<ProfileKey, std::vector<FieldValue>> by_key;
     for (const auto& entry : std::filesystem::recursive_directory_iterator(dir)) {
         if (entry.path().extension() != ".grib") continue;
         for (auto& v : decoder.decode_file(entry.path()).values) by_key[v.key].push_back(std::move(v));
     }
-    std::vector<ingest::SiteProfile> forecasts, analyses;
+    std::vector<SiteProfile> forecasts, analyses;
     for (const auto& [key, values] : by_key) {
         auto r = ingest::assemble_profile(key, values);
         ASSERT_TRUE(r.complete()) << r.missing_text();
-        (key.kind == ingest::ProfileKind::analysis ? analyses : forecasts).push_back(*r.profile);
+        (key.kind == ProfileKind::analysis ? analyses : forecasts).push_back(*r.profile);
     }
     std::filesystem::remove_all(dir);
 

@@ -1,4 +1,4 @@
-#include "model/exponential_process.hpp"
+#include "core/exponential_process.hpp"
 
 #include "core/error.hpp"
 
@@ -6,7 +6,7 @@
 
 #include <cmath>
 
-namespace bdisp::model {
+namespace bdisp {
 
 std::vector<double> sample_exponential_process(std::span<const double> altitudes_m, double r0,
                                                double length_m, Rng& rng) {
@@ -28,4 +28,4 @@ std::vector<double> sample_exponential_process(std::span<const double> altitudes
     return x;
 }
 
-}  // namespace bdisp::model
+}  // namespace bdisp

@@ -1,5 +1,5 @@
 #include "core/error.hpp"
-#include "model/exponential_process.hpp"
+#include "core/exponential_process.hpp"
 
 #include <gtest/gtest.h>
 
@@ -7,7 +7,6 @@
 #include <vector>
 
 using namespace bdisp;
-using namespace bdisp::model;
 
 // Over many independent draws, the sample covariance of every pair of points on an irregular
 // grid matches R0 exp(-|dz|/Z), within 4 standard errors of a covariance estimate.

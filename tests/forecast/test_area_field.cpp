@@ -1,6 +1,6 @@
 #include "core/constants.hpp"
 #include "core/error.hpp"
-#include "model/forecast_profiles.hpp"
+#include "forecast/forecast_profiles.hpp"
 
 #include <gtest/gtest.h>
 
@@ -8,6 +8,7 @@
 
 using namespace bdisp;
 using namespace bdisp::model;
+using namespace bdisp::forecast;
 
 namespace {
 
@@ -19,7 +20,7 @@ ForecastLattice linear_lattice() {
     l.lons_deg = {9.0, 9.5, 10.0, 10.5};
     for (double la : l.lats_deg)
         for (double lo : l.lons_deg) {
-            ingest::SiteProfile p;
+            SiteProfile p;
             for (double z : {0.0, 10000.0, 40000.0})
                 p.levels.push_back({1e5 * std::exp(-z / 7000.0 + 0.01 * la), z, 2.0 * la + lo, -lo, 250.0 + la - lo});
             l.sites.push_back({p});

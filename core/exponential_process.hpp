@@ -7,7 +7,7 @@
 #include <span>
 #include <vector>
 
-namespace bdisp::model {
+namespace bdisp {
 
 /// Draws x(z_i) at strictly increasing altitudes z_i (m, any spacing). The process is Markov, so
 ///   x_0 ~ N(0, R0),  x_{i+1} = phi_i x_i + sqrt(R0 (1 - phi_i^2)) w_i,  phi_i = exp(-(z_{i+1}-z_i)/Z),
@@ -16,4 +16,4 @@ namespace bdisp::model {
 std::vector<double> sample_exponential_process(std::span<const double> altitudes_m, double r0,
                                                double length_m, Rng& rng);
 
-}  // namespace bdisp::model
+}  // namespace bdisp

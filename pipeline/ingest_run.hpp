@@ -11,11 +11,11 @@
 #include <string>
 #include <vector>
 
-namespace bdisp::db {
+namespace bdisp::pipeline {
 
 /// Decodes one file; called on worker threads at once (must be thread-safe). Throws bdisp::Error
 /// with one sentence naming the file (and message) when the file cannot be used.
-using FileDecoder = std::function<DecodedFile(const std::filesystem::path& path)>;
+using FileDecoder = std::function<db::DecodedFile(const std::filesystem::path& path)>;
 
 struct IngestOptions {
     int n_threads = 2;           ///< decoding threads, 1..64
@@ -41,7 +41,7 @@ struct IngestSummary {
     long n_values = 0;
     long n_profiles_stored = 0;                 ///< distinct profiles this run wrote that are complete after it
     long n_incomplete = 0;                      ///< keys this run touched that are incomplete after it
-    std::vector<IncompleteProfile> incomplete;  ///< those keys and what is missing
+    std::vector<db::IncompleteProfile> incomplete;  ///< those keys and what is missing
     long n_incomplete_site = 0;                 ///< every key of the site kept aside as incomplete
     double seconds = 0.0;
     double writer_seconds = 0.0;  ///< of those, spent in catalog transactions (the rest: waiting for decodes)
@@ -52,10 +52,10 @@ struct IngestSummary {
 /// fails (decoder error, values disagreeing with the catalog, assembler error) is recorded with
 /// record_failed() and reported through `on_file_error`; the others go on. DbError from SQLite
 /// stops the run (after the worker threads have stopped) and is rethrown.
-IngestSummary ingest_files(Catalog& catalog, const Site& site, std::vector<std::filesystem::path> files,
-                           const FileDecoder& decode, const ProfileAssembler& assemble, const IngestOptions& options,
+IngestSummary ingest_files(db::Catalog& catalog, const db::Site& site, std::vector<std::filesystem::path> files,
+                           const FileDecoder& decode, const db::ProfileAssembler& assemble, const IngestOptions& options,
                            std::optional<std::int64_t> run_id,
                            const std::function<void(const IngestProgress&)>& on_progress,
                            const std::function<void(const std::string&)>& on_file_error);
 
-}  // namespace bdisp::db
+}  // namespace bdisp::pipeline

@@ -1,13 +1,14 @@
 #pragma once
-// The vocabulary of the ingest stage: the vertical profile of one forecast or analysis at the
-// launch site, as stored in the catalog and read by stats and model.
+// The profile vocabulary shared by ingest, db, stats and model (in core, so that none of them
+// depends on another for it): the vertical profile of one forecast or analysis at the launch site,
+// as the ingest stage assembles it, the catalog stores it and stats and model read it.
 
 #include "core/datetime.hpp"
 
 #include <string>
 #include <vector>
 
-namespace bdisp::ingest {
+namespace bdisp {
 
 enum class ProfileKind { analysis, forecast };
 
@@ -44,4 +45,4 @@ struct SiteProfile {
     std::vector<ProfileLevel> levels;
 };
 
-}  // namespace bdisp::ingest
+}  // namespace bdisp

@@ -1,10 +1,10 @@
 #pragma once
 // Site profiles of one forecast run decoded from GRIB files (the ingest stage's SiteDecoder and
-// profile assembler), for the ascent simulator's ProfileAtmosphereField (`bdisp predict
-// --forecast`). Target bdisp::model_forecast (links ecCodes; bdisp::model does not).
+// profile assembler), for the ascent simulator's model::ProfileAtmosphereField (`bdisp predict
+// --forecast`). Target bdisp::forecast (links ecCodes through bdisp::ingest; bdisp::model does not).
 
 #include "core/datetime.hpp"
-#include "ingest/site_profile.hpp"
+#include "core/site_profile.hpp"
 #include "model/atmosphere_field.hpp"
 
 #include <filesystem>
@@ -13,11 +13,11 @@
 #include <string>
 #include <vector>
 
-namespace bdisp::model {
+namespace bdisp::forecast {
 
 struct ForecastProfiles {
     UtcSeconds base_time = 0;                  ///< the run used
-    std::vector<ingest::SiteProfile> profiles; ///< one per step, sorted by valid time
+    std::vector<SiteProfile> profiles; ///< one per step, sorted by valid time
     std::vector<UtcSeconds> other_runs;        ///< base times present but not used
     long n_files = 0;
     long n_messages = 0;
@@ -49,7 +49,7 @@ struct ForecastLattice {
     std::vector<double> lons_deg;  ///< increasing, in the launch longitude's convention
     /// One entry per lattice point (index i_lat * lons.size() + i_lon): the steps' profiles, or
     /// empty where the point is outside a grid or its profile is incomplete.
-    std::vector<std::vector<ingest::SiteProfile>> sites;
+    std::vector<std::vector<SiteProfile>> sites;
     std::vector<UtcSeconds> other_runs;
     long n_files = 0;
     long n_messages = 0;
@@ -67,18 +67,18 @@ ForecastLattice load_forecast_lattice(const std::vector<std::filesystem::path>& 
 
 /// A forecast field interpolated in latitude and longitude (bilinear between the four lattice points
 /// around the position: u, v, T linear, p linear in ln p), altitude and time (each point a
-/// ProfileAtmosphereField). Outside the lattice, or next to an empty point: DataError "leaves the
+/// model::ProfileAtmosphereField). Outside the lattice, or next to an empty point: DataError "leaves the
 /// forecast area", which ends a simulated flight there.
-class AreaAtmosphereField final : public AtmosphereField {
+class AreaAtmosphereField final : public model::AtmosphereField {
 public:
     /// Throws DataError when the lattice has fewer than 2 x 2 points or the launch cell is empty.
     explicit AreaAtmosphereField(ForecastLattice lattice);
-    AtmosphereSample at(double lat_deg, double lon_deg, double altitude_m, double time_s) const override;
+    model::AtmosphereSample at(double lat_deg, double lon_deg, double altitude_m, double time_s) const override;
     const ForecastLattice& lattice() const noexcept { return m_lattice; }
 
 private:
     ForecastLattice m_lattice;
-    std::vector<std::unique_ptr<ProfileAtmosphereField>> m_fields;  // null where the site is empty
+    std::vector<std::unique_ptr<model::ProfileAtmosphereField>> m_fields;  // null where the site is empty
 };
 
-}  // namespace bdisp::model
+}  // namespace bdisp::forecast

@@ -1,4 +1,4 @@
-#include "db/ingest_run.hpp"
+#include "pipeline/ingest_run.hpp"
 
 #include "core/error.hpp"
 #include "db/content_hash.hpp"
@@ -14,36 +14,36 @@
 #include <set>
 #include <thread>
 
-namespace bdisp::db {
+namespace bdisp::pipeline {
 namespace {
 
 enum class Outcome { pending, skipped, decoded, failed };
 
 struct Slot {
     Outcome outcome = Outcome::pending;
-    SourceFile file;
-    DecodedFile decoded;
+    db::SourceFile file;
+    db::DecodedFile decoded;
     std::string error;
 };
 
-SourceFile describe_file(const std::filesystem::path& path, const std::string& decode_options) {
+db::SourceFile describe_file(const std::filesystem::path& path, const std::string& decode_options) {
     struct stat st {};
     if (::stat(path.c_str(), &st) != 0) throw DataError("cannot read " + path.string() + ": " + std::strerror(errno));
-    SourceFile f;
+    db::SourceFile f;
     f.path = path.string();
     f.size_bytes = static_cast<std::int64_t>(st.st_size);
     f.mtime = static_cast<UtcSeconds>(st.st_mtime);
     f.decode_options = decode_options;
     // A device or pipe (/dev/zero) is not hashed (its reading may never end); its decoding says
     // what it holds.
-    if (S_ISREG(st.st_mode)) f.content_hash = file_content_hash(path);
+    if (S_ISREG(st.st_mode)) f.content_hash = db::file_content_hash(path);
     return f;
 }
 
 }  // namespace
 
-IngestSummary ingest_files(Catalog& catalog, const Site& site, std::vector<std::filesystem::path> files,
-                           const FileDecoder& decode, const ProfileAssembler& assemble, const IngestOptions& options,
+IngestSummary ingest_files(db::Catalog& catalog, const db::Site& site, std::vector<std::filesystem::path> files,
+                           const FileDecoder& decode, const db::ProfileAssembler& assemble, const IngestOptions& options,
                            std::optional<std::int64_t> run_id,
                            const std::function<void(const IngestProgress&)>& on_progress,
                            const std::function<void(const std::string&)>& on_file_error) {
@@ -57,7 +57,7 @@ IngestSummary ingest_files(Catalog& catalog, const Site& site, std::vector<std::
     const std::size_t n = files.size();
 
     // What is already in: read once by the writer before the workers start, then only read.
-    const std::map<std::string, SourceRecord> known = catalog.sources(site.id);
+    const std::map<std::string, db::SourceRecord> known = catalog.sources(site.id);
 
     std::vector<Slot> slots(n);
     std::mutex mutex;
@@ -104,8 +104,8 @@ IngestSummary ingest_files(Catalog& catalog, const Site& site, std::vector<std::
     };
 
     IngestSummary sum;
-    std::set<ingest::ProfileKey> incomplete_touched;
-    std::set<ingest::ProfileKey> stored_keys;  // complete after the last file of this run that touched them
+    std::set<ProfileKey> incomplete_touched;
+    std::set<ProfileKey> stored_keys;  // complete after the last file of this run that touched them
     sum.n_files = static_cast<long>(n);
     IngestProgress progress;
     progress.n_files_total = static_cast<long>(n);
@@ -146,7 +146,7 @@ IngestSummary ingest_files(Catalog& catalog, const Site& site, std::vector<std::
         if (s.outcome == Outcome::decoded) {
             sum.n_messages += s.decoded.n_messages;
             try {
-                const FileIngestResult r = catalog.ingest_file(site, s.file, s.decoded, assemble, run_id);
+                const db::FileIngestResult r = catalog.ingest_file(site, s.file, s.decoded, assemble, run_id);
                 ++sum.n_ok;
                 if (r.replaced) ++sum.n_replaced;
                 sum.n_values += r.n_values;
@@ -187,4 +187,4 @@ IngestSummary ingest_files(Catalog& catalog, const Site& site, std::vector<std::
     return sum;
 }
 
-}  // namespace bdisp::db
+}  // namespace bdisp::pipeline

@@ -3,7 +3,7 @@
 // assembled from the union of these across files and in any order (ingest/profile_assembler),
 // and the catalog keeps them so that a later file can complete a profile.
 
-#include "ingest/site_profile.hpp"
+#include "core/site_profile.hpp"
 
 #include <memory>
 #include <optional>
@@ -11,7 +11,7 @@
 #include <string_view>
 #include <vector>
 
-namespace bdisp::ingest {
+namespace bdisp {
 
 enum class LevelType { isobaric, hybrid, surface };
 
@@ -50,4 +50,4 @@ struct FieldValue {
     std::shared_ptr<const std::vector<double>> pv;
 };
 
-}  // namespace bdisp::ingest
+}  // namespace bdisp

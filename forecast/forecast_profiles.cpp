@@ -1,4 +1,4 @@
-#include "model/forecast_profiles.hpp"
+#include "forecast/forecast_profiles.hpp"
 
 #include "core/constants.hpp"
 #include "core/error.hpp"
@@ -17,7 +17,7 @@
 #include <map>
 #include <set>
 
-namespace bdisp::model {
+namespace bdisp::forecast {
 namespace {
 
 namespace fs = std::filesystem;
@@ -43,13 +43,13 @@ std::vector<fs::path> expand(const std::vector<fs::path>& paths) {
 }
 
 // Adds a level at `altitude_m` below the lowest one (see the header).
-void extend_down(ingest::SiteProfile& p, double altitude_m) {
+void extend_down(SiteProfile& p, double altitude_m) {
     auto& l = p.levels;
     if (l.size() < 2 || l.front().altitude_m <= altitude_m) return;
     const auto& a = l[0];
     const auto& b = l[1];
     const double lapse = (b.temperature_k - a.temperature_k) / (b.altitude_m - a.altitude_m);
-    ingest::ProfileLevel g = a;
+    ProfileLevel g = a;
     g.altitude_m = altitude_m;
     g.temperature_k = a.temperature_k + lapse * (altitude_m - a.altitude_m);
     const double t_mean = 0.5 * (a.temperature_k + g.temperature_k);
@@ -58,7 +58,7 @@ void extend_down(ingest::SiteProfile& p, double altitude_m) {
     l.insert(l.begin(), g);
 }
 
-using ValuesByKey = std::map<ingest::ProfileKey, std::vector<ingest::FieldValue>>;
+using ValuesByKey = std::map<ProfileKey, std::vector<FieldValue>>;
 
 std::string list_runs(const std::set<UtcSeconds>& runs) {
     std::string s;
@@ -83,9 +83,9 @@ UtcSeconds select_run(const std::set<UtcSeconds>& runs, UtcSeconds launch_time, 
 
 // The complete profiles of every step of run `base` (sorted by valid time), extended down to the
 // launch altitude; `missing` collects what incomplete steps lack.
-std::vector<ingest::SiteProfile> assemble_run(const ValuesByKey& by_key, UtcSeconds base, double launch_altitude_m,
+std::vector<SiteProfile> assemble_run(const ValuesByKey& by_key, UtcSeconds base, double launch_altitude_m,
                                               std::vector<std::string>& missing) {
-    std::vector<ingest::SiteProfile> out;
+    std::vector<SiteProfile> out;
     for (const auto& [key, values] : by_key) {
         if (key.base_time != base) continue;
         const ingest::AssemblyResult a = ingest::assemble_profile(key, values);
@@ -93,7 +93,7 @@ std::vector<ingest::SiteProfile> assemble_run(const ValuesByKey& by_key, UtcSeco
             missing.push_back(fmt::format("step {} h: {}", key.step_h, a.missing_text()));
             continue;
         }
-        ingest::SiteProfile p = *a.profile;
+        SiteProfile p = *a.profile;
         extend_down(p, launch_altitude_m);
         out.push_back(std::move(p));
     }
@@ -101,7 +101,7 @@ std::vector<ingest::SiteProfile> assemble_run(const ValuesByKey& by_key, UtcSeco
     return out;
 }
 
-void check_covers_launch(const std::vector<ingest::SiteProfile>& profiles, UtcSeconds base, UtcSeconds launch_time,
+void check_covers_launch(const std::vector<SiteProfile>& profiles, UtcSeconds base, UtcSeconds launch_time,
                          double time_margin_s) {
     const UtcSeconds first = profiles.front().key.valid_time();
     const UtcSeconds last = profiles.back().key.valid_time();
@@ -138,7 +138,7 @@ ForecastProfiles load_forecast_profiles(const std::vector<fs::path>& paths, doub
         ++out.n_files;
         out.n_messages += r.n_messages;
         for (const auto& v : r.values)
-            if (v.key.kind == ingest::ProfileKind::forecast && v.key.ensemble_number == 0) by_key[v.key].push_back(v);
+            if (v.key.kind == ProfileKind::forecast && v.key.ensemble_number == 0) by_key[v.key].push_back(v);
     }
     if (by_key.empty()) throw DataError(no_forecast_message(files.size()));
     const std::set<UtcSeconds> runs = runs_of(by_key);
@@ -211,7 +211,7 @@ ForecastLattice load_forecast_lattice(const std::vector<fs::path>& paths, double
             codes_handle* h = msg->get();
             ++out.n_messages;
             ingest::Classification c = ingest::classify_message(h, select, path, msg->index, &concepts);
-            if (!c.slot || c.slot->key.kind != ingest::ProfileKind::forecast || c.slot->key.ensemble_number != 0)
+            if (!c.slot || c.slot->key.kind != ProfileKind::forecast || c.slot->key.ensemble_number != 0)
                 continue;
             std::size_t n = 0;
             ingest::check(codes_get_size(h, "values", &n), "cannot read the number of values", path, msg->index,
@@ -226,7 +226,7 @@ ForecastLattice load_forecast_lattice(const std::vector<fs::path>& paths, double
                 ingest::check(codes_get_double(h, "missingValue", &missing), "cannot read key", path, msg->index,
                               "missingValue");
             std::shared_ptr<const std::vector<double>> pv;
-            if (c.slot->level_type == ingest::LevelType::hybrid) {
+            if (c.slot->level_type == LevelType::hybrid) {
                 std::size_t n_pv = 0;
                 if (codes_get_size(h, "pv", &n_pv) == CODES_SUCCESS && n_pv > 0) {
                     std::vector<double> v(n_pv);
@@ -247,7 +247,7 @@ ForecastLattice load_forecast_lattice(const std::vector<fs::path>& paths, double
                 }
                 const std::optional<double> v = weighted(values, *w, has_bitmap, missing);
                 if (!v) continue;
-                ingest::FieldValue fv;
+                FieldValue fv;
                 fv.key = c.slot->key;
                 fv.level_type = c.slot->level_type;
                 fv.level = c.slot->level;
@@ -291,10 +291,10 @@ AreaAtmosphereField::AreaAtmosphereField(ForecastLattice lattice) : m_lattice(st
     if (l.lats_deg.size() < 2 || l.lons_deg.size() < 2 || l.sites.size() != l.lats_deg.size() * l.lons_deg.size())
         throw DataError("the forecast lattice needs at least 2 x 2 points");
     for (const auto& site : l.sites)
-        m_fields.push_back(site.empty() ? nullptr : std::make_unique<ProfileAtmosphereField>(site));
+        m_fields.push_back(site.empty() ? nullptr : std::make_unique<model::ProfileAtmosphereField>(site));
 }
 
-AtmosphereSample AreaAtmosphereField::at(double lat_deg, double lon_deg, double altitude_m, double time_s) const {
+model::AtmosphereSample AreaAtmosphereField::at(double lat_deg, double lon_deg, double altitude_m, double time_s) const {
     const auto& la = m_lattice.lats_deg;
     const auto& lo = m_lattice.lons_deg;
     auto leaves = [&] {
@@ -314,12 +314,12 @@ AtmosphereSample AreaAtmosphereField::at(double lat_deg, double lon_deg, double 
     const std::array<std::size_t, 4> corner{(i - 1) * n_lon + (j - 1), (i - 1) * n_lon + j, i * n_lon + (j - 1),
                                             i * n_lon + j};
     const std::array<double, 4> weight{(1 - wy) * (1 - wx), (1 - wy) * wx, wy * (1 - wx), wy * wx};
-    AtmosphereSample s;
+    model::AtmosphereSample s;
     double ln_p = 0.0;
     for (std::size_t k = 0; k < 4; ++k) {
         const auto& f = m_fields[corner[k]];
         if (!f) throw leaves();
-        const AtmosphereSample c = f->at(lat_deg, lon_deg, altitude_m, time_s);
+        const model::AtmosphereSample c = f->at(lat_deg, lon_deg, altitude_m, time_s);
         s.u_m_s += weight[k] * c.u_m_s;
         s.v_m_s += weight[k] * c.v_m_s;
         s.temperature_k += weight[k] * c.temperature_k;
@@ -330,4 +330,4 @@ AtmosphereSample AreaAtmosphereField::at(double lat_deg, double lon_deg, double 
     return s;
 }
 
-}  // namespace bdisp::model
+}  // namespace bdisp::forecast
