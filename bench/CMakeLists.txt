@@ -26,3 +26,6 @@ add_dependencies(bench_ingest bdisp)
 
 bdisp_add_bench(bench_montecarlo SOURCES bench_montecarlo.cpp LIBS bdisp::model)
 target_compile_definitions(bench_montecarlo PRIVATE BDISP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+bdisp_add_bench(bench_lincov SOURCES bench_lincov.cpp LIBS bdisp::model)
+target_compile_definitions(bench_lincov PRIVATE BDISP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

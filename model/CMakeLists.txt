@@ -7,6 +7,7 @@ add_library(bdisp_model
   error_draw.cpp
   dispersion.cpp
   monte_carlo.cpp
+  lincov.cpp
   atmosphere_field.cpp
   balloon.cpp
   sun.cpp

@@ -299,6 +299,24 @@ BalloonState AscentSimulator::launch_state(const AtmosphereField& atmosphere, do
     return s;
 }
 
+PhysicalState AscentSimulator::rate(const AtmosphereField& atmosphere, double launch_time_s,
+                                    const AtmosphereSample& surface, const PhysicalState& state, double time_s,
+                                    bool venting) const {
+    System system(m_balloon, m_options, atmosphere, launch_time_s, m_balloon.launch_altitude_m, surface);
+    system.set_capped(venting);
+    State x{};
+    using I = std::size_t;
+    static_assert(I{Z} == I{physical::altitude} && I{VZ} == I{physical::v_up} && I{TG} == I{physical::t_gas} &&
+                  I{TF} == I{physical::t_film} && I{MG} == I{physical::gas_mass} && I{LAT} == I{physical::lat} &&
+                  I{LON} == I{physical::lon});
+    std::copy(state.begin(), state.end(), x.begin());
+    State dxdt{};
+    system(x, dxdt, time_s);
+    PhysicalState out{};
+    std::copy(dxdt.begin(), dxdt.begin() + physical::count, out.begin());
+    return out;
+}
+
 Trajectory AscentSimulator::run(const AtmosphereField& atmosphere, double launch_time_s) const {
     return run_from(atmosphere, launch_time_s, launch_state(atmosphere, launch_time_s));
 }

@@ -8,6 +8,7 @@
 #include "model/atmosphere_field.hpp"
 #include "model/balloon.hpp"
 
+#include <array>
 #include <optional>
 #include <string>
 #include <vector>
@@ -98,6 +99,15 @@ struct BalloonState {
     bool venting = false;
 };
 
+/// The physical state the simulator integrates (its energy and venting bookkeeping left out), in
+/// the order of the integration: altitude (m), ascent rate (m/s), gas and film temperature (K), gas
+/// mass (kg), latitude and longitude (deg). The linear covariance analysis (model/lincov.hpp)
+/// linearises the simulator's own right-hand side in this state.
+namespace physical {
+enum Index : std::size_t { altitude, v_up, t_gas, t_film, gas_mass, lat, lon, count };
+}
+using PhysicalState = std::array<double, physical::count>;
+
 class AscentSimulator {
 public:
     /// Checks that the balloon fits the simulator; throws DataError.
@@ -114,6 +124,13 @@ public:
     /// restart in a perturbed field keeps the nominal ground), else from `atmosphere` at the launch.
     Trajectory run_from(const AtmosphereField& atmosphere, double launch_time_s, const BalloonState& start,
                         const AtmosphereSample* surface = nullptr) const;
+
+    /// d/dt of the physical state at `time_s` seconds after the launch at `launch_time_s`: the
+    /// right-hand side run() integrates, in `atmosphere`, with the ground of the radiative model
+    /// from `surface` and the envelope at its design volume (venting) when `venting`. Throws
+    /// DataError outside the atmosphere field.
+    PhysicalState rate(const AtmosphereField& atmosphere, double launch_time_s, const AtmosphereSample& surface,
+                       const PhysicalState& state, double time_s, bool venting) const;
 
     /// The launch state in `atmosphere`.
     BalloonState launch_state(const AtmosphereField& atmosphere, double launch_time_s) const;

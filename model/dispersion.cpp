@@ -33,16 +33,58 @@ void set_degrees(DispersionRow& r) {
 
 }  // namespace
 
-DispersionResult compute_dispersion(const TrajectoryTable& t, const PropagationModels& models,
-                                    const DispersionOptions& o) {
-    if (!t.has_sensitivities())
-        throw DataError("the trajectory has no dvz_dp, dvz_dt, dvz_dm columns: give the balloon description "
-                        "(--balloon) to compute them");
+DispersionResult dispersion_from_rows(std::vector<DispersionRow> rows, const DispersionOptions& o, std::string note) {
     DispersionResult out;
     out.k = o.sigma_multiplier ? *o.sigma_multiplier : ellipse_scale_for_probability(o.probability);
     if (!(out.k > 0.0)) throw UsageError(fmt::format("--sigma-multiplier must be > 0, not {}", out.k));
     out.probability = 1.0 - std::exp(-0.5 * out.k * out.k);
     out.ellipse_kind = o.ellipse == EllipseKind::covariance ? "covariance" : "paper";
+    const std::size_t n = rows.size();
+    if (n < 2) throw DataError("the dispersion needs at least two ascending rows");
+    out.rows = std::move(rows);
+    out.n_rows_used = n;
+    out.note = std::move(note);
+    while (out.note.size() >= 2 && out.note.compare(out.note.size() - 2, 2, "; ") == 0) out.note.resize(out.note.size() - 2);
+    for (DispersionRow& r : out.rows) set_degrees(r);
+    std::vector<double> wanted = o.altitudes_m;
+    if (wanted.empty()) wanted.push_back(out.rows.back().altitude_m);
+    for (double h : wanted) {
+        if (h < out.rows.front().altitude_m || h > out.rows.back().altitude_m)
+            throw DataError(fmt::format("altitude {:.0f} m is outside the ascent ({:.0f} to {:.0f} m)", h,
+                                        out.rows.front().altitude_m, out.rows.back().altitude_m));
+        std::size_t i = 1;
+        while (i + 1 < n && out.rows[i].altitude_m < h) ++i;
+        const DispersionRow& lo = out.rows[i - 1];
+        const DispersionRow& hi = out.rows[i];
+        const double f = (h - lo.altitude_m) / (hi.altitude_m - lo.altitude_m);
+        EllipseAtAltitude e;
+        e.row.altitude_m = h;
+        e.row.time_s = lo.time_s + f * (hi.time_s - lo.time_s);
+        e.row.lat_deg = lo.lat_deg + f * (hi.lat_deg - lo.lat_deg);
+        e.row.lon_deg = lo.lon_deg + f * (hi.lon_deg - lo.lon_deg);
+        e.row.terms = lerp(lo.terms, hi.terms, f);
+        if (lo.sigma_band_m && hi.sigma_band_m) {
+            std::array<double, 4> band{};
+            for (std::size_t b = 0; b < 4; ++b) band[b] = (*lo.sigma_band_m)[b] + f * ((*hi.sigma_band_m)[b] - (*lo.sigma_band_m)[b]);
+            e.row.sigma_band_m = band;
+        }
+        set_degrees(e.row);
+        const auto& tm = e.row.terms;
+        e.covariance = covariance_ellipse(tm.var_east_m2(), tm.var_north_m2(), tm.cov_east_north_m2(), out.k);
+        e.paper = axis_aligned_ellipse(e.row.sigma_east_m(), e.row.sigma_north_m(), out.k);
+        e.wind_only = axis_aligned_ellipse(std::sqrt(tm.east_wind), std::sqrt(tm.north_wind), out.k);
+        e.ellipse = o.ellipse == EllipseKind::covariance ? e.covariance : e.paper;
+        out.ellipses.push_back(e);
+    }
+    return out;
+}
+
+DispersionResult compute_dispersion(const TrajectoryTable& t, const PropagationModels& models,
+                                    const DispersionOptions& o) {
+    if (!t.has_sensitivities())
+        throw DataError("the trajectory has no dvz_dp, dvz_dt, dvz_dm columns: give the balloon description "
+                        "(--balloon) to compute them");
+    std::string note;
     RowRange range = ascending_rows(t);
     // Sensitivities may be missing (NaN): the steady-state ones (Eqs. 11-18) where the balloon
     // decelerates into float, the numeric ones in the first layer above launch. Trailing missing
@@ -81,12 +123,11 @@ DispersionResult compute_dispersion(const TrajectoryTable& t, const PropagationM
             }
         }
     }
-    if (n_filled > 0) out.note += fmt::format("{} row(s) without sensitivities took them from their neighbours; ", n_filled);
-    out.n_rows_used = n;
+    if (n_filled > 0) note += fmt::format("{} row(s) without sensitivities took them from their neighbours; ", n_filled);
     if (range.first > 0)
-        out.note += fmt::format("the first {} row(s) have v_up_mps <= 0 (launch from rest) and are not used; ", range.first);
+        note += fmt::format("the first {} row(s) have v_up_mps <= 0 (launch from rest) and are not used; ", range.first);
     if (range.last < t.size())
-        out.note += fmt::format("the ascent is used up to {:.0f} m (row {} of {}); above it {}, so the {} rows after "
+        note += fmt::format("the ascent is used up to {:.0f} m (row {} of {}); above it {}, so the {} rows after "
                                 "it are not used",
                                 t.altitude_m[range.last - 1], range.last, t.size(),
                                 cut_at_nan ? "the trajectory has no sensitivities (the deceleration into float)"
@@ -105,43 +146,18 @@ DispersionResult compute_dispersion(const TrajectoryTable& t, const PropagationM
     a.dvz_dt = std::move(dt);
     a.dvz_dm = std::move(dm);
     const auto terms = propagate_errors(a, models, o.quadrature);
-    out.rows.resize(n);
-    while (out.note.size() >= 2 && out.note.compare(out.note.size() - 2, 2, "; ") == 0) out.note.resize(out.note.size() - 2);
+    std::vector<DispersionRow> rows(n);
     for (std::size_t i = 0; i < n; ++i) {
-        DispersionRow& r = out.rows[i];
+        DispersionRow& r = rows[i];
         const std::size_t j = range.first + i;
         r.altitude_m = t.altitude_m[j];
         r.time_s = t.time_s[j];
         r.lat_deg = t.lat_deg[j];
         r.lon_deg = t.lon_deg[j];
         r.terms = terms[i];
-        set_degrees(r);
     }
-    std::vector<double> wanted = o.altitudes_m;
-    if (wanted.empty()) wanted.push_back(out.rows.back().altitude_m);
-    for (double h : wanted) {
-        if (h < out.rows.front().altitude_m || h > out.rows.back().altitude_m)
-            throw DataError(fmt::format("altitude {:.0f} m is outside the ascent ({:.0f} to {:.0f} m)", h,
-                                        out.rows.front().altitude_m, out.rows.back().altitude_m));
-        std::size_t i = 1;
-        while (i + 1 < n && out.rows[i].altitude_m < h) ++i;
-        const DispersionRow& lo = out.rows[i - 1];
-        const DispersionRow& hi = out.rows[i];
-        const double f = (h - lo.altitude_m) / (hi.altitude_m - lo.altitude_m);
-        EllipseAtAltitude e;
-        e.row.altitude_m = h;
-        e.row.time_s = lo.time_s + f * (hi.time_s - lo.time_s);
-        e.row.lat_deg = lo.lat_deg + f * (hi.lat_deg - lo.lat_deg);
-        e.row.lon_deg = lo.lon_deg + f * (hi.lon_deg - lo.lon_deg);
-        e.row.terms = lerp(lo.terms, hi.terms, f);
-        set_degrees(e.row);
-        const auto& tm = e.row.terms;
-        e.covariance = covariance_ellipse(tm.var_east_m2(), tm.var_north_m2(), tm.cov_east_north_m2(), out.k);
-        e.paper = axis_aligned_ellipse(e.row.sigma_east_m(), e.row.sigma_north_m(), out.k);
-        e.wind_only = axis_aligned_ellipse(std::sqrt(tm.east_wind), std::sqrt(tm.north_wind), out.k);
-        e.ellipse = o.ellipse == EllipseKind::covariance ? e.covariance : e.paper;
-        out.ellipses.push_back(e);
-    }
+    DispersionResult out = dispersion_from_rows(std::move(rows), o, note);
+    out.n_rows_used = n;
     return out;
 }
 

@@ -7,6 +7,7 @@
 #include "model/error_propagation.hpp"
 #include "model/trajectory_csv.hpp"
 
+#include <array>
 #include <optional>
 #include <string>
 #include <vector>
@@ -34,6 +35,9 @@ struct DispersionRow {
     double sigma_north_m() const;
     double correlation() const;
     double sigma_lon_deg = 0, sigma_lat_deg = 0;  ///< σ_E, σ_N in degrees at the point (WGS84 radii)
+    /// 5% and 95% of σ_E, then of σ_N (m) under the uncertainty of the fitted R0 and Z, when computed
+    /// (model::lincov_sigma_band).
+    std::optional<std::array<double, 4>> sigma_band_m;
 };
 
 struct EllipseAtAltitude {
@@ -50,9 +54,17 @@ struct DispersionResult {
     double k = 0.0;
     double probability = 0.0;  ///< the probability the ellipse holds for a 2-D Gaussian: 1 - exp(-k²/2)
     std::string ellipse_kind;  ///< "covariance" or "paper"
+    std::string method = "Eq. (10)";  ///< how the rows were computed, for titles: "LinCov" or "Eq. (10)"
     std::size_t n_rows_used = 0;
     std::string note;          ///< e.g. where the ascent was cut at float
 };
+
+/// The ellipses at options.altitudes_m (interpolated linearly in altitude between rows; empty:
+/// the top row) for rows of increasing altitude (Eq. 10's or LinCov's), with sigma in degrees
+/// filled in. Throws DataError for an altitude outside the rows or fewer than two rows,
+/// UsageError for a bad multiplier.
+DispersionResult dispersion_from_rows(std::vector<DispersionRow> rows, const DispersionOptions& options,
+                                      std::string note);
 
 /// Needs sensitivities in the table (dvz_*). Uses the ascending part (up to float) and says so in
 /// `note`. Throws DataError when an altitude asked for lies outside the ascent, UsageError for a

@@ -51,13 +51,15 @@ ErrorDraw draw_errors_along_altitude(const PropagationModels& m, double bottom_m
         Rng r = stream(seed, run, k);
         *out[k] = sample_exponential_process(d.coordinate, models[k]->r0, models[k]->z_m, r);
     }
-    if (m.uv_correlation != 0.0) {
-        // v = rho (sigma_v/sigma_u) u + sqrt(1 - rho^2) v_independent: lag-0 correlation rho
-        // (exact when Z_u = Z_v; see docs/dispersion.md).
-        const double rho = m.uv_correlation, ratio = std::sqrt(m.v.r0 / std::max(m.u.r0, 1e-300));
-        for (std::size_t i = 0; i < n; ++i)
-            d.dv_m_s[i] = rho * ratio * d.du_m_s[i] + std::sqrt(1.0 - rho * rho) * d.dv_m_s[i];
-    }
+    // v = rho (sigma_v/sigma_u) u + sqrt(1 - rho^2) v_independent: lag-0 correlation rho (exact
+    // when Z_u = Z_v; see docs/dispersion.md); p from T the same way.
+    auto correlate = [n](double rho, double r0_a, double r0_b, const std::vector<double>& a, std::vector<double>& b) {
+        if (rho == 0.0) return;
+        const double ratio = std::sqrt(r0_b / std::max(r0_a, 1e-300));
+        for (std::size_t i = 0; i < n; ++i) b[i] = rho * ratio * a[i] + std::sqrt(1.0 - rho * rho) * b[i];
+    };
+    correlate(m.uv_correlation, m.u.r0, m.v.r0, d.du_m_s, d.dv_m_s);
+    correlate(m.tp_correlation, m.t.r0, m.p.r0, d.dt_k, d.dp_pa);
     d.dm_kg = draw_gas_mass(m, seed, run);
     return d;
 }

@@ -38,6 +38,9 @@ struct PropagationModels {
     /// Lag-0 correlation of the u and v errors (the paper assumes 0). With a non-zero value the
     /// cross-covariance is rho sqrt(r0_u r0_v) exp(-|dz|/Z_uv), Z_uv = (Z_u + Z_v)/2.
     double uv_correlation = 0.0;
+    /// Lag-0 correlation of the T and p errors (stats measures it; Eq. 10 here ignores it, LinCov
+    /// and the Monte Carlo use it).
+    double tp_correlation = 0.0;
     /// Optional general kernels (an empirical covariance): when set, used instead of the
     /// exponential models through the O(N²) quadrature.
     std::function<double(double, double)> kernel_u, kernel_v, kernel_t, kernel_p;

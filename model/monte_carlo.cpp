@@ -35,18 +35,34 @@ namespace {
 std::vector<std::optional<std::pair<double, double>>> positions_at(const AscentSimulator& base, const Balloon& balloon,
                                                                    const AtmosphereField& atmosphere, double launch_time_s,
                                                                    const std::vector<double>& altitudes_m,
+                                                                   std::vector<bool>& reached,
+                                                                   std::vector<double>& stop_altitude_m,
                                                                    std::string& failure) {
     SimulationOptions o = base.options();
     o.output_altitudes_m = altitudes_m;
     o.to_altitude_m = altitudes_m.back();
+    o.output_stop_point = true;
     const AscentSimulator sim(balloon, o);
     const Trajectory t = sim.run(atmosphere, launch_time_s);
     std::vector<std::optional<std::pair<double, double>>> out(altitudes_m.size());
+    reached.assign(altitudes_m.size(), false);
+    stop_altitude_m.assign(altitudes_m.size(), 0.0);
     std::size_t k = 0;
     for (const auto& p : t.points) {
         while (k < altitudes_m.size() && altitudes_m[k] < p.altitude_m - 1e-6) ++k;
-        if (k < altitudes_m.size() && std::abs(p.altitude_m - altitudes_m[k]) <= 1e-6) out[k] = {{p.lat_deg, p.lon_deg}};
+        if (k < altitudes_m.size() && std::abs(p.altitude_m - altitudes_m[k]) <= 1e-6) {
+            out[k] = {{p.lat_deg, p.lon_deg}};
+            reached[k] = true;
+            stop_altitude_m[k] = p.altitude_m;
+        }
     }
+    // Below the altitudes it did not reach, a run is where it stopped (float, or an early end).
+    if (!t.points.empty())
+        for (std::size_t i = 0; i < altitudes_m.size(); ++i)
+            if (!reached[i]) {
+                out[i] = {{t.points.back().lat_deg, t.points.back().lon_deg}};
+                stop_altitude_m[i] = t.points.back().altitude_m;
+            }
     if (!t.complete && !t.reached_target) failure = t.stop_reason;
     return out;
 }
@@ -61,9 +77,12 @@ MonteCarloResult run_monte_carlo(const AscentSimulator& simulator, const Atmosph
         throw DataError("the Monte Carlo needs the analytic ellipses at the same altitudes as its positions");
     MonteCarloResult r;
     std::string failure;
-    const auto nominal_positions = positions_at(simulator, simulator.balloon(), forecast, launch_time_s, o.altitudes_m, failure);
+    std::vector<bool> nominal_reached;
+    std::vector<double> nominal_stop;
+    const auto nominal_positions = positions_at(simulator, simulator.balloon(), forecast, launch_time_s, o.altitudes_m,
+                                                nominal_reached, nominal_stop, failure);
     for (std::size_t k = 0; k < o.altitudes_m.size(); ++k) {
-        if (!nominal_positions[k])
+        if (!nominal_reached[k])
             throw DataError(fmt::format("the nominal ascent does not reach {:.0f} m ({})", o.altitudes_m[k], failure));
         r.nominal_lat_lon_deg.push_back(*nominal_positions[k]);
     }
@@ -95,9 +114,12 @@ MonteCarloResult run_monte_carlo(const AscentSimulator& simulator, const Atmosph
                 MonteCarloRun& run = r.runs[static_cast<std::size_t>(i)];
                 run.gas_mass_error_kg = draw.dm_kg;
                 try {
-                    run.lat_lon_deg = positions_at(simulator, b, field, launch_time_s, o.altitudes_m, run.failure);
+                    run.lat_lon_deg = positions_at(simulator, b, field, launch_time_s, o.altitudes_m, run.reached,
+                                                   run.stop_altitude_m, run.failure);
                 } catch (const DataError& e) {
                     run.lat_lon_deg.assign(o.altitudes_m.size(), std::nullopt);
+                    run.reached.assign(o.altitudes_m.size(), false);
+                    run.stop_altitude_m.assign(o.altitudes_m.size(), 0.0);
                     run.failure = e.what();
                 }
             }
@@ -122,14 +144,26 @@ MonteCarloResult run_monte_carlo(const AscentSimulator& simulator, const Atmosph
         c.analytic_sigma_north_m = el.row.sigma_north_m();
         c.analytic_correlation = el.row.correlation();
         const auto [lat0, lon0] = r.nominal_lat_lon_deg[k];
+        const Ellipse cov3 = covariance_ellipse(el.row.terms.var_east_m2(), el.row.terms.var_north_m2(),
+                                                el.row.terms.cov_east_north_m2(), 3.0);
+        const Ellipse paper3 = axis_aligned_ellipse(el.row.sigma_east_m(), el.row.sigma_north_m(), 3.0);
         double see = 0, snn = 0, sen = 0, se = 0, sn = 0;
-        int in = 0, in_paper = 0, in_wind = 0;
+        int in = 0, in_paper = 0, in_wind = 0, in3 = 0, in_paper3 = 0;
+        // The rule: every run counts. One that stopped below the altitude is evaluated where it
+        // stopped, against the ellipse of the altitude; one without a position counts outside.
         for (const auto& run : r.runs) {
-            if (!run.lat_lon_deg[k]) continue;
+            ++c.n_runs;
+            if (!run.lat_lon_deg[k]) {
+                ++c.n_failed;
+                continue;
+            }
+            if (run.reached[k])
+                ++c.n_reached;
+            else
+                ++c.n_short;
             const auto [lat, lon] = *run.lat_lon_deg[k];
             const double east = std::remainder(lon - lon0, 360.0) * metres_per_degree_lon(lat0, c.altitude_m);
             const double north = (lat - lat0) * metres_per_degree_lat(lat0, c.altitude_m);
-            ++c.n_runs;
             see += east * east;
             snn += north * north;
             sen += east * north;
@@ -138,12 +172,19 @@ MonteCarloResult run_monte_carlo(const AscentSimulator& simulator, const Atmosph
             in += inside(el.covariance, east, north) ? 1 : 0;
             in_paper += inside(el.paper, east, north) ? 1 : 0;
             in_wind += inside(el.wind_only, east, north) ? 1 : 0;
+            in3 += inside(cov3, east, north) ? 1 : 0;
+            in_paper3 += inside(paper3, east, north) ? 1 : 0;
         }
         if (c.n_runs > 0) {
             const double n = c.n_runs;
             c.inside_frac = in / n;
             c.inside_frac_paper = in_paper / n;
             c.inside_frac_wind_only = in_wind / n;
+            c.inside_frac_3sigma = in3 / n;
+            c.inside_frac_paper_3sigma = in_paper3 / n;
+        }
+        if (c.n_runs - c.n_failed > 0) {
+            const double n = c.n_runs - c.n_failed;
             c.sample_sigma_east_m = std::sqrt(see / n);
             c.sample_sigma_north_m = std::sqrt(snn / n);
             c.sample_mean_east_m = se / n;

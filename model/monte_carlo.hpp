@@ -37,18 +37,27 @@ struct MonteCarloOptions {
     int threads = 2;
 };
 
-/// One run's positions at the asked altitudes (nullopt where the run did not get there).
+/// One run's positions at the asked altitudes. A run that floats (or stops) below an altitude has
+/// there the position where it stopped, with reached = false; nullopt only when the run failed
+/// before it had any position (an impossible drawn atmosphere at launch).
 struct MonteCarloRun {
     double gas_mass_error_kg = 0.0;
     std::vector<std::optional<std::pair<double, double>>> lat_lon_deg;
+    std::vector<bool> reached;  ///< per altitude: the run got there
+    std::vector<double> stop_altitude_m;  ///< per altitude: where the position was taken
     std::string failure;  ///< why the run stopped early, if it did
 };
 
 /// Statistics at one altitude, offsets from the nominal (forecast) position in metres.
 struct CoverageRow {
     double altitude_m = 0.0;
-    int n_runs = 0;                   ///< runs that reached the altitude
-    double inside_frac = 0.0;         ///< inside the covariance ellipse
+    int n_runs = 0;                   ///< all runs: the coverage and sample statistics count every run
+    int n_reached = 0;                ///< runs that reached the altitude
+    int n_short = 0;                  ///< runs that stopped below it: evaluated where they stopped
+    int n_failed = 0;                 ///< runs without any position (counted outside)
+    double inside_frac = 0.0;         ///< inside the covariance ellipse at P
+    double inside_frac_3sigma = 0.0;  ///< inside the covariance ellipse at k = 3 (P = 0.9889)
+    double inside_frac_paper_3sigma = 0.0;  ///< inside the paper's axis-aligned ellipse at k = 3
     double inside_frac_paper = 0.0;   ///< inside the paper's axis-aligned ellipse
     double inside_frac_wind_only = 0.0;
     double sample_sigma_east_m = 0.0, sample_sigma_north_m = 0.0;  ///< RMS about the nominal position

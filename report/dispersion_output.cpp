@@ -28,15 +28,22 @@ std::string sigma_csv(const model::DispersionResult& r) {
         "altitude_m,time_s,lat_deg,lon_deg,sigma_east_m,sigma_north_m,cov_east_north_m2,"
         "sigma_east_wind_m,sigma_east_p_m,sigma_east_t_m,sigma_east_gas_m,"
         "sigma_north_wind_m,sigma_north_p_m,sigma_north_t_m,sigma_north_gas_m,"
-        "cov_en_wind_m2,cov_en_p_m2,cov_en_t_m2,cov_en_gas_m2,sigma_lon_deg,sigma_lat_deg\n";
+        "cov_en_wind_m2,cov_en_p_m2,cov_en_t_m2,cov_en_gas_m2,sigma_lon_deg,sigma_lat_deg,"
+        "sigma_east_p05_m,sigma_east_p95_m,sigma_north_p05_m,sigma_north_p95_m\n";
     for (const auto& row : r.rows) {
         const auto& t = row.terms;
         s += fmt::format("{:.2f},{:.2f},{:.7f},{:.7f},{:.3f},{:.3f},{:.6g},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},"
-                         "{:.3f},{:.6g},{:.6g},{:.6g},{:.6g},{:.7g},{:.7g}\n",
+                         "{:.3f},{:.6g},{:.6g},{:.6g},{:.6g},{:.7g},{:.7g}",
                          row.altitude_m, row.time_s, row.lat_deg, row.lon_deg, row.sigma_east_m(), row.sigma_north_m(),
                          t.cov_east_north_m2(), sd(t.east_wind), sd(t.east_p), sd(t.east_t), sd(t.east_m),
                          sd(t.north_wind), sd(t.north_p), sd(t.north_t), sd(t.north_m), t.cross_wind, t.cross_p,
                          t.cross_t, t.cross_m, row.sigma_lon_deg, row.sigma_lat_deg);
+        if (row.sigma_band_m) {
+            const auto& b = *row.sigma_band_m;
+            s += fmt::format(",{:.3f},{:.3f},{:.3f},{:.3f}\n", b[0], b[1], b[2], b[3]);
+        } else {
+            s += ",,,,\n";
+        }
     }
     return s;
 }
@@ -62,6 +69,11 @@ nlohmann::ordered_json summary_json(const model::DispersionResult& r, const nloh
                              {"sigma_lat_deg", e.row.sigma_lat_deg},
                              {"contributions_east_m", {{"wind", sd(t.east_wind)}, {"p", sd(t.east_p)}, {"t", sd(t.east_t)}, {"gas_mass", sd(t.east_m)}}},
                              {"contributions_north_m", {{"wind", sd(t.north_wind)}, {"p", sd(t.north_p)}, {"t", sd(t.north_t)}, {"gas_mass", sd(t.north_m)}}},
+                             {"sigma_band_5_95_m",
+                              e.row.sigma_band_m
+                                  ? nlohmann::ordered_json{{"east", {(*e.row.sigma_band_m)[0], (*e.row.sigma_band_m)[1]}},
+                                                           {"north", {(*e.row.sigma_band_m)[2], (*e.row.sigma_band_m)[3]}}}
+                                  : nlohmann::ordered_json()},
                              {"ellipse", ellipse_json(e.ellipse)},
                              {"ellipse_covariance", ellipse_json(e.covariance)},
                              {"ellipse_paper", ellipse_json(e.paper)},
@@ -121,9 +133,19 @@ void draw_sigma_figure(const model::DispersionResult& r, const std::filesystem::
             }
             f.series.push_back(s);
         }
+        // The 5-95% band of the total under the uncertainty of the fitted R0 and Z.
+        for (int b = 0; b < 2; ++b) {
+            Series s{b == 0 ? "total, 5-95% of R0, Z" : "", {}, {}, "lines", "lw 1 dt 3 lc rgb 'black'"};
+            for (const auto& row : r.rows)
+                if (row.sigma_band_m) {
+                    s.x.push_back((*row.sigma_band_m)[(east ? 0 : 2) + b] / 1000.0);
+                    s.y.push_back(row.altitude_m / 1000.0);
+                }
+            if (!s.x.empty()) f.series.push_back(s);
+        }
         return f;
     };
-    draw({panel(true), panel(false)}, Layout{1, 2, "position error of the ascent, Eq. (10)", 1200, 600}, out);
+    draw({panel(true), panel(false)}, Layout{1, 2, "position error of the ascent, " + r.method, 1200, 600}, out);
 }
 
 void draw_dispersion_map(const model::TrajectoryTable& t, const model::DispersionResult& r,
@@ -183,7 +205,7 @@ void draw_dispersion_map(const model::TrajectoryTable& t, const model::Dispersio
 namespace bdisp::report {
 
 std::string monte_carlo_points_csv(const model::MonteCarloResult& mc, const std::vector<double>& altitudes_m) {
-    std::string s = "run,altitude_m,lat_deg,lon_deg,east_m,north_m,gas_mass_error_kg\n";
+    std::string s = "run,altitude_m,lat_deg,lon_deg,east_m,north_m,gas_mass_error_kg,reached,stop_altitude_m\n";
     for (std::size_t i = 0; i < mc.runs.size(); ++i)
         for (std::size_t k = 0; k < altitudes_m.size(); ++k) {
             const auto& p = mc.runs[i].lat_lon_deg[k];
@@ -191,8 +213,10 @@ std::string monte_carlo_points_csv(const model::MonteCarloResult& mc, const std:
             const auto [lat0, lon0] = mc.nominal_lat_lon_deg[k];
             const double east = std::remainder(p->second - lon0, 360.0) * metres_per_degree_lon(lat0, altitudes_m[k]);
             const double north = (p->first - lat0) * metres_per_degree_lat(lat0, altitudes_m[k]);
-            s += fmt::format("{},{:.1f},{:.7f},{:.7f},{:.2f},{:.2f},{:.4f}\n", i, altitudes_m[k], p->first, p->second, east,
-                             north, mc.runs[i].gas_mass_error_kg);
+            const bool reached = k < mc.runs[i].reached.size() && mc.runs[i].reached[k];
+            const double stop = k < mc.runs[i].stop_altitude_m.size() ? mc.runs[i].stop_altitude_m[k] : altitudes_m[k];
+            s += fmt::format("{},{:.1f},{:.7f},{:.7f},{:.2f},{:.2f},{:.4f},{},{:.1f}\n", i, altitudes_m[k], p->first, p->second,
+                             east, north, mc.runs[i].gas_mass_error_kg, reached ? 1 : 0, stop);
         }
     return s;
 }

@@ -59,12 +59,13 @@ public:
         step("predict", {"--balloon", balloon, "--launch", "2007-02-24T06:00Z", "--forecast", archive + "/fc", "--base",
                          "2007-02-23T12:00Z", "--sensitivity", "numeric", "--out", traj, "--overwrite"});
         const std::string disp = (out / "disperse").string();
-        step("disperse", {"--db", db, "--site", "arbatax", "--lead", "18", "--trajectory", traj, "--altitudes",
+        step("disperse", {"--db", db, "--site", "arbatax", "--lead", "18", "--balloon", balloon, "--launch",
+                          "2007-02-24T06:00Z", "--forecast", archive + "/fc", "--base", "2007-02-23T12:00Z", "--altitudes",
                           "10000,20000,30000", "--out", disp, "--force"});
         const std::string mc = (out / "montecarlo").string();
         step("montecarlo",
              {"--db", db, "--site", "arbatax", "--lead", "18", "--balloon", balloon, "--launch", "2007-02-24T06:00Z",
-              "--forecast", archive + "/fc", "--base", "2007-02-23T12:00Z", "--sensitivity", "numeric", "--runs",
+              "--forecast", archive + "/fc", "--base", "2007-02-23T12:00Z", "--runs",
               std::to_string(m_runs), "--seed", "1", "--altitudes", "30000", "--out", mc, "--force"});
         const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 

@@ -3,7 +3,10 @@
 #include "core/error.hpp"
 #include "model/balloon.hpp"
 #include "model/dispersion.hpp"
+#include "model/lincov.hpp"
+#include "model/sensitivity.hpp"
 #include "report/dispersion_output.hpp"
+#include "tools/atmosphere_source.hpp"
 #include "tools/error_model_source.hpp"
 #include "tools/options.hpp"
 
@@ -11,6 +14,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <sstream>
 
 namespace bdisp::tools {
@@ -29,13 +33,32 @@ public:
     DisperseCommand() : Command("disperse", "position-error standard deviations and dispersion ellipses of an ascent") {
         m_app.description(
             "Propagates the forecast errors of u, v, T, p (exponential models R0 exp(-|dz|/Z) of one lead time)\n"
-            "and the gas-mass error onto a predicted ascent by the paper's Eq. (10), with the full east-north\n"
-            "covariance, and draws the ellipse that holds the balloon with probability P. See docs/dispersion.md.");
-        m_app.add_option("--trajectory", m_trajectory, "trajectory CSV (bdisp predict, or your own predictor's)")->required();
+            "and the gas-mass error onto the ascent, with the full east-north covariance, and draws the ellipse\n"
+            "that holds the balloon with probability P. --method lincov (default): the simulator's own linear\n"
+            "response (linear covariance analysis; flies --balloon from --launch on the atmosphere options).\n"
+            "--method eq10: the paper's Eq. (10) on a --trajectory CSV. See docs/dispersion.md.");
+        m_app.add_option("--method", m_method, "lincov (re-flies --balloon) or eq10 (the paper's Eq. 10 on --trajectory)")
+            ->check(CLI::IsMember({"lincov", "eq10"}))
+            ->capture_default_str();
+        m_app.add_option("--trajectory", m_trajectory, "with --method eq10: trajectory CSV (bdisp predict, or your own predictor's)");
+        m_app.add_option("--launch", m_launch, "with --method lincov: launch time, ISO 8601 UTC");
+        m_app.add_option("--lincov-step", m_lincov.step_s, "LinCov covariance step along the nominal ascent, s")
+            ->check(CLI::Range(0.1, 120.0))
+            ->capture_default_str();
+        m_atmosphere.add_options(m_app);
+        m_app.add_option("--thermal", m_thermal, "with --method lincov: thermal model, full, adiabatic or off (T_gas = T_air)")
+            ->check(CLI::IsMember({"full", "adiabatic", "off"}))
+            ->capture_default_str();
+        m_app.add_option("--band-draws", m_band_draws,
+                         "with --method lincov: draws of R0 and Z within the catalog's 95% intervals for the 5-95% band "
+                         "of sigma (0: none)")
+            ->check(CLI::Range(0, 10000))
+            ->capture_default_str();
+        m_app.add_option("--band-seed", m_band_seed, "seed of the parameter band's draws")->capture_default_str();
         m_source.add_options(m_app, true);
         m_app.add_option("--balloon", m_balloon,
-                         "balloon description (JSON): computes the analytic sensitivities (Eqs. 11-14) when the "
-                         "trajectory has no dvz_dp, dvz_dt, dvz_dm columns, and gives the gas mass");
+                         "balloon description (JSON): the balloon LinCov flies; with --method eq10 it gives the analytic "
+                         "sensitivities (Eqs. 11-14) when the trajectory has no dvz_dp, dvz_dt, dvz_dm columns, and the gas mass");
         m_app.add_option("--lead", m_lead_h, "forecast lead time, hours")->required()->check(CLI::Range(0.0, 480.0));
         m_app.add_option("--probability", m_probability, "probability the ellipse holds, in (0, 1)")->capture_default_str();
         m_app.add_option("--sigma-multiplier", m_sigma_multiplier, "semi-axes = this many standard deviations (instead of --probability)");
@@ -48,9 +71,9 @@ public:
             ->capture_default_str();
         m_app.add_option("--gas-mass-kg", m_gas_mass_kg, "nominal gas mass, kg (default: the trajectory's gas_mass_kg at launch)")
             ->check(CLI::Range(0.0, 1e6));
-        m_app.add_option("--cross-correlation", m_uv_correlation, "lag-0 correlation of the u and v errors (the paper: 0)")
-            ->check(CLI::Range(-1.0, 1.0))
-            ->capture_default_str();
+        m_app.add_option("--cross-correlation", m_uv_correlation,
+                         "lag-0 correlation of the u and v errors (default: the catalog's, or 0 with --models; the paper: 0)")
+            ->check(CLI::Range(-1.0, 1.0));
         m_app.add_option("--quadrature", m_quadrature, "recursive (O(N), exponential kernel) or general (O(N^2))")
             ->check(CLI::IsMember({"recursive", "general"}))
             ->capture_default_str();
@@ -60,8 +83,48 @@ public:
     }
 
     int run() override {
-        model::TrajectoryTable traj = model::read_trajectory_csv(m_trajectory);
         model::PropagationModels models = m_source.load(m_lead_h);
+        if (m_uv_correlation) models.uv_correlation = *m_uv_correlation;
+        model::TrajectoryTable traj;
+        model::DispersionResult r;
+        if (m_method == "lincov") {
+            const model::Balloon balloon = model::load_balloon(m_balloon);
+            const auto atmosphere = m_atmosphere.build(balloon, m_launch_s, "disperse");
+            models.sigma_gas_mass_kg = (m_gas_mass_kg > 0.0 ? m_gas_mass_kg : balloon.gas_mass_kg) * m_gas_error_frac / 3.0;
+            model::Balloon flown = balloon;
+            if (m_gas_mass_kg > 0.0) flown.gas_mass_kg = m_gas_mass_kg;
+            model::SimulationOptions so;
+            so.thermal = model::parse_thermal_mode(m_thermal);
+            const model::AscentSimulator simulator(flown, so);
+            const model::LinCovPlan plan(simulator, *atmosphere, static_cast<double>(m_launch_s), m_lincov);
+            model::LinCovResult l = plan.propagate(models);
+            traj = model::to_table(l.nominal.points, {});
+            model::ParameterUncertainty pu = m_source.uncertainty();
+            const bool any = pu.u || pu.v || pu.t || pu.p;
+            if (m_band_draws > 0 && any) {
+                pu.draws = m_band_draws;
+                pu.seed = m_band_seed;
+                const model::SigmaBand band = model::lincov_sigma_band(plan, models, pu);
+                for (std::size_t i = 0; i < l.rows.size(); ++i)
+                    l.rows[i].sigma_band_m = std::array<double, 4>{band.east_p05_m[i], band.east_p95_m[i],
+                                                                   band.north_p05_m[i], band.north_p95_m[i]};
+                m_band_note = fmt::format("5-95% band of sigma from {} draws of R0 and Z within the catalog's 95% "
+                                          "bootstrap intervals (seed {})", band.draws, pu.seed);
+            } else if (m_band_draws > 0) {
+                m_band_note = "no parameter band: the error models carry no bootstrap intervals";
+            }
+            r = model::dispersion_from_rows(std::move(l.rows), m_options, std::move(l.note));
+            r.method = "LinCov";
+        } else {
+            traj = eq10_trajectory(models);
+            r = model::compute_dispersion(traj, models, m_options);  // kernels -> O(N^2)
+        }
+        return write_outputs(traj, models, r);
+    }
+
+private:
+    model::TrajectoryTable eq10_trajectory(model::PropagationModels& models) const {
+        model::TrajectoryTable traj = model::read_trajectory_csv(m_trajectory);
         double gas_mass = m_gas_mass_kg;
         if (!m_balloon.empty()) {
             const model::Balloon balloon = model::load_balloon(m_balloon);
@@ -79,9 +142,13 @@ public:
             gas_mass = traj.gas_mass_kg.front();
         }
         models.sigma_gas_mass_kg = gas_mass * m_gas_error_frac / 3.0;
-        models.uv_correlation = m_uv_correlation;
-        const model::DispersionResult r = model::compute_dispersion(traj, models, m_options);  // kernels -> O(N^2)
+        return traj;
+    }
+
+    int write_outputs(const model::TrajectoryTable& traj, const model::PropagationModels& models,
+                      const model::DispersionResult& r) const {
         if (!r.note.empty()) fmt::print(stderr, "disperse: {}\n", r.note);
+        if (!m_band_note.empty()) fmt::print(stderr, "disperse: {}\n", m_band_note);
 
         const fs::path out(m_out);
         const std::vector<std::string> files{"sigma.csv", "summary.json", "dispersion.geojson", "dispersion.kml", "sigma.png",
@@ -93,14 +160,24 @@ public:
         write_text(out / "sigma.csv", report::sigma_csv(r));
         nlohmann::ordered_json context;
         context["lead_h"] = m_lead_h;
-        context["trajectory"] = m_trajectory;
+        context["method"] = m_method;
+        if (m_method == "eq10") context["trajectory"] = m_trajectory;
+        if (m_method == "lincov") {
+            context["balloon"] = m_balloon;
+            context["launch"] = m_launch;
+            context["atmosphere"] = m_atmosphere.description();
+            context["lincov_step_s"] = m_lincov.step_s;
+            context["thermal"] = m_thermal;
+        }
         context["models"] = {{"u", {{"r0", models.u.r0}, {"z_m", models.u.z_m}}},
                              {"v", {{"r0", models.v.r0}, {"z_m", models.v.z_m}}},
                              {"t", {{"r0", models.t.r0}, {"z_m", models.t.z_m}}},
                              {"p", {{"r0", models.p.r0}, {"z_m", models.p.z_m}}},
                              {"sigma_gas_mass_kg", models.sigma_gas_mass_kg},
-                             {"uv_correlation", models.uv_correlation}};
+                             {"uv_correlation", models.uv_correlation},
+                             {"tp_correlation", models.tp_correlation}};
         context["source"] = m_source.provenance();
+        if (!m_band_note.empty()) context["parameter_band"] = m_band_note;
         write_text(out / "summary.json", report::summary_json(r, context).dump(2) + "\n");
         const auto features = report::dispersion_features(traj, r);
         write_text(out / "dispersion.geojson", report::to_geojson(features));
@@ -120,6 +197,25 @@ public:
 protected:
     void validate() override {
         m_source.validate();
+        m_atmosphere.validate();
+        if (m_method == "lincov") {
+            if (!m_trajectory.empty())
+                throw UsageError("--trajectory goes with --method eq10: --method lincov (the default) re-flies --balloon "
+                                 "from --launch on the atmosphere (--forecast/--base, --profile or --standard-atmosphere)");
+            if (m_balloon.empty() || m_launch.empty())
+                throw UsageError("--method lincov (the default) needs --balloon and --launch (or use --method eq10 with "
+                                 "--trajectory)");
+            if (m_source.empirical())
+                throw UsageError("--covariance empirical is not Gauss-Markov: it goes with --method eq10 (general "
+                                 "quadrature of C(z1, z2))");
+            try {
+                m_launch_s = parse_iso8601(m_launch, "--launch");
+            } catch (const DataError& e) {
+                throw UsageError(e.what());
+            }
+        } else if (m_trajectory.empty()) {
+            throw UsageError("--method eq10 needs --trajectory");
+        }
         if (m_sigma_multiplier > 0.0) m_options.sigma_multiplier = m_sigma_multiplier;
         else if (!(m_probability > 0.0 && m_probability < 1.0))
             throw UsageError(fmt::format("--probability must be in (0, 1), not {}", m_probability));
@@ -131,8 +227,15 @@ protected:
 
 private:
     std::string m_trajectory, m_balloon, m_out, m_ellipse = "covariance", m_altitudes, m_quadrature = "recursive";
+    std::string m_method = "lincov", m_launch, m_thermal = "full";
+    int m_band_draws = 200;
+    std::uint64_t m_band_seed = 20101;
+    mutable std::string m_band_note;
+    UtcSeconds m_launch_s = 0;
     double m_lead_h = 0.0, m_probability = 0.997, m_sigma_multiplier = 0.0, m_gas_error_frac = 0.02, m_gas_mass_kg = 0.0;
-    double m_uv_correlation = 0.0;
+    std::optional<double> m_uv_correlation;
+    model::LinCovOptions m_lincov;
+    AtmosphereSource m_atmosphere;
     bool m_force = false, m_no_plots = false;
     model::DispersionOptions m_options;
     ErrorModelSource m_source;

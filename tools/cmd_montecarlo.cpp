@@ -1,6 +1,7 @@
 #include "tools/cmd_montecarlo.hpp"
 
 #include "core/error.hpp"
+#include "model/lincov.hpp"
 #include "model/monte_carlo.hpp"
 #include "model/sensitivity.hpp"
 #include "report/dispersion_output.hpp"
@@ -26,11 +27,13 @@ public:
     MonteCarloCommand()
         : Command("montecarlo", "re-simulate the ascent with drawn errors; coverage of the analytic ellipses") {
         m_app.description(
-            "Simulates the nominal ascent, computes its analytic dispersion (Eq. 10 with the east-north\n"
-            "covariance), then re-simulates it --runs times with u, v, T, p errors drawn along altitude\n"
-            "(exact AR(1)) or time (the paper's first-order filter) and a gas-mass error, and counts the\n"
-            "positions inside the covariance, paper and wind-only ellipses. Deterministic for a --seed on\n"
-            "any number of --threads. See docs/dispersion.md.");
+            "Simulates the nominal ascent, computes its dispersion (by default LinCov, the simulator's own\n"
+            "linear response; --method eq10: the paper's Eq. 10 with the east-north covariance), then\n"
+            "re-simulates it --runs times with u, v, T, p errors drawn along altitude (exact AR(1)) or time\n"
+            "(the paper's first-order filter) and a gas-mass error, and counts the positions inside the\n"
+            "covariance, paper and wind-only ellipses over ALL runs (a run that floats below an altitude is\n"
+            "evaluated where it floats). Deterministic for a --seed on any number of --threads. See\n"
+            "docs/dispersion.md.");
         m_source.add_options(m_app, false);
         m_app.add_option("--lead", m_lead_h, "forecast lead time, hours")->required()->check(CLI::Range(0.0, 480.0));
         m_app.add_option("--balloon", m_balloon, "balloon description (JSON, see samples/balloon-dtft1.json)")->required();
@@ -46,8 +49,17 @@ public:
         m_app.add_option("--error-axis", m_axis, "altitude (exact AR(1) in altitude) or time (the paper's filter, tau = Z/|Vz|)")
             ->check(CLI::IsMember({"altitude", "time"}))
             ->capture_default_str();
-        m_app.add_option("--sensitivity", m_sensitivity, "sensitivities of the analytic ellipse: analytic or numeric")
+        m_app.add_option("--method", m_method, "lincov (the simulator's linear response) or eq10 (the paper's Eq. 10)")
+            ->check(CLI::IsMember({"lincov", "eq10"}))
+            ->capture_default_str();
+        m_app.add_option("--lincov-step", m_lincov.step_s, "LinCov covariance step along the nominal ascent, s")
+            ->check(CLI::Range(0.1, 120.0))
+            ->capture_default_str();
+        m_app.add_option("--sensitivity", m_sensitivity, "with --method eq10: sensitivities of Eq. 10, analytic or numeric")
             ->check(CLI::IsMember({"analytic", "numeric"}))
+            ->capture_default_str();
+        m_app.add_option("--thermal", m_thermal, "thermal model: full, adiabatic or off (T_gas = T_air)")
+            ->check(CLI::IsMember({"full", "adiabatic", "off"}))
             ->capture_default_str();
         m_app.add_option("--threads", m_threads, "worker threads")->check(CLI::Range(1, 64))->capture_default_str();
         m_app.add_option("--out", m_out, "output directory")->required();
@@ -68,21 +80,28 @@ public:
         // The nominal ascent and its analytic dispersion.
         const auto t0 = std::chrono::steady_clock::now();
         model::SimulationOptions sim_options;
+        sim_options.thermal = model::parse_thermal_mode(m_thermal);
         const model::AscentSimulator simulator(balloon, sim_options);
         const double launch_s = static_cast<double>(m_launch_s);
-        const model::Trajectory nominal = simulator.run(*atmosphere, launch_s);
-        std::vector<model::Sensitivity> sens;
-        if (m_sensitivity == "numeric")
-            sens = model::numeric_sensitivities(simulator, *atmosphere, launch_s, nominal.points);
-        else {
-            const double tropopause = model::wmo_tropopause_m(*atmosphere, balloon.launch_lat_deg, balloon.launch_lon_deg,
-                                                              launch_s, balloon.launch_altitude_m, 40000.0);
-            sens = model::analytic_sensitivities(balloon, nominal.points, std::isnan(tropopause) ? INFINITY : tropopause);
-        }
         model::DispersionOptions dopt;
         dopt.probability = m_probability;
         dopt.altitudes_m = m_altitudes_m;
-        const model::DispersionResult analytic = model::compute_dispersion(model::to_table(nominal.points, sens), models, dopt);
+        model::DispersionResult analytic;
+        if (m_method == "lincov") {
+            analytic = model::compute_lincov_dispersion(simulator, *atmosphere, launch_s, models, dopt, m_lincov);
+        } else {
+            const model::Trajectory nominal = simulator.run(*atmosphere, launch_s);
+            std::vector<model::Sensitivity> sens;
+            if (m_sensitivity == "numeric")
+                sens = model::numeric_sensitivities(simulator, *atmosphere, launch_s, nominal.points);
+            else {
+                const double tropopause = model::wmo_tropopause_m(*atmosphere, balloon.launch_lat_deg,
+                                                                  balloon.launch_lon_deg, launch_s,
+                                                                  balloon.launch_altitude_m, 40000.0);
+                sens = model::analytic_sensitivities(balloon, nominal.points, std::isnan(tropopause) ? INFINITY : tropopause);
+            }
+            analytic = model::compute_dispersion(model::to_table(nominal.points, sens), models, dopt);
+        }
         if (!analytic.note.empty()) fmt::print(stderr, "montecarlo: {}\n", analytic.note);
 
         model::MonteCarloOptions mo;
@@ -107,7 +126,13 @@ public:
         j["k"] = analytic.k;
         j["lead_h"] = m_lead_h;
         j["error_axis"] = m_axis;
-        j["sensitivity"] = m_sensitivity;
+        j["method"] = m_method;
+        j["thermal"] = m_thermal;
+        if (m_method == "eq10") j["sensitivity"] = m_sensitivity;
+        if (m_method == "lincov") j["lincov_step_s"] = m_lincov.step_s;
+        j["coverage_rule"] =
+            "every run counts: a run that stops below an altitude is evaluated where it stopped, against the "
+            "ellipse of that altitude; a run without any position counts outside";
         j["atmosphere"] = m_atmosphere.description();
         j["sigma_gas_mass_kg"] = models.sigma_gas_mass_kg;
         j["models"] = m_source.provenance();
@@ -118,7 +143,13 @@ public:
         for (const auto& r : mc.rows)
             j["rows"].push_back({{"altitude_m", r.altitude_m},
                                  {"n_runs", r.n_runs},
+                                 {"n_reached", r.n_reached},
+                                 {"n_short", r.n_short},
+                                 {"n_failed", r.n_failed},
                                  {"inside_frac", r.inside_frac},
+                                 {"inside_frac_binomial_se", std::sqrt(analytic.probability * (1.0 - analytic.probability) / std::max(r.n_runs, 1))},
+                                 {"inside_frac_3sigma", r.inside_frac_3sigma},
+                                 {"inside_frac_paper_3sigma", r.inside_frac_paper_3sigma},
                                  {"inside_frac_paper", r.inside_frac_paper},
                                  {"inside_frac_wind_only", r.inside_frac_wind_only},
                                  {"sigma_ratio_east", r.sigma_ratio_east()},
@@ -138,16 +169,24 @@ public:
         }
         if (!m_no_plots) report::draw_monte_carlo(mc, analytic, out / "montecarlo.png");
         for (const auto& r : mc.rows)
-            fmt::print("{:>7.0f} m: {:.1f}% inside the covariance ellipse, {:.1f}% the paper's, {:.1f}% the wind-only; "
-                       "sample/analytic sigma E {:.3f} N {:.3f}; correlation {:+.2f} (analytic {:+.2f})\n",
-                       r.altitude_m, 100 * r.inside_frac, 100 * r.inside_frac_paper, 100 * r.inside_frac_wind_only,
-                       r.sigma_ratio_east(), r.sigma_ratio_north(), r.sample_correlation, r.analytic_correlation);
+            fmt::print("{:>7.0f} m: {:.1f}% inside the covariance ellipse at P = {:.4g}, {:.1f}% at 3 sigma; {:.1f}% the "
+                       "paper's, {:.1f}% the wind-only; sample/{} sigma E {:.3f} N {:.3f}; correlation {:+.2f} ({} {:+.2f})\n",
+                       r.altitude_m, 100 * r.inside_frac, analytic.probability, 100 * r.inside_frac_3sigma,
+                       100 * r.inside_frac_paper, 100 * r.inside_frac_wind_only, m_method, r.sigma_ratio_east(),
+                       r.sigma_ratio_north(), r.sample_correlation, m_method, r.analytic_correlation);
         fmt::print(stderr, "montecarlo: {} runs in {:.1f} s ({} failed)\n", m_runs, seconds, failed);
         for (const auto& r : mc.rows)
-            if (r.n_runs < m_runs - failed)
-                fmt::print(stderr, "montecarlo: {} run(s) floated below {:.0f} m (less gas: a lower float) and are not in its "
-                                   "statistics\n",
-                           m_runs - failed - r.n_runs, r.altitude_m);
+            if (r.n_short > 0) {
+                // Why they stop short: their gas-mass errors (either sign: the float altitude depends on
+                // the gas mass and on the drawn T and p profile near the top).
+                std::string masses;
+                for (std::size_t i = 0, k = static_cast<std::size_t>(&r - mc.rows.data()); i < mc.runs.size(); ++i)
+                    if (mc.runs[i].lat_lon_deg[k] && !mc.runs[i].reached[k])
+                        masses += fmt::format("{}{:+.1f}", masses.empty() ? "" : ", ", mc.runs[i].gas_mass_error_kg);
+                fmt::print(stderr, "montecarlo: {} run(s) floated below {:.0f} m and are counted where they float (gas-mass "
+                                   "errors {} kg)\n",
+                           r.n_short, r.altitude_m, masses);
+            }
         return failed > 0 ? 1 : 0;
     }
 
@@ -169,6 +208,8 @@ protected:
 
 private:
     std::string m_balloon, m_launch, m_altitudes = "30000", m_axis = "altitude", m_sensitivity = "analytic", m_out;
+    std::string m_method = "lincov", m_thermal = "full";
+    model::LinCovOptions m_lincov;
     UtcSeconds m_launch_s = 0;
     double m_lead_h = 0.0, m_probability = 0.997, m_gas_error_frac = 0.02;
     std::vector<double> m_altitudes_m;

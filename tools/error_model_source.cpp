@@ -60,6 +60,7 @@ std::function<double(double, double)> covariance_kernel(const db::StoredCovarian
 model::PropagationModels ErrorModelSource::load(double lead_h) const {
     model::PropagationModels m;
     m_provenance = nlohmann::ordered_json::object();
+    m_uncertainty = {};
     if (!m_models.empty()) {
         const synth::ErrorTruth truth = synth::ErrorTruth::read(m_models);
         auto get = [&](const char* v) {
@@ -84,6 +85,9 @@ model::PropagationModels ErrorModelSource::load(double lead_h) const {
         if (k < 0) continue;
         (k == 0 ? m.u : k == 1 ? m.v : k == 2 ? m.t : m.p) = e;
         seen[k] = true;
+        if (r.r0_ci_lo && r.r0_ci_hi && r.z_ci_lo_m && r.z_ci_hi_m && *r.r0_ci_lo > 0.0 && *r.z_ci_lo_m > 0.0)
+            (k == 0 ? m_uncertainty.u : k == 1 ? m_uncertainty.v : k == 2 ? m_uncertainty.t : m_uncertainty.p) =
+                model::ParameterInterval{*r.r0_ci_lo, *r.r0_ci_hi, *r.z_ci_lo_m, *r.z_ci_hi_m};
         used.push_back({{"variable", r.variable}, {"r0", r.r0}, {"z_m", r.z_m}, {"n_pairs", r.n_pairs},
                         {"run", r.run_id}, {"option_key", r.option_key}});
     }
@@ -98,6 +102,15 @@ model::PropagationModels ErrorModelSource::load(double lead_h) const {
         m.kernel_t = covariance_kernel(db::current_covariance(catalog, m_site, lead_h, "t"));
         m.kernel_p = covariance_kernel(db::current_covariance(catalog, m_site, lead_h, "p"));
     }
+    // The lag-0 u-v and T-p correlations the stats stage measured for this lead (LinCov and the
+    // Monte Carlo use them; Eq. 10 takes the u-v one).
+    for (const auto& summary : db::current_lead_summaries(catalog, m_site))
+        if (summary.lead_h == lead_h && summary.estimator == m_estimator) {
+            m.uv_correlation = summary.corr_uv.value_or(0.0);
+            m.tp_correlation = summary.corr_tp.value_or(0.0);
+        }
+    m_provenance["uv_correlation"] = m.uv_correlation;
+    m_provenance["tp_correlation"] = m.tp_correlation;
     m_provenance["source"] = "catalog";
     m_provenance["db"] = m_db;
     m_provenance["site"] = m_site;

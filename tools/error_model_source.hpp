@@ -4,6 +4,7 @@
 // file in truth.json format (--models FILE).
 
 #include "model/error_propagation.hpp"
+#include "model/lincov.hpp"
 
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
@@ -18,15 +19,22 @@ public:
     void add_options(CLI::App& app, bool allow_empirical);
     /// Exactly one of --db/--site and --models; throws UsageError.
     void validate() const;
-    /// The u, v, T, p models of `lead_h` (gas mass and cross-correlation left to the caller).
+    /// The u, v, T, p models of `lead_h` with, from the catalog, the lag-0 u-v and T-p correlations
+    /// of the lead's summary (gas mass left to the caller).
     /// Throws DataError naming the catalog or file and the lead (listing the leads it has).
     model::PropagationModels load(double lead_h) const;
+    /// The 95% bootstrap intervals of R0 and Z that load() found in the catalog (none with --models,
+    /// or where the stats run drew no bootstrap).
+    const model::ParameterUncertainty& uncertainty() const noexcept { return m_uncertainty; }
+    /// --covariance empirical: the catalog's C(z1, z2) (Eq. 10's general quadrature only).
+    bool empirical() const noexcept { return m_covariance == "empirical"; }
     /// What was used, for summary.json / coverage.json.
     const nlohmann::ordered_json& provenance() const noexcept { return m_provenance; }
 
 private:
     std::string m_db, m_site, m_models, m_estimator = "levels", m_covariance = "fit";
     mutable nlohmann::ordered_json m_provenance;
+    mutable model::ParameterUncertainty m_uncertainty;
 };
 
 }  // namespace bdisp::tools

@@ -42,21 +42,30 @@ TEST(CliDemo, MonteCarloOnTheDemoScenarioConfirmsTheAnalyticEllipse) {
                           "montecarlo/points.csv", "montecarlo/montecarlo.png", "trajectory.csv", "catalog.sqlite"})
         EXPECT_TRUE(fs::exists(dir / f)) << f;
 
-    // The catalog's empirical covariance C(z1, z2) through the general quadrature: the same data as
-    // the exponential fit, so sigma at 30 km agrees with the fit's within the fit's misfit (30%).
+    // The library-API example (Eq. 10 on a trajectory) gives the same sigma as bdisp disperse
+    // --method eq10 from the same inputs.
+    const auto eq10 = run_bdisp("disperse --db '" + (dir / "catalog.sqlite").string() +
+                                "' --site arbatax --lead 18 --method eq10 --cross-correlation 0 --trajectory '" +
+                                (dir / "trajectory.csv").string() + "' --altitudes 30000 --no-plots --out '" +
+                                (dir / "eq10").string() + "'");
+    ASSERT_EQ(eq10.exit_code, 0) << eq10.err;
+    const auto eq10_30 = read_json(dir / "eq10" / "summary.json")["rows"][0];
+
+    // The catalog's empirical covariance C(z1, z2) through Eq. (10)'s general quadrature (the
+    // working path of --covariance empirical): the same data as the exponential fit, so sigma at
+    // 30 km agrees with Eq. (10) on the fit within the fit's misfit (30%).
     const auto emp = run_bdisp("disperse --db '" + (dir / "catalog.sqlite").string() +
-                               "' --site arbatax --lead 18 --covariance empirical --trajectory '" +
+                               "' --site arbatax --lead 18 --method eq10 --covariance empirical --trajectory '" +
                                (dir / "trajectory.csv").string() + "' --altitudes 30000 --no-plots --out '" +
                                (dir / "empirical").string() + "'");
     ASSERT_EQ(emp.exit_code, 0) << emp.err;
     const auto fit = read_json(dir / "disperse" / "summary.json");
     const auto em = read_json(dir / "empirical" / "summary.json");
-    const auto& fit30 = fit["rows"][2];
-    ASSERT_EQ(fit30["altitude_m"], 30000.0);
+    ASSERT_EQ(fit["rows"][2]["altitude_m"], 30000.0);
+    const auto& fit30 = eq10_30;
     EXPECT_NEAR(em["rows"][0]["sigma_east_m"].get<double>() / fit30["sigma_east_m"].get<double>(), 1.0, 0.3);
     EXPECT_NEAR(em["rows"][0]["sigma_north_m"].get<double>() / fit30["sigma_north_m"].get<double>(), 1.0, 0.3);
 
-    // The library-API example gives the same sigma as bdisp disperse from the same inputs.
     const std::string example = (fs::path(BDISP_BINARY).parent_path() / "example_dispersion").string();
     FILE* pipe = ::popen(("'" + example + "' '" + (dir / "catalog.sqlite").string() + "' arbatax 18 '" +
                           (dir / "trajectory.csv").string() + "' 30000").c_str(), "r");
@@ -66,12 +75,12 @@ TEST(CliDemo, MonteCarloOnTheDemoScenarioConfirmsTheAnalyticEllipse) {
     EXPECT_EQ(::pclose(pipe), 0);
     double alt = 0, se = 0, sn = 0;
     ASSERT_EQ(std::sscanf(line, "%lf m: sigma_E %lf m, sigma_N %lf m", &alt, &se, &sn), 3) << line;
-    EXPECT_NEAR(se, fit30["sigma_east_m"].get<double>(), 0.1);
-    EXPECT_NEAR(sn, fit30["sigma_north_m"].get<double>(), 0.1);
+    EXPECT_NEAR(se, eq10_30["sigma_east_m"].get<double>(), 0.1);
+    EXPECT_NEAR(sn, eq10_30["sigma_north_m"].get<double>(), 0.1);
 
     // A lead the catalog lacks: a clear error naming the leads it has.
     const auto lead = run_bdisp("disperse --db '" + (dir / "catalog.sqlite").string() + "' --site arbatax --lead 42 " +
-                                "--trajectory '" + (dir / "trajectory.csv").string() + "' --out '" +
+                                "--method eq10 --trajectory '" + (dir / "trajectory.csv").string() + "' --out '" +
                                 (dir / "x").string() + "'");
     EXPECT_EQ(lead.exit_code, 1);
     EXPECT_NE(lead.err.find("18"), std::string::npos) << lead.err;

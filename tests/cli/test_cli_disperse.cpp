@@ -44,7 +44,7 @@ TEST(CliDisperse, WindOnlySigmaMatchesTheClosedFormAndFilesAreWritten) {
     const auto dir = temp_dir("cli-disperse");
     const auto traj = write_trajectory(dir, 30000, true);
     const auto models = write_models(dir, 4.0);
-    const auto r = run_bdisp("disperse --trajectory '" + traj.string() + "' --models '" + models.string() +
+    const auto r = run_bdisp("disperse --method eq10 --trajectory '" + traj.string() + "' --models '" + models.string() +
                              "' --lead 18 --gas-mass-error 0 --altitudes 10000,30000 --out '" + (dir / "out").string() + "'");
     ASSERT_EQ(r.exit_code, 0) << r.err;
     EXPECT_NE(r.err.find("float"), std::string::npos) << "the cut at float is reported: " << r.err;
@@ -71,7 +71,7 @@ TEST(CliDisperse, BadInputsAreClearErrors) {
     const auto dir = temp_dir("cli-disperse-bad");
     const auto traj = write_trajectory(dir, 5000, false);
     const auto models = write_models(dir, 4.0);
-    const std::string base = "disperse --trajectory '" + traj.string() + "' --models '" + models.string() + "' --out '" +
+    const std::string base = "disperse --method eq10 --trajectory '" + traj.string() + "' --models '" + models.string() + "' --out '" +
                              (dir / "o").string() + "'";
     auto p = run_bdisp(base + " --lead 18 --probability 1.5");
     EXPECT_EQ(p.exit_code, 2) << p.err;
@@ -83,11 +83,19 @@ TEST(CliDisperse, BadInputsAreClearErrors) {
     EXPECT_EQ(alt.exit_code, 1);
     EXPECT_NE(alt.err.find("outside the ascent"), std::string::npos) << alt.err;
     std::ofstream(dir / "short.csv") << "time_s,altitude_m\n0,0\n10,50\n";
-    auto cols = run_bdisp("disperse --trajectory '" + (dir / "short.csv").string() + "' --models '" + models.string() +
+    auto cols = run_bdisp("disperse --method eq10 --trajectory '" + (dir / "short.csv").string() + "' --models '" + models.string() +
                           "' --lead 18 --out '" + (dir / "o2").string() + "'");
     EXPECT_EQ(cols.exit_code, 1);
     EXPECT_NE(cols.err.find("v_east_mps"), std::string::npos) << cols.err;
     EXPECT_EQ(run_bdisp("disperse --help").exit_code, 0);
+    // LinCov (the default) flies the balloon: a bare trajectory goes with --method eq10.
+    const std::string lincov = "disperse --models '" + models.string() + "' --lead 18 --out '" + (dir / "o3").string() + "'";
+    auto bare = run_bdisp(lincov + " --trajectory '" + traj.string() + "'");
+    EXPECT_EQ(bare.exit_code, 2);
+    EXPECT_NE(bare.err.find("bdisp disperse: --trajectory goes with --method eq10"), std::string::npos) << bare.err;
+    auto none = run_bdisp(lincov);
+    EXPECT_EQ(none.exit_code, 2);
+    EXPECT_NE(none.err.find("needs --balloon and --launch"), std::string::npos) << none.err;
 }
 
 TEST(CliDisperse, ABareTrajectoryTakesItsSensitivitiesFromTheBalloon) {
@@ -103,13 +111,13 @@ TEST(CliDisperse, ABareTrajectoryTakesItsSensitivitiesFromTheBalloon) {
     }
     const auto models = write_models(dir, 4.0);
     const std::string src = BDISP_SOURCE_DIR;
-    const auto ok = run_bdisp("disperse --trajectory '" + traj.string() + "' --models '" + models.string() + "' --lead 18 --balloon '" +
+    const auto ok = run_bdisp("disperse --method eq10 --trajectory '" + traj.string() + "' --models '" + models.string() + "' --lead 18 --balloon '" +
                               src + "/samples/balloon-dtft1.json' --no-plots --out '" + (dir / "o").string() + "'");
     ASSERT_EQ(ok.exit_code, 0) << ok.err;
     EXPECT_NE(ok.err.find("analytic Eqs. (11-14)"), std::string::npos) << ok.err;
     const auto summary = nlohmann::json::parse(slurp(dir / "o" / "summary.json"));
     EXPECT_GT(summary["rows"][0]["contributions_east_m"]["gas_mass"].get<double>(), 0.0);  // 792 kg from the balloon
-    const auto bad = run_bdisp("disperse --trajectory '" + traj.string() + "' --models '" + models.string() +
+    const auto bad = run_bdisp("disperse --method eq10 --trajectory '" + traj.string() + "' --models '" + models.string() +
                                "' --lead 18 --gas-mass-kg 792 --out '" + (dir / "p").string() + "'");
     EXPECT_EQ(bad.exit_code, 1);
     EXPECT_NE(bad.err.find("--balloon"), std::string::npos) << bad.err;

@@ -1,0 +1,492 @@
+#include "model/lincov.hpp"
+
+#include "core/error.hpp"
+#include "core/geodesy.hpp"
+#include "core/random.hpp"
+#include "model/monte_carlo.hpp"
+
+#include <fmt/core.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace bdisp::model {
+namespace lincov {
+
+Eigen::MatrixXd matrix_exponential(const Eigen::MatrixXd& m) {
+    // [q/q] Pade: N(x) = sum c_k x^k, D(x) = N(-x), c_0 = 1, c_k = c_{k-1} (q - k + 1) / (k (2q - k + 1)).
+    constexpr int q = 7;
+    constexpr double theta = 0.95;  // Higham (2005), Table 2.3, m = 7
+    const double norm = m.cwiseAbs().colwise().sum().maxCoeff();
+    int squarings = 0;
+    if (norm > theta) squarings = static_cast<int>(std::ceil(std::log2(norm / theta)));
+    const Eigen::MatrixXd x = m / std::ldexp(1.0, squarings);
+    const Eigen::Index n = m.rows();
+    Eigen::MatrixXd power = Eigen::MatrixXd::Identity(n, n);
+    Eigen::MatrixXd num = Eigen::MatrixXd::Identity(n, n), den = Eigen::MatrixXd::Identity(n, n);
+    double c = 1.0;
+    for (int k = 1; k <= q; ++k) {
+        c *= static_cast<double>(q - k + 1) / static_cast<double>(k * (2 * q - k + 1));
+        power = power * x;
+        num += c * power;
+        den += (k % 2 == 0 ? c : -c) * power;
+    }
+    Eigen::MatrixXd r = den.partialPivLu().solve(num);
+    for (int i = 0; i < squarings; ++i) r = r * r;
+    return r;
+}
+
+namespace {
+
+// One step's transition: Phi = E^2 with E = exp(A dt/2); the noise of any stationary covariance
+// S of the Gauss-Markov states from the same E (Q_d is linear in W).
+class StepTransition {
+public:
+    StepTransition(Eigen::MatrixXd a, const std::vector<std::size_t>& gm, const std::vector<double>& length_m,
+                   double ds_m, double dt_s)
+        : m_gm(gm), m_dt_s(dt_s) {
+        if (!(dt_s > 0.0)) throw DataError(fmt::format("LinCov step: dt must be > 0 s, got {}", dt_s));
+        if (gm.size() != length_m.size()) throw DataError("LinCov step: one length per Gauss-Markov state");
+        const double ds = std::abs(ds_m);
+        for (std::size_t i = 0; i < gm.size(); ++i) {
+            // de/dt = -(|dz/dt|/Z) e: the climb's mean rate over the step, so that exp(-a dt) = exp(-|dz|/Z).
+            const double rate = std::isinf(length_m[i]) ? 0.0 : ds / (length_m[i] * dt_s);
+            m_rate.push_back(rate);
+            m_phi_gm.push_back(std::exp(-rate * dt_s));
+            a.row(static_cast<Eigen::Index>(gm[i])).setZero();
+            a(static_cast<Eigen::Index>(gm[i]), static_cast<Eigen::Index>(gm[i])) = -rate;
+        }
+        m_half = matrix_exponential(a * (0.5 * dt_s));
+        m_phi = m_half * m_half;
+        for (std::size_t i = 0; i < gm.size(); ++i) {
+            const auto g = static_cast<Eigen::Index>(gm[i]);
+            m_phi.row(g).setZero();
+            m_phi(g, g) = m_phi_gm[i];
+        }
+    }
+
+    const Eigen::MatrixXd& phi() const noexcept { return m_phi; }
+
+    // Q_d = int_0^dt Phi(r) W Phi(r)^T dr, W_ij = S_ij (a_i + a_j) (the white noise that keeps the
+    // coupled Gauss-Markov states stationary with lag-0 covariance S: d S/dt = -(a_i + a_j) S_ij + W_ij = 0).
+    // Simpson's rule on r = 0, dt/2, dt; the Gauss-Markov block exactly S_ij (1 - phi_i phi_j).
+    Eigen::MatrixXd noise(const Eigen::MatrixXd& s) const {
+        const auto n = m_phi.rows();
+        const std::size_t m = m_gm.size();
+        // Only the Gauss-Markov columns of E and Phi meet W.
+        Eigen::MatrixXd w(static_cast<Eigen::Index>(m), static_cast<Eigen::Index>(m));
+        Eigen::MatrixXd e_cols(n, static_cast<Eigen::Index>(m)), p_cols(n, static_cast<Eigen::Index>(m));
+        for (std::size_t i = 0; i < m; ++i) {
+            const auto ii = static_cast<Eigen::Index>(i);
+            e_cols.col(ii) = m_half.col(static_cast<Eigen::Index>(m_gm[i]));
+            p_cols.col(ii) = m_phi.col(static_cast<Eigen::Index>(m_gm[i]));
+            for (std::size_t j = 0; j < m; ++j)
+                w(ii, static_cast<Eigen::Index>(j)) = s(ii, static_cast<Eigen::Index>(j)) * (m_rate[i] + m_rate[j]);
+        }
+        Eigen::MatrixXd qd = Eigen::MatrixXd::Zero(n, n);
+        for (std::size_t i = 0; i < m; ++i)
+            for (std::size_t j = 0; j < m; ++j)
+                qd(static_cast<Eigen::Index>(m_gm[i]), static_cast<Eigen::Index>(m_gm[j])) +=
+                    w(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(j));
+        qd += 4.0 * e_cols * w * e_cols.transpose() + p_cols * w * p_cols.transpose();
+        qd *= m_dt_s / 6.0;
+        for (std::size_t i = 0; i < m; ++i)
+            for (std::size_t j = 0; j < m; ++j)
+                qd(static_cast<Eigen::Index>(m_gm[i]), static_cast<Eigen::Index>(m_gm[j])) =
+                    s(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(j)) * (1.0 - m_phi_gm[i] * m_phi_gm[j]);
+        return qd;
+    }
+
+private:
+    std::vector<std::size_t> m_gm;
+    std::vector<double> m_rate, m_phi_gm;
+    double m_dt_s;
+    Eigen::MatrixXd m_half, m_phi;
+};
+
+// The augmented right-hand side: the simulator's rates in the atmosphere with the errors added
+// as the Monte Carlo adds them, the ground of the radiative model shifted by the surface errors.
+class AugmentedRhs {
+public:
+    AugmentedRhs(const AscentSimulator& sim, const AtmosphereField& atm, double launch_time_s,
+                 const AtmosphereSample& surface, double time_s, bool venting)
+        : m_sim(sim),
+          m_atm(atm),
+          m_launch_time_s(launch_time_s),
+          m_surface(surface),
+          m_time_s(time_s),
+          m_venting(venting) {
+        m_draw.axis = ErrorAxis::altitude;
+        m_draw.coordinate = {0.0};
+        m_draw.du_m_s = m_draw.dv_m_s = m_draw.dt_k = m_draw.dp_pa = {0.0};
+    }
+
+    PhysicalState operator()(const Eigen::Matrix<double, count, 1>& x) {
+        PhysicalState s{};
+        for (std::size_t i = 0; i < physical::count; ++i) s[i] = x(static_cast<Eigen::Index>(i));
+        m_draw.du_m_s[0] = x(du);
+        m_draw.dv_m_s[0] = x(dv);
+        m_draw.dt_k[0] = x(dt);
+        m_draw.dp_pa[0] = x(dp);
+        AtmosphereSample ground = m_surface;
+        ground.temperature_k += x(dt_surface);
+        ground.pressure_pa += x(dp_surface);
+        const ErrorDrawField field(m_atm, m_draw, m_launch_time_s);
+        return m_sim.rate(field, m_launch_time_s, ground, s, m_time_s, m_venting);
+    }
+
+private:
+    const AscentSimulator& m_sim;
+    const AtmosphereField& m_atm;
+    double m_launch_time_s;
+    AtmosphereSample m_surface;
+    double m_time_s;
+    bool m_venting;
+    ErrorDraw m_draw;
+};
+
+// Central-difference steps per augmented state: small against the state's scale, large against
+// the rounding of the simulator's rates.
+double difference_step(std::size_t j, const PhysicalState& s, const AtmosphereSample& surface) {
+    switch (j) {
+        case physical::altitude:
+            return 1.0;
+        case physical::v_up:
+            return 1e-3;
+        case physical::t_gas:
+        case physical::t_film:
+            return 1e-2;
+        case physical::gas_mass:
+            return std::max(1e-5 * s[physical::gas_mass], 1e-6);
+        case physical::lat:
+        case physical::lon:
+            return 1e-5;
+        case du:
+        case dv:
+            return 1e-2;
+        case dt:
+            return 1e-2;
+        case dp:
+            return 1.0;  // replaced by 1e-5 of the pressure at the balloon (jacobian)
+        case dt_surface:
+            return 1e-2;
+        case dp_surface:
+            return 1e-5 * surface.pressure_pa;
+        default:
+            return 1e-3;
+    }
+}
+
+Matrix jacobian(const AscentSimulator& sim, const AtmosphereField& atm, double launch_time_s,
+                const AtmosphereSample& surface, const PhysicalState& state, double time_s, bool venting,
+                bool analytic) {
+    AugmentedRhs f(sim, atm, launch_time_s, surface, time_s, venting);
+    Eigen::Matrix<double, count, 1> x0 = Eigen::Matrix<double, count, 1>::Zero();
+    for (std::size_t i = 0; i < physical::count; ++i) x0(static_cast<Eigen::Index>(i)) = state[i];
+    Matrix a = Matrix::Zero();
+    const bool thermal = sim.options().thermal != ThermalMode::air;
+    for (std::size_t j = 0; j < count; ++j) {
+        if (j == dt_surface || j == dp_surface || j == physical::t_gas || j == physical::t_film)
+            if (!thermal) continue;  // the gas follows the air: these states do not enter
+        if (analytic && (j == du || j == dv)) {
+            // Eq. (1): dlat/dt = v / (M + z), dlon/dt = u / ((N + z) cos lat), in degrees.
+            if (j == du)
+                a(physical::lon, du) = 1.0 / metres_per_degree_lon(state[physical::lat], state[physical::altitude]);
+            if (j == dv)
+                a(physical::lat, dv) = 1.0 / metres_per_degree_lat(state[physical::lat], state[physical::altitude]);
+            continue;
+        }
+        // For dp the step scales with the pressure at the balloon, not the ground.
+        double h = difference_step(j, state, surface);
+        if (j == dp)
+            h = 1e-5 *
+                atm.at(state[physical::lat], state[physical::lon], state[physical::altitude], launch_time_s + time_s)
+                    .pressure_pa;
+        Eigen::Matrix<double, count, 1> xp = x0, xm = x0;
+        xp(static_cast<Eigen::Index>(j)) += h;
+        xm(static_cast<Eigen::Index>(j)) -= h;
+        const PhysicalState fp = f(xp), fm = f(xm);
+        for (std::size_t i = 0; i < physical::count; ++i)
+            a(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(j)) = (fp[i] - fm[i]) / (2.0 * h);
+    }
+    if (analytic) {
+        // dz/dt = Vz (off the ground).
+        a.row(physical::altitude).setZero();
+        a(physical::altitude, physical::v_up) = 1.0;
+        if (state[physical::altitude] <= sim.balloon().launch_altitude_m && state[physical::v_up] <= 0.0) {
+            // Resting on the ground: the simulator holds z; keep its own (numeric) row.
+            Eigen::Matrix<double, count, 1> xp = x0, xm = x0;
+            xp(physical::v_up) += 1e-3;
+            xm(physical::v_up) -= 1e-3;
+            a(physical::altitude, physical::v_up) = (f(xp)[physical::altitude] - f(xm)[physical::altitude]) / 2e-3;
+        }
+    }
+    return a;
+}
+
+}  // namespace
+
+DiscreteStep discrete_step(Eigen::MatrixXd a, const std::vector<std::size_t>& gm, const std::vector<double>& length_m,
+                           const Eigen::MatrixXd& stationary, double ds_m, double dt_s) {
+    const StepTransition step(std::move(a), gm, length_m, ds_m, dt_s);
+    return {step.phi(), step.noise(stationary)};
+}
+
+Matrix rhs_jacobian(const AscentSimulator& simulator, const AtmosphereField& atmosphere, double launch_time_s,
+                    const AtmosphereSample& surface, const PhysicalState& state, double time_s, bool venting) {
+    return jacobian(simulator, atmosphere, launch_time_s, surface, state, time_s, venting, true);
+}
+
+Matrix rhs_jacobian_numeric(const AscentSimulator& simulator, const AtmosphereField& atmosphere, double launch_time_s,
+                            const AtmosphereSample& surface, const PhysicalState& state, double time_s, bool venting) {
+    return jacobian(simulator, atmosphere, launch_time_s, surface, state, time_s, venting, false);
+}
+
+}  // namespace lincov
+
+namespace {
+
+using lincov::Matrix;
+
+// One independent source of error: its share of the stationary covariance of (du, dv, dT, dp),
+// and of the gas mass.
+struct Source {
+    Eigen::Matrix4d stationary = Eigen::Matrix4d::Zero();
+    double var_gas_mass_kg2 = 0.0;
+};
+
+// The launch state in the perturbed atmosphere: the errors at the launch site set the gas and
+// film temperature at launch (launch_state: T_air + superheat, T_air) and the ground of the
+// radiative model; the gas-mass error is the gas-mass state's initial value.
+Eigen::MatrixXd initial_covariance(const Source& s, bool thermal) {
+    Eigen::Matrix<double, lincov::count, 4> map = Eigen::Matrix<double, lincov::count, 4>::Zero();
+    map(lincov::du, 0) = 1.0;
+    map(lincov::dv, 1) = 1.0;
+    map(lincov::dt, 2) = 1.0;
+    map(lincov::dp, 3) = 1.0;
+    if (thermal) {
+        map(lincov::dt_surface, 2) = 1.0;
+        map(lincov::dp_surface, 3) = 1.0;
+        map(physical::t_gas, 2) = 1.0;
+        map(physical::t_film, 2) = 1.0;
+    }
+    Eigen::MatrixXd p = map * s.stationary * map.transpose();
+    p(physical::gas_mass, physical::gas_mass) += s.var_gas_mass_kg2;
+    return p;
+}
+
+PhysicalState physical_state(const TrajectoryPoint& p) {
+    return {p.altitude_m, p.v_up_m_s, p.t_gas_k, p.t_film_k, p.gas_mass_kg, p.lat_deg, p.lon_deg};
+}
+
+// cov(dE_h, dN_h): dE_h = (N + z) cos(lat) dlon - (V_E/Vz) dz, dN_h = (M + z) dlat - (V_N/Vz) dz.
+Eigen::Matrix2d position_covariance(const Eigen::MatrixXd& p, const TrajectoryPoint& pt) {
+    Eigen::Matrix<double, 2, lincov::count> j = Eigen::Matrix<double, 2, lincov::count>::Zero();
+    j(0, physical::lon) = metres_per_degree_lon(pt.lat_deg, pt.altitude_m);
+    j(0, physical::altitude) = -pt.v_east_m_s / pt.v_up_m_s;
+    j(1, physical::lat) = metres_per_degree_lat(pt.lat_deg, pt.altitude_m);
+    j(1, physical::altitude) = -pt.v_north_m_s / pt.v_up_m_s;
+    return j * p * j.transpose();
+}
+
+}  // namespace
+
+LinCovPlan::LinCovPlan(const AscentSimulator& simulator, const AtmosphereField& forecast, double launch_time_s,
+                       const LinCovOptions& options) {
+    if (!(options.step_s > 0.0)) throw UsageError(fmt::format("the LinCov step must be > 0 s, not {}", options.step_s));
+    SimulationOptions so = simulator.options();
+    so.output_dt_s = options.step_s;
+    so.output_altitudes_m.clear();
+    so.output_stop_point = false;
+    const AscentSimulator sim(simulator.balloon(), so);
+    m_nominal = sim.run(forecast, launch_time_s);
+    const Balloon& b = sim.balloon();
+    const auto& pts = m_nominal.points;
+    const AtmosphereSample surface =
+        forecast.at(b.launch_lat_deg, b.launch_lon_deg, b.launch_altitude_m, launch_time_s);
+    m_thermal = so.thermal != ThermalMode::air;
+
+    // The linearised ascent: up to float or to the first point at the design volume (the venting
+    // mode's switch is not linearised), and while the balloon rises.
+    std::size_t last = 0;  // one past the last point used
+    bool lifted = false;
+    std::string end;
+    for (; last < pts.size(); ++last) {
+        const auto& p = pts[last];
+        if (p.volume_m3 >= b.design_volume_m3) {
+            end = fmt::format(
+                "the envelope reaches its design volume at {:.0f} m and vents into float above it; the "
+                "venting phase is not linearised",
+                p.altitude_m);
+            break;
+        }
+        if (p.v_up_m_s > 0.0) lifted = true;
+        if (lifted && !(p.v_up_m_s > 0.0)) {
+            end = fmt::format("the balloon stops rising at {:.0f} m", p.altitude_m);
+            break;
+        }
+    }
+    if (end.empty())
+        end = m_nominal.complete ? fmt::format("the ascent ends there ({})", m_nominal.stop_reason)
+                                 : fmt::format("the simulation ended there: {}", m_nominal.stop_reason);
+    if (last < 2) throw DataError(fmt::format("LinCov: the nominal ascent does not rise ({})", end));
+    m_last = last;
+    m_note = fmt::format("LinCov along the nominal ascent every {} s up to {:.0f} m: {}", options.step_s,
+                         pts[last - 1].altitude_m, end);
+    auto jac = [&](std::size_t k) {
+        return lincov::rhs_jacobian(sim, forecast, launch_time_s, surface, physical_state(pts[k]), pts[k].time_s,
+                                    false);
+    };
+    Matrix a_prev = jac(0);
+    for (std::size_t k = 0; k + 1 < last; ++k) {
+        const Matrix a_next = jac(k + 1);
+        m_a_mid.push_back(0.5 * (a_prev + a_next));
+        a_prev = a_next;
+    }
+}
+
+LinCovResult LinCovPlan::propagate(const PropagationModels& models) const {
+    if (models.kernel_u || models.kernel_v || models.kernel_t || models.kernel_p)
+        throw DataError(
+            "LinCov needs the exponential fits R0 exp(-|dz|/Z) (Gauss-Markov in altitude); an empirical "
+            "covariance C(z1, z2) goes through Eq. (10): use --method eq10 with --covariance empirical");
+    for (const ExponentialModel* e : {&models.u, &models.v, &models.t, &models.p})
+        if (!(e->r0 >= 0.0) || !(e->z_m > 0.0))
+            throw DataError(fmt::format("LinCov needs R0 >= 0 and Z > 0, got R0 = {} and Z = {} m", e->r0, e->z_m));
+    const double rho_uv = models.uv_correlation, rho_tp = models.tp_correlation;
+    if (std::abs(rho_uv) > 1.0 || std::abs(rho_tp) > 1.0)
+        throw DataError(fmt::format("LinCov: correlations must lie in [-1, 1], got u-v {} and T-p {}", rho_uv, rho_tp));
+    LinCovResult out;
+    out.nominal = m_nominal;
+    out.note = m_note;
+    const auto& pts = m_nominal.points;
+    const double c_uv = rho_uv * std::sqrt(models.u.r0 * models.v.r0),
+                 c_tp = rho_tp * std::sqrt(models.t.r0 * models.p.r0);
+    // Sources: 0 wind (u, v), 1 p, 2 T, 3 gas mass, 4 T and p jointly (only with a T-p correlation).
+    std::vector<Source> sources(rho_tp != 0.0 ? 5 : 4);
+    sources[0].stationary(0, 0) = models.u.r0;
+    sources[0].stationary(1, 1) = models.v.r0;
+    sources[0].stationary(0, 1) = sources[0].stationary(1, 0) = c_uv;
+    sources[1].stationary(3, 3) = models.p.r0;
+    sources[2].stationary(2, 2) = models.t.r0;
+    sources[3].var_gas_mass_kg2 = models.sigma_gas_mass_kg * models.sigma_gas_mass_kg;
+    if (sources.size() == 5) {
+        sources[4].stationary(2, 2) = models.t.r0;
+        sources[4].stationary(3, 3) = models.p.r0;
+        sources[4].stationary(2, 3) = sources[4].stationary(3, 2) = c_tp;
+    }
+    std::vector<Eigen::MatrixXd> cov;
+    for (const Source& s : sources) cov.push_back(initial_covariance(s, m_thermal));
+
+    const std::vector<std::size_t> gm{lincov::du, lincov::dv, lincov::dt, lincov::dp};
+    const std::vector<double> lengths{models.u.z_m, models.v.z_m, models.t.z_m, models.p.z_m};
+    auto add_row = [&](std::size_t k) {
+        const TrajectoryPoint& p = pts[k];
+        if (!(p.v_up_m_s > 0.0)) return;
+        std::array<Eigen::Matrix2d, 5> c;
+        for (std::size_t s = 0; s < sources.size(); ++s) c[s] = position_covariance(cov[s], p);
+        if (sources.size() == 5) {
+            // T and p together, the cross part shared between the T and p terms.
+            const Eigen::Matrix2d cross = 0.5 * (c[4] - c[1] - c[2]);
+            c[1] += cross;
+            c[2] += cross;
+        }
+        DispersionRow r;
+        r.altitude_m = p.altitude_m;
+        r.time_s = p.time_s;
+        r.lat_deg = p.lat_deg;
+        r.lon_deg = p.lon_deg;
+        r.terms = {c[0](0, 0), c[1](0, 0), c[2](0, 0), c[3](0, 0), c[0](1, 1), c[1](1, 1),
+                   c[2](1, 1), c[3](1, 1), c[0](0, 1), c[1](0, 1), c[2](0, 1), c[3](0, 1)};
+        out.rows.push_back(r);
+    };
+    add_row(0);
+    for (std::size_t k = 0; k + 1 < m_last; ++k) {
+        const lincov::StepTransition step(m_a_mid[k], gm, lengths, pts[k + 1].altitude_m - pts[k].altitude_m,
+                                          pts[k + 1].time_s - pts[k].time_s);
+        const Eigen::MatrixXd& phi = step.phi();
+        for (std::size_t s = 0; s < sources.size(); ++s) {
+            cov[s] = phi * cov[s] * phi.transpose();
+            if (!sources[s].stationary.isZero()) cov[s] += step.noise(sources[s].stationary);
+        }
+        add_row(k + 1);
+    }
+    return out;
+}
+
+LinCovResult lincov_dispersion(const AscentSimulator& simulator, const AtmosphereField& forecast, double launch_time_s,
+                               const PropagationModels& models, const LinCovOptions& options) {
+    return LinCovPlan(simulator, forecast, launch_time_s, options).propagate(models);
+}
+
+SigmaBand lincov_sigma_band(const LinCovPlan& plan, const PropagationModels& models, const ParameterUncertainty& u) {
+    if (u.draws < 2) throw UsageError(fmt::format("the parameter band needs at least 2 draws, not {}", u.draws));
+    const std::optional<ParameterInterval>* intervals[4] = {&u.u, &u.v, &u.t, &u.p};
+    const char* names[4] = {"u", "v", "t", "p"};
+    for (int k = 0; k < 4; ++k)
+        if (*intervals[k]) {
+            const ParameterInterval& i = **intervals[k];
+            if (!(i.r0_lo > 0.0) || !(i.r0_hi >= i.r0_lo) || !(i.z_lo_m > 0.0) || !(i.z_hi_m >= i.z_lo_m))
+                throw DataError(fmt::format("the 95% interval of {} is not usable: R0 [{}, {}], Z [{}, {}] m", names[k],
+                                            i.r0_lo, i.r0_hi, i.z_lo_m, i.z_hi_m));
+        }
+    // ln x ~ N(ln sqrt(lo hi), (ln(hi/lo) / (2 x 1.96))^2): the interval is the central 95%.
+    auto draw = [](double lo, double hi, Rng& rng) {
+        const double mu = 0.5 * (std::log(lo) + std::log(hi)), sd = (std::log(hi) - std::log(lo)) / (2.0 * 1.959964);
+        return std::exp(mu + sd * rng.normal());
+    };
+    std::vector<std::vector<double>> east, north;  // [draw][row]
+    for (int d = 0; d < u.draws; ++d) {
+        PropagationModels m = models;
+        ExponentialModel* targets[4] = {&m.u, &m.v, &m.t, &m.p};
+        for (int k = 0; k < 4; ++k) {
+            // One stream per (seed, draw, variable): holding one variable fixed does not shift the others.
+            if (!*intervals[k]) continue;
+            Rng values(derive_seed(u.seed, {0x6c63 /* "lc" */, d, k}));
+            const ParameterInterval& i = **intervals[k];
+            targets[k]->r0 = draw(i.r0_lo, i.r0_hi, values);
+            targets[k]->z_m = draw(i.z_lo_m, i.z_hi_m, values);
+        }
+        const LinCovResult r = plan.propagate(m);
+        std::vector<double> e, n;
+        for (const auto& row : r.rows) {
+            e.push_back(row.sigma_east_m());
+            n.push_back(row.sigma_north_m());
+        }
+        east.push_back(std::move(e));
+        north.push_back(std::move(n));
+    }
+    SigmaBand band;
+    band.draws = u.draws;
+    const std::size_t n_rows = east.front().size();
+    std::vector<double> col(static_cast<std::size_t>(u.draws));
+    // Quantile by linear interpolation between order statistics (type 7).
+    auto quantile = [&col](double q) {
+        std::sort(col.begin(), col.end());
+        const double x = q * static_cast<double>(col.size() - 1);
+        const auto i = static_cast<std::size_t>(x);
+        const double f = x - static_cast<double>(i);
+        return i + 1 < col.size() ? col[i] + f * (col[i + 1] - col[i]) : col[i];
+    };
+    for (std::size_t r = 0; r < n_rows; ++r) {
+        for (std::size_t d = 0; d < col.size(); ++d) col[d] = east[d][r];
+        band.east_p05_m.push_back(quantile(0.05));
+        band.east_p95_m.push_back(quantile(0.95));
+        for (std::size_t d = 0; d < col.size(); ++d) col[d] = north[d][r];
+        band.north_p05_m.push_back(quantile(0.05));
+        band.north_p95_m.push_back(quantile(0.95));
+    }
+    return band;
+}
+
+DispersionResult compute_lincov_dispersion(const AscentSimulator& simulator, const AtmosphereField& forecast,
+                                           double launch_time_s, const PropagationModels& models,
+                                           const DispersionOptions& options, const LinCovOptions& lincov) {
+    LinCovResult l = lincov_dispersion(simulator, forecast, launch_time_s, models, lincov);
+    DispersionResult r = dispersion_from_rows(std::move(l.rows), options, std::move(l.note));
+    r.method = "LinCov";
+    return r;
+}
+
+}  // namespace bdisp::model

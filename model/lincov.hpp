@@ -1,0 +1,153 @@
+#pragma once
+// Linear covariance analysis (LinCov) of the balloon ascent: the position error as the simulator's
+// own linear response to the forecast and inflation errors (docs/dispersion.md, "LinCov").
+//
+// Augmented state X = [x; e; s]: x the simulator's physical state (model::physical: altitude,
+// ascent rate, gas and film temperature, gas mass, latitude, longitude), e = (du, dv, dT, dp) the
+// forecast errors at the balloon as first-order Gauss-Markov processes in altitude, driven by the
+// climb (de/dt = -(|Vz|/Z) e + w), and s = (dT_s, dp_s) the errors at the launch site that the
+// radiative model's ground takes (constant). The gas-mass error is the initial condition of the
+// simulator's own gas-mass state. Along the nominal ascent, per step,
+//   P <- Phi P Phi^T + Q_d,
+// Phi = exp(A dt) with A the Jacobian of the simulator's right-hand side (mean of the step's two
+// ends), the Gauss-Markov block exact (phi = exp(-|dz|/Z), Q = S (1 - phi_i phi_j)), the noise's
+// coupling into x within the step by Simpson's rule. The position at a fixed altitude h:
+// dE_h = dE - (V_E/Vz) dz, dN_h = dN - (V_N/Vz) dz.
+
+#include "model/ascent_simulator.hpp"
+#include "model/atmosphere_field.hpp"
+#include "model/dispersion.hpp"
+#include "model/error_propagation.hpp"
+
+#include <Eigen/Dense>
+
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace bdisp::model {
+
+namespace lincov {
+
+/// Indices of the augmented state: the physical state first (model::physical), then these.
+enum Index : std::size_t {
+    du = physical::count,
+    dv,
+    dt,
+    dp,  ///< forecast errors at the balloon (Gauss-Markov in altitude)
+    dt_surface,
+    dp_surface,  ///< the same errors at the launch site (the ground of the radiative model)
+    count
+};
+inline constexpr std::size_t n_gm = 4;  ///< Gauss-Markov states du, dv, dt, dp
+using Matrix = Eigen::Matrix<double, count, count>;
+
+/// exp(m) by scaling and squaring with the [7/7] Pade approximant (Higham 2005: backward error
+/// below the double-precision unit roundoff for |m|_1 <= 0.95 after scaling).
+Eigen::MatrixXd matrix_exponential(const Eigen::MatrixXd& m);
+
+/// The discrete step of a linear system dX/dt = A X + w whose states `gm` (indices) are
+/// first-order Gauss-Markov processes in a coordinate s (altitude) with lengths `length_m` and
+/// stationary covariance `stationary` (lag-0, n_gm x n_gm), advanced by ds_m >= 0 of that
+/// coordinate in dt_s > 0 of time. The Gauss-Markov rows of `a` are replaced by -ds/(Z dt) on the
+/// diagonal (decoupled from the rest). Returns Phi = exp(A dt) with the Gauss-Markov block exactly
+/// diag(exp(-ds/Z)), and Q_d = int_0^dt Phi(r) W Phi(r)^T dr with W_ij = S_ij (a_i + a_j), the
+/// Gauss-Markov block exactly S_ij (1 - phi_i phi_j) and the rest by Simpson's rule.
+struct DiscreteStep {
+    Eigen::MatrixXd phi, qd;
+};
+DiscreteStep discrete_step(Eigen::MatrixXd a, const std::vector<std::size_t>& gm, const std::vector<double>& length_m,
+                           const Eigen::MatrixXd& stationary, double ds_m, double dt_s);
+
+/// The Jacobian of the simulator's right-hand side in the augmented state at one nominal point
+/// (Gauss-Markov rows left zero: discrete_step sets them). Analytic: the altitude row (dz/dt = Vz)
+/// and the wind-error columns (dlat/dt = v/(M + z), dlon/dt = u/((N + z) cos lat), in deg/s);
+/// central differences of AscentSimulator::rate for the rest, the errors applied as the Monte
+/// Carlo applies them (model::ErrorDrawField: density from the perturbed p and T).
+Matrix rhs_jacobian(const AscentSimulator& simulator, const AtmosphereField& atmosphere, double launch_time_s,
+                    const AtmosphereSample& surface, const PhysicalState& state, double time_s, bool venting);
+
+/// The same Jacobian entirely by central differences (for the tests).
+Matrix rhs_jacobian_numeric(const AscentSimulator& simulator, const AtmosphereField& atmosphere, double launch_time_s,
+                            const AtmosphereSample& surface, const PhysicalState& state, double time_s, bool venting);
+
+}  // namespace lincov
+
+struct LinCovOptions {
+    /// Covariance step along the nominal ascent, s (> 0). The nominal ascent is written at this
+    /// step; the per-step transition is exact for a frozen Jacobian, so the error is that of
+    /// holding A for one step (docs/dispersion.md gives the measured convergence).
+    double step_s = 10.0;
+};
+
+/// LinCov of one ascent. `rows` start at the first point with Vz > 0 and end where the ascent
+/// ends for the linearisation: at float or where the envelope reaches its design volume (the
+/// venting phase is not linearised), said in `note`.
+struct LinCovResult {
+    Trajectory nominal;               ///< the nominal ascent at options.step_s
+    std::vector<DispersionRow> rows;  ///< per-source terms: wind (u, v), p, T, gas mass
+    std::string note;
+};
+
+/// The nominal ascent and the simulator's Jacobians along it, computed once; propagate() then
+/// costs only the covariance steps, for any error models (the parameter-uncertainty band runs it
+/// for every draw of R0 and Z). Throws DataError when the balloon cannot start or never ascends.
+class LinCovPlan {
+public:
+    LinCovPlan(const AscentSimulator& simulator, const AtmosphereField& forecast, double launch_time_s,
+               const LinCovOptions& options = {});
+    /// The rows for `models` (see lincov_dispersion).
+    LinCovResult propagate(const PropagationModels& models) const;
+    const Trajectory& nominal() const noexcept { return m_nominal; }
+
+private:
+    Trajectory m_nominal;
+    std::vector<lincov::Matrix> m_a_mid;  // per step: the mean of its two ends' Jacobians
+    std::size_t m_last = 0;               // points used
+    bool m_thermal = true;
+    std::string m_note;
+};
+
+/// The position-error covariance at every point of the nominal ascent of `simulator` in
+/// `forecast` launched at `launch_time_s` (Unix s), for the error models `models` (exponential
+/// fits; general kernels are not Gauss-Markov: DataError). Per-source split: the system is linear
+/// and the sources (wind u-v, T, p, gas mass) independent, so P = sum of P propagated with one
+/// source's initial covariance and noise each; with a T-p correlation the T and p sources are one
+/// joint source whose cross part is shared half and half between the T and p terms. Throws
+/// DataError when the balloon cannot start or never ascends.
+LinCovResult lincov_dispersion(const AscentSimulator& simulator, const AtmosphereField& forecast, double launch_time_s,
+                               const PropagationModels& models, const LinCovOptions& options = {});
+
+/// The 95% interval of one variable's fitted R0 (SI unit squared) and Z (m), e.g. the catalog's
+/// block-bootstrap intervals (db::StoredErrorModel r0_ci_*, z_ci_*).
+struct ParameterInterval {
+    double r0_lo = 0.0, r0_hi = 0.0, z_lo_m = 0.0, z_hi_m = 0.0;
+};
+
+/// The uncertainty of the fitted error models: intervals per variable (nullopt: that variable's
+/// parameters are held at the fit), and how many seeded draws.
+struct ParameterUncertainty {
+    std::optional<ParameterInterval> u, v, t, p;
+    int draws = 200;
+    std::uint64_t seed = 20101;
+};
+
+/// The 5-95% band of sigma_E and sigma_N at every row of plan.propagate(models): each draw takes
+/// R0 and Z of each variable independently log-normal with the interval as its central 95%
+/// (median sqrt(lo hi), log standard deviation ln(hi/lo)/(2 x 1.96)), the same nominal ascent and
+/// Jacobians. Deterministic for a seed. Throws DataError for an interval with lo <= 0 or hi < lo.
+struct SigmaBand {
+    std::vector<double> east_p05_m, east_p95_m, north_p05_m, north_p95_m;  ///< one per row
+    int draws = 0;
+};
+SigmaBand lincov_sigma_band(const LinCovPlan& plan, const PropagationModels& models,
+                            const ParameterUncertainty& uncertainty);
+
+/// lincov_dispersion with the ellipses: what `bdisp disperse` and `bdisp montecarlo` use by default.
+DispersionResult compute_lincov_dispersion(const AscentSimulator& simulator, const AtmosphereField& forecast,
+                                           double launch_time_s, const PropagationModels& models,
+                                           const DispersionOptions& options, const LinCovOptions& lincov = {});
+
+}  // namespace bdisp::model
