@@ -5,6 +5,7 @@
 #include "model/dispersion.hpp"
 #include "model/lincov.hpp"
 #include "model/sensitivity.hpp"
+#include "model/trajectory_writer.hpp"
 #include "report/dispersion_output.hpp"
 #include "tools/atmosphere_source.hpp"
 #include "tools/error_model_source.hpp"
@@ -99,6 +100,7 @@ public:
             const model::LinCovPlan plan(simulator, *atmosphere, static_cast<double>(m_launch_s), m_lincov);
             model::LinCovResult l = plan.propagate(models);
             traj = model::to_table(l.nominal.points, {});
+            m_nominal_points = l.nominal.points;
             model::ParameterUncertainty pu = m_source.uncertainty();
             const bool any = pu.u || pu.v || pu.t || pu.p;
             if (m_band_draws > 0 && any) {
@@ -151,8 +153,9 @@ private:
         if (!m_band_note.empty()) fmt::print(stderr, "disperse: {}\n", m_band_note);
 
         const fs::path out(m_out);
-        const std::vector<std::string> files{"sigma.csv", "summary.json", "dispersion.geojson", "dispersion.kml", "sigma.png",
+        std::vector<std::string> files{"sigma.csv", "summary.json", "dispersion.geojson", "dispersion.kml", "sigma.png",
                                              "dispersion.png"};
+        if (m_method == "lincov") files.push_back("trajectory.csv");
         if (!m_force)
             for (const auto& f : files)
                 if (fs::exists(out / f)) throw DataError(fmt::format("{} exists; use --force to overwrite", (out / f).string()));
@@ -162,6 +165,13 @@ private:
         context["lead_h"] = m_lead_h;
         context["method"] = m_method;
         if (m_method == "eq10") context["trajectory"] = m_trajectory;
+        if (m_method == "lincov") {
+            // The nominal ascent LinCov flew, as bdisp predict writes it (bdisp report reads it).
+            std::ostringstream csv;
+            model::write_trajectory_csv(csv, m_nominal_points, {});
+            write_text(out / "trajectory.csv", csv.str());
+            context["trajectory"] = (out / "trajectory.csv").string();
+        }
         if (m_method == "lincov") {
             context["balloon"] = m_balloon;
             context["launch"] = m_launch;
@@ -231,6 +241,7 @@ private:
     int m_band_draws = 200;
     std::uint64_t m_band_seed = 20101;
     mutable std::string m_band_note;
+    std::vector<model::TrajectoryPoint> m_nominal_points;
     UtcSeconds m_launch_s = 0;
     double m_lead_h = 0.0, m_probability = 0.997, m_sigma_multiplier = 0.0, m_gas_error_frac = 0.02, m_gas_mass_kg = 0.0;
     std::optional<double> m_uv_correlation;
