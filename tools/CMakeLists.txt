@@ -13,6 +13,7 @@ add_library(bdisp_tools
   cmd_predict.cpp
   cmd_montecarlo.cpp
   cmd_report.cpp
+  cmd_window.cpp
   atmosphere_source.cpp
   launch_site.cpp
   error_model_source.cpp

@@ -4,6 +4,7 @@
 #include "tools/cmd_demo.hpp"
 #include "tools/cmd_disperse.hpp"
 #include "tools/cmd_montecarlo.hpp"
+#include "tools/cmd_window.hpp"
 #include "tools/cmd_synth.hpp"
 #include "tools/command.hpp"
 #include "tools/cmd_predict.hpp"
@@ -28,6 +29,7 @@ std::vector<std::unique_ptr<Command>> make_commands() {
     c.push_back(make_disperse_command());
     c.push_back(make_montecarlo_command());
     c.push_back(make_report_command());
+    c.push_back(make_window_command());
     c.push_back(make_demo_command());
 
     return c;

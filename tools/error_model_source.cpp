@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <cmath>
 #include <memory>
+#include <set>
 
 namespace bdisp::tools {
 
@@ -122,6 +123,30 @@ model::PropagationModels ErrorModelSource::load(double lead_h) const {
     m_provenance["covariance"] = m_covariance;
     m_provenance["models"] = used;
     return m;
+}
+
+std::vector<double> ErrorModelSource::stored_leads() const {
+    std::set<double> leads;
+    if (!m_models.empty()) {
+        for (const auto& m : synth::ErrorTruth::read(m_models).models) leads.insert(m.lead_h);
+    } else {
+        db::Catalog catalog(m_db, db::OpenMode::read_only);
+        db::ErrorModelQuery q;
+        q.site = m_site;
+        q.estimator = m_estimator;
+        for (const auto& r : db::error_models(catalog, q)) leads.insert(r.lead_h);
+    }
+    if (leads.empty())
+        throw DataError(fmt::format("{} holds no error models{} (run bdisp stats)", m_models.empty() ? m_db : m_models,
+                                    m_models.empty() ? fmt::format(" of site '{}'", m_site) : std::string{}));
+    return {leads.begin(), leads.end()};
+}
+
+double nearest_lead(const std::vector<double>& leads, double lead_h) {
+    double best = leads.front();
+    for (double l : leads)
+        if (std::abs(l - lead_h) <= std::abs(best - lead_h)) best = l;
+    return best;
 }
 
 }  // namespace bdisp::tools

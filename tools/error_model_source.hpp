@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include <string>
+#include <vector>
 
 namespace bdisp::tools {
 
@@ -28,6 +29,9 @@ public:
     const model::ParameterUncertainty& uncertainty() const noexcept { return m_uncertainty; }
     /// --covariance empirical: the catalog's C(z1, z2) (Eq. 10's general quadrature only).
     bool empirical() const noexcept { return m_covariance == "empirical"; }
+    /// The leads (h, increasing) that have models: the catalog's current ones for the estimator,
+    /// or the file's. Throws DataError when there are none.
+    std::vector<double> stored_leads() const;
     /// What was used, for summary.json / coverage.json.
     const nlohmann::ordered_json& provenance() const noexcept { return m_provenance; }
 
@@ -36,5 +40,9 @@ private:
     mutable nlohmann::ordered_json m_provenance;
     mutable model::ParameterUncertainty m_uncertainty;
 };
+
+/// The lead of `leads_h` nearest to `lead_h` (of two equally near, the longer: its errors are the
+/// larger), for a launch whose lead falls between stored ones. `leads_h` not empty.
+double nearest_lead(const std::vector<double>& leads_h, double lead_h);
 
 }  // namespace bdisp::tools

@@ -1,0 +1,546 @@
+#include "tools/cmd_window.hpp"
+
+#include "core/datetime.hpp"
+#include "core/error.hpp"
+#include "core/geodesy.hpp"
+#include "model/ascent_simulator.hpp"
+#include "model/balloon.hpp"
+#include "model/dispersion.hpp"
+#include "model/ellipse.hpp"
+#include "model/float_drift.hpp"
+#include "model/float_phase.hpp"
+#include "model/forecast_profiles.hpp"
+#include "model/lincov.hpp"
+#include "model/target_area.hpp"
+#include "report/geo_output.hpp"
+#include "report/gnuplot.hpp"
+#include "tools/error_model_source.hpp"
+
+#include <fmt/core.h>
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <memory>
+#include <optional>
+#include <sstream>
+#include <unistd.h>
+
+namespace bdisp::tools {
+namespace {
+
+namespace fs = std::filesystem;
+
+void write_text(const fs::path& p, const std::string& s) {
+    std::ofstream out(p, std::ios::trunc);
+    if (!out || !(out << s)) throw DataError(fmt::format("cannot write {}", p.string()));
+}
+
+/// "1h", "30min", "90m", "3600s", "2d" or a plain number of hours -> seconds.
+double parse_duration_s(const std::string& text, const std::string& flag) {
+    std::size_t used = 0;
+    double v = 0.0;
+    try {
+        v = std::stod(text, &used);
+    } catch (const std::exception&) {
+        throw UsageError(fmt::format("{} '{}' is not a duration (e.g. 1h, 30min, 900s)", flag, text));
+    }
+    const std::string unit = text.substr(used);
+    double scale = 0.0;
+    if (unit.empty() || unit == "h") scale = 3600.0;
+    else if (unit == "min" || unit == "m") scale = 60.0;
+    else if (unit == "s") scale = 1.0;
+    else if (unit == "d") scale = 86400.0;
+    else throw UsageError(fmt::format("{} '{}': the unit must be s, min, h or d", flag, text));
+    if (!(v > 0.0) || !std::isfinite(v)) throw UsageError(fmt::format("{} '{}' must be positive", flag, text));
+    return v * scale;
+}
+
+/// One evaluated moment of one launch: the drop, or one hour of float.
+struct WindowRow {
+    UtcSeconds launch = 0, base = 0;
+    double lead_h = 0.0, models_lead_h = 0.0;
+    std::string event;            // "drop" or "float+Nh"
+    double time_since_launch_s = 0.0;
+    double lat_deg = 0.0, lon_deg = 0.0, altitude_m = 0.0;
+    double var_east_m2 = 0.0, var_north_m2 = 0.0, cov_east_north_m2 = 0.0;
+    model::Ellipse ellipse;
+    std::optional<model::ProbabilityEstimate> p_target;
+    double sigma_east_m() const { return std::sqrt(var_east_m2); }
+    double sigma_north_m() const { return std::sqrt(var_north_m2); }
+    double correlation() const {
+        const double d = std::sqrt(var_east_m2 * var_north_m2);
+        return d > 0.0 ? cov_east_north_m2 / d : 0.0;
+    }
+};
+
+/// One launch of the window: its nominal track and the rows evaluated on it.
+struct LaunchResult {
+    UtcSeconds launch = 0;
+    std::vector<model::TrajectoryPoint> track;  // ascent, then float drift
+    std::vector<WindowRow> rows;
+    std::string note;
+};
+
+class WindowCommand final : public Command {
+public:
+    WindowCommand()
+        : Command("window", "launch-window sweep: dispersion and target probability for every launch time") {
+        m_app.description(
+            "Flies the balloon from every launch time of [--from, --to] every --every through the forecast\n"
+            "(each launch on the latest run issued before it), propagates the stored error models of the\n"
+            "nearest stored lead by linear covariance analysis, and reports the dispersion at the drop\n"
+            "altitude or at each hour of float, with the probability of being inside --target.\n"
+            "See docs/planning.md.");
+        m_app.add_option("--forecast", m_forecast, "forecast GRIB files or directories")->required()->expected(1, -1);
+        m_app.add_option("--balloon", m_balloon, "balloon description (JSON)")->required();
+        m_source.add_options(m_app, false);
+        m_app.add_option("--from", m_from, "first launch time, ISO 8601 UTC")->required();
+        m_app.add_option("--to", m_to, "last launch time, ISO 8601 UTC")->required();
+        m_app.add_option("--every", m_every, "launch every this long: 1h, 30min, 900s, 1d")->capture_default_str();
+        auto* drop = m_app.add_option("--drop-altitude-m,--drop-altitude", m_drop_altitude_m,
+                                      "evaluate where the ascent reaches this altitude, m above sea level")
+                         ->check(CLI::Range(100.0, 60000.0));
+        auto* flt = m_app.add_option("--float-hours", m_float_hours,
+                                     "evaluate at every hour of this many hours of float after the ascent, h")
+                        ->check(CLI::Range(1, 240));
+        drop->excludes(flt);
+        m_app.add_option("--float-tau-h", m_float_tau_h,
+                         "e-folding time of the wind error at the float altitude, h (Gauss-Markov in time)")
+            ->check(CLI::Range(0.1, 1e6));
+        m_app.add_option("--target", m_target, "target area: GeoJSON Polygon or MultiPolygon (holes allowed)");
+        m_app.add_option("--probability", m_probability, "probability the ellipses hold, in (0, 1)")->capture_default_str();
+        m_app.add_option("--gas-mass-error", m_gas_error_frac, "maximum (3 sigma) relative gas-mass error, fraction")
+            ->check(CLI::Range(0.0, 0.5))
+            ->capture_default_str();
+        m_app.add_option("--thermal", m_thermal, "thermal model: full, adiabatic or off")
+            ->check(CLI::IsMember({"full", "adiabatic", "off"}))
+            ->capture_default_str();
+        m_app.add_option("--area-deg", m_area.half_width_deg,
+                         "half-width of the forecast area decoded around the launch site, degrees of latitude")
+            ->check(CLI::Range(0.1, 30.0))
+            ->capture_default_str();
+        m_app.add_option("--area-spacing-deg", m_area.spacing_deg, "spacing of the decoded lattice, degrees of latitude")
+            ->check(CLI::Range(0.01, 5.0))
+            ->capture_default_str();
+        m_app.add_option("--format", m_format, "stdout: table or json")->check(CLI::IsMember({"table", "json"}))
+            ->capture_default_str();
+        m_app.add_option("--out", m_out, "output directory")->required();
+        m_app.add_flag("--force", m_force, "overwrite the outputs in --out");
+        m_app.add_flag("--no-plots", m_no_plots, "skip window.png");
+    }
+
+protected:
+    void validate() override {
+        m_source.validate();
+        try {
+            m_from_s = parse_iso8601(m_from, "--from");
+            m_to_s = parse_iso8601(m_to, "--to");
+        } catch (const DataError& e) {
+            throw UsageError(e.what());
+        }
+        if (m_to_s < m_from_s) throw UsageError("--to is before --from");
+        m_every_s = parse_duration_s(m_every, "--every");
+        if (!m_drop_altitude_m && !m_float_hours) throw UsageError("give --drop-altitude-m H or --float-hours N");
+        if (m_float_hours && !m_float_tau_h)
+            throw UsageError("--float-hours needs --float-tau-h (the e-folding time of the wind error at float)");
+        if (!(m_probability > 0.0 && m_probability < 1.0)) throw UsageError("--probability must be in (0, 1)");
+        const double n = std::floor(static_cast<double>(m_to_s - m_from_s) / m_every_s) + 1.0;
+        if (n > 1000.0) throw UsageError(fmt::format("the window holds {:.0f} launches; at most 1000", n));
+    }
+
+public:
+    int run() override {
+        const fs::path out(m_out);
+        const std::vector<std::string> files{"window.csv", "window.json", "window.geojson", "window.kml", "window.png"};
+        if (!m_force)
+            for (const auto& f : files)
+                if (fs::exists(out / f))
+                    throw DataError(fmt::format("{} exists; use --force to overwrite", (out / f).string()));
+        const model::Balloon balloon = model::load_balloon(m_balloon);
+        std::optional<model::TargetArea> target;
+        if (!m_target.empty()) target = model::read_target_area(m_target);
+        const std::vector<double> stored = m_source.stored_leads();
+
+        std::vector<UtcSeconds> launches;
+        for (double t = static_cast<double>(m_from_s); t <= static_cast<double>(m_to_s) + 1e-6; t += m_every_s)
+            launches.push_back(static_cast<UtcSeconds>(std::llround(t)));
+
+        const bool progress = isatty(STDERR_FILENO) != 0;
+        std::vector<LaunchResult> results;
+        std::vector<std::string> failed;
+        for (std::size_t i = 0; i < launches.size(); ++i) {
+            if (progress) fmt::print(stderr, "\rbdisp window: launch {}/{} {}", i + 1, launches.size(), format_iso8601(launches[i]));
+            try {
+                results.push_back(fly(balloon, launches[i], stored, target));
+            } catch (const DataError& e) {
+                failed.push_back(fmt::format("{}: {}", format_iso8601(launches[i]), e.what()));
+            }
+        }
+        if (progress) fmt::print(stderr, "\n");
+        for (const auto& f : failed) fmt::print(stderr, "bdisp window: launch {}\n", f);
+        if (results.empty()) throw DataError("bdisp window: no launch of the window could be evaluated");
+
+        fs::create_directories(out);
+        write_text(out / "window.csv", csv(results));
+        const nlohmann::ordered_json summary = json(results, failed);
+        write_text(out / "window.json", summary.dump(2) + "\n");
+        const auto features = geo_features(results, target);
+        write_text(out / "window.geojson", report::to_geojson(features));
+        write_text(out / "window.kml", report::to_kml(features, "bdisp launch window"));
+        if (!m_no_plots) draw(results, target, out / "window.png");
+        if (m_format == "json")
+            fmt::print("{}\n", summary.dump(2));
+        else
+            print_table(results);
+        return failed.empty() ? 0 : 1;
+    }
+
+private:
+    /// The forecast field of one run, decoded once and shared by every launch that takes it: the
+    /// latest run issued at or before the launch whose steps cover it (a run issued at the launch
+    /// time has no step 0 in a forecast archive; the run before it is taken then).
+    const model::AreaAtmosphereField& field_for(const model::Balloon& balloon, UtcSeconds launch, UtcSeconds& base) {
+        const std::vector<fs::path> paths(m_forecast.begin(), m_forecast.end());
+        const auto load = [&](std::optional<UtcSeconds> run) {
+            return model::load_forecast_lattice(paths, balloon.launch_lat_deg, balloon.launch_lon_deg, launch,
+                                                balloon.launch_altitude_m, run, m_area);
+        };
+        if (m_runs.empty()) {
+            // The first decode names every run in the files; later launches pick among them.
+            model::ForecastLattice first = load(std::nullopt);
+            m_runs.push_back(first.base_time);
+            m_runs.insert(m_runs.end(), first.other_runs.begin(), first.other_runs.end());
+            std::sort(m_runs.begin(), m_runs.end());
+            const UtcSeconds b = first.base_time;
+            m_fields.emplace(b, std::make_unique<model::AreaAtmosphereField>(std::move(first)));
+        }
+        std::string why = "no forecast run in --forecast is issued at or before this launch";
+        for (auto r = m_runs.rbegin(); r != m_runs.rend(); ++r) {
+            if (*r > launch) continue;
+            auto it = m_fields.find(*r);
+            if (it != m_fields.end() && covers(it->second->lattice(), launch)) {
+                base = *r;
+                return *it->second;
+            }
+            if (it != m_fields.end()) continue;
+            try {
+                model::ForecastLattice l = load(*r);
+                it = m_fields.emplace(*r, std::make_unique<model::AreaAtmosphereField>(std::move(l))).first;
+                base = *r;
+                return *it->second;
+            } catch (const DataError& e) {
+                why = e.what();  // this run does not cover the launch: try the one before
+            }
+        }
+        throw DataError(why);
+    }
+
+    /// True when the lattice's steps reach from the launch to at least its first step (the
+    /// loader's own rule: the launch within 3 h of the steps' span).
+    static bool covers(const model::ForecastLattice& l, UtcSeconds launch) {
+        for (const auto& site : l.sites) {
+            if (site.empty()) continue;
+            const UtcSeconds first = site.front().key.valid_time(), last = site.back().key.valid_time();
+            return launch + 3 * 3600 >= first && launch <= last + 3 * 3600;
+        }
+        return false;
+    }
+
+    LaunchResult fly(const model::Balloon& balloon, UtcSeconds launch, const std::vector<double>& stored,
+                     const std::optional<model::TargetArea>& target) {
+        UtcSeconds base = 0;
+        const model::AreaAtmosphereField& field = field_for(balloon, launch, base);
+        const double lead_h = static_cast<double>(launch - base) / 3600.0;
+        const double models_lead = nearest_lead(stored, lead_h);
+        model::PropagationModels models = m_source.load(models_lead);
+        models.sigma_gas_mass_kg = balloon.gas_mass_kg * m_gas_error_frac / 3.0;
+        model::SimulationOptions so;
+        so.thermal = model::parse_thermal_mode(m_thermal);
+        const model::AscentSimulator simulator(balloon, so);
+        const model::LinCovPlan plan(simulator, field, static_cast<double>(launch));
+        model::LinCovResult l = plan.propagate(models);
+        if (l.rows.size() < 2) throw DataError("the ascent is too short for a dispersion");
+
+        LaunchResult res;
+        res.launch = launch;
+        res.track = l.nominal.points;
+        res.note = l.note;
+        const double k = model::ellipse_scale_for_probability(m_probability);
+        const auto make_row = [&](const std::string& event, double t_s, double lat, double lon, double alt, double ve,
+                                  double vn, double c) {
+            WindowRow w;
+            w.launch = launch;
+            w.base = base;
+            w.lead_h = lead_h;
+            w.models_lead_h = models_lead;
+            w.event = event;
+            w.time_since_launch_s = t_s;
+            w.lat_deg = lat;
+            w.lon_deg = lon;
+            w.altitude_m = alt;
+            w.var_east_m2 = ve;
+            w.var_north_m2 = vn;
+            w.cov_east_north_m2 = c;
+            w.ellipse = model::covariance_ellipse(ve, vn, c, k);
+            if (target) w.p_target = model::probability_inside(*target, lat, lon, alt, ve, vn, c);
+            return w;
+        };
+        if (m_drop_altitude_m) {
+            model::DispersionOptions o;
+            o.probability = m_probability;
+            o.altitudes_m = {*m_drop_altitude_m};
+            const model::DispersionResult r = model::dispersion_from_rows(std::move(l.rows), o, l.note);
+            const model::DispersionRow& d = r.ellipses.front().row;
+            res.rows.push_back(make_row("drop", d.time_s, d.lat_deg, d.lon_deg, d.altitude_m, d.terms.var_east_m2(),
+                                        d.terms.var_north_m2(), d.terms.cov_east_north_m2()));
+            return res;
+        }
+        // Float: from the end of the linearised ascent, the wind error at the float altitude is
+        // Gauss-Markov in time (docs/planning.md). Its cross-covariance with the position error at
+        // float entry is not carried over (taken as 0): the position error of the ascent comes
+        // mostly from the winds kilometres below the float level.
+        if (!l.nominal.reached_float)
+            throw DataError(fmt::format("the ascent does not reach float ({})", l.nominal.stop_reason));
+        const model::DispersionRow& top = l.rows.back();
+        const model::TrajectoryPoint& float_start = l.nominal.points.back();
+        const auto drift = model::drift_at_float(field, static_cast<double>(launch), float_start,
+                                                 *m_float_hours * 3600.0, 3600.0);
+        model::FloatErrorModel fm;
+        fm.r0_u_m2_s2 = models.u.r0;
+        fm.r0_v_m2_s2 = models.v.r0;
+        fm.tau_u_s = fm.tau_v_s = *m_float_tau_h * 3600.0;
+        fm.corr_uv = models.uv_correlation;
+        model::FloatState p0 = model::FloatState::Zero();
+        p0(0, 0) = top.terms.var_east_m2();
+        p0(1, 1) = top.terms.var_north_m2();
+        p0(0, 1) = p0(1, 0) = top.terms.cov_east_north_m2();
+        p0(2, 2) = fm.r0_u_m2_s2;
+        p0(3, 3) = fm.r0_v_m2_s2;
+        p0(2, 3) = p0(3, 2) = fm.corr_uv * std::sqrt(fm.r0_u_m2_s2 * fm.r0_v_m2_s2);
+        model::FloatState p = p0;
+        const model::FloatStep step = model::float_step(fm, 3600.0);
+        for (std::size_t h = 0; h < drift.size(); ++h) {
+            p = step.phi * p * step.phi.transpose() + step.q;
+            const auto& q = drift[h];
+            res.rows.push_back(make_row(fmt::format("float+{}h", h + 1), q.time_s, q.lat_deg, q.lon_deg, q.altitude_m,
+                                        p(0, 0), p(1, 1), p(0, 1)));
+        }
+        res.track.insert(res.track.end(), drift.begin(), drift.end());
+        return res;
+    }
+
+    std::string csv(const std::vector<LaunchResult>& results) const {
+        std::ostringstream s;
+        s << "launch_utc,base_utc,lead_h,models_lead_h,event,time_utc,lat_deg,lon_deg,altitude_m,sigma_east_m,"
+             "sigma_north_m,correlation,semi_major_m,semi_minor_m,azimuth_deg,p_target,p_target_error\n";
+        for (const auto& r : results)
+            for (const auto& w : r.rows)
+                s << fmt::format("{},{},{:.3f},{:.3f},{},{},{:.6f},{:.6f},{:.1f},{:.1f},{:.1f},{:.4f},{:.1f},{:.1f},{:.2f},{},{}\n",
+                                 format_iso8601(w.launch), format_iso8601(w.base), w.lead_h, w.models_lead_h, w.event,
+                                 format_iso8601(w.launch + static_cast<UtcSeconds>(std::llround(w.time_since_launch_s))),
+                                 w.lat_deg, w.lon_deg, w.altitude_m, w.sigma_east_m(), w.sigma_north_m(), w.correlation(),
+                                 w.ellipse.semi_major_m, w.ellipse.semi_minor_m, w.ellipse.azimuth_deg,
+                                 w.p_target ? fmt::format("{:.6g}", w.p_target->probability) : "",
+                                 w.p_target ? fmt::format("{:.2g}", w.p_target->error_bound) : "");
+        return s.str();
+    }
+
+    nlohmann::ordered_json json(const std::vector<LaunchResult>& results, const std::vector<std::string>& failed) const {
+        nlohmann::ordered_json j;
+        j["method"] = "LinCov";
+        j["probability"] = m_probability;
+        j["models_lead_rule"] = "the stored lead nearest to each launch's lead (launch - base); of two equally near, the longer";
+        if (m_float_hours) {
+            j["float_hours"] = *m_float_hours;
+            j["float_tau_h"] = *m_float_tau_h;
+            j["float_note"] = "wind error at the float altitude Gauss-Markov in time (docs/planning.md); its covariance with "
+                              "the position error at float entry taken as 0";
+        } else {
+            j["drop_altitude_m"] = *m_drop_altitude_m;
+        }
+        if (!m_target.empty()) j["target"] = m_target;
+        nlohmann::ordered_json launches = nlohmann::ordered_json::array();
+        for (const auto& r : results)
+            for (const auto& w : r.rows) {
+                nlohmann::ordered_json e;
+                e["launch"] = format_iso8601(w.launch);
+                e["base"] = format_iso8601(w.base);
+                e["lead_h"] = w.lead_h;
+                e["models_lead_h"] = w.models_lead_h;
+                e["event"] = w.event;
+                e["time"] = format_iso8601(w.launch + static_cast<UtcSeconds>(std::llround(w.time_since_launch_s)));
+                e["lat_deg"] = w.lat_deg;
+                e["lon_deg"] = w.lon_deg;
+                e["altitude_m"] = w.altitude_m;
+                e["sigma_east_m"] = w.sigma_east_m();
+                e["sigma_north_m"] = w.sigma_north_m();
+                e["correlation"] = w.correlation();
+                e["ellipse"] = {{"semi_major_m", w.ellipse.semi_major_m},
+                                {"semi_minor_m", w.ellipse.semi_minor_m},
+                                {"azimuth_deg", w.ellipse.azimuth_deg}};
+                if (w.p_target) {
+                    e["p_target"] = w.p_target->probability;
+                    e["p_target_error_bound"] = w.p_target->error_bound;
+                }
+                if (!r.note.empty()) e["note"] = r.note;
+                launches.push_back(e);
+            }
+        j["launches"] = launches;
+        j["failed"] = failed;
+        return j;
+    }
+
+    std::vector<report::GeoFeature> geo_features(const std::vector<LaunchResult>& results,
+                                                 const std::optional<model::TargetArea>& target) const {
+        std::vector<report::GeoFeature> f;
+        if (target)
+            for (const auto& poly : target->polygons)
+                for (std::size_t r = 0; r < poly.rings.size(); ++r) {
+                    report::GeoFeature g;
+                    g.kind = report::GeoFeature::Kind::polygon;
+                    g.name = r == 0 ? "target" : "target hole";
+                    for (std::size_t i = 0; i + 1 < poly.rings[r].size(); ++i)
+                        g.points.push_back({poly.rings[r][i].lat_deg, poly.rings[r][i].lon_deg, 0.0});
+                    f.push_back(std::move(g));
+                }
+        for (const auto& r : results) {
+            const std::string when = format_iso8601(r.launch);
+            report::GeoFeature track;
+            track.name = "track " + when;
+            for (const auto& p : r.track) track.points.push_back({p.lat_deg, p.lon_deg, p.altitude_m});
+            track.properties["launch"] = when;
+            f.push_back(std::move(track));
+            for (const auto& w : r.rows) {
+                report::GeoFeature pt;
+                pt.kind = report::GeoFeature::Kind::point;
+                pt.name = fmt::format("{} {}", w.event, when);
+                pt.points.push_back({w.lat_deg, w.lon_deg, w.altitude_m});
+                pt.properties["launch"] = when;
+                pt.properties["event"] = w.event;
+                if (w.p_target) pt.properties["p_target"] = w.p_target->probability;
+                f.push_back(pt);
+                report::GeoFeature e;
+                e.kind = report::GeoFeature::Kind::polygon;
+                e.name = fmt::format("ellipse {} {} (P = {:.4g})", w.event, when, m_probability);
+                const double kx = metres_per_degree_lon(w.lat_deg, w.altitude_m);
+                const double ky = metres_per_degree_lat(w.lat_deg, w.altitude_m);
+                for (const auto& [east, north] : model::ellipse_outline(w.ellipse, 72))
+                    e.points.push_back({w.lat_deg + north / ky, w.lon_deg + east / kx, w.altitude_m});
+                e.properties = pt.properties;
+                f.push_back(std::move(e));
+            }
+        }
+        return f;
+    }
+
+    void draw(const std::vector<LaunchResult>& results, const std::optional<model::TargetArea>& target,
+              const fs::path& out) const {
+        // Panel 1: sigma (and P(target)) against launch time; panel 2: every ellipse on one map
+        // in km from the target's first vertex (or the launch site).
+        report::Figure sig;
+        sig.title = "dispersion against launch time";
+        sig.x_label = fmt::format("launch time (h after {})", m_from);
+        sig.y_label = target ? "sigma (km); P(target) x 100" : "sigma (km)";
+        report::Series se{"sigma east", {}, {}, "linespoints", "pt 7 ps 0.6"};
+        report::Series sn{"sigma north", {}, {}, "linespoints", "pt 5 ps 0.6"};
+        report::Series pt{"P(target) x 100", {}, {}, "linespoints", "pt 9 ps 0.8 lw 2"};
+        const bool per_hour = m_float_hours.has_value();
+        for (const auto& r : results) {
+            const WindowRow& w = r.rows.back();  // the drop, or the last hour of float
+            const double x = static_cast<double>(r.launch - m_from_s) / 3600.0;
+            se.x.push_back(x);
+            se.y.push_back(w.sigma_east_m() / 1000.0);
+            sn.x.push_back(x);
+            sn.y.push_back(w.sigma_north_m() / 1000.0);
+            if (w.p_target) {
+                pt.x.push_back(x);
+                pt.y.push_back(100.0 * w.p_target->probability);
+            }
+        }
+        if (per_hour) sig.title += fmt::format(" (after {} h of float)", *m_float_hours);
+        sig.series = {se, sn};
+        if (!pt.x.empty()) sig.series.push_back(pt);
+
+        report::Figure map;
+        map.title = fmt::format("ellipses (P = {:.4g}) of every launch", m_probability);
+        map.x_label = "east (km)";
+        map.y_label = "north (km)";
+        map.equal_axes = true;
+        double lat0 = results.front().track.front().lat_deg, lon0 = results.front().track.front().lon_deg;
+        if (target) {
+            lat0 = target->polygons.front().rings.front().front().lat_deg;
+            lon0 = target->polygons.front().rings.front().front().lon_deg;
+        }
+        const double kx = metres_per_degree_lon(lat0), ky = metres_per_degree_lat(lat0);
+        const auto en = [&](double lat, double lon) {
+            return std::pair<double, double>{std::remainder(lon - lon0, 360.0) * kx / 1000.0, (lat - lat0) * ky / 1000.0};
+        };
+        if (target)
+            for (const auto& poly : target->polygons)
+                for (const auto& ring : poly.rings) {
+                    report::Series s{map.series.empty() ? "target" : "", {}, {}, "lines", "lw 2 lc rgb 'black'"};
+                    for (const auto& v : ring) {
+                        const auto [x, y] = en(v.lat_deg, v.lon_deg);
+                        s.x.push_back(x);
+                        s.y.push_back(y);
+                    }
+                    map.series.push_back(std::move(s));
+                }
+        bool first = true;
+        for (const auto& r : results) {
+            const WindowRow& w = r.rows.back();
+            report::Series s{first ? "ellipses" : "", {}, {}, "lines", "lc rgb '#1f77b4'"};
+            first = false;
+            const auto [cx, cy] = en(w.lat_deg, w.lon_deg);
+            auto outline = model::ellipse_outline(w.ellipse, 72);
+            outline.push_back(outline.front());
+            for (const auto& [east, north] : outline) {
+                s.x.push_back(cx + east / 1000.0);
+                s.y.push_back(cy + north / 1000.0);
+            }
+            map.series.push_back(std::move(s));
+        }
+        report::Layout layout;
+        layout.columns = 2;
+        layout.width_px = 1500;
+        layout.height_px = 650;
+        layout.title = "bdisp window";
+        report::draw({sig, map}, layout, out);
+    }
+
+    void print_table(const std::vector<LaunchResult>& results) const {
+        fmt::print("{:<22} {:<22} {:>6} {:>6} {:<10} {:>9} {:>9} {:>6} {:>10}\n", "launch", "base", "lead_h", "model",
+                   "event", "sigma_E_m", "sigma_N_m", "corr", "P(target)");
+        for (const auto& r : results)
+            for (const auto& w : r.rows)
+                fmt::print("{:<22} {:<22} {:>6.1f} {:>6.0f} {:<10} {:>9.0f} {:>9.0f} {:>+6.2f} {:>10}\n",
+                           format_iso8601(w.launch), format_iso8601(w.base), w.lead_h, w.models_lead_h, w.event,
+                           w.sigma_east_m(), w.sigma_north_m(), w.correlation(),
+                           w.p_target ? fmt::format("{:.4f}", w.p_target->probability) : "-");
+    }
+
+    std::vector<std::string> m_forecast;
+    std::string m_balloon, m_from, m_to, m_every = "1h", m_target, m_thermal = "full", m_format = "table", m_out;
+    UtcSeconds m_from_s = 0, m_to_s = 0;
+    double m_every_s = 3600.0;
+    std::optional<double> m_drop_altitude_m;
+    std::optional<int> m_float_hours;
+    std::optional<double> m_float_tau_h;
+    double m_probability = 0.997;
+    double m_gas_error_frac = 0.02;
+    bool m_force = false, m_no_plots = false;
+    model::ForecastArea m_area;
+    ErrorModelSource m_source;
+    std::vector<UtcSeconds> m_runs;
+    std::map<UtcSeconds, std::unique_ptr<model::AreaAtmosphereField>> m_fields;
+};
+
+}  // namespace
+
+std::unique_ptr<Command> make_window_command() { return std::make_unique<WindowCommand>(); }
+
+}  // namespace bdisp::tools
