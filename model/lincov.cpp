@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 #include <limits>
 
 namespace bdisp::model {
@@ -206,9 +207,24 @@ Matrix jacobian(const AscentSimulator& sim, const AtmosphereField& atm, double l
         Eigen::Matrix<double, count, 1> xp = x0, xm = x0;
         xp(static_cast<Eigen::Index>(j)) += h;
         xm(static_cast<Eigen::Index>(j)) -= h;
-        const PhysicalState fp = f(xp), fm = f(xm);
+        // At the edge of the field (the launch altitude is the bottom of a forecast profile), the
+        // side that leaves it is replaced by the nominal point: a one-sided difference there.
+        const auto eval = [&](const Eigen::Matrix<double, count, 1>& x) -> std::optional<PhysicalState> {
+            try {
+                return f(x);
+            } catch (const DataError&) {
+                return std::nullopt;
+            }
+        };
+        std::optional<PhysicalState> fp = eval(xp), fm = eval(xm);
+        double span = 2.0 * h;
+        if (!fp || !fm) {
+            span = h;
+            if (!fp) fp = f(x0);
+            if (!fm) fm = f(x0);
+        }
         for (std::size_t i = 0; i < physical::count; ++i)
-            a(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(j)) = (fp[i] - fm[i]) / (2.0 * h);
+            a(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(j)) = ((*fp)[i] - (*fm)[i]) / span;
     }
     if (analytic) {
         // dz/dt = Vz (off the ground).

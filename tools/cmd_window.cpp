@@ -462,6 +462,7 @@ private:
             }
         }
         if (per_hour) sig.title += fmt::format(" (after {} h of float)", *m_float_hours);
+        if (se.x.size() == 1) sig.extra_commands.push_back(fmt::format("set xrange [{}:{}]", se.x[0] - 1, se.x[0] + 1));
         sig.series = {se, sn};
         if (!pt.x.empty()) sig.series.push_back(pt);
 

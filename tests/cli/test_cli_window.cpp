@@ -1,0 +1,138 @@
+// bdisp window on a small synth archive: each launch's dispersion equals `bdisp disperse` run by
+// hand for that launch, the lead is derived from the run each launch takes, the target
+// probability is ~0 far away and ~1 around the whole 5-sigma ellipse, and the float phase grows.
+
+#include "tests/support/cli.hpp"
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+
+using bdisp::test::run_bdisp;
+using bdisp::test::slurp;
+using bdisp::test::temp_dir;
+namespace fs = std::filesystem;
+
+namespace {
+
+const std::string src = BDISP_SOURCE_DIR;
+
+// Three days of 00/12 UTC runs with steps 6..30 h around Arbatax, written once for the suite.
+const fs::path& archive() {
+    static const fs::path dir = [] {
+        const fs::path d = temp_dir("cli-window-archive");
+        const auto r = run_bdisp("synth --out '" + (d / "arch").string() +
+                                 "' --start 2007-02-20 --days 3 --steps 6,12,18,24,30 --area 44/3/36/17 --grid-step 1");
+        if (r.exit_code != 0) throw std::runtime_error("synth failed: " + r.err);
+        return d / "arch";
+    }();
+    return dir;
+}
+
+std::string common() {
+    return "--forecast '" + (archive() / "fc").string() + "' --balloon '" + src + "/samples/balloon-dtft1.json' --models '" +
+           (archive() / "truth.json").string() + "'";
+}
+
+fs::path square(const fs::path& dir, const std::string& name, double lat0, double lon0, double half_lat, double half_lon) {
+    const fs::path f = dir / name;
+    std::ofstream(f) << "{\"type\":\"Polygon\",\"coordinates\":[[[" << lon0 - half_lon << "," << lat0 - half_lat << "],["
+                     << lon0 + half_lon << "," << lat0 - half_lat << "],[" << lon0 + half_lon << "," << lat0 + half_lat
+                     << "],[" << lon0 - half_lon << "," << lat0 + half_lat << "],[" << lon0 - half_lon << ","
+                     << lat0 - half_lat << "]]]}";
+    return f;
+}
+
+}  // namespace
+
+TEST(CliWindow, EachLaunchEqualsDisperseByHandWithTheLeadOfItsRun) {
+    const auto dir = temp_dir("cli-window");
+    const auto w = run_bdisp("window " + common() + " --from 2007-02-21T06:00Z --to 2007-02-21T18:00Z --every 6h "
+                             "--drop-altitude-m 25000 --format json --out '" + (dir / "w").string() + "'");
+    ASSERT_EQ(w.exit_code, 0) << w.err;
+    const auto j = nlohmann::json::parse(slurp(dir / "w" / "window.json"));
+    ASSERT_EQ(j["launches"].size(), 3u);
+    // 06Z and 12Z fly the 00Z run (a run has no step 0: 12Z is not covered by the 12Z run), 18Z the 12Z run.
+    const std::vector<std::pair<std::string, double>> expect{
+        {"2007-02-21T00:00:00Z", 6.0}, {"2007-02-21T00:00:00Z", 12.0}, {"2007-02-21T12:00:00Z", 6.0}};
+    for (std::size_t i = 0; i < 3; ++i) {
+        const auto& l = j["launches"][i];
+        EXPECT_EQ(l["base"], expect[i].first) << i;
+        EXPECT_DOUBLE_EQ(l["lead_h"].get<double>(), expect[i].second) << i;
+        EXPECT_DOUBLE_EQ(l["models_lead_h"].get<double>(), expect[i].second) << i;  // 6 and 12 are stored
+    }
+    EXPECT_TRUE(fs::exists(dir / "w" / "window.csv"));
+    EXPECT_TRUE(fs::exists(dir / "w" / "window.png"));
+    EXPECT_NE(slurp(dir / "w" / "window.kml").find("<kml"), std::string::npos);
+    // The 18Z launch by hand: disperse (LinCov) on the same run, launch and lead.
+    const auto d = run_bdisp("disperse " + common() + " --base 2007-02-21T12:00Z --launch 2007-02-21T18:00Z --lead 6 "
+                             "--altitudes 25000 --no-plots --out '" + (dir / "d").string() + "'");
+    ASSERT_EQ(d.exit_code, 0) << d.err;
+    const auto s = nlohmann::json::parse(slurp(dir / "d" / "summary.json"));
+    const auto& row = s["rows"][0];
+    const auto& l = j["launches"][2];
+    EXPECT_NEAR(l["sigma_east_m"].get<double>(), row["sigma_east_m"].get<double>(), 1e-9 * row["sigma_east_m"].get<double>());
+    EXPECT_NEAR(l["sigma_north_m"].get<double>(), row["sigma_north_m"].get<double>(), 1e-9 * row["sigma_north_m"].get<double>());
+    EXPECT_NEAR(l["lat_deg"].get<double>(), row["lat_deg"].get<double>(), 1e-9);
+    EXPECT_NEAR(l["lon_deg"].get<double>(), row["lon_deg"].get<double>(), 1e-9);
+}
+
+TEST(CliWindow, TargetProbabilityIsNearZeroFarAwayAndNearOneAroundTheFiveSigmaEllipse) {
+    const auto dir = temp_dir("cli-window-target");
+    const auto first = run_bdisp("window " + common() + " --from 2007-02-21T18:00Z --to 2007-02-21T18:00Z "
+                                 "--drop-altitude-m 25000 --no-plots --out '" + (dir / "a").string() + "'");
+    ASSERT_EQ(first.exit_code, 0) << first.err;
+    const auto l = nlohmann::json::parse(slurp(dir / "a" / "window.json"))["launches"][0];
+    const double lat = l["lat_deg"], lon = l["lon_deg"];
+    // A square whose half-side is 5 times the larger semi-axis at 1 sigma holds the 5-sigma ellipse.
+    const double k997 = std::sqrt(-2.0 * std::log(1.0 - 0.997));
+    const double half_m = 5.0 * l["ellipse"]["semi_major_m"].get<double>() / k997;
+    const double half_lat = half_m / 111000.0, half_lon = half_m / (111000.0 * std::cos(lat * M_PI / 180.0));
+    const fs::path around = square(dir, "around.geojson", lat, lon, half_lat, half_lon);
+    const fs::path far = square(dir, "far.geojson", lat + 3.0, lon + 3.0, 0.2, 0.2);
+    for (const auto& [target, in] : {std::pair{around, true}, std::pair{far, false}}) {
+        const fs::path out = dir / target.stem();
+        const auto r = run_bdisp("window " + common() + " --from 2007-02-21T18:00Z --to 2007-02-21T18:00Z "
+                                 "--drop-altitude-m 25000 --no-plots --target '" + target.string() + "' --out '" +
+                                 out.string() + "'");
+        ASSERT_EQ(r.exit_code, 0) << r.err;
+        const double p = nlohmann::json::parse(slurp(out / "window.json"))["launches"][0]["p_target"];
+        if (in)
+            EXPECT_GT(p, 0.999);
+        else
+            EXPECT_LT(p, 0.001);
+    }
+}
+
+TEST(CliWindow, FloatPhaseSigmaGrowsEveryHour) {
+    const auto dir = temp_dir("cli-window-float");
+    const auto r = run_bdisp("window " + common() + " --from 2007-02-21T06:00Z --to 2007-02-21T06:00Z --float-hours 3 "
+                             "--float-tau-h 36 --no-plots --out '" + (dir / "f").string() + "'");
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const auto j = nlohmann::json::parse(slurp(dir / "f" / "window.json"));
+    ASSERT_EQ(j["launches"].size(), 3u);
+    double prev = 0.0;
+    for (int h = 0; h < 3; ++h) {
+        const auto& l = j["launches"][h];
+        EXPECT_EQ(l["event"], "float+" + std::to_string(h + 1) + "h");
+        EXPECT_GT(l["sigma_east_m"].get<double>(), prev);
+        prev = l["sigma_east_m"];
+    }
+}
+
+TEST(CliWindow, BadUsageSaysWhichFlag) {
+    const auto a = run_bdisp("window " + common() + " --from 2007-02-21T06:00Z --to 2007-02-21T06:00Z --out /tmp/x");
+    EXPECT_EQ(a.exit_code, 2);
+    EXPECT_NE(a.err.find("--drop-altitude-m"), std::string::npos) << a.err;
+    const auto b = run_bdisp("window " + common() + " --from 2007-02-21T06:00Z --to 2007-02-21T06:00Z --every 1x "
+                             "--drop-altitude-m 20000 --out /tmp/x");
+    EXPECT_EQ(b.exit_code, 2);
+    EXPECT_NE(b.err.find("--every"), std::string::npos) << b.err;
+    const auto c = run_bdisp("window " + common() + " --from 2007-02-21T06:00Z --to 2007-02-21T06:00Z --float-hours 2 "
+                             "--out /tmp/x");
+    EXPECT_EQ(c.exit_code, 2);
+    EXPECT_NE(c.err.find("--float-tau-h"), std::string::npos) << c.err;
+}
