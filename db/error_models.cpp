@@ -44,6 +44,7 @@ int variable_rank(const std::string& v) {
 }
 
 bool has_v2(Catalog& catalog) { return catalog.schema_version() >= 2; }
+bool has_v3(Catalog& catalog) { return catalog.schema_version() >= 3; }
 
 // Retires the current rows of (site, option key, lead) in one table.
 void retire(Database& db, const char* table, std::int64_t site_id, const std::string& key, double lead_h) {
@@ -107,7 +108,7 @@ std::int64_t store_stats_run(Catalog& catalog, const StatsRunResults& r) {
     const std::int64_t run_id = db.last_insert_rowid();
 
     for (double lead : r.leads_h)
-        for (const char* table : {"error_models", "covariances", "error_summaries"})
+        for (const char* table : {"error_models", "covariances", "error_summaries", "temporal_models"})
             retire(db, table, site.id, r.option_key, lead);
 
     Statement model(db,
@@ -169,8 +170,113 @@ std::int64_t store_stats_run(Catalog& catalog, const StatsRunResults& r) {
         cov.bind(6, c.zmin_m).bind(7, c.dz_m).bind(8, c.n).bind_blob(9, blob).bind(10, c.n_pairs);
         cov.run();
     }
+
+    Statement temporal(db,
+                       "INSERT INTO temporal_models (site_id, run_id, lead_h, variable, option_key, tau_h, tau_ci_lo_h, "
+                       "tau_ci_hi_h, fit_rmse, n_runs, from_time, to_time, n_bootstrap, n_bootstrap_failed, current) "
+                       "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, 1)");
+    Statement point(db,
+                    "INSERT INTO temporal_acf (temporal_id, lag_index, lag_h, rho, n_pairs, rho_fit) "
+                    "VALUES (?1, ?2, ?3, ?4, ?5, ?6)");
+    for (const auto& t : r.temporal_models) {
+        temporal.bind(1, site.id).bind(2, run_id).bind(3, t.lead_h).bind(4, t.variable).bind(5, r.option_key);
+        temporal.bind(6, t.tau_h).bind(7, t.tau_ci_lo_h).bind(8, t.tau_ci_hi_h).bind(9, t.fit_rmse);
+        temporal.bind(10, t.n_runs).bind(11, static_cast<std::int64_t>(t.from)).bind(12, static_cast<std::int64_t>(t.to));
+        temporal.bind(13, t.n_bootstrap).bind(14, t.n_bootstrap_failed);
+        temporal.run();
+        const std::int64_t id = db.last_insert_rowid();
+        for (std::size_t i = 0; i < t.points.size(); ++i) {
+            const auto& p = t.points[i];
+            point.bind(1, id).bind(2, static_cast<long long>(i)).bind(3, p.lag_h);
+            point.bind(4, p.rho ? finite_or_null(*p.rho) : std::nullopt).bind(5, p.n_pairs).bind(6, p.rho_fit);
+            point.run();
+        }
+    }
     tx.commit();
     return run_id;
+}
+
+std::vector<StoredTemporalModel> temporal_models(Catalog& catalog, const ErrorModelQuery& q) {
+    std::optional<Site> site;
+    if (!q.site.empty()) site = catalog.require_site(q.site);
+    if (!has_v3(catalog)) return {};
+    std::string sql =
+        "SELECT m.temporal_id, s.name, m.run_id, m.lead_h, m.variable, m.option_key, m.tau_h, m.tau_ci_lo_h, "
+        "m.tau_ci_hi_h, m.fit_rmse, m.n_runs, m.from_time, m.to_time, m.n_bootstrap, m.n_bootstrap_failed, m.current "
+        "FROM temporal_models m JOIN sites s ON s.site_id = m.site_id WHERE 1";
+    if (site) sql += " AND m.site_id = ?1";
+    if (q.lead_h) sql += " AND m.lead_h = ?2";
+    if (q.option_key) sql += " AND m.option_key = ?4";
+    if (!q.history) sql += " AND m.current = 1";
+    sql += " ORDER BY s.name, m.option_key, m.lead_h, m.run_id";
+    Statement st(catalog.database(), sql);
+    if (site) st.bind(1, site->id);
+    if (q.lead_h) st.bind(2, *q.lead_h);
+    if (q.option_key) st.bind(4, *q.option_key);
+    std::vector<StoredTemporalModel> out;
+    while (st.step()) {
+        StoredTemporalModel m;
+        m.id = st.column_int64(0);
+        m.site = st.column_text(1);
+        m.run_id = st.column_int64(2);
+        m.lead_h = st.column_double(3);
+        m.variable = st.column_text(4);
+        if (!q.variables.empty() && std::find(q.variables.begin(), q.variables.end(), m.variable) == q.variables.end())
+            continue;
+        m.option_key = st.column_text(5);
+        m.tau_h = st.column_double(6);
+        m.tau_ci_lo_h = column_optional(st, 7);
+        m.tau_ci_hi_h = column_optional(st, 8);
+        m.fit_rmse = st.column_double(9);
+        m.n_runs = static_cast<long>(st.column_int64(10));
+        m.from = st.column_int64(11);
+        m.to = st.column_int64(12);
+        m.n_bootstrap = static_cast<int>(st.column_int64(13));
+        m.n_bootstrap_failed = static_cast<int>(st.column_int64(14));
+        m.current = st.column_int64(15) != 0;
+        out.push_back(std::move(m));
+    }
+    std::stable_sort(out.begin(), out.end(), [](const StoredTemporalModel& a, const StoredTemporalModel& b) {
+        if (a.site != b.site) return a.site < b.site;
+        if (a.option_key != b.option_key) return a.option_key < b.option_key;
+        if (a.lead_h != b.lead_h) return a.lead_h < b.lead_h;
+        if (a.variable != b.variable) return variable_rank(a.variable) < variable_rank(b.variable);
+        return a.run_id < b.run_id;
+    });
+    Statement p(catalog.database(),
+                "SELECT lag_h, rho, n_pairs, rho_fit FROM temporal_acf WHERE temporal_id = ?1 ORDER BY lag_index");
+    for (auto& m : out) {
+        p.bind(1, m.id);
+        while (p.step())
+            m.points.push_back({p.column_double(0), column_optional(p, 1), static_cast<long>(p.column_int64(2)),
+                                p.column_double(3)});
+        p.reset();
+    }
+    return out;
+}
+
+std::vector<StoredTemporalModel> current_temporal_models(Catalog& catalog, const std::string& site_name, double lead_h,
+                                                         const std::optional<std::string>& option_key) {
+    const Site site = catalog.require_site(site_name);
+    const std::string where =
+        fmt::format("in {} for site '{}' at lead {} h", catalog.database().path().string(), site_name, lead_h);
+    if (!has_v3(catalog))
+        throw DataError("there are no temporal models " + where + " (the catalog predates them: run bdisp stats)");
+    std::optional<std::string> key = option_key;
+    if (!key) key = newest_option_key(catalog, "temporal_models", site.id, lead_h, std::nullopt);
+    std::vector<StoredTemporalModel> out;
+    if (key) {
+        ErrorModelQuery q;
+        q.site = site_name;
+        q.lead_h = lead_h;
+        q.option_key = key;
+        out = temporal_models(catalog, q);
+    }
+    if (out.empty())
+        throw DataError(fmt::format("there are no current temporal models {}{}; run bdisp stats with at least two "
+                                    "--leads",
+                                    where, option_key ? " and options '" + *option_key + "'" : ""));
+    return out;
 }
 
 std::vector<StoredErrorModel> error_models(Catalog& catalog, const ErrorModelQuery& q) {

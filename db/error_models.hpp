@@ -89,6 +89,31 @@ struct StoredCovariance {
     bool current = true;
 };
 
+/// One temporal_models row (schema v3): rho(dt) = exp(-dt/tau_h) of a run's errors between its
+/// steps at fixed altitude, for one lead and variable, with the points it was fitted to.
+struct StoredTemporalModel {
+    std::int64_t id = 0;
+    std::string site;
+    std::int64_t run_id = 0;
+    double lead_h = 0.0;
+    std::string variable;  ///< u v t p
+    std::string option_key;
+    double tau_h = 0.0;
+    std::optional<double> tau_ci_lo_h, tau_ci_hi_h;  ///< 95% interval; nullopt: none
+    double fit_rmse = 0.0;
+    long n_runs = 0;
+    UtcSeconds from = 0, to = 0;
+    int n_bootstrap = 0, n_bootstrap_failed = 0;
+    bool current = true;
+    struct Point {
+        double lag_h = 0.0;
+        std::optional<double> rho;
+        long n_pairs = 0;
+        double rho_fit = 0.0;
+    };
+    std::vector<Point> points;  ///< by increasing lag
+};
+
 /// Everything one `bdisp stats` run stores.
 struct StatsRunResults {
     RunInfo run;
@@ -101,6 +126,7 @@ struct StatsRunResults {
     std::vector<StoredErrorModel> models;       ///< id, site, run_id, current, option_key ignored
     std::vector<StoredLeadSummary> summaries;
     std::vector<StoredCovariance> covariances;  ///< site, run_id, option_key, current ignored
+    std::vector<StoredTemporalModel> temporal_models;  ///< id, site, run_id, option_key, current ignored
 };
 
 /// Writes a stats run in ONE transaction (a killed process leaves the catalog as before or as
@@ -141,6 +167,17 @@ std::vector<StoredErrorModel> current_error_models(Catalog& catalog, const std::
 StoredCovariance current_covariance(Catalog& catalog, const std::string& site, double lead_h,
                                     const std::string& variable,
                                     const std::optional<std::string>& option_key = std::nullopt);
+
+/// Temporal models matching `query` (its site, lead, variables, option key, history; estimator
+/// and with_acf ignored: the points always come), ordered by site, option key, lead, variable
+/// (u v t p), run. A catalog older than schema v3 has none.
+std::vector<StoredTemporalModel> temporal_models(Catalog& catalog, const ErrorModelQuery& query);
+
+/// The current temporal models (u v t p, those that could be fitted) of a site and lead, of
+/// `option_key` or else of the newest run that has them: what the float phase and the launch
+/// window read. Throws DataError naming the catalog, site and lead when there are none.
+std::vector<StoredTemporalModel> current_temporal_models(Catalog& catalog, const std::string& site, double lead_h,
+                                                         const std::optional<std::string>& option_key = std::nullopt);
 
 /// The current per-lead summaries (pairs, cross-correlations, bias and sd by altitude) of a site.
 std::vector<StoredLeadSummary> current_lead_summaries(Catalog& catalog, const std::string& site,

@@ -201,12 +201,49 @@ CREATE TABLE error_profiles (
 );
 )sql";
 
+// Schema v3 (issue 11): the correlation of a run's errors in time. Per site x lead x variable,
+// the fit rho(dt) = exp(-dt / tau) of the pooled correlation between the run's steps at fixed
+// altitude (docs/stats.md "Correlation in time"), and the empirical points it was fitted to.
+const char* const schema_v3 = R"sql(
+CREATE TABLE temporal_models (
+    temporal_id         INTEGER PRIMARY KEY,
+    site_id             INTEGER NOT NULL REFERENCES sites(site_id),
+    run_id              INTEGER NOT NULL REFERENCES runs(run_id),
+    lead_h              REAL NOT NULL,
+    variable            TEXT NOT NULL CHECK (variable IN ('u', 'v', 't', 'p')),
+    option_key          TEXT NOT NULL,
+    tau_h               REAL NOT NULL CHECK (tau_h > 0),
+    tau_ci_lo_h         REAL,           -- 95% block-bootstrap interval; NULL: none
+    tau_ci_hi_h         REAL,
+    fit_rmse            REAL NOT NULL,  -- of the correlation, dimensionless
+    n_runs              INTEGER NOT NULL,
+    from_time           INTEGER NOT NULL,
+    to_time             INTEGER NOT NULL,
+    n_bootstrap         INTEGER NOT NULL,
+    n_bootstrap_failed  INTEGER NOT NULL,
+    current             INTEGER NOT NULL CHECK (current IN (0, 1))
+);
+CREATE UNIQUE INDEX temporal_models_current ON temporal_models (site_id, option_key, lead_h, variable)
+    WHERE current = 1;
+
+CREATE TABLE temporal_acf (
+    temporal_id  INTEGER NOT NULL REFERENCES temporal_models(temporal_id) ON DELETE CASCADE,
+    lag_index    INTEGER NOT NULL,
+    lag_h        REAL NOT NULL,
+    rho          REAL,              -- NULL: no variance
+    n_pairs      INTEGER NOT NULL,  -- runs holding both steps
+    rho_fit      REAL NOT NULL,     -- exp(-lag_h / tau_h)
+    PRIMARY KEY (temporal_id, lag_index)
+);
+)sql";
+
 }  // namespace
 
 const std::vector<Migration>& migrations() {
     static const std::vector<Migration> steps = {
         {1, std::string(schema_v1) + fmt::format("PRAGMA application_id = {};\n", catalog_application_id)},
         {2, schema_v2},
+        {3, schema_v3},
     };
     return steps;
 }

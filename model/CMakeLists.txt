@@ -15,6 +15,9 @@ add_library(bdisp_model
   sensitivity.cpp
   trajectory_writer.cpp
   profile_csv.cpp
+  verification.cpp
+  hindcast.cpp
+  profile_extension.cpp
   gaussian_polygon.cpp
   target_area.cpp
   float_phase.cpp

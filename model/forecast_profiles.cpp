@@ -1,4 +1,5 @@
 #include "model/forecast_profiles.hpp"
+#include "model/profile_extension.hpp"
 
 #include "core/constants.hpp"
 #include "core/error.hpp"
@@ -42,22 +43,6 @@ std::vector<fs::path> expand(const std::vector<fs::path>& paths) {
     return files;
 }
 
-// Adds a level at `altitude_m` below the lowest one (see the header).
-void extend_down(ingest::SiteProfile& p, double altitude_m) {
-    auto& l = p.levels;
-    if (l.size() < 2 || l.front().altitude_m <= altitude_m) return;
-    const auto& a = l[0];
-    const auto& b = l[1];
-    const double lapse = (b.temperature_k - a.temperature_k) / (b.altitude_m - a.altitude_m);
-    ingest::ProfileLevel g = a;
-    g.altitude_m = altitude_m;
-    g.temperature_k = a.temperature_k + lapse * (altitude_m - a.altitude_m);
-    const double t_mean = 0.5 * (a.temperature_k + g.temperature_k);
-    g.pressure_pa = a.pressure_pa * std::exp(constants::g0_m_s2 * (a.altitude_m - altitude_m) /
-                                             (constants::r_air_j_kg_k * t_mean));
-    l.insert(l.begin(), g);
-}
-
 using ValuesByKey = std::map<ingest::ProfileKey, std::vector<ingest::FieldValue>>;
 
 std::string list_runs(const std::set<UtcSeconds>& runs) {
@@ -94,7 +79,7 @@ std::vector<ingest::SiteProfile> assemble_run(const ValuesByKey& by_key, UtcSeco
             continue;
         }
         ingest::SiteProfile p = *a.profile;
-        extend_down(p, launch_altitude_m);
+        extend_profile_down(p, launch_altitude_m);
         out.push_back(std::move(p));
     }
     std::sort(out.begin(), out.end(), [](const auto& a, const auto& b) { return a.key.valid_time() < b.key.valid_time(); });

@@ -6,6 +6,7 @@ add_library(bdisp_stats
   error_accumulator.cpp
   exponential_fit.cpp
   lead_statistics.cpp
+  temporal_correlation.cpp
 )
 add_library(bdisp::stats ALIAS bdisp_stats)
 target_link_libraries(bdisp_stats PUBLIC bdisp::core Eigen3::Eigen PkgConfig::FFTW3)

@@ -1,6 +1,7 @@
 add_library(bdisp_synth
   synthetic_weather.cpp
   error_truth.cpp
+  correlated_errors.cpp
   archive_writer.cpp
 )
 add_library(bdisp::synth ALIAS bdisp_synth)

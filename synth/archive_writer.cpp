@@ -4,6 +4,7 @@
 #include "core/error.hpp"
 #include "core/random.hpp"
 #include "model/exponential_process.hpp"
+#include "synth/correlated_errors.hpp"
 #include "synth/synthetic_weather.hpp"
 
 #include <fmt/core.h>
@@ -12,6 +13,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <functional>
 #include <fstream>
 #include <map>
 #include <mutex>
@@ -95,57 +97,100 @@ public:
         return s;
     }
 
-    // Forecast of base b at step L: the analysis valid at b + L plus drawn errors (docs/synth.md).
-    SiteLevels forecast(UtcSeconds base, long step_h, std::vector<ErrorRow>* rows) const {
+    // The drawn errors of one forecast, bottom (highest pressure) level first.
+    struct ForecastErrors {
+        std::vector<double> z_an, h_fc, z_fc, dp;
+        std::vector<double> err[3];  // u, v, t at z_fc
+    };
+    // draw(variable index u v t p = 0..3, altitudes, R0, Z): the exponential process there.
+    using Draw = std::function<std::vector<double>(int, std::span<const double>, double, double)>;
+
+    // Errors of base b at step L (docs/synth.md).
+    ForecastErrors errors(UtcSeconds base, long step_h, const Draw& draw) const {
         const UtcSeconds valid = base + step_h * seconds_per_hour;
         const Column c(m_o.site_lat_deg, valid, m_weather.at(valid));
         const std::size_t n = m_levels.size();
+        ForecastErrors e;
         // Analysis level heights, bottom (highest pressure) first so altitude increases.
-        std::vector<double> h_an(n), z_an(n);
-        for (std::size_t k = 0; k < n; ++k) {
-            h_an[k] = c.geopotential_height_of_pressure_m(100.0 * static_cast<double>(m_levels[n - 1 - k]));
-            z_an[k] = geometric_from_geopotential_height_m(h_an[k]);
-        }
+        e.z_an.resize(n);
+        for (std::size_t k = 0; k < n; ++k)
+            e.z_an[k] = geometric_from_geopotential_height_m(
+                c.geopotential_height_of_pressure_m(100.0 * static_cast<double>(m_levels[n - 1 - k])));
         const double lead = static_cast<double>(step_h);
-        auto stream = [&](int var) { return Rng(derive_seed(m_o.seed, {base, step_h, var})); };
         const auto& mp = m_o.truth.find(lead, "p");
-        Rng rng_p = stream(3);
-        std::vector<double> dp = model::sample_exponential_process(z_an, mp.r0, mp.z_m, rng_p);
+        e.dp = draw(3, e.z_an, mp.r0, mp.z_m);
         // The forecast's level k sits where the analysis pressure is p_k - dp_k, so that
         // p_fc(z) - p_an(z) = dp there (the error frozen over the shift of metres to hundreds of metres).
-        std::vector<double> h_fc(n), z_fc(n);
+        e.h_fc.resize(n);
+        e.z_fc.resize(n);
         for (std::size_t k = 0; k < n; ++k) {
             const double p_k = 100.0 * static_cast<double>(m_levels[n - 1 - k]);
-            if (z_an[k] > p_error_taper_altitude_m)
-                dp[k] *= p_k / c.pressure_pa(geopotential_height_from_geometric_m(p_error_taper_altitude_m));
-            h_fc[k] = c.geopotential_height_of_pressure_m(p_k - dp[k]);
-            z_fc[k] = geometric_from_geopotential_height_m(h_fc[k]);
-            if (k > 0 && !(z_fc[k] > z_fc[k - 1]))
+            if (e.z_an[k] > p_error_taper_altitude_m)
+                e.dp[k] *= p_k / c.pressure_pa(geopotential_height_from_geometric_m(p_error_taper_altitude_m));
+            e.h_fc[k] = c.geopotential_height_of_pressure_m(p_k - e.dp[k]);
+            e.z_fc[k] = geometric_from_geopotential_height_m(e.h_fc[k]);
+            if (k > 0 && !(e.z_fc[k] > e.z_fc[k - 1]))
                 throw DataError(fmt::format("the pressure error at {} hPa reorders the forecast levels; lower r0 of p "
                                             "for lead {} h",
                                             m_levels[n - 1 - k], step_h));
         }
         // u, v, T errors at the forecast levels' own altitudes.
-        std::vector<double> err[3];
         const char* names[3] = {"u", "v", "t"};
         for (int var = 0; var < 3; ++var) {
             const auto& m = m_o.truth.find(lead, names[var]);
-            Rng rng = stream(var);
-            err[var] = model::sample_exponential_process(z_fc, m.r0, m.z_m, rng);
+            e.err[var] = draw(var, e.z_fc, m.r0, m.z_m);
         }
+        return e;
+    }
+
+    // Independent errors: every (base, step, variable) from its own stream.
+    ForecastErrors independent_errors(UtcSeconds base, long step_h) const {
+        return errors(base, step_h, [&](int var, std::span<const double> z, double r0, double z_m) {
+            // Streams 0..2 are u v t, 3 is p, as before issue 11 (the same archives for the same seed).
+            Rng rng(derive_seed(m_o.seed, {base, step_h, var}));
+            return model::sample_exponential_process(z, r0, z_m, rng);
+        });
+    }
+
+    // Forecast of base b at step L: the analysis valid at b + L plus the errors.
+    SiteLevels forecast(UtcSeconds base, long step_h, const ForecastErrors& e, std::vector<ErrorRow>* rows) const {
+        const UtcSeconds valid = base + step_h * seconds_per_hour;
+        const Column c(m_o.site_lat_deg, valid, m_weather.at(valid));
+        const std::size_t n = m_levels.size();
         SiteLevels s;
         // Back to the writer's order (increasing hPa: top first).
         for (std::size_t kk = 0; kk < n; ++kk) {
             const std::size_t k = n - 1 - kk;
-            s.h_m.push_back(h_fc[k]);
-            fill_at(c, h_fc[k], s);
-            s.u_m_s.back() += err[0][k];
-            s.v_m_s.back() += err[1][k];
-            s.t_k.back() += err[2][k];
+            s.h_m.push_back(e.h_fc[k]);
+            fill_at(c, e.h_fc[k], s);
+            s.u_m_s.back() += e.err[0][k];
+            s.v_m_s.back() += e.err[1][k];
+            s.t_k.back() += e.err[2][k];
             if (rows)
-                rows->push_back({base, step_h, m_levels[kk], z_an[k], z_fc[k], err[0][k], err[1][k], err[2][k], dp[k]});
+                rows->push_back({base, step_h, m_levels[kk], e.z_an[k], e.z_fc[k], e.err[0][k], e.err[1][k],
+                                 e.err[2][k], e.dp[k]});
         }
         return s;
+    }
+
+    // The errors of every forecast correlated in time (docs/synth.md), drawn run after run.
+    std::map<std::pair<UtcSeconds, long>, ForecastErrors> correlated_errors(const std::vector<UtcSeconds>& bases) const {
+        const FineGrid grid;
+        const std::size_t per_var = drivers_per_variable(grid, m_levels.size());
+        SeparableTimeDrivers drivers(4 * per_var, m_o.steps_h, valid_time_lattice_h(m_o.steps_h, m_o.run_hours),
+                                     m_o.truth.time, derive_seed(m_o.seed, {0x65727273 /* "errs" */}));
+        std::map<std::pair<UtcSeconds, long>, ForecastErrors> out;
+        for (UtcSeconds b : bases) {
+            drivers.next_run(b);
+            for (long step : m_o.steps_h) {
+                const auto d = drivers.at_step(step);
+                out[{b, step}] = errors(b, step, [&](int var, std::span<const double> z, double r0, double z_m) {
+                    return exponential_process_from_drivers(
+                        z, r0, z_m, grid, d.subspan(static_cast<std::size_t>(var) * per_var, per_var));
+                });
+            }
+        }
+        return out;
     }
 
     // Grid values of one parameter at level index k (writer order) from the site levels:
@@ -277,6 +322,17 @@ SynthSummary write_archive(const SynthOptions& o) {
     fs::create_directories(o.out_dir);
 
     const Generator gen(o);
+    // Time-correlated errors are drawn in one pass over the runs before the files are encoded in
+    // parallel (a few numbers per level and forecast: the archive's size, not its bytes).
+    std::map<std::pair<UtcSeconds, long>, Generator::ForecastErrors> correlated;
+    if (!o.truth.time.independent) {
+        std::vector<UtcSeconds> bases;
+        for (int d = 0; d < o.days; ++d)
+            for (long h : o.run_hours) bases.push_back(o.start + d * seconds_per_day + h * seconds_per_hour);
+        std::sort(bases.begin(), bases.end());
+        bases.erase(std::unique(bases.begin(), bases.end()), bases.end());
+        correlated = gen.correlated_errors(bases);
+    }
     const long height_param = o.height_param == "gh" ? param_gh : param_z;
     const std::vector<long> all_params{height_param, param_t, param_u, param_v};
     std::vector<std::vector<ErrorRow>> error_rows(jobs.size());
@@ -294,8 +350,12 @@ SynthSummary write_archive(const SynthOptions& o) {
             for (std::size_t j = next++; j < jobs.size(); j = next++) {
                 buffer.clear();
                 for (const Field& f : jobs[j].fields) {
+                    std::vector<ErrorRow>* rows =
+                        o.dump_errors && (f.param_id == 0 || f.param_id == height_param) ? &error_rows[j] : nullptr;
                     const SiteLevels s = f.type == "an" ? gen.analysis(f.base)
-                                                        : gen.forecast(f.base, f.step_h, o.dump_errors && (f.param_id == 0 || f.param_id == height_param) ? &error_rows[j] : nullptr);
+                                         : correlated.empty()
+                                             ? gen.forecast(f.base, f.step_h, gen.independent_errors(f.base, f.step_h), rows)
+                                             : gen.forecast(f.base, f.step_h, correlated.at({f.base, f.step_h}), rows);
                     for (long p : all_params) {
                         if (f.param_id != 0 && f.param_id != p) continue;
                         for (std::size_t k = 0; k < gen.levels().size(); ++k) {
@@ -352,6 +412,7 @@ SynthSummary write_archive(const SynthOptions& o) {
     truth["error_definition"] =
         "forecast minus analysis at fixed geometric altitude; zero-mean Gaussian, autocorrelation r0*exp(-|dz|/z_m)";
     truth["models"] = o.truth.models_json();
+    truth["time_correlation"] = o.truth.time_json();
     truth["files"] = summary.n_files;
     truth["messages"] = summary.n_messages;
     write_file_atomically(truth_path, truth.dump(2) + "\n");

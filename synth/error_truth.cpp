@@ -68,6 +68,22 @@ ErrorTruth ErrorTruth::read(const std::filesystem::path& path) {
         t.models.push_back(e);
         ++index;
     }
+    if (j.contains("time_correlation")) {
+        const auto& tc = j["time_correlation"];
+        auto fail = [&](const std::string& why) {
+            throw DataError(fmt::format("{}: time_correlation {}", path.string(), why));
+        };
+        if (!tc.is_object()) fail("is not an object");
+        try {
+            t.time.independent = tc.value("independent", false);
+            t.time.tau_h = tc.value("tau_h", t.time.tau_h);
+            t.time.tau_base_h = tc.value("tau_base_h", t.time.tau_base_h);
+        } catch (const nlohmann::json::exception&) {
+            fail("has a field of the wrong type");
+        }
+        if (!(t.time.tau_h >= 0.0)) fail(fmt::format("has tau_h = {}, which must be >= 0", t.time.tau_h));
+        if (!(t.time.tau_base_h >= 0.0)) fail(fmt::format("has tau_base_h = {}, which must be >= 0", t.time.tau_base_h));
+    }
     return t;
 }
 
@@ -78,6 +94,19 @@ nlohmann::json ErrorTruth::models_json() const {
         a.push_back({{"lead_h", m.lead_h}, {"variable", m.variable}, {"r0", m.r0}, {"z_m", m.z_m}, {"r0_unit", unit}});
     }
     return a;
+}
+
+nlohmann::json ErrorTruth::time_json() const {
+    if (time.independent)
+        return {{"independent", true},
+                {"definition", "the errors of every forecast (base time, step, variable) are drawn independently"}};
+    return {{"independent", false},
+            {"tau_h", time.tau_h},
+            {"tau_base_h", time.tau_base_h},
+            {"definition",
+             "corr(e(b, v), e(b', v')) = exp(-|v - v'|/tau_h) exp(-|b - b'|/tau_base_h) at a fixed altitude, same lead "
+             "(b base time, v valid time); along a run exp(-dt/tau_h), between runs at one valid time "
+             "exp(-db/tau_base_h)"}};
 }
 
 }  // namespace bdisp::synth

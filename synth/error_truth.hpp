@@ -2,6 +2,8 @@
 // The forecast-error statistics `bdisp synth` injects: for each lead time and variable, an
 // exponential autocorrelation R0 exp(-|dz|/Z) in altitude. Written as truth.json.
 
+#include "synth/correlated_errors.hpp"
+
 #include <nlohmann/json.hpp>
 
 #include <filesystem>
@@ -22,6 +24,9 @@ struct ErrorModelTruth {
 
 struct ErrorTruth {
     std::vector<ErrorModelTruth> models;
+    /// How the errors of different forecasts are correlated in time (the same for every lead and
+    /// variable; docs/synth.md). truth.json: "time_correlation".
+    TimeCorrelation time;
 
     /// The model of one lead and variable; throws DataError naming both when absent.
     const ErrorModelTruth& find(double lead_h, const std::string& variable) const;
@@ -33,10 +38,13 @@ struct ErrorTruth {
     static ErrorTruth defaults(const std::vector<long>& leads_h);
 
     /// Reads the `models` array of a truth.json-like file; every model needs lead_h, variable,
-    /// r0 >= 0 and z_m > 0. Throws DataError naming the file and the entry.
+    /// r0 >= 0 and z_m > 0; an optional "time_correlation" object ({"independent": bool, "tau_h",
+    /// "tau_base_h"}, hours >= 0) replaces the default time structure. Throws DataError naming the
+    /// file and the entry.
     static ErrorTruth read(const std::filesystem::path& path);
 
     nlohmann::json models_json() const;
+    nlohmann::json time_json() const;
 };
 
 }  // namespace bdisp::synth

@@ -12,6 +12,7 @@ add_library(bdisp_tools
   cmd_disperse.cpp
   cmd_predict.cpp
   cmd_montecarlo.cpp
+  cmd_verify.cpp
   cmd_report.cpp
   cmd_sources.cpp
   atmosphere_source.cpp

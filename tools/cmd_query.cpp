@@ -40,6 +40,9 @@ public:
             ->check(CLI::IsMember({"levels", "grid"}));
         m_app.add_option("--options", m_option_key, "only this option set (the option_key column)");
         m_app.add_flag("--acf", m_acf, "add the empirical autocorrelation (lag_m, r, n_products) and the fitted curve");
+        m_app.add_flag("--temporal", m_temporal,
+                       "the correlation in time instead: per lead and variable tau_h of rho(dt) = exp(-dt/tau) between "
+                       "a run's steps at fixed altitude, its 95% interval, and (with --acf) the points rho(lag_h)");
         m_app.add_flag("--history", m_history, "also the models replaced by later runs (current = 0)");
         m_app.add_option("--format", m_format, "table, csv or json")
             ->check(CLI::IsMember({"table", "csv", "json"}))
@@ -68,6 +71,19 @@ protected:
 public:
     int run() override {
         db::Catalog catalog(m_db, db::OpenMode::read_only);
+        if (m_temporal) {
+            const auto t = db::temporal_models(catalog, m_query);
+            if (m_format == "json")
+                print_temporal_json(t);
+            else if (m_format == "csv")
+                print_temporal_csv(t);
+            else
+                print_temporal_table(t);
+            if (t.empty())
+                fmt::print(stderr, "bdisp query: no {}temporal models match in {}{}\n", m_history ? "" : "current ", m_db,
+                           catalog.schema_version() < 3 ? " (the catalog has none yet: run bdisp stats)" : "");
+            return 0;
+        }
         const auto models = db::error_models(catalog, m_query);
         if (m_format == "json")
             print_json(models);
@@ -172,9 +188,80 @@ private:
         for (std::size_t i = 0; i < keys.size(); ++i) fmt::print("option set {}: {}\n", i + 1, keys[i]);
     }
 
+    void print_temporal_json(const std::vector<db::StoredTemporalModel>& models) const {
+        nlohmann::json rows = nlohmann::json::array();
+        for (const auto& m : models) {
+            nlohmann::json j = {{"site", m.site},
+                                {"lead_h", m.lead_h},
+                                {"variable", m.variable},
+                                {"tau_h", m.tau_h},
+                                {"tau_ci_h", {nullable(m.tau_ci_lo_h), nullable(m.tau_ci_hi_h)}},
+                                {"runs", m.n_runs},
+                                {"from", format_iso8601(m.from)},
+                                {"to", format_iso8601(m.to)},
+                                {"fit_rmse", m.fit_rmse},
+                                {"n_bootstrap", m.n_bootstrap},
+                                {"n_bootstrap_failed", m.n_bootstrap_failed},
+                                {"run", m.run_id},
+                                {"current", m.current},
+                                {"option_key", m.option_key}};
+            if (m_acf) {
+                nlohmann::json lag = nlohmann::json::array(), rho = nlohmann::json::array(),
+                               n = nlohmann::json::array(), fit = nlohmann::json::array();
+                for (const auto& p : m.points) {
+                    lag.push_back(p.lag_h);
+                    rho.push_back(nullable(p.rho));
+                    n.push_back(p.n_pairs);
+                    fit.push_back(p.rho_fit);
+                }
+                j["empirical"] = {{"lag_h", lag}, {"rho", rho}, {"n_pairs", n}};
+                j["fitted"] = {{"lag_h", lag}, {"rho", fit}};
+            }
+            rows.push_back(std::move(j));
+        }
+        fmt::print("{}\n", rows.dump(1));
+    }
+
+    void print_temporal_csv(const std::vector<db::StoredTemporalModel>& models) const {
+        std::string head = "site,lead_h,variable,tau_h,tau_ci_lo_h,tau_ci_hi_h,runs,from,to,fit_rmse,run,current,option_key";
+        if (m_acf) head += ",lag_h,rho,n_pairs,rho_fit";
+        fmt::print("{}\n", head);
+        for (const auto& m : models) {
+            const std::string row = fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},\"{}\"", m.site, m.lead_h,
+                                                m.variable, m.tau_h, csv_num(m.tau_ci_lo_h), csv_num(m.tau_ci_hi_h),
+                                                m.n_runs, format_iso8601(m.from), format_iso8601(m.to), m.fit_rmse,
+                                                m.run_id, m.current ? 1 : 0, m.option_key);
+            if (!m_acf) {
+                fmt::print("{}\n", row);
+                continue;
+            }
+            for (const auto& p : m.points) fmt::print("{},{},{},{},{}\n", row, p.lag_h, csv_num(p.rho), p.n_pairs, p.rho_fit);
+        }
+    }
+
+    void print_temporal_table(const std::vector<db::StoredTemporalModel>& models) const {
+        fmt::print("{:<12} {:>6} {:>3} {:>9} {:>19} {:>6} {:>10} {:>10} {:>9} {:>4} {}\n", "site", "lead_h", "var",
+                   "tau_h", "tau_ci_h", "runs", "from", "to", "fit_rmse", "run", m_history ? "current" : "");
+        for (const auto& m : models) {
+            const std::string ci = m.tau_ci_lo_h && m.tau_ci_hi_h
+                                       ? fmt::format("[{:.1f}, {:.1f}]", *m.tau_ci_lo_h, *m.tau_ci_hi_h)
+                                       : std::string("[-]");
+            fmt::print("{:<12} {:>6g} {:>3} {:>9.1f} {:>19} {:>6} {:>10} {:>10} {:>9.3g} {:>4} {}\n", m.site, m.lead_h,
+                       m.variable, m.tau_h, ci, m.n_runs, format_iso8601(m.from).substr(0, 10),
+                       format_iso8601(m.to).substr(0, 10), m.fit_rmse, m.run_id,
+                       m_history ? (m.current ? "yes" : "no") : "");
+            if (m_acf) {
+                fmt::print("    {:>8} {:>9} {:>8} {:>9}\n", "lag_h", "rho", "n_pairs", "rho_fit");
+                for (const auto& p : m.points)
+                    fmt::print("    {:>8g} {:>9} {:>8} {:>9.4f}\n", p.lag_h, p.rho ? fmt::format("{:.4f}", *p.rho) : "-",
+                               p.n_pairs, p.rho_fit);
+            }
+        }
+    }
+
     std::string m_db, m_site, m_vars, m_estimator, m_option_key;
     double m_lead_h = -1.0;
-    bool m_acf = false, m_history = false;
+    bool m_acf = false, m_history = false, m_temporal = false;
     std::string m_format = "table";
     db::ErrorModelQuery m_query;
 };

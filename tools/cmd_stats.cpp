@@ -10,6 +10,7 @@
 #include "stats/error_accumulator.hpp"
 #include "stats/exponential_fit.hpp"
 #include "stats/lead_statistics.hpp"
+#include "stats/temporal_correlation.hpp"
 #include "tools/options.hpp"
 
 #include <fmt/core.h>
@@ -133,6 +134,7 @@ public:
         nlohmann::json lead_summaries = nlohmann::json::array();
         fmt::print("{:>6} {:>3} {:>7} {:>12} {:>25} {:>9} {:>21} {:>6} {:>10}\n", "lead_h", "var", "estim", "r0",
                    "r0_ci", "z_m", "z_ci", "pairs", "fit_rmse");
+        stats::TemporalAccumulator temporal(m_o);
         for (double lead : m_leads_h) {
             stats::ErrorAccumulator acc(m_o);
             long n_forecasts = 0, n_without = 0;
@@ -143,7 +145,8 @@ public:
                                                ++n_without;
                                                return;
                                            }
-                                           acc.add(p.forecast, *p.analysis);
+                                           if (acc.add(p.forecast, *p.analysis) == stats::PairStatus::used)
+                                               temporal.add(p.forecast, *p.analysis);
                                        });
             const std::string counts = fmt::format(
                 "{} forecast(s) of step {:g} h, {} without an analysis at their valid time, {} not covering "
@@ -223,11 +226,46 @@ public:
                 fmt::print(stderr, "bdisp stats: {}; nothing stored for it\n", problem);
             }
         }
+        // The correlation of a run's errors between its steps (needs the pairs of every lead).
+        bool temporal_header = false;
+        for (double lead : m_leads_h)
+            for (const stats::TemporalModel& t : temporal.fit(lead, m_o.min_pairs)) {
+                if (!temporal_header) {
+                    fmt::print("\n{:>6} {:>3} {:>9} {:>21} {:>6} {:>9}  rho at lags (h)\n", "lead_h", "var", "tau_h",
+                               "tau_ci_h", "runs", "fit_rmse");
+                    temporal_header = true;
+                }
+                std::string rho;
+                for (std::size_t i = 0; i < t.lag_h.size(); ++i)
+                    rho += fmt::format("{}{:g}:{:.3f}", i ? " " : "", t.lag_h[i], t.rho[i]);
+                fmt::print("{:>6g} {:>3} {:>9.1f} {:>21} {:>6} {:>9.3g}  {}\n", lead, to_string(t.variable), t.tau_h,
+                           format_ci(t.tau_ci_h[0], t.tau_ci_h[1], "{:.1f}"), t.n_runs, t.fit_rmse, rho);
+                db::StoredTemporalModel st;
+                st.lead_h = lead;
+                st.variable = to_string(t.variable);
+                st.tau_h = t.tau_h;
+                st.tau_ci_lo_h = opt(t.tau_ci_h[0]);
+                st.tau_ci_hi_h = opt(t.tau_ci_h[1]);
+                st.fit_rmse = t.fit_rmse;
+                st.n_runs = t.n_runs;
+                st.from = t.from;
+                st.to = t.to;
+                st.n_bootstrap = t.n_bootstrap;
+                st.n_bootstrap_failed = t.n_bootstrap_failed;
+                for (std::size_t i = 0; i < t.lag_h.size(); ++i)
+                    st.points.push_back({t.lag_h[i], opt(t.rho[i]), t.n_pairs[i], std::exp(-t.lag_h[i] / t.tau_h)});
+                res.temporal_models.push_back(std::move(st));
+            }
+        if (!temporal_header && m_leads_h.size() > 1)
+            fmt::print(stderr, "bdisp stats: no lead has {} run(s) holding it and another lead: no correlation in time "
+                               "fitted\n",
+                       m_o.min_pairs);
         res.exit_code = n_left_out > 0 ? 1 : 0;
         res.run = {BDISP_VERSION, "stats", options_json().dump(), nlohmann::json::array({m_db}).dump(), started};
         res.ended_at = now();
         res.summary_json = nlohmann::json({{"models_stored", res.models.size()},
                                            {"left_out", n_left_out},
+                                           {"temporal_models_stored", res.temporal_models.size()},
                                            {"option_key", res.option_key},
                                            {"leads", lead_summaries}})
                                .dump();

@@ -7,6 +7,7 @@
 #include <fmt/core.h>
 
 #include <cmath>
+#include <optional>
 #include <sstream>
 
 namespace bdisp::tools {
@@ -27,7 +28,8 @@ public:
             "Writes analyses (an, step 0) and forecasts (fc) on pressure levels around a site, like a MARS\n"
             "retrieval, and DIR/truth.json with the error statistics injected: forecast = analysis + a\n"
             "zero-mean Gaussian error of u, v, T and of pressure at fixed altitude, with autocorrelation\n"
-            "R0 exp(-|dz|/Z) per variable and lead time. See docs/synth.md.");
+            "R0 exp(-|dz|/Z) per variable and lead time, correlated in time along a run (--tau-h) and between\n"
+            "runs at the same valid time (--tau-base-h). See docs/synth.md.");
         m_app.add_option("--out", m_out, "output directory (created)")->required();
         m_app.add_option("--lat", m_o.site_lat_deg, "site latitude, degrees north (default Arbatax 39.93)")
             ->check(CLI::Range(-89.0, 89.0));
@@ -65,12 +67,25 @@ public:
             ->capture_default_str();
         m_app.add_option("--truth-in", m_truth_in, "read the error statistics to inject from this file (truth.json format)");
         m_app.add_option("--threads", m_o.threads, "encoding threads")->check(CLI::Range(1, 64))->capture_default_str();
+        m_app.add_option("--tau-h", m_tau_h,
+                         "e-folding time of the errors along a run's steps, hours (0..10000; default 36, or the "
+                         "--truth-in file's)")
+            ->check(CLI::Range(0.0, 10000.0));
+        m_app.add_option("--tau-base-h", m_tau_base_h,
+                         "e-folding time of the errors between runs of different base times at the same valid time, "
+                         "hours (0..10000; default 48)")
+            ->check(CLI::Range(0.0, 10000.0));
+        m_app.add_flag("--independent-errors", m_independent,
+                       "draw every forecast's errors independently (no time correlation, the archives before issue 11)");
         m_app.add_flag("--dump-errors", m_o.dump_errors, "also write DIR/errors.csv with every injected error value");
         m_app.add_flag("--force", m_o.force, "overwrite an existing archive in DIR");
     }
 
     int run() override {
         if (!m_truth_in.empty()) m_o.truth = synth::ErrorTruth::read(m_truth_in);
+        if (m_tau_h) m_o.truth.time.tau_h = *m_tau_h;
+        if (m_tau_base_h) m_o.truth.time.tau_base_h = *m_tau_base_h;
+        if (m_independent) m_o.truth.time.independent = true;
         const synth::SynthSummary s = synth::write_archive(m_o);
         fmt::print(stderr, "synth: wrote {} files, {} messages, {:.1f} MB to {}\n", s.n_files, s.n_messages,
                    static_cast<double>(s.n_bytes) / 1e6, m_o.out_dir.string());
@@ -121,6 +136,8 @@ protected:
                 throw UsageError(fmt::format("the site {} N {} E is outside --area {}", m_o.site_lat_deg, m_o.site_lon_deg, m_area));
         }
         if (m_truth_in.empty()) m_o.truth = synth::ErrorTruth::defaults(m_o.steps_h);
+        if (m_independent && (m_tau_h || m_tau_base_h))
+            throw UsageError("--independent-errors contradicts --tau-h/--tau-base-h; give one or the other");
     }
 
 private:
@@ -143,6 +160,8 @@ private:
     std::string m_an_hours = "0,6,12,18";
     std::string m_layout = "per-base";
     std::string m_truth_in;
+    std::optional<double> m_tau_h, m_tau_base_h;
+    bool m_independent = false;
 };
 
 }  // namespace

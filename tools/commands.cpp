@@ -12,6 +12,7 @@
 #include "tools/cmd_stats.hpp"
 #include "tools/cmd_query.hpp"
 #include "tools/cmd_plot.hpp"
+#include "tools/cmd_verify.hpp"
 #include "tools/cmd_report.hpp"
 #include "tools/cmd_sources.hpp"
 
@@ -29,6 +30,7 @@ std::vector<std::unique_ptr<Command>> make_commands() {
     c.push_back(make_predict_command());
     c.push_back(make_disperse_command());
     c.push_back(make_montecarlo_command());
+    c.push_back(make_verify_command());
     c.push_back(make_report_command());
     c.push_back(make_demo_command());
 

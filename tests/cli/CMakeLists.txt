@@ -19,6 +19,25 @@ add_dependencies(test_cli_stats_slow bdisp)
 bdisp_add_test(test_cli_demo SOURCES test_cli_demo.cpp LIBS bdisp::core nlohmann_json::nlohmann_json LABELS slow)
 target_include_directories(test_cli_demo PRIVATE ${PROJECT_SOURCE_DIR})
 add_dependencies(test_cli_demo bdisp example_dispersion)
+bdisp_add_test(test_cli_verify SOURCES test_cli_verify.cpp LIBS bdisp::core nlohmann_json::nlohmann_json)
+target_include_directories(test_cli_verify PRIVATE ${PROJECT_SOURCE_DIR})
+add_dependencies(test_cli_verify bdisp)
+# Issue 11's acceptance on a 182-day archive, built once by the fixture verify182 (slow).
+add_executable(test_cli_verify_slow test_cli_verify_slow.cpp)
+target_link_libraries(test_cli_verify_slow PRIVATE nlohmann_json::nlohmann_json GTest::gtest GTest::gtest_main bdisp_options)
+target_include_directories(test_cli_verify_slow PRIVATE ${PROJECT_SOURCE_DIR})
+target_compile_definitions(test_cli_verify_slow PRIVATE
+  BDISP_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  BDISP_REALDATA_DIR="${PROJECT_SOURCE_DIR}/../shared/realdata"
+  BDISP_BINARY="$<TARGET_FILE:bdisp>"
+  BDISP_VERIFY_DATA_DIR="${CMAKE_CURRENT_BINARY_DIR}/verify182")
+add_dependencies(test_cli_verify_slow bdisp)
+add_test(NAME verify182.archive COMMAND test_cli_verify_slow --gtest_filter=VerifyArchive.*)
+set_tests_properties(verify182.archive PROPERTIES FIXTURES_SETUP verify182 LABELS slow TIMEOUT 1800)
+add_test(NAME verify182.temporal COMMAND test_cli_verify_slow --gtest_filter=VerifyTemporal.*)
+set_tests_properties(verify182.temporal PROPERTIES FIXTURES_REQUIRED verify182 LABELS slow TIMEOUT 600)
+add_test(NAME verify182.coverage COMMAND test_cli_verify_slow --gtest_filter=VerifyAcceptance.*)
+set_tests_properties(verify182.coverage PROPERTIES FIXTURES_REQUIRED verify182 LABELS slow TIMEOUT 1800)
 # The HTML report in headless Chromium; the screenshot is read with libpng.
 find_package(PNG REQUIRED)
 bdisp_add_test(test_cli_report SOURCES test_cli_report.cpp test_cli_launch_site.cpp test_cli_sources.cpp LIBS nlohmann_json::nlohmann_json PNG::PNG)

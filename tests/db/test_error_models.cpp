@@ -82,8 +82,8 @@ TEST(SchemaV2, MigratingAV1CatalogWithProfilesKeepsThemAndAddsTheErrorTables) {
         tx.commit();
     }
     Catalog cat(path, OpenMode::read_write);
-    EXPECT_EQ(cat.schema_version(), 2);
-    EXPECT_EQ(latest_schema_version(), 2);
+    EXPECT_EQ(cat.schema_version(), latest_schema_version());
+    EXPECT_EQ(latest_schema_version(), 3);
     ProfileQuery q;
     q.site = "arbatax";
     const auto profiles = cat.profiles(q);
@@ -91,7 +91,8 @@ TEST(SchemaV2, MigratingAV1CatalogWithProfilesKeepsThemAndAddsTheErrorTables) {
     EXPECT_EQ(profiles[0].key.step_h, 6.0);
     ASSERT_EQ(profiles[0].levels.size(), 2u);
     EXPECT_EQ(profiles[0].levels[1].u_m_s, 10.0 / 3.0);  // bit for bit
-    for (const char* table : {"error_models", "acf", "covariances", "error_summaries", "error_profiles"})
+    for (const char* table :
+         {"error_models", "acf", "covariances", "error_summaries", "error_profiles", "temporal_models", "temporal_acf"})
         EXPECT_EQ(count(cat, std::string("SELECT count(*) FROM sqlite_master WHERE type = 'table' AND name = '") +
                                  table + "'"),
                   1)
@@ -111,11 +112,74 @@ TEST(SchemaV2, AV2CatalogOpensReadOnlyAndAgainForWriting) {
     }
     {
         Catalog cat(path, OpenMode::read_only);
-        EXPECT_EQ(cat.schema_version(), 2);
+        EXPECT_EQ(cat.schema_version(), latest_schema_version());
         EXPECT_EQ(current_error_models(cat, "arbatax", 6).size(), 1u);
     }
     Catalog cat(path, OpenMode::read_write);
-    EXPECT_EQ(cat.schema_version(), 2);
+    EXPECT_EQ(cat.schema_version(), latest_schema_version());
+}
+
+TEST(SchemaV3, AV2CatalogMigratesKeepingItsModelsAndStoresTemporalOnes) {
+    TempDir dir;
+    const auto path = dir / "v2.sqlite";
+    {
+        // A catalog as a build of schema v2 left it, holding one error model.
+        Database db(path, OpenMode::create);
+        Transaction tx(db);
+        db.exec(migrations()[0].sql);
+        db.exec(migrations()[1].sql);
+        db.exec("PRAGMA user_version = 2");
+        db.exec("INSERT INTO sites (name, lat_deg, lon_deg, created_at) VALUES ('arbatax', 39.93, 9.7, 0)");
+        db.exec("INSERT INTO runs (tool_version, command, options_json, inputs_json, started_at) "
+                "VALUES ('old', 'stats', '{}', '[]', 5)");
+        db.exec("INSERT INTO error_models (site_id, run_id, lead_h, variable, estimator, option_key, r0, z_m, fit_rmse, "
+                "n_pairs, from_time, to_time, n_bootstrap, n_bootstrap_failed, current) "
+                "VALUES (1, 1, 6, 'u', 'levels', 'k', 2.5, 1500, 0.01, 40, 0, 1, 0, 0, 1)");
+        tx.commit();
+    }
+    Catalog cat(path, OpenMode::read_write);
+    EXPECT_EQ(cat.schema_version(), 3);
+    const auto old = current_error_models(cat, "arbatax", 6);
+    ASSERT_EQ(old.size(), 1u);
+    EXPECT_EQ(old[0].r0, 2.5);
+    EXPECT_THROW(current_temporal_models(cat, "arbatax", 6), DataError);  // none yet, named
+
+    auto r = run_of("k", {6, 12}, {model(6, "u", "levels", 2.0, 1000.0)});
+    for (const char* v : {"u", "t"}) {
+        StoredTemporalModel t;
+        t.lead_h = 6;
+        t.variable = v;
+        t.tau_h = std::string(v) == "u" ? 30.0 : 40.0;
+        t.tau_ci_lo_h = 0.9 * t.tau_h;  // hi left empty: NULL
+        t.fit_rmse = 0.004;
+        t.n_runs = 300;
+        t.from = 1167609600;
+        t.to = 1170979200;
+        t.n_bootstrap = 100;
+        t.points = {{6.0, 0.82, 300, std::exp(-6.0 / t.tau_h)}, {12.0, std::nullopt, 0, std::exp(-12.0 / t.tau_h)}};
+        r.temporal_models.push_back(t);
+    }
+    store_stats_run(cat, r);
+    const auto t = current_temporal_models(cat, "arbatax", 6);
+    ASSERT_EQ(t.size(), 2u);
+    EXPECT_EQ(t[0].variable, "u");
+    EXPECT_EQ(t[1].variable, "t");
+    EXPECT_EQ(t[0].tau_h, 30.0);
+    EXPECT_EQ(t[0].tau_ci_lo_h, 27.0);
+    EXPECT_FALSE(t[0].tau_ci_hi_h.has_value());
+    EXPECT_EQ(t[0].option_key, "k");
+    ASSERT_EQ(t[0].points.size(), 2u);
+    EXPECT_EQ(t[0].points[0].rho, 0.82);
+    EXPECT_FALSE(t[0].points[1].rho.has_value());
+    EXPECT_EQ(t[0].points[1].rho_fit, std::exp(-12.0 / 30.0));
+    // A later run of the same key and lead replaces them (history kept), another lead has none.
+    store_stats_run(cat, run_of("k", {6}, {model(6, "u", "levels", 2.0, 1000.0)}));
+    EXPECT_THROW(current_temporal_models(cat, "arbatax", 6), DataError);
+    ErrorModelQuery q;
+    q.site = "arbatax";
+    q.history = true;
+    EXPECT_EQ(temporal_models(cat, q).size(), 2u);
+    EXPECT_THROW(current_temporal_models(cat, "arbatax", 12), DataError);
 }
 
 TEST(ErrorModelStore, WhatIsStoredIsReadBack) {

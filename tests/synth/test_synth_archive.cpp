@@ -184,8 +184,14 @@ TEST_P(SynthArchive, RecoversTheInjectedPressureErrorAtFixedAltitude) {
         ADD_FAILURE() << "no z at " << lev;
         return 0.0;
     };
+    auto temperature = [&](const std::vector<Message>& ms, long lev) {
+        for (const auto& m : ms)
+            if (m.short_name == "t" && m.level == lev) return m.values[site];
+        ADD_FAILURE() << "no t at " << lev;
+        return 250.0;
+    };
     // The injected errors, as the archive reports them.
-    std::map<long, double> dp;
+    std::map<long, double> dp, z_an_m, z_fc_m;
     std::ifstream csv(dir / "errors.csv");
     std::string line;
     std::getline(csv, line);
@@ -193,7 +199,11 @@ TEST_P(SynthArchive, RecoversTheInjectedPressureErrorAtFixedAltitude) {
         std::stringstream ss(line);
         std::vector<std::string> f;
         for (std::string x; std::getline(ss, x, ',');) f.push_back(x);
-        if (f[0] == "2007-01-01T12:00:00Z" && f[1] == "18") dp[std::stol(f[2])] = std::stod(f[8]);
+        if (f[0] == "2007-01-01T12:00:00Z" && f[1] == "18") {
+            dp[std::stol(f[2])] = std::stod(f[8]);
+            z_an_m[std::stol(f[2])] = std::stod(f[3]);
+            z_fc_m[std::stol(f[2])] = std::stod(f[4]);
+        }
     }
     ASSERT_EQ(dp.size(), 37u);
     for (long lev : {925L, 700L, 500L, 250L, 100L, 30L, 10L}) {
@@ -207,7 +217,20 @@ TEST_P(SynthArchive, RecoversTheInjectedPressureErrorAtFixedAltitude) {
         const double w = (z - z_lo) / (z_hi - z_lo);
         const double p_fc = std::exp((1 - w) * std::log(100.0 * p_lo) + w * std::log(100.0 * p_hi));
         const double recovered = p_fc - 100.0 * lev;
-        EXPECT_NEAR(recovered, dp[lev], 0.01 * std::abs(dp[lev]) + 0.05) << lev << " hPa";
+        // Interpolating ln p over the level's shift mixes in the neighbour level's error with the
+        // weight w = shift / spacing: ln p_fc - ln p_an is dp_k / p_k at forecast level k, so the
+        // recovered value is (1 - w) dp + w dp_o p / p_o. The tolerance adds that mixing term.
+        const long other = p_hi == lev ? p_lo : p_hi;  // the bracketing forecast level that is not lev
+        const double w_mix = std::abs(z_fc_m[lev] - z_an_m[lev]) / std::abs(z_fc_m[other] - z_fc_m[lev]);
+        const double mix = w_mix * std::abs(dp[other] * static_cast<double>(lev) / static_cast<double>(other) - dp[lev]);
+        // And ln p is linear in z only for an isothermal layer: d2 ln p/dz2 = (g0/R) d(1/T)/dz bounds
+        // the interpolation error over the layer of depth D by w (1 - w) D (g0/R) |1/T1 - 1/T2| / 2, times p.
+        const double depth = std::abs(z_fc_m[other] - z_fc_m[lev]);
+        const double curvature = 0.5 * w_mix * (1.0 - w_mix) * depth * bdisp::constants::g0_m_s2 /
+                                 bdisp::constants::r_air_j_kg_k *
+                                 std::abs(1.0 / temperature(an, lev) - 1.0 / temperature(an, other)) * 100.0 *
+                                 static_cast<double>(lev);
+        EXPECT_NEAR(recovered, dp[lev], 0.01 * std::abs(dp[lev]) + 0.05 + mix + curvature) << lev << " hPa";
     }
 }
 

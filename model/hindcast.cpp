@@ -1,0 +1,131 @@
+#include "model/hindcast.hpp"
+
+#include "core/error.hpp"
+#include "core/geodesy.hpp"
+#include "model/ascent_simulator.hpp"
+#include "model/atmosphere_field.hpp"
+#include "model/dispersion.hpp"
+#include "model/profile_extension.hpp"
+#include "model/sensitivity.hpp"
+
+#include <fmt/core.h>
+
+#include <cmath>
+
+namespace bdisp::model {
+namespace {
+
+struct Position {
+    double time_s, lat_deg, lon_deg;
+};
+
+// Where the ascent first passes `altitude_m`, linear between samples; false when it does not.
+bool position_at(const Trajectory& t, double altitude_m, Position& out) {
+    const auto& p = t.points;
+    for (std::size_t i = 1; i < p.size(); ++i) {
+        if (p[i].altitude_m < p[i - 1].altitude_m) break;  // the ascent is over
+        if (p[i].altitude_m >= altitude_m && p[i - 1].altitude_m <= altitude_m) {
+            const double dz = p[i].altitude_m - p[i - 1].altitude_m;
+            const double f = dz > 0.0 ? (altitude_m - p[i - 1].altitude_m) / dz : 0.0;
+            out = {p[i - 1].time_s + f * (p[i].time_s - p[i - 1].time_s),
+                   p[i - 1].lat_deg + f * (p[i].lat_deg - p[i - 1].lat_deg),
+                   p[i - 1].lon_deg + f * (p[i].lon_deg - p[i - 1].lon_deg)};
+            return true;
+        }
+    }
+    return false;
+}
+
+double ascent_top_m(const Trajectory& t) {
+    double top = t.points.empty() ? 0.0 : t.points.front().altitude_m;
+    for (std::size_t i = 1; i < t.points.size() && t.points[i].altitude_m >= t.points[i - 1].altitude_m; ++i)
+        top = t.points[i].altitude_m;
+    return top;
+}
+
+}  // namespace
+
+HindcastResult fly_hindcast(const Balloon& balloon, std::vector<ingest::SiteProfile> forecast,
+                            std::vector<ingest::SiteProfile> truth, UtcSeconds launch_time, PropagationModels models,
+                            const std::vector<double>& altitudes_m, HindcastSensitivity sensitivity) {
+    if (forecast.empty() || truth.empty()) throw DataError("a hindcast needs forecast and analysis profiles");
+    for (auto& p : forecast) extend_profile_down(p, balloon.launch_altitude_m);
+    for (auto& p : truth) extend_profile_down(p, balloon.launch_altitude_m);
+    const ProfileAtmosphereField fc(std::move(forecast));
+    const ProfileAtmosphereField an(std::move(truth));
+    SimulationOptions so;   // to float
+    so.output_dt_s = 60.0;  // ~300 m of ascent: the quadrature of Eq. (10) against Z >= 1 km, to ~0.3%
+    const AscentSimulator sim(balloon, so);
+    const double t0 = static_cast<double>(launch_time);
+    const Trajectory tf = sim.run(fc, t0);
+    const Trajectory ta = sim.run(an, t0);
+
+    HindcastResult out;
+    out.top_forecast_m = ascent_top_m(tf);
+    out.top_truth_m = ascent_top_m(ta);
+    std::vector<double> wanted;
+    std::vector<double> left_out;
+    for (double z : altitudes_m) {
+        // compute_dispersion asks for altitudes strictly inside the forecast's ascent.
+        if (z < out.top_forecast_m - 1.0 && z <= out.top_truth_m && z > balloon.launch_altitude_m)
+            wanted.push_back(z);
+        else
+            left_out.push_back(z);
+    }
+    if (!left_out.empty()) {
+        std::string list;
+        for (double z : left_out) list += fmt::format("{}{:g}", list.empty() ? "" : ", ", z);
+        out.note =
+            fmt::format("altitude(s) {} m not reached by both ascents (forecast top {:.0f} m, truth top {:.0f} m)",
+                        list, out.top_forecast_m, out.top_truth_m);
+    }
+    if (wanted.empty()) return out;
+
+    // The predicted covariance from the forecast flight, as `bdisp montecarlo` computes it.
+    std::vector<Sensitivity> sens;
+    if (sensitivity == HindcastSensitivity::numeric) {
+        sens = numeric_sensitivities(sim, fc, t0, tf.points);
+    } else {
+        const double tropopause = wmo_tropopause_m(fc, balloon.launch_lat_deg, balloon.launch_lon_deg, t0,
+                                                   balloon.launch_altitude_m, 40000.0);
+        sens = analytic_sensitivities(balloon, tf.points, std::isnan(tropopause) ? INFINITY : tropopause);
+    }
+    models.sigma_gas_mass_kg = 0.0;
+    const TrajectoryTable table = to_table(tf.points, sens);
+    // compute_dispersion takes altitudes inside the ascending rows (up to the deceleration into float).
+    const RowRange rows = ascending_rows(table);
+    const double top_m = rows.size() > 1 ? table.altitude_m[rows.last - 1] : 0.0;
+    std::vector<double> inside;
+    for (double z : wanted)
+        if (z < top_m)
+            inside.push_back(z);
+        else
+            out.note +=
+                fmt::format("{}altitude {:g} m is above the end of the forecast ascent's rising part ({:.0f} m)",
+                            out.note.empty() ? "" : "; ", z, top_m);
+    wanted = inside;
+    if (wanted.empty()) return out;
+    DispersionOptions dopt;
+    dopt.altitudes_m = wanted;
+    const DispersionResult d = compute_dispersion(table, models, dopt);
+
+    for (std::size_t i = 0; i < wanted.size(); ++i) {
+        Position pf{}, pa{};
+        if (!position_at(tf, wanted[i], pf) || !position_at(ta, wanted[i], pa)) continue;
+        HindcastAltitude r;
+        r.altitude_m = wanted[i];
+        r.time_forecast_s = pf.time_s;
+        r.time_truth_s = pa.time_s;
+        // Degrees to metres with the radii of the simulator's Eq. (1) at the forecast point and altitude.
+        r.east_m = (pa.lon_deg - pf.lon_deg) * metres_per_degree_lon(pf.lat_deg, wanted[i]);
+        r.north_m = (pa.lat_deg - pf.lat_deg) * metres_per_degree_lat(pf.lat_deg, wanted[i]);
+        const PositionErrorTerms& t = d.ellipses[i].row.terms;
+        r.covariance = {t.var_east_m2(), t.var_north_m2(), t.cov_east_north_m2()};
+        r.paper = {t.var_east_m2(), t.var_north_m2(), 0.0};
+        r.wind_only = {t.east_wind, t.north_wind, 0.0};
+        out.rows.push_back(r);
+    }
+    return out;
+}
+
+}  // namespace bdisp::model

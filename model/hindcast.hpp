@@ -1,0 +1,51 @@
+#pragma once
+// One hindcast case of `bdisp verify` (docs/verification.md): the same balloon with the same gas
+// flown through a forecast run's site profiles (interpolated in time between its steps) and
+// through the analyses valid during the flight (interpolated in time between them); the position
+// error D(h) = truth - forecast at each altitude, and the covariance S(h) the dispersion model
+// predicts for it from the forecast flight (its analytic sensitivities, the error models given,
+// no gas-mass term: both flights carry the same gas).
+
+#include "core/datetime.hpp"
+#include "ingest/site_profile.hpp"
+#include "model/balloon.hpp"
+#include "model/error_propagation.hpp"
+#include "model/verification.hpp"
+
+#include <string>
+#include <vector>
+
+namespace bdisp::model {
+
+struct HindcastAltitude {
+    double altitude_m = 0.0;
+    double east_m = 0.0, north_m = 0.0;  ///< truth - forecast position, m (WGS84 radii at the forecast point)
+    double time_forecast_s = 0.0, time_truth_s = 0.0;  ///< since launch, when each balloon passed the altitude
+    Covariance2 covariance;                            ///< the full east-north covariance (the project's ellipse)
+    Covariance2 paper;                                 ///< the paper's: east and north variances, no covariance
+    Covariance2 wind_only;                             ///< the earlier method's: wind terms only, no covariance
+};
+
+/// The sensitivities dVz/dp, dVz/dT of the predicted covariance.
+enum class HindcastSensitivity {
+    numeric,   ///< central differences of the simulator (the default: docs/dispersion.md measures its sigma ratio ~1.0)
+    analytic,  ///< the paper's Eqs. (12-18), which overstate dVz/dT (sigma ratios 0.54-0.82 east in the same test)
+};
+
+struct HindcastResult {
+    std::vector<HindcastAltitude> rows;              ///< the altitudes both balloons reached on their ascent
+    double top_forecast_m = 0.0, top_truth_m = 0.0;  ///< highest altitude of each ascent
+    std::string note;                                ///< what was left out and why, or empty
+};
+
+/// Flies one case (both ascents sampled every 60 s, positions linear in altitude between samples). `forecast`: the
+/// steps of one run (any order, at least one); `truth`: analyses (any order, at least one); both extended down to the
+/// launch altitude when they start above it. Altitudes the forecast or the truth balloon does not reach on its ascent
+/// are left out (and said in `note`). models.sigma_gas_mass_kg is ignored (set to 0). Throws DataError when a balloon
+/// cannot fly (profiles not covering the launch, the gas overfilling the envelope).
+HindcastResult fly_hindcast(const Balloon& balloon, std::vector<ingest::SiteProfile> forecast,
+                            std::vector<ingest::SiteProfile> truth, UtcSeconds launch_time, PropagationModels models,
+                            const std::vector<double>& altitudes_m,
+                            HindcastSensitivity sensitivity = HindcastSensitivity::numeric);
+
+}  // namespace bdisp::model

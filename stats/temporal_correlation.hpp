@@ -1,0 +1,68 @@
+#pragma once
+// The temporal statistic of the forecast errors (issue 11): at fixed altitude, the correlation of
+// one run's errors between two of its steps, rho(L, L') = corr(e_L(z), e_L'(z)), pooled over the
+// altitudes (sum_k cov_k / sqrt(sum_k var_k(L) sum_k var_k(L')), the per-altitude means removed),
+// and per lead L the fit rho = exp(-|L' - L| / tau) over the other steps L', with a 95% block
+// bootstrap interval of tau (blocks of whole base dates, Poisson weights as ErrorAccumulator).
+// Formulas: docs/stats.md "Correlation in time".
+
+#include "core/datetime.hpp"
+#include "ingest/site_profile.hpp"
+#include "stats/error_profile.hpp"
+#include "stats/stats_options.hpp"
+#include "stats/variable.hpp"
+
+#include <array>
+#include <limits>
+#include <map>
+#include <utility>
+#include <vector>
+
+namespace bdisp::stats {
+
+/// The fitted temporal model of one lead and variable.
+struct TemporalModel {
+    double lead_h = 0.0;
+    Variable variable = Variable::u;
+    double tau_h = 0.0;     ///< e-folding time of the correlation along a run, hours
+    double fit_rmse = 0.0;  ///< sqrt(sum w (rho - fit)^2 / sum w), dimensionless
+    std::array<double, 2> tau_ci_h{std::numeric_limits<double>::quiet_NaN(),
+                                   std::numeric_limits<double>::quiet_NaN()};  ///< 95%; NaN: none
+    long n_runs = 0;  ///< runs with lead L and at least one other step
+    int n_bootstrap = 0, n_bootstrap_failed = 0;
+    UtcSeconds from = 0, to = 0;  ///< first and last base time of those runs
+    std::vector<double> lag_h;    ///< |L' - L|, increasing (one per other step)
+    std::vector<double> rho;      ///< empirical pooled correlation at that lag
+    std::vector<long> n_pairs;    ///< runs holding both steps (the fit's weight)
+};
+
+/// Least-squares tau of rho(lag) = exp(-lag/tau) with weights w (lags in hours > 0): a scan of
+/// 400 log-spaced tau in [0.05 h, 1e5 h], then golden-section refinement. Returns the tau and the
+/// weighted rmse. Throws DataError when no lag has a positive weight and a finite rho.
+std::pair<double, double> fit_temporal_tau(const std::vector<double>& lag_h, const std::vector<double>& rho,
+                                           const std::vector<double>& weight);
+
+class TemporalAccumulator {
+public:
+    /// Altitudes zmin_m, zmin_m + spacing, ... <= zmax_m with spacing max(dz_m, 1000 m): the
+    /// correlation in time is pooled over them.
+    explicit TemporalAccumulator(const StatsOptions& options);
+
+    /// Keeps the error fc - an at the altitudes of a used pair (both profiles usable and covering
+    /// the range); returns whether it was kept.
+    bool add(const ingest::SiteProfile& forecast, const ingest::SiteProfile& analysis);
+
+    /// The temporal model of `lead_h` per variable, from the runs that hold that step and others.
+    /// Empty when fewer than min_runs runs hold it with another step.
+    std::vector<TemporalModel> fit(double lead_h, long min_runs = 10) const;
+
+    const std::vector<double>& altitudes_m() const noexcept { return m_altitudes_m; }
+
+private:
+    using Errors = std::vector<VariableValues>;  // [altitude]
+    StatsOptions m_options;
+    std::vector<double> m_altitudes_m;
+    std::map<std::pair<UtcSeconds, long>, std::map<double, Errors>> m_runs;  // (base, member) -> step -> errors
+};
+
+}  // namespace bdisp::stats

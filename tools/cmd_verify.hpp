@@ -1,0 +1,6 @@
+#pragma once
+#include "tools/command.hpp"
+
+namespace bdisp::tools {
+std::unique_ptr<Command> make_verify_command();
+}
