@@ -11,6 +11,8 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
+#include <string>
 
 using bdisp::test::run_bdisp;
 using bdisp::test::temp_dir;
@@ -39,8 +41,13 @@ TEST(CliDemo, MonteCarloOnTheDemoScenarioConfirmsTheAnalyticEllipse) {
     EXPECT_LT(top["inside_frac_wind_only"].get<double>(), top["inside_frac"].get<double>());
     for (const char* f : {"disperse/sigma.csv", "disperse/summary.json", "disperse/dispersion.geojson",
                           "disperse/dispersion.kml", "disperse/sigma.png", "disperse/dispersion.png",
-                          "montecarlo/points.csv", "montecarlo/montecarlo.png", "trajectory.csv", "catalog.sqlite"})
+                          "montecarlo/points.csv", "montecarlo/montecarlo.png", "trajectory.csv", "catalog.sqlite", "report.html"})
         EXPECT_TRUE(fs::exists(dir / f)) << f;
+    // The report holds the Monte Carlo section and the catalog models' intervals.
+    std::ifstream report(dir / "report.html");
+    const std::string page((std::istreambuf_iterator<char>(report)), std::istreambuf_iterator<char>());
+    EXPECT_NE(page.find("<h2>Monte Carlo check</h2>"), std::string::npos);
+    EXPECT_NE(page.find("95% interval"), std::string::npos);
 
     // The catalog's empirical covariance C(z1, z2) through the general quadrature: the same data as
     // the exponential fit, so sigma at 30 km agrees with the fit's within the fit's misfit (30%).
