@@ -12,8 +12,10 @@ add_library(bdisp_tools
   cmd_disperse.cpp
   cmd_predict.cpp
   cmd_montecarlo.cpp
+  cmd_verify.cpp
   cmd_report.cpp
   cmd_window.cpp
+  cmd_sources.cpp
   atmosphere_source.cpp
   launch_site.cpp
   error_model_source.cpp

@@ -13,7 +13,9 @@
 #include "tools/cmd_stats.hpp"
 #include "tools/cmd_query.hpp"
 #include "tools/cmd_plot.hpp"
+#include "tools/cmd_verify.hpp"
 #include "tools/cmd_report.hpp"
+#include "tools/cmd_sources.hpp"
 
 namespace bdisp::tools {
 
@@ -22,12 +24,14 @@ std::vector<std::unique_ptr<Command>> make_commands() {
     c.push_back(make_synth_command());
     c.push_back(make_ingest_command());
     c.push_back(make_profiles_command());
+    c.push_back(make_sources_command());
     c.push_back(make_stats_command());
     c.push_back(make_query_command());
     c.push_back(make_plot_command());
     c.push_back(make_predict_command());
     c.push_back(make_disperse_command());
     c.push_back(make_montecarlo_command());
+    c.push_back(make_verify_command());
     c.push_back(make_report_command());
     c.push_back(make_window_command());
     c.push_back(make_demo_command());
