@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Runs the two libFuzzer targets for SECONDS each (default 60) from a seed corpus made now from
 # `bdisp synth` output and ../shared/realdata (never committed), and fails when either finds a
-# crash. Usage: tests/fuzz/run-fuzz.sh FUZZ_BUILD_DIR BDISP_BINARY [SECONDS]
+# crash (libFuzzer seed 1, so a CI run is repeatable up to timing). Usage: tests/fuzz/run-fuzz.sh FUZZ_BUILD_DIR BDISP_BINARY [SECONDS]
 set -euo pipefail
 build=$1; bdisp=$2; seconds=${3:-60}
 work=$(mktemp -d "${TMPDIR:-/tmp}/bdisp-fuzz.XXXXXX")
@@ -26,7 +26,7 @@ status=0
 for target in fuzz_grib fuzz_inputs; do
     corpus="$work/grib"; [ "$target" = fuzz_inputs ] && corpus="$work/inputs"
     log="$work/$target.log"
-    if ASAN_OPTIONS=detect_leaks=0 "$build/bin/$target" -max_total_time="$seconds" -timeout=30 \
+    if ASAN_OPTIONS=detect_leaks=0 "$build/bin/$target" -seed=1 -max_total_time="$seconds" -timeout=30 \
         -rss_limit_mb=4096 -artifact_prefix="$work/findings/$target-" -print_final_stats=1 "$corpus" >"$log" 2>&1; then
         echo "run-fuzz: $target: $(grep -E '^stat::number_of_executed_units' "$log" | awk '{print $2}') executions in ${seconds} s, 0 crashes"
     else
