@@ -136,7 +136,7 @@ TEST(CliReport, PageLoadsInChromiumAndDrawsTheTrackAndEllipsesWhereMercatorPutsT
     const auto traj = write_trajectory(dir);
     const auto models = write_models(dir);
     const auto d =
-        run_bdisp("disperse --trajectory '" + traj.string() + "' --models '" + models.string() +
+        run_bdisp("disperse --method eq10 --trajectory '" + traj.string() + "' --models '" + models.string() +
                   "' --lead 18 --altitudes 10000,20000,30000 --no-plots --out '" + (dir / "disp").string() + "'");
     ASSERT_EQ(d.exit_code, 0) << d.err;
     const fs::path html = dir / "report.html";
