@@ -3,6 +3,8 @@
 
 #include "model/error_propagation.hpp"
 
+#include "bench/peak_rss.hpp"
+
 #include <benchmark/benchmark.h>
 
 #include <cmath>
@@ -41,14 +43,28 @@ void run(benchmark::State& state, Quadrature q) {
     const PropagationModels m = models();
     for (auto _ : state) benchmark::DoNotOptimize(propagate_errors(a, m, q));
     state.SetComplexityN(state.range(0));
+    state.counters["peak_rss_MiB"] = bdisp::bench::peak_rss_mib();
 }
 
 void BM_Eq10_Recursive(benchmark::State& s) { run(s, Quadrature::recursive); }
+
+// The overload that writes into a buffer kept across calls (a sweep or a Monte Carlo repeats Eq. 10).
+void BM_Eq10_RecursiveReusedBuffer(benchmark::State& state) {
+    const AscentSamples a = ascent(static_cast<std::size_t>(state.range(0)));
+    const PropagationModels m = models();
+    std::vector<PositionErrorTerms> out;
+    for (auto _ : state) {
+        propagate_errors(a, m, Quadrature::recursive, out);
+        benchmark::DoNotOptimize(out.data());
+    }
+    state.counters["peak_rss_MiB"] = bdisp::bench::peak_rss_mib();
+}
 void BM_Eq10_General(benchmark::State& s) { run(s, Quadrature::general); }
 
 }  // namespace
 
 BENCHMARK(BM_Eq10_Recursive)->Arg(3000)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Eq10_RecursiveReusedBuffer)->Arg(3000)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Eq10_General)->Arg(3000)->Unit(benchmark::kMillisecond);
 
 BENCHMARK_MAIN();

@@ -7,6 +7,8 @@
 #include "model/monte_carlo.hpp"
 #include "model/sensitivity.hpp"
 
+#include "bench/peak_rss.hpp"
+
 #include <benchmark/benchmark.h>
 
 #include <string>
@@ -48,6 +50,7 @@ void BM_NominalAscents1000(benchmark::State& state) {
     const AscentSimulator sim(s.balloon, o);
     for (auto _ : state)
         for (int i = 0; i < 1000; ++i) benchmark::DoNotOptimize(sim.run(s.atmosphere, s.launch));
+    state.counters["peak_rss_MiB"] = bdisp::bench::peak_rss_mib();
 }
 
 void BM_MonteCarlo1000(benchmark::State& state) {
@@ -59,6 +62,7 @@ void BM_MonteCarlo1000(benchmark::State& state) {
     o.altitudes_m = {30000.0};
     o.threads = static_cast<int>(state.range(0));
     for (auto _ : state) benchmark::DoNotOptimize(run_monte_carlo(sim, s.atmosphere, s.launch, s.models, s.analytic, o));
+    state.counters["peak_rss_MiB"] = bdisp::bench::peak_rss_mib();
 }
 
 }  // namespace

@@ -75,7 +75,8 @@ public:
 
         HeatFlows heat;
         if (!thermal_off) {
-            const SunPosition sun = sun_position(lat, lon, time_s);
+            // The orbital terms once per 10 min of flight time (model/sun.hpp states the error).
+            const SunPosition sun = m_sun.at(lat, lon, time_s);
             ThermalInputs in;
             in.altitude_m = z;
             in.volume_m3 = vol;
@@ -229,6 +230,7 @@ private:
     double m_launch_altitude_m;
     AtmosphereSample m_surface;
     bool m_capped = false;
+    mutable SunCache m_sun;  // a cache only: at() depends on (lat, lon, time) alone
 };
 
 // The time in [t0, t1] where f(state(t)) crosses zero (f(t0) < 0 <= f(t1)), by bisection on the

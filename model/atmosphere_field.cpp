@@ -79,48 +79,54 @@ ProfileAtmosphereField::ProfileAtmosphereField(std::vector<ingest::SiteProfile> 
         }
         m_bottom_m = std::max(m_bottom_m, levels.front().altitude_m);
         m_top_m = std::min(m_top_m, levels.back().altitude_m);
+        std::vector<double> ln_p(levels.size());
+        for (std::size_t j = 0; j < levels.size(); ++j) ln_p[j] = std::log(levels[j].pressure_pa);
+        m_ln_p.push_back(std::move(ln_p));
+        m_valid_s.push_back(static_cast<double>(m_profiles[i].key.valid_time()));
     }
 }
 
-AtmosphereSample ProfileAtmosphereField::at_profile(std::size_t i, double altitude_m) const {
+// Linear in altitude for u, v, T and in ln p for the pressure (the log of every level taken once,
+// in the constructor: one exp per sample, in at(), instead of three logs and an exp per profile).
+ProfileAtmosphereField::LogSample ProfileAtmosphereField::at_profile(std::size_t i, double altitude_m) const {
     const auto& levels = m_profiles[i].levels;
     const auto it = std::upper_bound(levels.begin(), levels.end(), altitude_m,
                                      [](double z, const ingest::ProfileLevel& l) { return z < l.altitude_m; });
     // altitude_m is inside [bottom, top] (checked by the caller), so lo and hi exist.
-    const auto hi_it = it == levels.end() ? it - 1 : it;
-    const auto& hi = *hi_it;
-    const auto& lo = *(hi_it - 1);
+    const std::size_t k_hi = static_cast<std::size_t>((it == levels.end() ? it - 1 : it) - levels.begin());
+    const auto& hi = levels[k_hi];
+    const auto& lo = levels[k_hi - 1];
     const double w = (altitude_m - lo.altitude_m) / (hi.altitude_m - lo.altitude_m);
-    AtmosphereSample s;
-    s.u_m_s = lo.u_m_s + w * (hi.u_m_s - lo.u_m_s);
-    s.v_m_s = lo.v_m_s + w * (hi.v_m_s - lo.v_m_s);
-    s.temperature_k = lo.temperature_k + w * (hi.temperature_k - lo.temperature_k);
-    s.pressure_pa = std::exp(std::log(lo.pressure_pa) + w * (std::log(hi.pressure_pa) - std::log(lo.pressure_pa)));
-    s.density_kg_m3 = s.pressure_pa / (constants::r_air_j_kg_k * s.temperature_k);
-    return s;
+    const auto& ln_p = m_ln_p[i];
+    return {lo.u_m_s + w * (hi.u_m_s - lo.u_m_s), lo.v_m_s + w * (hi.v_m_s - lo.v_m_s),
+            lo.temperature_k + w * (hi.temperature_k - lo.temperature_k),
+            ln_p[k_hi - 1] + w * (ln_p[k_hi] - ln_p[k_hi - 1])};
+}
+
+ProfileAtmosphereField::LogSample ProfileAtmosphereField::log_sample(double altitude_m, double time_s) const {
+    if (!(altitude_m >= m_bottom_m && altitude_m <= m_top_m))
+        throw DataError(fmt::format("altitude {:.1f} m is outside the vertical profile ({:.1f} to {:.1f} m)",
+                                    altitude_m, m_bottom_m, m_top_m));
+    if (m_profiles.size() == 1 || time_s <= m_valid_s.front()) return at_profile(0, altitude_m);
+    if (time_s >= m_valid_s.back()) return at_profile(m_profiles.size() - 1, altitude_m);
+    std::size_t i = 1;
+    while (m_valid_s[i] < time_s) ++i;
+    const double w = (time_s - m_valid_s[i - 1]) / (m_valid_s[i] - m_valid_s[i - 1]);
+    const LogSample a = at_profile(i - 1, altitude_m);
+    const LogSample b = at_profile(i, altitude_m);
+    return {a.u_m_s + w * (b.u_m_s - a.u_m_s), a.v_m_s + w * (b.v_m_s - a.v_m_s),
+            a.temperature_k + w * (b.temperature_k - a.temperature_k),
+            a.ln_pressure + w * (b.ln_pressure - a.ln_pressure)};
 }
 
 AtmosphereSample ProfileAtmosphereField::at(double /*lat_deg*/, double /*lon_deg*/, double altitude_m,
                                             double time_s) const {
-    if (!(altitude_m >= m_bottom_m && altitude_m <= m_top_m))
-        throw DataError(fmt::format("altitude {:.1f} m is outside the vertical profile ({:.1f} to {:.1f} m)",
-                                    altitude_m, m_bottom_m, m_top_m));
-    if (m_profiles.size() == 1 || time_s <= static_cast<double>(m_profiles.front().key.valid_time()))
-        return at_profile(0, altitude_m);
-    if (time_s >= static_cast<double>(m_profiles.back().key.valid_time()))
-        return at_profile(m_profiles.size() - 1, altitude_m);
-    std::size_t i = 1;
-    while (static_cast<double>(m_profiles[i].key.valid_time()) < time_s) ++i;
-    const double t0 = static_cast<double>(m_profiles[i - 1].key.valid_time());
-    const double t1 = static_cast<double>(m_profiles[i].key.valid_time());
-    const double w = (time_s - t0) / (t1 - t0);
-    const AtmosphereSample a = at_profile(i - 1, altitude_m);
-    const AtmosphereSample b = at_profile(i, altitude_m);
+    const LogSample l = log_sample(altitude_m, time_s);
     AtmosphereSample s;
-    s.u_m_s = a.u_m_s + w * (b.u_m_s - a.u_m_s);
-    s.v_m_s = a.v_m_s + w * (b.v_m_s - a.v_m_s);
-    s.temperature_k = a.temperature_k + w * (b.temperature_k - a.temperature_k);
-    s.pressure_pa = std::exp(std::log(a.pressure_pa) + w * (std::log(b.pressure_pa) - std::log(a.pressure_pa)));
+    s.u_m_s = l.u_m_s;
+    s.v_m_s = l.v_m_s;
+    s.temperature_k = l.temperature_k;
+    s.pressure_pa = std::exp(l.ln_pressure);
     s.density_kg_m3 = s.pressure_pa / (constants::r_air_j_kg_k * s.temperature_k);
     return s;
 }

@@ -72,13 +72,21 @@ public:
     /// At least one profile with at least two levels; levels need not be sorted. Throws DataError.
     explicit ProfileAtmosphereField(std::vector<ingest::SiteProfile> profiles);
     AtmosphereSample at(double lat_deg, double lon_deg, double altitude_m, double time_s) const override;
+    /// The air with its pressure as ln(p / 1 Pa), before the one exp: what a horizontal
+    /// interpolation of several profiles (linear in ln p) combines. Same errors as at().
+    struct LogSample {
+        double u_m_s, v_m_s, temperature_k, ln_pressure;
+    };
+    LogSample log_sample(double altitude_m, double time_s) const;
     /// Lowest and highest altitude covered by every profile, m.
     double bottom_m() const noexcept { return m_bottom_m; }
     double top_m() const noexcept { return m_top_m; }
 
 private:
-    AtmosphereSample at_profile(std::size_t i, double altitude_m) const;
+    LogSample at_profile(std::size_t i, double altitude_m) const;
     std::vector<ingest::SiteProfile> m_profiles;  // sorted by valid time, levels by altitude
+    std::vector<std::vector<double>> m_ln_p;      // ln p of every level, computed once
+    std::vector<double> m_valid_s;                // valid time of every profile
     double m_bottom_m = 0.0;
     double m_top_m = 0.0;
 };

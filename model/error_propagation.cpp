@@ -81,8 +81,9 @@ std::vector<double> cumulative_double_integral_exponential(std::span<const doubl
     return q;
 }
 
-std::vector<PositionErrorTerms> propagate_errors(const AscentSamples& a, const PropagationModels& m,
-                                                 Quadrature quadrature) {
+namespace {
+
+void check_ascent(const AscentSamples& a) {
     const std::size_t n = a.altitude_m.size();
     for (const auto* v : {&a.v_east_m_s, &a.v_north_m_s, &a.v_up_m_s, &a.dvz_dp, &a.dvz_dt, &a.dvz_dm})
         if (v->size() != n) throw DataError("ascent samples: every column must have one value per altitude");
@@ -95,18 +96,115 @@ std::vector<PositionErrorTerms> propagate_errors(const AscentSamples& a, const P
             throw DataError(fmt::format("the altitude does not increase at {:.1f} m (after {:.1f} m)", a.altitude_m[i],
                                         a.altitude_m[i - 1]));
     }
+}
+
+// The integrands of Eq. (9) at sample i: 1/Vz for the wind, -(V_E/Vz²) ∂Vz/∂x on the east axis
+// and -(V_N/Vz²) ∂Vz/∂x on the north axis, x = p, T, M.
+struct Integrands {
+    double wind, e_p, e_t, e_m, n_p, n_t, n_m;
+};
+
+Integrands integrands(const AscentSamples& a, std::size_t i) {
+    const double vz = a.v_up_m_s[i];
+    const double be = -a.v_east_m_s[i] / (vz * vz), bn = -a.v_north_m_s[i] / (vz * vz);
+    return {1.0 / vz,          be * a.dvz_dp[i], be * a.dvz_dt[i], be * a.dvz_dm[i],
+            bn * a.dvz_dp[i], bn * a.dvz_dt[i], bn * a.dvz_dm[i]};
+}
+
+// One term of cumulative_double_integral_exponential carried along the samples: the same
+// recursion, with the decay exp(-Δz/Z) supplied by the caller (shared by the terms of one model).
+struct ExpRecursion {
+    double r0 = 0.0;
+    double f = 0.0, g = 0.0, p = 0.0;
+    // Advances to sample n (decay and w_prev from sample n-1, a1/a2 = g1, g2 at n-1) and returns Q(n).
+    double step(bool first, double decay, double w_prev, double a1, double a2, double b1, double b2, double h,
+                double w) {
+        if (!first) {
+            f = decay * (f + w_prev * a1);
+            g = decay * (g + w_prev * a2);
+        }
+        const double row = r0 * (b1 * g + b2 * f);
+        const double c_nn = r0 * b1 * b2;
+        const double q = p + h * row + h * h * c_nn;
+        p += w * row + w * w * c_nn;
+        return q;
+    }
+};
+
+}  // namespace
+
+void propagate_errors(const AscentSamples& a, const PropagationModels& m, Quadrature quadrature,
+                      std::vector<PositionErrorTerms>& out) {
+    check_ascent(a);
+    const std::size_t n = a.altitude_m.size();
+    const bool general = quadrature == Quadrature::general || m.kernel_u || m.kernel_v || m.kernel_t || m.kernel_p;
+    if (general) {
+        out = propagate_errors(a, m, quadrature);
+        return;
+    }
+    for (const auto* e : {&m.u, &m.v, &m.t, &m.p})
+        if (!(e->z_m > 0.0)) throw DataError(fmt::format("exponential kernel needs Z > 0, got {} m", e->z_m));
+    // All 13 terms in one pass over the samples, with one exp per model and step (5, not 13) and no
+    // buffer but `out`: the recursion of cumulative_double_integral_exponential, term by term.
+    const double gas_r0 = m.sigma_gas_mass_kg * m.sigma_gas_mass_kg;
+    const ExponentialModel uv{m.uv_correlation * std::sqrt(m.u.r0 * m.v.r0), 0.5 * (m.u.z_m + m.v.z_m)};
+    ExpRecursion ew{m.u.r0}, nw{m.v.r0}, cw{uv.r0}, ep{m.p.r0}, np{m.p.r0}, cp{m.p.r0}, et{m.t.r0}, nt{m.t.r0},
+        ct{m.t.r0}, em{gas_r0}, nm{gas_r0}, cm{gas_r0};
+    const bool with_uv = m.uv_correlation != 0.0;
+    out.resize(n);
+    const auto& z = a.altitude_m;
+    Integrands prev{};
+    double w_prev = 0.0;
+    for (std::size_t i = 0; i < n; ++i) {
+        const bool first = i == 0;
+        const double dz = first ? 0.0 : z[i] - z[i - 1];
+        const double d_u = first ? 1.0 : std::exp(-dz / m.u.z_m);
+        const double d_v = first ? 1.0 : std::exp(-dz / m.v.z_m);
+        const double d_p = first ? 1.0 : std::exp(-dz / m.p.z_m);
+        const double d_t = first ? 1.0 : std::exp(-dz / m.t.z_m);
+        const double d_uv = first || !with_uv ? 1.0 : std::exp(-dz / uv.z_m);
+        const Integrands c = integrands(a, i);
+        const double h = 0.5 * dz;
+        const double w = interior_weight(z, i);
+        PositionErrorTerms& t = out[i];
+        t.east_wind = ew.step(first, d_u, w_prev, prev.wind, prev.wind, c.wind, c.wind, h, w);
+        t.north_wind = nw.step(first, d_v, w_prev, prev.wind, prev.wind, c.wind, c.wind, h, w);
+        t.cross_wind = with_uv ? cw.step(first, d_uv, w_prev, prev.wind, prev.wind, c.wind, c.wind, h, w) : 0.0;
+        t.east_p = ep.step(first, d_p, w_prev, prev.e_p, prev.e_p, c.e_p, c.e_p, h, w);
+        t.north_p = np.step(first, d_p, w_prev, prev.n_p, prev.n_p, c.n_p, c.n_p, h, w);
+        t.cross_p = cp.step(first, d_p, w_prev, prev.e_p, prev.n_p, c.e_p, c.n_p, h, w);
+        t.east_t = et.step(first, d_t, w_prev, prev.e_t, prev.e_t, c.e_t, c.e_t, h, w);
+        t.north_t = nt.step(first, d_t, w_prev, prev.n_t, prev.n_t, c.n_t, c.n_t, h, w);
+        t.cross_t = ct.step(first, d_t, w_prev, prev.e_t, prev.n_t, c.e_t, c.n_t, h, w);
+        // The gas-mass error is one constant per flight: Z = infinity, decay 1.
+        t.east_m = em.step(first, 1.0, w_prev, prev.e_m, prev.e_m, c.e_m, c.e_m, h, w);
+        t.north_m = nm.step(first, 1.0, w_prev, prev.n_m, prev.n_m, c.n_m, c.n_m, h, w);
+        t.cross_m = cm.step(first, 1.0, w_prev, prev.e_m, prev.n_m, c.e_m, c.n_m, h, w);
+        prev = c;
+        w_prev = w;
+    }
+}
+
+std::vector<PositionErrorTerms> propagate_errors(const AscentSamples& a, const PropagationModels& m,
+                                                 Quadrature quadrature) {
+    if (quadrature == Quadrature::recursive && !m.kernel_u && !m.kernel_v && !m.kernel_t && !m.kernel_p) {
+        std::vector<PositionErrorTerms> out;
+        propagate_errors(a, m, quadrature, out);
+        return out;
+    }
+    check_ascent(a);
+    const std::size_t n = a.altitude_m.size();
     // Integrand weights of Eq. (9).
     std::vector<double> g_wind(n), e_p(n), e_t(n), e_m(n), n_p(n), n_t(n), n_m(n);
     for (std::size_t i = 0; i < n; ++i) {
-        const double vz = a.v_up_m_s[i];
-        g_wind[i] = 1.0 / vz;
-        const double be = -a.v_east_m_s[i] / (vz * vz), bn = -a.v_north_m_s[i] / (vz * vz);
-        e_p[i] = be * a.dvz_dp[i];
-        e_t[i] = be * a.dvz_dt[i];
-        e_m[i] = be * a.dvz_dm[i];
-        n_p[i] = bn * a.dvz_dp[i];
-        n_t[i] = bn * a.dvz_dt[i];
-        n_m[i] = bn * a.dvz_dm[i];
+        const Integrands c = integrands(a, i);
+        g_wind[i] = c.wind;
+        e_p[i] = c.e_p;
+        e_t[i] = c.e_t;
+        e_m[i] = c.e_m;
+        n_p[i] = c.n_p;
+        n_t[i] = c.n_t;
+        n_m[i] = c.n_m;
     }
     const auto& z = a.altitude_m;
     auto term = [&](const std::vector<double>& g1, const std::vector<double>& g2, const ExponentialModel& e,

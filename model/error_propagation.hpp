@@ -67,4 +67,11 @@ struct PositionErrorTerms {
 std::vector<PositionErrorTerms> propagate_errors(const AscentSamples& ascent, const PropagationModels& models,
                                                  Quadrature quadrature);
 
+/// The same into `out` (resized to one entry per sample): with the recursive quadrature and
+/// exponential models it allocates nothing once `out` has the capacity, and evaluates the 13 terms
+/// in one pass with one exp per model and step, so a caller that repeats Eq. (10) (a sweep of
+/// launches, a Monte Carlo) reuses one buffer. Equal to the other overload to rounding.
+void propagate_errors(const AscentSamples& ascent, const PropagationModels& models, Quadrature quadrature,
+                      std::vector<PositionErrorTerms>& out);
+
 }  // namespace bdisp::model

@@ -15,7 +15,11 @@
 #include <array>
 #include <cmath>
 #include <map>
+#include <cstdint>
+#include <limits>
+#include <mutex>
 #include <set>
+#include <unordered_map>
 
 namespace bdisp::model {
 namespace {
@@ -156,26 +160,9 @@ ForecastProfiles load_forecast_profiles(const std::vector<fs::path>& paths, doub
 
 namespace {
 
-// Weighted sum of a decoded field at one site; nullopt where every stencil point is missing.
-std::optional<double> weighted(const std::vector<double>& values, const ingest::SiteWeights& w, bool has_bitmap,
-                               double missing) {
-    double sum = 0.0, wsum = 0.0;
-    for (std::size_t k = 0; k < w.index.size(); ++k) {
-        const double v = values[static_cast<std::size_t>(w.index[k])];
-        if (has_bitmap && v == missing) continue;
-        sum += w.weight[k] * v;
-        wsum += w.weight[k];
-    }
-    if (wsum <= 0.0) return std::nullopt;
-    return sum / wsum;
-}
-
-}  // namespace
-
-ForecastLattice load_forecast_lattice(const std::vector<fs::path>& paths, double lat_deg, double lon_deg,
-                                      UtcSeconds launch_time, double launch_altitude_m,
-                                      std::optional<UtcSeconds> base_time, const ForecastArea& area,
-                                      double time_margin_s) {
+// The lattice points around the launch site, latitude-major (rows beyond a pole dropped);
+// `centre` is the index of the launch site.
+ForecastLattice make_lattice(double lat_deg, double lon_deg, const ForecastArea& area, std::size_t& centre) {
     if (!(area.half_width_deg > 0.0) || !(area.spacing_deg > 0.0) || area.spacing_deg > area.half_width_deg)
         throw DataError(fmt::format("the forecast area half-width {} deg and spacing {} deg must be positive, the "
                                     "spacing not larger than the half-width",
@@ -183,49 +170,162 @@ ForecastLattice load_forecast_lattice(const std::vector<fs::path>& paths, double
     ForecastLattice out;
     const int n_half = static_cast<int>(std::ceil(area.half_width_deg / area.spacing_deg));
     const double coslat = std::max(0.1, std::cos(lat_deg * constants::deg_to_rad));
-    std::size_t centre_lat = 0;  // index of the launch latitude (rows beyond a pole are dropped)
+    std::size_t centre_lat = 0;
     for (int i = -n_half; i <= n_half; ++i) {
         const double la = lat_deg + i * area.spacing_deg;
         if (i == 0) centre_lat = out.lats_deg.size();
         if (la >= -90.0 && la <= 90.0) out.lats_deg.push_back(la);
         out.lons_deg.push_back(lon_deg + i * area.spacing_deg / coslat);
     }
-    const std::size_t n_sites = out.lats_deg.size() * out.lons_deg.size();
-    std::vector<std::unique_ptr<ingest::SiteWeightCache>> caches;
-    for (double la : out.lats_deg)
-        for (double lo : out.lons_deg)
-            caches.push_back(std::make_unique<ingest::SiteWeightCache>(la, lo, ingest::InterpMethod::bilinear));
-    std::vector<bool> outside(n_sites, false);
-    std::vector<ValuesByKey> by_site(n_sites);
+    centre = centre_lat * out.lons_deg.size() + static_cast<std::size_t>(n_half);
+    return out;
+}
 
+// The stencils of every lattice point on one grid geometry: the union of their grid points
+// (read once per message) and each point's weights into that union.
+struct GridStencils {
+    std::vector<int> points;  // sorted, unique 0-based indexes into the message's values
+    struct Term {
+        std::uint32_t point;  // into `points`
+        double weight;
+    };
+    std::vector<std::vector<Term>> site_terms;  // empty where the lattice point is outside the grid
+    std::vector<bool> outside;
+};
+
+GridStencils make_stencils(codes_handle* h, const ForecastLattice& lattice, const std::string& file, long index) {
+    GridStencils g;
+    const std::size_t n_sites = lattice.lats_deg.size() * lattice.lons_deg.size();
+    std::vector<ingest::SiteWeights> w(n_sites);
+    g.outside.assign(n_sites, false);
+    for (std::size_t s = 0; s < n_sites; ++s) {
+        try {
+            w[s] = ingest::compute_site_weights(h, lattice.lats_deg[s / lattice.lons_deg.size()],
+                                                lattice.lons_deg[s % lattice.lons_deg.size()],
+                                                ingest::InterpMethod::bilinear, file, index);
+        } catch (const DataError&) {
+            g.outside[s] = true;  // this lattice point is not covered by the grid
+        }
+        g.points.insert(g.points.end(), w[s].index.begin(), w[s].index.end());
+    }
+    std::sort(g.points.begin(), g.points.end());
+    g.points.erase(std::unique(g.points.begin(), g.points.end()), g.points.end());
+    g.site_terms.resize(n_sites);
+    for (std::size_t s = 0; s < n_sites; ++s)
+        for (std::size_t k = 0; k < w[s].index.size(); ++k) {
+            const auto at = std::lower_bound(g.points.begin(), g.points.end(), w[s].index[k]) - g.points.begin();
+            g.site_terms[s].push_back({static_cast<std::uint32_t>(at), w[s].weight[k]});
+        }
+    return g;
+}
+
+// The field's values at the stencil points: only those points' bits for simple packing without a
+// bitmap, else the whole field decoded once. Missing values (bitmap) become NaN.
+void read_stencil_values(codes_handle* h, const GridStencils& g, std::vector<double>& out, std::vector<double>& field,
+                         const std::string& file, long index) {
+    if (ingest::detail::decode_simple_elements(h, g.points, out)) return;
+    std::size_t n = 0;
+    ingest::check(codes_get_size(h, "values", &n), "cannot read the number of values", file, index, "values");
+    field.resize(n);
+    ingest::check(codes_get_double_array(h, "values", field.data(), &n), "cannot decode the values", file, index,
+                  "values");
+    long bitmap = 0;
+    double missing = 0.0;
+    const bool has_bitmap = codes_get_long(h, "bitmapPresent", &bitmap) == CODES_SUCCESS && bitmap != 0;
+    if (has_bitmap)
+        ingest::check(codes_get_double(h, "missingValue", &missing), "cannot read key", file, index, "missingValue");
+    out.resize(g.points.size());
+    for (std::size_t k = 0; k < g.points.size(); ++k) {
+        const auto i = static_cast<std::size_t>(g.points[k]);
+        if (i >= n) throw DataError(fmt::format("{}, message {}: interpolation point {} beyond the {} values", file,
+                                                index, i, n));
+        out[k] = has_bitmap && field[i] == missing ? std::numeric_limits<double>::quiet_NaN() : field[i];
+    }
+}
+
+// One message of a decoded run: where it goes and its value at every lattice point (NaN where
+// missing or outside the grid).
+struct LatticeMessage {
+    ingest::MessageSlot slot;
+    long message_index = 0;
+    std::size_t file_id = 0;
+    std::shared_ptr<const std::vector<double>> pv;
+    std::vector<double> site_values;
+};
+
+// The weighted sum over the stencil, renormalized over the points that are not missing.
+double stencil_sum(const std::vector<GridStencils::Term>& terms, const std::vector<double>& values) {
+    double sum = 0.0, wsum = 0.0;
+    for (const auto& t : terms) {
+        const double v = values[t.point];
+        if (std::isnan(v)) continue;
+        sum += t.weight * v;
+        wsum += t.weight;
+    }
+    return wsum > 0.0 ? sum / wsum : std::numeric_limits<double>::quiet_NaN();
+}
+
+}  // namespace
+
+struct ForecastLatticeSet::Run {
+    ForecastLattice lattice;
+    std::size_t centre = 0;
+    std::string missing_at_centre;  // what the launch site's incomplete steps lack
+    bool taken = false;
+    std::once_flag field_once;
+    std::shared_ptr<const AreaAtmosphereField> field;
+};
+
+ForecastLatticeSet decode_forecast_lattices(const std::vector<fs::path>& paths, double lat_deg, double lon_deg,
+                                            UtcSeconds first_launch, UtcSeconds last_launch, double launch_altitude_m,
+                                            std::optional<UtcSeconds> base_time, const ForecastArea& area) {
+    std::size_t centre = 0;
+    const ForecastLattice shape = make_lattice(lat_deg, lon_deg, area, centre);
+    const std::size_t n_sites = shape.lats_deg.size() * shape.lons_deg.size();
     const std::vector<fs::path> files = expand(paths);
+    std::vector<std::string> file_names;
+    std::unordered_map<std::string, GridStencils> grids;  // by md5GridSection
+    std::vector<bool> outside(n_sites, false);
+    std::set<UtcSeconds> seen;                                  // every forecast run in the files
+    std::map<UtcSeconds, std::vector<LatticeMessage>> decoded;  // the runs the window may use
+    std::optional<UtcSeconds> floor_run;  // latest run at or before first_launch seen so far
+    auto wanted = [&](UtcSeconds run) {
+        if (base_time) return run == *base_time;
+        return run <= last_launch && (!floor_run || run >= *floor_run);
+    };
     ingest::ConceptCache concepts;
     const ingest::SelectOptions select{false};
-    std::vector<double> values;
+    std::vector<double> points, field;
+    long n_messages = 0;
     for (const auto& f : files) {
         ingest::GribFile file(f);
-        const std::string path = f.string();
+        file_names.push_back(f.string());
+        const std::string& path = file_names.back();
         std::shared_ptr<const std::vector<double>> last_pv;
-        ++out.n_files;
         while (auto msg = file.next()) {
             codes_handle* h = msg->get();
-            ++out.n_messages;
+            ++n_messages;
             ingest::Classification c = ingest::classify_message(h, select, path, msg->index, &concepts);
             if (!c.slot || c.slot->key.kind != ingest::ProfileKind::forecast || c.slot->key.ensemble_number != 0)
                 continue;
-            std::size_t n = 0;
-            ingest::check(codes_get_size(h, "values", &n), "cannot read the number of values", path, msg->index,
-                          "values");
-            values.resize(n);
-            ingest::check(codes_get_double_array(h, "values", values.data(), &n), "cannot decode the values", path,
-                          msg->index, "values");
-            long bitmap = 0;
-            double missing = 0.0;
-            const bool has_bitmap = codes_get_long(h, "bitmapPresent", &bitmap) == CODES_SUCCESS && bitmap != 0;
-            if (has_bitmap)
-                ingest::check(codes_get_double(h, "missingValue", &missing), "cannot read key", path, msg->index,
-                              "missingValue");
-            std::shared_ptr<const std::vector<double>> pv;
+            const UtcSeconds run = c.slot->key.base_time;
+            if (seen.insert(run).second && !base_time && run <= first_launch && (!floor_run || run > *floor_run)) {
+                floor_run = run;  // earlier runs are no longer the latest before any launch of the window
+                decoded.erase(decoded.begin(), decoded.lower_bound(run));
+            }
+            if (!wanted(run)) continue;
+            const std::string grid_key = ingest::detail::get_string(h, "md5GridSection", path, msg->index);
+            auto g = grids.find(grid_key);
+            if (g == grids.end()) {
+                g = grids.emplace(grid_key, make_stencils(h, shape, path, msg->index)).first;
+                for (std::size_t s = 0; s < n_sites; ++s) outside[s] = outside[s] || g->second.outside[s];
+            }
+            read_stencil_values(h, g->second, points, field, path, msg->index);
+            LatticeMessage m;
+            m.site_values.resize(n_sites);
+            for (std::size_t s = 0; s < n_sites; ++s)
+                m.site_values[s] = g->second.outside[s] ? std::numeric_limits<double>::quiet_NaN()
+                                                        : stencil_sum(g->second.site_terms[s], points);
             if (c.slot->level_type == ingest::LevelType::hybrid) {
                 std::size_t n_pv = 0;
                 if (codes_get_size(h, "pv", &n_pv) == CODES_SUCCESS && n_pv > 0) {
@@ -233,57 +333,127 @@ ForecastLattice load_forecast_lattice(const std::vector<fs::path>& paths, double
                     ingest::check(codes_get_double_array(h, "pv", v.data(), &n_pv), "cannot read the PV array", path,
                                   msg->index, "pv");
                     if (!last_pv || *last_pv != v) last_pv = std::make_shared<const std::vector<double>>(std::move(v));
-                    pv = last_pv;
+                    m.pv = last_pv;
                 }
             }
-            for (std::size_t s = 0; s < n_sites; ++s) {
-                if (outside[s]) continue;
-                std::shared_ptr<const ingest::SiteWeights> w;
-                try {
-                    w = caches[s]->weights(h, path, msg->index);
-                } catch (const DataError&) {
-                    outside[s] = true;  // this lattice point is not covered by the grid
-                    continue;
-                }
-                const std::optional<double> v = weighted(values, *w, has_bitmap, missing);
-                if (!v) continue;
-                ingest::FieldValue fv;
-                fv.key = c.slot->key;
-                fv.level_type = c.slot->level_type;
-                fv.level = c.slot->level;
-                fv.variable = c.slot->variable;
-                fv.value = *v;
-                fv.message_index = msg->index;
-                fv.file = path;
-                fv.pv = pv;
-                by_site[s][fv.key].push_back(std::move(fv));
-            }
+            m.slot = std::move(*c.slot);
+            m.message_index = msg->index;
+            m.file_id = file_names.size() - 1;
+            decoded[run].push_back(std::move(m));
         }
     }
-    const std::size_t centre = centre_lat * out.lons_deg.size() + static_cast<std::size_t>(n_half);
     if (outside[centre])
         throw DataError(fmt::format("the forecast grids do not cover the launch site {:.4f}N {:.4f}E", lat_deg, lon_deg));
-    // The run: chosen on the launch site's neighbourhood (every site sees the same messages).
-    std::set<UtcSeconds> runs;
-    for (std::size_t s = 0; s < n_sites; ++s)
-        if (!outside[s])
-            for (auto r : runs_of(by_site[s])) runs.insert(r);
-    if (runs.empty()) throw DataError(no_forecast_message(files.size()));
-    out.base_time = select_run(runs, launch_time, base_time);
-    for (auto r : runs)
-        if (r != out.base_time) out.other_runs.push_back(r);
-    out.sites.resize(n_sites);
-    std::vector<std::string> missing;
-    for (std::size_t s = 0; s < n_sites; ++s) {
-        if (!outside[s]) out.sites[s] = assemble_run(by_site[s], out.base_time, launch_altitude_m, missing);
-        if (out.sites[s].empty()) ++out.n_sites_missing;
+    if (seen.empty()) throw DataError(no_forecast_message(files.size()));
+    if (base_time) select_run(seen, *base_time, base_time);  // throws when the asked run is absent
+
+    ForecastLatticeSet out;
+    out.m_base = base_time;
+    out.m_all_runs.assign(seen.begin(), seen.end());
+    out.m_n_files = files.size();
+    for (auto& [run, messages] : decoded) {
+        auto r = std::make_shared<ForecastLatticeSet::Run>();
+        r->centre = centre;
+        ForecastLattice& l = r->lattice;
+        l.lats_deg = shape.lats_deg;
+        l.lons_deg = shape.lons_deg;
+        l.base_time = run;
+        for (auto other : seen)
+            if (other != run) l.other_runs.push_back(other);
+        l.n_files = static_cast<long>(files.size());
+        l.n_messages = n_messages;
+        l.sites.resize(n_sites);
+        std::vector<std::string> missing;
+        for (std::size_t s = 0; s < n_sites; ++s) {
+            if (!outside[s]) {
+                ValuesByKey by_key;
+                for (const auto& m : messages) {
+                    const double v = m.site_values[s];
+                    if (std::isnan(v)) continue;
+                    ingest::FieldValue fv;
+                    fv.key = m.slot.key;
+                    fv.level_type = m.slot.level_type;
+                    fv.level = m.slot.level;
+                    fv.variable = m.slot.variable;
+                    fv.value = v;
+                    fv.message_index = m.message_index;
+                    fv.file = file_names[m.file_id];
+                    fv.pv = m.pv;
+                    by_key[fv.key].push_back(std::move(fv));
+                }
+                std::vector<std::string> site_missing;
+                l.sites[s] = assemble_run(by_key, run, launch_altitude_m, site_missing);
+                if (s == centre && !site_missing.empty()) r->missing_at_centre = site_missing.front();
+            }
+            if (l.sites[s].empty()) ++l.n_sites_missing;
+        }
+        out.m_runs.push_back(std::move(r));
     }
-    if (out.sites[centre].empty())
-        throw DataError(fmt::format("no step of the forecast run {} has a complete profile at the launch site{}",
-                                    format_iso8601(out.base_time),
-                                    missing.empty() ? std::string{} : " (" + missing.front() + ")"));
-    check_covers_launch(out.sites[centre], out.base_time, launch_time, time_margin_s);
     return out;
+}
+
+std::vector<UtcSeconds> ForecastLatticeSet::runs() const {
+    std::vector<UtcSeconds> r;
+    for (const auto& run : m_runs) r.push_back(run->lattice.base_time);
+    return r;
+}
+
+UtcSeconds ForecastLatticeSet::run_for(UtcSeconds launch_time) const {
+    const std::set<UtcSeconds> all(m_all_runs.begin(), m_all_runs.end());
+    const UtcSeconds r = select_run(all, launch_time, m_base);
+    for (const auto& run : m_runs)
+        if (run->lattice.base_time == r) return r;
+    throw DataError(fmt::format("the forecast run {} that a launch at {} uses was not decoded (the window decoded "
+                                "runs issued up to its last launch)",
+                                format_iso8601(r), format_iso8601(launch_time)));
+}
+
+ForecastLatticeSet::Run& ForecastLatticeSet::run(UtcSeconds base) const {
+    for (const auto& r : m_runs)
+        if (r->lattice.base_time == base) {
+            if (r->taken) throw DataError("the lattice of forecast run " + format_iso8601(base) + " was moved out");
+            return *r;
+        }
+    throw DataError("the forecast run " + format_iso8601(base) + " was not decoded");
+}
+
+const ForecastLattice& ForecastLatticeSet::lattice(UtcSeconds base) const { return run(base).lattice; }
+
+namespace {
+
+void check_run_usable(const ForecastLattice& l, std::size_t centre, const std::string& missing_at_centre,
+                      UtcSeconds launch_time, double time_margin_s) {
+    if (l.sites[centre].empty())
+        throw DataError(fmt::format("no step of the forecast run {} has a complete profile at the launch site{}",
+                                    format_iso8601(l.base_time),
+                                    missing_at_centre.empty() ? std::string{} : " (" + missing_at_centre + ")"));
+    check_covers_launch(l.sites[centre], l.base_time, launch_time, time_margin_s);
+}
+
+}  // namespace
+
+std::shared_ptr<const AreaAtmosphereField> ForecastLatticeSet::field_for(UtcSeconds launch_time,
+                                                                         double time_margin_s) const {
+    Run& r = run(run_for(launch_time));
+    check_run_usable(r.lattice, r.centre, r.missing_at_centre, launch_time, time_margin_s);
+    std::call_once(r.field_once, [&] { r.field = std::make_shared<const AreaAtmosphereField>(r.lattice); });
+    return r.field;
+}
+
+ForecastLattice ForecastLatticeSet::take_lattice(UtcSeconds launch_time, double time_margin_s) {
+    Run& r = run(run_for(launch_time));
+    check_run_usable(r.lattice, r.centre, r.missing_at_centre, launch_time, time_margin_s);
+    r.taken = true;
+    return std::move(r.lattice);
+}
+
+ForecastLattice load_forecast_lattice(const std::vector<fs::path>& paths, double lat_deg, double lon_deg,
+                                      UtcSeconds launch_time, double launch_altitude_m,
+                                      std::optional<UtcSeconds> base_time, const ForecastArea& area,
+                                      double time_margin_s) {
+    ForecastLatticeSet set =
+        decode_forecast_lattices(paths, lat_deg, lon_deg, launch_time, launch_time, launch_altitude_m, base_time, area);
+    return set.take_lattice(launch_time, time_margin_s);
 }
 
 AreaAtmosphereField::AreaAtmosphereField(ForecastLattice lattice) : m_lattice(std::move(lattice)) {
@@ -319,11 +489,11 @@ AtmosphereSample AreaAtmosphereField::at(double lat_deg, double lon_deg, double 
     for (std::size_t k = 0; k < 4; ++k) {
         const auto& f = m_fields[corner[k]];
         if (!f) throw leaves();
-        const AtmosphereSample c = f->at(lat_deg, lon_deg, altitude_m, time_s);
+        const ProfileAtmosphereField::LogSample c = f->log_sample(altitude_m, time_s);
         s.u_m_s += weight[k] * c.u_m_s;
         s.v_m_s += weight[k] * c.v_m_s;
         s.temperature_k += weight[k] * c.temperature_k;
-        ln_p += weight[k] * std::log(c.pressure_pa);
+        ln_p += weight[k] * c.ln_pressure;
     }
     s.pressure_pa = std::exp(ln_p);
     s.density_kg_m3 = s.pressure_pa / (constants::r_air_j_kg_k * s.temperature_k);

@@ -65,6 +65,53 @@ ForecastLattice load_forecast_lattice(const std::vector<std::filesystem::path>& 
                                       std::optional<UtcSeconds> base_time = std::nullopt,
                                       const ForecastArea& area = {}, double time_margin_s = 3.0 * 3600.0);
 
+class AreaAtmosphereField;
+class ForecastLatticeSet;
+
+/// Decodes `paths` on the lattice around (lat_deg, lon_deg) for launches from `first_launch` to
+/// `last_launch` (inclusive): with `base_time` only that run; otherwise every run that is the latest
+/// one issued at or before some instant of the window (the latest run at or before `first_launch`
+/// and the later runs up to `last_launch`). Runs outside are classified but not decoded. Errors as
+/// load_forecast_lattice; a window without a decodable run throws DataError.
+ForecastLatticeSet decode_forecast_lattices(const std::vector<std::filesystem::path>& paths, double lat_deg,
+                                            double lon_deg, UtcSeconds first_launch, UtcSeconds last_launch,
+                                            double launch_altitude_m, std::optional<UtcSeconds> base_time = std::nullopt,
+                                            const ForecastArea& area = {});
+
+/// The forecast runs used by the launches of a window, decoded once on one lattice (the one of
+/// load_forecast_lattice) so that a sweep of launch times shares the decode: `bdisp predict` is the
+/// window of one launch. Each message is read once; only messages of runs that some launch of the
+/// window can use (see decode_forecast_lattices) have their values read, and only at the grid
+/// points the lattice's stencils need; each run keeps one double per lattice point per message.
+class ForecastLatticeSet {
+public:
+    /// The runs decoded, increasing.
+    std::vector<UtcSeconds> runs() const;
+    /// The run a launch at `launch_time` uses: the --base run when one was asked, else the latest
+    /// decoded run issued at or before the launch. Throws DataError (as load_forecast_lattice).
+    UtcSeconds run_for(UtcSeconds launch_time) const;
+    /// The lattice of a decoded run (`run` from runs()); throws DataError for another run.
+    const ForecastLattice& lattice(UtcSeconds run) const;
+    /// The horizontally interpolated field of the run `launch_time` uses, checked to cover the
+    /// launch within `time_margin_s`; built on first use and shared by every launch of that run
+    /// (thread-safe). Throws DataError.
+    std::shared_ptr<const AreaAtmosphereField> field_for(UtcSeconds launch_time,
+                                                         double time_margin_s = 3.0 * 3600.0) const;
+    /// The lattice of the run `launch_time` uses, moved out of the set (for load_forecast_lattice).
+    ForecastLattice take_lattice(UtcSeconds launch_time, double time_margin_s = 3.0 * 3600.0);
+
+private:
+    friend ForecastLatticeSet decode_forecast_lattices(const std::vector<std::filesystem::path>&, double, double,
+                                                       UtcSeconds, UtcSeconds, double, std::optional<UtcSeconds>,
+                                                       const ForecastArea&);
+    struct Run;
+    Run& run(UtcSeconds base) const;
+    std::vector<std::shared_ptr<Run>> m_runs;  // increasing base time
+    std::vector<UtcSeconds> m_all_runs;        // every run seen in the files, decoded or not
+    std::optional<UtcSeconds> m_base;
+    std::size_t m_n_files = 0;
+};
+
 /// A forecast field interpolated in latitude and longitude (bilinear between the four lattice points
 /// around the position: u, v, T linear, p linear in ln p), altitude and time (each point a
 /// ProfileAtmosphereField). Outside the lattice, or next to an empty point: DataError "leaves the

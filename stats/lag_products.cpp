@@ -5,6 +5,7 @@
 #include <fmt/core.h>
 
 #include <algorithm>
+#include <mutex>
 
 namespace bdisp::stats {
 
@@ -32,7 +33,17 @@ int smooth_length(int at_least) {
     }
 }
 
+std::mutex& planner_mutex() {
+    static std::mutex m;
+    return m;
+}
+
 }  // namespace
+
+void LagProductsFft::PlanDelete::operator()(fftw_plan_s* p) const noexcept {
+    std::lock_guard lock(planner_mutex());
+    fftw_destroy_plan(p);
+}
 
 LagProductsFft::LagProductsFft(int n, int n_lags) : m_n(n), m_n_lags(n_lags) {
     if (n < 1 || n_lags < 1 || n_lags > n)
@@ -42,8 +53,11 @@ LagProductsFft::LagProductsFft(int n, int n_lags) : m_n(n), m_n_lags(n_lags) {
     m_real.reset(fftw_alloc_real(m));
     m_spectrum.reset(fftw_alloc_complex(m / 2 + 1));
     if (!m_real || !m_spectrum) throw Error(fmt::format("FFTW could not allocate buffers of {} points", m_m));
-    m_forward.reset(fftw_plan_dft_r2c_1d(m_m, m_real.get(), m_spectrum.get(), FFTW_ESTIMATE));
-    m_backward.reset(fftw_plan_dft_c2r_1d(m_m, m_spectrum.get(), m_real.get(), FFTW_ESTIMATE));
+    {
+        std::lock_guard lock(planner_mutex());
+        m_forward.reset(fftw_plan_dft_r2c_1d(m_m, m_real.get(), m_spectrum.get(), FFTW_ESTIMATE));
+        m_backward.reset(fftw_plan_dft_c2r_1d(m_m, m_spectrum.get(), m_real.get(), FFTW_ESTIMATE));
+    }
     if (!m_forward || !m_backward) throw Error(fmt::format("FFTW could not plan a real FFT of {} points", m_m));
 }
 

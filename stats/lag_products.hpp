@@ -34,8 +34,10 @@ public:
     void accumulate(std::span<const double> x, std::span<double> out);
 
 private:
+    // FFTW's planner and fftw_destroy_plan are not thread-safe (only fftw_execute is): both run
+    // under one process-wide mutex, so accumulators may be built on several threads.
     struct PlanDelete {
-        void operator()(fftw_plan_s* p) const noexcept { fftw_destroy_plan(p); }
+        void operator()(fftw_plan_s* p) const noexcept;
     };
     struct FreeDelete {
         void operator()(void* p) const noexcept { fftw_free(p); }

@@ -15,8 +15,14 @@
 #include <fmt/core.h>
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <ctime>
+#include <exception>
+#include <mutex>
+#include <optional>
+#include <thread>
 
 namespace bdisp::tools {
 namespace {
@@ -25,6 +31,8 @@ std::string format_ci(double lo, double hi, const char* fmt_spec) {
     if (!std::isfinite(lo) || !std::isfinite(hi)) return "[-]";
     return fmt::format(fmt::runtime(std::string("[") + fmt_spec + ", " + fmt_spec + "]"), lo, hi);
 }
+
+int default_threads() { return static_cast<int>(std::clamp(std::thread::hardware_concurrency(), 1U, 256U)); }
 
 std::optional<double> opt(double x) {
     if (std::isfinite(x)) return x;
@@ -79,6 +87,10 @@ public:
             ->check(CLI::Range(3L, 1000000L))
             ->capture_default_str();
         m_app.add_option("--seed", m_o.seed, "bootstrap seed (same seed, same intervals)")->capture_default_str();
+        m_app.add_option("--threads", m_threads,
+                         "threads, each fitting whole leads (1..256; default: the cores; same results on any number)")
+            ->check(CLI::Range(1, 256))
+            ->capture_default_str();
     }
 
 protected:
@@ -133,18 +145,14 @@ public:
         nlohmann::json lead_summaries = nlohmann::json::array();
         fmt::print("{:>6} {:>3} {:>7} {:>12} {:>25} {:>9} {:>21} {:>6} {:>10}\n", "lead_h", "var", "estim", "r0",
                    "r0_ci", "z_m", "z_ci", "pairs", "fit_rmse");
-        for (double lead : m_leads_h) {
-            stats::ErrorAccumulator acc(m_o);
-            long n_forecasts = 0, n_without = 0;
-            db::for_each_forecast_pair(catalog, m_site, lead, m_set.from, m_set.to, m_set.months,
-                                       [&](const db::ForecastPair& p) {
-                                           ++n_forecasts;
-                                           if (!p.analysis) {
-                                               ++n_without;
-                                               return;
-                                           }
-                                           acc.add(p.forecast, *p.analysis);
-                                       });
+        // The leads are independent: each is accumulated and fitted on one of --threads threads (its
+        // own read-only connection), then printed and stored in lead order, so the output is the same
+        // on any number of threads.
+        std::vector<LeadWork> work = compute_leads(catalog);
+        for (std::size_t i_lead = 0; i_lead < m_leads_h.size(); ++i_lead) {
+            const double lead = m_leads_h[i_lead];
+            const LeadWork& acc = work[i_lead];
+            const long n_forecasts = acc.n_forecasts, n_without = acc.n_without;
             const std::string counts = fmt::format(
                 "{} forecast(s) of step {:g} h, {} without an analysis at their valid time, {} not covering "
                 "{:g}..{:g} m (tolerance {:g} m), {} with another level set, {} invalid",
@@ -165,7 +173,7 @@ public:
                 n_left_out += static_cast<long>(estimators.size() * stats::n_variables);
                 continue;
             }
-            const stats::LeadStatistics ls = stats::lead_statistics(acc, lead);
+            const stats::LeadStatistics& ls = *acc.statistics;
             for (const stats::EstimatorSummary& s : ls.summaries) {
                 db::StoredLeadSummary st;
                 st.lead_h = lead;
@@ -239,6 +247,63 @@ public:
     }
 
 private:
+    // What one lead gave: the pair counts and, when pairs were used, its statistics.
+    struct LeadWork {
+        long n_forecasts = 0, n_without = 0, used = 0, not_covering = 0, level_set_differs = 0, invalid = 0;
+        std::optional<stats::LeadStatistics> statistics;
+        long n_used() const noexcept { return used; }
+        long n_not_covering() const noexcept { return not_covering; }
+        long n_level_set_differs() const noexcept { return level_set_differs; }
+        long n_invalid() const noexcept { return invalid; }
+    };
+
+    LeadWork compute_lead(db::Catalog& catalog, double lead) const {
+        LeadWork w;
+        stats::ErrorAccumulator acc(m_o);
+        db::for_each_forecast_pair(catalog, m_site, lead, m_set.from, m_set.to, m_set.months,
+                                   [&](const db::ForecastPair& p) {
+                                       ++w.n_forecasts;
+                                       if (!p.analysis) {
+                                           ++w.n_without;
+                                           return;
+                                       }
+                                       acc.add(p.forecast, *p.analysis);
+                                   });
+        w.used = acc.n_used();
+        w.not_covering = acc.n_not_covering();
+        w.level_set_differs = acc.n_level_set_differs();
+        w.invalid = acc.n_invalid();
+        if (w.used > 0) w.statistics = stats::lead_statistics(acc, lead);
+        return w;
+    }
+
+    // Every lead, on up to --threads threads (the leads are handed out in order; each result is a
+    // function of its lead alone). The calling thread uses `catalog`; the others open the file read-only.
+    std::vector<LeadWork> compute_leads(db::Catalog& catalog) const {
+        std::vector<LeadWork> out(m_leads_h.size());
+        std::atomic<std::size_t> next{0};
+        std::mutex mutex;
+        std::exception_ptr error;
+        auto worker = [&](db::Catalog* own) {
+            try {
+                std::optional<db::Catalog> reader;
+                if (own == nullptr) own = &reader.emplace(m_db, db::OpenMode::read_only);
+                for (std::size_t i = next++; i < out.size(); i = next++) out[i] = compute_lead(*own, m_leads_h[i]);
+            } catch (...) {
+                std::lock_guard lock(mutex);
+                if (!error) error = std::current_exception();
+                next = out.size();
+            }
+        };
+        const int n_threads = std::max(1, std::min(m_threads, static_cast<int>(out.size())));
+        std::vector<std::thread> threads;
+        for (int t = 1; t < n_threads; ++t) threads.emplace_back(worker, nullptr);
+        worker(&catalog);
+        for (auto& t : threads) t.join();
+        if (error) std::rethrow_exception(error);
+        return out;
+    }
+
     db::StoredErrorModel to_stored(const stats::ErrorModel& m, double lead) const {
         db::StoredErrorModel s;
         s.lead_h = lead;
@@ -299,6 +364,7 @@ private:
     }();
     std::vector<double> m_leads_h;
     db::StatsOptionSet m_set;
+    int m_threads = default_threads();
 };
 
 }  // namespace

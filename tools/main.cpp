@@ -1,6 +1,7 @@
 // bdisp: one executable, many subcommands. The only place that catches errors and maps them to
 // exit codes: 0 success, 1 runtime/data error, 2 bad usage.
 
+#include "core/allocator.hpp"
 #include "core/error.hpp"
 #include "tools/command.hpp"
 
@@ -24,6 +25,7 @@ void print_overview(const std::vector<std::unique_ptr<bdisp::tools::Command>>& c
 }  // namespace
 
 int main(int argc, char** argv) {
+    bdisp::tune_allocator();
     auto commands = bdisp::tools::make_commands();
     if (argc < 2) {
         print_overview(commands);

@@ -170,6 +170,30 @@ TEST_F(CliStats, ARerunReplacesTheCurrentModelsAndKeepsTheHistory) {
     EXPECT_EQ(query_json(db).size(), 16u);
 }
 
+TEST_F(CliStats, OneThreadAndTwoThreadsStoreTheSameModels) {
+    // Leads run on separate threads: the stored fits, intervals and curves must not depend on it.
+    const auto one = catalog("threads1"), two = catalog("threads2");
+    const std::string args = " --site arbatax --leads 6,18 --bootstrap 20";
+    const auto r1 = run_bdisp("stats --db " + q(one) + args + " --threads 1");
+    const auto r2 = run_bdisp("stats --db " + q(two) + args + " --threads 2");
+    ASSERT_EQ(r1.exit_code, 0) << r1.err;
+    ASSERT_EQ(r2.exit_code, 0) << r2.err;
+    EXPECT_EQ(r1.out, r2.out);  // the table, lead by lead in the asked order
+    auto strip = [](nlohmann::json rows) {
+        for (auto& m : rows) {  // run ids and times differ; everything else must not
+            m.erase("run");
+            m.erase("run_started_at");
+        }
+        return rows;
+    };
+    const auto a = strip(query_json(one, "--acf")), b = strip(query_json(two, "--acf"));
+    ASSERT_EQ(a.size(), 16u);
+    ASSERT_EQ(b.size(), 16u);
+    for (std::size_t i = 0; i < a.size(); ++i)
+        for (const auto& [key, value] : a[i].items()) EXPECT_EQ(value, b[i][key]) << "model " << i << ", " << key;
+    EXPECT_EQ(run_bdisp("stats --db " + q(one) + args + " --threads 0").exit_code, 2);
+}
+
 TEST_F(CliStats, MonthsUsesOnlyThosePairs) {
     const auto db = catalog("months");
     const auto r = run_bdisp("stats --db " + q(db) + " --site arbatax --leads 6,18 --months 2 --min-pairs 5 --bootstrap 0");

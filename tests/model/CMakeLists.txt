@@ -3,4 +3,8 @@ target_include_directories(test_model_numerics PRIVATE ${PROJECT_SOURCE_DIR})
 bdisp_add_test(test_model_ascent
   SOURCES test_balloon.cpp test_atmosphere_field.cpp test_sensitivity.cpp test_ascent.cpp test_sensitivity_along_ascent.cpp test_monte_carlo.cpp
   LIBS bdisp::model nlohmann_json::nlohmann_json)
-bdisp_add_test(test_model_forecast SOURCES test_area_field.cpp LIBS bdisp::model_forecast)
+bdisp_add_test(test_model_forecast
+  SOURCES test_area_field.cpp test_forecast_lattice_set.cpp ${PROJECT_SOURCE_DIR}/tests/cli/archive.cpp
+          ${PROJECT_SOURCE_DIR}/tests/ingest/fixtures.cpp
+  LIBS bdisp::model_forecast)
+target_include_directories(test_model_forecast PRIVATE ${PROJECT_SOURCE_DIR})

@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 
 using namespace bdisp;
@@ -109,4 +110,28 @@ TEST(SunPosition, NoonElevationOnTheSolsticeIsNinetyMinusLatitudePlusTilt) {
     // Equinox 2007-03-21 12:00 UTC: declination ~ 0.
     EXPECT_NEAR(sun_position(0.0, 0.0, 1174478400.0).declination_rad / constants::deg_to_rad, 0.0, 0.5);
     EXPECT_NEAR(s.distance_factor, 1.0 / (1.0163 * 1.0163), 0.002);  // aphelion is early July
+}
+
+TEST(SunCache, StaysWithinTheStatedBoundOfTheExactSeriesOverAYear) {
+    // Every 7 min 13 s through 2007 (never aligned with the 10-min buckets), at three latitudes:
+    // the bound stated in model/sun.hpp is 0.0018 deg of elevation for 10-min buckets.
+    SunCache cache;
+    double worst_deg = 0.0;
+    for (double t = 1167609600.0; t < 1167609600.0 + 365.0 * 86400.0; t += 433.0)
+        for (double lat : {-60.0, 0.0, 39.93}) {
+            const double lon = 9.7 + 1e-6 * (t - 1167609600.0);  // the drift changes the longitude too
+            const SunPosition exact = sun_position(lat, lon, t);
+            const SunPosition fast = cache.at(lat, lon, t);
+            worst_deg = std::max(worst_deg, std::abs(fast.elevation_rad - exact.elevation_rad) / constants::deg_to_rad);
+            ASSERT_NEAR(fast.distance_factor, exact.distance_factor, 1e-5);
+        }
+    EXPECT_LT(worst_deg, 0.0018);
+    EXPECT_GT(worst_deg, 0.0);  // the cache is really used
+}
+
+TEST(SunCache, DependsOnTheTimeAloneNotOnWhatWasAskedBefore) {
+    SunCache a, b;
+    const double t = 1182427200.0 + 123.4;
+    b.at(39.9, 9.7, t - 5000.0);  // b holds another bucket first
+    EXPECT_EQ(a.at(39.9, 9.7, t).elevation_rad, b.at(39.9, 9.7, t).elevation_rad);
 }

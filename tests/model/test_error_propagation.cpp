@@ -6,6 +6,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdint>
+#include <limits>
 
 using namespace bdisp;
 using namespace bdisp::model;
@@ -25,6 +27,24 @@ AscentSamples uniform_ascent(double top_m, double dz_m, double v_east, double v_
         a.dvz_dp.push_back(-v_up / (6 * 1000.0));  // Eq. (13) at p = 1000 Pa: -Vz/(6p)
         a.dvz_dt.push_back(0.01);
         a.dvz_dm.push_back(0.004);
+    }
+    return a;
+}
+
+// n samples 5-45 m apart, a jet of `jet_m_s` and noisy winds, rates and sensitivities.
+AscentSamples irregular_ascent(std::uint64_t seed, int n, double jet_m_s) {
+    Rng rng(seed);
+    AscentSamples a;
+    double z = 0;
+    for (int i = 0; i < n; ++i) {
+        z += 5.0 + 40.0 * rng.uniform();
+        a.altitude_m.push_back(z);
+        a.v_east_m_s.push_back(jet_m_s * std::sin(z / 7000.0) + 3.0 * rng.normal());
+        a.v_north_m_s.push_back(5.0 * rng.normal());
+        a.v_up_m_s.push_back(4.0 + rng.uniform());
+        a.dvz_dp.push_back(-1e-4 * (1 + rng.uniform()));
+        a.dvz_dt.push_back(0.02 * rng.normal());
+        a.dvz_dm.push_back(0.003 + 0.001 * rng.uniform());
     }
     return a;
 }
@@ -59,19 +79,7 @@ TEST(ErrorPropagation, PressureTermMatchesClosedForm) {
 }
 
 TEST(ErrorPropagation, RecursionEqualsGeneralQuadratureOnAnIrregularAscent) {
-    Rng rng(5);
-    AscentSamples a;
-    double z = 0;
-    for (int i = 0; i < 800; ++i) {
-        z += 5.0 + 40.0 * rng.uniform();
-        a.altitude_m.push_back(z);
-        a.v_east_m_s.push_back(30.0 * std::sin(z / 7000.0) + 3.0 * rng.normal());
-        a.v_north_m_s.push_back(5.0 * rng.normal());
-        a.v_up_m_s.push_back(4.0 + rng.uniform());
-        a.dvz_dp.push_back(-1e-4 * (1 + rng.uniform()));
-        a.dvz_dt.push_back(0.02 * rng.normal());
-        a.dvz_dm.push_back(0.003 + 0.001 * rng.uniform());
-    }
+    const AscentSamples a = irregular_ascent(5, 800, 30.0);
     PropagationModels m;
     m.u = {4.0, 1200.0};
     m.v = {3.0, 900.0};
@@ -157,5 +165,55 @@ TEST(Ellipse, OutlinePointsLieOnTheEllipse) {
     for (const auto& [east, north] : ellipse_outline(e, 36)) {
         EXPECT_TRUE(inside(Ellipse{e.semi_major_m * 1.000001, e.semi_minor_m * 1.000001, 30, 3}, east, north));
         EXPECT_FALSE(inside(Ellipse{e.semi_major_m * 0.999, e.semi_minor_m * 0.999, 30, 3}, east, north));
+    }
+}
+
+TEST(ErrorPropagation, OnePassIntoAReusedBufferEqualsEachTermIntegratedAlone) {
+    const AscentSamples a = irregular_ascent(11, 500, 20.0);
+    PropagationModels m;
+    m.u = {4.0, 1200.0};
+    m.v = {3.0, 900.0};
+    m.t = {0.6, 1100.0};
+    m.p = {200.0, 3000.0};
+    m.sigma_gas_mass_kg = 5.28;
+    m.uv_correlation = -0.4;
+    // The integrands of Eq. (9), term by term through the public single-term recursion.
+    const std::size_t n = a.altitude_m.size();
+    std::vector<double> gw(n), ep(n), et(n), em(n), np(n), nt(n), nm(n);
+    for (std::size_t i = 0; i < n; ++i) {
+        const double vz = a.v_up_m_s[i], be = -a.v_east_m_s[i] / (vz * vz), bn = -a.v_north_m_s[i] / (vz * vz);
+        gw[i] = 1.0 / vz;
+        ep[i] = be * a.dvz_dp[i];
+        et[i] = be * a.dvz_dt[i];
+        em[i] = be * a.dvz_dm[i];
+        np[i] = bn * a.dvz_dp[i];
+        nt[i] = bn * a.dvz_dt[i];
+        nm[i] = bn * a.dvz_dm[i];
+    }
+    const auto& zz = a.altitude_m;
+    const double inf = std::numeric_limits<double>::infinity(), r_m = m.sigma_gas_mass_kg * m.sigma_gas_mass_kg;
+    const double r_uv = m.uv_correlation * std::sqrt(m.u.r0 * m.v.r0), z_uv = 0.5 * (m.u.z_m + m.v.z_m);
+    const std::vector<std::vector<double>> expect{
+        cumulative_double_integral_exponential(zz, gw, gw, m.u.r0, m.u.z_m),
+        cumulative_double_integral_exponential(zz, ep, ep, m.p.r0, m.p.z_m),
+        cumulative_double_integral_exponential(zz, et, et, m.t.r0, m.t.z_m),
+        cumulative_double_integral_exponential(zz, em, em, r_m, inf),
+        cumulative_double_integral_exponential(zz, gw, gw, m.v.r0, m.v.z_m),
+        cumulative_double_integral_exponential(zz, np, np, m.p.r0, m.p.z_m),
+        cumulative_double_integral_exponential(zz, nt, nt, m.t.r0, m.t.z_m),
+        cumulative_double_integral_exponential(zz, nm, nm, r_m, inf),
+        cumulative_double_integral_exponential(zz, gw, gw, r_uv, z_uv),
+        cumulative_double_integral_exponential(zz, ep, np, m.p.r0, m.p.z_m),
+        cumulative_double_integral_exponential(zz, et, nt, m.t.r0, m.t.z_m),
+        cumulative_double_integral_exponential(zz, em, nm, r_m, inf)};
+    std::vector<PositionErrorTerms> out(2 * n);  // a larger buffer from an earlier, longer ascent
+    propagate_errors(a, m, Quadrature::recursive, out);
+    ASSERT_EQ(out.size(), n);
+    for (std::size_t i = 0; i < n; ++i) {
+        const PositionErrorTerms& t = out[i];
+        const double got[12] = {t.east_wind,  t.east_p,  t.east_t,  t.east_m,  t.north_wind, t.north_p,
+                                t.north_t,    t.north_m, t.cross_wind, t.cross_p, t.cross_t,  t.cross_m};
+        for (std::size_t k = 0; k < 12; ++k)
+            ASSERT_NEAR(got[k], expect[k][i], 1e-12 * std::abs(expect[k][i]) + 1e-300) << "term " << k << " at " << i;
     }
 }

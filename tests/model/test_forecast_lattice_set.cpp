@@ -1,0 +1,120 @@
+// ForecastLatticeSet: a window of launches decodes each forecast run it can use once, the others not
+// at all, and every launch of a run shares one field. The archive's fields are linear in (lat, lon)
+// (tests/cli/archive.hpp), so the bilinear lattice values have the formula as truth.
+
+#include "core/datetime.hpp"
+#include "core/error.hpp"
+#include "model/forecast_profiles.hpp"
+#include "tests/cli/archive.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <string>
+
+using namespace bdisp;
+using namespace bdisp::model;
+namespace fs = std::filesystem;
+
+namespace {
+
+const UtcSeconds day1 = parse_iso8601("2020-03-01T00:00Z", "test");
+constexpr UtcSeconds hour = 3600;
+
+// Three runs (day 1 00Z and 12Z, day 2 00Z), steps 0, 6, 12, 18 h, one file per run.
+fs::path three_runs() {
+    const fs::path dir = fs::temp_directory_path() / ("bdisp-lattice-set-" + std::to_string(::getpid()));
+    fs::remove_all(dir);
+    fs::create_directories(dir);
+    for (UtcSeconds base : {day1, day1 + 12 * hour, day1 + 24 * hour}) {
+        std::vector<test::ArchiveField> fields;
+        for (long step : {0L, 6L, 12L, 18L}) {
+            auto f = test::profile_fields("fc", base, step);
+            fields.insert(fields.end(), f.begin(), f.end());
+        }
+        test::write_archive_file(dir / (format_iso8601(base).substr(0, 13) + ".grib2"), fields);
+    }
+    return dir;
+}
+
+const fs::path& archive() {
+    static const fs::path dir = three_runs();
+    return dir;
+}
+
+const double lat = 40.0, lon = 10.0;
+
+double u_at_500(const ForecastLattice& l, std::size_t site, std::size_t step) {
+    for (const auto& level : l.sites[site][step].levels)
+        if (std::abs(level.pressure_pa - 50000.0) < 1e-6) return level.u_m_s;
+    return NAN;
+}
+
+}  // namespace
+
+TEST(ForecastLatticeSet, OneLaunchDecodesOnlyTheLatestRunBeforeIt) {
+    const UtcSeconds launch = day1 + 15 * hour;
+    const ForecastLatticeSet set = decode_forecast_lattices({archive()}, lat, lon, launch, launch, 0.0);
+    ASSERT_EQ(set.runs(), std::vector<UtcSeconds>{day1 + 12 * hour});
+    EXPECT_EQ(set.run_for(launch), day1 + 12 * hour);
+    const ForecastLattice& l = set.lattice(day1 + 12 * hour);
+    EXPECT_EQ(l.other_runs, (std::vector<UtcSeconds>{day1, day1 + 24 * hour}));
+    ASSERT_EQ(l.sites.size(), l.lats_deg.size() * l.lons_deg.size());
+    EXPECT_EQ(l.n_sites_missing, 0);
+    // Every lattice point, every step: the linear field at that point (16-bit packing: ~2e-3 m/s).
+    for (std::size_t s = 0; s < l.sites.size(); s += 7) {
+        ASSERT_EQ(l.sites[s].size(), 4u);
+        for (std::size_t k = 0; k < 4; ++k) {
+            const test::ArchiveField f{"fc", day1 + 12 * hour, static_cast<long>(6 * k), "u", 500};
+            EXPECT_NEAR(u_at_500(l, s, k),
+                        test::archive_value(f, l.lats_deg[s / l.lons_deg.size()], l.lons_deg[s % l.lons_deg.size()]),
+                        5e-3);
+        }
+    }
+    // load_forecast_lattice is this decode.
+    const ForecastLattice direct = load_forecast_lattice({archive()}, lat, lon, launch, 0.0);
+    EXPECT_EQ(direct.base_time, l.base_time);
+    EXPECT_EQ(u_at_500(direct, 40, 2), u_at_500(l, 40, 2));
+}
+
+TEST(ForecastLatticeSet, AWindowDecodesEachRunItsLaunchesUseOnceAndSharesTheField) {
+    // Launches from day 1 06Z to day 2 03Z: the 00Z run of day 1 (latest before 06Z), 12Z, day 2 00Z.
+    const ForecastLatticeSet set =
+        decode_forecast_lattices({archive()}, lat, lon, day1 + 6 * hour, day1 + 27 * hour, 0.0);
+    EXPECT_EQ(set.runs(), (std::vector<UtcSeconds>{day1, day1 + 12 * hour, day1 + 24 * hour}));
+    EXPECT_EQ(set.run_for(day1 + 11 * hour), day1);
+    EXPECT_EQ(set.run_for(day1 + 12 * hour), day1 + 12 * hour);
+    EXPECT_EQ(set.run_for(day1 + 26 * hour), day1 + 24 * hour);
+    const auto a = set.field_for(day1 + 13 * hour), b = set.field_for(day1 + 20 * hour);
+    EXPECT_EQ(a.get(), b.get());  // one field per run, whatever the number of launches
+    EXPECT_NE(a.get(), set.field_for(day1 + 25 * hour).get());
+    // A later window start drops the earlier runs as soon as a later run precedes it.
+    const ForecastLatticeSet late =
+        decode_forecast_lattices({archive()}, lat, lon, day1 + 25 * hour, day1 + 26 * hour, 0.0);
+    EXPECT_EQ(late.runs(), std::vector<UtcSeconds>{day1 + 24 * hour});
+    EXPECT_THROW(late.lattice(day1), DataError);
+}
+
+TEST(ForecastLatticeSet, BaseRunAndUncoveredLaunchesAreClearErrors) {
+    const ForecastLatticeSet base =
+        decode_forecast_lattices({archive()}, lat, lon, day1 + 30 * hour, day1 + 30 * hour, 0.0, day1);
+    EXPECT_EQ(base.runs(), std::vector<UtcSeconds>{day1});
+    EXPECT_EQ(base.run_for(day1 + 30 * hour), day1);
+    try {
+        (void)base.field_for(day1 + 30 * hour);  // steps 0..18 h: 30 h is beyond the 3 h margin
+        FAIL() << "expected DataError";
+    } catch (const DataError& e) {
+        EXPECT_NE(std::string(e.what()).find("not covered"), std::string::npos) << e.what();
+    }
+    EXPECT_THROW(decode_forecast_lattices({archive()}, lat, lon, day1, day1, 0.0, day1 + 6 * hour), DataError);
+    try {
+        const ForecastLatticeSet early =
+            decode_forecast_lattices({archive()}, lat, lon, day1 - 5 * hour, day1 - 5 * hour, 0.0);
+        (void)early.run_for(day1 - 5 * hour);
+        FAIL() << "expected DataError";
+    } catch (const DataError& e) {
+        EXPECT_NE(std::string(e.what()).find("issued after the launch"), std::string::npos) << e.what();
+    }
+}
