@@ -8,3 +8,4 @@ bdisp_add_test(test_model_forecast
           ${PROJECT_SOURCE_DIR}/tests/ingest/fixtures.cpp
   LIBS bdisp::model_forecast)
 target_include_directories(test_model_forecast PRIVATE ${PROJECT_SOURCE_DIR})
+bdisp_add_test(test_model_planning SOURCES test_planning.cpp LIBS bdisp::model)
