@@ -284,7 +284,7 @@ ForecastLatticeSet decode_forecast_lattices(const std::vector<fs::path>& paths, 
     const std::size_t n_sites = shape.lats_deg.size() * shape.lons_deg.size();
     const std::vector<fs::path> files = expand(paths);
     std::vector<std::string> file_names;
-    std::unordered_map<std::string, GridStencils> grids;  // by md5GridSection
+    std::unordered_map<std::string, GridStencils> grids;  // by GribMessage::grid_key
     std::vector<bool> outside(n_sites, false);
     std::set<UtcSeconds> seen;                                  // every forecast run in the files
     std::map<UtcSeconds, std::vector<LatticeMessage>> decoded;  // the runs the window may use
@@ -314,10 +314,9 @@ ForecastLatticeSet decode_forecast_lattices(const std::vector<fs::path>& paths, 
                 decoded.erase(decoded.begin(), decoded.lower_bound(run));
             }
             if (!wanted(run)) continue;
-            const std::string grid_key = ingest::detail::get_string(h, "md5GridSection", path, msg->index);
-            auto g = grids.find(grid_key);
+            auto g = grids.find(msg->grid_key);
             if (g == grids.end()) {
-                g = grids.emplace(grid_key, make_stencils(h, shape, path, msg->index)).first;
+                g = grids.emplace(msg->grid_key, make_stencils(h, shape, path, msg->index)).first;
                 for (std::size_t s = 0; s < n_sites; ++s) outside[s] = outside[s] || g->second.outside[s];
             }
             read_stencil_values(h, g->second, points, field, path, msg->index);
