@@ -14,6 +14,7 @@ add_library(bdisp_tools
   cmd_montecarlo.cpp
   cmd_verify.cpp
   cmd_report.cpp
+  cmd_window.cpp
   cmd_sources.cpp
   atmosphere_source.cpp
   launch_site.cpp
