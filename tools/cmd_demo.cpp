@@ -25,8 +25,8 @@ public:
         m_app.description(
             "Writes a synthetic IFS-like archive for Arbatax (winter 2007, lead times 6 and 18 h), ingests it\n"
             "into a catalog, fits the error models, predicts the ascent of the sample balloon\n"
-            "(samples/balloon-dtft1.json) on the 18 h forecast for 2007-02-24, propagates the errors onto it\n"
-            "(Eq. 10) and checks the ellipse by Monte Carlo. Prints sigma and the ellipse at 30 km, the\n"
+            "(samples/balloon-dtft1.json) on the 18 h forecast for 2007-02-24, propagates the errors onto it by LinCov\n"
+            "and checks the ellipse by Monte Carlo. Prints sigma and the ellipse at 29.5 km (LinCov ends where the envelope reaches its design volume, just below 30 km), the\n"
             "coverage of both ellipses, and where the files are; report.html shows it all on a map.");
         m_app.add_option("--out", m_out, "output folder (must not exist, or be empty)")->capture_default_str();
         m_app.add_option("--samples", m_samples, "folder with balloon-dtft1.json")->capture_default_str();
@@ -61,12 +61,12 @@ public:
         const std::string disp = (out / "disperse").string();
         step("disperse", {"--db", db, "--site", "arbatax", "--lead", "18", "--balloon", balloon, "--launch",
                           "2007-02-24T06:00Z", "--forecast", archive + "/fc", "--base", "2007-02-23T12:00Z", "--altitudes",
-                          "10000,20000,30000", "--out", disp, "--force"});
+                          "10000,20000,29500", "--out", disp, "--force"});
         const std::string mc = (out / "montecarlo").string();
         step("montecarlo",
              {"--db", db, "--site", "arbatax", "--lead", "18", "--balloon", balloon, "--launch", "2007-02-24T06:00Z",
               "--forecast", archive + "/fc", "--base", "2007-02-23T12:00Z", "--runs",
-              std::to_string(m_runs), "--seed", "1", "--altitudes", "30000", "--out", mc, "--force"});
+              std::to_string(m_runs), "--seed", "1", "--altitudes", "29500", "--out", mc, "--force"});
         const std::string report = (out / "report.html").string();
         step("report", {"--disperse", disp, "--montecarlo", mc, "--trajectory", traj, "--title",
                         "bdisp demo: Arbatax, launch 2007-02-24 06 UTC, lead 18 h", "--out", report, "--force"});

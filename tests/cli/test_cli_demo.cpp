@@ -32,7 +32,7 @@ TEST(CliDemo, MonteCarloOnTheDemoScenarioConfirmsTheAnalyticEllipse) {
     EXPECT_NE(r.out.find("inside the covariance ellipse"), std::string::npos) << r.out;
     const auto cov = read_json(dir / "montecarlo" / "coverage.json");
     const auto& top = cov["rows"][0];
-    EXPECT_EQ(top["altitude_m"], 30000.0);
+    EXPECT_EQ(top["altitude_m"], 29500.0);
     EXPECT_GE(top["n_runs"].get<int>(), 950);
     EXPECT_GE(top["inside_frac"].get<double>(), 0.99);
     EXPECT_NEAR(top["sigma_ratio_east"].get<double>(), 1.0, 0.10);
@@ -53,7 +53,7 @@ TEST(CliDemo, MonteCarloOnTheDemoScenarioConfirmsTheAnalyticEllipse) {
     // --method eq10 from the same inputs.
     const auto eq10 = run_bdisp("disperse --db '" + (dir / "catalog.sqlite").string() +
                                 "' --site arbatax --lead 18 --method eq10 --cross-correlation 0 --trajectory '" +
-                                (dir / "trajectory.csv").string() + "' --altitudes 30000 --no-plots --out '" +
+                                (dir / "trajectory.csv").string() + "' --altitudes 29500 --no-plots --out '" +
                                 (dir / "eq10").string() + "'");
     ASSERT_EQ(eq10.exit_code, 0) << eq10.err;
     const auto eq10_30 = read_json(dir / "eq10" / "summary.json")["rows"][0];
@@ -63,19 +63,19 @@ TEST(CliDemo, MonteCarloOnTheDemoScenarioConfirmsTheAnalyticEllipse) {
     // 30 km agrees with Eq. (10) on the fit within the fit's misfit (30%).
     const auto emp = run_bdisp("disperse --db '" + (dir / "catalog.sqlite").string() +
                                "' --site arbatax --lead 18 --method eq10 --covariance empirical --trajectory '" +
-                               (dir / "trajectory.csv").string() + "' --altitudes 30000 --no-plots --out '" +
+                               (dir / "trajectory.csv").string() + "' --altitudes 29500 --no-plots --out '" +
                                (dir / "empirical").string() + "'");
     ASSERT_EQ(emp.exit_code, 0) << emp.err;
     const auto fit = read_json(dir / "disperse" / "summary.json");
     const auto em = read_json(dir / "empirical" / "summary.json");
-    ASSERT_EQ(fit["rows"][2]["altitude_m"], 30000.0);
+    ASSERT_EQ(fit["rows"][2]["altitude_m"], 29500.0);
     const auto& fit30 = eq10_30;
     EXPECT_NEAR(em["rows"][0]["sigma_east_m"].get<double>() / fit30["sigma_east_m"].get<double>(), 1.0, 0.3);
     EXPECT_NEAR(em["rows"][0]["sigma_north_m"].get<double>() / fit30["sigma_north_m"].get<double>(), 1.0, 0.3);
 
     const std::string example = (fs::path(BDISP_BINARY).parent_path() / "example_dispersion").string();
     FILE* pipe = ::popen(("'" + example + "' '" + (dir / "catalog.sqlite").string() + "' arbatax 18 '" +
-                          (dir / "trajectory.csv").string() + "' 30000").c_str(), "r");
+                          (dir / "trajectory.csv").string() + "' 29500").c_str(), "r");
     ASSERT_NE(pipe, nullptr);
     char line[512] = {0};
     ASSERT_NE(std::fgets(line, sizeof line, pipe), nullptr);

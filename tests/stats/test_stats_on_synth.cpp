@@ -41,6 +41,10 @@ TEST(StatsOnSynthArchive, RecoversTheInjectedModelsOfEveryLead) {
     so.run_hours = {0};
     so.analysis_hours = {0, 6, 12, 18};
     so.truth = synth::ErrorTruth::defaults(so.steps_h);
+    // Independent days, as the tolerances below assume (they are sampling errors of N independent
+    // profiles); the time-correlated archives of synth's default, whose day-to-day correlation
+    // widens them (docs/stats.md), are checked by the verify182 tests.
+    so.truth.time.independent = true;
     synth::write_archive(so);
 
     ingest::SiteDecoder decoder(so.site_lat_deg, so.site_lon_deg);
