@@ -78,6 +78,26 @@ std::optional<std::string> newest_option_key(Catalog& catalog, const char* table
     return std::nullopt;
 }
 
+// The WHERE clauses an ErrorModelQuery asks for, on a table aliased m with site_id, lead_h,
+// option_key, current (and estimator when `with_estimator`); parameters ?1 site, ?2 lead,
+// ?3 estimator, ?4 option key, bound by bind_query_filters.
+std::string query_filters(const ErrorModelQuery& q, const std::optional<Site>& site, bool with_estimator) {
+    std::string sql;
+    if (site) sql += " AND m.site_id = ?1";
+    if (q.lead_h) sql += " AND m.lead_h = ?2";
+    if (with_estimator && q.estimator) sql += " AND m.estimator = ?3";
+    if (q.option_key) sql += " AND m.option_key = ?4";
+    if (!q.history) sql += " AND m.current = 1";
+    return sql;
+}
+
+void bind_query_filters(Statement& st, const ErrorModelQuery& q, const std::optional<Site>& site, bool with_estimator) {
+    if (site) st.bind(1, site->id);
+    if (q.lead_h) st.bind(2, *q.lead_h);
+    if (with_estimator && q.estimator) st.bind(3, *q.estimator);
+    if (q.option_key) st.bind(4, *q.option_key);
+}
+
 }  // namespace
 
 std::string stats_option_key(const StatsOptionSet& o) {
@@ -204,15 +224,9 @@ std::vector<StoredTemporalModel> temporal_models(Catalog& catalog, const ErrorMo
         "SELECT m.temporal_id, s.name, m.run_id, m.lead_h, m.variable, m.option_key, m.tau_h, m.tau_ci_lo_h, "
         "m.tau_ci_hi_h, m.fit_rmse, m.n_runs, m.from_time, m.to_time, m.n_bootstrap, m.n_bootstrap_failed, m.current "
         "FROM temporal_models m JOIN sites s ON s.site_id = m.site_id WHERE 1";
-    if (site) sql += " AND m.site_id = ?1";
-    if (q.lead_h) sql += " AND m.lead_h = ?2";
-    if (q.option_key) sql += " AND m.option_key = ?4";
-    if (!q.history) sql += " AND m.current = 1";
-    sql += " ORDER BY s.name, m.option_key, m.lead_h, m.run_id";
+    sql += query_filters(q, site, false) + " ORDER BY s.name, m.option_key, m.lead_h, m.run_id";
     Statement st(catalog.database(), sql);
-    if (site) st.bind(1, site->id);
-    if (q.lead_h) st.bind(2, *q.lead_h);
-    if (q.option_key) st.bind(4, *q.option_key);
+    bind_query_filters(st, q, site, false);
     std::vector<StoredTemporalModel> out;
     while (st.step()) {
         StoredTemporalModel m;
@@ -288,17 +302,9 @@ std::vector<StoredErrorModel> error_models(Catalog& catalog, const ErrorModelQue
         "m.r0_ci_lo, m.r0_ci_hi, m.z_ci_lo_m, m.z_ci_hi_m, m.fit_rmse, m.n_pairs, m.from_time, m.to_time, "
         "m.n_bootstrap, m.n_bootstrap_failed, m.current, r.started_at "
         "FROM error_models m JOIN sites s ON s.site_id = m.site_id JOIN runs r ON r.run_id = m.run_id WHERE 1";
-    if (site) sql += " AND m.site_id = ?1";
-    if (q.lead_h) sql += " AND m.lead_h = ?2";
-    if (q.estimator) sql += " AND m.estimator = ?3";
-    if (q.option_key) sql += " AND m.option_key = ?4";
-    if (!q.history) sql += " AND m.current = 1";
-    sql += " ORDER BY s.name, m.option_key, m.lead_h, m.estimator, m.run_id";
+    sql += query_filters(q, site, true) + " ORDER BY s.name, m.option_key, m.lead_h, m.estimator, m.run_id";
     Statement st(catalog.database(), sql);
-    if (site) st.bind(1, site->id);
-    if (q.lead_h) st.bind(2, *q.lead_h);
-    if (q.estimator) st.bind(3, *q.estimator);
-    if (q.option_key) st.bind(4, *q.option_key);
+    bind_query_filters(st, q, site, true);
     std::vector<StoredErrorModel> out;
     while (st.step()) {
         StoredErrorModel m;
