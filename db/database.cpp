@@ -37,50 +37,30 @@ Database::Database(const std::filesystem::path& path, OpenMode mode, int busy_ti
         }
         name = uri + "?immutable=1";
     }
-    const int rc = sqlite3_open_v2(name.c_str(), &m_db, flags, nullptr);
+    sqlite3* opened = nullptr;
+    const int rc = sqlite3_open_v2(name.c_str(), &opened, flags, nullptr);
+    // sqlite3_open_v2 may allocate a handle even when it fails: owned from here on, so that it is
+    // closed on every path out of the constructor (members are destroyed when it throws).
+    m_db.reset(opened);
     if (rc != SQLITE_OK) {
-        // sqlite3_open_v2 may allocate a handle even when it fails: fail() reads its message, then
-        // the destructor is not run (the constructor throws), so close it here first.
-        const int erc = m_db != nullptr ? sqlite3_extended_errcode(m_db) : rc;
+        const int erc = m_db ? sqlite3_extended_errcode(m_db.get()) : rc;
         std::string msg = "cannot open the catalog " + path.string() + ": " +
-                          (m_db != nullptr ? sqlite3_errmsg(m_db) : sqlite3_errstr(rc));
+                          (m_db ? sqlite3_errmsg(m_db.get()) : sqlite3_errstr(rc));
         if (mode != OpenMode::create && !std::filesystem::exists(path)) msg += " (the file does not exist)";
-        sqlite3_close_v2(m_db);
-        m_db = nullptr;
         throw DbError(msg, erc, {});
     }
-    sqlite3_extended_result_codes(m_db, 1);
-    try {
-        if (busy_timeout_ms < 0 || busy_timeout_ms > 600000)
-            throw DbError("busy timeout " + std::to_string(busy_timeout_ms) + " ms is outside 0..600000", 0, {});
-        sqlite3_busy_timeout(m_db, busy_timeout_ms);
-        exec("PRAGMA foreign_keys = ON");
-    } catch (...) {
-        sqlite3_close_v2(m_db);
-        m_db = nullptr;
-        throw;
-    }
+    sqlite3_extended_result_codes(m_db.get(), 1);
+    if (busy_timeout_ms < 0 || busy_timeout_ms > 600000)
+        throw DbError("busy timeout " + std::to_string(busy_timeout_ms) + " ms is outside 0..600000", 0, {});
+    sqlite3_busy_timeout(m_db.get(), busy_timeout_ms);
+    exec("PRAGMA foreign_keys = ON");
 }
 
-Database::~Database() {
-    if (m_db != nullptr) sqlite3_close_v2(m_db);
-}
-
-Database::Database(Database&& other) noexcept
-    : m_db(std::exchange(other.m_db, nullptr)), m_path(std::move(other.m_path)) {}
-
-Database& Database::operator=(Database&& other) noexcept {
-    if (this != &other) {
-        if (m_db != nullptr) sqlite3_close_v2(m_db);
-        m_db = std::exchange(other.m_db, nullptr);
-        m_path = std::move(other.m_path);
-    }
-    return *this;
-}
+void ConnectionCloser::operator()(sqlite3* db) const noexcept { sqlite3_close_v2(db); }
 
 void Database::fail(int rc, const std::string& what, const std::string& sql) const {
-    const int erc = m_db != nullptr ? sqlite3_extended_errcode(m_db) : rc;
-    std::string detail = m_db != nullptr ? sqlite3_errmsg(m_db) : sqlite3_errstr(rc);
+    const int erc = m_db != nullptr ? sqlite3_extended_errcode(m_db.get()) : rc;
+    std::string detail = m_db != nullptr ? sqlite3_errmsg(m_db.get()) : sqlite3_errstr(rc);
     std::string msg = what + " in the catalog " + m_path.string() + ": " + detail;
     const int primary = erc & 0xff;
     if (primary == SQLITE_NOTADB)
@@ -94,7 +74,7 @@ void Database::fail(int rc, const std::string& what, const std::string& sql) con
 
 void Database::exec(const std::string& sql) {
     char* err = nullptr;
-    const int rc = sqlite3_exec(m_db, sql.c_str(), nullptr, nullptr, &err);
+    const int rc = sqlite3_exec(m_db.get(), sql.c_str(), nullptr, nullptr, &err);
     sqlite3_free(err);  // the same text is available from sqlite3_errmsg
     if (rc != SQLITE_OK) fail(rc, "cannot run '" + sql.substr(0, 60) + (sql.size() > 60 ? "...'" : "'"), sql);
 }
@@ -105,8 +85,8 @@ long long Database::pragma_int(const std::string& name) {
     return st.column_int64(0);
 }
 
-bool Database::is_read_only() const noexcept { return sqlite3_db_readonly(m_db, "main") == 1; }
-long long Database::changes() const noexcept { return sqlite3_changes64(m_db); }
-long long Database::last_insert_rowid() const noexcept { return sqlite3_last_insert_rowid(m_db); }
+bool Database::is_read_only() const noexcept { return sqlite3_db_readonly(m_db.get(), "main") == 1; }
+long long Database::changes() const noexcept { return sqlite3_changes64(m_db.get()); }
+long long Database::last_insert_rowid() const noexcept { return sqlite3_last_insert_rowid(m_db.get()); }
 
 }  // namespace bdisp::db

@@ -3,6 +3,7 @@
 // is in db/ (DESIGN.md); the header keeps it out with a forward declaration.
 
 #include <filesystem>
+#include <memory>
 #include <string>
 
 struct sqlite3;
@@ -19,6 +20,11 @@ enum class OpenMode {
     immutable,
 };
 
+/// Closes a connection with sqlite3_close_v2 (the deleter of Database's handle).
+struct ConnectionCloser {
+    void operator()(sqlite3* db) const noexcept;
+};
+
 /// One connection. Movable, not copyable. Closes with sqlite3_close_v2 even after a failed open.
 /// Every failure throws DbError{extended_rc, sql} with a message naming the database file.
 class Database {
@@ -27,9 +33,8 @@ public:
     /// killed process; a power loss may lose the last commits, never consistency), foreign keys on
     /// and a busy timeout of `busy_timeout_ms` (0..600000).
     Database(const std::filesystem::path& path, OpenMode mode, int busy_timeout_ms = 10000);
-    ~Database();
-    Database(Database&& other) noexcept;
-    Database& operator=(Database&& other) noexcept;
+    Database(Database&& other) noexcept = default;
+    Database& operator=(Database&& other) noexcept = default;
     Database(const Database&) = delete;
     Database& operator=(const Database&) = delete;
 
@@ -46,13 +51,13 @@ public:
     long long last_insert_rowid() const noexcept;
 
     const std::filesystem::path& path() const noexcept { return m_path; }
-    sqlite3* handle() const noexcept { return m_db; }
+    sqlite3* handle() const noexcept { return m_db.get(); }
 
     /// Throws DbError for rc with SQLite's message, naming the file, what was done and the SQL.
     [[noreturn]] void fail(int rc, const std::string& what, const std::string& sql) const;
 
 private:
-    sqlite3* m_db = nullptr;
+    std::unique_ptr<sqlite3, ConnectionCloser> m_db;
     std::filesystem::path m_path;
 };
 

@@ -2,6 +2,7 @@
 // RAII around one prepared statement: finalized in its destructor, every bind and step checked.
 
 #include <cstdint>
+#include <memory>
 #include <optional>
 #include <span>
 #include <string>
@@ -14,12 +15,16 @@ namespace bdisp::db {
 
 class Database;
 
+/// Finalizes a prepared statement (the deleter of Statement's handle).
+struct StatementFinalizer {
+    void operator()(sqlite3_stmt* stmt) const noexcept;
+};
+
 class Statement {
 public:
     /// Prepares `sql` on `db` (which must outlive the statement). Throws DbError.
     Statement(Database& db, std::string sql);
-    ~Statement();
-    Statement(Statement&& other) noexcept;
+    Statement(Statement&& other) noexcept = default;
     Statement& operator=(Statement&&) = delete;
     Statement(const Statement&) = delete;
     Statement& operator=(const Statement&) = delete;
@@ -59,7 +64,7 @@ private:
     void check_bind(int rc, int index);
 
     Database* m_db;
-    sqlite3_stmt* m_stmt = nullptr;
+    std::unique_ptr<sqlite3_stmt, StatementFinalizer> m_stmt;
     std::string m_sql;
 };
 

@@ -21,6 +21,11 @@ struct CodesIteratorDelete {
 };
 using CodesIterator = std::unique_ptr<codes_iterator, CodesIteratorDelete>;
 
+struct CodesNearestDelete {
+    void operator()(codes_nearest* n) const noexcept { codes_grib_nearest_delete(n); }
+};
+using CodesNearest = std::unique_ptr<codes_nearest, CodesNearestDelete>;
+
 /// Throws GribError when rc is not CODES_SUCCESS, with ecCodes' own message, what was being done,
 /// the file, the 1-based message number (0: not known) and the key.
 inline void check(int rc, const std::string& what, const std::string& file = {}, long message_index = 0,

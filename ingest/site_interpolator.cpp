@@ -322,14 +322,13 @@ Neighbours reduced_neighbours(codes_handle* h, const std::string& grid_type, dou
 
 Neighbours ecc_nearest(codes_handle* h, double lat, double lon, const std::string& file, long index) {
     int rc = 0;
-    codes_nearest* nr = codes_grib_nearest_new(h, &rc);
+    const CodesNearest nr(codes_grib_nearest_new(h, &rc));
     check(rc, "cannot create an ecCodes nearest-point finder", file, index);
     std::array<double, 4> lats{}, lons{}, values{}, distances{};
     std::array<int, 4> indexes{};
     size_t len = 4;
-    rc = codes_grib_nearest_find(nr, h, lat, lon, 0, lats.data(), lons.data(), values.data(), distances.data(),
+    rc = codes_grib_nearest_find(nr.get(), h, lat, lon, 0, lats.data(), lons.data(), values.data(), distances.data(),
                                  indexes.data(), &len);
-    codes_grib_nearest_delete(nr);
     check(rc, "cannot find the grid points nearest to the site", file, index);
     Neighbours nb;
     for (std::size_t k = 0; k < len && k < 4; ++k) {

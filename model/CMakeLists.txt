@@ -7,14 +7,17 @@ add_library(bdisp_model
   error_draw.cpp
   dispersion.cpp
   monte_carlo.cpp
+  lincov.cpp
   atmosphere_field.cpp
   balloon.cpp
   sun.cpp
   thermal.cpp
   ascent_simulator.cpp
   sensitivity.cpp
-  trajectory_writer.cpp
   profile_csv.cpp
+  verification.cpp
+  hindcast.cpp
+  profile_extension.cpp
   gaussian_polygon.cpp
   target_area.cpp
   float_phase.cpp

@@ -75,7 +75,8 @@ public:
 
         HeatFlows heat;
         if (!thermal_off) {
-            const SunPosition sun = sun_position(lat, lon, time_s);
+            // The orbital terms once per 10 min of flight time (model/sun.hpp states the error).
+            const SunPosition sun = m_sun.at(lat, lon, time_s);
             ThermalInputs in;
             in.altitude_m = z;
             in.volume_m3 = vol;
@@ -229,6 +230,7 @@ private:
     double m_launch_altitude_m;
     AtmosphereSample m_surface;
     bool m_capped = false;
+    mutable SunCache m_sun;  // a cache only: at() depends on (lat, lon, time) alone
 };
 
 // The time in [t0, t1] where f(state(t)) crosses zero (f(t0) < 0 <= f(t1)), by bisection on the
@@ -297,6 +299,24 @@ BalloonState AscentSimulator::launch_state(const AtmosphereField& atmosphere, do
             "the design volume of {:.0f} m^3 (design_volume_m3)",
             b.gas_mass_kg, vol, s.t_gas_k, air.pressure_pa, b.design_volume_m3));
     return s;
+}
+
+PhysicalState AscentSimulator::rate(const AtmosphereField& atmosphere, double launch_time_s,
+                                    const AtmosphereSample& surface, const PhysicalState& state, double time_s,
+                                    bool venting) const {
+    System system(m_balloon, m_options, atmosphere, launch_time_s, m_balloon.launch_altitude_m, surface);
+    system.set_capped(venting);
+    State x{};
+    using I = std::size_t;
+    static_assert(I{Z} == I{physical::altitude} && I{VZ} == I{physical::v_up} && I{TG} == I{physical::t_gas} &&
+                  I{TF} == I{physical::t_film} && I{MG} == I{physical::gas_mass} && I{LAT} == I{physical::lat} &&
+                  I{LON} == I{physical::lon});
+    std::copy(state.begin(), state.end(), x.begin());
+    State dxdt{};
+    system(x, dxdt, time_s);
+    PhysicalState out{};
+    std::copy(dxdt.begin(), dxdt.begin() + physical::count, out.begin());
+    return out;
 }
 
 Trajectory AscentSimulator::run(const AtmosphereField& atmosphere, double launch_time_s) const {

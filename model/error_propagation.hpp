@@ -38,6 +38,9 @@ struct PropagationModels {
     /// Lag-0 correlation of the u and v errors (the paper assumes 0). With a non-zero value the
     /// cross-covariance is rho sqrt(r0_u r0_v) exp(-|dz|/Z_uv), Z_uv = (Z_u + Z_v)/2.
     double uv_correlation = 0.0;
+    /// Lag-0 correlation of the T and p errors (stats measures it; Eq. 10 here ignores it, LinCov
+    /// and the Monte Carlo use it).
+    double tp_correlation = 0.0;
     /// Optional general kernels (an empirical covariance): when set, used instead of the
     /// exponential models through the O(N²) quadrature.
     std::function<double(double, double)> kernel_u, kernel_v, kernel_t, kernel_p;
@@ -66,5 +69,12 @@ struct PositionErrorTerms {
 /// altitudes do not increase or Vz <= 0 (Eq. 10 divides by Vz: stop at float).
 std::vector<PositionErrorTerms> propagate_errors(const AscentSamples& ascent, const PropagationModels& models,
                                                  Quadrature quadrature);
+
+/// The same into `out` (resized to one entry per sample): with the recursive quadrature and
+/// exponential models it allocates nothing once `out` has the capacity, and evaluates the 13 terms
+/// in one pass with one exp per model and step, so a caller that repeats Eq. (10) (a sweep of
+/// launches, a Monte Carlo) reuses one buffer. Equal to the other overload to rounding.
+void propagate_errors(const AscentSamples& ascent, const PropagationModels& models, Quadrature quadrature,
+                      std::vector<PositionErrorTerms>& out);
 
 }  // namespace bdisp::model

@@ -30,6 +30,7 @@ set(BDISP_GSHHG_DIR /usr/share/gmt-gshhg CACHE PATH "folder of GSHHG's binned_GS
 add_library(bdisp_report
   gnuplot.cpp
   geo_output.cpp
+  trajectory_writer.cpp
   dispersion_output.cpp
   coastline.cpp
   html_report.cpp

@@ -66,12 +66,16 @@ std::string to_kml(const std::vector<GeoFeature>& features, const std::string& d
          "<PolyStyle><color>4000ffff</color></PolyStyle></Style>\n";
     for (const auto& f : features) {
         s += "<Placemark>\n<name>" + xml_escape(f.name) + "</name>\n";
+        const auto description = f.properties.find("description");
+        const bool has_description = description != f.properties.end() && description->is_string();
+        if (has_description) s += "<description>" + xml_escape(description->get<std::string>()) + "</description>\n";
         s += f.kind == GeoFeature::Kind::polygon ? "<styleUrl>#ellipse</styleUrl>\n" : "<styleUrl>#track</styleUrl>\n";
-        if (!f.properties.empty()) {
+        if (f.properties.size() > (has_description ? 1u : 0u)) {
             s += "<ExtendedData>\n";
             for (const auto& [k, v] : f.properties.items())
-                s += "<Data name=\"" + xml_escape(k) + "\"><value>" +
-                     xml_escape(v.is_string() ? v.get<std::string>() : v.dump()) + "</value></Data>\n";
+                if (!(has_description && k == "description"))
+                    s += "<Data name=\"" + xml_escape(k) + "\"><value>" +
+                         xml_escape(v.is_string() ? v.get<std::string>() : v.dump()) + "</value></Data>\n";
             s += "</ExtendedData>\n";
         }
         switch (f.kind) {

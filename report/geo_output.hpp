@@ -19,6 +19,8 @@ struct GeoFeature {
     Kind kind = Kind::line;
     std::string name;
     std::vector<GeoPoint> points;  ///< polygon: the ring, not closed (the writer closes it)
+    /// GeoJSON properties; in KML the ExtendedData, except a string "description", which is the
+    /// Placemark's <description>.
     nlohmann::ordered_json properties = nlohmann::ordered_json::object();
 };
 

@@ -87,8 +87,26 @@ void draw(const Figure& figure, const fs::path& out) {
     draw(std::vector<Figure>{figure}, one, out);
 }
 
+// The plot's data file, removed on every path out of draw() (a figure that throws while its
+// script is written included).
+class DataFile {
+public:
+    explicit DataFile(fs::path path) : m_path(std::move(path)) {}
+    ~DataFile() {
+        std::error_code ignored;
+        fs::remove(m_path, ignored);
+    }
+    DataFile(const DataFile&) = delete;
+    DataFile& operator=(const DataFile&) = delete;
+    const fs::path& path() const noexcept { return m_path; }
+
+private:
+    fs::path m_path;
+};
+
 void draw(const std::vector<Figure>& figures, const Layout& layout, const fs::path& out) {
-    const fs::path data_path = data_file_for(out);
+    const DataFile data_file(data_file_for(out));
+    const fs::path& data_path = data_file.path();
     std::string script = terminal(out, layout.width_px, layout.height_px) + "\n";
     script += "set output " + quote(out.string()) + "\n";
     {
@@ -102,13 +120,7 @@ void draw(const std::vector<Figure>& figures, const Layout& layout, const fs::pa
         if (figures.size() > 1 || !layout.title.empty()) script += "unset multiplot\n";
         script += "set output\n";
     }
-    try {
-        run_gnuplot(script, out);
-    } catch (...) {
-        fs::remove(data_path);
-        throw;
-    }
-    fs::remove(data_path);
+    run_gnuplot(script, out);
 }
 
 }  // namespace bdisp::report

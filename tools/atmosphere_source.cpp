@@ -1,4 +1,5 @@
 #include "tools/atmosphere_source.hpp"
+#include "tools/options.hpp"
 
 #include "core/error.hpp"
 #include "forecast/forecast_profiles.hpp"
@@ -27,19 +28,15 @@ void AtmosphereSource::add_options(CLI::App& app) {
     app.add_option("--area-deg", m_area.half_width_deg,
                    "half-width of the forecast area decoded around the launch site, degrees of latitude "
                    "(longitude: divided by cos(lat)); default 3")
-        ->check(CLI::Range(0.1, 30.0));
+        ->check(number_range(0.1, 30.0));
     app.add_option("--area-spacing-deg", m_area.spacing_deg,
                    "spacing of the points at which the forecast is decoded, degrees of latitude; default 0.5")
-        ->check(CLI::Range(0.01, 5.0));
+        ->check(number_range(0.01, 5.0));
 }
 
 void AtmosphereSource::validate() {
     if (!m_base.empty()) {
-        try {
-            m_base_s = parse_iso8601(m_base, "--base");
-        } catch (const DataError& e) {
-            throw UsageError(e.what());
-        }
+        m_base_s = parse_time_flag(m_base, "--base");
         if (m_forecast.empty()) throw UsageError("--base chooses a forecast run: it needs --forecast");
     }
     if (!m_forecast.empty() && (m_standard || !m_wind_profile.empty() || !m_profile.empty()))

@@ -2,6 +2,7 @@
 // writes one transaction per file into the catalog (pipeline::ingest_files). docs/catalog.md.
 
 #include "tools/cmd_ingest.hpp"
+#include "tools/options.hpp"
 
 #include "core/error.hpp"
 #include "db/catalog.hpp"
@@ -63,10 +64,10 @@ public:
         m_app.add_option("--site", m_site, "launch site name; created on first use")->required();
         m_app.add_option("--lat", m_lat, "site latitude, degrees north (-90..90)")
             ->required()
-            ->check(CLI::Range(-90.0, 90.0));
+            ->check(number_range(-90.0, 90.0));
         m_app.add_option("--lon", m_lon, "site longitude, degrees east (-180..360, either convention)")
             ->required()
-            ->check(CLI::Range(-180.0, 360.0));
+            ->check(number_range(-180.0, 360.0));
         m_app
             .add_option("--interp", m_interp,
                         "horizontal interpolation: bilinear (regular grids; inverse-distance over the 4 nearest "
@@ -75,13 +76,13 @@ public:
             ->capture_default_str();
         m_app.add_flag("--analysis-from-step0", m_analysis_from_step0, "forecasts at step 0 stand in for analyses");
         m_app.add_option("--threads", m_threads, "decoding threads (1..64); one writer either way")
-            ->check(CLI::Range(1, 64))
+            ->check(number_range(1, 64))
             ->capture_default_str();
         m_app
             .add_option("--decode-timeout", m_decode_timeout_s,
                         "seconds (1..86400) a file's decoding may take in its worker process before it is "
                         "stopped and the file fails")
-            ->check(CLI::Range(1.0, 86400.0))
+            ->check(number_range(1.0, 86400.0))
             ->capture_default_str();
         m_app.add_flag("--no-isolation", m_no_isolation,
                        "decode in the ingest process itself (no worker processes): a crash of ecCodes on a corrupt "

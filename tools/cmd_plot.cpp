@@ -8,6 +8,7 @@
 #include "model/ascent_simulator.hpp"
 #include "model/sensitivity.hpp"
 #include "tools/atmosphere_source.hpp"
+#include "tools/options.hpp"
 
 #include "core/error.hpp"
 #include "db/catalog.hpp"
@@ -51,11 +52,11 @@ public:
             ->check(CLI::IsMember({"acf", "sensitivity"}));
         m_app.add_option("--db", m_db, "catalog file (SQLite), for acf");
         m_app.add_option("--site", m_site, "launch site name, for acf");
-        m_app.add_option("--lead", m_lead_h, "lead time, hours (0..10000), for acf")->check(CLI::Range(0.0, 10000.0));
+        m_app.add_option("--lead", m_lead_h, "lead time, hours (0..10000), for acf")->check(number_range(0.0, 10000.0));
         m_app.add_option("--balloon", m_balloon, "balloon description (JSON), for sensitivity");
         m_app.add_option("--launch", m_launch, "launch time, ISO 8601 UTC, for sensitivity");
         m_app.add_option("--numeric-layer-m", m_layer_m, "depth of the perturbed layer of the numeric sensitivities, m")
-            ->check(CLI::Range(50.0, 20000.0))
+            ->check(number_range(50.0, 20000.0))
             ->capture_default_str();
         m_atmosphere.add_options(m_app);
         m_app.add_option("--out", m_out, "image file, .png or .svg")->required();
@@ -74,11 +75,7 @@ protected:
             throw UsageError("plot acf needs --db, --site and --lead");
         if (m_what == "sensitivity") {
             if (m_balloon.empty() || m_launch.empty()) throw UsageError("plot sensitivity needs --balloon and --launch");
-            try {
-                m_launch_s = parse_iso8601(m_launch, "--launch");
-            } catch (const DataError& e) {
-                throw UsageError(e.what());
-            }
+            m_launch_s = parse_time_flag(m_launch, "--launch");
             m_atmosphere.validate();
         }
     }

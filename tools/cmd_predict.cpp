@@ -2,6 +2,7 @@
 
 #include "tools/atmosphere_source.hpp"
 #include "tools/launch_site.hpp"
+#include "tools/options.hpp"
 
 #include "core/datetime.hpp"
 #include "core/error.hpp"
@@ -11,7 +12,7 @@
 #include "forecast/forecast_profiles.hpp"
 #include "model/profile_csv.hpp"
 #include "model/sensitivity.hpp"
-#include "model/trajectory_writer.hpp"
+#include "report/trajectory_writer.hpp"
 
 #include <fmt/core.h>
 
@@ -31,7 +32,7 @@ public:
             ->required();
         m_app.add_option("--launch", m_launch, "launch time, ISO 8601 UTC (YYYY-MM-DDTHH:MM[:SS][Z])")->required();
         m_app.add_option("--to-altitude", m_to_altitude_m, "stop at this altitude, m above sea level (default: float)")
-            ->check(CLI::Range(0.0, 60000.0));
+            ->check(number_range(0.0, 60000.0));
         m_atmosphere.add_options(m_app);
         m_launch_site.add_options(m_app);
         m_app.add_option("--sensitivity", m_sensitivity, "dvz_dp, dvz_dt, dvz_dm columns: analytic, numeric or none")
@@ -39,12 +40,12 @@ public:
         m_app.add_option("--numeric-layer-m", m_numeric_layer_m,
                          "depth of the perturbed layer below each altitude for --sensitivity numeric, m "
                          "(docs/model.md section 8)")
-            ->check(CLI::Range(50.0, 20000.0));
+            ->check(number_range(50.0, 20000.0));
         m_app.add_option("--thermal", m_thermal, "thermal model: full, adiabatic or off (T_gas = T_air)")
             ->check(CLI::IsMember({"full", "adiabatic", "off"}));
-        auto* dt = m_app.add_option("--dt-s", m_dt_s, "output time step, s (default 10)")->check(CLI::Range(0.1, 3600.0));
+        auto* dt = m_app.add_option("--dt-s", m_dt_s, "output time step, s (default 10)")->check(number_range(0.1, 3600.0));
         m_app.add_option("--dz-m", m_dz_m, "output every this many metres of altitude instead of every --dt-s")
-            ->check(CLI::Range(1.0, 10000.0))
+            ->check(number_range(1.0, 10000.0))
             ->excludes(dt);
         m_app.add_option("--out", m_out, "output file")->required();
         m_app.add_option("--format", m_format, "output format: csv, geojson or kml")
@@ -54,11 +55,7 @@ public:
 
 protected:
     void validate() override {
-        try {
-            m_launch_s = parse_iso8601(m_launch, "--launch");
-        } catch (const DataError& e) {
-            throw UsageError(e.what());
-        }
+        m_launch_s = parse_time_flag(m_launch, "--launch");
         m_atmosphere.validate();
     }
 
@@ -104,11 +101,11 @@ public:
                 fmt::format("launch {} from {:.4f}N {:.4f}E; {}", format_iso8601(m_launch_s), balloon.launch_lat_deg,
                             balloon.launch_lon_deg, trajectory.stop_reason);
             if (m_format == "csv")
-                model::write_trajectory_csv(out, trajectory.points, sensitivities);
+                report::write_trajectory_csv(out, trajectory.points, sensitivities);
             else if (m_format == "geojson")
-                model::write_trajectory_geojson(out, trajectory.points, name, description);
+                report::write_trajectory_geojson(out, trajectory.points, name, description);
             else
-                model::write_trajectory_kml(out, trajectory.points, name, description);
+                report::write_trajectory_kml(out, trajectory.points, name, description);
             if (!out) throw DataError(fmt::format("writing the output file '{}' failed", m_out));
         }
 

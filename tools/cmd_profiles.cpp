@@ -2,6 +2,7 @@
 // profile (JSON), so a person can look at what ingest made.
 
 #include "tools/cmd_profiles.hpp"
+#include "tools/options.hpp"
 
 #include "core/error.hpp"
 #include "db/catalog.hpp"
@@ -21,7 +22,7 @@ public:
         m_app.add_option("--site", m_site, "launch site name")->required();
         m_app.add_option("--kind", m_kind, "an (analyses) or fc (forecasts); default both")
             ->check(CLI::IsMember({"an", "fc"}));
-        m_app.add_option("--step", m_step_h, "forecast step, hours (0..10000)")->check(CLI::Range(0.0, 10000.0));
+        m_app.add_option("--step", m_step_h, "forecast step, hours (0..10000)")->check(number_range(0.0, 10000.0));
         m_app.add_option("--from", m_from, "first valid time, UTC (YYYY-MM-DD[THH:MM[:SS]][Z]), inclusive");
         m_app.add_option("--to", m_to, "last valid time, UTC, inclusive (a bare date means its 00:00)");
         m_app.add_flag("--incomplete", m_incomplete,
@@ -33,12 +34,8 @@ public:
 
 protected:
     void validate() override {
-        try {
-            if (!m_from.empty()) m_query.valid_from = parse_iso8601(m_from, "--from");
-            if (!m_to.empty()) m_query.valid_to = parse_iso8601(m_to, "--to");
-        } catch (const DataError& e) {
-            throw UsageError(e.what());
-        }
+        if (!m_from.empty()) m_query.valid_from = parse_time_flag(m_from, "--from");
+        if (!m_to.empty()) m_query.valid_to = parse_time_flag(m_to, "--to");
         if (m_query.valid_from && m_query.valid_to && *m_query.valid_from > *m_query.valid_to)
             throw UsageError("--from " + m_from + " is after --to " + m_to);
         m_query.site = m_site;

@@ -10,6 +10,7 @@
 #include "stats/error_accumulator.hpp"
 #include "stats/exponential_fit.hpp"
 #include "stats/lead_statistics.hpp"
+#include "stats/temporal_correlation.hpp"
 #include "tools/options.hpp"
 
 #include <fmt/core.h>
@@ -45,16 +46,16 @@ public:
         m_app.add_option("--site", m_site, "launch site name")->required();
         m_app.add_option("--leads", m_leads, "lead times, hours, comma-separated (0..10000)")->capture_default_str();
         m_app.add_option("--dz", m_o.dz_m, "grid spacing and lag-bin width, m (1..5000)")
-            ->check(CLI::Range(1.0, 5000.0))
+            ->check(number_range(1.0, 5000.0))
             ->capture_default_str();
         m_app.add_option("--zmin", m_o.zmin_m, "bottom of the altitude range, m (-1000..100000)")
-            ->check(CLI::Range(-1000.0, 100000.0))
+            ->check(number_range(-1000.0, 100000.0))
             ->capture_default_str();
         m_app.add_option("--zmax", m_o.zmax_m, "top of the altitude range, m (0..100000)")
-            ->check(CLI::Range(0.0, 100000.0))
+            ->check(number_range(0.0, 100000.0))
             ->capture_default_str();
         m_app.add_option("--max-lag", m_o.max_lag_m, "largest altitude difference kept and fitted, m (>= 3 dz)")
-            ->check(CLI::Range(1.0, 100000.0))
+            ->check(number_range(1.0, 100000.0))
             ->capture_default_str();
         m_app.add_option("--from", m_from, "first valid time of the pairs, UTC (YYYY-MM-DD[THH:MM[:SS]][Z]), inclusive");
         m_app.add_option("--to", m_to, "last valid time of the pairs, UTC, inclusive (a bare date means its 00:00)");
@@ -65,18 +66,18 @@ public:
             ->check(CLI::IsMember({"levels", "grid", "both"}))
             ->capture_default_str();
         m_app.add_option("--bootstrap", m_o.n_bootstrap, "block-bootstrap replicates for the 95% intervals (0..10000; 0: none)")
-            ->check(CLI::Range(0, 10000))
+            ->check(number_range(0, 10000))
             ->capture_default_str();
         m_app.add_option("--block-days", m_o.block_days, "bootstrap block length over base dates, days (0.01..3650)")
-            ->check(CLI::Range(0.01, 3650.0))
+            ->check(number_range(0.01, 3650.0))
             ->capture_default_str();
         m_app.add_option("--coverage-tolerance", m_o.coverage_tolerance_m,
                          "a pair is used when both profiles reach within this distance of --zmin and --zmax, m "
                          "(0..5000); the default lets 1000 hPa (near 110 m, +-300 m with the weather) stand for 0 m")
-            ->check(CLI::Range(0.0, 5000.0))
+            ->check(number_range(0.0, 5000.0))
             ->capture_default_str();
         m_app.add_option("--min-pairs", m_o.min_pairs, "fewest forecast-analysis pairs a fit accepts (3..1000000)")
-            ->check(CLI::Range(3L, 1000000L))
+            ->check(number_range(3L, 1000000L))
             ->capture_default_str();
         m_app.add_option("--seed", m_o.seed, "bootstrap seed (same seed, same intervals)")->capture_default_str();
     }
@@ -88,12 +89,8 @@ protected:
         if (!m_months.empty())
             for (long m : parse_integer_list(m_months, "--months", 1, 12, "a month number"))
                 m_set.months.push_back(static_cast<int>(m));
-        try {
-            if (!m_from.empty()) m_set.from = parse_iso8601(m_from, "--from");
-            if (!m_to.empty()) m_set.to = parse_iso8601(m_to, "--to");
-        } catch (const DataError& e) {
-            throw UsageError(e.what());
-        }
+        if (!m_from.empty()) m_set.from = parse_time_flag(m_from, "--from");
+        if (!m_to.empty()) m_set.to = parse_time_flag(m_to, "--to");
         if (m_set.from && m_set.to && *m_set.from > *m_set.to)
             throw UsageError("--from " + m_from + " is after --to " + m_to);
         m_o.levels_estimator = m_estimator != "grid";
@@ -133,6 +130,7 @@ public:
         nlohmann::json lead_summaries = nlohmann::json::array();
         fmt::print("{:>6} {:>3} {:>7} {:>12} {:>25} {:>9} {:>21} {:>6} {:>10}\n", "lead_h", "var", "estim", "r0",
                    "r0_ci", "z_m", "z_ci", "pairs", "fit_rmse");
+        stats::TemporalAccumulator temporal(m_o);
         for (double lead : m_leads_h) {
             stats::ErrorAccumulator acc(m_o);
             long n_forecasts = 0, n_without = 0;
@@ -143,7 +141,8 @@ public:
                                                ++n_without;
                                                return;
                                            }
-                                           acc.add(p.forecast, *p.analysis);
+                                           if (acc.add(p.forecast, *p.analysis) == stats::PairStatus::used)
+                                               temporal.add(p.forecast, *p.analysis);
                                        });
             const std::string counts = fmt::format(
                 "{} forecast(s) of step {:g} h, {} without an analysis at their valid time, {} not covering "
@@ -223,11 +222,46 @@ public:
                 fmt::print(stderr, "bdisp stats: {}; nothing stored for it\n", problem);
             }
         }
+        // The correlation of a run's errors between its steps (needs the pairs of every lead).
+        bool temporal_header = false;
+        for (double lead : m_leads_h)
+            for (const stats::TemporalModel& t : temporal.fit(lead, m_o.min_pairs)) {
+                if (!temporal_header) {
+                    fmt::print("\n{:>6} {:>3} {:>9} {:>21} {:>6} {:>9}  rho at lags (h)\n", "lead_h", "var", "tau_h",
+                               "tau_ci_h", "runs", "fit_rmse");
+                    temporal_header = true;
+                }
+                std::string rho;
+                for (std::size_t i = 0; i < t.lag_h.size(); ++i)
+                    rho += fmt::format("{}{:g}:{:.3f}", i ? " " : "", t.lag_h[i], t.rho[i]);
+                fmt::print("{:>6g} {:>3} {:>9.1f} {:>21} {:>6} {:>9.3g}  {}\n", lead, to_string(t.variable), t.tau_h,
+                           format_ci(t.tau_ci_h[0], t.tau_ci_h[1], "{:.1f}"), t.n_runs, t.fit_rmse, rho);
+                db::StoredTemporalModel st;
+                st.lead_h = lead;
+                st.variable = to_string(t.variable);
+                st.tau_h = t.tau_h;
+                st.tau_ci_lo_h = opt(t.tau_ci_h[0]);
+                st.tau_ci_hi_h = opt(t.tau_ci_h[1]);
+                st.fit_rmse = t.fit_rmse;
+                st.n_runs = t.n_runs;
+                st.from = t.from;
+                st.to = t.to;
+                st.n_bootstrap = t.n_bootstrap;
+                st.n_bootstrap_failed = t.n_bootstrap_failed;
+                for (std::size_t i = 0; i < t.lag_h.size(); ++i)
+                    st.points.push_back({t.lag_h[i], opt(t.rho[i]), t.n_pairs[i], std::exp(-t.lag_h[i] / t.tau_h)});
+                res.temporal_models.push_back(std::move(st));
+            }
+        if (!temporal_header && m_leads_h.size() > 1)
+            fmt::print(stderr, "bdisp stats: no lead has {} run(s) holding it and another lead: no correlation in time "
+                               "fitted\n",
+                       m_o.min_pairs);
         res.exit_code = n_left_out > 0 ? 1 : 0;
         res.run = {BDISP_VERSION, "stats", options_json().dump(), nlohmann::json::array({m_db}).dump(), started};
         res.ended_at = now();
         res.summary_json = nlohmann::json({{"models_stored", res.models.size()},
                                            {"left_out", n_left_out},
+                                           {"temporal_models_stored", res.temporal_models.size()},
                                            {"option_key", res.option_key},
                                            {"leads", lead_summaries}})
                                .dump();

@@ -1,4 +1,5 @@
 #include "tools/launch_site.hpp"
+#include "tools/options.hpp"
 
 #include <fmt/core.h>
 
@@ -6,12 +7,12 @@ namespace bdisp::tools {
 
 void LaunchSite::add_options(CLI::App& app) {
     app.add_option("--launch-lat", m_lat_deg, "launch latitude, degrees north (overrides the balloon file)")
-        ->check(CLI::Range(-90.0, 90.0));
+        ->check(number_range(-90.0, 90.0));
     app.add_option("--launch-lon", m_lon_deg, "launch longitude, degrees east (overrides the balloon file)")
-        ->check(CLI::Range(-180.0, 360.0));
+        ->check(number_range(-180.0, 360.0));
     app.add_option("--launch-altitude-m", m_altitude_m,
                    "launch altitude, m above mean sea level (overrides the balloon file)")
-        ->check(CLI::Range(-500.0, 9000.0));
+        ->check(number_range(-500.0, 9000.0));
 }
 
 std::string LaunchSite::apply(model::Balloon& balloon) const {

@@ -9,6 +9,31 @@
 
 namespace bdisp::tools {
 
+CLI::Validator number_range(double lo, double hi) {
+    return CLI::Validator(
+        [lo, hi](std::string& text) -> std::string {
+            double v = 0.0;
+            std::size_t used = 0;
+            try {
+                v = std::stod(text, &used);
+            } catch (const std::exception&) {
+                used = 0;
+            }
+            if (used == 0 || used != text.size()) return fmt::format("'{}' is not a number", text);
+            if (!(v >= lo && v <= hi)) return fmt::format("{} is outside [{}, {}]", text, lo, hi);
+            return {};
+        },
+        fmt::format("in [{} - {}]", lo, hi), "number_range");
+}
+
+UtcSeconds parse_time_flag(const std::string& text, const std::string& flag) {
+    try {
+        return parse_iso8601(text, flag);
+    } catch (const DataError& e) {
+        throw UsageError(e.what());
+    }
+}
+
 std::vector<double> parse_number_list(const std::string& text, const std::string& flag, double lo, double hi,
                                       const std::string& what, bool whole_numbers) {
     std::vector<double> out;

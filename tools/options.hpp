@@ -1,6 +1,10 @@
 #pragma once
 // Parsing helpers shared by the commands' option validation.
 
+#include "core/datetime.hpp"
+
+#include <CLI/CLI.hpp>
+
 #include <string>
 #include <vector>
 
@@ -14,5 +18,13 @@ std::vector<double> parse_number_list(const std::string& text, const std::string
 /// The same, as whole numbers.
 std::vector<long> parse_integer_list(const std::string& text, const std::string& flag, long lo, long hi,
                                      const std::string& what);
+
+/// The check of a numeric flag in [lo, hi] (in place of CLI::Range, which calls "abc" out of
+/// range): "'abc' is not a number", "95 is outside [-90, 90]"; NaN is outside every range.
+CLI::Validator number_range(double lo, double hi);
+
+/// A time flag (ISO 8601 UTC, core/datetime.hpp): the instant, or UsageError naming `flag` and the
+/// text. The one place where a bad date on the command line becomes a usage error (exit 2).
+UtcSeconds parse_time_flag(const std::string& text, const std::string& flag);
 
 }  // namespace bdisp::tools

@@ -3,7 +3,7 @@
 #include "core/constants.hpp"
 #include "ingest/grib_decoder.hpp"
 #include "ingest/profile_assembler.hpp"
-#include "model/trajectory_writer.hpp"
+#include "report/trajectory_writer.hpp"
 
 #include <gtest/gtest.h>
 
@@ -84,7 +84,7 @@ TEST(CliPredict, SampleBalloonOnTheStandardAtmosphereWithWindsFloatsAbove30Km) {
     EXPECT_NE(r.output.find("reached float"), std::string::npos) << r.output;
     std::string header;
     const auto rows = read_csv(out, header);
-    EXPECT_EQ(header, bdisp::model::trajectory_csv_header);
+    EXPECT_EQ(header, bdisp::report::trajectory_csv_header);
     ASSERT_GT(rows.size(), 100u);
     const auto& last = rows.back();
     ASSERT_EQ(last.size(), 16u);

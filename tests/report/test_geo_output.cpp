@@ -1,4 +1,7 @@
 #include "report/geo_output.hpp"
+#include "report/trajectory_writer.hpp"
+
+#include <sstream>
 
 #include <gtest/gtest.h>
 
@@ -40,4 +43,41 @@ TEST(Kml, HasAbsoluteAltitudesAndClosedRings) {
     const auto end = k.find("</coordinates>", ring);
     const std::string coords = k.substr(ring + 25, end - ring - 25);
     EXPECT_EQ(coords.substr(0, 10), coords.substr(coords.rfind(' ') + 1, 10));
+}
+
+TEST(Kml, ADescriptionPropertyIsThePlacemarksDescriptionNotExtendedData) {
+    GeoFeature f{GeoFeature::Kind::line, "track", {{40.0, 9.7, 0}, {40.1, 9.9, 1000}}, {}};
+    f.properties["description"] = "lead 18 h <run 00Z>";
+    const std::string k = to_kml({f}, "doc");
+    EXPECT_NE(k.find("<description>lead 18 h &lt;run 00Z&gt;</description>"), std::string::npos) << k;
+    EXPECT_EQ(k.find("<ExtendedData>"), std::string::npos) << k;
+    f.properties["lead_h"] = 18;
+    const std::string k2 = to_kml({f}, "doc");
+    EXPECT_NE(k2.find("<Data name=\"lead_h\"><value>18</value></Data>"), std::string::npos) << k2;
+    EXPECT_EQ(k2.find("<Data name=\"description\">"), std::string::npos) << k2;
+}
+
+TEST(TrajectoryWriter, GeoJsonAndKmlCarryEveryPointAndTheLastPoint) {
+    std::vector<bdisp::model::TrajectoryPoint> pts(3);
+    for (int i = 0; i < 3; ++i) {
+        pts[i].time_s = 60.0 * i;
+        pts[i].lat_deg = 39.93 + 0.01 * i;
+        pts[i].lon_deg = 9.70 + 0.02 * i;
+        pts[i].altitude_m = 300.0 * i;
+    }
+    std::ostringstream gj;
+    write_trajectory_geojson(gj, pts, "DTFT1", "a test & more");
+    const auto j = nlohmann::json::parse(gj.str());
+    ASSERT_EQ(j["features"].size(), 2u);
+    EXPECT_EQ(j["features"][0]["geometry"]["coordinates"].size(), 3u);
+    EXPECT_DOUBLE_EQ(j["features"][0]["geometry"]["coordinates"][2][0].get<double>(), 9.74);
+    EXPECT_EQ(j["features"][0]["properties"]["description"], "a test & more");
+    EXPECT_EQ(j["features"][1]["geometry"]["type"], "Point");
+    EXPECT_DOUBLE_EQ(j["features"][1]["properties"]["time_s"].get<double>(), 120.0);
+    std::ostringstream kml;
+    write_trajectory_kml(kml, pts, "DTFT1", "a test & more");
+    const std::string k = kml.str();
+    EXPECT_NE(k.find("<description>a test &amp; more</description>"), std::string::npos);
+    EXPECT_NE(k.find("9.7400000,39.9500000,600.0"), std::string::npos);
+    EXPECT_NE(k.find("<Point>"), std::string::npos);
 }
