@@ -3,6 +3,7 @@
 
 #include "core/constants.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 namespace bdisp {
@@ -30,6 +31,19 @@ inline double metres_per_degree_lon(double lat_deg, double altitude_m = 0.0) {
 /// Metres north per degree of latitude at latitude φ (plus altitude h).
 inline double metres_per_degree_lat(double lat_deg, double altitude_m = 0.0) {
     return (meridional_radius_m(lat_deg) + altitude_m) * constants::deg_to_rad;
+}
+
+/// The IUGG mean Earth radius R1 = (2a + b)/3, m: the sphere of great_circle_distance_m.
+inline constexpr double mean_earth_radius_m = 6371008.8;
+
+/// Great-circle distance between two points on the sphere of radius mean_earth_radius_m, m, by the
+/// haversine formula d = 2R asin(sqrt(sin²(Δφ/2) + cos φ1 cos φ2 sin²(Δλ/2))) (well conditioned at
+/// small distances; within 0.5% of the WGS84 geodesic). Longitudes in either convention.
+inline double great_circle_distance_m(double lat1_deg, double lon1_deg, double lat2_deg, double lon2_deg) {
+    const double p1 = lat1_deg * constants::deg_to_rad, p2 = lat2_deg * constants::deg_to_rad;
+    const double dp = p2 - p1, dl = (lon2_deg - lon1_deg) * constants::deg_to_rad;
+    const double h = std::sin(dp / 2) * std::sin(dp / 2) + std::cos(p1) * std::cos(p2) * std::sin(dl / 2) * std::sin(dl / 2);
+    return 2.0 * mean_earth_radius_m * std::asin(std::sqrt(std::min(1.0, h)));
 }
 
 }  // namespace bdisp

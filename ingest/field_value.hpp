@@ -5,6 +5,8 @@
 
 #include "ingest/site_profile.hpp"
 
+#include <fmt/format.h>
+
 #include <memory>
 #include <optional>
 #include <string>
@@ -30,6 +32,20 @@ inline std::optional<LevelType> parse_level_type(std::string_view text) noexcept
     if (text == "hybrid") return LevelType::hybrid;
     if (text == "surface") return LevelType::surface;
     return std::nullopt;
+}
+
+/// A level for messages: "500 hPa", "10 Pa" (below 1 hPa, where hPa would need decimals),
+/// "model level 137", "surface". `level` as FieldValue::level.
+inline std::string level_text(LevelType type, double level) {
+    switch (type) {
+        case LevelType::isobaric:
+            return level < 100.0 ? fmt::format("{:g} Pa", level) : fmt::format("{:g} hPa", level / 100.0);
+        case LevelType::hybrid:
+            return fmt::format("model level {:g}", level);
+        case LevelType::surface:
+            return "surface";
+    }
+    return "?";
 }
 
 /// One message's value at the site, in SI units.

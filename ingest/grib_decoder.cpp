@@ -130,9 +130,18 @@ std::optional<double> site_value(codes_handle* h, const SiteWeights& w, const st
 
 FileDecodeResult SiteDecoder::decode_file(const std::filesystem::path& path,
                                           const std::function<void(long)>& on_message) const {
-    FileDecodeResult out;
-    out.path = path.string();
     GribFile file(path);
+    return decode(file, on_message);
+}
+
+FileDecodeResult SiteDecoder::decode_bytes(const unsigned char* data, std::size_t size, const std::string& name) const {
+    GribFile file(data, size, name);
+    return decode(file, {});
+}
+
+FileDecodeResult SiteDecoder::decode(GribFile& file, const std::function<void(long)>& on_message) const {
+    FileDecodeResult out;
+    out.path = file.path();
     const SelectOptions select{m_options.analysis_from_step0};
     std::shared_ptr<const std::vector<double>> last_pv;
     if (on_message) on_message(1);
@@ -151,6 +160,14 @@ FileDecodeResult SiteDecoder::decode_file(const std::filesystem::path& path,
         if (!value) {
             ++out.n_skipped;
             ++out.skip_reasons["missing at the site (bitmap)"];
+            long n_values = -1, n_points = -1;
+            const bool counted = codes_get_long(h, "numberOfValues", &n_values) == CODES_SUCCESS &&
+                                 codes_get_long(h, "numberOfDataPoints", &n_points) == CODES_SUCCESS;
+            out.notes.push_back(fmt::format(
+                "message {}, {} at {}, is not stored: its bitmap marks every grid point around the site missing{}",
+                msg->index, c.slot->variable, level_text(c.slot->level_type, c.slot->level),
+                counted ? fmt::format(" ({} of the field's {} points have a value)", n_values, n_points)
+                        : std::string()));
             if (on_message) on_message(msg->index + 1);
             continue;
         }
@@ -177,6 +194,16 @@ FileDecodeResult SiteDecoder::decode_file(const std::filesystem::path& path,
         if (on_message) on_message(msg->index + 1);
     }
     return out;
+}
+
+std::string nothing_used_text(const FileDecodeResult& r) {
+    // A wanted field missing at the site has its own note (FileDecodeResult::notes).
+    if (r.n_used > 0 || r.n_messages == 0 || !r.notes.empty()) return {};
+    std::string found;
+    for (const auto& [reason, n] : r.skip_reasons) found += fmt::format("{}{} ({} message{})", found.empty() ? "" : ", ", reason, n, n == 1 ? "" : "s");
+    return fmt::format("{}: none of its {} message{} is a field bdisp uses (found: {}); bdisp needs u, v, t and z or "
+                       "gh on pressure levels, or t, u, v, q on model levels with lnsp and the surface z",
+                       r.path, r.n_messages, r.n_messages == 1 ? "" : "s", found);
 }
 
 FileDecodeResult decode_file(const std::filesystem::path& path, double site_lat_deg, double site_lon_deg,

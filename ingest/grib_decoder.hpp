@@ -14,6 +14,8 @@
 
 namespace bdisp::ingest {
 
+class GribFile;
+
 struct DecodeOptions {
     InterpMethod interp = InterpMethod::bilinear;
     /// Forecasts at step 0 stand in for analyses (see SelectOptions).
@@ -28,7 +30,16 @@ struct FileDecodeResult {
     long n_used = 0;                           ///< messages that gave a value
     long n_skipped = 0;                        ///< messages not wanted (n_messages = n_used + n_skipped)
     std::map<std::string, long> skip_reasons;  ///< reason -> count, e.g. "shortName r" -> 12
+    /// One sentence per wanted message that gives no value, naming it and why, e.g. "message 3, t
+    /// at 1 Pa, is not stored: its bitmap marks every grid point around the site missing (0 of
+    /// the field's 2664 points have a value)".
+    std::vector<std::string> notes;
 };
+
+/// The sentence for a file none of whose messages is a field bdisp uses, naming what it found
+/// (the skip reasons with their counts) and what bdisp needs; empty when some message is used or
+/// the file has none.
+std::string nothing_used_text(const FileDecodeResult& r);
 
 /// Decodes files for one site. Reuses interpolation weights across messages and files of the same
 /// grid geometry. Thread-safe: several threads may call decode_file on one decoder.
@@ -46,11 +57,16 @@ public:
     FileDecodeResult decode_file(const std::filesystem::path& path,
                                  const std::function<void(long)>& on_message = {}) const;
 
+    /// The same for a file's bytes in memory, read as the file `name` (the fuzz target: no file
+    /// written per input).
+    FileDecodeResult decode_bytes(const unsigned char* data, std::size_t size, const std::string& name) const;
+
     const DecodeOptions& options() const noexcept { return m_options; }
     /// Number of distinct grid geometries seen so far.
     std::size_t n_grids() const { return m_cache->size(); }
 
 private:
+    FileDecodeResult decode(GribFile& file, const std::function<void(long)>& on_message) const;
     DecodeOptions m_options;
     std::shared_ptr<SiteWeightCache> m_cache;
     std::shared_ptr<ConceptCache> m_concepts;

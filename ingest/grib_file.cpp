@@ -4,6 +4,8 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
+#include <cctype>
 #include <cerrno>
 #include <cstring>
 #include <fstream>
@@ -16,6 +18,13 @@ GribFile::GribFile(const std::filesystem::path& path) : m_path(path.string()) {
         throw DataError("cannot read GRIB file " + m_path + ": it is a directory");
     m_file.reset(std::fopen(m_path.c_str(), "rb"));
     if (!m_file) throw DataError("cannot open GRIB file " + m_path + ": " + std::strerror(errno));
+}
+
+GribFile::GribFile(const unsigned char* data, std::size_t size, std::string name) : m_path(std::move(name)) {
+    // fmemopen refuses 0 bytes; the sentence is next()'s for an empty file.
+    if (size == 0) throw DataError(m_path + " is not a GRIB file: no GRIB message found in it");
+    m_file.reset(::fmemopen(const_cast<unsigned char*>(data), size, "rb"));
+    if (!m_file) throw DataError("cannot read the GRIB bytes of " + m_path + ": " + std::strerror(errno));
 }
 
 GribFile::~GribFile() = default;
@@ -76,6 +85,45 @@ bool looks_like_grib(const std::filesystem::path& path) {
     char magic[4] = {};
     if (!in.read(magic, 4)) return false;
     return std::memcmp(magic, "GRIB", 4) == 0;
+}
+
+bool has_grib_extension(const std::filesystem::path& path) {
+    std::string ext = path.extension().string();
+    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+    return ext == ".grib" || ext == ".grib1" || ext == ".grib2" || ext == ".grb";
+}
+
+std::vector<std::filesystem::path> grib_files_under(const std::filesystem::path& dir,
+                                                    std::vector<std::filesystem::path>* others) {
+    namespace fs = std::filesystem;
+    std::vector<fs::path> out;
+    std::error_code ec;
+    fs::recursive_directory_iterator it(dir, fs::directory_options::skip_permission_denied, ec), end;
+    if (ec) throw DataError("cannot read the folder " + dir.string() + ": " + ec.message());
+    for (; it != end; it.increment(ec)) {
+        if (ec) throw DataError("cannot walk the folder " + dir.string() + ": " + ec.message());
+        if (!it->is_regular_file(ec)) continue;
+        const fs::path& p = it->path();
+        if (has_grib_extension(p) || (!p.has_extension() && looks_like_grib(p)))
+            out.push_back(p);
+        else if (others)
+            others->push_back(p);
+    }
+    std::sort(out.begin(), out.end());
+    if (others) std::sort(others->begin(), others->end());
+    return out;
+}
+
+std::string not_grib_note(const std::filesystem::path& dir, const std::vector<std::filesystem::path>& others,
+                          std::size_t max_named) {
+    std::string names;
+    for (std::size_t i = 0; i < others.size() && i < max_named; ++i)
+        names += (i ? ", " : "") + others[i].lexically_relative(dir).string();
+    if (others.size() > max_named) names += fmt::format(" and {} more", others.size() - max_named);
+    return fmt::format("skipped {} file{} of the folder {} that {} not GRIB (a GRIB file has a .grib .grib1 .grib2 or "
+                       ".grb extension, or no extension and GRIB at its start): {}",
+                       others.size(), others.size() == 1 ? "" : "s", dir.string(), others.size() == 1 ? "is" : "are",
+                       names);
 }
 
 }  // namespace bdisp::ingest

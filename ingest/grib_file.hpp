@@ -10,6 +10,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <vector>
 
 namespace bdisp::ingest {
 
@@ -34,6 +35,9 @@ class GribFile {
 public:
     /// Opens the file. Throws DataError naming the file when it cannot be opened.
     explicit GribFile(const std::filesystem::path& path);
+    /// Reads `size` bytes in memory (not copied: they must outlive the GribFile) as if they were
+    /// the file `name` (messages name it), through fmemopen: the fuzz target reads its input so.
+    GribFile(const unsigned char* data, std::size_t size, std::string name);
     ~GribFile();
     GribFile(GribFile&&) noexcept = default;
     GribFile& operator=(GribFile&&) noexcept = default;
@@ -67,5 +71,22 @@ private:
 /// True when the file starts with the four bytes "GRIB" (cheap test for files without a GRIB
 /// extension during a directory walk). False when it cannot be read.
 bool looks_like_grib(const std::filesystem::path& path);
+
+/// True for the GRIB file extensions .grib .grib1 .grib2 .grb (any case).
+bool has_grib_extension(const std::filesystem::path& path);
+
+/// The GRIB files of a folder, walked recursively, sorted: the files with a GRIB extension, and
+/// the files without an extension that start with "GRIB" (what `bdisp ingest` and `--forecast`
+/// read of a folder). The other regular files (README.txt, truth.json, .idx indexes...) go to
+/// `others` when it is given, sorted. Throws DataError naming the folder when it cannot be read.
+std::vector<std::filesystem::path> grib_files_under(const std::filesystem::path& dir,
+                                                    std::vector<std::filesystem::path>* others = nullptr);
+
+/// The note for the files of `dir` that grib_files_under left out, one sentence naming them
+/// (the first `max_named`, relative to the folder): "skipped 2 files of the folder D that are not
+/// GRIB (a GRIB file has a .grib .grib1 .grib2 or .grb extension, or no extension and GRIB at its
+/// start): README.txt, truth.json".
+std::string not_grib_note(const std::filesystem::path& dir, const std::vector<std::filesystem::path>& others,
+                          std::size_t max_named = 5);
 
 }  // namespace bdisp::ingest

@@ -135,6 +135,8 @@ void put_result(Out& o, const FileDecodeResult& r) {
         o.str(reason);
         o.raw<long>(n);
     }
+    o.raw<std::uint64_t>(r.notes.size());
+    for (const auto& n : r.notes) o.str(n);
     // The PV arrays a file's values share are sent once each.
     std::vector<const std::vector<double>*> pvs;
     o.raw<std::uint64_t>(r.values.size());
@@ -177,6 +179,8 @@ FileDecodeResult get_result(In& in) {
         std::string reason = in.str();
         r.skip_reasons[reason] = in.raw<long>();
     }
+    const auto n_notes = in.raw<std::uint64_t>();
+    for (std::uint64_t i = 0; i < n_notes; ++i) r.notes.push_back(in.str());
     std::vector<std::shared_ptr<const std::vector<double>>> pvs;
     const auto n_values = in.raw<std::uint64_t>();
     r.values.reserve(n_values);

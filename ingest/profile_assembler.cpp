@@ -29,18 +29,6 @@ std::string where(const FieldValue& v) {
     return fmt::format("{} message {}", v.file.empty() ? std::string("(unknown file)") : v.file, v.message_index);
 }
 
-std::string level_text(LevelType type, double level) {
-    switch (type) {
-        case LevelType::isobaric:
-            return fmt::format("{:g} hPa", level / 100.0);
-        case LevelType::hybrid:
-            return fmt::format("model level {:g}", level);
-        case LevelType::surface:
-            return "surface";
-    }
-    return "?";
-}
-
 bool same_value(double a, double b) {
     return a == b || std::fabs(a - b) <= 1e-9 * std::max(std::fabs(a), std::fabs(b));
 }

@@ -27,26 +27,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::vector<fs::path> expand(const std::vector<fs::path>& paths) {
-    std::vector<fs::path> files;
-    for (const auto& p : paths) {
-        std::error_code ec;
-        if (fs::is_directory(p, ec)) {
-            std::vector<fs::path> in_dir;
-            for (const auto& e : fs::recursive_directory_iterator(p))
-                if (e.is_regular_file()) in_dir.push_back(e.path());
-            std::sort(in_dir.begin(), in_dir.end());
-            files.insert(files.end(), in_dir.begin(), in_dir.end());
-        } else if (fs::exists(p, ec)) {
-            files.push_back(p);
-        } else {
-            throw DataError(fmt::format("the forecast path '{}' does not exist", p.string()));
-        }
-    }
-    if (files.empty()) throw DataError("the forecast paths hold no files");
-    return files;
-}
-
 using ValuesByKey = std::map<ingest::ProfileKey, std::vector<ingest::FieldValue>>;
 
 std::string list_runs(const std::set<UtcSeconds>& runs) {
@@ -115,10 +95,34 @@ std::string no_forecast_message(std::size_t n_files) {
 
 }  // namespace
 
+std::vector<fs::path> forecast_files(const std::vector<fs::path>& paths, std::vector<std::string>* notes) {
+    std::vector<fs::path> files;
+    for (const auto& p : paths) {
+        std::error_code ec;
+        if (fs::is_directory(p, ec)) {
+            std::vector<fs::path> others;
+            const std::vector<fs::path> in_dir = ingest::grib_files_under(p, &others);
+            if (in_dir.empty())
+                throw DataError(fmt::format("the forecast folder '{}' holds no GRIB file ({} other file{}; a GRIB file "
+                                            "has a .grib .grib1 .grib2 or .grb extension, or no extension and GRIB at "
+                                            "its start)",
+                                            p.string(), others.size(), others.size() == 1 ? "" : "s"));
+            if (!others.empty() && notes) notes->push_back(ingest::not_grib_note(p, others));
+            files.insert(files.end(), in_dir.begin(), in_dir.end());
+        } else if (fs::exists(p, ec)) {
+            files.push_back(p);
+        } else {
+            throw DataError(fmt::format("the forecast path '{}' does not exist", p.string()));
+        }
+    }
+    if (files.empty()) throw DataError("the forecast paths hold no files");
+    return files;
+}
+
 ForecastProfiles load_forecast_profiles(const std::vector<fs::path>& paths, double lat_deg, double lon_deg,
                                         UtcSeconds launch_time, double launch_altitude_m,
                                         std::optional<UtcSeconds> base_time, double time_margin_s) {
-    const std::vector<fs::path> files = expand(paths);
+    const std::vector<fs::path> files = forecast_files(paths);
     const ingest::SiteDecoder decoder(lat_deg, lon_deg);
     ValuesByKey by_key;
     ForecastProfiles out;
@@ -267,7 +271,7 @@ ForecastLatticeSet decode_forecast_lattices(const std::vector<fs::path>& paths, 
     std::size_t centre = 0;
     const ForecastLattice shape = make_lattice(lat_deg, lon_deg, area, centre);
     const std::size_t n_sites = shape.lats_deg.size() * shape.lons_deg.size();
-    const std::vector<fs::path> files = expand(paths);
+    const std::vector<fs::path> files = forecast_files(paths);
     std::vector<std::string> file_names;
     std::unordered_map<std::string, GridStencils> grids;  // by GribMessage::grid_key
     std::vector<bool> outside(n_sites, false);

@@ -15,6 +15,14 @@
 
 namespace bdisp::model {
 
+/// The files `paths` name: files as given, folders walked recursively for their GRIB files
+/// (ingest::grib_files_under: a GRIB extension, or no extension and GRIB at the start), so that a
+/// README or a truth.json beside the forecasts is no error. `notes` (when given) gets one sentence
+/// per folder that holds other files, naming them (for stderr). Throws DataError for a path that
+/// does not exist and for a folder without a GRIB file, naming it.
+std::vector<std::filesystem::path> forecast_files(const std::vector<std::filesystem::path>& paths,
+                                                  std::vector<std::string>* notes = nullptr);
+
 struct ForecastProfiles {
     UtcSeconds base_time = 0;                  ///< the run used
     std::vector<ingest::SiteProfile> profiles; ///< one per step, sorted by valid time

@@ -55,7 +55,12 @@ void AtmosphereSource::validate() {
 std::unique_ptr<model::AtmosphereField> AtmosphereSource::build(const model::Balloon& balloon, UtcSeconds launch,
                                                                 const std::string& command) const {
     if (!m_forecast.empty()) {
-        std::vector<std::filesystem::path> paths(m_forecast.begin(), m_forecast.end());
+        // Folders are walked for their GRIB files; what else they hold (a README, truth.json) is
+        // named on stderr and left out.
+        std::vector<std::string> notes;
+        const std::vector<std::filesystem::path> paths =
+            model::forecast_files(std::vector<std::filesystem::path>(m_forecast.begin(), m_forecast.end()), &notes);
+        for (const auto& n : notes) fmt::print(stderr, "bdisp {}: {}\n", command, n);
         std::optional<UtcSeconds> base;
         if (!m_base.empty()) base = m_base_s;
         auto others = [](const std::vector<UtcSeconds>& o) {

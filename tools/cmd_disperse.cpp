@@ -90,6 +90,7 @@ public:
         model::DispersionResult r;
         if (m_method == "lincov") {
             const model::Balloon balloon = model::load_balloon(m_balloon);
+            warn_if_far(balloon.launch_lat_deg, balloon.launch_lon_deg);
             const auto atmosphere = m_atmosphere.build(balloon, m_launch_s, "disperse");
             models.sigma_gas_mass_kg = (m_gas_mass_kg > 0.0 ? m_gas_mass_kg : balloon.gas_mass_kg) * m_gas_error_frac / 3.0;
             model::Balloon flown = balloon;
@@ -119,12 +120,18 @@ public:
             r.method = "LinCov";
         } else {
             traj = eq10_trajectory(models);
+            if (traj.size() > 0) warn_if_far(traj.lat_deg.front(), traj.lon_deg.front());
             r = model::compute_dispersion(traj, models, m_options);  // kernels -> O(N^2)
         }
         return write_outputs(traj, models, r);
     }
 
 private:
+    void warn_if_far(double lat_deg, double lon_deg) const {
+        if (const std::string w = m_source.far_site_warning(lat_deg, lon_deg); !w.empty())
+            fmt::print(stderr, "disperse: warning: {}\n", w);
+    }
+
     model::TrajectoryTable eq10_trajectory(model::PropagationModels& models) const {
         model::TrajectoryTable traj = model::read_trajectory_csv(m_trajectory);
         double gas_mass = m_gas_mass_kg;

@@ -7,6 +7,7 @@
 #include "db/catalog.hpp"
 #include "db/ingest_run.hpp"
 #include "ingest/grib_decoder.hpp"
+#include "ingest/grib_file.hpp"
 #include "ingest/isolated_decoder.hpp"
 #include "ingest/profile_assembler.hpp"
 
@@ -20,39 +21,13 @@
 #include <chrono>
 #include <ctime>
 #include <fstream>
+#include <map>
+#include <mutex>
 
 namespace bdisp::tools {
 namespace {
 
 namespace fs = std::filesystem;
-
-bool has_grib_extension(const fs::path& p) {
-    std::string ext = p.extension().string();
-    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
-    return ext == ".grib" || ext == ".grib1" || ext == ".grib2" || ext == ".grb";
-}
-
-bool starts_with_grib(const fs::path& p) {
-    std::ifstream in(p, std::ios::binary);
-    char magic[4] = {};
-    return in.read(magic, 4) && std::string_view(magic, 4) == "GRIB";
-}
-
-/// The GRIB files under a directory, walked recursively: the GRIB extensions, or no extension
-/// and a file that starts with "GRIB".
-std::vector<fs::path> grib_files_under(const fs::path& dir) {
-    std::vector<fs::path> out;
-    std::error_code ec;
-    fs::recursive_directory_iterator it(dir, fs::directory_options::skip_permission_denied, ec), end;
-    if (ec) throw DataError("cannot read the folder " + dir.string() + ": " + ec.message());
-    for (; it != end; it.increment(ec)) {
-        if (ec) throw DataError("cannot walk the folder " + dir.string() + ": " + ec.message());
-        if (!it->is_regular_file(ec)) continue;
-        const fs::path& p = it->path();
-        if (has_grib_extension(p) || (!p.has_extension() && starts_with_grib(p))) out.push_back(p);
-    }
-    return out;
-}
 
 fs::path normal_absolute(const fs::path& p) { return fs::absolute(p).lexically_normal(); }
 
@@ -104,8 +79,10 @@ public:
             const fs::path p(arg);
             std::error_code ec;
             if (fs::is_directory(p, ec)) {
-                auto found = grib_files_under(p);
+                std::vector<fs::path> others;
+                auto found = ingest::grib_files_under(p, &others);
                 if (found.empty()) empty_dirs.push_back(arg);
+                else if (!others.empty()) fmt::print(stderr, "bdisp ingest: {}\n", ingest::not_grib_note(p, others));
                 for (auto& f : found) files.push_back(normal_absolute(f));
             } else if (fs::exists(p, ec)) {
                 files.push_back(normal_absolute(p));
@@ -135,8 +112,21 @@ public:
         isolation.timeout_s = m_decode_timeout_s;
         const ingest::IsolatedDecoder isolated(m_lat, m_lon, dopt, isolation);
         const ingest::SiteDecoder in_process(m_lat, m_lon, dopt);
+        // What a decoded file holds that is not stored, said after the run in path order (the
+        // decodes finish in any order on the worker threads).
+        std::mutex notes_mutex;
+        std::map<std::string, std::vector<std::string>> file_notes;
+        long n_decoded = 0, n_decoded_used = 0;
         auto decode_one = [&](const fs::path& path) {
-            return m_no_isolation ? in_process.decode_file(path) : isolated.decode_file(path);
+            ingest::FileDecodeResult r = m_no_isolation ? in_process.decode_file(path) : isolated.decode_file(path);
+            std::vector<std::string> notes;
+            for (const auto& n : r.notes) notes.push_back(fmt::format("{}, {}", r.path, n));
+            if (std::string none = ingest::nothing_used_text(r); !none.empty()) notes.push_back(std::move(none));
+            std::lock_guard lock(notes_mutex);
+            ++n_decoded;
+            if (r.n_used > 0) ++n_decoded_used;
+            if (!notes.empty()) file_notes[r.path] = std::move(notes);
+            return r;
         };
 
         db::IngestOptions iopt;
@@ -196,6 +186,8 @@ public:
         }
         clear_progress();
 
+        for (const auto& [path, notes] : file_notes)
+            for (const auto& n : notes) fmt::print(stderr, "bdisp ingest: {}\n", n);
         constexpr std::size_t max_listed = 10;
         for (std::size_t i = 0; i < sum.incomplete.size() && i < max_listed; ++i) {
             const auto& k = sum.incomplete[i].key;
@@ -209,7 +201,13 @@ public:
                        "bdisp ingest: ... and {} more incomplete profiles (kept aside until a file completes them)\n",
                        sum.incomplete.size() - max_listed);
 
-        const int exit_code = (sum.n_failed > 0 || !empty_dirs.empty()) ? 1 : 0;
+        // Files that decode but hold no field bdisp uses give no profile: when that is every file
+        // decoded, the run has stored nothing and says so.
+        const bool nothing_used = n_decoded > 0 && n_decoded_used == 0;
+        if (nothing_used)
+            fmt::print(stderr, "bdisp ingest: nothing was stored: no message of the {} file{} decoded gave a value bdisp uses\n",
+                       n_decoded, n_decoded == 1 ? "" : "s");
+        const int exit_code = (sum.n_failed > 0 || !empty_dirs.empty() || nothing_used) ? 1 : 0;
         fmt::print(stderr,
                    "bdisp ingest: {} files: {} ok, {} failed, {} skipped (unchanged); {} messages; {} profiles "
                    "stored, {} incomplete{}; {:.2f} s\n",

@@ -78,6 +78,8 @@ public:
         if (const std::string note = m_launch_site.apply(balloon); !note.empty()) fmt::print(stderr, "montecarlo: launch site from the command line: {}\n", note);
         const auto atmosphere = m_atmosphere.build(balloon, m_launch_s, "montecarlo");
         model::PropagationModels models = m_source.load(m_lead_h);
+        if (const std::string w = m_source.far_site_warning(balloon.launch_lat_deg, balloon.launch_lon_deg); !w.empty())
+            fmt::print(stderr, "montecarlo: warning: {}\n", w);
         models.sigma_gas_mass_kg = balloon.gas_mass_kg * m_gas_error_frac / 3.0;
 
         const fs::path out(m_out);

@@ -164,6 +164,10 @@ public:
         std::optional<model::TargetArea> target;
         if (!m_target.empty()) target = model::read_target_area(m_target);
         const std::vector<double> stored = m_source.stored_leads();
+        // Folders are walked for their GRIB files once; what else they hold is named on stderr.
+        std::vector<std::string> notes;
+        m_files = model::forecast_files(std::vector<fs::path>(m_forecast.begin(), m_forecast.end()), &notes);
+        for (const auto& n : notes) fmt::print(stderr, "bdisp window: {}\n", n);
 
         std::vector<UtcSeconds> launches;
         for (double t = static_cast<double>(m_from_s); t <= static_cast<double>(m_to_s) + 1e-6; t += m_every_s)
@@ -204,7 +208,7 @@ private:
     /// latest run issued at or before the launch whose steps cover it (a run issued at the launch
     /// time has no step 0 in a forecast archive; the run before it is taken then).
     const model::AreaAtmosphereField& field_for(const model::Balloon& balloon, UtcSeconds launch, UtcSeconds& base) {
-        const std::vector<fs::path> paths(m_forecast.begin(), m_forecast.end());
+        const std::vector<fs::path>& paths = m_files;
         const auto load = [&](std::optional<UtcSeconds> run) {
             return model::load_forecast_lattice(paths, balloon.launch_lat_deg, balloon.launch_lon_deg, launch,
                                                 balloon.launch_altitude_m, run, m_area);
@@ -257,6 +261,11 @@ private:
         const double lead_h = static_cast<double>(launch - base) / 3600.0;
         const double models_lead = nearest_lead(stored, lead_h);
         model::PropagationModels models = m_source.load(models_lead);
+        if (!m_far_site_warned) {  // one launch site for the whole window: said once
+            m_far_site_warned = true;
+            if (const std::string w = m_source.far_site_warning(balloon.launch_lat_deg, balloon.launch_lon_deg); !w.empty())
+                fmt::print(stderr, "bdisp window: warning: {}\n", w);
+        }
         models.sigma_gas_mass_kg = balloon.gas_mass_kg * m_gas_error_frac / 3.0;
         model::SimulationOptions so;
         so.thermal = model::parse_thermal_mode(m_thermal);
@@ -525,6 +534,8 @@ private:
     }
 
     std::vector<std::string> m_forecast;
+    std::vector<fs::path> m_files;  // m_forecast's GRIB files (folders walked)
+    bool m_far_site_warned = false;
     std::string m_balloon, m_from, m_to, m_every = "1h", m_target, m_thermal = "full", m_format = "table", m_out;
     UtcSeconds m_from_s = 0, m_to_s = 0;
     double m_every_s = 3600.0;

@@ -1,6 +1,7 @@
 #include "tools/error_model_source.hpp"
 
 #include "core/error.hpp"
+#include "core/geodesy.hpp"
 #include "db/catalog.hpp"
 #include "db/error_models.hpp"
 #include "synth/error_truth.hpp"
@@ -9,6 +10,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <fstream>
 #include <memory>
 #include <set>
 
@@ -56,14 +58,46 @@ std::function<double(double, double)> covariance_kernel(const db::StoredCovarian
     };
 }
 
+// The "site": {"lat_deg", "lon_deg"} of a truth.json-like file, when it has one.
+std::optional<std::pair<double, double>> models_file_site(const std::string& path) {
+    std::ifstream in(path);
+    const nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
+    if (j.is_discarded() || !j.is_object() || !j.contains("site")) return std::nullopt;
+    const auto& s = j["site"];
+    if (!s.is_object() || !s.contains("lat_deg") || !s.contains("lon_deg") || !s["lat_deg"].is_number() ||
+        !s["lon_deg"].is_number())
+        return std::nullopt;
+    return std::pair{s["lat_deg"].get<double>(), s["lon_deg"].get<double>()};
+}
+
+std::string lat_lon_text(double lat_deg, double lon_deg) {
+    const double lon = std::remainder(lon_deg, 360.0);
+    return fmt::format("{:.4f}{} {:.4f}{}", std::abs(lat_deg), lat_deg < 0 ? 'S' : 'N', std::abs(lon), lon < 0 ? 'W' : 'E');
+}
+
 }  // namespace
+
+std::string ErrorModelSource::far_site_warning(double launch_lat_deg, double launch_lon_deg) const {
+    if (!m_site_lat_lon) return {};
+    const auto [lat, lon] = *m_site_lat_lon;
+    const double d_km = great_circle_distance_m(launch_lat_deg, launch_lon_deg, lat, lon) / 1000.0;
+    if (!(d_km > far_site_km)) return {};
+    const std::string where = m_models.empty() ? fmt::format("the site '{}' of {}", m_site, m_db)
+                                               : fmt::format("the site of {}", m_models);
+    return fmt::format("the launch at {} is {:.0f} km from {} ({}), where the error models were measured (more than "
+                       "{:.0f} km): forecast errors change from place to place, so they may not hold for this launch "
+                       "(docs/dispersion.md)",
+                       lat_lon_text(launch_lat_deg, launch_lon_deg), d_km, where, lat_lon_text(lat, lon), far_site_km);
+}
 
 model::PropagationModels ErrorModelSource::load(double lead_h) const {
     model::PropagationModels m;
     m_provenance = nlohmann::ordered_json::object();
     m_uncertainty = {};
+    m_site_lat_lon.reset();
     if (!m_models.empty()) {
         const synth::ErrorTruth truth = synth::ErrorTruth::read(m_models);
+        m_site_lat_lon = models_file_site(m_models);
         auto get = [&](const char* v) {
             const auto& e = truth.find(lead_h, v);
             return model::ExponentialModel{e.r0, e.z_m};
@@ -78,6 +112,7 @@ model::PropagationModels ErrorModelSource::load(double lead_h) const {
     }
     db::Catalog catalog(m_db, db::OpenMode::read_only);
     const auto rows = db::current_error_models(catalog, m_site, lead_h, m_estimator);
+    if (const auto site = catalog.find_site(m_site)) m_site_lat_lon = std::pair{site->lat_deg, site->lon_deg};
     bool seen[4] = {false, false, false, false};
     nlohmann::ordered_json used = nlohmann::ordered_json::array();
     for (const auto& r : rows) {

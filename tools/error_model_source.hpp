@@ -9,7 +9,9 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace bdisp::tools {
@@ -32,6 +34,15 @@ public:
     /// The leads (h, increasing) that have models: the catalog's current ones for the estimator,
     /// or the file's. Throws DataError when there are none.
     std::vector<double> stored_leads() const;
+    /// Where the error models of the last load() were measured: the catalog site's position
+    /// (--db/--site), or the "site" of a --models file when it has one (bdisp synth writes it).
+    std::optional<std::pair<double, double>> site_lat_lon_deg() const noexcept { return m_site_lat_lon; }
+    /// Farther than this from the site of the error models, a launch gets a warning (km).
+    static constexpr double far_site_km = 500.0;
+    /// One sentence when the launch at (lat, lon) is more than far_site_km from the site of the
+    /// error models (great-circle distance), naming both places and the distance; else empty (also
+    /// when the site is not known). Call after load().
+    std::string far_site_warning(double launch_lat_deg, double launch_lon_deg) const;
     /// What was used, for summary.json / coverage.json.
     const nlohmann::ordered_json& provenance() const noexcept { return m_provenance; }
 
@@ -39,6 +50,7 @@ private:
     std::string m_db, m_site, m_models, m_estimator = "levels", m_covariance = "fit";
     mutable nlohmann::ordered_json m_provenance;
     mutable model::ParameterUncertainty m_uncertainty;
+    mutable std::optional<std::pair<double, double>> m_site_lat_lon;
 };
 
 /// The lead of `leads_h` nearest to `lead_h` (of two equally near, the longer: its errors are the

@@ -686,3 +686,81 @@ TEST(CliIngest, AFolderOfCorruptMutantsOfARealFileFailsEachWithItsSentenceAndSto
         EXPECT_NE(r.err.find(file), std::string::npos) << file;
     }
 }
+
+// --- Bad input as a new user meets it (issue 14): a file that gives nothing says why. ---
+
+// hpa_and_pa.grib: t at 1 hPa, 10 Pa and 1 Pa; the 1 Pa field has a bitmap with no value at all
+// (grib_ls: numberOfValues 0 of numberOfDataPoints 2664). Its message is named with the reason.
+TEST(CliIngest, AMessageMissingAtTheSiteIsNamedWithItsReason) {
+    const fs::path file = fs::absolute(test::realdata("ecmwf__cfgrib__hpa_and_pa.grib")).lexically_normal();
+    if (!fs::exists(file)) GTEST_SKIP() << file << " is absent (../shared/realdata holds the real GRIB files)";
+    TempDir dir;
+    const auto r = run_bdisp("ingest --db " + q(dir / "cat.sqlite") + " --site arbatax --lat 39.93 --lon 9.70 " + q(file));
+    // The two other values are stored; their profile waits for u, v and z (an incomplete profile).
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_NE(r.err.find(file.string() + ", message 3, t at 1 Pa, is not stored: its bitmap marks every grid point "
+                                         "around the site missing (0 of the field's 2664 points have a value)"),
+              std::string::npos)
+        << r.err;
+    EXPECT_NE(r.err.find("3 messages; 0 profiles stored, 1 incomplete"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("u at 1 hPa, 10 Pa"), std::string::npos) << "the missing list names the Pa levels: " << r.err;
+    // The worker process sends the note as the in-process decode makes it.
+    const auto in_process = run_bdisp("ingest --no-isolation --db " + q(dir / "cat2.sqlite") +
+                                      " --site arbatax --lat 39.93 --lon 9.70 " + q(file));
+    EXPECT_EQ(in_process.exit_code, 0) << in_process.err;
+    EXPECT_NE(in_process.err.find(file.string() + ", message 3, t at 1 Pa, is not stored"), std::string::npos)
+        << in_process.err;
+}
+
+// Files of fields bdisp does not read (relative humidity, vertical velocity, 10 m wind) decode
+// fine and give no value: each is named with what it holds and what bdisp needs; a run where
+// that is every file stored nothing and exits 1; beside a usable file the run is ok.
+TEST(CliIngest, AFileOfFieldsBdispDoesNotUseSaysWhatItFoundAndWhatIsNeeded) {
+    auto real = [](const char* name) { return fs::absolute(test::realdata(name)).lexically_normal(); };
+    const fs::path r_pl = real("ecmwf__earthkit-data__r_2020-09-22T12-00-00_0.grib");
+    const fs::path w_pl = real("ecmwf__metview-python__oper_w_pl.grib");
+    const fs::path u10 = real("ecmwf__metview-python__oper_10u_sfc.grib");
+    const fs::path good = real("ecmwf__earthkit-data__pl_regular_ll.grib");
+    for (const auto& f : {r_pl, w_pl, u10, good})
+        if (!fs::exists(f)) GTEST_SKIP() << f << " is absent (../shared/realdata holds the real GRIB files)";
+    TempDir dir;
+    const std::string needs = "bdisp needs u, v, t and z or gh on pressure levels, or t, u, v, q on model levels";
+    const std::vector<std::pair<fs::path, std::string>> cases{{r_pl, "none of its 6 messages is a field bdisp uses "
+                                                                     "(found: shortName r (6 messages))"},
+                                                              {w_pl, "none of its 4 messages is a field bdisp uses "
+                                                                     "(found: shortName w (4 messages))"},
+                                                              {u10, "none of its 2 messages is a field bdisp uses "
+                                                                    "(found: shortName 10u (2 messages))"}};
+    int k = 0;
+    for (const auto& [file, found] : cases) {
+        const auto r = run_bdisp("ingest --db " + q(dir / ("cat" + std::to_string(k++) + ".sqlite")) +
+                                 " --site arbatax --lat 40 --lon 10 " + q(file));
+        EXPECT_EQ(r.exit_code, 1) << r.err;
+        EXPECT_NE(r.err.find(file.string() + ": " + found), std::string::npos) << r.err;
+        EXPECT_NE(r.err.find(needs), std::string::npos) << r.err;
+        EXPECT_NE(r.err.find("nothing was stored: no message of the 1 file decoded gave a value bdisp uses"),
+                  std::string::npos)
+            << r.err;
+    }
+    const auto both = run_bdisp("ingest --db " + q(dir / "both.sqlite") + " --site arbatax --lat 40 --lon 10 " + q(r_pl) +
+                                " " + q(good));
+    EXPECT_EQ(both.exit_code, 0) << both.err;
+    EXPECT_NE(both.err.find(r_pl.string() + ": none of its 6 messages"), std::string::npos) << both.err;
+    EXPECT_EQ(both.err.find("nothing was stored"), std::string::npos) << both.err;
+    EXPECT_NE(both.err.find("8 profiles stored"), std::string::npos) << both.err;
+}
+
+// A folder's other files (a README, the truth.json of bdisp synth) are named once and left out.
+TEST(CliIngest, AFolderWithOtherFilesNamesThemAndIngestsTheGribFiles) {
+    TempDir dir;
+    write_archive(dir / "a", 1);
+    test::write_text(dir / "a" / "README.txt", "forecasts for the campaign\n");
+    test::write_text(dir / "a" / "day0" / "truth.json", "{}\n");
+    const auto r = run_bdisp(ingest_args(dir / "cat.sqlite", q(dir / "a")));
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_NE(r.err.find("skipped 2 files of the folder " + (dir / "a").string() + " that are not GRIB"),
+              std::string::npos)
+        << r.err;
+    EXPECT_NE(r.err.find(": README.txt, day0/truth.json"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("4 files: 4 ok"), std::string::npos) << r.err;
+}

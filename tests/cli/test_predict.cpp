@@ -17,6 +17,7 @@
 #include <sstream>
 #include <string>
 #include <sys/wait.h>
+#include <unistd.h>
 #include <vector>
 
 namespace {
@@ -354,4 +355,37 @@ TEST(CliPredictRealData, ALaunchSiteOutsideTheForecastGridIsAClearError) {
                          grib.string() + " --out " + out.string());
     EXPECT_EQ(r.code, 1) << r.output;
     EXPECT_NE(r.output.find("do not cover the launch site 10.0000N"), std::string::npos) << r.output;
+}
+
+// A forecast folder as users keep it, with a README and bdisp synth's truth.json beside the GRIB
+// files (issue 14): the other files are named on stderr and left out; a folder without any GRIB
+// file is one sentence naming it.
+TEST(CliPredictRealData, AForecastFolderWithOtherFilesNamesThemAndFliesOnItsGribFiles) {
+    const auto grib = realdata("ecmwf__metview-python__forecast_ml.grib");
+    if (!std::filesystem::exists(grib)) GTEST_SKIP() << grib << " is absent (set BDISP_REALDATA)";
+    const auto dir = std::filesystem::temp_directory_path() / ("bdisp-test-predict-folder-" + std::to_string(::getpid()));
+    std::filesystem::remove_all(dir);
+    std::filesystem::create_directories(dir / "fc");
+    std::filesystem::create_directories(dir / "docs");
+    std::filesystem::create_symlink(std::filesystem::absolute(grib), dir / "fc" / "forecast_ml.grib");
+    std::ofstream(dir / "fc" / "README.txt") << "IFS forecasts for the campaign\n";
+    std::ofstream(dir / "fc" / "truth.json") << "{}\n";
+    std::ofstream(dir / "docs" / "README.txt") << "no forecasts here\n";
+    const std::string common = "predict --balloon " + sample("balloon-dtft1.json") +
+                               " --launch 2018-11-15T12:00Z --profile-only --to-altitude 5000 --overwrite --out " +
+                               (dir / "track.csv").string() + " --forecast ";
+    Result r = run(common + (dir / "fc").string());
+    EXPECT_EQ(r.code, 0) << r.output;
+    EXPECT_NE(r.output.find("bdisp predict: skipped 2 files of the folder " + (dir / "fc").string() +
+                            " that are not GRIB"),
+              std::string::npos)
+        << r.output;
+    EXPECT_NE(r.output.find(": README.txt, truth.json"), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find("forecast run 2018-11-14T12:00:00Z"), std::string::npos) << r.output;
+    r = run(common + (dir / "docs").string());
+    EXPECT_EQ(r.code, 1) << r.output;
+    EXPECT_NE(r.output.find("the forecast folder '" + (dir / "docs").string() + "' holds no GRIB file (1 other file"),
+              std::string::npos)
+        << r.output;
+    std::filesystem::remove_all(dir);
 }

@@ -1,6 +1,10 @@
 #include "report/geo_output.hpp"
 
+#include "model/target_area.hpp"
+
 #include <gtest/gtest.h>
+
+#include <cmath>
 
 using namespace bdisp::report;
 
@@ -40,4 +44,68 @@ TEST(Kml, HasAbsoluteAltitudesAndClosedRings) {
     const auto end = k.find("</coordinates>", ring);
     const std::string coords = k.substr(ring + 25, end - ring - 25);
     EXPECT_EQ(coords.substr(0, 10), coords.substr(coords.rfind(' ') + 1, 10));
+}
+
+// RFC 7946 section 3.1.9: a geometry that crosses the antimeridian is cut in two. The track of a
+// drift from 179.5W to 180.3W (an unwrapped -180.3, as the simulator integrates it) and an ellipse
+// around 180.1W.
+TEST(Antimeridian, ALineIsCutWithTheCrossingInterpolatedAndEveryLongitudeWrapped) {
+    const std::vector<GeoPoint> track{{-34.0, -179.5, 0.0}, {-34.2, -179.9, 10000.0}, {-34.4, -180.3, 20000.0}};
+    const auto parts = split_at_antimeridian(track, false);
+    ASSERT_EQ(parts.size(), 2u);
+    ASSERT_EQ(parts[0].size(), 3u);
+    ASSERT_EQ(parts[1].size(), 2u);
+    // The cut at -180 is a quarter of the way from -179.9 to -180.3: latitude and altitude too.
+    EXPECT_DOUBLE_EQ(parts[0][2].lon_deg, -180.0);
+    EXPECT_NEAR(parts[0][2].lat_deg, -34.25, 1e-12);
+    EXPECT_NEAR(parts[0][2].altitude_m, 12500.0, 1e-9);
+    EXPECT_DOUBLE_EQ(parts[1][0].lon_deg, 180.0);
+    EXPECT_DOUBLE_EQ(parts[1][0].lat_deg, parts[0][2].lat_deg);
+    EXPECT_NEAR(parts[1][1].lon_deg, 179.7, 1e-12);
+    // The same track in the 0..360 convention is cut the same way; one that does not cross is one part.
+    const auto same = split_at_antimeridian({{-34.0, 180.5, 0.0}, {-34.2, 180.1, 10000.0}, {-34.4, 179.7, 20000.0}}, false);
+    ASSERT_EQ(same.size(), 2u);
+    EXPECT_DOUBLE_EQ(same[0].back().lon_deg, -180.0);
+    EXPECT_EQ(split_at_antimeridian({{40.0, 9.7, 0.0}, {40.1, 370.2, 0.0}}, false).size(), 1u);
+    EXPECT_NEAR(split_at_antimeridian({{40.0, 9.7, 0.0}, {40.1, 370.2, 0.0}}, false)[0][1].lon_deg, 10.2, 1e-12);
+    EXPECT_DOUBLE_EQ(wrap_longitude_deg(180.0), -180.0);
+    EXPECT_NEAR(wrap_longitude_deg(-180.26), 179.74, 1e-12);
+    EXPECT_DOUBLE_EQ(wrap_longitude_deg(359.5), -0.5);
+}
+
+TEST(Antimeridian, AnEllipseAcrossItIsAValidMultiPolygonThatHoldsTheSamePoints) {
+    // A 72-point circle of 0.3 degrees around (34S, 180.1W): 0.2 degrees of it east of the line.
+    std::vector<GeoPoint> ring;
+    for (int i = 0; i < 72; ++i) {
+        const double a = 2.0 * M_PI * i / 72;
+        ring.push_back({-34.0 + 0.3 * std::sin(a), -180.1 + 0.3 * std::cos(a), 30000.0});
+    }
+    GeoFeature f{GeoFeature::Kind::polygon, "ellipse", ring, {}};
+    const auto j = nlohmann::json::parse(to_geojson({f}));
+    const auto& g = j["features"][0]["geometry"];
+    ASSERT_EQ(g["type"], "MultiPolygon");
+    ASSERT_EQ(g["coordinates"].size(), 2u);
+    for (const auto& poly : g["coordinates"]) {
+        const auto& r = poly[0];
+        EXPECT_EQ(r.front(), r.back());
+        for (const auto& p : r) {
+            EXPECT_GE(p[0].get<double>(), -180.0);
+            EXPECT_LE(p[0].get<double>(), 180.0);
+        }
+    }
+    // Read back by the target-area reader (model/target_area): inside and outside as the circle.
+    const auto area = bdisp::model::parse_target_area(j.dump(), "split ellipse");
+    ASSERT_EQ(area.polygons.size(), 2u);
+    EXPECT_TRUE(bdisp::model::contains(area, -34.0, 179.95));   // 0.05 degrees west of the centre
+    EXPECT_TRUE(bdisp::model::contains(area, -34.0, -179.95));  // east of the line
+    EXPECT_TRUE(bdisp::model::contains(area, -34.0, 179.65));   // 0.25 west of the centre
+    EXPECT_FALSE(bdisp::model::contains(area, -34.0, 179.5));   // 0.4 west: outside
+    EXPECT_FALSE(bdisp::model::contains(area, -34.0, -179.7));  // 0.4 east: outside
+    EXPECT_FALSE(bdisp::model::contains(area, -33.6, 180.0));   // 0.4 north: outside
+    // KML: one Polygon per side in a MultiGeometry.
+    const std::string k = to_kml({f}, "split");
+    EXPECT_NE(k.find("<MultiGeometry>"), std::string::npos);
+    std::size_t n = 0;
+    for (auto at = k.find("<Polygon>"); at != std::string::npos; at = k.find("<Polygon>", at + 1)) ++n;
+    EXPECT_EQ(n, 2u);
 }
