@@ -26,6 +26,11 @@ endif()
 if(BDISP_SANITIZE)
   target_compile_options(bdisp_options INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   target_link_options(bdisp_options INTERFACE -fsanitize=address,undefined)
+  # GCC's manual: sanitizers raise the rate of false -Wmaybe-uninitialized warnings (seen in
+  # libstdc++'s <regex> under -Werror); the warning stays on in every other build.
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    target_compile_options(bdisp_options INTERFACE -Wno-maybe-uninitialized)
+  endif()
 endif()
 if(BDISP_BUILD_FUZZ)
   # Every library the fuzz targets link is instrumented for coverage and sanitized.
