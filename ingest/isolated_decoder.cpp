@@ -1,6 +1,7 @@
 #include "ingest/isolated_decoder.hpp"
 
 #include "core/error.hpp"
+#include "ingest/wire.hpp"
 
 #include <fmt/format.h>
 
@@ -15,6 +16,7 @@
 #include <chrono>
 #include <cstring>
 #include <optional>
+#include <tuple>
 
 extern char** environ;
 
@@ -22,57 +24,16 @@ namespace bdisp::ingest {
 
 namespace {
 
-// Frames on the socket: type (1 byte), payload length (8 bytes, little-endian host order: both
-// ends are the same binary), payload. Parent -> worker: 'Q' request. Worker -> parent: 'W' ready
-// (once, after start), 'M' the number of the message about to be read, 'R' the result, 'E' the error.
-class Out {
-public:
-    void u8(unsigned v) { m_b.push_back(static_cast<char>(v)); }
-    template <class T>
-    void raw(const T& v) {
-        const char* p = reinterpret_cast<const char*>(&v);
-        m_b.append(p, sizeof v);
-    }
-    void str(const std::string& s) {
-        raw<std::uint64_t>(s.size());
-        m_b += s;
-    }
-    std::string frame(char type) const {
-        std::string f(1, type);
-        const std::uint64_t n = m_b.size();
-        f.append(reinterpret_cast<const char*>(&n), sizeof n);
-        return f + m_b;
-    }
-
-private:
-    std::string m_b;
-};
-
-class In {
-public:
-    explicit In(const std::string& b) : m_b(b) {}
-    unsigned u8() { return static_cast<unsigned char>(take(1)[0]); }
-    template <class T>
-    T raw() {
-        T v;
-        std::memcpy(&v, take(sizeof v), sizeof v);
-        return v;
-    }
-    std::string str() {
-        const auto n = raw<std::uint64_t>();
-        return std::string(take(n), n);
-    }
-
-private:
-    const char* take(std::uint64_t n) {
-        if (n > m_b.size() - m_pos) throw std::runtime_error("decode worker: short frame");
-        const char* p = m_b.data() + m_pos;
-        m_pos += n;
-        return p;
-    }
-    const std::string& m_b;
-    std::size_t m_pos = 0;
-};
+// Frames on the socket: type (1 byte), payload length (8 bytes, host order: both ends are the
+// same binary), payload (ingest/wire.hpp). Parent -> worker: 'Q' a request (its kind, 1 byte, then
+// its payload). Worker -> parent: 'W' ready (once, after start), 'M' the number of the message
+// about to be read, 'R' the result, 'E' the error.
+std::string frame(char type, const std::string& payload) {
+    std::string f(1, type);
+    const std::uint64_t n = payload.size();
+    f.append(reinterpret_cast<const char*>(&n), sizeof n);
+    return f + payload;
+}
 
 bool write_all(int fd, const std::string& s) {
     std::size_t done = 0;
@@ -125,7 +86,7 @@ bool read_frame(int fd, char& type, std::string& payload,
     return read_all(fd, payload.data(), n, deadline, timed_out);
 }
 
-void put_result(Out& o, const FileDecodeResult& r) {
+void put_result(wire::Writer& o, const FileDecodeResult& r) {
     o.str(r.path);
     o.raw<long>(r.n_messages);
     o.raw<long>(r.n_used);
@@ -168,7 +129,7 @@ void put_result(Out& o, const FileDecodeResult& r) {
     }
 }
 
-FileDecodeResult get_result(In& in) {
+FileDecodeResult get_result(wire::Reader& in) {
     FileDecodeResult r;
     r.path = in.str();
     r.n_messages = in.raw<long>();
@@ -217,7 +178,7 @@ std::string signal_text(int sig) {
 
 }  // namespace
 
-struct IsolatedDecoder::Worker {
+struct WorkerPool::Worker {
     pid_t pid = -1;
     int fd = -1;
 
@@ -238,23 +199,19 @@ struct IsolatedDecoder::Worker {
     }
 };
 
-IsolatedDecoder::IsolatedDecoder(double site_lat_deg, double site_lon_deg, DecodeOptions options,
-                                 IsolationOptions isolation)
-    : m_lat(site_lat_deg), m_lon(site_lon_deg), m_options(options), m_isolation(std::move(isolation)) {
+WorkerPool::WorkerPool(IsolationOptions isolation) : m_isolation(std::move(isolation)) {
     if (!(m_isolation.timeout_s > 0.0))
         throw UsageError(fmt::format("the decode timeout {} s must be positive", m_isolation.timeout_s));
-    (void)SiteDecoder(site_lat_deg, site_lon_deg, options);  // the same checks of the site, here
 }
 
-IsolatedDecoder::~IsolatedDecoder() = default;
+WorkerPool::~WorkerPool() = default;
 
-long IsolatedDecoder::n_workers_started() const {
+long WorkerPool::n_workers_started() const {
     std::lock_guard lock(m_mutex);
     return m_started;
 }
 
-FileDecodeResult IsolatedDecoder::decode_file(const std::filesystem::path& path) const {
-    const std::string file = path.string();
+std::string WorkerPool::call(char kind, const std::string& payload, const std::string& file) const {
     std::unique_ptr<Worker> w;
     {
         std::lock_guard lock(m_mutex);
@@ -293,20 +250,14 @@ FileDecodeResult IsolatedDecoder::decode_file(const std::filesystem::path& path)
         // decoding only, not the start of a process on a loaded machine.
         const auto ready_by = std::chrono::steady_clock::now() + std::chrono::seconds(120);
         char type = 0;
-        std::string payload;
+        std::string reply;
         bool timed_out = false;
-        if (!read_frame(w->fd, type, payload, ready_by, timed_out) || type != 'W') {
+        if (!read_frame(w->fd, type, reply, ready_by, timed_out) || type != 'W') {
             w->stop(true);
             throw DataError(fmt::format("the decoding worker {} did not start (for {})", exe, file));
         }
     }
 
-    Out q;
-    q.raw(m_lat);
-    q.raw(m_lon);
-    q.u8(m_options.interp == InterpMethod::nearest ? 1 : 0);
-    q.u8(m_options.analysis_from_step0 ? 1 : 0);
-    q.str(file);
     long message = 1;  // the message the worker is at
     auto died = [&]() -> DataError {
         const int status = w->stop(false);
@@ -316,16 +267,16 @@ FileDecodeResult IsolatedDecoder::decode_file(const std::filesystem::path& path)
         return DataError(fmt::format("the decoding worker of {} stopped at message {} (exit status {})", file, message,
                                      WIFEXITED(status) ? WEXITSTATUS(status) : -1));
     };
-    if (!write_all(w->fd, q.frame('Q'))) throw died();
+    if (!write_all(w->fd, frame('Q', std::string(1, kind) + payload))) throw died();
 
     const auto deadline =
         std::chrono::steady_clock::now() + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
                                                std::chrono::duration<double>(m_isolation.timeout_s));
     for (;;) {
         char type = 0;
-        std::string payload;
+        std::string reply;
         bool timed_out = false;
-        if (!read_frame(w->fd, type, payload, deadline, timed_out)) {
+        if (!read_frame(w->fd, type, reply, deadline, timed_out)) {
             if (timed_out) {
                 w->stop(true);
                 throw DataError(fmt::format("decoding {} stopped after {:g} s (at message {})", file,
@@ -333,7 +284,7 @@ FileDecodeResult IsolatedDecoder::decode_file(const std::filesystem::path& path)
             }
             throw died();
         }
-        In in(payload);
+        wire::Reader in(reply);
         if (type == 'M') {
             message = in.raw<long>();
             continue;
@@ -343,18 +294,18 @@ FileDecodeResult IsolatedDecoder::decode_file(const std::filesystem::path& path)
             m_idle.push_back(std::move(w));
         };
         if (type == 'R') {
-            FileDecodeResult r = get_result(in);
             give_back();
-            return r;
+            return reply;
         }
         if (type == 'E') {
-            const unsigned kind = in.u8();
+            const unsigned error_kind = in.u8();
             const int rc = in.raw<int>();
             const long index = in.raw<long>();
             std::string efile = in.str(), key = in.str(), what = in.str();
             give_back();
-            if (kind == 1) throw GribError(what, rc, std::move(efile), index, std::move(key));
-            if (kind == 2) throw UsageError(what);
+            if (error_kind == 1) throw GribError(what, rc, std::move(efile), index, std::move(key));
+            if (error_kind == 2) throw UsageError(what);
+            if (error_kind == 3) throw DataError(fmt::format("decoding {} failed: {}", file, what));
             throw DataError(what);
         }
         w->stop(true);
@@ -362,7 +313,57 @@ FileDecodeResult IsolatedDecoder::decode_file(const std::filesystem::path& path)
     }
 }
 
-int run_decode_worker(int fd) {
+IsolatedDecoder::IsolatedDecoder(double site_lat_deg, double site_lon_deg, DecodeOptions options,
+                                 IsolationOptions isolation)
+    : IsolatedDecoder(site_lat_deg, site_lon_deg, options, std::make_shared<const WorkerPool>(std::move(isolation))) {}
+
+IsolatedDecoder::IsolatedDecoder(double site_lat_deg, double site_lon_deg, DecodeOptions options,
+                                 std::shared_ptr<const WorkerPool> workers)
+    : m_lat(site_lat_deg), m_lon(site_lon_deg), m_options(options), m_workers(std::move(workers)) {
+    (void)SiteDecoder(site_lat_deg, site_lon_deg, options);  // the same checks of the site, here
+}
+
+FileDecodeResult IsolatedDecoder::decode_file(const std::filesystem::path& path) const {
+    wire::Writer q;
+    q.raw(m_lat);
+    q.raw(m_lon);
+    q.u8(m_options.interp == InterpMethod::nearest ? 1 : 0);
+    q.u8(m_options.analysis_from_step0 ? 1 : 0);
+    q.str(path.string());
+    const std::string result = m_workers->call(site_decode_request, q.bytes(), path.string());
+    wire::Reader in(result);
+    return get_result(in);
+}
+
+namespace {
+
+// The site decode in the worker; the decoder (and its weight and concept caches) is kept while the
+// site and options stay the same.
+WorkerHandler site_decode_handler() {
+    auto decoder = std::make_shared<std::optional<SiteDecoder>>();
+    auto last = std::make_shared<std::tuple<double, double, DecodeOptions>>();
+    return [decoder, last](const std::string& payload, const std::function<void(long)>& on_message) {
+        wire::Reader in(payload);
+        const double lat = in.raw<double>(), lon = in.raw<double>();
+        DecodeOptions options;
+        options.interp = in.u8() == 1 ? InterpMethod::nearest : InterpMethod::bilinear;
+        options.analysis_from_step0 = in.u8() == 1;
+        const std::string path = in.str();
+        auto& [llat, llon, lopt] = *last;
+        if (!*decoder || lat != llat || lon != llon || options.interp != lopt.interp ||
+            options.analysis_from_step0 != lopt.analysis_from_step0) {
+            decoder->emplace(lat, lon, options);
+            *last = {lat, lon, options};
+        }
+        wire::Writer o;
+        put_result(o, (*decoder)->decode_file(path, on_message));
+        return o.take();
+    };
+}
+
+}  // namespace
+
+int run_decode_worker(int fd, const std::map<char, WorkerHandler>& handlers) {
     // Load ecCodes' definitions (tables, concepts of both editions) before saying ready.
     for (const char* sample : {"regular_ll_pl_grib2", "regular_ll_pl_grib1"}) {
         CodesHandle h(codes_grib_handle_new_from_samples(nullptr, sample));
@@ -372,49 +373,39 @@ int run_decode_worker(int fd) {
             if (h) (void)codes_get_string(h.get(), key, text, &len);
         }
     }
-    if (!write_all(fd, Out().frame('W'))) return 0;
-    std::optional<SiteDecoder> decoder;
-    double lat = 0.0, lon = 0.0;
-    DecodeOptions options;
+    std::map<char, WorkerHandler> all = handlers;
+    all[site_decode_request] = site_decode_handler();
+    if (!write_all(fd, frame('W', {}))) return 0;
+    const auto on_message = [fd](long index) {
+        wire::Writer m;
+        m.raw(index);
+        (void)write_all(fd, frame('M', m.bytes()));
+    };
     for (;;) {
         char type = 0;
-        std::string payload;
+        std::string request;
         bool timed_out = false;
-        if (!read_frame(fd, type, payload, std::nullopt, timed_out) || type != 'Q') return 0;
-        In in(payload);
-        const double qlat = in.raw<double>(), qlon = in.raw<double>();
-        DecodeOptions qopt;
-        qopt.interp = in.u8() == 1 ? InterpMethod::nearest : InterpMethod::bilinear;
-        qopt.analysis_from_step0 = in.u8() == 1;
-        const std::string path = in.str();
-        Out o;
+        if (!read_frame(fd, type, request, std::nullopt, timed_out) || type != 'Q' || request.empty()) return 0;
+        const auto handler = all.find(request[0]);
+        std::string result;
         char reply = 'R';
         try {
-            if (!decoder || qlat != lat || qlon != lon || qopt.interp != options.interp ||
-                qopt.analysis_from_step0 != options.analysis_from_step0) {
-                decoder.emplace(qlat, qlon, qopt);
-                lat = qlat;
-                lon = qlon;
-                options = qopt;
-            }
-            const FileDecodeResult r = decoder->decode_file(path, [fd](long index) {
-                Out m;
-                m.raw(index);
-                (void)write_all(fd, m.frame('M'));
-            });
-            put_result(o, r);
+            if (handler == all.end())
+                throw DataError(fmt::format("the decoding worker has no request of kind '{}'", request[0]));
+            result = handler->second(request.substr(1), on_message);
         } catch (const std::exception& e) {
             reply = 'E';
-            o = Out();
+            wire::Writer o;
             const auto* g = dynamic_cast<const GribError*>(&e);
-            o.u8(g ? 1 : dynamic_cast<const UsageError*>(&e) ? 2 : 0);
+            o.u8(g ? 1 : dynamic_cast<const UsageError*>(&e) ? 2 : dynamic_cast<const Error*>(&e) ? 0 : 3);
             o.raw<int>(g ? g->rc() : 0);
             o.raw<long>(g ? g->message_index() : 0);
             o.str(g ? g->file() : std::string());
             o.str(g ? g->key() : std::string());
-            o.str(dynamic_cast<const Error*>(&e) ? e.what() : fmt::format("decoding {} failed: {}", path, e.what()));
+            o.str(e.what());
+            result = o.take();
         }
-        if (!write_all(fd, o.frame(reply))) return 0;
+        if (!write_all(fd, frame(reply, result))) return 0;
     }
 }
 

@@ -6,6 +6,8 @@
 #include "ingest/grib_decoder.hpp"
 
 #include <filesystem>
+#include <functional>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -20,38 +22,74 @@ struct IsolationOptions {
     double timeout_s = 60.0;
 };
 
-/// The same results as SiteDecoder::decode_file (bit for bit: the worker runs that function and
-/// sends its doubles as bytes), each file decoded in a worker process. Thread-safe: each calling
-/// thread uses its own worker at a time (a pool grows to the number of threads calling at once);
-/// a worker is started on first use and kept for the next files until it fails.
-class IsolatedDecoder {
+/// Worker processes (`EXE decode-worker`, a fresh process started by posix_spawn, talking over a
+/// Unix socket), each running one request at a time under the supervision of the calling thread.
+/// Thread-safe: each calling thread takes an idle worker or starts one (the pool grows to the
+/// number of threads calling at once); a worker is kept for the next requests until it fails.
+class WorkerPool {
 public:
-    IsolatedDecoder(double site_lat_deg, double site_lon_deg, DecodeOptions options, IsolationOptions isolation = {});
-    ~IsolatedDecoder();
-    IsolatedDecoder(const IsolatedDecoder&) = delete;
-    IsolatedDecoder& operator=(const IsolatedDecoder&) = delete;
+    /// Throws UsageError for a timeout that is not positive.
+    explicit WorkerPool(IsolationOptions isolation = {});
+    ~WorkerPool();
+    WorkerPool(const WorkerPool&) = delete;
+    WorkerPool& operator=(const WorkerPool&) = delete;
 
-    /// Decodes the file in a worker. Throws what decode_file throws (DataError, GribError with the
-    /// same sentence), and DataError "ecCodes crashed on message N of FILE (signal S)" when the
-    /// worker dies by a signal, "decoding FILE stopped after T s (at message N)" on the timeout.
-    FileDecodeResult decode_file(const std::filesystem::path& path) const;
+    /// Runs the request `kind` (a handler of run_decode_worker) on `payload`, about the file
+    /// `file`, in a worker, and returns the handler's result. Throws what the handler threw
+    /// (DataError, GribError, UsageError, with the same sentence), and DataError "ecCodes crashed on
+    /// message N of FILE (signal S)" when the worker dies by a signal, "decoding FILE stopped after
+    /// T s (at message N)" on the timeout.
+    std::string call(char kind, const std::string& payload, const std::string& file) const;
 
     /// Worker processes started so far (for tests and benchmarks).
     long n_workers_started() const;
+    const IsolationOptions& options() const noexcept { return m_isolation; }
 
     struct Worker;
 
 private:
-    double m_lat, m_lon;
-    DecodeOptions m_options;
     IsolationOptions m_isolation;
     mutable std::mutex m_mutex;
     mutable std::vector<std::unique_ptr<Worker>> m_idle;
     mutable long m_started = 0;
 };
 
-/// The worker's side: reads requests from fd, decodes, writes the results, until the other end
-/// closes. Returns the process exit status (0). bdisp's `decode-worker` runs it on fd 3.
-int run_decode_worker(int fd);
+/// The same results as SiteDecoder::decode_file (bit for bit: the worker runs that function and
+/// sends its doubles as bytes), each file decoded in a worker process of a WorkerPool.
+/// Thread-safe.
+class IsolatedDecoder {
+public:
+    IsolatedDecoder(double site_lat_deg, double site_lon_deg, DecodeOptions options, IsolationOptions isolation = {});
+    /// Decodes in the workers of `workers` (shared with other decoders).
+    IsolatedDecoder(double site_lat_deg, double site_lon_deg, DecodeOptions options,
+                    std::shared_ptr<const WorkerPool> workers);
+
+    /// Decodes the file in a worker. Throws what decode_file throws (DataError, GribError with the
+    /// same sentence), and what WorkerPool::call throws for a crash or a timeout.
+    FileDecodeResult decode_file(const std::filesystem::path& path) const;
+
+    /// Worker processes started so far (for tests and benchmarks).
+    long n_workers_started() const { return m_workers->n_workers_started(); }
+
+private:
+    double m_lat, m_lon;
+    DecodeOptions m_options;
+    std::shared_ptr<const WorkerPool> m_workers;
+};
+
+/// A request the worker runs: its payload in, its result out; `on_message(N)` is called before
+/// message N is read (the supervisor names it when the worker dies). Throws bdisp::Error for a file
+/// that fails.
+using WorkerHandler =
+    std::function<std::string(const std::string& payload, const std::function<void(long)>& on_message)>;
+
+/// The request kind of IsolatedDecoder (SiteDecoder::decode_file), built into every worker.
+inline constexpr char site_decode_request = 'S';
+
+/// The worker's side: reads requests from fd, runs each with the handler of its kind (the site
+/// decode, and `handlers`: bdisp adds the forecast lattice decode of predict, model/forecast_profiles.hpp),
+/// writes the results, until the other end closes. Returns the process exit status (0). bdisp's
+/// `decode-worker` runs it on fd 3.
+int run_decode_worker(int fd, const std::map<char, WorkerHandler>& handlers = {});
 
 }  // namespace bdisp::ingest

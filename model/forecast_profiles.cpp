@@ -5,6 +5,8 @@
 #include "core/error.hpp"
 #include "ingest/grib_decoder.hpp"
 #include "ingest/grib_file.hpp"
+#include "ingest/isolated_decoder.hpp"
+#include "ingest/wire.hpp"
 #include "ingest/message_info.hpp"
 #include "ingest/profile_assembler.hpp"
 #include "ingest/site_interpolator.hpp"
@@ -17,6 +19,7 @@
 #include <cmath>
 #include <map>
 #include <cstdint>
+#include <functional>
 #include <limits>
 #include <mutex>
 #include <set>
@@ -121,13 +124,16 @@ std::vector<fs::path> forecast_files(const std::vector<fs::path>& paths, std::ve
 
 ForecastProfiles load_forecast_profiles(const std::vector<fs::path>& paths, double lat_deg, double lon_deg,
                                         UtcSeconds launch_time, double launch_altitude_m,
-                                        std::optional<UtcSeconds> base_time, double time_margin_s) {
+                                        std::optional<UtcSeconds> base_time, double time_margin_s,
+                                        const ForecastDecoding& decoding) {
     const std::vector<fs::path> files = forecast_files(paths);
     const ingest::SiteDecoder decoder(lat_deg, lon_deg);
+    std::optional<ingest::IsolatedDecoder> isolated;
+    if (decoding.workers) isolated.emplace(lat_deg, lon_deg, ingest::DecodeOptions{}, decoding.workers);
     ValuesByKey by_key;
     ForecastProfiles out;
     for (const auto& f : files) {
-        const ingest::FileDecodeResult r = decoder.decode_file(f);
+        const ingest::FileDecodeResult r = isolated ? isolated->decode_file(f) : decoder.decode_file(f);
         ++out.n_files;
         out.n_messages += r.n_messages;
         for (const auto& v : r.values)
@@ -254,7 +260,211 @@ double stencil_sum(const std::vector<GridStencils::Term>& terms, const std::vect
     return wsum > 0.0 ? sum / wsum : std::numeric_limits<double>::quiet_NaN();
 }
 
+// Which runs a window's decode keeps (decode_forecast_lattices): with a base time only that run;
+// else the runs up to the last launch and not before `floor_run`, the latest run issued at or
+// before the first launch seen so far (files are read in order, so it only grows).
+struct RunFilter {
+    std::optional<UtcSeconds> base_time;
+    UtcSeconds first_launch = 0, last_launch = 0;
+    std::optional<UtcSeconds> floor_run;
+    bool wanted(UtcSeconds run) const {
+        if (base_time) return run == *base_time;
+        return run <= last_launch && (!floor_run || run >= *floor_run);
+    }
+};
+
+// What one file gives the lattice.
+struct FileLattice {
+    std::vector<LatticeMessage> messages;  // of the runs wanted when read, in file order (file_id unset)
+    std::vector<UtcSeconds> runs;          // every forecast run (control or deterministic) in the file
+    std::optional<UtcSeconds> floor_run;   // the filter's, after this file
+    std::vector<char> outside;             // per lattice point: outside a grid of this file's messages
+    long n_messages = 0;
+};
+
+// Decodes one file on the lattice `shape`; `grids` keeps the stencils of each grid geometry
+// for the next files (weights once per grid).
+FileLattice decode_lattice_file(const fs::path& f, const ForecastLattice& shape, RunFilter filter,
+                                std::unordered_map<std::string, GridStencils>& grids, ingest::ConceptCache& concepts,
+                                const std::function<void(long)>& on_message) {
+    const std::size_t n_sites = shape.lats_deg.size() * shape.lons_deg.size();
+    FileLattice out;
+    out.outside.assign(n_sites, 0);
+    const ingest::SelectOptions select{false};
+    std::vector<double> points, field;
+    std::set<UtcSeconds> runs;
+    ingest::GribFile file(f);
+    const std::string path = f.string();
+    std::shared_ptr<const std::vector<double>> last_pv;
+    if (on_message) on_message(1);
+    while (auto msg = file.next()) {
+        codes_handle* h = msg->get();
+        ++out.n_messages;
+        auto next = [&] {
+            if (on_message) on_message(msg->index + 1);
+        };
+        ingest::Classification c = ingest::classify_message(h, select, path, msg->index, &concepts);
+        if (!c.slot || c.slot->key.kind != ingest::ProfileKind::forecast || c.slot->key.ensemble_number != 0) {
+            next();
+            continue;
+        }
+        const UtcSeconds run = c.slot->key.base_time;
+        if (runs.insert(run).second) out.runs.push_back(run);
+        if (!filter.base_time && run <= filter.first_launch && (!filter.floor_run || run > *filter.floor_run))
+            filter.floor_run = run;
+        if (!filter.wanted(run)) {
+            next();
+            continue;
+        }
+        auto g = grids.find(msg->grid_key);
+        if (g == grids.end()) g = grids.emplace(msg->grid_key, make_stencils(h, shape, path, msg->index)).first;
+        for (std::size_t s = 0; s < n_sites; ++s) out.outside[s] = out.outside[s] || g->second.outside[s];
+        read_stencil_values(h, g->second, points, field, path, msg->index);
+        LatticeMessage m;
+        m.site_values.resize(n_sites);
+        for (std::size_t s = 0; s < n_sites; ++s)
+            m.site_values[s] = g->second.outside[s] ? std::numeric_limits<double>::quiet_NaN()
+                                                    : stencil_sum(g->second.site_terms[s], points);
+        if (c.slot->level_type == ingest::LevelType::hybrid) {
+            std::size_t n_pv = 0;
+            if (codes_get_size(h, "pv", &n_pv) == CODES_SUCCESS && n_pv > 0) {
+                std::vector<double> v(n_pv);
+                ingest::check(codes_get_double_array(h, "pv", v.data(), &n_pv), "cannot read the PV array", path,
+                              msg->index, "pv");
+                if (!last_pv || *last_pv != v) last_pv = std::make_shared<const std::vector<double>>(std::move(v));
+                m.pv = last_pv;
+            }
+        }
+        m.slot = std::move(*c.slot);
+        m.message_index = msg->index;
+        out.messages.push_back(std::move(m));
+        next();
+    }
+    out.floor_run = filter.floor_run;
+    return out;
+}
+
+// The request of decode_lattice_in_worker: the file, the lattice, the filter.
+std::string lattice_request(const fs::path& f, const ForecastLattice& shape, const RunFilter& filter) {
+    ingest::wire::Writer w;
+    w.str(f.string());
+    w.doubles(shape.lats_deg);
+    w.doubles(shape.lons_deg);
+    w.u8(filter.base_time ? 1 : 0);
+    w.raw<UtcSeconds>(filter.base_time.value_or(0));
+    w.raw<UtcSeconds>(filter.first_launch);
+    w.raw<UtcSeconds>(filter.last_launch);
+    w.u8(filter.floor_run ? 1 : 0);
+    w.raw<UtcSeconds>(filter.floor_run.value_or(0));
+    return w.take();
+}
+
+std::string put_file_lattice(const FileLattice& r) {
+    ingest::wire::Writer w;
+    w.raw<long>(r.n_messages);
+    w.raw<std::uint64_t>(r.runs.size());
+    for (auto run : r.runs) w.raw<UtcSeconds>(run);
+    w.u8(r.floor_run ? 1 : 0);
+    w.raw<UtcSeconds>(r.floor_run.value_or(0));
+    w.str(std::string(r.outside.begin(), r.outside.end()));
+    w.raw<std::uint64_t>(r.messages.size());
+    const std::vector<double>* last_pv = nullptr;  // the file's messages share their PV arrays
+    for (const auto& m : r.messages) {
+        w.raw<int>(static_cast<int>(m.slot.key.kind));
+        w.raw(m.slot.key.base_time);
+        w.raw(m.slot.key.step_h);
+        w.raw(m.slot.key.ensemble_number);
+        w.raw<int>(static_cast<int>(m.slot.level_type));
+        w.raw(m.slot.level);
+        w.str(m.slot.variable);
+        w.str(m.slot.grid_type);
+        w.raw(m.message_index);
+        w.doubles(m.site_values);
+        // 0: no PV; 1: the previous message's; 2: a new array follows.
+        if (!m.pv) {
+            w.u8(0);
+        } else if (m.pv.get() == last_pv) {
+            w.u8(1);
+        } else {
+            w.u8(2);
+            w.doubles(*m.pv);
+            last_pv = m.pv.get();
+        }
+    }
+    return w.take();
+}
+
+FileLattice get_file_lattice(const std::string& bytes) {
+    ingest::wire::Reader in(bytes);
+    FileLattice r;
+    r.n_messages = in.raw<long>();
+    const auto n_runs = in.raw<std::uint64_t>();
+    for (std::uint64_t i = 0; i < n_runs; ++i) r.runs.push_back(in.raw<UtcSeconds>());
+    const bool has_floor = in.u8() == 1;
+    const auto floor = in.raw<UtcSeconds>();
+    if (has_floor) r.floor_run = floor;
+    const std::string outside = in.str();
+    r.outside.assign(outside.begin(), outside.end());
+    const auto n = in.raw<std::uint64_t>();
+    std::shared_ptr<const std::vector<double>> pv;
+    for (std::uint64_t i = 0; i < n; ++i) {
+        LatticeMessage m;
+        m.slot.key.kind = static_cast<ingest::ProfileKind>(in.raw<int>());
+        m.slot.key.base_time = in.raw<decltype(m.slot.key.base_time)>();
+        m.slot.key.step_h = in.raw<decltype(m.slot.key.step_h)>();
+        m.slot.key.ensemble_number = in.raw<decltype(m.slot.key.ensemble_number)>();
+        m.slot.level_type = static_cast<ingest::LevelType>(in.raw<int>());
+        m.slot.level = in.raw<double>();
+        m.slot.variable = in.str();
+        m.slot.grid_type = in.str();
+        m.message_index = in.raw<long>();
+        m.site_values = in.doubles();
+        const unsigned pv_kind = in.u8();
+        if (pv_kind == 2) pv = std::make_shared<const std::vector<double>>(in.doubles());
+        if (pv_kind != 0) m.pv = pv;
+        r.messages.push_back(std::move(m));
+    }
+    return r;
+}
+
+FileLattice decode_lattice_in_worker(const ingest::WorkerPool& workers, const fs::path& f, const ForecastLattice& shape,
+                                     const RunFilter& filter) {
+    return get_file_lattice(workers.call(lattice_decode_request, lattice_request(f, shape, filter), f.string()));
+}
+
 }  // namespace
+
+ingest::WorkerHandler lattice_decode_handler() {
+    // Kept from request to request: the concepts, and the stencils while the lattice stays the same.
+    struct State {
+        ingest::ConceptCache concepts;
+        std::vector<double> lats_deg, lons_deg;
+        std::unordered_map<std::string, GridStencils> grids;
+    };
+    auto state = std::make_shared<State>();
+    return [state](const std::string& payload, const std::function<void(long)>& on_message) {
+        ingest::wire::Reader in(payload);
+        const fs::path f = in.str();
+        ForecastLattice shape;
+        shape.lats_deg = in.doubles();
+        shape.lons_deg = in.doubles();
+        RunFilter filter;
+        const bool has_base = in.u8() == 1;
+        const auto base = in.raw<UtcSeconds>();
+        if (has_base) filter.base_time = base;
+        filter.first_launch = in.raw<UtcSeconds>();
+        filter.last_launch = in.raw<UtcSeconds>();
+        const bool has_floor = in.u8() == 1;
+        const auto floor = in.raw<UtcSeconds>();
+        if (has_floor) filter.floor_run = floor;
+        if (shape.lats_deg != state->lats_deg || shape.lons_deg != state->lons_deg) {
+            state->grids.clear();
+            state->lats_deg = shape.lats_deg;
+            state->lons_deg = shape.lons_deg;
+        }
+        return put_file_lattice(decode_lattice_file(f, shape, filter, state->grids, state->concepts, on_message));
+    };
+}
 
 struct ForecastLatticeSet::Run {
     ForecastLattice lattice;
@@ -267,65 +477,34 @@ struct ForecastLatticeSet::Run {
 
 ForecastLatticeSet decode_forecast_lattices(const std::vector<fs::path>& paths, double lat_deg, double lon_deg,
                                             UtcSeconds first_launch, UtcSeconds last_launch, double launch_altitude_m,
-                                            std::optional<UtcSeconds> base_time, const ForecastArea& area) {
+                                            std::optional<UtcSeconds> base_time, const ForecastArea& area,
+                                            const ForecastDecoding& decoding) {
     std::size_t centre = 0;
     const ForecastLattice shape = make_lattice(lat_deg, lon_deg, area, centre);
     const std::size_t n_sites = shape.lats_deg.size() * shape.lons_deg.size();
     const std::vector<fs::path> files = forecast_files(paths);
     std::vector<std::string> file_names;
-    std::unordered_map<std::string, GridStencils> grids;  // by GribMessage::grid_key
     std::vector<bool> outside(n_sites, false);
     std::set<UtcSeconds> seen;                                  // every forecast run in the files
     std::map<UtcSeconds, std::vector<LatticeMessage>> decoded;  // the runs the window may use
     std::optional<UtcSeconds> floor_run;  // latest run at or before first_launch seen so far
-    auto wanted = [&](UtcSeconds run) {
-        if (base_time) return run == *base_time;
-        return run <= last_launch && (!floor_run || run >= *floor_run);
-    };
+    std::unordered_map<std::string, GridStencils> grids;  // by GribMessage::grid_key, across files
     ingest::ConceptCache concepts;
-    const ingest::SelectOptions select{false};
-    std::vector<double> points, field;
     long n_messages = 0;
     for (const auto& f : files) {
-        ingest::GribFile file(f);
+        const RunFilter filter{base_time, first_launch, last_launch, floor_run};
+        FileLattice r = decoding.workers ? decode_lattice_in_worker(*decoding.workers, f, shape, filter)
+                                         : decode_lattice_file(f, shape, filter, grids, concepts, {});
         file_names.push_back(f.string());
-        const std::string& path = file_names.back();
-        std::shared_ptr<const std::vector<double>> last_pv;
-        while (auto msg = file.next()) {
-            codes_handle* h = msg->get();
-            ++n_messages;
-            ingest::Classification c = ingest::classify_message(h, select, path, msg->index, &concepts);
-            if (!c.slot || c.slot->key.kind != ingest::ProfileKind::forecast || c.slot->key.ensemble_number != 0)
-                continue;
-            const UtcSeconds run = c.slot->key.base_time;
-            if (seen.insert(run).second && !base_time && run <= first_launch && (!floor_run || run > *floor_run)) {
-                floor_run = run;  // earlier runs are no longer the latest before any launch of the window
-                decoded.erase(decoded.begin(), decoded.lower_bound(run));
-            }
-            if (!wanted(run)) continue;
-            auto g = grids.find(msg->grid_key);
-            if (g == grids.end()) {
-                g = grids.emplace(msg->grid_key, make_stencils(h, shape, path, msg->index)).first;
-                for (std::size_t s = 0; s < n_sites; ++s) outside[s] = outside[s] || g->second.outside[s];
-            }
-            read_stencil_values(h, g->second, points, field, path, msg->index);
-            LatticeMessage m;
-            m.site_values.resize(n_sites);
-            for (std::size_t s = 0; s < n_sites; ++s)
-                m.site_values[s] = g->second.outside[s] ? std::numeric_limits<double>::quiet_NaN()
-                                                        : stencil_sum(g->second.site_terms[s], points);
-            if (c.slot->level_type == ingest::LevelType::hybrid) {
-                std::size_t n_pv = 0;
-                if (codes_get_size(h, "pv", &n_pv) == CODES_SUCCESS && n_pv > 0) {
-                    std::vector<double> v(n_pv);
-                    ingest::check(codes_get_double_array(h, "pv", v.data(), &n_pv), "cannot read the PV array", path,
-                                  msg->index, "pv");
-                    if (!last_pv || *last_pv != v) last_pv = std::make_shared<const std::vector<double>>(std::move(v));
-                    m.pv = last_pv;
-                }
-            }
-            m.slot = std::move(*c.slot);
-            m.message_index = msg->index;
+        n_messages += r.n_messages;
+        seen.insert(r.runs.begin(), r.runs.end());
+        floor_run = r.floor_run;
+        // Earlier runs are no longer the latest before any launch of the window.
+        if (floor_run) decoded.erase(decoded.begin(), decoded.lower_bound(*floor_run));
+        for (std::size_t s = 0; s < n_sites; ++s) outside[s] = outside[s] || r.outside[s] != 0;
+        for (auto& m : r.messages) {
+            const UtcSeconds run = m.slot.key.base_time;
+            if (floor_run && run < *floor_run) continue;
             m.file_id = file_names.size() - 1;
             decoded[run].push_back(std::move(m));
         }
@@ -438,9 +617,9 @@ ForecastLattice ForecastLatticeSet::take_lattice(UtcSeconds launch_time, double 
 ForecastLattice load_forecast_lattice(const std::vector<fs::path>& paths, double lat_deg, double lon_deg,
                                       UtcSeconds launch_time, double launch_altitude_m,
                                       std::optional<UtcSeconds> base_time, const ForecastArea& area,
-                                      double time_margin_s) {
-    ForecastLatticeSet set =
-        decode_forecast_lattices(paths, lat_deg, lon_deg, launch_time, launch_time, launch_altitude_m, base_time, area);
+                                      double time_margin_s, const ForecastDecoding& decoding) {
+    ForecastLatticeSet set = decode_forecast_lattices(paths, lat_deg, lon_deg, launch_time, launch_time,
+                                                      launch_altitude_m, base_time, area, decoding);
     return set.take_lattice(launch_time, time_margin_s);
 }
 

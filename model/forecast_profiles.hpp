@@ -4,6 +4,7 @@
 // --forecast`). Target bdisp::model_forecast (links ecCodes; bdisp::model does not).
 
 #include "core/datetime.hpp"
+#include "ingest/isolated_decoder.hpp"
 #include "ingest/site_profile.hpp"
 #include "model/atmosphere_field.hpp"
 
@@ -23,6 +24,22 @@ namespace bdisp::model {
 std::vector<std::filesystem::path> forecast_files(const std::vector<std::filesystem::path>& paths,
                                                   std::vector<std::string>* notes = nullptr);
 
+/// How the forecast files are decoded: in this process, or (`workers` set) each file in a
+/// supervised worker process of the pool, as `bdisp ingest` decodes (issue 14), so that a crash or
+/// a hang of ecCodes on a corrupt file is one sentence ("ecCodes crashed on message N of FILE
+/// (signal 11, SIGSEGV)", "decoding FILE stopped after T s") and not the end of the process. The
+/// results are the same bit for bit. The worker runs lattice_decode_handler for the lattice.
+struct ForecastDecoding {
+    std::shared_ptr<const ingest::WorkerPool> workers;  ///< null: in this process
+};
+
+/// The request kind of the lattice decode in a decoding worker.
+inline constexpr char lattice_decode_request = 'L';
+
+/// The worker's side of the lattice decode of one file (bdisp registers it with
+/// ingest::run_decode_worker under lattice_decode_request).
+ingest::WorkerHandler lattice_decode_handler();
+
 struct ForecastProfiles {
     UtcSeconds base_time = 0;                  ///< the run used
     std::vector<ingest::SiteProfile> profiles; ///< one per step, sorted by valid time
@@ -41,7 +58,7 @@ struct ForecastProfiles {
 ForecastProfiles load_forecast_profiles(const std::vector<std::filesystem::path>& paths, double lat_deg,
                                         double lon_deg, UtcSeconds launch_time, double launch_altitude_m,
                                         std::optional<UtcSeconds> base_time = std::nullopt,
-                                        double time_margin_s = 3.0 * 3600.0);
+                                        double time_margin_s = 3.0 * 3600.0, const ForecastDecoding& decoding = {});
 
 /// The lattice of sites around the launch point at which the forecast is decoded for the
 /// horizontally interpolated field.
@@ -71,7 +88,8 @@ struct ForecastLattice {
 ForecastLattice load_forecast_lattice(const std::vector<std::filesystem::path>& paths, double lat_deg,
                                       double lon_deg, UtcSeconds launch_time, double launch_altitude_m,
                                       std::optional<UtcSeconds> base_time = std::nullopt,
-                                      const ForecastArea& area = {}, double time_margin_s = 3.0 * 3600.0);
+                                      const ForecastArea& area = {}, double time_margin_s = 3.0 * 3600.0,
+                                      const ForecastDecoding& decoding = {});
 
 class AreaAtmosphereField;
 class ForecastLatticeSet;
@@ -84,7 +102,7 @@ class ForecastLatticeSet;
 ForecastLatticeSet decode_forecast_lattices(const std::vector<std::filesystem::path>& paths, double lat_deg,
                                             double lon_deg, UtcSeconds first_launch, UtcSeconds last_launch,
                                             double launch_altitude_m, std::optional<UtcSeconds> base_time = std::nullopt,
-                                            const ForecastArea& area = {});
+                                            const ForecastArea& area = {}, const ForecastDecoding& decoding = {});
 
 /// The forecast runs used by the launches of a window, decoded once on one lattice (the one of
 /// load_forecast_lattice) so that a sweep of launch times shares the decode: `bdisp predict` is the
@@ -111,7 +129,7 @@ public:
 private:
     friend ForecastLatticeSet decode_forecast_lattices(const std::vector<std::filesystem::path>&, double, double,
                                                        UtcSeconds, UtcSeconds, double, std::optional<UtcSeconds>,
-                                                       const ForecastArea&);
+                                                       const ForecastArea&, const ForecastDecoding&);
     struct Run;
     Run& run(UtcSeconds base) const;
     std::vector<std::shared_ptr<Run>> m_runs;  // increasing base time

@@ -11,6 +11,29 @@
 
 namespace bdisp::tools {
 
+void add_isolation_options(CLI::App& app, double& timeout_s, bool& no_isolation, const std::string& what_fails) {
+    app.add_option("--decode-timeout", timeout_s,
+                   fmt::format("seconds (1..86400) a file's decoding may take in its worker process before it is "
+                               "stopped and {} fails",
+                               what_fails))
+        ->check(CLI::Range(1.0, 86400.0))
+        ->capture_default_str();
+    app.add_flag("--no-isolation", no_isolation,
+                 fmt::format("decode in this process (no worker processes): a crash of ecCodes on a corrupt file "
+                             "then ends {} without a sentence (docs/robustness.md)",
+                             what_fails == "the file" ? "the run" : what_fails));
+}
+
+model::ForecastDecoding forecast_decoding(double timeout_s, bool no_isolation) {
+    model::ForecastDecoding d;
+    if (!no_isolation) {
+        ingest::IsolationOptions isolation;
+        isolation.timeout_s = timeout_s;
+        d.workers = std::make_shared<const ingest::WorkerPool>(isolation);
+    }
+    return d;
+}
+
 void AtmosphereSource::add_options(CLI::App& app) {
     app.add_flag("--standard-atmosphere", m_standard,
                  "US Standard Atmosphere 1976 for T and p (the default without --profile or --forecast)");
@@ -31,6 +54,7 @@ void AtmosphereSource::add_options(CLI::App& app) {
     app.add_option("--area-spacing-deg", m_area.spacing_deg,
                    "spacing of the points at which the forecast is decoded, degrees of latitude; default 0.5")
         ->check(CLI::Range(0.01, 5.0));
+    add_isolation_options(app, m_decode_timeout_s, m_no_isolation, "the command");
 }
 
 void AtmosphereSource::validate() {
@@ -63,12 +87,14 @@ std::unique_ptr<model::AtmosphereField> AtmosphereSource::build(const model::Bal
         for (const auto& n : notes) fmt::print(stderr, "bdisp {}: {}\n", command, n);
         std::optional<UtcSeconds> base;
         if (!m_base.empty()) base = m_base_s;
+        const model::ForecastDecoding decoding = forecast_decoding(m_decode_timeout_s, m_no_isolation);
         auto others = [](const std::vector<UtcSeconds>& o) {
             return o.empty() ? std::string{} : fmt::format("; {} other run(s) ignored", o.size());
         };
         if (m_profile_only) {
-            model::ForecastProfiles fc = model::load_forecast_profiles(paths, balloon.launch_lat_deg, balloon.launch_lon_deg,
-                                                                       launch, balloon.launch_altitude_m, base);
+            model::ForecastProfiles fc =
+                model::load_forecast_profiles(paths, balloon.launch_lat_deg, balloon.launch_lon_deg, launch,
+                                              balloon.launch_altitude_m, base, 3.0 * 3600.0, decoding);
             fmt::print(stderr, "bdisp {}: forecast run {} at the launch site ({} step(s), {} message(s) in {} file(s)){}\n",
                        command, format_iso8601(fc.base_time), fc.profiles.size(), fc.n_messages, fc.n_files,
                        others(fc.other_runs));
@@ -76,7 +102,8 @@ std::unique_ptr<model::AtmosphereField> AtmosphereSource::build(const model::Bal
             return std::make_unique<model::ProfileAtmosphereField>(std::move(fc.profiles));
         }
         model::ForecastLattice fc = model::load_forecast_lattice(paths, balloon.launch_lat_deg, balloon.launch_lon_deg,
-                                                                 launch, balloon.launch_altitude_m, base, m_area);
+                                                                 launch, balloon.launch_altitude_m, base, m_area,
+                                                                 3.0 * 3600.0, decoding);
         fmt::print(stderr,
                    "bdisp {}: forecast run {} on {} x {} points {:.2f}..{:.2f}N {:.2f}..{:.2f}E ({} without a complete "
                    "profile; {} message(s) in {} file(s)){}\n",

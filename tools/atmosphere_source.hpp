@@ -15,10 +15,18 @@
 
 namespace bdisp::tools {
 
+/// The --decode-timeout and --no-isolation options of the commands that decode GRIB files (ingest,
+/// and predict, disperse, montecarlo, plot, window for --forecast): each file is decoded in a
+/// supervised worker process (docs/robustness.md). `what_fails`: "the file" (ingest goes on with
+/// the next one), "the command".
+void add_isolation_options(CLI::App& app, double& timeout_s, bool& no_isolation, const std::string& what_fails);
+/// How those options say to decode: null workers with --no-isolation, else a pool.
+model::ForecastDecoding forecast_decoding(double timeout_s, bool no_isolation);
+
 class AtmosphereSource {
 public:
     /// Declares --forecast, --base, --profile-only, --area-deg, --area-spacing-deg, --profile,
-    /// --standard-atmosphere, --wind-profile.
+    /// --standard-atmosphere, --wind-profile, --decode-timeout, --no-isolation.
     void add_options(CLI::App& app);
     /// Checks the combination; throws UsageError.
     void validate();
@@ -38,6 +46,8 @@ private:
     std::string m_profile;
     bool m_standard = false;
     std::string m_wind_profile;
+    double m_decode_timeout_s = 60.0;
+    bool m_no_isolation = false;
     mutable std::string m_description;
 };
 

@@ -2,6 +2,7 @@
 // writes one transaction per file into the catalog (db::ingest_files). docs/catalog.md.
 
 #include "tools/cmd_ingest.hpp"
+#include "tools/atmosphere_source.hpp"
 
 #include "core/error.hpp"
 #include "db/catalog.hpp"
@@ -52,15 +53,7 @@ public:
         m_app.add_option("--threads", m_threads, "decoding threads (1..64); one writer either way")
             ->check(CLI::Range(1, 64))
             ->capture_default_str();
-        m_app
-            .add_option("--decode-timeout", m_decode_timeout_s,
-                        "seconds (1..86400) a file's decoding may take in its worker process before it is "
-                        "stopped and the file fails")
-            ->check(CLI::Range(1.0, 86400.0))
-            ->capture_default_str();
-        m_app.add_flag("--no-isolation", m_no_isolation,
-                       "decode in the ingest process itself (no worker processes): a crash of ecCodes on a corrupt "
-                       "file then ends the run (docs/robustness.md)");
+        add_isolation_options(m_app, m_decode_timeout_s, m_no_isolation, "the file");
         auto* on = m_app.add_flag("--progress", m_progress_on, "show progress on stderr (default: when a terminal)");
         auto* off = m_app.add_flag("--no-progress", m_progress_off, "never show progress");
         on->excludes(off);

@@ -14,6 +14,7 @@
 #include "model/target_area.hpp"
 #include "report/geo_output.hpp"
 #include "report/gnuplot.hpp"
+#include "tools/atmosphere_source.hpp"
 #include "tools/error_model_source.hpp"
 
 #include <fmt/core.h>
@@ -126,6 +127,7 @@ public:
         m_app.add_option("--area-spacing-deg", m_area.spacing_deg, "spacing of the decoded lattice, degrees of latitude")
             ->check(CLI::Range(0.01, 5.0))
             ->capture_default_str();
+        add_isolation_options(m_app, m_decode_timeout_s, m_no_isolation, "the command");
         m_app.add_option("--format", m_format, "stdout: table or json")->check(CLI::IsMember({"table", "json"}))
             ->capture_default_str();
         m_app.add_option("--out", m_out, "output directory")->required();
@@ -167,6 +169,7 @@ public:
         // Folders are walked for their GRIB files once; what else they hold is named on stderr.
         std::vector<std::string> notes;
         m_files = model::forecast_files(std::vector<fs::path>(m_forecast.begin(), m_forecast.end()), &notes);
+        m_decoding = forecast_decoding(m_decode_timeout_s, m_no_isolation);  // one pool for every run decoded
         for (const auto& n : notes) fmt::print(stderr, "bdisp window: {}\n", n);
 
         std::vector<UtcSeconds> launches;
@@ -211,7 +214,7 @@ private:
         const std::vector<fs::path>& paths = m_files;
         const auto load = [&](std::optional<UtcSeconds> run) {
             return model::load_forecast_lattice(paths, balloon.launch_lat_deg, balloon.launch_lon_deg, launch,
-                                                balloon.launch_altitude_m, run, m_area);
+                                                balloon.launch_altitude_m, run, m_area, 3.0 * 3600.0, m_decoding);
         };
         if (m_runs.empty()) {
             // The first decode names every run in the files; later launches pick among them.
@@ -536,6 +539,9 @@ private:
     std::vector<std::string> m_forecast;
     std::vector<fs::path> m_files;  // m_forecast's GRIB files (folders walked)
     bool m_far_site_warned = false;
+    double m_decode_timeout_s = 60.0;
+    bool m_no_isolation = false;
+    model::ForecastDecoding m_decoding;
     std::string m_balloon, m_from, m_to, m_every = "1h", m_target, m_thermal = "full", m_format = "table", m_out;
     UtcSeconds m_from_s = 0, m_to_s = 0;
     double m_every_s = 3600.0;

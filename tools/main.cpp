@@ -4,6 +4,7 @@
 #include "core/allocator.hpp"
 #include "core/error.hpp"
 #include "ingest/isolated_decoder.hpp"
+#include "model/forecast_profiles.hpp"
 #include "tools/command.hpp"
 
 #include <fmt/core.h>
@@ -46,8 +47,11 @@ int main(int argc, char** argv) {
         print_overview(commands);
         return 0;
     }
-    // Not a user command: the supervised decoding process ingest starts (ingest/isolated_decoder.hpp).
-    if (name == "decode-worker" && argc == 2) return bdisp::ingest::run_decode_worker(3);
+    // Not a user command: the supervised decoding process that ingest and the --forecast commands
+    // start (ingest/isolated_decoder.hpp): the site decode, and the forecast lattice decode.
+    if (name == "decode-worker" && argc == 2)
+        return bdisp::ingest::run_decode_worker(
+            3, {{bdisp::model::lattice_decode_request, bdisp::model::lattice_decode_handler()}});
     if (name == "--version") {
         fmt::print("bdisp {}\n", BDISP_VERSION);
         return 0;

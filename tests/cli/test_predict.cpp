@@ -16,6 +16,7 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 #include <vector>
@@ -387,5 +388,64 @@ TEST(CliPredictRealData, AForecastFolderWithOtherFilesNamesThemAndFliesOnItsGrib
     EXPECT_NE(r.output.find("the forecast folder '" + (dir / "docs").string() + "' holds no GRIB file (1 other file"),
               std::string::npos)
         << r.output;
+    std::filesystem::remove_all(dir);
+}
+
+// Issue 14: predict decodes each forecast file in a supervised worker process, as ingest does.
+// The track is the same bit for bit as decoding in the process (--no-isolation), on the lattice
+// (the default) and at the site; a file whose decoding hangs (a named pipe nobody writes to: the
+// worker's open blocks) stops after --decode-timeout with one sentence, and a worker killed by
+// SIGSEGV (as a crash inside ecCodes would) is named with its signal; predict exits 1, not by a
+// signal of its own.
+TEST(CliPredictRealData, ForecastDecodingInAWorkerIsTheSameAndACrashOrHangIsOneSentence) {
+    const auto grib = realdata("ecmwf__metview-python__forecast_ml.grib");
+    if (!std::filesystem::exists(grib)) GTEST_SKIP() << grib << " is absent (set BDISP_REALDATA)";
+    const auto dir = std::filesystem::temp_directory_path() / ("bdisp-test-predict-isolation-" + std::to_string(::getpid()));
+    std::filesystem::remove_all(dir);
+    std::filesystem::create_directories(dir);
+    auto slurp = [](const std::filesystem::path& p) {
+        std::ifstream in(p);
+        std::stringstream ss;
+        ss << in.rdbuf();
+        return ss.str();
+    };
+    const std::string common = "predict --balloon " + sample("balloon-dtft1.json") +
+                               " --launch 2018-11-15T12:00Z --to-altitude 12000 --overwrite --forecast ";
+    for (const char* mode : {"", " --profile-only"}) {
+        const Result iso = run(common + grib.string() + mode + " --out " + (dir / "iso.csv").string());
+        ASSERT_EQ(iso.code, 0) << iso.output;
+        const Result in = run(common + grib.string() + mode + " --no-isolation --out " + (dir / "in.csv").string());
+        ASSERT_EQ(in.code, 0) << in.output;
+        EXPECT_EQ(slurp(dir / "iso.csv"), slurp(dir / "in.csv")) << mode;
+    }
+    const auto fifo = dir / "hang.grib";
+    ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+    const Result hang = run(common + grib.string() + " " + fifo.string() + " --decode-timeout 3 --out " +
+                            (dir / "hang.csv").string());
+    EXPECT_EQ(hang.code, 1) << hang.output;
+    EXPECT_NE(hang.output.find("decoding " + fifo.string() + " stopped after 3 s (at message 1)"), std::string::npos)
+        << hang.output;
+    // The worker blocked on the pipe gets SIGSEGV from outside.
+    {
+        std::ofstream sh(dir / "kill.sh");
+        sh << BDISP_BINARY << " " << common << fifo.string() << " --out " << (dir / "crash.csv").string()
+           << " & pid=$!\n"
+              "for i in $(seq 1200); do\n"
+              "  w=$(pgrep -P $pid -f decode-worker)\n"
+              "  [ -n \"$w\" ] && grep -q wait_for_partner /proc/$w/wchan && break\n"
+              "  sleep 0.05\n"
+              "done\n"
+              "kill -SEGV $w\nwait $pid\n";
+    }
+    const std::string cmd = "bash " + (dir / "kill.sh").string() + " 2>&1";
+    std::string out;
+    FILE* p = popen(cmd.c_str(), "r");
+    ASSERT_NE(p, nullptr);
+    std::array<char, 4096> buf{};
+    while (fgets(buf.data(), buf.size(), p) != nullptr) out += buf.data();
+    const int status = pclose(p);
+    EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 1) << out;
+    EXPECT_NE(out.find("ecCodes crashed on message 1 of " + fifo.string() + " (signal 11, SIGSEGV)"), std::string::npos)
+        << out;
     std::filesystem::remove_all(dir);
 }
