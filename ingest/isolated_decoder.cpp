@@ -8,13 +8,16 @@
 #include <poll.h>
 #include <signal.h>
 #include <spawn.h>
+#include <sys/mman.h>
 #include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <cerrno>
 #include <chrono>
 #include <cstring>
+#include <new>
 #include <optional>
 #include <tuple>
 
@@ -26,8 +29,13 @@ namespace {
 
 // Frames on the socket: type (1 byte), payload length (8 bytes, host order: both ends are the
 // same binary), payload (ingest/wire.hpp). Parent -> worker: 'Q' a request (its kind, 1 byte, then
-// its payload). Worker -> parent: 'W' ready (once, after start), 'M' the number of the message
-// about to be read, 'R' the result, 'E' the error.
+// its payload). Worker -> parent: 'W' ready (once, after start), 'R' the result, 'E' the error.
+// The number of the message about to be read is not a frame (a system call or three per message
+// on both sides): the worker stores it in a page both processes map (a memfd on the worker's fd 4),
+// which the supervisor reads when the worker dies or runs out of time. A worker without that page
+// sends 'M' frames instead.
+constexpr int progress_fd = 4;
+static_assert(std::atomic<long>::is_always_lock_free, "the progress page is shared by two processes");
 std::string frame(char type, const std::string& payload) {
     std::string f(1, type);
     const std::uint64_t n = payload.size();
@@ -181,8 +189,12 @@ std::string signal_text(int sig) {
 struct WorkerPool::Worker {
     pid_t pid = -1;
     int fd = -1;
+    std::atomic<long>* progress = nullptr;  // the message number the worker is at (shared page)
 
-    ~Worker() { stop(false); }
+    ~Worker() {
+        stop(false);
+        if (progress) ::munmap(progress, sizeof(std::atomic<long>));
+    }
     /// Closes the socket (the worker exits at its end) or kills it, and reaps it.
     /// Returns the wait status.
     int stop(bool kill) {
@@ -224,9 +236,15 @@ std::string WorkerPool::call(char kind, const std::string& payload, const std::s
         int sv[2];
         if (::socketpair(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0, sv) != 0)
             throw DataError(fmt::format("cannot start a decoding worker for {}: {}", file, std::strerror(errno)));
+        // The progress page: a memfd mapped here and in the worker (fd 4 there).
+        const int page = ::memfd_create("bdisp-decode-progress", MFD_CLOEXEC);
+        void* shared = MAP_FAILED;
+        if (page >= 0 && ::ftruncate(page, sizeof(std::atomic<long>)) == 0)
+            shared = ::mmap(nullptr, sizeof(std::atomic<long>), PROT_READ | PROT_WRITE, MAP_SHARED, page, 0);
         posix_spawn_file_actions_t fa;
         posix_spawn_file_actions_init(&fa);
         posix_spawn_file_actions_adddup2(&fa, sv[1], 3);  // dup2 clears close-on-exec on fd 3
+        if (shared != MAP_FAILED) posix_spawn_file_actions_adddup2(&fa, page, progress_fd);
         const std::string exe = m_isolation.worker_executable.string();
         std::string arg1 = "decode-worker";
         char* argv[] = {const_cast<char*>(exe.c_str()), arg1.data(), nullptr};
@@ -234,7 +252,9 @@ std::string WorkerPool::call(char kind, const std::string& payload, const std::s
         const int rc = ::posix_spawn(&pid, exe.c_str(), &fa, nullptr, argv, environ);
         posix_spawn_file_actions_destroy(&fa);
         ::close(sv[1]);
+        if (page >= 0) ::close(page);
         if (rc != 0) {
+            if (shared != MAP_FAILED) ::munmap(shared, sizeof(std::atomic<long>));
             ::close(sv[0]);
             throw DataError(
                 fmt::format("cannot start the decoding worker {} for {}: {}", exe, file, std::strerror(rc)));
@@ -242,6 +262,7 @@ std::string WorkerPool::call(char kind, const std::string& payload, const std::s
         w = std::make_unique<Worker>();
         w->pid = pid;
         w->fd = sv[0];
+        if (shared != MAP_FAILED) w->progress = new (shared) std::atomic<long>(1);
         {
             std::lock_guard lock(m_mutex);
             ++m_started;
@@ -259,8 +280,11 @@ std::string WorkerPool::call(char kind, const std::string& payload, const std::s
     }
 
     long message = 1;  // the message the worker is at
+    if (w->progress) w->progress->store(1);
+    auto at_message = [&] { return w->progress ? w->progress->load() : message; };
     auto died = [&]() -> DataError {
         const int status = w->stop(false);
+        message = at_message();
         if (WIFSIGNALED(status))
             return DataError(
                 fmt::format("ecCodes crashed on message {} of {} ({})", message, file, signal_text(WTERMSIG(status))));
@@ -278,6 +302,7 @@ std::string WorkerPool::call(char kind, const std::string& payload, const std::s
         bool timed_out = false;
         if (!read_frame(w->fd, type, reply, deadline, timed_out)) {
             if (timed_out) {
+                message = at_message();
                 w->stop(true);
                 throw DataError(fmt::format("decoding {} stopped after {:g} s (at message {})", file,
                                             m_isolation.timeout_s, message));
@@ -376,7 +401,13 @@ int run_decode_worker(int fd, const std::map<char, WorkerHandler>& handlers) {
     std::map<char, WorkerHandler> all = handlers;
     all[site_decode_request] = site_decode_handler();
     if (!write_all(fd, frame('W', {}))) return 0;
-    const auto on_message = [fd](long index) {
+    void* shared = ::mmap(nullptr, sizeof(std::atomic<long>), PROT_READ | PROT_WRITE, MAP_SHARED, progress_fd, 0);
+    auto* progress = shared != MAP_FAILED ? static_cast<std::atomic<long>*>(shared) : nullptr;
+    const auto on_message = [fd, progress](long index) {
+        if (progress) {
+            progress->store(index, std::memory_order_relaxed);
+            return;
+        }
         wire::Writer m;
         m.raw(index);
         (void)write_all(fd, frame('M', m.bytes()));
