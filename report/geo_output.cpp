@@ -20,7 +20,10 @@ GeoPoint at_longitude(const GeoPoint& a, const GeoPoint& b, double lon) {
 }
 
 // The strip k holds the unwrapped longitudes [360 k - 180, 360 k + 180).
-long strip_of(double lon_deg) { return static_cast<long>(std::floor((lon_deg + 180.0) / 360.0)); }
+// A longitude that is not finite (never written by bdisp) stays in strip 0 rather than overflow.
+long strip_of(double lon_deg) {
+    return std::isfinite(lon_deg) ? static_cast<long>(std::floor((lon_deg + 180.0) / 360.0)) : 0;
+}
 
 GeoPoint shifted(GeoPoint p, long strip) {
     if (strip != 0) p.lon_deg -= 360.0 * static_cast<double>(strip);
