@@ -132,6 +132,36 @@ TEST_F(CliStats, FitsEveryLeadVariableAndEstimatorNearTheInjectedTruth) {
     EXPECT_EQ(t.out.find(" grid "), std::string::npos) << t.out;
 }
 
+// Issue 14: disperse with the catalog's models of Arbatax warns, naming the site and its position
+// from the catalog, when the launch is more than 500 km away (34S 179.5W), and not near the site.
+TEST_F(CliStats, DisperseWarnsWhenTheLaunchIsFarFromTheSiteOfTheCatalogModels) {
+    const auto db = catalog("far");
+    const auto r = run_bdisp("stats --db " + q(db) + " --site arbatax --leads 6 --bootstrap 0");
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const auto dir = temp_dir("cli-stats-far");
+    auto trajectory = [&](const std::string& name, double lat, double lon) {
+        const fs::path p = dir / name;
+        std::ofstream out(p);
+        out << "time_s,altitude_m,lat_deg,lon_deg,v_east_mps,v_north_mps,v_up_mps,t_air_k,p_air_pa,gas_mass_kg,dvz_dp,"
+               "dvz_dt,dvz_dm\n";
+        for (int i = 0; i <= 200; ++i)
+            out << 10.0 * i << "," << 50.0 * i << "," << lat << "," << lon << ",0,0,5,250,20000,792,-4e-5,0.01,0.002\n";
+        return p;
+    };
+    const std::string args = "disperse --method eq10 --db " + q(db) + " --site arbatax --lead 6 --no-plots";
+    const auto far = run_bdisp(args + " --trajectory " + q(trajectory("far.csv", -34.0, -179.5)) + " --out " +
+                               q(dir / "far"));
+    EXPECT_EQ(far.exit_code, 0) << far.err;
+    EXPECT_NE(far.err.find("disperse: warning: the launch at 34.0000S 179.5000W is 18966 km from the site 'arbatax' of " +
+                           db.string() + " (39.9300N 9.7000E), where the error models were measured (more than 500 km)"),
+              std::string::npos)
+        << far.err;
+    const auto near = run_bdisp(args + " --trajectory " + q(trajectory("near.csv", 40.5, 9.0)) + " --out " +
+                                q(dir / "near"));
+    EXPECT_EQ(near.exit_code, 0) << near.err;
+    EXPECT_EQ(near.err.find("warning"), std::string::npos) << near.err;
+}
+
 TEST_F(CliStats, QueryAcfCarriesTheEmpiricalAndTheFittedCurve) {
     const auto db = catalog("acf");
     ASSERT_EQ(run_bdisp("stats --db " + q(db) + " --site arbatax --leads 6 --bootstrap 0 --estimator levels").exit_code,
