@@ -16,7 +16,9 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <sys/stat.h>
 #include <sys/wait.h>
+#include <unistd.h>
 #include <vector>
 
 namespace {
@@ -354,4 +356,96 @@ TEST(CliPredictRealData, ALaunchSiteOutsideTheForecastGridIsAClearError) {
                          grib.string() + " --out " + out.string());
     EXPECT_EQ(r.code, 1) << r.output;
     EXPECT_NE(r.output.find("do not cover the launch site 10.0000N"), std::string::npos) << r.output;
+}
+
+// A forecast folder as users keep it, with a README and bdisp synth's truth.json beside the GRIB
+// files (issue 14): the other files are named on stderr and left out; a folder without any GRIB
+// file is one sentence naming it.
+TEST(CliPredictRealData, AForecastFolderWithOtherFilesNamesThemAndFliesOnItsGribFiles) {
+    const auto grib = realdata("ecmwf__metview-python__forecast_ml.grib");
+    if (!std::filesystem::exists(grib)) GTEST_SKIP() << grib << " is absent (set BDISP_REALDATA)";
+    const auto dir = std::filesystem::temp_directory_path() / ("bdisp-test-predict-folder-" + std::to_string(::getpid()));
+    std::filesystem::remove_all(dir);
+    std::filesystem::create_directories(dir / "fc");
+    std::filesystem::create_directories(dir / "docs");
+    std::filesystem::create_symlink(std::filesystem::absolute(grib), dir / "fc" / "forecast_ml.grib");
+    std::ofstream(dir / "fc" / "README.txt") << "IFS forecasts for the campaign\n";
+    std::ofstream(dir / "fc" / "truth.json") << "{}\n";
+    std::ofstream(dir / "docs" / "README.txt") << "no forecasts here\n";
+    const std::string common = "predict --balloon " + sample("balloon-dtft1.json") +
+                               " --launch 2018-11-15T12:00Z --profile-only --to-altitude 5000 --overwrite --out " +
+                               (dir / "track.csv").string() + " --forecast ";
+    Result r = run(common + (dir / "fc").string());
+    EXPECT_EQ(r.code, 0) << r.output;
+    EXPECT_NE(r.output.find("bdisp predict: skipped 2 files of the folder " + (dir / "fc").string() +
+                            " that are not GRIB"),
+              std::string::npos)
+        << r.output;
+    EXPECT_NE(r.output.find(": README.txt, truth.json"), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find("forecast run 2018-11-14T12:00:00Z"), std::string::npos) << r.output;
+    r = run(common + (dir / "docs").string());
+    EXPECT_EQ(r.code, 1) << r.output;
+    EXPECT_NE(r.output.find("the forecast folder '" + (dir / "docs").string() + "' holds no GRIB file (1 other file"),
+              std::string::npos)
+        << r.output;
+    std::filesystem::remove_all(dir);
+}
+
+// Issue 14: predict decodes each forecast file in a supervised worker process, as ingest does.
+// The track is the same bit for bit as decoding in the process (--no-isolation), on the lattice
+// (the default) and at the site; a file whose decoding hangs (a named pipe nobody writes to: the
+// worker's open blocks) stops after --decode-timeout with one sentence, and a worker killed by
+// SIGSEGV (as a crash inside ecCodes would) is named with its signal; predict exits 1, not by a
+// signal of its own.
+TEST(CliPredictRealData, ForecastDecodingInAWorkerIsTheSameAndACrashOrHangIsOneSentence) {
+    const auto grib = realdata("ecmwf__metview-python__forecast_ml.grib");
+    if (!std::filesystem::exists(grib)) GTEST_SKIP() << grib << " is absent (set BDISP_REALDATA)";
+    const auto dir = std::filesystem::temp_directory_path() / ("bdisp-test-predict-isolation-" + std::to_string(::getpid()));
+    std::filesystem::remove_all(dir);
+    std::filesystem::create_directories(dir);
+    auto slurp = [](const std::filesystem::path& p) {
+        std::ifstream in(p);
+        std::stringstream ss;
+        ss << in.rdbuf();
+        return ss.str();
+    };
+    const std::string common = "predict --balloon " + sample("balloon-dtft1.json") +
+                               " --launch 2018-11-15T12:00Z --to-altitude 12000 --overwrite --forecast ";
+    for (const char* mode : {"", " --profile-only"}) {
+        const Result iso = run(common + grib.string() + mode + " --out " + (dir / "iso.csv").string());
+        ASSERT_EQ(iso.code, 0) << iso.output;
+        const Result in = run(common + grib.string() + mode + " --no-isolation --out " + (dir / "in.csv").string());
+        ASSERT_EQ(in.code, 0) << in.output;
+        EXPECT_EQ(slurp(dir / "iso.csv"), slurp(dir / "in.csv")) << mode;
+    }
+    const auto fifo = dir / "hang.grib";
+    ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+    const Result hang = run(common + grib.string() + " " + fifo.string() + " --decode-timeout 3 --out " +
+                            (dir / "hang.csv").string());
+    EXPECT_EQ(hang.code, 1) << hang.output;
+    EXPECT_NE(hang.output.find("decoding " + fifo.string() + " stopped after 3 s (at message 1)"), std::string::npos)
+        << hang.output;
+    // The worker blocked on the pipe gets SIGSEGV from outside.
+    {
+        std::ofstream sh(dir / "kill.sh");
+        sh << BDISP_BINARY << " " << common << fifo.string() << " --out " << (dir / "crash.csv").string()
+           << " & pid=$!\n"
+              "for i in $(seq 1200); do\n"
+              "  w=$(pgrep -P $pid -f decode-worker)\n"
+              "  [ -n \"$w\" ] && grep -q wait_for_partner /proc/$w/wchan && break\n"
+              "  sleep 0.05\n"
+              "done\n"
+              "kill -SEGV $w\nwait $pid\n";
+    }
+    const std::string cmd = "bash " + (dir / "kill.sh").string() + " 2>&1";
+    std::string out;
+    FILE* p = popen(cmd.c_str(), "r");
+    ASSERT_NE(p, nullptr);
+    std::array<char, 4096> buf{};
+    while (fgets(buf.data(), buf.size(), p) != nullptr) out += buf.data();
+    const int status = pclose(p);
+    EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 1) << out;
+    EXPECT_NE(out.find("ecCodes crashed on message 1 of " + fifo.string() + " (signal 11, SIGSEGV)"), std::string::npos)
+        << out;
+    std::filesystem::remove_all(dir);
 }
