@@ -6,6 +6,7 @@ add_library(bdisp_db
   schema.cpp
   content_hash.cpp
   catalog.cpp
+  catalog_check.cpp
   ingest_run.cpp
   error_models.cpp
 )

@@ -1,5 +1,7 @@
 #include "db/catalog.hpp"
 
+#include "db/catalog_check.hpp"
+
 #include "core/error.hpp"
 #include "db/content_hash.hpp"
 #include "db/schema.hpp"
@@ -158,6 +160,7 @@ Catalog::Catalog(const std::filesystem::path& path, OpenMode mode) : m_db(open_d
         throw DbError(fmt::format("{} has catalog schema v{}, newer than this bdisp {} knows (v{}); use a newer bdisp",
                                   name, version, BDISP_VERSION, latest_schema_version()),
                       0, {});
+    if (!fresh) check_not_damaged(m_db);
     if (mode == OpenMode::read_only || mode == OpenMode::immutable) {
         if (fresh)
             throw DbError(name + " is an empty database, not a bdisp catalog yet; run bdisp ingest first", 0, {});

@@ -83,7 +83,12 @@ void Database::fail(int rc, const std::string& what, const std::string& sql) con
     std::string detail = m_db != nullptr ? sqlite3_errmsg(m_db) : sqlite3_errstr(rc);
     std::string msg = what + " in the catalog " + m_path.string() + ": " + detail;
     const int primary = erc & 0xff;
-    if (primary == SQLITE_NOTADB)
+    if (primary == SQLITE_CORRUPT)
+        msg = "the catalog " + m_path.string() + " is damaged (SQLite: " + detail + "; " + what +
+              "); run bdisp check --db " + m_path.string() + " for the details and restore it from a copy";
+    else if (primary == SQLITE_IOERR || primary == SQLITE_FULL)
+        msg += " (the disk is full, a file-size limit such as ulimit -f was reached, or the disk failed)";
+    else if (primary == SQLITE_NOTADB)
         msg = m_path.string() + " is not a bdisp catalog (not a SQLite database: " + detail + ")";
     else if (primary == SQLITE_READONLY)
         msg += " (the file or its folder is read-only)";

@@ -1,6 +1,7 @@
 add_library(bdisp_ingest
   grib_scan.cpp
   grib_file.cpp
+  eccodes_log.cpp
   message_info.cpp
   site_interpolator.cpp
   grib_decoder.cpp

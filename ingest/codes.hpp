@@ -3,6 +3,7 @@
 // Only ingest/ includes eccodes.h (DESIGN.md).
 
 #include "core/error.hpp"
+#include "ingest/eccodes_log.hpp"
 
 #include <eccodes.h>
 
@@ -21,8 +22,10 @@ struct CodesIteratorDelete {
 };
 using CodesIterator = std::unique_ptr<codes_iterator, CodesIteratorDelete>;
 
-/// Throws GribError when rc is not CODES_SUCCESS, with ecCodes' own message, what was being done,
-/// the file, the 1-based message number (0: not known) and the key.
+/// Throws GribError when rc is not CODES_SUCCESS: what was being done, the file, the 1-based
+/// message number (0: not known) and the key, then what is wrong in bdisp's words
+/// (describe_codes_error) with ecCodes' own message and the lines its log printed on this thread
+/// (ingest/eccodes_log.hpp) as detail.
 inline void check(int rc, const std::string& what, const std::string& file = {}, long message_index = 0,
                   const std::string& key = {}) {
     if (rc == CODES_SUCCESS) return;
@@ -33,7 +36,11 @@ inline void check(int rc, const std::string& what, const std::string& file = {},
         if (message_index > 0) msg += ", message " + std::to_string(message_index);
     }
     msg += ": ";
-    msg += codes_get_error_message(rc);
+    const std::string reason = describe_codes_error(rc);
+    const std::string log = take_eccodes_log();
+    std::string detail = std::string("ecCodes: ") + codes_get_error_message(rc);
+    if (!log.empty()) detail += "; " + log;
+    msg += reason.empty() ? detail : reason + " (" + detail + ")";
     throw GribError(msg, rc, file, message_index, key);
 }
 

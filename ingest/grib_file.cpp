@@ -1,5 +1,6 @@
 #include "ingest/grib_file.hpp"
 
+#include "ingest/eccodes_log.hpp"
 #include "ingest/grib_scan.hpp"
 
 #include <fmt/format.h>
@@ -11,6 +12,8 @@
 namespace bdisp::ingest {
 
 GribFile::GribFile(const std::filesystem::path& path) : m_path(path.string()) {
+    install_eccodes_log();
+    clear_eccodes_log();  // what ecCodes said about the previous file is not about this one
     std::error_code ec;
     if (std::filesystem::is_directory(path, ec))
         throw DataError("cannot read GRIB file " + m_path + ": it is a directory");

@@ -4,6 +4,7 @@
 
 #include "core/constants.hpp"
 #include "core/error.hpp"
+#include "core/physical_limits.hpp"
 #include "model/sun.hpp"
 #include "model/thermal.hpp"
 
@@ -32,6 +33,21 @@ using State = std::array<double, N_STATE>;
 constexpr double vent_relax_s = 2.0;
 // (Only when M > M_cap; below it the gas does not vent.)
 
+// Whatever field the air comes from (a CSV, a forecast, a program of its own), values outside
+// their physical ranges end the flight here, before they reach the equations.
+void check_air(const AtmosphereSample& a, double lat_deg, double lon_deg, double altitude_m) {
+    if (limits::wind_m_s.contains(a.u_m_s) && limits::wind_m_s.contains(a.v_m_s) &&
+        limits::temperature_k.contains(a.temperature_k) && limits::pressure_pa.contains(a.pressure_pa))
+        return;  // the usual case, without building the messages
+    for (const std::string& problem :
+         {out_of_range_text("u_m_s", a.u_m_s, limits::wind_m_s), out_of_range_text("v_m_s", a.v_m_s, limits::wind_m_s),
+          out_of_range_text("temperature_k", a.temperature_k, limits::temperature_k),
+          out_of_range_text("pressure_pa", a.pressure_pa, limits::pressure_pa)})
+        if (!problem.empty())
+            throw DataError(fmt::format("the atmosphere at {:.4f}N {:.4f}E, altitude {:.0f} m: {}", lat_deg, lon_deg,
+                                        altitude_m, problem));
+}
+
 struct Derived {
     AtmosphereSample air;
     double t_gas_k = 0.0;
@@ -59,6 +75,7 @@ public:
         const double lon = x[LON];
         const double time_s = m_launch_time_s + t;
         const AtmosphereSample air = m_atm.at(lat, lon, z, time_s);
+        check_air(air, lat, lon, z);
         const double g = gravity_m_s2(z);
         const bool thermal_off = m_o.thermal == ThermalMode::air;
         const double t_gas = thermal_off ? air.temperature_k : x[TG];
@@ -249,6 +266,36 @@ double bisect(const Stepper& stepper, double t0, double t1, F f) {
     return t1;
 }
 
+// Ends the run (DataError) when the step the error control accepted is shorter than
+// options.min_step_s, the step budget is spent, or the state is no longer finite.
+void check_step(const State& x, double t0, double t1, std::size_t n_steps, const SimulationOptions& o) {
+    if (!std::all_of(x.begin(), x.end(), [](double v) { return std::isfinite(v); }))
+        throw DataError(
+            fmt::format("the state is not finite at t = {:.1f} s; check the wind, temperature and "
+                        "pressure inputs",
+                        t0));
+    if (!(t1 - t0 >= o.min_step_s))
+        throw DataError(
+            fmt::format("the integration step fell to {:.2g} s at t = {:.1f} s, altitude {:.0f} m "
+                        "(the minimum is {:g} s): the forces are not physical; check the wind, "
+                        "temperature and pressure inputs",
+                        t1 - t0, t0, x[Z], o.min_step_s));
+    if (n_steps > o.max_steps)
+        throw DataError(fmt::format("the integration took more than {} steps (t = {:.1f} s, altitude {:.0f} m)",
+                                    o.max_steps, t1, x[Z]));
+}
+
+bool all_finite(const TrajectoryPoint& p) {
+    for (double v :
+         {p.time_s,         p.altitude_m,       p.lat_deg,     p.lon_deg,           p.v_east_m_s,   p.v_north_m_s,
+          p.v_up_m_s,       p.t_air_k,          p.p_air_pa,    p.rho_air_kg_m3,     p.t_gas_k,      p.t_film_k,
+          p.volume_m3,      p.gas_mass_kg,      p.vented_kg,   p.internal_h_w_m2_k, p.surface_m2,   p.accel_m_s2,
+          p.gas_heat_w,     p.e_radiation_in_j, p.e_emitted_j, p.e_external_j,      p.e_internal_j, p.e_pressure_work_j,
+          p.e_film_inflow_j})
+        if (!std::isfinite(v)) return false;
+    return true;
+}
+
 }  // namespace
 
 ThermalMode parse_thermal_mode(const std::string& text) {
@@ -366,6 +413,8 @@ Trajectory AscentSimulator::run_from(const AtmosphereField& atmosphere, double l
         while (true) {
             const auto [t0, t1_step] = stepper.do_step(std::ref(system));
             ++traj.n_steps;
+            traj.shortest_step_s = traj.n_steps == 1 ? t1_step - t0 : std::min(traj.shortest_step_s, t1_step - t0);
+            check_step(stepper.current_state(), t0, t1_step, traj.n_steps, o);
             State x0{};
             stepper.calc_state(t0, x0);
             // Envelope events: full (start venting) or slack again (stop venting). The step is cut at
@@ -457,6 +506,23 @@ Trajectory AscentSimulator::run_from(const AtmosphereField& atmosphere, double l
     } catch (const DataError& e) {
         traj.complete = false;
         traj.stop_reason = fmt::format("the flight stopped early: {}", e.what());
+    } catch (const odeint::odeint_error& e) {
+        // 500 rejected steps in a row (Boost's failed_step_checker): the same collapse as above.
+        traj.complete = false;
+        traj.stop_reason = fmt::format(
+            "the flight stopped early: the integrator could not find a step ({}) at "
+            "altitude {:.0f} m; check the wind, temperature and pressure inputs",
+            e.what(), stepper.current_state()[Z]);
+    }
+    // Only finite points leave the simulator: a point with a NaN or infinity ends the trajectory
+    // before it (nothing downstream can use it, and no output file should show "nan").
+    const auto bad =
+        std::find_if(traj.points.begin(), traj.points.end(), [](const TrajectoryPoint& p) { return !all_finite(p); });
+    if (bad != traj.points.end()) {
+        const double t_bad = bad->time_s;
+        traj.points.erase(bad, traj.points.end());
+        traj.complete = traj.reached_float = traj.reached_target = false;
+        traj.stop_reason = fmt::format("the flight stopped early: the state is not finite at t = {:.1f} s", t_bad);
     }
     return traj;
 }

@@ -9,6 +9,7 @@
 #include "model/balloon.hpp"
 
 #include <array>
+#include <cstddef>
 #include <optional>
 #include <string>
 #include <vector>
@@ -41,6 +42,13 @@ struct SimulationOptions {
     double abs_tol = 1e-7;
     double rel_tol = 1e-7;
     double max_step_s = 30.0;
+    /// The run ends with an error when the error control wants a step shorter than this (s): no
+    /// physical flight needs it (the shortest step of the reference flights is measured in
+    /// docs/model.md), and a collapsing step is how absurd inputs show up (issue 16: 1e-62 s).
+    double min_step_s = 1e-4;
+    /// The run ends with an error after this many accepted steps (a flight of the reference
+    /// balloon takes a few thousand).
+    std::size_t max_steps = 200000;
     /// Initial gas temperature minus air temperature at launch, K.
     double initial_gas_superheat_k = 0.0;
 };
@@ -84,6 +92,7 @@ struct Trajectory {
     double venting_start_altitude_m = 0.0; ///< where the envelope first reached the design volume
     std::string stop_reason;       ///< one sentence
     std::size_t n_steps = 0;       ///< accepted integrator steps
+    double shortest_step_s = 0.0;  ///< the shortest accepted step (0 when none was taken)
 };
 
 /// The state the integration needs to start from (restarts of the numeric sensitivities).

@@ -1,7 +1,9 @@
 #include "model/atmosphere_field.hpp"
 
 #include "core/constants.hpp"
+#include "core/datetime.hpp"
 #include "core/error.hpp"
+#include "core/physical_limits.hpp"
 #include "model/standard_atmosphere.hpp"
 
 #include <fmt/core.h>
@@ -17,8 +19,8 @@ WindProfile::WindProfile(std::vector<WindLevel> levels) : m_levels(std::move(lev
               [](const WindLevel& a, const WindLevel& b) { return a.altitude_m < b.altitude_m; });
     for (std::size_t i = 0; i < m_levels.size(); ++i) {
         const auto& l = m_levels[i];
-        if (!std::isfinite(l.altitude_m) || !std::isfinite(l.u_m_s) || !std::isfinite(l.v_m_s))
-            throw DataError(fmt::format("wind profile level {} has a non-finite value", i + 1));
+        if (const std::string problem = wind_level_problem(l); !problem.empty())
+            throw DataError(fmt::format("wind profile level {}: {}", i + 1, problem));
         if (i > 0 && l.altitude_m == m_levels[i - 1].altitude_m)
             throw DataError(fmt::format("wind profile has two levels at altitude {} m", l.altitude_m));
     }
@@ -67,12 +69,9 @@ ProfileAtmosphereField::ProfileAtmosphereField(std::vector<ingest::SiteProfile> 
                   [](const auto& a, const auto& b) { return a.altitude_m < b.altitude_m; });
         for (std::size_t j = 0; j < levels.size(); ++j) {
             const auto& l = levels[j];
-            if (!(l.pressure_pa > 0.0) || !(l.temperature_k > 0.0) || !std::isfinite(l.altitude_m) ||
-                !std::isfinite(l.u_m_s) || !std::isfinite(l.v_m_s))
-                throw DataError(fmt::format(
-                    "vertical profile {} level {} (altitude {} m) has a non-positive pressure or temperature "
-                    "or a non-finite value",
-                    i + 1, j + 1, l.altitude_m));
+            if (const std::string problem = profile_level_problem(l); !problem.empty())
+                throw DataError(fmt::format("the vertical profile valid at {} level {}: {}",
+                                            format_iso8601(m_profiles[i].key.valid_time()), j + 1, problem));
             if (j > 0 && l.altitude_m == levels[j - 1].altitude_m)
                 throw DataError(fmt::format("vertical profile {} has two levels at altitude {} m", i + 1,
                                             l.altitude_m));

@@ -3,6 +3,7 @@
 
 #include "core/constants.hpp"
 #include "core/error.hpp"
+#include "core/files.hpp"
 #include "ingest/grib_decoder.hpp"
 #include "ingest/grib_file.hpp"
 #include "ingest/message_info.hpp"
@@ -32,10 +33,7 @@ std::vector<fs::path> expand(const std::vector<fs::path>& paths) {
     for (const auto& p : paths) {
         std::error_code ec;
         if (fs::is_directory(p, ec)) {
-            std::vector<fs::path> in_dir;
-            for (const auto& e : fs::recursive_directory_iterator(p))
-                if (e.is_regular_file()) in_dir.push_back(e.path());
-            std::sort(in_dir.begin(), in_dir.end());
+            const std::vector<fs::path> in_dir = regular_files_under(p);
             files.insert(files.end(), in_dir.begin(), in_dir.end());
         } else if (fs::exists(p, ec)) {
             files.push_back(p);

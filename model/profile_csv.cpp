@@ -2,6 +2,7 @@
 
 #include "core/datetime.hpp"
 #include "core/error.hpp"
+#include "core/physical_limits.hpp"
 
 #include <fmt/core.h>
 
@@ -80,7 +81,12 @@ WindProfile read_wind_profile_csv(const std::filesystem::path& path) {
     const Table t = read_table(path);
     const std::size_t cz = t.column("altitude_m"), cu = t.column("u_m_s"), cv = t.column("v_m_s");
     std::vector<WindLevel> levels;
-    for (std::size_t i = 0; i < t.rows.size(); ++i) levels.push_back({t.number(i, cz), t.number(i, cu), t.number(i, cv)});
+    for (std::size_t i = 0; i < t.rows.size(); ++i) {
+        levels.push_back({t.number(i, cz), t.number(i, cu), t.number(i, cv)});
+        const WindLevel& l = levels.back();
+        if (const std::string problem = wind_level_problem(l); !problem.empty())
+            throw DataError(fmt::format("{}:{}: {}", t.file, t.rows[i].first, problem));
+    }
     try {
         return WindProfile(std::move(levels));
     } catch (const DataError& e) {
@@ -107,6 +113,8 @@ std::vector<ingest::SiteProfile> read_site_profiles_csv(const std::filesystem::p
         prof.key.base_time = valid;
         prof.level_type = "csv";
         prof.levels.push_back({t.number(i, cp), t.number(i, cz), t.number(i, cu), t.number(i, cv), t.number(i, ct)});
+        if (const std::string problem = profile_level_problem(prof.levels.back()); !problem.empty())
+            throw DataError(fmt::format("{}:{}: {}", t.file, t.rows[i].first, problem));
     }
     std::vector<ingest::SiteProfile> out;
     for (auto& [time, p] : by_time) out.push_back(std::move(p));

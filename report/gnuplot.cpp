@@ -61,16 +61,29 @@ std::string figure_script(const Figure& f, std::ofstream& data, const fs::path& 
     return s + "plot " + plot + "\n";
 }
 
-void run_gnuplot(const std::string& script, const fs::path& out) {
-    fs::remove(out);
-    FILE* pipe = ::popen("gnuplot 2>&1", "w");
+void run_gnuplot(const std::string& script, const fs::path& out, const fs::path& log_path) {
+    std::error_code ec;
+    fs::remove(out, ec);
+    // gnuplot's own messages go to a log, so its reason can be part of ours.
+    std::string quoted_log = "'";
+    for (char c : log_path.string()) quoted_log += c == '\'' ? std::string("'\\''") : std::string(1, c);
+    const std::string command = "gnuplot >" + quoted_log + "' 2>&1";
+    FILE* pipe = ::popen(command.c_str(), "w");
     if (!pipe) throw DataError("cannot start gnuplot (install gnuplot-nox; ./run does)");
     std::fwrite(script.data(), 1, script.size(), pipe);
     const int status = ::pclose(pipe);
-    if (!WIFEXITED(status) || WEXITSTATUS(status) != 0)
-        throw DataError(fmt::format("gnuplot failed to draw {} (exit status {}); is gnuplot-nox installed?",
-                                    out.string(), WIFEXITED(status) ? WEXITSTATUS(status) : -1));
-    if (!fs::exists(out) || fs::file_size(out) == 0)
+    const int code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    if (code == 127)
+        throw DataError(fmt::format("cannot draw {}: gnuplot is not installed (install gnuplot-nox)", out.string()));
+    if (code != 0) {
+        std::ifstream log(log_path);
+        std::string line, reason;
+        while (std::getline(log, line))
+            if (line.find_first_not_of(" \t^") != std::string::npos) reason = line;  // the last line says why
+        throw DataError(fmt::format("gnuplot failed to draw {} (exit status {}){}", out.string(), code,
+                                    reason.empty() ? std::string{} : ": " + reason));
+    }
+    if (!fs::exists(out, ec) || fs::file_size(out, ec) == 0)
         throw DataError(fmt::format("gnuplot wrote nothing to {}", out.string()));
 }
 
@@ -87,8 +100,19 @@ void draw(const Figure& figure, const fs::path& out) {
     draw(std::vector<Figure>{figure}, one, out);
 }
 
+void check_figure_path(const fs::path& out) {
+    const fs::path folder = out.has_parent_path() ? out.parent_path() : fs::path(".");
+    std::error_code ec;
+    if (!fs::is_directory(folder, ec))
+        throw DataError(fmt::format("cannot write the figure {}: the folder {} {}", out.string(), folder.string(),
+                                    fs::exists(folder, ec) ? "is not a folder" : "does not exist"));
+}
+
 void draw(const std::vector<Figure>& figures, const Layout& layout, const fs::path& out) {
+    check_figure_path(out);
+    std::error_code ec;
     const fs::path data_path = data_file_for(out);
+    const fs::path log_path = data_path.string() + ".log";
     std::string script = terminal(out, layout.width_px, layout.height_px) + "\n";
     script += "set output " + quote(out.string()) + "\n";
     {
@@ -102,13 +126,17 @@ void draw(const std::vector<Figure>& figures, const Layout& layout, const fs::pa
         if (figures.size() > 1 || !layout.title.empty()) script += "unset multiplot\n";
         script += "set output\n";
     }
+    const auto clean = [&] {
+        fs::remove(data_path, ec);
+        fs::remove(log_path, ec);
+    };
     try {
-        run_gnuplot(script, out);
+        run_gnuplot(script, out, log_path);
     } catch (...) {
-        fs::remove(data_path);
+        clean();
         throw;
     }
-    fs::remove(data_path);
+    clean();
 }
 
 }  // namespace bdisp::report

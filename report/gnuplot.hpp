@@ -36,6 +36,11 @@ struct Layout {
 
 /// Draws one figure to `out` (.png or .svg, by extension). Throws DataError naming the file when
 /// gnuplot is missing, fails, or writes nothing.
+/// Throws DataError when the folder of the figure `out` does not exist or is not a folder (draw
+/// checks it too; a command calls it first so that nothing is computed for a figure that cannot be
+/// written).
+void check_figure_path(const std::filesystem::path& out);
+
 void draw(const Figure& figure, const std::filesystem::path& out);
 
 /// Draws several figures in a grid (multiplot) to one image.

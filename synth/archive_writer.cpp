@@ -2,6 +2,7 @@
 
 #include "core/constants.hpp"
 #include "core/error.hpp"
+#include "core/files.hpp"
 #include "core/random.hpp"
 #include "model/exponential_process.hpp"
 #include "synth/correlated_errors.hpp"
@@ -293,7 +294,7 @@ std::vector<FileJob> plan(const SynthOptions& o) {
 }
 
 void write_file_atomically(const fs::path& path, const std::string& bytes) {
-    fs::create_directories(path.parent_path());
+    create_output_folder(path.parent_path());
     const fs::path tmp = path.string() + ".part";
     {
         std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
@@ -301,7 +302,9 @@ void write_file_atomically(const fs::path& path, const std::string& bytes) {
         out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
         if (!out) throw DataError(fmt::format("cannot write {} (disk full?)", tmp.string()));
     }
-    fs::rename(tmp, path);
+    std::error_code ec;
+    fs::rename(tmp, path, ec);
+    if (ec) throw DataError(fmt::format("cannot rename {} to {}: {}", tmp.string(), path.string(), ec.message()));
 }
 
 }  // namespace
@@ -319,7 +322,7 @@ SynthSummary write_archive(const SynthOptions& o) {
             if (fs::exists(j.path))
                 throw DataError(fmt::format("{} exists; use --force to overwrite the archive", j.path.string()));
     }
-    fs::create_directories(o.out_dir);
+    create_output_folder(o.out_dir);
 
     const Generator gen(o);
     // Time-correlated errors are drawn in one pass over the runs before the files are encoded in

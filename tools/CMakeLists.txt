@@ -6,6 +6,7 @@ add_library(bdisp_tools
   cmd_synth.cpp
   cmd_ingest.cpp
   cmd_profiles.cpp
+  cmd_check.cpp
   cmd_stats.cpp
   cmd_query.cpp
   cmd_plot.cpp

@@ -4,6 +4,7 @@
 #include "tools/cmd_demo.hpp"
 
 #include "core/error.hpp"
+#include "core/files.hpp"
 
 #include <fmt/core.h>
 #include <nlohmann/json.hpp>
@@ -39,9 +40,10 @@ public:
 
     int run() override {
         const fs::path out(m_out);
+        check_output_folder(out);
         if (fs::exists(out) && !fs::is_empty(out) && !m_force)
             throw DataError(fmt::format("{} is not empty; the demo writes into a fresh folder (or use --force)", m_out));
-        fs::create_directories(out);
+        create_output_folder(out);
         const std::string balloon = (fs::path(m_samples) / "balloon-dtft1.json").string();
         if (!fs::exists(balloon)) throw DataError(fmt::format("the sample balloon {} is missing (--samples)", balloon));
         const std::string archive = (out / "archive").string(), db = (out / "catalog.sqlite").string();

@@ -1,6 +1,7 @@
 #include "tools/cmd_disperse.hpp"
 
 #include "core/error.hpp"
+#include "core/files.hpp"
 #include "model/balloon.hpp"
 #include "model/dispersion.hpp"
 #include "model/lincov.hpp"
@@ -84,6 +85,7 @@ public:
     }
 
     int run() override {
+        check_output_folder(m_out);
         model::PropagationModels models = m_source.load(m_lead_h);
         if (m_uv_correlation) models.uv_correlation = *m_uv_correlation;
         model::TrajectoryTable traj;
@@ -159,7 +161,7 @@ private:
         if (!m_force)
             for (const auto& f : files)
                 if (fs::exists(out / f)) throw DataError(fmt::format("{} exists; use --force to overwrite", (out / f).string()));
-        fs::create_directories(out);
+        create_output_folder(out);
         write_text(out / "sigma.csv", report::sigma_csv(r));
         nlohmann::ordered_json context;
         context["lead_h"] = m_lead_h;

@@ -4,6 +4,7 @@
 #include "tools/cmd_ingest.hpp"
 
 #include "core/error.hpp"
+#include "core/files.hpp"
 #include "db/catalog.hpp"
 #include "db/ingest_run.hpp"
 #include "ingest/grib_decoder.hpp"
@@ -40,17 +41,11 @@ bool starts_with_grib(const fs::path& p) {
 
 /// The GRIB files under a directory, walked recursively: the GRIB extensions, or no extension
 /// and a file that starts with "GRIB".
+/// An unreadable subfolder stops the run (DataError naming it) before the catalog is touched.
 std::vector<fs::path> grib_files_under(const fs::path& dir) {
     std::vector<fs::path> out;
-    std::error_code ec;
-    fs::recursive_directory_iterator it(dir, fs::directory_options::skip_permission_denied, ec), end;
-    if (ec) throw DataError("cannot read the folder " + dir.string() + ": " + ec.message());
-    for (; it != end; it.increment(ec)) {
-        if (ec) throw DataError("cannot walk the folder " + dir.string() + ": " + ec.message());
-        if (!it->is_regular_file(ec)) continue;
-        const fs::path& p = it->path();
+    for (const fs::path& p : regular_files_under(dir))
         if (has_grib_extension(p) || (!p.has_extension() && starts_with_grib(p))) out.push_back(p);
-    }
     return out;
 }
 

@@ -1,6 +1,7 @@
 #include "tools/cmd_montecarlo.hpp"
 
 #include "core/error.hpp"
+#include "core/files.hpp"
 #include "model/lincov.hpp"
 #include "model/monte_carlo.hpp"
 #include "model/sensitivity.hpp"
@@ -74,6 +75,7 @@ public:
     }
 
     int run() override {
+        check_output_folder(m_out);
         model::Balloon balloon = model::load_balloon(m_balloon);
         if (const std::string note = m_launch_site.apply(balloon); !note.empty()) fmt::print(stderr, "montecarlo: launch site from the command line: {}\n", note);
         const auto atmosphere = m_atmosphere.build(balloon, m_launch_s, "montecarlo");
@@ -125,7 +127,7 @@ public:
         const model::MonteCarloResult mc = model::run_monte_carlo(simulator, *atmosphere, launch_s, models, analytic, mo);
         const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
-        fs::create_directories(out);
+        create_output_folder(out);
         {
             std::ofstream f(out / "points.csv", std::ios::trunc);
             f << report::monte_carlo_points_csv(mc, m_altitudes_m);

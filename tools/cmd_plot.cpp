@@ -137,6 +137,7 @@ protected:
 
 public:
     int run() override {
+        report::check_figure_path(m_out);
         if (m_what == "sensitivity") return run_sensitivity();
         db::Catalog catalog(m_db, db::OpenMode::read_only);
         const auto models = db::current_error_models(catalog, m_site, m_lead_h, m_estimator,

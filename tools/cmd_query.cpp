@@ -91,9 +91,12 @@ public:
             print_csv(models);
         else
             print_table(models);
+        // Nothing to show is a data error, as for plot, disperse and montecarlo (exit 1); the empty
+        // table, CSV header or JSON array is still printed for scripts.
         if (models.empty())
-            fmt::print(stderr, "bdisp query: no {}error models match in {}{}\n", m_history ? "" : "current ", m_db,
-                       catalog.schema_version() < 2 ? " (the catalog has none yet: run bdisp stats)" : "");
+            throw DataError(
+                fmt::format("no {}error models match in {}{}", m_history ? "" : "current ", m_db,
+                            catalog.schema_version() < 2 ? " (the catalog has none yet: run bdisp stats)" : ""));
         return 0;
     }
 

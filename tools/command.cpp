@@ -2,9 +2,38 @@
 
 #include "core/error.hpp"
 
+#include <fmt/core.h>
+
 #include <algorithm>
+#include <cmath>
+#include <cstdlib>
 
 namespace bdisp::tools {
+namespace {
+
+/// Throws UsageError for a number flag given NaN or an infinity and for an empty value.
+void reject_non_finite_and_empty(const CLI::App& app) {
+    // CLI::Range lets NaN through (every comparison with it is false), so `--lat nan` would reach
+    // the command as a value; and an empty string is never a name, a path or a list.
+    for (const CLI::Option* opt : app.get_options()) {
+        if (opt->count() == 0) continue;
+        const std::string type = opt->get_type_name();
+        const bool numeric = type.rfind("FLOAT", 0) == 0;
+        const std::string flag = opt->get_name();
+        for (const std::string& value : opt->results()) {
+            if (value.empty() && opt->get_expected_max() > 0)
+                throw UsageError(fmt::format("{} needs a value, not an empty string", flag));
+            if (numeric) {
+                char* end = nullptr;
+                const double x = std::strtod(value.c_str(), &end);
+                if (end != value.c_str() && *end == '\0' && !std::isfinite(x))
+                    throw UsageError(fmt::format("{} must be a finite number, not '{}'", flag, value));
+            }
+        }
+    }
+}
+
+}  // namespace
 
 Command::Command(std::string name, std::string synopsis)
     : m_app(synopsis, "bdisp " + name), m_name(std::move(name)), m_synopsis(std::move(synopsis)) {
@@ -26,6 +55,7 @@ bool Command::setup(const std::vector<std::string>& args) {
         std::string msg = e.what();
         throw UsageError(msg);
     }
+    reject_non_finite_and_empty(m_app);
     validate();
     return true;
 }

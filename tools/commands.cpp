@@ -1,6 +1,7 @@
 // The list of subcommands. Each cmd_<name>.hpp declares one factory.
 
 
+#include "tools/cmd_check.hpp"
 #include "tools/cmd_demo.hpp"
 #include "tools/cmd_disperse.hpp"
 #include "tools/cmd_montecarlo.hpp"
@@ -24,6 +25,7 @@ std::vector<std::unique_ptr<Command>> make_commands() {
     c.push_back(make_synth_command());
     c.push_back(make_ingest_command());
     c.push_back(make_profiles_command());
+    c.push_back(make_check_command());
     c.push_back(make_sources_command());
     c.push_back(make_stats_command());
     c.push_back(make_query_command());

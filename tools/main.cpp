@@ -8,6 +8,7 @@
 
 #include <fmt/core.h>
 
+#include <csignal>
 #include <cstdio>
 #include <exception>
 #include <string>
@@ -26,6 +27,9 @@ void print_overview(const std::vector<std::unique_ptr<bdisp::tools::Command>>& c
 }  // namespace
 
 int main(int argc, char** argv) {
+    // Under `ulimit -f` a write past the limit would kill bdisp by SIGXFSZ with no word; ignored,
+    // the write fails with EFBIG and the command reports it, naming the file (SQLite, ofstream).
+    std::signal(SIGXFSZ, SIG_IGN);
     bdisp::tune_allocator();
     auto commands = bdisp::tools::make_commands();
     if (argc < 2) {

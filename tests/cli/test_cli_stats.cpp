@@ -264,7 +264,10 @@ TEST_F(CliStats, BadInputIsOneClearMessageAndTheRestIsStored) {
     const auto z = run_bdisp("stats --db " + q(db) + " --site arbatax --leads 18 --max-lag 300 --bootstrap 0");
     EXPECT_EQ(z.exit_code, 1);
     EXPECT_NE(z.err.find("outside the lag range"), std::string::npos) << z.err;
-    rows = query_json(db, "--lead 18");
+    // query exits 1 when nothing matches (issue 16), still printing the empty JSON array.
+    const auto q18 = run_bdisp("query --db " + q(db) + " --format json --lead 18");
+    rows = nlohmann::json::parse(q18.out);
+    EXPECT_EQ(q18.exit_code, rows.empty() ? 1 : 0) << q18.err;
     EXPECT_LT(rows.size(), 8u);
     for (const auto& m : rows) EXPECT_LE(m["z_m"].get<double>(), 300.0);
 

@@ -46,10 +46,12 @@ inline std::filesystem::path temp_dir(const std::string& name) {
     return p;
 }
 
-/// Runs `bdisp ARGS` (ARGS is shell text) with stdin closed.
-inline CliResult run_bdisp(const std::string& args) {
+/// Runs `bdisp ARGS` (ARGS is shell text) with stdin closed. `prefix` is shell text put before
+/// the command ("ulimit -f 64; ", "setpriv --reuid=65534 ").
+inline CliResult run_bdisp(const std::string& args, const std::string& prefix = {}) {
     const auto err_path = temp_dir("stderr") / "err.txt";
-    const std::string cmd = std::string("'") + BDISP_BINARY + "' " + args + " 2>'" + err_path.string() + "' </dev/null";
+    const std::string cmd =
+        "{ " + prefix + "'" + BDISP_BINARY + "' " + args + "; } 2>'" + err_path.string() + "' </dev/null";
     CliResult r;
     FILE* pipe = ::popen(cmd.c_str(), "r");
     if (!pipe) return r;
