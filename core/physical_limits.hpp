@@ -30,9 +30,14 @@ inline constexpr PhysicalRange wind_m_s{-200.0, 200.0, "m/s"};
 /// Air temperature, K. Coldest: the polar summer mesopause near 130 K (above 80 km, the top of
 /// the highest model levels); warmest: the WMO record surface temperature 329.9 K (56.7 C).
 inline constexpr PhysicalRange temperature_k{100.0, 350.0, "K"};
-/// Air pressure, Pa. Highest: the WMO record sea-level pressure 108 480 Pa (and the Dead Sea
-/// shore, 430 m below sea level, near 106 700 Pa); lowest: far below the 1 Pa of the top model level.
-inline constexpr PhysicalRange pressure_pa{1e-3, 110000.0, "Pa"};
+/// Air pressure, Pa. Highest: the WMO record sea-level pressure p0 = 108 480 Pa carried down to
+/// the lowest altitude accepted below (altitude_m.lo = -1000 m) through an isothermal column at
+/// T = 233.15 K (-40 C, the air of the continental winter anticyclones that set such records):
+/// p0 exp(g0 * 1000 m / (R_air T)) = 125 599 Pa, rounded up (docs/model.md section 3.1; a column at
+/// 288.15 K gives 122 135 Pa). Lowest: far below the 1 Pa of the top model level.
+inline constexpr double record_sea_level_pressure_pa = 108480.0;
+inline constexpr double record_high_column_temperature_k = 233.15;
+inline constexpr PhysicalRange pressure_pa{1e-3, 126000.0, "Pa"};
 /// Geometric altitude of a profile level above mean sea level, m: the Dead Sea shore (-430 m)
 /// with a margin, up to 120 km (the top of any forecast model's levels is near 80 km).
 inline constexpr PhysicalRange altitude_m{-1000.0, 120000.0, "m"};

@@ -266,20 +266,23 @@ double bisect(const Stepper& stepper, double t0, double t1, F f) {
     return t1;
 }
 
-// Ends the run (DataError) when the step the error control accepted is shorter than
-// options.min_step_s, the step budget is spent, or the state is no longer finite.
-void check_step(const State& x, double t0, double t1, std::size_t n_steps, const SimulationOptions& o) {
+// Ends the run (DataError) when options.max_short_steps accepted steps in a row are shorter than
+// options.min_step_s (`n_short` counts them), the step budget is spent, or the state is no longer
+// finite.
+void check_step(const State& x, double t0, double t1, std::size_t n_steps, std::size_t& n_short,
+                const SimulationOptions& o) {
     if (!std::all_of(x.begin(), x.end(), [](double v) { return std::isfinite(v); }))
         throw DataError(
             fmt::format("the state is not finite at t = {:.1f} s; check the wind, temperature and "
                         "pressure inputs",
                         t0));
-    if (!(t1 - t0 >= o.min_step_s))
+    n_short = t1 - t0 >= o.min_step_s ? 0 : n_short + 1;
+    if (n_short > o.max_short_steps)
         throw DataError(
-            fmt::format("the integration step fell to {:.2g} s at t = {:.1f} s, altitude {:.0f} m "
-                        "(the minimum is {:g} s): the forces are not physical; check the wind, "
+            fmt::format("the integration step stayed below {:g} s for more than {} steps in a row (the last {:.2g} s "
+                        "at t = {:.1f} s, altitude {:.0f} m): the forces are not physical; check the wind, "
                         "temperature and pressure inputs",
-                        t1 - t0, t0, x[Z], o.min_step_s));
+                        o.min_step_s, o.max_short_steps, t1 - t0, t0, x[Z]));
     if (n_steps > o.max_steps)
         throw DataError(fmt::format("the integration took more than {} steps (t = {:.1f} s, altitude {:.0f} m)",
                                     o.max_steps, t1, x[Z]));
@@ -410,11 +413,12 @@ Trajectory AscentSimulator::run_from(const AtmosphereField& atmosphere, double l
         }
         stepper.initialize(x, start.time_s, 0.5);
         State xs{};
+        std::size_t n_short = 0;  // accepted steps in a row shorter than o.min_step_s
         while (true) {
             const auto [t0, t1_step] = stepper.do_step(std::ref(system));
             ++traj.n_steps;
             traj.shortest_step_s = traj.n_steps == 1 ? t1_step - t0 : std::min(traj.shortest_step_s, t1_step - t0);
-            check_step(stepper.current_state(), t0, t1_step, traj.n_steps, o);
+            check_step(stepper.current_state(), t0, t1_step, traj.n_steps, n_short, o);
             State x0{};
             stepper.calc_state(t0, x0);
             // Envelope events: full (start venting) or slack again (stop venting). The step is cut at

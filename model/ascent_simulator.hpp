@@ -42,10 +42,15 @@ struct SimulationOptions {
     double abs_tol = 1e-7;
     double rel_tol = 1e-7;
     double max_step_s = 30.0;
-    /// The run ends with an error when the error control wants a step shorter than this (s): no
-    /// physical flight needs it (the shortest step of the reference flights is measured in
-    /// docs/model.md), and a collapsing step is how absurd inputs show up (issue 16: 1e-62 s).
+    /// The run ends with an error when max_short_steps accepted steps in a row are shorter than
+    /// this (s): a collapsing step is how absurd inputs show up (issue 16: 1e-62 s, for ever). A
+    /// few short steps are legitimate: the error control shrinks the step across a kink of the
+    /// right-hand side and grows it again within a few steps (the convection's |dT|^(1/3) and
+    /// max(natural, forced) near lift-off take 4 steps down to 6e-6 s at a tolerance of 1e-10;
+    /// docs/model.md section 4.5).
     double min_step_s = 1e-4;
+    /// How many accepted steps in a row may be shorter than min_step_s.
+    std::size_t max_short_steps = 100;
     /// The run ends with an error after this many accepted steps (a flight of the reference
     /// balloon takes a few thousand).
     std::size_t max_steps = 200000;

@@ -3,8 +3,10 @@
 // step budget is spent, and no NaN leaves the simulator. Inputs are made at test time from the
 // sample balloon and profile files of the repository.
 
+#include "core/constants.hpp"
 #include "core/datetime.hpp"
 #include "core/error.hpp"
+#include "core/physical_limits.hpp"
 #include "model/ascent_simulator.hpp"
 #include "model/atmosphere_field.hpp"
 #include "model/balloon.hpp"
@@ -157,6 +159,28 @@ TEST(HostileProfiles, SiteProfileTemperaturePressureAndWindOutsideTheirRangesAre
     EXPECT_THROW(ProfileAtmosphereField({p}), DataError);
 }
 
+TEST(PhysicalRanges, ThePressureBoundIsTheRecordHighCarriedDownToTheLowestAltitude) {
+    // Hydrostatic isothermal column from the record sea-level pressure down to the lowest altitude
+    // accepted (docs/model.md section 3.1): p = p0 exp(g0 (0 - z_lo) / (R_air T)).
+    const double depth_m = 0.0 - limits::altitude_m.lo;
+    auto carried_down = [&](double t_k) {
+        return limits::record_sea_level_pressure_pa *
+               std::exp(constants::g0_m_s2 * depth_m / (constants::r_air_j_kg_k * t_k));
+    };
+    EXPECT_NEAR(carried_down(288.15), 122135.0, 1.0);  // a standard-temperature column
+    const double bound_pa = carried_down(limits::record_high_column_temperature_k);
+    EXPECT_NEAR(bound_pa, 125599.0, 1.0);
+    // The bound holds it, rounded up by less than 1 kPa.
+    EXPECT_GE(limits::pressure_pa.hi, bound_pa);
+    EXPECT_LT(limits::pressure_pa.hi - bound_pa, 1000.0);
+    // A record high at -1000 m is accepted in a profile; twice the record sea-level pressure is not.
+    ingest::SiteProfile p;
+    p.levels = {{bound_pa, -1000.0, 1.0, 1.0, 233.15}, {1197.0, 30000.0, 1.0, 1.0, 226.0}};
+    EXPECT_NO_THROW(ProfileAtmosphereField({p}));
+    p.levels[0].pressure_pa = 2.0 * limits::record_sea_level_pressure_pa;
+    EXPECT_THROW(ProfileAtmosphereField({p}), DataError);
+}
+
 TEST(HostileIntegrator, AnAbsurdWindBehindTheApiEndsTheRunWithTheFieldNamedAndNoNaN) {
     const Balloon b = load_balloon(fs::path(BDISP_SOURCE_DIR) / "samples/balloon-dtft1.json");
     for (double u : {1e308, 1e6}) {
@@ -171,14 +195,33 @@ TEST(HostileIntegrator, AnAbsurdWindBehindTheApiEndsTheRunWithTheFieldNamedAndNo
     }
 }
 
-TEST(HostileIntegrator, AStepShorterThanTheMinimumEndsTheRun) {
+TEST(HostileIntegrator, StepsShorterThanTheMinimumForTooManyStepsInARowEndTheRun) {
     const Balloon b = load_balloon(fs::path(BDISP_SOURCE_DIR) / "samples/balloon-dtft1.json");
     SimulationOptions o;
     o.min_step_s = 2.0 * o.max_step_s;  // every step is shorter than this
     const Trajectory t = AscentSimulator(b, o).run(StandardAtmosphereField{}, launch_time());
     EXPECT_FALSE(t.complete);
-    EXPECT_NE(t.stop_reason.find("the integration step fell to"), std::string::npos) << t.stop_reason;
-    EXPECT_EQ(t.n_steps, 1u);
+    EXPECT_NE(t.stop_reason.find("the integration step stayed below 60 s for more than 100 steps in a row"),
+              std::string::npos)
+        << t.stop_reason;
+    EXPECT_EQ(t.n_steps, o.max_short_steps + 1);
+}
+
+TEST(HostileIntegrator, AFewShortStepsAtTightTolerancesDoNotEndTheRun) {
+    // At 1e-10 the error control takes a few steps shorter than the minimum across the kinks of
+    // the convection terms near lift-off (the LinCov finite-difference test flies at 1e-10), then
+    // grows the step again: the flight completes and agrees with the default tolerance.
+    const Balloon b = load_balloon(fs::path(BDISP_SOURCE_DIR) / "samples/balloon-dtft1.json");
+    const Trajectory coarse = AscentSimulator(b, SimulationOptions{}).run(StandardAtmosphereField{}, launch_time());
+    SimulationOptions o;
+    o.abs_tol = o.rel_tol = 1e-10;
+    const Trajectory fine = AscentSimulator(b, o).run(StandardAtmosphereField{}, launch_time());
+    ASSERT_TRUE(coarse.complete) << coarse.stop_reason;
+    ASSERT_TRUE(fine.complete) << fine.stop_reason;
+    EXPECT_LT(fine.shortest_step_s, o.min_step_s);  // the case this test is about
+    EXPECT_NEAR(fine.float_altitude_m, coarse.float_altitude_m, 0.1);  // m
+    std::printf("tolerance 1e-10: %zu steps, shortest %.3g s, float %.3f m (1e-7: %.3f m)\n", fine.n_steps,
+                fine.shortest_step_s, fine.float_altitude_m, coarse.float_altitude_m);
 }
 
 TEST(HostileIntegrator, TheStepBudgetEndsTheRun) {

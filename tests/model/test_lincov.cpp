@@ -143,10 +143,12 @@ TEST(LinCovJacobian, StepTransitionsMatchFiniteDifferencesOfTheFullSimulator) {
         so.abs_tol = so.rel_tol = 1e-10;
         const AscentSimulator sim(b, so);
         const Trajectory full = sim.run(atm, launch);
+        ASSERT_TRUE(full.complete) << full.stop_reason;
         const AtmosphereSample surface = atm.at(b.launch_lat_deg, b.launch_lon_deg, b.launch_altitude_m, launch);
         std::size_t k0 = 0;
-        while (full.points[k0].altitude_m < 12000.0) ++k0;
+        while (k0 < full.points.size() && full.points[k0].altitude_m < 12000.0) ++k0;
         const std::size_t k1 = k0 + 24;  // 120 s
+        ASSERT_LT(k1, full.points.size()) << "the flight does not rise 120 s above 12 km";
         auto state = [](const TrajectoryPoint& p) {
             return PhysicalState{p.altitude_m, p.v_up_m_s, p.t_gas_k, p.t_film_k, p.gas_mass_kg, p.lat_deg, p.lon_deg};
         };
