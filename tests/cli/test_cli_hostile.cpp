@@ -184,7 +184,9 @@ TEST(CliHostileItem7, OutputsOnFilesAndUnreadableForecastFoldersNameThePath) {
     const auto dir = temp_dir("hostile-7");
     const auto file = dir / "a-file";
     write(file, "x");
-    auto d = run_bdisp("disperse --trajectory " + q(dir / "none.csv") + " --models " + q(dir / "none.json") +
+    // Eq. (10) on a trajectory file (LinCov, the default, re-flies a balloon instead): the output
+    // folder is checked before any input is read.
+    auto d = run_bdisp("disperse --method eq10 --trajectory " + q(dir / "none.csv") + " --models " + q(dir / "none.json") +
                        " --lead 6 --out " + q(file));
     EXPECT_EQ(d.exit_code, 1) << d.err;
     EXPECT_NE(d.err.find("bdisp disperse: the output folder " + file.string() + " exists and is not a folder"),
