@@ -8,7 +8,8 @@ figures it prints are in docs/hostile.md.
 Inputs: the GRIB files of ../shared/realdata (or $BDISP_REALDATA), the sample balloon and wind
 profile of samples/, and a catalog made by `bdisp synth` + `bdisp ingest` in a temporary folder.
 Outcomes: ok (exit 0), refused (exit 1 or 2 with every stderr line bdisp's own), crash (a signal,
-or a sanitizer report), hang (the timeout), and message defects (a raw ECCODES line, "internal
+or a sanitizer report), hang (the timeout); apart, the ecCodes crashes and hangs that a supervised
+decode worker contained (the file refused with its sentence); and message defects (a raw ECCODES line, "internal
 error", a line without the "bdisp COMMAND:" prefix, or "nan" in a written output).
 """
 import argparse, collections, json, os, random, re, shutil, subprocess, sys, tempfile
@@ -48,6 +49,22 @@ def classify(command, rc, err, hung, outputs):
             defects.append("nan in the output")
     outcome = {0: "ok", 1: "refused (1)", 2: "refused (2)"}.get(rc, "exit %s" % rc)
     return outcome, sorted(set(defects))
+
+
+# What the supervised decode workers (ingest/isolated_decoder.cpp) report: a crash or hang of
+# ecCodes inside a worker ends that file with a sentence, not bdisp; counted apart.
+CONTAINED = [("ecCodes crash in a worker", re.compile(r"ecCodes crashed on message \d+ of .* \((signal [^)]*)\)")),
+             ("worker stopped (exit status)", re.compile(r"the decoding worker of .* stopped at message")),
+             ("decode timeout in a worker", re.compile(r"decoding .* stopped after [0-9.]+ s"))]
+
+
+def contained(err):
+    found = []
+    for name, pattern in CONTAINED:
+        m = pattern.search(err)
+        if m:
+            found.append(name + (": " + m.group(1) if m.groups() else ""))
+    return found
 
 
 def grib_mutants(rng, data, n):
@@ -126,6 +143,7 @@ def main():
     work = tempfile.mkdtemp(prefix="bdisp-hostile-")
     results = collections.Counter()
     defects = collections.Counter()
+    caught = collections.Counter()
     examples = {}
     n = 0
 
@@ -134,6 +152,8 @@ def main():
         n += 1
         outcome, d = classify(command, rc, err, hung, outputs)
         results[(command, outcome)] += 1
+        for x in contained(err):
+            caught[(command, x)] += 1
         for x in d:
             defects[(command, x)] += 1
             examples.setdefault((command, x), (kind, err.strip().splitlines()[-1:] if err else ""))
@@ -202,6 +222,9 @@ def main():
     print("mutant runs: %d (seed %d, %d per kind, timeout %g s)" % (n, a.seed, a.n, a.timeout))
     for (command, outcome), k in sorted(results.items()):
         print("  %-9s %-28s %5d" % (command, outcome, k))
+    print("crashes and hangs of ecCodes contained by the decode workers:" + ("" if caught else " none"))
+    for (command, x), k in sorted(caught.items()):
+        print("  %-9s %-40s %5d" % (command, x, k))
     print("message defects:" + ("" if defects else " none"))
     for (command, d), k in sorted(defects.items()):
         print("  %-9s %-28s %5d   e.g. %s" % (command, d, k, examples.get((command, d))))
