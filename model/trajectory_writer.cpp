@@ -1,5 +1,7 @@
 #include "model/trajectory_writer.hpp"
 
+#include "core/antimeridian.hpp"
+
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
@@ -42,19 +44,42 @@ void write_trajectory_csv(std::ostream& out, const std::vector<TrajectoryPoint>&
     }
 }
 
+namespace {
+
+std::vector<GeoPoint> track(const std::vector<TrajectoryPoint>& points) {
+    std::vector<GeoPoint> t;
+    t.reserve(points.size());
+    for (const auto& p : points) t.push_back({p.lat_deg, p.lon_deg, p.altitude_m});
+    return t;
+}
+
+}  // namespace
+
 void write_trajectory_geojson(std::ostream& out, const std::vector<TrajectoryPoint>& points, const std::string& name,
                               const std::string& description) {
-    nlohmann::json coords = nlohmann::json::array();
-    for (const auto& p : points) coords.push_back({p.lon_deg, p.lat_deg, p.altitude_m});
+    // Longitudes in [-180, 180]; a track across the antimeridian is a MultiLineString (RFC 7946 3.1.9).
+    const auto parts = split_at_antimeridian(track(points), false);
+    auto line = [](const std::vector<GeoPoint>& part) {
+        nlohmann::json c = nlohmann::json::array();
+        for (const auto& p : part) c.push_back({p.lon_deg, p.lat_deg, p.altitude_m});
+        return c;
+    };
+    nlohmann::json geometry;
+    if (parts.size() <= 1) {
+        geometry = {{"type", "LineString"}, {"coordinates", parts.empty() ? nlohmann::json::array() : line(parts[0])}};
+    } else {
+        nlohmann::json multi = nlohmann::json::array();
+        for (const auto& part : parts) multi.push_back(line(part));
+        geometry = {{"type", "MultiLineString"}, {"coordinates", multi}};
+    }
     nlohmann::json features = nlohmann::json::array();
-    features.push_back({{"type", "Feature"},
-                        {"geometry", {{"type", "LineString"}, {"coordinates", coords}}},
-                        {"properties", {{"name", name}, {"description", description}}}});
+    features.push_back({{"type", "Feature"}, {"geometry", geometry}, {"properties", {{"name", name}, {"description", description}}}});
     if (!points.empty()) {
         const auto& l = points.back();
-        features.push_back({{"type", "Feature"},
-                            {"geometry", {{"type", "Point"}, {"coordinates", {l.lon_deg, l.lat_deg, l.altitude_m}}}},
-                            {"properties", {{"name", name + " (last point)"}, {"time_s", l.time_s}}}});
+        features.push_back(
+            {{"type", "Feature"},
+             {"geometry", {{"type", "Point"}, {"coordinates", {wrap_longitude_deg(l.lon_deg), l.lat_deg, l.altitude_m}}}},
+             {"properties", {{"name", name + " (last point)"}, {"time_s", l.time_s}}}});
     }
     out << nlohmann::json{{"type", "FeatureCollection"}, {"features", features}}.dump(1) << '\n';
 }
@@ -65,10 +90,18 @@ void write_trajectory_kml(std::ostream& out, const std::vector<TrajectoryPoint>&
            "<kml xmlns=\"http://www.opengis.net/kml/2.2\">\n<Document>\n"
         << "<name>" << xml_escape(name) << "</name>\n"
         << "<Placemark>\n<name>" << xml_escape(name) << "</name>\n<description>" << xml_escape(description)
-        << "</description>\n<LineString>\n<extrude>0</extrude>\n<tessellate>0</tessellate>\n"
-           "<altitudeMode>absolute</altitudeMode>\n<coordinates>\n";
-    for (const auto& p : points) out << fmt::format("{:.7f},{:.7f},{:.1f}\n", p.lon_deg, p.lat_deg, p.altitude_m);
-    out << "</coordinates>\n</LineString>\n</Placemark>\n</Document>\n</kml>\n";
+        << "</description>\n";
+    // As the GeoJSON: cut at the antimeridian, one LineString per part in a MultiGeometry.
+    const auto parts = split_at_antimeridian(track(points), false);
+    if (parts.size() > 1) out << "<MultiGeometry>\n";
+    for (const auto& part : parts) {
+        out << "<LineString>\n<extrude>0</extrude>\n<tessellate>0</tessellate>\n"
+               "<altitudeMode>absolute</altitudeMode>\n<coordinates>\n";
+        for (const auto& p : part) out << fmt::format("{:.7f},{:.7f},{:.1f}\n", p.lon_deg, p.lat_deg, p.altitude_m);
+        out << "</coordinates>\n</LineString>\n";
+    }
+    if (parts.size() > 1) out << "</MultiGeometry>\n";
+    out << "</Placemark>\n</Document>\n</kml>\n";
 }
 
 }  // namespace bdisp::model

@@ -1,6 +1,8 @@
 #pragma once
 // Tracks, ellipses and points as GeoJSON (RFC 7946) and KML 2.2 (Google Earth, with altitude).
 
+#include "core/antimeridian.hpp"
+
 #include <nlohmann/json.hpp>
 
 #include <string>
@@ -8,11 +10,11 @@
 
 namespace bdisp::report {
 
-struct GeoPoint {
-    double lat_deg = 0.0;
-    double lon_deg = 0.0;
-    double altitude_m = 0.0;
-};
+/// A position; the cut at the antimeridian is core's (core/antimeridian.hpp), shared with the
+/// track writer of `bdisp predict`.
+using bdisp::GeoPoint;
+using bdisp::split_at_antimeridian;
+using bdisp::wrap_longitude_deg;
 
 struct GeoFeature {
     enum class Kind { point, line, polygon };
@@ -21,19 +23,6 @@ struct GeoFeature {
     std::vector<GeoPoint> points;  ///< polygon: the ring, not closed (the writer closes it)
     nlohmann::ordered_json properties = nlohmann::ordered_json::object();
 };
-
-/// A longitude wrapped into [-180, 180), degrees.
-double wrap_longitude_deg(double lon_deg);
-
-/// A line (or a ring, `ring` true) cut where it crosses the antimeridian, as RFC 7946 section
-/// 3.1.9 asks, each part with its longitudes in [-180, 180] (a cut point at -180 or 180, every
-/// other point wrapped into [-180, 180)). The positions may come in any longitude convention, or
-/// unwrapped past ±180 (a simulated drift): each step is taken the shorter way round (|Δλ| <= 180).
-/// A line is cut at each crossing, the cut point's latitude and altitude linear in longitude; a
-/// ring (no repeated first point; less than 360 degrees of longitude wide, e.g. an ellipse) is
-/// clipped to each 360-degree strip it reaches (Sutherland-Hodgman), one ring per strip. One part
-/// when nothing crosses.
-std::vector<std::vector<GeoPoint>> split_at_antimeridian(const std::vector<GeoPoint>& points, bool ring);
 
 /// A GeoJSON FeatureCollection; positions are [lon, lat, altitude_m], longitudes in [-180, 180]:
 /// a line or polygon that crosses the antimeridian becomes a MultiLineString or MultiPolygon

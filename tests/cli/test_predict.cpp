@@ -6,6 +6,7 @@
 #include "model/trajectory_writer.hpp"
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include <algorithm>
 #include <array>
@@ -448,4 +449,50 @@ TEST(CliPredictRealData, ForecastDecodingInAWorkerIsTheSameAndACrashOrHangIsOneS
     EXPECT_NE(out.find("ecCodes crashed on message 1 of " + fifo.string() + " (signal 11, SIGSEGV)"), std::string::npos)
         << out;
     std::filesystem::remove_all(dir);
+}
+
+// A track that drifts west across the antimeridian (a launch at 34S 179.98W in a 20 m/s easterly):
+// its GeoJSON is a MultiLineString cut at 180 (RFC 7946 section 3.1.9) and its KML a MultiGeometry,
+// every longitude in [-180, 180]; the CSV keeps the simulator's continuous longitude.
+TEST(CliPredict, ATrackAcrossTheAntimeridianIsCutInItsGeoJsonAndKml) {
+    const auto wind = temp("easterly.csv");
+    std::ofstream(wind) << "altitude_m,u_m_s,v_m_s\n0,-20,0\n40000,-20,0\n";
+    const std::string common = "predict --balloon " + sample("balloon-dtft1.json") +
+                               " --launch 2007-02-24T10:00Z --launch-lat -34 --launch-lon -179.98 --to-altitude 5000 "
+                               "--standard-atmosphere --wind-profile " + wind.string();
+    const auto gj = temp("pacific.geojson");
+    Result r = run(common + " --format geojson --out " + gj.string());
+    ASSERT_EQ(r.code, 0) << r.output;
+    std::ifstream in(gj);
+    const auto g = nlohmann::json::parse(in);
+    const auto& line = g["features"][0]["geometry"];
+    ASSERT_EQ(line["type"], "MultiLineString") << line.dump().substr(0, 300);
+    ASSERT_EQ(line["coordinates"].size(), 2u);
+    EXPECT_DOUBLE_EQ(line["coordinates"][0].back()[0].get<double>(), -180.0);
+    EXPECT_DOUBLE_EQ(line["coordinates"][1].front()[0].get<double>(), 180.0);
+    EXPECT_DOUBLE_EQ(line["coordinates"][0].back()[1].get<double>(), line["coordinates"][1].front()[1].get<double>());
+    for (const auto& part : line["coordinates"])
+        for (const auto& p : part) {
+            EXPECT_GE(p[0].get<double>(), -180.0);
+            EXPECT_LE(p[0].get<double>(), 180.0);
+        }
+    const double last = g["features"][1]["geometry"]["coordinates"][0].get<double>();
+    EXPECT_GT(last, 179.0) << "the last point wrapped";
+    EXPECT_LT(last, 180.0);
+    const auto kml = temp("pacific.kml");
+    r = run(common + " --format kml --out " + kml.string());
+    ASSERT_EQ(r.code, 0) << r.output;
+    std::ifstream in2(kml);
+    std::stringstream ss2;
+    ss2 << in2.rdbuf();
+    EXPECT_NE(ss2.str().find("<MultiGeometry>"), std::string::npos);
+    EXPECT_NE(ss2.str().find("\n-180.0000000,"), std::string::npos);
+    EXPECT_NE(ss2.str().find("\n180.0000000,"), std::string::npos);
+    const auto csv = temp("pacific.csv");
+    r = run(common + " --out " + csv.string());
+    ASSERT_EQ(r.code, 0) << r.output;
+    std::string header;
+    const auto rows = read_csv(csv, header);
+    ASSERT_GT(rows.size(), 10u);
+    EXPECT_LT(std::stod(rows.back()[3]), -180.0) << "continuous longitude in the CSV";
 }
