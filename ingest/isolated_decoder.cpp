@@ -5,6 +5,7 @@
 
 #include <fmt/format.h>
 
+#include <fcntl.h>
 #include <poll.h>
 #include <signal.h>
 #include <spawn.h>
@@ -237,7 +238,7 @@ std::string WorkerPool::call(char kind, const std::string& payload, const std::s
         if (::socketpair(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0, sv) != 0)
             throw DataError(fmt::format("cannot start a decoding worker for {}: {}", file, std::strerror(errno)));
         // The progress page: a memfd mapped here and in the worker (fd 4 there).
-        const int page = ::memfd_create("bdisp-decode-progress", MFD_CLOEXEC);
+        const int page = ::memfd_create("bdisp-decode-progress", MFD_CLOEXEC | MFD_ALLOW_SEALING);
         void* shared = MAP_FAILED;
         if (page >= 0 && ::ftruncate(page, sizeof(std::atomic<long>)) == 0)
             shared = ::mmap(nullptr, sizeof(std::atomic<long>), PROT_READ | PROT_WRITE, MAP_SHARED, page, 0);
@@ -401,7 +402,10 @@ int run_decode_worker(int fd, const std::map<char, WorkerHandler>& handlers) {
     std::map<char, WorkerHandler> all = handlers;
     all[site_decode_request] = site_decode_handler();
     if (!write_all(fd, frame('W', {}))) return 0;
-    void* shared = ::mmap(nullptr, sizeof(std::atomic<long>), PROT_READ | PROT_WRITE, MAP_SHARED, progress_fd, 0);
+    // Only a memfd answers F_GET_SEALS: an fd 4 inherited from elsewhere is never written to.
+    void* shared = ::fcntl(progress_fd, F_GET_SEALS) >= 0
+                       ? ::mmap(nullptr, sizeof(std::atomic<long>), PROT_READ | PROT_WRITE, MAP_SHARED, progress_fd, 0)
+                       : MAP_FAILED;
     auto* progress = shared != MAP_FAILED ? static_cast<std::atomic<long>*>(shared) : nullptr;
     const auto on_message = [fd, progress](long index) {
         if (progress) {
