@@ -2,6 +2,7 @@
 # field-value vocabulary (SiteProfile, ProfileKey, FieldValue) and the Gauss-Markov sampler.
 add_library(bdisp_core
   datetime.cpp
+  antimeridian.cpp
   exponential_process.cpp
 )
 add_library(bdisp::core ALIAS bdisp_core)

@@ -7,6 +7,7 @@ add_library(bdisp_db
   schema.cpp
   content_hash.cpp
   catalog.cpp
+  catalog_check.cpp
   error_models.cpp
 )
 add_library(bdisp::db ALIAS bdisp_db)

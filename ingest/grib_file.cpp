@@ -1,5 +1,7 @@
 #include "ingest/grib_file.hpp"
 
+#include "core/files.hpp"
+#include "ingest/eccodes_log.hpp"
 #include "ingest/grib_scan.hpp"
 
 #include <fmt/format.h>
@@ -13,6 +15,8 @@
 namespace bdisp::ingest {
 
 GribFile::GribFile(const std::filesystem::path& path) : m_path(path.string()) {
+    install_eccodes_log();
+    clear_eccodes_log();  // what ecCodes said about the previous file is not about this one
     std::error_code ec;
     if (std::filesystem::is_directory(path, ec))
         throw DataError("cannot read GRIB file " + m_path + ": it is a directory");
@@ -95,22 +99,14 @@ bool has_grib_extension(const std::filesystem::path& path) {
 
 std::vector<std::filesystem::path> grib_files_under(const std::filesystem::path& dir,
                                                     std::vector<std::filesystem::path>* others) {
-    namespace fs = std::filesystem;
-    std::vector<fs::path> out;
-    std::error_code ec;
-    fs::recursive_directory_iterator it(dir, fs::directory_options::skip_permission_denied, ec), end;
-    if (ec) throw DataError("cannot read the folder " + dir.string() + ": " + ec.message());
-    for (; it != end; it.increment(ec)) {
-        if (ec) throw DataError("cannot walk the folder " + dir.string() + ": " + ec.message());
-        if (!it->is_regular_file(ec)) continue;
-        const fs::path& p = it->path();
+    std::vector<std::filesystem::path> out;
+    // Sorted; an unreadable subfolder is a DataError naming it, not a silent skip (issue 16 item 7:
+    // a forecast folder with a locked subfolder would fly on part of the run).
+    for (const std::filesystem::path& p : regular_files_under(dir))
         if (has_grib_extension(p) || (!p.has_extension() && looks_like_grib(p)))
             out.push_back(p);
         else if (others)
             others->push_back(p);
-    }
-    std::sort(out.begin(), out.end());
-    if (others) std::sort(others->begin(), others->end());
     return out;
 }
 

@@ -44,6 +44,7 @@ const std::map<std::string, std::vector<std::string>>& minimal_arguments() {
           "2007-02-24T18:00Z", "--drop-altitude-m", "30000", "--db", nowhere + "/c.db", "--site", "S", "--out",
           nowhere + "/w"}},
         {"demo", {"--out", nowhere + "/demo"}},
+        {"check", {"--db", nowhere + "/c.db"}},
     };
     return m;
 }
