@@ -2,6 +2,7 @@
 // form, the Jacobian blocks against finite differences of the full simulator.
 
 #include "core/error.hpp"
+#include "core/geodesy.hpp"
 #include "model/balloon.hpp"
 #include "model/lincov.hpp"
 #include "model/monte_carlo.hpp"
@@ -104,28 +105,34 @@ TEST(LinCovToySystem, IntegratedGaussMarkovMatchesTheClosedForm) {
     }
 }
 
+// 2007-02-24T10:00Z (daytime) and 22:00Z (night: the sun off, the gas colder than the air, the
+// ascent slower): the night launch's Monte Carlo gap (docs/dispersion.md) is not in the Jacobians.
+const double day_launch_s = 1172311200.0, night_launch_s = 1172354400.0;
+
 TEST(LinCovJacobian, AnalyticBlocksEqualCentralDifferencesOfTheRightHandSide) {
     const Balloon b = sample_balloon();
     const StandardAtmosphereField atm(WindProfile({{0.0, 3.0, -1.0}, {12000.0, 25.0, 8.0}, {30000.0, -5.0, 2.0}}));
     const AscentSimulator sim(b, SimulationOptions{});
-    const double launch = 1172311200.0;  // 2007-02-24T10:00Z: daytime
-    const Trajectory t = sim.run(atm, launch);
-    const AtmosphereSample surface = atm.at(b.launch_lat_deg, b.launch_lon_deg, b.launch_altitude_m, launch);
-    for (const double h : {3000.0, 15000.0, 28000.0}) {
-        std::size_t k = 0;
-        while (t.points[k].altitude_m < h) ++k;
-        const auto& p = t.points[k];
-        const PhysicalState x{p.altitude_m, p.v_up_m_s, p.t_gas_k, p.t_film_k, p.gas_mass_kg, p.lat_deg, p.lon_deg};
-        const lincov::Matrix an = lincov::rhs_jacobian(sim, atm, launch, surface, x, p.time_s, false);
-        const lincov::Matrix nu = lincov::rhs_jacobian_numeric(sim, atm, launch, surface, x, p.time_s, false);
-        for (int i = 0; i < static_cast<int>(physical::count); ++i)
-            for (int j : {static_cast<int>(lincov::du), static_cast<int>(lincov::dv), static_cast<int>(physical::v_up)})
-                EXPECT_NEAR(an(i, j), nu(i, j), 1e-9 * (1.0 + std::abs(nu(i, j))))
-                    << i << "," << j << " at " << h << " m";
-        EXPECT_NEAR(an(physical::altitude, physical::v_up), 1.0, 1e-12);
-        // The T and p errors drive the ascent rate (buoyancy), the wind errors only the position.
-        EXPECT_LT(nu(physical::v_up, lincov::dt), 0.0);
-        EXPECT_EQ(nu(physical::v_up, lincov::du), 0.0);
+    for (const double launch : {day_launch_s, night_launch_s}) {
+        const Trajectory t = sim.run(atm, launch);
+        const AtmosphereSample surface = atm.at(b.launch_lat_deg, b.launch_lon_deg, b.launch_altitude_m, launch);
+        for (const double h : {3000.0, 15000.0, 28000.0}) {
+            std::size_t k = 0;
+            while (t.points[k].altitude_m < h) ++k;
+            const auto& p = t.points[k];
+            const PhysicalState x{p.altitude_m, p.v_up_m_s, p.t_gas_k, p.t_film_k, p.gas_mass_kg, p.lat_deg, p.lon_deg};
+            const lincov::Matrix an = lincov::rhs_jacobian(sim, atm, launch, surface, x, p.time_s, false);
+            const lincov::Matrix nu = lincov::rhs_jacobian_numeric(sim, atm, launch, surface, x, p.time_s, false);
+            for (int i = 0; i < static_cast<int>(physical::count); ++i)
+                for (int j :
+                     {static_cast<int>(lincov::du), static_cast<int>(lincov::dv), static_cast<int>(physical::v_up)})
+                    EXPECT_NEAR(an(i, j), nu(i, j), 1e-9 * (1.0 + std::abs(nu(i, j))))
+                        << i << "," << j << " at " << h << " m, launch " << launch;
+            EXPECT_NEAR(an(physical::altitude, physical::v_up), 1.0, 1e-12);
+            // The T and p errors drive the ascent rate (buoyancy), the wind errors only the position.
+            EXPECT_LT(nu(physical::v_up, lincov::dt), 0.0);
+            EXPECT_EQ(nu(physical::v_up, lincov::du), 0.0);
+        }
     }
 }
 
@@ -135,106 +142,109 @@ TEST(LinCovJacobian, StepTransitionsMatchFiniteDifferencesOfTheFullSimulator) {
     // for the error columns: Z = infinity holds them for the segment).
     const Balloon b = sample_balloon();
     const StandardAtmosphereField atm(WindProfile({{0.0, 3.0, -1.0}, {12000.0, 25.0, 8.0}, {30000.0, -5.0, 2.0}}));
-    const double launch = 1172311200.0;
-    for (const ThermalMode mode : {ThermalMode::full, ThermalMode::air}) {
-        SimulationOptions so;
-        so.thermal = mode;
-        so.output_dt_s = 5.0;
-        so.abs_tol = so.rel_tol = 1e-10;
-        const AscentSimulator sim(b, so);
-        const Trajectory full = sim.run(atm, launch);
-        const AtmosphereSample surface = atm.at(b.launch_lat_deg, b.launch_lon_deg, b.launch_altitude_m, launch);
-        std::size_t k0 = 0;
-        while (full.points[k0].altitude_m < 12000.0) ++k0;
-        const std::size_t k1 = k0 + 24;  // 120 s
-        auto state = [](const TrajectoryPoint& p) {
-            return PhysicalState{p.altitude_m, p.v_up_m_s, p.t_gas_k, p.t_film_k, p.gas_mass_kg, p.lat_deg, p.lon_deg};
-        };
-        Eigen::MatrixXd phi = Eigen::MatrixXd::Identity(lincov::count, lincov::count);
-        const std::vector<double> lengths(4, inf);
-        const Eigen::MatrixXd s0 = Eigen::MatrixXd::Zero(4, 4);
-        for (std::size_t k = k0; k < k1; ++k) {
-            const auto& p = full.points[k];
-            const auto& q = full.points[k + 1];
-            const Eigen::MatrixXd a =
-                0.5 * (lincov::rhs_jacobian(sim, atm, launch, surface, state(p), p.time_s, false) +
-                       lincov::rhs_jacobian(sim, atm, launch, surface, state(q), q.time_s, false));
-            const auto d = lincov::discrete_step(a, {lincov::du, lincov::dv, lincov::dt, lincov::dp}, lengths, s0,
-                                                 q.altitude_m - p.altitude_m, q.time_s - p.time_s);
-            phi = d.phi * phi;
-        }
-        const BalloonState start = state_of(full.points[k0], false);
-        const double t_end = full.points[k1].time_s;
-        auto end_state = [&](const BalloonState& s, const AtmosphereField& field) {
-            // Output exactly at t_end (the first output after the start), the flight cut soon after.
-            SimulationOptions o = so;
-            o.output_dt_s = t_end - s.time_s;
-            o.max_duration_s = t_end + 30.0;
-            const AscentSimulator s2(b, o);
-            const Trajectory tr = s2.run_from(field, launch, s, &surface);
-            EXPECT_GE(tr.points.size(), 2u);
-            const auto& at = tr.points[1];
-            EXPECT_NEAR(at.time_s, t_end, 1e-9);
-            return state(at);
-        };
-        // Physical columns.
-        struct Col {
-            std::size_t j;
-            double h;
-        };
-        const bool thermal = mode != ThermalMode::air;
-        std::vector<Col> cols{{physical::altitude, 2.0}, {physical::v_up, 0.05}, {physical::gas_mass, 0.5}};
-        if (thermal) {
-            cols.push_back({physical::t_gas, 0.2});
-            cols.push_back({physical::t_film, 0.2});
-        }
-        for (const Col& c : cols) {
-            BalloonState up = start, dn = start;
-            double* fu = c.j == physical::altitude ? &up.altitude_m
-                         : c.j == physical::v_up   ? &up.v_up_m_s
-                         : c.j == physical::t_gas  ? &up.t_gas_k
-                         : c.j == physical::t_film ? &up.t_film_k
-                                                   : &up.gas_mass_kg;
-            double* fd = c.j == physical::altitude ? &dn.altitude_m
-                         : c.j == physical::v_up   ? &dn.v_up_m_s
-                         : c.j == physical::t_gas  ? &dn.t_gas_k
-                         : c.j == physical::t_film ? &dn.t_film_k
-                                                   : &dn.gas_mass_kg;
-            *fu += c.h;
-            *fd -= c.h;
-            const PhysicalState a = end_state(up, atm), z = end_state(dn, atm);
-            for (std::size_t i = 0; i < physical::count; ++i) {
-                const double fdiff = (a[i] - z[i]) / (2.0 * c.h);
-                EXPECT_NEAR(phi(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(c.j)), fdiff,
-                            0.01 * std::abs(fdiff) + 1e-12)
-                    << "mode " << static_cast<int>(mode) << " Phi(" << i << "," << c.j << ")";
-            }
-        }
-        // Error columns: constant offsets of u, v, T, p over the segment.
-        for (const Col& c :
-             std::vector<Col>{{lincov::du, 0.5}, {lincov::dv, 0.5}, {lincov::dt, 0.5}, {lincov::dp, 20.0}}) {
-            auto draw = [&](double sign) {
-                ErrorDraw d;
-                d.coordinate = {0.0};
-                d.du_m_s = {c.j == lincov::du ? sign * c.h : 0.0};
-                d.dv_m_s = {c.j == lincov::dv ? sign * c.h : 0.0};
-                d.dt_k = {c.j == lincov::dt ? sign * c.h : 0.0};
-                d.dp_pa = {c.j == lincov::dp ? sign * c.h : 0.0};
-                return d;
+    for (const double launch : {day_launch_s, night_launch_s})
+        for (const ThermalMode mode : {ThermalMode::full, ThermalMode::air}) {
+            SimulationOptions so;
+            so.thermal = mode;
+            so.output_dt_s = 5.0;
+            so.abs_tol = so.rel_tol = 1e-10;
+            const AscentSimulator sim(b, so);
+            const Trajectory full = sim.run(atm, launch);
+            const AtmosphereSample surface = atm.at(b.launch_lat_deg, b.launch_lon_deg, b.launch_altitude_m, launch);
+            std::size_t k0 = 0;
+            while (full.points[k0].altitude_m < 12000.0) ++k0;
+            const std::size_t k1 = k0 + 24;  // 120 s
+            auto state = [](const TrajectoryPoint& p) {
+                return PhysicalState{p.altitude_m,  p.v_up_m_s, p.t_gas_k, p.t_film_k,
+                                     p.gas_mass_kg, p.lat_deg,  p.lon_deg};
             };
-            const ErrorDraw du = draw(1.0), dd = draw(-1.0);
-            const ErrorDrawField fu(atm, du, launch), fd(atm, dd, launch);
-            const PhysicalState a = end_state(start, fu), z = end_state(start, fd);
-            for (std::size_t i = 0; i < physical::count; ++i) {
-                // Thermal off: the trajectory reports T_air as the gas and film temperature (no states).
-                if (!thermal && (i == physical::t_gas || i == physical::t_film)) continue;
-                const double fdiff = (a[i] - z[i]) / (2.0 * c.h);
-                EXPECT_NEAR(phi(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(c.j)), fdiff,
-                            0.01 * std::abs(fdiff) + 1e-12)
-                    << "mode " << static_cast<int>(mode) << " Phi(" << i << "," << c.j << ")";
+            Eigen::MatrixXd phi = Eigen::MatrixXd::Identity(lincov::count, lincov::count);
+            const std::vector<double> lengths(4, inf);
+            const Eigen::MatrixXd s0 = Eigen::MatrixXd::Zero(4, 4);
+            for (std::size_t k = k0; k < k1; ++k) {
+                const auto& p = full.points[k];
+                const auto& q = full.points[k + 1];
+                const Eigen::MatrixXd a =
+                    0.5 * (lincov::rhs_jacobian(sim, atm, launch, surface, state(p), p.time_s, false) +
+                           lincov::rhs_jacobian(sim, atm, launch, surface, state(q), q.time_s, false));
+                const auto d = lincov::discrete_step(a, {lincov::du, lincov::dv, lincov::dt, lincov::dp}, lengths, s0,
+                                                     q.altitude_m - p.altitude_m, q.time_s - p.time_s);
+                phi = d.phi * phi;
+            }
+            const BalloonState start = state_of(full.points[k0], false);
+            const double t_end = full.points[k1].time_s;
+            auto end_state = [&](const BalloonState& s, const AtmosphereField& field) {
+                // Output exactly at t_end (the first output after the start), the flight cut soon after.
+                SimulationOptions o = so;
+                o.output_dt_s = t_end - s.time_s;
+                o.max_duration_s = t_end + 30.0;
+                const AscentSimulator s2(b, o);
+                const Trajectory tr = s2.run_from(field, launch, s, &surface);
+                EXPECT_GE(tr.points.size(), 2u);
+                const auto& at = tr.points[1];
+                EXPECT_NEAR(at.time_s, t_end, 1e-9);
+                return state(at);
+            };
+            // Physical columns.
+            struct Col {
+                std::size_t j;
+                double h;
+            };
+            const bool thermal = mode != ThermalMode::air;
+            std::vector<Col> cols{{physical::altitude, 2.0}, {physical::v_up, 0.05}, {physical::gas_mass, 0.5}};
+            if (thermal) {
+                cols.push_back({physical::t_gas, 0.2});
+                cols.push_back({physical::t_film, 0.2});
+            }
+            for (const Col& c : cols) {
+                BalloonState up = start, dn = start;
+                double* fu = c.j == physical::altitude ? &up.altitude_m
+                             : c.j == physical::v_up   ? &up.v_up_m_s
+                             : c.j == physical::t_gas  ? &up.t_gas_k
+                             : c.j == physical::t_film ? &up.t_film_k
+                                                       : &up.gas_mass_kg;
+                double* fd = c.j == physical::altitude ? &dn.altitude_m
+                             : c.j == physical::v_up   ? &dn.v_up_m_s
+                             : c.j == physical::t_gas  ? &dn.t_gas_k
+                             : c.j == physical::t_film ? &dn.t_film_k
+                                                       : &dn.gas_mass_kg;
+                *fu += c.h;
+                *fd -= c.h;
+                const PhysicalState a = end_state(up, atm), z = end_state(dn, atm);
+                for (std::size_t i = 0; i < physical::count; ++i) {
+                    const double fdiff = (a[i] - z[i]) / (2.0 * c.h);
+                    EXPECT_NEAR(phi(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(c.j)), fdiff,
+                                0.01 * std::abs(fdiff) + 1e-12)
+                        << "launch " << launch << " mode " << static_cast<int>(mode) << " Phi(" << i << "," << c.j
+                        << ")";
+                }
+            }
+            // Error columns: constant offsets of u, v, T, p over the segment.
+            for (const Col& c :
+                 std::vector<Col>{{lincov::du, 0.5}, {lincov::dv, 0.5}, {lincov::dt, 0.5}, {lincov::dp, 20.0}}) {
+                auto draw = [&](double sign) {
+                    ErrorDraw d;
+                    d.coordinate = {0.0};
+                    d.du_m_s = {c.j == lincov::du ? sign * c.h : 0.0};
+                    d.dv_m_s = {c.j == lincov::dv ? sign * c.h : 0.0};
+                    d.dt_k = {c.j == lincov::dt ? sign * c.h : 0.0};
+                    d.dp_pa = {c.j == lincov::dp ? sign * c.h : 0.0};
+                    return d;
+                };
+                const ErrorDraw du = draw(1.0), dd = draw(-1.0);
+                const ErrorDrawField fu(atm, du, launch), fd(atm, dd, launch);
+                const PhysicalState a = end_state(start, fu), z = end_state(start, fd);
+                for (std::size_t i = 0; i < physical::count; ++i) {
+                    // Thermal off: the trajectory reports T_air as the gas and film temperature (no states).
+                    if (!thermal && (i == physical::t_gas || i == physical::t_film)) continue;
+                    const double fdiff = (a[i] - z[i]) / (2.0 * c.h);
+                    EXPECT_NEAR(phi(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(c.j)), fdiff,
+                                0.01 * std::abs(fdiff) + 1e-12)
+                        << "launch " << launch << " mode " << static_cast<int>(mode) << " Phi(" << i << "," << c.j
+                        << ")";
+                }
             }
         }
-    }
 }
 
 namespace {
@@ -267,6 +277,49 @@ PositionErrorTerms terms_at(const std::vector<DispersionRow>& rows, double h) {
 }
 
 }  // namespace
+
+TEST(LinCovJacobian, GasMassResponseAtAFixedAltitudeEqualsReflownAscentsAtNight) {
+    // The gas-mass error is most of sigma_E at night (about 70% of the variance at 20 km): the whole
+    // chain (Jacobians, Phi along the ascent, the map to a fixed altitude) against central
+    // differences of two complete ascents with the gas mass moved by +-0.05 sigma_M.
+    const Balloon b = sample_balloon();
+    const StandardAtmosphereField atm(WindProfile({{0.0, 3.0, -1.0}, {12000.0, 25.0, 8.0}, {30000.0, -5.0, 2.0}}));
+    const AscentSimulator sim(b, SimulationOptions{});
+    const PropagationModels models = synth_models();
+    const LinCovResult l = lincov_dispersion(sim, atm, night_launch_s, models);
+    const double dm = 0.05 * models.sigma_gas_mass_kg;
+    for (const double h : {10000.0, 20000.0, 28000.0}) {
+        auto fly = [&](double sign) {
+            Balloon bb = b;
+            bb.gas_mass_kg += sign * dm;
+            SimulationOptions o;
+            o.output_altitudes_m = {h};
+            o.to_altitude_m = h;
+            const Trajectory t = AscentSimulator(bb, o).run(atm, night_launch_s);
+            for (const auto& p : t.points)
+                if (std::abs(p.altitude_m - h) < 1e-6) return p;
+            ADD_FAILURE() << "no point at " << h << " m";
+            return t.points.back();
+        };
+        const TrajectoryPoint up = fly(1.0), dn = fly(-1.0);
+        const double de_dm = (up.lon_deg - dn.lon_deg) * bdisp::metres_per_degree_lon(up.lat_deg, h) / (2.0 * dm);
+        const double dn_dm = (up.lat_deg - dn.lat_deg) * bdisp::metres_per_degree_lat(up.lat_deg, h) / (2.0 * dm);
+        std::size_t i = 1;
+        while (l.rows[i].altitude_m < h) ++i;
+        const auto& r0 = l.rows[i - 1];
+        const auto& r1 = l.rows[i];
+        const double f = (h - r0.altitude_m) / (r1.altitude_m - r0.altitude_m);
+        const double var_e = r0.terms.east_m + f * (r1.terms.east_m - r0.terms.east_m);
+        const double var_n = r0.terms.north_m + f * (r1.terms.north_m - r0.terms.north_m);
+        const double cov = r0.terms.cross_m + f * (r1.terms.cross_m - r0.terms.cross_m);
+        const double s2 = models.sigma_gas_mass_kg * models.sigma_gas_mass_kg;
+        EXPECT_NEAR(std::sqrt(var_e / s2), std::abs(de_dm), 0.005 * std::abs(de_dm)) << h << " m";
+        EXPECT_NEAR(std::sqrt(var_n / s2), std::abs(dn_dm), 0.01 * std::abs(dn_dm) + 1.0) << h << " m";
+        EXPECT_NEAR(cov / s2, de_dm * dn_dm, 0.01 * std::abs(de_dm * dn_dm) + 1.0) << h << " m";
+        std::printf("night %5.0f m: dE/dM LinCov %.1f, re-flown %.1f m/kg; dN/dM %.1f, %.1f m/kg\n", h,
+                    std::sqrt(var_e / s2), de_dm, std::sqrt(var_n / s2), dn_dm);
+    }
+}
 
 TEST(LinCovAcceptance, WithTheThermalModelOffLinCovEqualsEq10WithNumericSensitivities) {
     const Balloon b = sample_balloon();
