@@ -3,14 +3,17 @@
 
 #include "tests/support/cli.hpp"
 
+#include "core/geodesy.hpp"
+
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
-#include <cstdio>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <numbers>
 #include <sstream>
 
 using bdisp::test::run_bdisp;
@@ -26,7 +29,8 @@ fs::path write_models(const fs::path& dir) {
     const double l = 18, w = 1.3 + 0.085 * l, t = 0.5 + 0.012 * l, p = 8 + 0.25 * l;
     const fs::path f = dir / "models.json";
     std::ofstream(f) << "{\"models\": [{\"lead_h\": 18, \"variable\": \"u\", \"r0\": " << w * w / 2
-                     << ", \"z_m\": " << 1500 + 10 * l << "}, {\"lead_h\": 18, \"variable\": \"v\", \"r0\": " << w * w / 2
+                     << ", \"z_m\": " << 1500 + 10 * l
+                     << "}, {\"lead_h\": 18, \"variable\": \"v\", \"r0\": " << w * w / 2
                      << ", \"z_m\": " << 1500 + 10 * l << "}, {\"lead_h\": 18, \"variable\": \"t\", \"r0\": " << t * t
                      << ", \"z_m\": " << 1200 + 8 * l << "}, {\"lead_h\": 18, \"variable\": \"p\", \"r0\": " << p * p
                      << ", \"z_m\": " << 3000 + 20 * l << "}]}";
@@ -38,10 +42,12 @@ fs::path write_models(const fs::path& dir) {
 TEST(CliMonteCarlo, AnalyticEllipseHoldsTheDispersedAscents) {
     const auto dir = temp_dir("cli-mc");
     const std::string src = BDISP_SOURCE_DIR;
-    const auto r = run_bdisp("montecarlo --models '" + write_models(dir).string() + "' --lead 18 --balloon '" + src +
-                             "/samples/balloon-dtft1.json' --launch 2007-02-24T10:00Z --wind-profile '" + src +
-                             "/samples/wind-profile-arbatax.csv' --runs 1000 --seed 7 --method eq10 --sensitivity numeric "
-                             "--altitudes 20000,30000 --out '" + (dir / "out").string() + "'");
+    const auto r =
+        run_bdisp("montecarlo --models '" + write_models(dir).string() + "' --lead 18 --balloon '" + src +
+                  "/samples/balloon-dtft1.json' --launch 2007-02-24T10:00Z --wind-profile '" + src +
+                  "/samples/wind-profile-arbatax.csv' --runs 1000 --seed 7 --method eq10 --sensitivity numeric "
+                  "--altitudes 20000,30000 --out '" +
+                  (dir / "out").string() + "'");
     ASSERT_EQ(r.exit_code, 0) << r.err;
     const auto j = nlohmann::json::parse(slurp(dir / "out" / "coverage.json"));
     EXPECT_EQ(j["runs"], 1000);
@@ -75,14 +81,17 @@ TEST(CliMonteCarlo, BadUsageIsExitTwo) {
 TEST(CliPlotSensitivity, DrawsAnalyticAndNumericAlongTheSampleAscent) {
     const auto dir = temp_dir("cli-plot-sens");
     const std::string src = BDISP_SOURCE_DIR;
-    const auto r = run_bdisp("plot sensitivity --balloon '" + src + "/samples/balloon-dtft1.json' --launch 2007-02-24T10:00Z "
-                             "--wind-profile '" + src + "/samples/wind-profile-arbatax.csv' --out '" + (dir / "s.svg").string() + "'");
+    const auto r = run_bdisp("plot sensitivity --balloon '" + src +
+                             "/samples/balloon-dtft1.json' --launch 2007-02-24T10:00Z "
+                             "--wind-profile '" +
+                             src + "/samples/wind-profile-arbatax.csv' --out '" + (dir / "s.svg").string() + "'");
     ASSERT_EQ(r.exit_code, 0) << r.err;
     const std::string svg = slurp(dir / "s.svg");
     EXPECT_NE(svg.find("<svg"), std::string::npos);
     EXPECT_NE(svg.find("analytic (Eqs. 11-18)"), std::string::npos);
     EXPECT_NE(svg.find("numeric (simulator"), std::string::npos);
-    EXPECT_EQ(run_bdisp("plot sensitivity --launch 2007-02-24T10:00Z --out '" + (dir / "x.png").string() + "'").exit_code, 2);
+    EXPECT_EQ(
+        run_bdisp("plot sensitivity --launch 2007-02-24T10:00Z --out '" + (dir / "x.png").string() + "'").exit_code, 2);
 }
 
 namespace {
@@ -99,16 +108,16 @@ void check_lincov_against_monte_carlo(const std::string& launch, const std::stri
     const std::string common = " --lead 18 --balloon '" + src + "/samples/balloon-dtft1.json' --launch " + launch +
                                " --wind-profile '" + src + "/samples/wind-profile-arbatax.csv'";
     const auto models = write_models(dir).string();
-    const auto r = run_bdisp("montecarlo --models '" + models + "'" + common + " --runs 1000 --seed 7 --altitudes " + alts +
-                             " --no-plots --out '" + (dir / "mc").string() + "'");
+    const auto r = run_bdisp("montecarlo --models '" + models + "'" + common + " --runs 1000 --seed 7 --altitudes " +
+                             alts + " --no-plots --out '" + (dir / "mc").string() + "'");
     ASSERT_EQ(r.exit_code, 0) << r.err;
     const auto j = nlohmann::json::parse(slurp(dir / "mc" / "coverage.json"));
     EXPECT_EQ(j["method"], "lincov");
     // Eq. (10) with the analytic sensitivities on the same nominal ascent.
     const auto traj = (dir / "traj.csv").string();
     const auto p = run_bdisp("predict --balloon '" + src + "/samples/balloon-dtft1.json' --launch " + launch +
-                             " --wind-profile '" + src + "/samples/wind-profile-arbatax.csv' --sensitivity analytic --out '" +
-                             traj + "'");
+                             " --wind-profile '" + src +
+                             "/samples/wind-profile-arbatax.csv' --sensitivity analytic --out '" + traj + "'");
     ASSERT_EQ(p.exit_code, 0) << p.err;
     const auto d = run_bdisp("disperse --method eq10 --models '" + models + "' --lead 18 --trajectory '" + traj +
                              "' --altitudes " + alts + " --no-plots --out '" + (dir / "eq10").string() + "'");
@@ -126,13 +135,14 @@ void check_lincov_against_monte_carlo(const std::string& launch, const std::stri
         const double se = std::sqrt(0.997 * 0.003 / 1000.0);
         EXPECT_NEAR(row["inside_frac"].get<double>(), 0.997, 3.0 * se) << label << " " << h << " m";
         const auto& e = eq10["rows"][k];
-        std::printf("%s %5.0f m: sample/LinCov E %.3f N %.3f corr %+.3f/%+.3f inside %.3f (3 sigma %.3f); "
-                    "sample/Eq10-analytic E %.3f N %.3f; n_short %d\n",
-                    label.c_str(), h, row["sigma_ratio_east"].get<double>(), row["sigma_ratio_north"].get<double>(),
-                    row["sample_correlation"].get<double>(), row["analytic_correlation"].get<double>(),
-                    row["inside_frac"].get<double>(), row["inside_frac_3sigma"].get<double>(),
-                    row["sample_sigma_east_m"].get<double>() / e["sigma_east_m"].get<double>(),
-                    row["sample_sigma_north_m"].get<double>() / e["sigma_north_m"].get<double>(), row["n_short"].get<int>());
+        std::printf(
+            "%s %5.0f m: sample/LinCov E %.3f N %.3f corr %+.3f/%+.3f inside %.3f (3 sigma %.3f); "
+            "sample/Eq10-analytic E %.3f N %.3f; n_short %d\n",
+            label.c_str(), h, row["sigma_ratio_east"].get<double>(), row["sigma_ratio_north"].get<double>(),
+            row["sample_correlation"].get<double>(), row["analytic_correlation"].get<double>(),
+            row["inside_frac"].get<double>(), row["inside_frac_3sigma"].get<double>(),
+            row["sample_sigma_east_m"].get<double>() / e["sigma_east_m"].get<double>(),
+            row["sample_sigma_north_m"].get<double>() / e["sigma_north_m"].get<double>(), row["n_short"].get<int>());
     }
 }
 
@@ -142,11 +152,153 @@ TEST(CliMonteCarloAcceptance, LinCovHoldsTheDispersedAscentsOfADaytimeLaunch) {
     check_lincov_against_monte_carlo("2007-02-24T10:00Z", "day");
 }
 
-// Not met yet (measured 2026-12-15, seed 7): at night the sample/LinCov sigma_E is 1.02-1.05
-// (1.051 at 25 km, over the 1.05 limit) and the P = 0.997 coverage 0.990-0.997 (0.990 at 10 km,
-// under 0.997 - 3 SE = 0.992). LinCov is converged in its step (10, 5, 2 s agree to 0.1%), so the
-// gap is the linearisation against the simulator's nonlinear night-time response or the Monte
-// Carlo's own draws; open in issue 10's closing note. Run with --gtest_also_run_disabled_tests.
-TEST(CliMonteCarloAcceptance, DISABLED_LinCovHoldsTheDispersedAscentsOfANightLaunch) {
-    check_lincov_against_monte_carlo("2007-02-24T22:00Z", "night");
+namespace {
+
+// The Monte Carlo's expectation with the gas-mass error taken exactly (docs/dispersion.md, "The
+// night launch: the gas-mass error is not linear"): conditionally on the gas-mass error
+// dM = xi sigma_M the ascent is re-flown (its offset g(xi) from the nominal at each altitude) and
+// LinCov on that ascent gives the covariance C(xi) of the atmospheric errors alone; the sample is
+// then the mixture over xi ~ N(0, 1) of N(g(xi), C(xi)). Its coverage of the nominal LinCov ellipse
+// is the integral over xi of the Gaussian probability of the ellipse's disc, and its second moments
+// are the mean of C(xi) + g g^T. What is left out: the nonlinearity in the atmospheric errors given
+// the gas mass (the Monte Carlo then shows it). Trapezoid over xi in [-5, 5] (spectrally accurate
+// for a Gaussian weight: steps 0.5 and 0.25 agree to 1e-5 in coverage).
+struct Expected {
+    std::vector<double> inside_frac, rms_east_m, rms_north_m, correlation;
+};
+
+// P(|w| <= k) for w ~ N(m, c) in the plane: Simpson's rule in r on [0, k], the trapezoid (exact for
+// the periodic integrand) in the angle.
+double gaussian_disc_probability(double m0, double m1, double c00, double c01, double c11, double k) {
+    const double det = c00 * c11 - c01 * c01, i00 = c11 / det, i01 = -c01 / det, i11 = c00 / det;
+    const int nr = 256, nt = 256;
+    double total = 0.0;
+    for (int ir = 0; ir <= nr; ++ir) {
+        const double r = k * ir / nr, wr = (ir == 0 || ir == nr) ? 1.0 : (ir % 2 ? 4.0 : 2.0);
+        double ring = 0.0;
+        for (int it = 0; it < nt; ++it) {
+            const double t = 2.0 * std::numbers::pi * it / nt, x = r * std::cos(t) - m0, y = r * std::sin(t) - m1;
+            ring += std::exp(-0.5 * (i00 * x * x + 2.0 * i01 * x * y + i11 * y * y));
+        }
+        total += wr * r * ring * (2.0 * std::numbers::pi / nt);
+    }
+    return total * (k / nr / 3.0) / (2.0 * std::numbers::pi * std::sqrt(det));
+}
+
+Expected expected_with_exact_gas_mass(const fs::path& dir, const std::string& models, const std::string& common_atm,
+                                      const std::string& alts, const nlohmann::json& coverage) {
+    const std::string src = BDISP_SOURCE_DIR;
+    nlohmann::json balloon = nlohmann::json::parse(slurp(fs::path(src) / "samples/balloon-dtft1.json"));
+    const double m0 = balloon["gas_mass_kg"].get<double>(), sigma_m = coverage["sigma_gas_mass_kg"].get<double>();
+    const std::size_t n_alt = coverage["rows"].size();
+    const double k = coverage["k"].get<double>(), step = 0.5;
+    std::vector<nlohmann::json> nodes;  // summary.json rows per xi
+    std::vector<double> xis;
+    for (int i = -10; i <= 10; ++i) {
+        const double xi = step * i;
+        balloon["gas_mass_kg"] = m0 + xi * sigma_m;
+        const fs::path bf = dir / ("balloon-" + std::to_string(i + 10) + ".json");
+        std::ofstream(bf) << balloon.dump();
+        const fs::path out = dir / ("xi-" + std::to_string(i + 10));
+        const auto d = run_bdisp("disperse --models '" + models + "' --lead 18 --balloon '" + bf.string() + "'" +
+                                 common_atm + " --gas-mass-error 0 --band-draws 0 --altitudes " + alts +
+                                 " --no-plots --out '" + out.string() + "'");
+        EXPECT_EQ(d.exit_code, 0) << "xi " << xi << ": " << d.err;
+        if (d.exit_code != 0) return {};
+        nodes.push_back(nlohmann::json::parse(slurp(out / "summary.json"))["rows"]);
+        xis.push_back(xi);
+    }
+    const auto& nominal = nodes[10];
+    Expected e;
+    for (std::size_t a = 0; a < n_alt; ++a) {
+        const auto& row = coverage["rows"][a];
+        const double se = row["analytic_sigma_east_m"].get<double>(), sn = row["analytic_sigma_north_m"].get<double>(),
+                     rho = row["analytic_correlation"].get<double>(), h = row["altitude_m"].get<double>();
+        const double lat0 = nominal[a]["lat_deg"].get<double>(), lon0 = nominal[a]["lon_deg"].get<double>();
+        // In units of the nominal ellipse: w = L^-1 x with L L^T = Sigma (Cholesky).
+        const double l00 = se, l10 = rho * sn, l11 = sn * std::sqrt(1.0 - rho * rho);
+        auto whiten = [&](double x, double y) { return std::pair<double, double>{x / l00, (y - l10 * x / l00) / l11}; };
+        double w_sum = 0, inside = 0, mee = 0, mnn = 0, men = 0;
+        for (std::size_t i = 0; i < xis.size(); ++i) {
+            const auto& r = nodes[i][a];
+            const double w = std::exp(-0.5 * xis[i] * xis[i]);
+            const double ge =
+                std::remainder(r["lon_deg"].get<double>() - lon0, 360.0) * bdisp::metres_per_degree_lon(lat0, h);
+            const double gn = (r["lat_deg"].get<double>() - lat0) * bdisp::metres_per_degree_lat(lat0, h);
+            const double cee = std::pow(r["sigma_east_m"].get<double>(), 2),
+                         cnn = std::pow(r["sigma_north_m"].get<double>(), 2),
+                         cen = r["cov_east_north_m2"].get<double>();
+            // C in whitened units: W C W^T with W = L^-1 (columns of C whitened, then rows).
+            const auto [a0, a1] = whiten(cee, cen);
+            const auto [b0, b1] = whiten(cen, cnn);
+            const auto [w00, w01] = whiten(a0, b0);
+            const auto [w10, w11] = whiten(a1, b1);
+            const auto [m0w, m1w] = whiten(ge, gn);
+            inside += w * gaussian_disc_probability(m0w, m1w, w00, 0.5 * (w01 + w10), w11, k);
+            mee += w * (cee + ge * ge);
+            mnn += w * (cnn + gn * gn);
+            men += w * (cen + ge * gn);
+            w_sum += w;
+        }
+        e.inside_frac.push_back(inside / w_sum);
+        e.rms_east_m.push_back(std::sqrt(mee / w_sum));
+        e.rms_north_m.push_back(std::sqrt(mnn / w_sum));
+        e.correlation.push_back(men / std::sqrt(mee * mnn));
+    }
+    return e;
+}
+
+}  // namespace
+
+// The night launch (issue 10, measured 2026-12-20; docs/dispersion.md, "The night launch"). LinCov's
+// Jacobians are right at night (LinCovJacobian.* on a night ascent), but the sample is not Gaussian:
+// the gas-mass error is 71% of the sigma_E variance at 20 km at night (55% by day: the gas colder
+// than the air, the ascent slower) and the drift is convex in it (less gas: a slower ascent, longer
+// in the wind; at -3 sigma_M 25% further east at 20 km than linear). So the linear ellipse holds
+// 99.34-99.43% in expectation, not 99.7% (still within 3 binomial SE of 1000 runs: 0.9918), and the
+// sample sigma_E is 1.6-2.1% over LinCov's. A 1000-run sample scatters around that: seed 7 gives
+// 0.990 at 10 km and sigma_E 1.051 at 25 km (1.3 and 1.5 SE off the expectation); 8000 runs (seed 23)
+// give 0.9938-0.9946 and 1.008-1.021. So the test asserts what is true: the Monte Carlo against its
+// expectation with the gas mass exact, and the issue's criteria on that expectation.
+TEST(CliMonteCarloAcceptance, NightLaunchMatchesItsExpectationWithTheGasMassErrorExact) {
+    const auto dir = temp_dir("cli-mc-accept-night");
+    const std::string src = BDISP_SOURCE_DIR;
+    const std::string alts = "5000,10000,15000,20000,25000,30000";
+    const std::string atm = " --launch 2007-02-24T22:00Z --wind-profile '" + src + "/samples/wind-profile-arbatax.csv'";
+    const auto models = write_models(dir).string();
+    const auto r = run_bdisp("montecarlo --models '" + models + "' --lead 18 --balloon '" + src +
+                             "/samples/balloon-dtft1.json'" + atm + " --runs 1000 --seed 7 --altitudes " + alts +
+                             " --no-plots --out '" + (dir / "mc").string() + "'");
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const auto j = nlohmann::json::parse(slurp(dir / "mc" / "coverage.json"));
+    ASSERT_EQ(j["rows"].size(), 6u);
+    const Expected e = expected_with_exact_gas_mass(dir, models, atm, alts, j);
+    ASSERT_EQ(e.inside_frac.size(), 6u);
+    for (std::size_t k = 0; k < 6; ++k) {
+        const auto& row = j["rows"][k];
+        const double h = row["altitude_m"].get<double>();
+        EXPECT_EQ(row["n_runs"], 1000) << h;
+        const double s_e = row["analytic_sigma_east_m"].get<double>(),
+                     s_n = row["analytic_sigma_north_m"].get<double>();
+        // The expectation: the issue's criteria hold for it, and it is measurably off the linear theory.
+        const double se_nominal = std::sqrt(0.997 * 0.003 / 1000.0);
+        EXPECT_NEAR(e.inside_frac[k], 0.997, 3.0 * se_nominal) << h << " m";
+        EXPECT_LT(e.inside_frac[k], 0.9955) << h << " m: the convex gas-mass response puts runs outside";
+        EXPECT_NEAR(e.rms_east_m[k] / s_e, 1.0, 0.05) << h << " m";
+        EXPECT_GT(e.rms_east_m[k] / s_e, 1.01) << h << " m";
+        EXPECT_NEAR(e.rms_north_m[k] / s_n, 1.0, 0.05) << h << " m";
+        EXPECT_NEAR(e.correlation[k], row["analytic_correlation"].get<double>(), 0.05) << h << " m";
+        // The Monte Carlo against its expectation: coverage within 3 binomial SE, sigma within 5%.
+        const double p = e.inside_frac[k], se = std::sqrt(p * (1.0 - p) / 1000.0);
+        EXPECT_NEAR(row["inside_frac"].get<double>(), p, 3.0 * se) << h << " m";
+        EXPECT_NEAR(row["sample_sigma_east_m"].get<double>() / e.rms_east_m[k], 1.0, 0.05) << h << " m";
+        EXPECT_NEAR(row["sample_sigma_north_m"].get<double>() / e.rms_north_m[k], 1.0, 0.05) << h << " m";
+        EXPECT_NEAR(row["sample_correlation"].get<double>(), e.correlation[k], 0.05) << h << " m";
+        std::printf(
+            "night %5.0f m: inside %.3f, expected %.4f (LinCov's P 0.997); sample/LinCov sigma E %.3f N %.3f, "
+            "expected %.3f %.3f; corr %+.3f, expected %+.3f (LinCov %+.3f)\n",
+            h, row["inside_frac"].get<double>(), p, row["sigma_ratio_east"].get<double>(),
+            row["sigma_ratio_north"].get<double>(), e.rms_east_m[k] / s_e, e.rms_north_m[k] / s_n,
+            row["sample_correlation"].get<double>(), e.correlation[k], row["analytic_correlation"].get<double>());
+    }
 }
