@@ -46,6 +46,23 @@ void BM_LinCov(benchmark::State& state) {
     for (auto _ : state) benchmark::DoNotOptimize(lincov_dispersion(s.simulator, s.atmosphere, launch_s, s.models, o));
 }
 
+// The two parts of BM_LinCov: the nominal ascent and its Jacobians (LinCovPlan), then the covariance
+// steps for one set of error models (what the parameter band repeats per draw).
+void BM_LinCovPlan(benchmark::State& state) {
+    const Scenario& s = scenario();
+    LinCovOptions o;
+    o.step_s = static_cast<double>(state.range(0));
+    for (auto _ : state) benchmark::DoNotOptimize(LinCovPlan(s.simulator, s.atmosphere, launch_s, o));
+}
+
+void BM_LinCovPropagate(benchmark::State& state) {
+    const Scenario& s = scenario();
+    LinCovOptions o;
+    o.step_s = static_cast<double>(state.range(0));
+    const LinCovPlan plan(s.simulator, s.atmosphere, launch_s, o);
+    for (auto _ : state) benchmark::DoNotOptimize(plan.propagate(s.models));
+}
+
 void BM_Eq10Recursion(benchmark::State& state) {
     const Scenario& s = scenario();
     const Trajectory t = s.simulator.run(s.atmosphere, launch_s);
@@ -62,6 +79,8 @@ void BM_OneSimulatedAscent(benchmark::State& state) {
 }  // namespace
 
 BENCHMARK(BM_LinCov)->Arg(10)->Arg(30)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_LinCovPlan)->Arg(10)->Arg(30)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_LinCovPropagate)->Arg(10)->Arg(30)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Eq10Recursion)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_OneSimulatedAscent)->Unit(benchmark::kMillisecond);
 

@@ -76,7 +76,7 @@ public:
         HeatFlows heat;
         if (!thermal_off) {
             // The orbital terms once per 10 min of flight time (model/sun.hpp states the error).
-            const SunPosition sun = m_sun.at(lat, lon, time_s);
+            const SunPosition sun = (m_shared_sun != nullptr ? *m_shared_sun : m_sun).at(lat, lon, time_s);
             ThermalInputs in;
             in.altitude_m = z;
             in.volume_m3 = vol;
@@ -205,6 +205,7 @@ public:
 
     /// Venting mode: the envelope is at its design volume (set by the integration loop at events).
     void set_capped(bool c) noexcept { m_capped = c; }
+    void share_sun(SunCache* sun) noexcept { m_shared_sun = sun; }
     bool is_capped() const noexcept { return m_capped; }
 
     /// True when the gas in state x would more than fill the design volume.
@@ -231,6 +232,7 @@ private:
     AtmosphereSample m_surface;
     bool m_capped = false;
     mutable SunCache m_sun;  // a cache only: at() depends on (lat, lon, time) alone
+    SunCache* m_shared_sun = nullptr;  // the caller's, when given (AscentSimulator::rate)
 };
 
 // The time in [t0, t1] where f(state(t)) crosses zero (f(t0) < 0 <= f(t1)), by bisection on the
@@ -303,9 +305,10 @@ BalloonState AscentSimulator::launch_state(const AtmosphereField& atmosphere, do
 
 PhysicalState AscentSimulator::rate(const AtmosphereField& atmosphere, double launch_time_s,
                                     const AtmosphereSample& surface, const PhysicalState& state, double time_s,
-                                    bool venting) const {
+                                    bool venting, SunCache* sun) const {
     System system(m_balloon, m_options, atmosphere, launch_time_s, m_balloon.launch_altitude_m, surface);
     system.set_capped(venting);
+    system.share_sun(sun);
     State x{};
     using I = std::size_t;
     static_assert(I{Z} == I{physical::altitude} && I{VZ} == I{physical::v_up} && I{TG} == I{physical::t_gas} &&

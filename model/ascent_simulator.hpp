@@ -7,6 +7,7 @@
 
 #include "model/atmosphere_field.hpp"
 #include "model/balloon.hpp"
+#include "model/sun.hpp"
 
 #include <array>
 #include <optional>
@@ -128,9 +129,10 @@ public:
     /// d/dt of the physical state at `time_s` seconds after the launch at `launch_time_s`: the
     /// right-hand side run() integrates, in `atmosphere`, with the ground of the radiative model
     /// from `surface` and the envelope at its design volume (venting) when `venting`. Throws
-    /// DataError outside the atmosphere field.
+    /// DataError outside the atmosphere field. `sun`: a SunCache shared by many calls (its values
+    /// depend on (lat, lon, time) alone, so sharing it changes only the cost); nullptr: a fresh one.
     PhysicalState rate(const AtmosphereField& atmosphere, double launch_time_s, const AtmosphereSample& surface,
-                       const PhysicalState& state, double time_s, bool venting) const;
+                       const PhysicalState& state, double time_s, bool venting, SunCache* sun = nullptr) const;
 
     /// The launch state in `atmosphere`.
     BalloonState launch_state(const AtmosphereField& atmosphere, double launch_time_s) const;

@@ -8,44 +8,67 @@
 #include <fmt/core.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
-#include <optional>
 #include <limits>
+#include <optional>
 
 namespace bdisp::model {
 namespace lincov {
 
-Eigen::MatrixXd matrix_exponential(const Eigen::MatrixXd& m) {
-    // [q/q] Pade: N(x) = sum c_k x^k, D(x) = N(-x), c_0 = 1, c_k = c_{k-1} (q - k + 1) / (k (2q - k + 1)).
+namespace {
+
+// a b for the small matrices of LinCov (13 x 13 and less): the coefficient-based product, without
+// the blocking and packing of Eigen's general product (which it needs only for large matrices).
+template <class A, class B>
+auto mul(const Eigen::MatrixBase<A>& a, const Eigen::MatrixBase<B>& b) {
+    return a.lazyProduct(b).eval();
+}
+
+// exp(m) by scaling and squaring with the [7/7] Pade approximant, for a dynamic or fixed-size
+// square matrix. N(x) = sum_k c_k x^k, D(x) = N(-x), c_0 = 1, c_k = c_{k-1} (q - k + 1) / (k (2q - k + 1)),
+// evaluated as Higham (2005) does: with x2 = x^2, x4, x6, N = V + U and D = V - U, where
+// V = c6 x6 + c4 x4 + c2 x2 + c0 I and U = x (c7 x6 + c5 x4 + c3 x2 + c1 I): four products.
+template <class M>
+M pade_exponential(const M& m) {
     constexpr int q = 7;
     constexpr double theta = 0.95;  // Higham (2005), Table 2.3, m = 7
     const double norm = m.cwiseAbs().colwise().sum().maxCoeff();
     int squarings = 0;
     if (norm > theta) squarings = static_cast<int>(std::ceil(std::log2(norm / theta)));
-    const Eigen::MatrixXd x = m / std::ldexp(1.0, squarings);
+    const M x = m / std::ldexp(1.0, squarings);
+    std::array<double, q + 1> c{};
+    c[0] = 1.0;
+    for (int k = 1; k <= q; ++k)
+        c[static_cast<std::size_t>(k)] = c[static_cast<std::size_t>(k - 1)] * static_cast<double>(q - k + 1) /
+                                         static_cast<double>(k * (2 * q - k + 1));
     const Eigen::Index n = m.rows();
-    Eigen::MatrixXd power = Eigen::MatrixXd::Identity(n, n);
-    Eigen::MatrixXd num = Eigen::MatrixXd::Identity(n, n), den = Eigen::MatrixXd::Identity(n, n);
-    double c = 1.0;
-    for (int k = 1; k <= q; ++k) {
-        c *= static_cast<double>(q - k + 1) / static_cast<double>(k * (2 * q - k + 1));
-        power = power * x;
-        num += c * power;
-        den += (k % 2 == 0 ? c : -c) * power;
-    }
-    Eigen::MatrixXd r = den.partialPivLu().solve(num);
-    for (int i = 0; i < squarings; ++i) r = r * r;
+    const M id = M::Identity(n, n);
+    const M x2 = mul(x, x), x4 = mul(x2, x2), x6 = mul(x4, x2);
+    const M u = mul(x, M(c[7] * x6 + c[5] * x4 + c[3] * x2 + c[1] * id));
+    const M v = c[6] * x6 + c[4] * x4 + c[2] * x2 + c[0] * id;
+    M r = M(v - u).partialPivLu().solve(M(v + u));
+    for (int i = 0; i < squarings; ++i) r = mul(r, r);
     return r;
 }
+
+}  // namespace
+
+Eigen::MatrixXd matrix_exponential(const Eigen::MatrixXd& m) { return pade_exponential(m); }
 
 namespace {
 
 // One step's transition: Phi = E^2 with E = exp(A dt/2); the noise of any stationary covariance
-// S of the Gauss-Markov states from the same E (Q_d is linear in W).
+// S of the Gauss-Markov states from the same E (Q_d is linear in W). M: the matrix type (13 x 13
+// fixed in LinCovPlan, dynamic in discrete_step), G: the number of Gauss-Markov states (or Dynamic).
+template <class M, int G>
 class StepTransition {
 public:
-    StepTransition(Eigen::MatrixXd a, const std::vector<std::size_t>& gm, const std::vector<double>& length_m,
-                   double ds_m, double dt_s)
+    using Columns = Eigen::Matrix<double, M::RowsAtCompileTime, G>;
+    using Small = Eigen::Matrix<double, G, G>;
+
+    StepTransition(M a, const std::vector<std::size_t>& gm, const std::vector<double>& length_m, double ds_m,
+                   double dt_s)
         : m_gm(gm), m_dt_s(dt_s) {
         if (!(dt_s > 0.0)) throw DataError(fmt::format("LinCov step: dt must be > 0 s, got {}", dt_s));
         if (gm.size() != length_m.size()) throw DataError("LinCov step: one length per Gauss-Markov state");
@@ -58,39 +81,44 @@ public:
             a.row(static_cast<Eigen::Index>(gm[i])).setZero();
             a(static_cast<Eigen::Index>(gm[i]), static_cast<Eigen::Index>(gm[i])) = -rate;
         }
-        m_half = matrix_exponential(a * (0.5 * dt_s));
-        m_phi = m_half * m_half;
+        const M half = pade_exponential(M(a * (0.5 * dt_s)));
+        m_phi = mul(half, half);
         for (std::size_t i = 0; i < gm.size(); ++i) {
             const auto g = static_cast<Eigen::Index>(gm[i]);
             m_phi.row(g).setZero();
             m_phi(g, g) = m_phi_gm[i];
         }
+        // Only the Gauss-Markov columns of E and Phi meet W.
+        const auto n = m_phi.rows();
+        const auto m = static_cast<Eigen::Index>(gm.size());
+        m_e_cols.resize(n, m);
+        m_p_cols.resize(n, m);
+        for (Eigen::Index i = 0; i < m; ++i) {
+            m_e_cols.col(i) = half.col(static_cast<Eigen::Index>(gm[static_cast<std::size_t>(i)]));
+            m_p_cols.col(i) = m_phi.col(static_cast<Eigen::Index>(gm[static_cast<std::size_t>(i)]));
+        }
     }
 
-    const Eigen::MatrixXd& phi() const noexcept { return m_phi; }
+    const M& phi() const noexcept { return m_phi; }
 
     // Q_d = int_0^dt Phi(r) W Phi(r)^T dr, W_ij = S_ij (a_i + a_j) (the white noise that keeps the
     // coupled Gauss-Markov states stationary with lag-0 covariance S: d S/dt = -(a_i + a_j) S_ij + W_ij = 0).
     // Simpson's rule on r = 0, dt/2, dt; the Gauss-Markov block exactly S_ij (1 - phi_i phi_j).
-    Eigen::MatrixXd noise(const Eigen::MatrixXd& s) const {
+    template <class S>
+    M noise(const S& s) const {
         const auto n = m_phi.rows();
         const std::size_t m = m_gm.size();
-        // Only the Gauss-Markov columns of E and Phi meet W.
-        Eigen::MatrixXd w(static_cast<Eigen::Index>(m), static_cast<Eigen::Index>(m));
-        Eigen::MatrixXd e_cols(n, static_cast<Eigen::Index>(m)), p_cols(n, static_cast<Eigen::Index>(m));
-        for (std::size_t i = 0; i < m; ++i) {
-            const auto ii = static_cast<Eigen::Index>(i);
-            e_cols.col(ii) = m_half.col(static_cast<Eigen::Index>(m_gm[i]));
-            p_cols.col(ii) = m_phi.col(static_cast<Eigen::Index>(m_gm[i]));
+        Small w(static_cast<Eigen::Index>(m), static_cast<Eigen::Index>(m));
+        for (std::size_t i = 0; i < m; ++i)
             for (std::size_t j = 0; j < m; ++j)
-                w(ii, static_cast<Eigen::Index>(j)) = s(ii, static_cast<Eigen::Index>(j)) * (m_rate[i] + m_rate[j]);
-        }
-        Eigen::MatrixXd qd = Eigen::MatrixXd::Zero(n, n);
+                w(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(j)) =
+                    s(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(j)) * (m_rate[i] + m_rate[j]);
+        M qd = M::Zero(n, n);
         for (std::size_t i = 0; i < m; ++i)
             for (std::size_t j = 0; j < m; ++j)
                 qd(static_cast<Eigen::Index>(m_gm[i]), static_cast<Eigen::Index>(m_gm[j])) +=
                     w(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(j));
-        qd += 4.0 * e_cols * w * e_cols.transpose() + p_cols * w * p_cols.transpose();
+        qd += 4.0 * mul(mul(m_e_cols, w), m_e_cols.transpose()) + mul(mul(m_p_cols, w), m_p_cols.transpose());
         qd *= m_dt_s / 6.0;
         for (std::size_t i = 0; i < m; ++i)
             for (std::size_t j = 0; j < m; ++j)
@@ -103,7 +131,8 @@ private:
     std::vector<std::size_t> m_gm;
     std::vector<double> m_rate, m_phi_gm;
     double m_dt_s;
-    Eigen::MatrixXd m_half, m_phi;
+    M m_phi;
+    Columns m_e_cols, m_p_cols;
 };
 
 // The augmented right-hand side: the simulator's rates in the atmosphere with the errors added
@@ -111,13 +140,14 @@ private:
 class AugmentedRhs {
 public:
     AugmentedRhs(const AscentSimulator& sim, const AtmosphereField& atm, double launch_time_s,
-                 const AtmosphereSample& surface, double time_s, bool venting)
+                 const AtmosphereSample& surface, double time_s, bool venting, SunCache* sun)
         : m_sim(sim),
           m_atm(atm),
           m_launch_time_s(launch_time_s),
           m_surface(surface),
           m_time_s(time_s),
-          m_venting(venting) {
+          m_venting(venting),
+          m_sun(sun) {
         m_draw.axis = ErrorAxis::altitude;
         m_draw.coordinate = {0.0};
         m_draw.du_m_s = m_draw.dv_m_s = m_draw.dt_k = m_draw.dp_pa = {0.0};
@@ -134,7 +164,7 @@ public:
         ground.temperature_k += x(dt_surface);
         ground.pressure_pa += x(dp_surface);
         const ErrorDrawField field(m_atm, m_draw, m_launch_time_s);
-        return m_sim.rate(field, m_launch_time_s, ground, s, m_time_s, m_venting);
+        return m_sim.rate(field, m_launch_time_s, ground, s, m_time_s, m_venting, m_sun);
     }
 
 private:
@@ -144,6 +174,7 @@ private:
     AtmosphereSample m_surface;
     double m_time_s;
     bool m_venting;
+    SunCache* m_sun;
     ErrorDraw m_draw;
 };
 
@@ -180,9 +211,9 @@ double difference_step(std::size_t j, const PhysicalState& s, const AtmosphereSa
 }
 
 Matrix jacobian(const AscentSimulator& sim, const AtmosphereField& atm, double launch_time_s,
-                const AtmosphereSample& surface, const PhysicalState& state, double time_s, bool venting,
-                bool analytic) {
-    AugmentedRhs f(sim, atm, launch_time_s, surface, time_s, venting);
+                const AtmosphereSample& surface, const PhysicalState& state, double time_s, bool venting, bool analytic,
+                SunCache* sun) {
+    AugmentedRhs f(sim, atm, launch_time_s, surface, time_s, venting, sun);
     Eigen::Matrix<double, count, 1> x0 = Eigen::Matrix<double, count, 1>::Zero();
     for (std::size_t i = 0; i < physical::count; ++i) x0(static_cast<Eigen::Index>(i)) = state[i];
     Matrix a = Matrix::Zero();
@@ -245,18 +276,19 @@ Matrix jacobian(const AscentSimulator& sim, const AtmosphereField& atm, double l
 
 DiscreteStep discrete_step(Eigen::MatrixXd a, const std::vector<std::size_t>& gm, const std::vector<double>& length_m,
                            const Eigen::MatrixXd& stationary, double ds_m, double dt_s) {
-    const StepTransition step(std::move(a), gm, length_m, ds_m, dt_s);
+    const StepTransition<Eigen::MatrixXd, Eigen::Dynamic> step(std::move(a), gm, length_m, ds_m, dt_s);
     return {step.phi(), step.noise(stationary)};
 }
 
 Matrix rhs_jacobian(const AscentSimulator& simulator, const AtmosphereField& atmosphere, double launch_time_s,
-                    const AtmosphereSample& surface, const PhysicalState& state, double time_s, bool venting) {
-    return jacobian(simulator, atmosphere, launch_time_s, surface, state, time_s, venting, true);
+                    const AtmosphereSample& surface, const PhysicalState& state, double time_s, bool venting,
+                    SunCache* sun) {
+    return jacobian(simulator, atmosphere, launch_time_s, surface, state, time_s, venting, true, sun);
 }
 
 Matrix rhs_jacobian_numeric(const AscentSimulator& simulator, const AtmosphereField& atmosphere, double launch_time_s,
                             const AtmosphereSample& surface, const PhysicalState& state, double time_s, bool venting) {
-    return jacobian(simulator, atmosphere, launch_time_s, surface, state, time_s, venting, false);
+    return jacobian(simulator, atmosphere, launch_time_s, surface, state, time_s, venting, false, nullptr);
 }
 
 }  // namespace lincov
@@ -275,7 +307,7 @@ struct Source {
 // The launch state in the perturbed atmosphere: the errors at the launch site set the gas and
 // film temperature at launch (launch_state: T_air + superheat, T_air) and the ground of the
 // radiative model; the gas-mass error is the gas-mass state's initial value.
-Eigen::MatrixXd initial_covariance(const Source& s, bool thermal) {
+Matrix initial_covariance(const Source& s, bool thermal) {
     Eigen::Matrix<double, lincov::count, 4> map = Eigen::Matrix<double, lincov::count, 4>::Zero();
     map(lincov::du, 0) = 1.0;
     map(lincov::dv, 1) = 1.0;
@@ -287,7 +319,7 @@ Eigen::MatrixXd initial_covariance(const Source& s, bool thermal) {
         map(physical::t_gas, 2) = 1.0;
         map(physical::t_film, 2) = 1.0;
     }
-    Eigen::MatrixXd p = map * s.stationary * map.transpose();
+    Matrix p = map * s.stationary * map.transpose();
     p(physical::gas_mass, physical::gas_mass) += s.var_gas_mass_kg2;
     return p;
 }
@@ -296,14 +328,14 @@ PhysicalState physical_state(const TrajectoryPoint& p) {
     return {p.altitude_m, p.v_up_m_s, p.t_gas_k, p.t_film_k, p.gas_mass_kg, p.lat_deg, p.lon_deg};
 }
 
-// cov(dE_h, dN_h): dE_h = (N + z) cos(lat) dlon - (V_E/Vz) dz, dN_h = (M + z) dlat - (V_N/Vz) dz.
-Eigen::Matrix2d position_covariance(const Eigen::MatrixXd& p, const TrajectoryPoint& pt) {
+// (dE_h, dN_h) = J X: dE_h = (N + z) cos(lat) dlon - (V_E/Vz) dz, dN_h = (M + z) dlat - (V_N/Vz) dz.
+Eigen::Matrix<double, 2, lincov::count> position_map(const TrajectoryPoint& pt) {
     Eigen::Matrix<double, 2, lincov::count> j = Eigen::Matrix<double, 2, lincov::count>::Zero();
     j(0, physical::lon) = metres_per_degree_lon(pt.lat_deg, pt.altitude_m);
     j(0, physical::altitude) = -pt.v_east_m_s / pt.v_up_m_s;
     j(1, physical::lat) = metres_per_degree_lat(pt.lat_deg, pt.altitude_m);
     j(1, physical::altitude) = -pt.v_north_m_s / pt.v_up_m_s;
-    return j * p * j.transpose();
+    return j;
 }
 
 }  // namespace
@@ -350,9 +382,12 @@ LinCovPlan::LinCovPlan(const AscentSimulator& simulator, const AtmosphereField& 
     m_last = last;
     m_note = fmt::format("LinCov along the nominal ascent every {} s up to {:.0f} m: {}", options.step_s,
                          pts[last - 1].altitude_m, end);
+    // One sun cache for every right-hand side of the ascent: its orbital terms once per 10 min of
+    // flight, not once per difference (the values are those of a fresh cache).
+    SunCache sun;
     auto jac = [&](std::size_t k) {
-        return lincov::rhs_jacobian(sim, forecast, launch_time_s, surface, physical_state(pts[k]), pts[k].time_s,
-                                    false);
+        return lincov::rhs_jacobian(sim, forecast, launch_time_s, surface, physical_state(pts[k]), pts[k].time_s, false,
+                                    &sun);
     };
     Matrix a_prev = jac(0);
     for (std::size_t k = 0; k + 1 < last; ++k) {
@@ -392,8 +427,14 @@ LinCovResult LinCovPlan::propagate(const PropagationModels& models) const {
         sources[4].stationary(3, 3) = models.p.r0;
         sources[4].stationary(2, 3) = sources[4].stationary(3, 2) = c_tp;
     }
-    std::vector<Eigen::MatrixXd> cov;
+    // The gas-mass source has no noise and a rank-one start, sigma_M^2 e_M e_M^T: its covariance stays
+    // v v^T with v = Phi ... Phi sigma_M e_M, propagated as that vector (one product per step, not two
+    // of matrices). The others as covariances.
+    constexpr std::size_t gas = 3;
+    std::vector<Matrix> cov;
     for (const Source& s : sources) cov.push_back(initial_covariance(s, m_thermal));
+    Eigen::Matrix<double, lincov::count, 1> gas_column = Eigen::Matrix<double, lincov::count, 1>::Zero();
+    gas_column(physical::gas_mass) = std::sqrt(sources[gas].var_gas_mass_kg2);
 
     const std::vector<std::size_t> gm{lincov::du, lincov::dv, lincov::dt, lincov::dp};
     const std::vector<double> lengths{models.u.z_m, models.v.z_m, models.t.z_m, models.p.z_m};
@@ -401,7 +442,11 @@ LinCovResult LinCovPlan::propagate(const PropagationModels& models) const {
         const TrajectoryPoint& p = pts[k];
         if (!(p.v_up_m_s > 0.0)) return;
         std::array<Eigen::Matrix2d, 5> c;
-        for (std::size_t s = 0; s < sources.size(); ++s) c[s] = position_covariance(cov[s], p);
+        const Eigen::Matrix<double, 2, lincov::count> j = position_map(p);
+        for (std::size_t s = 0; s < sources.size(); ++s)
+            if (s != gas) c[s] = j * cov[s] * j.transpose();
+        const Eigen::Vector2d jv = j * gas_column;
+        c[gas] = jv * jv.transpose();
         if (sources.size() == 5) {
             // T and p together, the cross part shared between the T and p terms.
             const Eigen::Matrix2d cross = 0.5 * (c[4] - c[1] - c[2]);
@@ -419,13 +464,15 @@ LinCovResult LinCovPlan::propagate(const PropagationModels& models) const {
     };
     add_row(0);
     for (std::size_t k = 0; k + 1 < m_last; ++k) {
-        const lincov::StepTransition step(m_a_mid[k], gm, lengths, pts[k + 1].altitude_m - pts[k].altitude_m,
-                                          pts[k + 1].time_s - pts[k].time_s);
-        const Eigen::MatrixXd& phi = step.phi();
+        const lincov::StepTransition<Matrix, static_cast<int>(lincov::n_gm)> step(
+            m_a_mid[k], gm, lengths, pts[k + 1].altitude_m - pts[k].altitude_m, pts[k + 1].time_s - pts[k].time_s);
+        const Matrix& phi = step.phi();
         for (std::size_t s = 0; s < sources.size(); ++s) {
-            cov[s] = phi * cov[s] * phi.transpose();
+            if (s == gas) continue;
+            cov[s] = lincov::mul(lincov::mul(phi, cov[s]), phi.transpose());
             if (!sources[s].stationary.isZero()) cov[s] += step.noise(sources[s].stationary);
         }
+        gas_column = phi * gas_column;
         add_row(k + 1);
     }
     return out;

@@ -65,9 +65,11 @@ DiscreteStep discrete_step(Eigen::MatrixXd a, const std::vector<std::size_t>& gm
 /// (Gauss-Markov rows left zero: discrete_step sets them). Analytic: the altitude row (dz/dt = Vz)
 /// and the wind-error columns (dlat/dt = v/(M + z), dlon/dt = u/((N + z) cos lat), in deg/s);
 /// central differences of AscentSimulator::rate for the rest, the errors applied as the Monte
-/// Carlo applies them (model::ErrorDrawField: density from the perturbed p and T).
+/// Carlo applies them (model::ErrorDrawField: density from the perturbed p and T). `sun`: a cache
+/// shared across calls (AscentSimulator::rate), or nullptr.
 Matrix rhs_jacobian(const AscentSimulator& simulator, const AtmosphereField& atmosphere, double launch_time_s,
-                    const AtmosphereSample& surface, const PhysicalState& state, double time_s, bool venting);
+                    const AtmosphereSample& surface, const PhysicalState& state, double time_s, bool venting,
+                    SunCache* sun = nullptr);
 
 /// The same Jacobian entirely by central differences (for the tests).
 Matrix rhs_jacobian_numeric(const AscentSimulator& simulator, const AtmosphereField& atmosphere, double launch_time_s,

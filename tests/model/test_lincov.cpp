@@ -395,6 +395,79 @@ TEST(LinCovSigmaBand, CollapsedIntervalsGiveTheFitAndWideOnesBracketIt) {
     EXPECT_EQ(again.east_p95_m, band.east_p95_m);
 }
 
+// LinCovPlan::propagate takes shortcuts (fixed-size matrices, the gas-mass source as a vector, one
+// sun cache for all right-hand sides): it must equal the definition step by step (docs/dispersion.md,
+// "The discrete propagation"), here written with the public pieces, dynamic matrices, a fresh sun cache
+// per right-hand side and all sources in one covariance, to 1e-9.
+TEST(LinCovPlan, PropagationEqualsTheStepByStepDefinitionTo1e9) {
+    const Balloon b = sample_balloon();
+    const StandardAtmosphereField atm(WindProfile({{0.0, 3.0, -1.0}, {12000.0, 25.0, 8.0}, {30000.0, -5.0, 2.0}}));
+    const AscentSimulator sim(b, SimulationOptions{});
+    PropagationModels models = synth_models();
+    models.uv_correlation = 0.3;
+    for (const double launch : {day_launch_s, night_launch_s}) {
+        const LinCovPlan plan(sim, atm, launch);
+        const LinCovResult fast = plan.propagate(models);
+        const auto& pts = plan.nominal().points;
+        const AtmosphereSample surface = atm.at(b.launch_lat_deg, b.launch_lon_deg, b.launch_altitude_m, launch);
+        auto state = [](const TrajectoryPoint& p) {
+            return PhysicalState{p.altitude_m, p.v_up_m_s, p.t_gas_k, p.t_film_k, p.gas_mass_kg, p.lat_deg, p.lon_deg};
+        };
+        // Lag-0 covariance of (du, dv, dT, dp); P(0) = L S L^T + sigma_M^2 e_M e_M^T with the launch
+        // state's dT_gas = dT_film = dT_s = dT and dp_s = dp.
+        Eigen::MatrixXd s = Eigen::MatrixXd::Zero(4, 4);
+        s(0, 0) = models.u.r0;
+        s(1, 1) = models.v.r0;
+        s(0, 1) = s(1, 0) = models.uv_correlation * std::sqrt(models.u.r0 * models.v.r0);
+        s(2, 2) = models.t.r0;
+        s(3, 3) = models.p.r0;
+        Eigen::MatrixXd l = Eigen::MatrixXd::Zero(lincov::count, 4);
+        l(lincov::du, 0) = l(lincov::dv, 1) = 1.0;
+        l(lincov::dt, 2) = l(lincov::dt_surface, 2) = l(physical::t_gas, 2) = l(physical::t_film, 2) = 1.0;
+        l(lincov::dp, 3) = l(lincov::dp_surface, 3) = 1.0;
+        Eigen::MatrixXd p = l * s * l.transpose();
+        p(physical::gas_mass, physical::gas_mass) += models.sigma_gas_mass_kg * models.sigma_gas_mass_kg;
+        Eigen::MatrixXd p_gas = Eigen::MatrixXd::Zero(lincov::count, lincov::count);
+        p_gas(physical::gas_mass, physical::gas_mass) = models.sigma_gas_mass_kg * models.sigma_gas_mass_kg;
+        const std::vector<double> lengths{models.u.z_m, models.v.z_m, models.t.z_m, models.p.z_m};
+        auto jac = [&](const TrajectoryPoint& q) {
+            return Eigen::MatrixXd(lincov::rhs_jacobian(sim, atm, launch, surface, state(q), q.time_s, false));
+        };
+        std::size_t row = 0, n = 0;
+        Eigen::MatrixXd a_prev = jac(pts[0]);
+        for (std::size_t k = 0; row < fast.rows.size(); ++k) {
+            if (std::abs(pts[k].altitude_m - fast.rows[row].altitude_m) < 1e-9 && pts[k].v_up_m_s > 0.0) {
+                const auto& pt = pts[k];
+                Eigen::MatrixXd j = Eigen::MatrixXd::Zero(2, lincov::count);
+                j(0, physical::lon) = bdisp::metres_per_degree_lon(pt.lat_deg, pt.altitude_m);
+                j(0, physical::altitude) = -pt.v_east_m_s / pt.v_up_m_s;
+                j(1, physical::lat) = bdisp::metres_per_degree_lat(pt.lat_deg, pt.altitude_m);
+                j(1, physical::altitude) = -pt.v_north_m_s / pt.v_up_m_s;
+                const Eigen::MatrixXd c = j * p * j.transpose(), g = j * p_gas * j.transpose();
+                const auto& t = fast.rows[row].terms;
+                EXPECT_NEAR(t.var_east_m2(), c(0, 0), 1e-9 * c(0, 0)) << pt.altitude_m;
+                EXPECT_NEAR(t.var_north_m2(), c(1, 1), 1e-9 * c(1, 1)) << pt.altitude_m;
+                EXPECT_NEAR(t.cov_east_north_m2(), c(0, 1), 1e-9 * std::sqrt(c(0, 0) * c(1, 1))) << pt.altitude_m;
+                EXPECT_NEAR(t.east_m, g(0, 0), 1e-9 * g(0, 0)) << pt.altitude_m;
+                EXPECT_NEAR(t.cross_m, g(0, 1), 1e-9 * std::sqrt(g(0, 0) * g(1, 1))) << pt.altitude_m;
+                ++row;
+                ++n;
+            }
+            if (row >= fast.rows.size()) break;
+            ASSERT_LT(k + 1, pts.size());
+            const Eigen::MatrixXd a_next = jac(pts[k + 1]);
+            const double dz = pts[k + 1].altitude_m - pts[k].altitude_m, dt = pts[k + 1].time_s - pts[k].time_s;
+            const auto d = lincov::discrete_step(0.5 * (a_prev + a_next),
+                                                 {lincov::du, lincov::dv, lincov::dt, lincov::dp}, lengths, s, dz, dt);
+            p = d.phi * p * d.phi.transpose() + d.qd;
+            p_gas = d.phi * p_gas * d.phi.transpose();
+            a_prev = a_next;
+        }
+        EXPECT_EQ(n, fast.rows.size());
+        EXPECT_GT(n, 500u);
+    }
+}
+
 TEST(LinCovSources, PerSourceTermsSumToTheTotalWithATpCorrelation) {
     const Balloon b = sample_balloon();
     const StandardAtmosphereField atm(WindProfile::constant(15.0, 5.0));
