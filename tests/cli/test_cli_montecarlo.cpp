@@ -2,8 +2,7 @@
 // covariance, numeric sensitivities of the simulator) checked by 1000 re-simulated ascents.
 
 #include "tests/support/cli.hpp"
-
-#include "core/geodesy.hpp"
+#include "tests/support/gas_mass_expectation.hpp"
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -16,6 +15,8 @@
 #include <numbers>
 #include <sstream>
 
+using bdisp::test::expected_with_exact_gas_mass;
+using bdisp::test::GasMassExpectation;
 using bdisp::test::run_bdisp;
 using bdisp::test::slurp;
 using bdisp::test::temp_dir;
@@ -152,104 +153,6 @@ TEST(CliMonteCarloAcceptance, LinCovHoldsTheDispersedAscentsOfADaytimeLaunch) {
     check_lincov_against_monte_carlo("2007-02-24T10:00Z", "day");
 }
 
-namespace {
-
-// The Monte Carlo's expectation with the gas-mass error taken exactly (docs/dispersion.md, "The
-// night launch: the gas-mass error is not linear"): conditionally on the gas-mass error
-// dM = xi sigma_M the ascent is re-flown (its offset g(xi) from the nominal at each altitude) and
-// LinCov on that ascent gives the covariance C(xi) of the atmospheric errors alone; the sample is
-// then the mixture over xi ~ N(0, 1) of N(g(xi), C(xi)). Its coverage of the nominal LinCov ellipse
-// is the integral over xi of the Gaussian probability of the ellipse's disc, and its second moments
-// are the mean of C(xi) + g g^T. What is left out: the nonlinearity in the atmospheric errors given
-// the gas mass (the Monte Carlo then shows it). Trapezoid over xi in [-5, 5] (spectrally accurate
-// for a Gaussian weight: steps 0.5 and 0.25 agree to 1e-5 in coverage).
-struct Expected {
-    std::vector<double> inside_frac, rms_east_m, rms_north_m, correlation;
-};
-
-// P(|w| <= k) for w ~ N(m, c) in the plane: Simpson's rule in r on [0, k], the trapezoid (exact for
-// the periodic integrand) in the angle.
-double gaussian_disc_probability(double m0, double m1, double c00, double c01, double c11, double k) {
-    const double det = c00 * c11 - c01 * c01, i00 = c11 / det, i01 = -c01 / det, i11 = c00 / det;
-    const int nr = 256, nt = 256;
-    double total = 0.0;
-    for (int ir = 0; ir <= nr; ++ir) {
-        const double r = k * ir / nr, wr = (ir == 0 || ir == nr) ? 1.0 : (ir % 2 ? 4.0 : 2.0);
-        double ring = 0.0;
-        for (int it = 0; it < nt; ++it) {
-            const double t = 2.0 * std::numbers::pi * it / nt, x = r * std::cos(t) - m0, y = r * std::sin(t) - m1;
-            ring += std::exp(-0.5 * (i00 * x * x + 2.0 * i01 * x * y + i11 * y * y));
-        }
-        total += wr * r * ring * (2.0 * std::numbers::pi / nt);
-    }
-    return total * (k / nr / 3.0) / (2.0 * std::numbers::pi * std::sqrt(det));
-}
-
-Expected expected_with_exact_gas_mass(const fs::path& dir, const std::string& models, const std::string& common_atm,
-                                      const std::string& alts, const nlohmann::json& coverage) {
-    const std::string src = BDISP_SOURCE_DIR;
-    nlohmann::json balloon = nlohmann::json::parse(slurp(fs::path(src) / "samples/balloon-dtft1.json"));
-    const double m0 = balloon["gas_mass_kg"].get<double>(), sigma_m = coverage["sigma_gas_mass_kg"].get<double>();
-    const std::size_t n_alt = coverage["rows"].size();
-    const double k = coverage["k"].get<double>(), step = 0.5;
-    std::vector<nlohmann::json> nodes;  // summary.json rows per xi
-    std::vector<double> xis;
-    for (int i = -10; i <= 10; ++i) {
-        const double xi = step * i;
-        balloon["gas_mass_kg"] = m0 + xi * sigma_m;
-        const fs::path bf = dir / ("balloon-" + std::to_string(i + 10) + ".json");
-        std::ofstream(bf) << balloon.dump();
-        const fs::path out = dir / ("xi-" + std::to_string(i + 10));
-        const auto d = run_bdisp("disperse --models '" + models + "' --lead 18 --balloon '" + bf.string() + "'" +
-                                 common_atm + " --gas-mass-error 0 --band-draws 0 --altitudes " + alts +
-                                 " --no-plots --out '" + out.string() + "'");
-        EXPECT_EQ(d.exit_code, 0) << "xi " << xi << ": " << d.err;
-        if (d.exit_code != 0) return {};
-        nodes.push_back(nlohmann::json::parse(slurp(out / "summary.json"))["rows"]);
-        xis.push_back(xi);
-    }
-    const auto& nominal = nodes[10];
-    Expected e;
-    for (std::size_t a = 0; a < n_alt; ++a) {
-        const auto& row = coverage["rows"][a];
-        const double se = row["analytic_sigma_east_m"].get<double>(), sn = row["analytic_sigma_north_m"].get<double>(),
-                     rho = row["analytic_correlation"].get<double>(), h = row["altitude_m"].get<double>();
-        const double lat0 = nominal[a]["lat_deg"].get<double>(), lon0 = nominal[a]["lon_deg"].get<double>();
-        // In units of the nominal ellipse: w = L^-1 x with L L^T = Sigma (Cholesky).
-        const double l00 = se, l10 = rho * sn, l11 = sn * std::sqrt(1.0 - rho * rho);
-        auto whiten = [&](double x, double y) { return std::pair<double, double>{x / l00, (y - l10 * x / l00) / l11}; };
-        double w_sum = 0, inside = 0, mee = 0, mnn = 0, men = 0;
-        for (std::size_t i = 0; i < xis.size(); ++i) {
-            const auto& r = nodes[i][a];
-            const double w = std::exp(-0.5 * xis[i] * xis[i]);
-            const double ge =
-                std::remainder(r["lon_deg"].get<double>() - lon0, 360.0) * bdisp::metres_per_degree_lon(lat0, h);
-            const double gn = (r["lat_deg"].get<double>() - lat0) * bdisp::metres_per_degree_lat(lat0, h);
-            const double cee = std::pow(r["sigma_east_m"].get<double>(), 2),
-                         cnn = std::pow(r["sigma_north_m"].get<double>(), 2),
-                         cen = r["cov_east_north_m2"].get<double>();
-            // C in whitened units: W C W^T with W = L^-1 (columns of C whitened, then rows).
-            const auto [a0, a1] = whiten(cee, cen);
-            const auto [b0, b1] = whiten(cen, cnn);
-            const auto [w00, w01] = whiten(a0, b0);
-            const auto [w10, w11] = whiten(a1, b1);
-            const auto [m0w, m1w] = whiten(ge, gn);
-            inside += w * gaussian_disc_probability(m0w, m1w, w00, 0.5 * (w01 + w10), w11, k);
-            mee += w * (cee + ge * ge);
-            mnn += w * (cnn + gn * gn);
-            men += w * (cen + ge * gn);
-            w_sum += w;
-        }
-        e.inside_frac.push_back(inside / w_sum);
-        e.rms_east_m.push_back(std::sqrt(mee / w_sum));
-        e.rms_north_m.push_back(std::sqrt(mnn / w_sum));
-        e.correlation.push_back(men / std::sqrt(mee * mnn));
-    }
-    return e;
-}
-
-}  // namespace
-
 // The night launch (issue 10, measured 2026-12-20; docs/dispersion.md, "The night launch"). LinCov's
 // Jacobians are right at night (LinCovJacobian.* on a night ascent), but the sample is not Gaussian:
 // the gas-mass error is 71% of the sigma_E variance at 20 km at night (55% by day: the gas colder
@@ -272,7 +175,8 @@ TEST(CliMonteCarloAcceptance, NightLaunchMatchesItsExpectationWithTheGasMassErro
     ASSERT_EQ(r.exit_code, 0) << r.err;
     const auto j = nlohmann::json::parse(slurp(dir / "mc" / "coverage.json"));
     ASSERT_EQ(j["rows"].size(), 6u);
-    const Expected e = expected_with_exact_gas_mass(dir, models, atm, alts, j);
+    const GasMassExpectation e = expected_with_exact_gas_mass(dir, "--models '" + models + "' --lead 18" + atm,
+                                                              src + "/samples/balloon-dtft1.json", alts, j);
     ASSERT_EQ(e.inside_frac.size(), 6u);
     for (std::size_t k = 0; k < 6; ++k) {
         const auto& row = j["rows"][k];
