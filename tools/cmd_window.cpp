@@ -14,6 +14,7 @@
 #include "model/target_area.hpp"
 #include "report/geo_output.hpp"
 #include "report/gnuplot.hpp"
+#include "tools/atmosphere_source.hpp"
 #include "tools/error_model_source.hpp"
 
 #include <fmt/core.h>
@@ -126,6 +127,7 @@ public:
         m_app.add_option("--area-spacing-deg", m_area.spacing_deg, "spacing of the decoded lattice, degrees of latitude")
             ->check(CLI::Range(0.01, 5.0))
             ->capture_default_str();
+        add_isolation_options(m_app, m_decode_timeout_s, m_no_isolation, "the command");
         m_app.add_option("--format", m_format, "stdout: table or json")->check(CLI::IsMember({"table", "json"}))
             ->capture_default_str();
         m_app.add_option("--out", m_out, "output directory")->required();
@@ -164,6 +166,11 @@ public:
         std::optional<model::TargetArea> target;
         if (!m_target.empty()) target = model::read_target_area(m_target);
         const std::vector<double> stored = m_source.stored_leads();
+        // Folders are walked for their GRIB files once; what else they hold is named on stderr.
+        std::vector<std::string> notes;
+        m_files = model::forecast_files(std::vector<fs::path>(m_forecast.begin(), m_forecast.end()), &notes);
+        m_decoding = forecast_decoding(m_decode_timeout_s, m_no_isolation);  // one pool for every run decoded
+        for (const auto& n : notes) fmt::print(stderr, "bdisp window: {}\n", n);
 
         std::vector<UtcSeconds> launches;
         for (double t = static_cast<double>(m_from_s); t <= static_cast<double>(m_to_s) + 1e-6; t += m_every_s)
@@ -204,10 +211,10 @@ private:
     /// latest run issued at or before the launch whose steps cover it (a run issued at the launch
     /// time has no step 0 in a forecast archive; the run before it is taken then).
     const model::AreaAtmosphereField& field_for(const model::Balloon& balloon, UtcSeconds launch, UtcSeconds& base) {
-        const std::vector<fs::path> paths(m_forecast.begin(), m_forecast.end());
+        const std::vector<fs::path>& paths = m_files;
         const auto load = [&](std::optional<UtcSeconds> run) {
             return model::load_forecast_lattice(paths, balloon.launch_lat_deg, balloon.launch_lon_deg, launch,
-                                                balloon.launch_altitude_m, run, m_area);
+                                                balloon.launch_altitude_m, run, m_area, 3.0 * 3600.0, m_decoding);
         };
         if (m_runs.empty()) {
             // The first decode names every run in the files; later launches pick among them.
@@ -257,6 +264,11 @@ private:
         const double lead_h = static_cast<double>(launch - base) / 3600.0;
         const double models_lead = nearest_lead(stored, lead_h);
         model::PropagationModels models = m_source.load(models_lead);
+        if (!m_far_site_warned) {  // one launch site for the whole window: said once
+            m_far_site_warned = true;
+            if (const std::string w = m_source.far_site_warning(balloon.launch_lat_deg, balloon.launch_lon_deg); !w.empty())
+                fmt::print(stderr, "bdisp window: warning: {}\n", w);
+        }
         models.sigma_gas_mass_kg = balloon.gas_mass_kg * m_gas_error_frac / 3.0;
         model::SimulationOptions so;
         so.thermal = model::parse_thermal_mode(m_thermal);
@@ -525,6 +537,11 @@ private:
     }
 
     std::vector<std::string> m_forecast;
+    std::vector<fs::path> m_files;  // m_forecast's GRIB files (folders walked)
+    bool m_far_site_warned = false;
+    double m_decode_timeout_s = 60.0;
+    bool m_no_isolation = false;
+    model::ForecastDecoding m_decoding;
     std::string m_balloon, m_from, m_to, m_every = "1h", m_target, m_thermal = "full", m_format = "table", m_out;
     UtcSeconds m_from_s = 0, m_to_s = 0;
     double m_every_s = 3600.0;
