@@ -426,10 +426,12 @@ TEST(CliPredictRealData, ForecastDecodingInAWorkerIsTheSameAndACrashOrHangIsOneS
     EXPECT_EQ(hang.code, 1) << hang.output;
     EXPECT_NE(hang.output.find("decoding " + fifo.string() + " stopped after 3 s (at message 1)"), std::string::npos)
         << hang.output;
-    // The worker blocked on the pipe gets SIGSEGV from outside.
+    // The worker blocked on the pipe gets SIGSEGV from outside. Under AddressSanitizer (./run
+    // sanitize) ASan's own SEGV handler would catch it and exit 1; handle_segv=0 lets the signal
+    // kill the worker as it does in the normal build (other builds ignore ASAN_OPTIONS).
     {
         std::ofstream sh(dir / "kill.sh");
-        sh << BDISP_BINARY << " " << common << fifo.string() << " --out " << (dir / "crash.csv").string()
+        sh << "ASAN_OPTIONS=\"${ASAN_OPTIONS:+$ASAN_OPTIONS:}handle_segv=0\" " << BDISP_BINARY << " " << common << fifo.string() << " --out " << (dir / "crash.csv").string()
            << " & pid=$!\n"
               "for i in $(seq 1200); do\n"
               "  w=$(pgrep -P $pid -f decode-worker)\n"
