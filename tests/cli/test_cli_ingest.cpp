@@ -572,7 +572,9 @@ TEST(CliIngest, AWorkerKilledByASignalFailsItsFileNamingTheSignal) {
     ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
     const auto db = dir / "cat.sqlite";
     // The only worker (--threads 1) takes the files in path order: the pipe first, where it blocks.
-    test::write_text(dir / "kill.sh", q(BDISP_BINARY) + " " +
+    // Under AddressSanitizer (./run sanitize) ASan's SEGV handler would catch the signal and exit 1;
+    // handle_segv=0 lets it kill the worker as in the normal build (other builds ignore ASAN_OPTIONS).
+    test::write_text(dir / "kill.sh", "ASAN_OPTIONS=\"${ASAN_OPTIONS:+$ASAN_OPTIONS:}handle_segv=0\" " + q(BDISP_BINARY) + " " +
                                           ingest_args(db, q(dir / "a") + " " + q(fifo), "--threads 1") +
                                           " & pid=$!\n"
                                           "for i in $(seq 1200); do\n"
