@@ -86,7 +86,9 @@ std::string run_command(const std::string& command) {
     size_t n = 0;
     while ((n = std::fread(buf, 1, sizeof buf, p)) > 0) out.append(buf, n);
     const int status = pclose(p);
-    if (status != 0) throw std::runtime_error("command failed: " + command);
+    if (status != 0)  // with what it printed, so that a failure seen once can be read
+        throw std::runtime_error("command failed (status " + std::to_string(status) + "): " + command + "\n" +
+                                 out.substr(0, 4000));
     return out;
 }
 
