@@ -175,10 +175,8 @@ TEST_F(CliDemo, LinCovMeetsTheIssueAcceptanceOnTheDemoScenario) {
         EXPECT_NEAR(x.rms_north_m[k] / s_n, 1.0, 0.05) << h << " m";
         EXPECT_NEAR(x.correlation[k], row["analytic_correlation"].get<double>(), 0.05) << h << " m";
         // The Monte Carlo against that expectation.
-        const double pe = x.inside_frac[k], se = std::sqrt(pe * (1.0 - pe) / 1000.0);
-        EXPECT_NEAR(row["inside_frac"].get<double>(), pe, 3.0 * se) << h << " m";
-        EXPECT_NEAR(row["sample_sigma_east_m"].get<double>() / x.rms_east_m[k], 1.0, 0.05) << h << " m";
-        EXPECT_NEAR(row["sample_sigma_north_m"].get<double>() / x.rms_north_m[k], 1.0, 0.05) << h << " m";
+        bdisp::test::expect_sample_matches_expectation(row, x, k, 1000);
+        const double pe = x.inside_frac[k];
         const auto& e = eq10["rows"][k];
         std::printf(
             "demo %5.0f m: inside %.3f, expected %.4f; sample/LinCov sigma E %.3f N %.3f, expected %.3f %.3f; "

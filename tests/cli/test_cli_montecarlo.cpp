@@ -15,6 +15,7 @@
 #include <numbers>
 #include <sstream>
 
+using bdisp::test::expect_sample_matches_expectation;
 using bdisp::test::expected_with_exact_gas_mass;
 using bdisp::test::GasMassExpectation;
 using bdisp::test::run_bdisp;
@@ -193,10 +194,8 @@ TEST(CliMonteCarloAcceptance, NightLaunchMatchesItsExpectationWithTheGasMassErro
         EXPECT_NEAR(e.rms_north_m[k] / s_n, 1.0, 0.05) << h << " m";
         EXPECT_NEAR(e.correlation[k], row["analytic_correlation"].get<double>(), 0.05) << h << " m";
         // The Monte Carlo against its expectation: coverage within 3 binomial SE, sigma within 5%.
-        const double p = e.inside_frac[k], se = std::sqrt(p * (1.0 - p) / 1000.0);
-        EXPECT_NEAR(row["inside_frac"].get<double>(), p, 3.0 * se) << h << " m";
-        EXPECT_NEAR(row["sample_sigma_east_m"].get<double>() / e.rms_east_m[k], 1.0, 0.05) << h << " m";
-        EXPECT_NEAR(row["sample_sigma_north_m"].get<double>() / e.rms_north_m[k], 1.0, 0.05) << h << " m";
+        expect_sample_matches_expectation(row, e, k, 1000);
+        const double p = e.inside_frac[k];
         EXPECT_NEAR(row["sample_correlation"].get<double>(), e.correlation[k], 0.05) << h << " m";
         std::printf(
             "night %5.0f m: inside %.3f, expected %.4f (LinCov's P 0.997); sample/LinCov sigma E %.3f N %.3f, "

@@ -119,4 +119,15 @@ inline GasMassExpectation expected_with_exact_gas_mass(const std::filesystem::pa
     return e;
 }
 
+// The Monte Carlo's row of coverage.json at altitude index k against the expectation: coverage within
+// 3 binomial standard errors of the expected one (n_runs draws), sigma east and north within 5%.
+inline void expect_sample_matches_expectation(const nlohmann::json& row, const GasMassExpectation& e, std::size_t k,
+                                              int n_runs) {
+    const double h = row["altitude_m"].get<double>();
+    const double p = e.inside_frac[k], se = std::sqrt(p * (1.0 - p) / n_runs);
+    EXPECT_NEAR(row["inside_frac"].get<double>(), p, 3.0 * se) << h << " m";
+    EXPECT_NEAR(row["sample_sigma_east_m"].get<double>() / e.rms_east_m[k], 1.0, 0.05) << h << " m";
+    EXPECT_NEAR(row["sample_sigma_north_m"].get<double>() / e.rms_north_m[k], 1.0, 0.05) << h << " m";
+}
+
 }  // namespace bdisp::test
