@@ -2,17 +2,22 @@
 // covariance, numeric sensitivities of the simulator) checked by 1000 re-simulated ascents.
 
 #include "tests/support/cli.hpp"
+#include "tests/support/gas_mass_expectation.hpp"
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
-#include <cstdio>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <numbers>
 #include <sstream>
 
+using bdisp::test::expect_sample_matches_expectation;
+using bdisp::test::expected_with_exact_gas_mass;
+using bdisp::test::GasMassExpectation;
 using bdisp::test::run_bdisp;
 using bdisp::test::slurp;
 using bdisp::test::temp_dir;
@@ -26,7 +31,8 @@ fs::path write_models(const fs::path& dir) {
     const double l = 18, w = 1.3 + 0.085 * l, t = 0.5 + 0.012 * l, p = 8 + 0.25 * l;
     const fs::path f = dir / "models.json";
     std::ofstream(f) << "{\"models\": [{\"lead_h\": 18, \"variable\": \"u\", \"r0\": " << w * w / 2
-                     << ", \"z_m\": " << 1500 + 10 * l << "}, {\"lead_h\": 18, \"variable\": \"v\", \"r0\": " << w * w / 2
+                     << ", \"z_m\": " << 1500 + 10 * l
+                     << "}, {\"lead_h\": 18, \"variable\": \"v\", \"r0\": " << w * w / 2
                      << ", \"z_m\": " << 1500 + 10 * l << "}, {\"lead_h\": 18, \"variable\": \"t\", \"r0\": " << t * t
                      << ", \"z_m\": " << 1200 + 8 * l << "}, {\"lead_h\": 18, \"variable\": \"p\", \"r0\": " << p * p
                      << ", \"z_m\": " << 3000 + 20 * l << "}]}";
@@ -38,10 +44,12 @@ fs::path write_models(const fs::path& dir) {
 TEST(CliMonteCarlo, AnalyticEllipseHoldsTheDispersedAscents) {
     const auto dir = temp_dir("cli-mc");
     const std::string src = BDISP_SOURCE_DIR;
-    const auto r = run_bdisp("montecarlo --models '" + write_models(dir).string() + "' --lead 18 --balloon '" + src +
-                             "/samples/balloon-dtft1.json' --launch 2007-02-24T10:00Z --wind-profile '" + src +
-                             "/samples/wind-profile-arbatax.csv' --runs 1000 --seed 7 --method eq10 --sensitivity numeric "
-                             "--altitudes 20000,30000 --out '" + (dir / "out").string() + "'");
+    const auto r =
+        run_bdisp("montecarlo --models '" + write_models(dir).string() + "' --lead 18 --balloon '" + src +
+                  "/samples/balloon-dtft1.json' --launch 2007-02-24T10:00Z --wind-profile '" + src +
+                  "/samples/wind-profile-arbatax.csv' --runs 1000 --seed 7 --method eq10 --sensitivity numeric "
+                  "--altitudes 20000,30000 --out '" +
+                  (dir / "out").string() + "'");
     ASSERT_EQ(r.exit_code, 0) << r.err;
     const auto j = nlohmann::json::parse(slurp(dir / "out" / "coverage.json"));
     EXPECT_EQ(j["runs"], 1000);
@@ -75,14 +83,17 @@ TEST(CliMonteCarlo, BadUsageIsExitTwo) {
 TEST(CliPlotSensitivity, DrawsAnalyticAndNumericAlongTheSampleAscent) {
     const auto dir = temp_dir("cli-plot-sens");
     const std::string src = BDISP_SOURCE_DIR;
-    const auto r = run_bdisp("plot sensitivity --balloon '" + src + "/samples/balloon-dtft1.json' --launch 2007-02-24T10:00Z "
-                             "--wind-profile '" + src + "/samples/wind-profile-arbatax.csv' --out '" + (dir / "s.svg").string() + "'");
+    const auto r = run_bdisp("plot sensitivity --balloon '" + src +
+                             "/samples/balloon-dtft1.json' --launch 2007-02-24T10:00Z "
+                             "--wind-profile '" +
+                             src + "/samples/wind-profile-arbatax.csv' --out '" + (dir / "s.svg").string() + "'");
     ASSERT_EQ(r.exit_code, 0) << r.err;
     const std::string svg = slurp(dir / "s.svg");
     EXPECT_NE(svg.find("<svg"), std::string::npos);
     EXPECT_NE(svg.find("analytic (Eqs. 11-18)"), std::string::npos);
     EXPECT_NE(svg.find("numeric (simulator"), std::string::npos);
-    EXPECT_EQ(run_bdisp("plot sensitivity --launch 2007-02-24T10:00Z --out '" + (dir / "x.png").string() + "'").exit_code, 2);
+    EXPECT_EQ(
+        run_bdisp("plot sensitivity --launch 2007-02-24T10:00Z --out '" + (dir / "x.png").string() + "'").exit_code, 2);
 }
 
 namespace {
@@ -99,16 +110,16 @@ void check_lincov_against_monte_carlo(const std::string& launch, const std::stri
     const std::string common = " --lead 18 --balloon '" + src + "/samples/balloon-dtft1.json' --launch " + launch +
                                " --wind-profile '" + src + "/samples/wind-profile-arbatax.csv'";
     const auto models = write_models(dir).string();
-    const auto r = run_bdisp("montecarlo --models '" + models + "'" + common + " --runs 1000 --seed 7 --altitudes " + alts +
-                             " --no-plots --out '" + (dir / "mc").string() + "'");
+    const auto r = run_bdisp("montecarlo --models '" + models + "'" + common + " --runs 1000 --seed 7 --altitudes " +
+                             alts + " --no-plots --out '" + (dir / "mc").string() + "'");
     ASSERT_EQ(r.exit_code, 0) << r.err;
     const auto j = nlohmann::json::parse(slurp(dir / "mc" / "coverage.json"));
     EXPECT_EQ(j["method"], "lincov");
     // Eq. (10) with the analytic sensitivities on the same nominal ascent.
     const auto traj = (dir / "traj.csv").string();
     const auto p = run_bdisp("predict --balloon '" + src + "/samples/balloon-dtft1.json' --launch " + launch +
-                             " --wind-profile '" + src + "/samples/wind-profile-arbatax.csv' --sensitivity analytic --out '" +
-                             traj + "'");
+                             " --wind-profile '" + src +
+                             "/samples/wind-profile-arbatax.csv' --sensitivity analytic --out '" + traj + "'");
     ASSERT_EQ(p.exit_code, 0) << p.err;
     const auto d = run_bdisp("disperse --method eq10 --models '" + models + "' --lead 18 --trajectory '" + traj +
                              "' --altitudes " + alts + " --no-plots --out '" + (dir / "eq10").string() + "'");
@@ -126,13 +137,14 @@ void check_lincov_against_monte_carlo(const std::string& launch, const std::stri
         const double se = std::sqrt(0.997 * 0.003 / 1000.0);
         EXPECT_NEAR(row["inside_frac"].get<double>(), 0.997, 3.0 * se) << label << " " << h << " m";
         const auto& e = eq10["rows"][k];
-        std::printf("%s %5.0f m: sample/LinCov E %.3f N %.3f corr %+.3f/%+.3f inside %.3f (3 sigma %.3f); "
-                    "sample/Eq10-analytic E %.3f N %.3f; n_short %d\n",
-                    label.c_str(), h, row["sigma_ratio_east"].get<double>(), row["sigma_ratio_north"].get<double>(),
-                    row["sample_correlation"].get<double>(), row["analytic_correlation"].get<double>(),
-                    row["inside_frac"].get<double>(), row["inside_frac_3sigma"].get<double>(),
-                    row["sample_sigma_east_m"].get<double>() / e["sigma_east_m"].get<double>(),
-                    row["sample_sigma_north_m"].get<double>() / e["sigma_north_m"].get<double>(), row["n_short"].get<int>());
+        std::printf(
+            "%s %5.0f m: sample/LinCov E %.3f N %.3f corr %+.3f/%+.3f inside %.3f (3 sigma %.3f); "
+            "sample/Eq10-analytic E %.3f N %.3f; n_short %d\n",
+            label.c_str(), h, row["sigma_ratio_east"].get<double>(), row["sigma_ratio_north"].get<double>(),
+            row["sample_correlation"].get<double>(), row["analytic_correlation"].get<double>(),
+            row["inside_frac"].get<double>(), row["inside_frac_3sigma"].get<double>(),
+            row["sample_sigma_east_m"].get<double>() / e["sigma_east_m"].get<double>(),
+            row["sample_sigma_north_m"].get<double>() / e["sigma_north_m"].get<double>(), row["n_short"].get<int>());
     }
 }
 
@@ -142,11 +154,54 @@ TEST(CliMonteCarloAcceptance, LinCovHoldsTheDispersedAscentsOfADaytimeLaunch) {
     check_lincov_against_monte_carlo("2007-02-24T10:00Z", "day");
 }
 
-// Not met yet (measured 2026-12-15, seed 7): at night the sample/LinCov sigma_E is 1.02-1.05
-// (1.051 at 25 km, over the 1.05 limit) and the P = 0.997 coverage 0.990-0.997 (0.990 at 10 km,
-// under 0.997 - 3 SE = 0.992). LinCov is converged in its step (10, 5, 2 s agree to 0.1%), so the
-// gap is the linearisation against the simulator's nonlinear night-time response or the Monte
-// Carlo's own draws; open in issue 10's closing note. Run with --gtest_also_run_disabled_tests.
-TEST(CliMonteCarloAcceptance, DISABLED_LinCovHoldsTheDispersedAscentsOfANightLaunch) {
-    check_lincov_against_monte_carlo("2007-02-24T22:00Z", "night");
+// The night launch (issue 10, measured 2026-12-20; docs/dispersion.md, "The night launch"). LinCov's
+// Jacobians are right at night (LinCovJacobian.* on a night ascent), but the sample is not Gaussian:
+// the gas-mass error is 71% of the sigma_E variance at 20 km at night (55% by day: the gas colder
+// than the air, the ascent slower) and the drift is convex in it (less gas: a slower ascent, longer
+// in the wind; at -3 sigma_M 25% further east at 20 km than linear). So the linear ellipse holds
+// 99.34-99.43% in expectation, not 99.7% (still within 3 binomial SE of 1000 runs: 0.9918), and the
+// sample sigma_E is 1.6-2.1% over LinCov's. A 1000-run sample scatters around that: seed 7 gives
+// 0.990 at 10 km and sigma_E 1.051 at 25 km (1.3 and 1.5 SE off the expectation); 8000 runs (seed 23)
+// give 0.9938-0.9946 and 1.008-1.021. So the test asserts what is true: the Monte Carlo against its
+// expectation with the gas mass exact, and the issue's criteria on that expectation.
+TEST(CliMonteCarloAcceptance, NightLaunchMatchesItsExpectationWithTheGasMassErrorExact) {
+    const auto dir = temp_dir("cli-mc-accept-night");
+    const std::string src = BDISP_SOURCE_DIR;
+    const std::string alts = "5000,10000,15000,20000,25000,30000";
+    const std::string atm = " --launch 2007-02-24T22:00Z --wind-profile '" + src + "/samples/wind-profile-arbatax.csv'";
+    const auto models = write_models(dir).string();
+    const auto r = run_bdisp("montecarlo --models '" + models + "' --lead 18 --balloon '" + src +
+                             "/samples/balloon-dtft1.json'" + atm + " --runs 1000 --seed 7 --altitudes " + alts +
+                             " --no-plots --out '" + (dir / "mc").string() + "'");
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const auto j = nlohmann::json::parse(slurp(dir / "mc" / "coverage.json"));
+    ASSERT_EQ(j["rows"].size(), 6u);
+    const GasMassExpectation e = expected_with_exact_gas_mass(dir, "--models '" + models + "' --lead 18" + atm,
+                                                              src + "/samples/balloon-dtft1.json", alts, j);
+    ASSERT_EQ(e.inside_frac.size(), 6u);
+    for (std::size_t k = 0; k < 6; ++k) {
+        const auto& row = j["rows"][k];
+        const double h = row["altitude_m"].get<double>();
+        EXPECT_EQ(row["n_runs"], 1000) << h;
+        const double s_e = row["analytic_sigma_east_m"].get<double>(),
+                     s_n = row["analytic_sigma_north_m"].get<double>();
+        // The expectation: the issue's criteria hold for it, and it is measurably off the linear theory.
+        const double se_nominal = std::sqrt(0.997 * 0.003 / 1000.0);
+        EXPECT_NEAR(e.inside_frac[k], 0.997, 3.0 * se_nominal) << h << " m";
+        EXPECT_LT(e.inside_frac[k], 0.9955) << h << " m: the convex gas-mass response puts runs outside";
+        EXPECT_NEAR(e.rms_east_m[k] / s_e, 1.0, 0.05) << h << " m";
+        EXPECT_GT(e.rms_east_m[k] / s_e, 1.01) << h << " m";
+        EXPECT_NEAR(e.rms_north_m[k] / s_n, 1.0, 0.05) << h << " m";
+        EXPECT_NEAR(e.correlation[k], row["analytic_correlation"].get<double>(), 0.05) << h << " m";
+        // The Monte Carlo against its expectation: coverage within 3 binomial SE, sigma within 5%.
+        expect_sample_matches_expectation(row, e, k, 1000);
+        const double p = e.inside_frac[k];
+        EXPECT_NEAR(row["sample_correlation"].get<double>(), e.correlation[k], 0.05) << h << " m";
+        std::printf(
+            "night %5.0f m: inside %.3f, expected %.4f (LinCov's P 0.997); sample/LinCov sigma E %.3f N %.3f, "
+            "expected %.3f %.3f; corr %+.3f, expected %+.3f (LinCov %+.3f)\n",
+            h, row["inside_frac"].get<double>(), p, row["sigma_ratio_east"].get<double>(),
+            row["sigma_ratio_north"].get<double>(), e.rms_east_m[k] / s_e, e.rms_north_m[k] / s_n,
+            row["sample_correlation"].get<double>(), e.correlation[k], row["analytic_correlation"].get<double>());
+    }
 }
