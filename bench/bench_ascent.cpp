@@ -7,9 +7,9 @@
 
 #include "core/allocator.hpp"
 #include "core/datetime.hpp"
-#include "model/ascent_simulator.hpp"
 #include "forecast/forecast_profiles.hpp"
 #include "ingest/grib_file.hpp"
+#include "model/ascent_simulator.hpp"
 #include "model/sensitivity.hpp"
 
 #include "bench/peak_rss.hpp"
@@ -119,8 +119,8 @@ void BM_PredictPerLaunchFromOneDecode(benchmark::State& state) {
         return;
     }
     const Balloon b = sample();
-    const ForecastLatticeSet set = decode_forecast_lattices({grib}, b.launch_lat_deg, b.launch_lon_deg, ifs_launch - 3 * 3600,
-                                                            ifs_launch + 3 * 3600, b.launch_altitude_m);
+    const ForecastLatticeSet set = decode_forecast_lattices(
+        {grib}, b.launch_lat_deg, b.launch_lon_deg, ifs_launch - 3 * 3600, ifs_launch + 3 * 3600, b.launch_altitude_m);
     const AscentSimulator sim(b, {});
     UtcSeconds launch = ifs_launch - 3 * 3600;
     for (auto _ : state) {

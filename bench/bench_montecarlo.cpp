@@ -33,7 +33,8 @@ struct Scenario {
         const Trajectory t = sim.run(atmosphere, launch);
         DispersionOptions o;
         o.altitudes_m = {30000.0};
-        analytic = compute_dispersion(to_table(t.points, analytic_sensitivities(balloon, t.points, 11000.0)), models, o);
+        analytic =
+            compute_dispersion(to_table(t.points, analytic_sensitivities(balloon, t.points, 11000.0)), models, o);
     }
 };
 
@@ -61,7 +62,8 @@ void BM_MonteCarlo1000(benchmark::State& state) {
     o.seed = 1;
     o.altitudes_m = {30000.0};
     o.threads = static_cast<int>(state.range(0));
-    for (auto _ : state) benchmark::DoNotOptimize(run_monte_carlo(sim, s.atmosphere, s.launch, s.models, s.analytic, o));
+    for (auto _ : state)
+        benchmark::DoNotOptimize(run_monte_carlo(sim, s.atmosphere, s.launch, s.models, s.analytic, o));
     state.counters["peak_rss_MiB"] = bdisp::bench::peak_rss_mib();
 }
 

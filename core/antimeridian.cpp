@@ -82,7 +82,8 @@ std::vector<std::vector<GeoPoint>> split_at_antimeridian(const std::vector<GeoPo
     for (std::size_t i = 1; i < u.size(); ++i) {
         const long next = strip_of(u[i].lon_deg);
         while (next != k) {  // one cut per meridian 360 k +- 180 crossed
-            const double cut = next > k ? 360.0 * static_cast<double>(k) + 180.0 : 360.0 * static_cast<double>(k) - 180.0;
+            const double cut =
+                next > k ? 360.0 * static_cast<double>(k) + 180.0 : 360.0 * static_cast<double>(k) - 180.0;
             const GeoPoint c = at_longitude(u[i - 1], u[i], cut);
             parts.back().push_back(shifted(c, k));
             k += next > k ? 1 : -1;

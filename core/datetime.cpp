@@ -68,9 +68,10 @@ long grib_time(UtcSeconds t) noexcept {
 
 UtcSeconds parse_iso8601(std::string_view text, std::string_view what) {
     auto fail = [&]() -> UtcSeconds {
-        throw DataError(fmt::format("{}: '{}' is not a UTC date and time of the form "
-                                    "YYYY-MM-DD[THH:MM[:SS]][Z]",
-                                    what, text));
+        throw DataError(
+            fmt::format("{}: '{}' is not a UTC date and time of the form "
+                        "YYYY-MM-DD[THH:MM[:SS]][Z]",
+                        what, text));
     };
     std::string_view s = text;
     if (!s.empty() && (s.back() == 'Z' || s.back() == 'z')) s.remove_suffix(1);
@@ -81,12 +82,10 @@ UtcSeconds parse_iso8601(std::string_view text, std::string_view what) {
         return ec == std::errc() && p == b + len;
     };
     int y = 0, mo = 0, d = 0, h = 0, mi = 0, se = 0;
-    if (s.size() < 10 || s[4] != '-' || s[7] != '-' || !number(0, 4, y) || !number(5, 2, mo) ||
-        !number(8, 2, d))
+    if (s.size() < 10 || s[4] != '-' || s[7] != '-' || !number(0, 4, y) || !number(5, 2, mo) || !number(8, 2, d))
         return fail();
     if (s.size() > 10) {
-        if ((s[10] != 'T' && s[10] != ' ') || s.size() < 16 || s[13] != ':' || !number(11, 2, h) ||
-            !number(14, 2, mi))
+        if ((s[10] != 'T' && s[10] != ' ') || s.size() < 16 || s[13] != ':' || !number(11, 2, h) || !number(14, 2, mi))
             return fail();
         if (s.size() > 16) {
             if (s.size() != 19 || s[16] != ':' || !number(17, 2, se)) return fail();
@@ -100,8 +99,8 @@ std::string format_iso8601(UtcSeconds t) {
     const std::int64_t days = floor_div(t, seconds_per_day);
     const std::int64_t s = t - days * seconds_per_day;
     const CivilDate c = civil_from_days(days);
-    return fmt::format("{:04d}-{:02d}-{:02d}T{:02d}:{:02d}:{:02d}Z", c.year, c.month, c.day, s / 3600,
-                       s % 3600 / 60, s % 60);
+    return fmt::format("{:04d}-{:02d}-{:02d}T{:02d}:{:02d}:{:02d}Z", c.year, c.month, c.day, s / 3600, s % 3600 / 60,
+                       s % 60);
 }
 
 std::string format_date(UtcSeconds t) {

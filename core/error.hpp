@@ -31,8 +31,7 @@ public:
 class GribError : public DataError {
 public:
     GribError(const std::string& what, int rc, std::string file, long message_index, std::string key)
-        : DataError(what), m_rc(rc), m_file(std::move(file)), m_message_index(message_index),
-          m_key(std::move(key)) {}
+        : DataError(what), m_rc(rc), m_file(std::move(file)), m_message_index(message_index), m_key(std::move(key)) {}
     int rc() const noexcept { return m_rc; }
     const std::string& file() const noexcept { return m_file; }
     long message_index() const noexcept { return m_message_index; }

@@ -8,11 +8,11 @@
 
 namespace bdisp {
 
-std::vector<double> sample_exponential_process(std::span<const double> altitudes_m, double r0,
-                                               double length_m, Rng& rng) {
+std::vector<double> sample_exponential_process(std::span<const double> altitudes_m, double r0, double length_m,
+                                               Rng& rng) {
     if (!(r0 >= 0.0) || !(length_m > 0.0))
-        throw DataError(fmt::format("exponential process needs R0 >= 0 and Z > 0, got R0 = {} and Z = {} m",
-                                    r0, length_m));
+        throw DataError(
+            fmt::format("exponential process needs R0 >= 0 and Z > 0, got R0 = {} and Z = {} m", r0, length_m));
     std::vector<double> x(altitudes_m.size());
     if (x.empty()) return x;
     const double sigma = std::sqrt(r0);

@@ -19,9 +19,12 @@ enum class LevelType { isobaric, hybrid, surface };
 
 inline const char* to_string(LevelType t) noexcept {
     switch (t) {
-        case LevelType::isobaric: return "isobaric";
-        case LevelType::hybrid: return "hybrid";
-        case LevelType::surface: return "surface";
+        case LevelType::isobaric:
+            return "isobaric";
+        case LevelType::hybrid:
+            return "hybrid";
+        case LevelType::surface:
+            return "surface";
     }
     return "?";
 }

@@ -42,7 +42,8 @@ inline constexpr double mean_earth_radius_m = 6371008.8;
 inline double great_circle_distance_m(double lat1_deg, double lon1_deg, double lat2_deg, double lon2_deg) {
     const double p1 = lat1_deg * constants::deg_to_rad, p2 = lat2_deg * constants::deg_to_rad;
     const double dp = p2 - p1, dl = (lon2_deg - lon1_deg) * constants::deg_to_rad;
-    const double h = std::sin(dp / 2) * std::sin(dp / 2) + std::cos(p1) * std::cos(p2) * std::sin(dl / 2) * std::sin(dl / 2);
+    const double h =
+        std::sin(dp / 2) * std::sin(dp / 2) + std::cos(p1) * std::cos(p2) * std::sin(dl / 2) * std::sin(dl / 2);
     return 2.0 * mean_earth_radius_m * std::asin(std::sqrt(std::min(1.0, h)));
 }
 

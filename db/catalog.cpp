@@ -21,7 +21,6 @@
 namespace bdisp::db {
 namespace {
 
-
 UtcSeconds now_utc() { return static_cast<UtcSeconds>(std::time(nullptr)); }
 
 ProfileKind parse_kind(const std::string& s) {
@@ -259,8 +258,8 @@ std::int64_t write_source_row(Database& db, const Site& site, const SourceFile& 
     }
     replaced = source_id != 0;
     if (source_id != 0) {
-        Statement keys(db,
-                       "SELECT DISTINCT kind, base_time, step_h, ensemble_number FROM site_values WHERE source_id = ?1");
+        Statement keys(
+            db, "SELECT DISTINCT kind, base_time, step_h, ensemble_number FROM site_values WHERE source_id = ?1");
         keys.bind(1, source_id);
         while (keys.step()) touched.insert(read_key(keys, 0));
         Statement del(db, "DELETE FROM site_values WHERE source_id = ?1");

@@ -3,9 +3,9 @@
 // the profiles assembled from them, and the runs that wrote them (docs/catalog.md).
 
 #include "core/datetime.hpp"
-#include "db/database.hpp"
 #include "core/field_value.hpp"
 #include "core/site_profile.hpp"
+#include "db/database.hpp"
 
 #include <cstdint>
 #include <filesystem>
@@ -60,8 +60,7 @@ struct AssembledProfile {
 
 /// Builds the profile of `key` from every value the catalog holds for it (all sources, one value
 /// per (level type, level, variable), sorted by level type, level, variable). May throw DataError.
-using ProfileAssembler =
-    std::function<AssembledProfile(const ProfileKey& key, const std::vector<FieldValue>& values)>;
+using ProfileAssembler = std::function<AssembledProfile(const ProfileKey& key, const std::vector<FieldValue>& values)>;
 
 struct IncompleteProfile {
     ProfileKey key;
@@ -70,14 +69,14 @@ struct IncompleteProfile {
 
 /// What ingesting one file changed.
 struct FileIngestResult {
-    bool replaced = false;                          ///< the path had been ingested before (other content or options)
-    long n_values = 0;                              ///< values stored for this file
-    long n_keys = 0;                                ///< profile keys re-assembled (this file's, and its old version's)
-    long n_complete = 0;                            ///< of those, complete and stored
-    long n_removed = 0;                             ///< of those, with no value left (profile and record deleted)
-    std::vector<IncompleteProfile> incomplete;      ///< of those, incomplete (kept aside)
-    std::vector<ProfileKey> complete_keys;  ///< the n_complete keys
-    std::vector<ProfileKey> removed_keys;   ///< the n_removed keys
+    bool replaced = false;                      ///< the path had been ingested before (other content or options)
+    long n_values = 0;                          ///< values stored for this file
+    long n_keys = 0;                            ///< profile keys re-assembled (this file's, and its old version's)
+    long n_complete = 0;                        ///< of those, complete and stored
+    long n_removed = 0;                         ///< of those, with no value left (profile and record deleted)
+    std::vector<IncompleteProfile> incomplete;  ///< of those, incomplete (kept aside)
+    std::vector<ProfileKey> complete_keys;      ///< the n_complete keys
+    std::vector<ProfileKey> removed_keys;       ///< the n_removed keys
 };
 
 /// Which profiles to read. Times filter the valid time, inclusive.

@@ -136,7 +136,8 @@ std::int64_t store_stats_run(Catalog& catalog, const StatsRunResults& r) {
                     "r0_ci_lo, r0_ci_hi, z_ci_lo_m, z_ci_hi_m, fit_rmse, n_pairs, from_time, to_time, n_bootstrap, "
                     "n_bootstrap_failed, current) "
                     "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16, ?17, ?18, 1)");
-    Statement acf(db, "INSERT INTO acf (model_id, lag_index, lag_m, r, n_products, r_fit) VALUES (?1, ?2, ?3, ?4, ?5, ?6)");
+    Statement acf(db,
+                  "INSERT INTO acf (model_id, lag_index, lag_m, r, n_products, r_fit) VALUES (?1, ?2, ?3, ?4, ?5, ?6)");
     for (const auto& m : r.models) {
         model.bind(1, site.id).bind(2, run_id).bind(3, m.lead_h).bind(4, m.variable).bind(5, m.estimator);
         model.bind(6, r.option_key).bind(7, m.r0).bind(8, m.z_m);
@@ -191,17 +192,20 @@ std::int64_t store_stats_run(Catalog& catalog, const StatsRunResults& r) {
         cov.run();
     }
 
-    Statement temporal(db,
-                       "INSERT INTO temporal_models (site_id, run_id, lead_h, variable, option_key, tau_h, tau_ci_lo_h, "
-                       "tau_ci_hi_h, fit_rmse, n_runs, from_time, to_time, n_bootstrap, n_bootstrap_failed, current) "
-                       "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, 1)");
+    Statement temporal(
+        db,
+        "INSERT INTO temporal_models (site_id, run_id, lead_h, variable, option_key, tau_h, tau_ci_lo_h, "
+        "tau_ci_hi_h, fit_rmse, n_runs, from_time, to_time, n_bootstrap, n_bootstrap_failed, current) "
+        "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, 1)");
     Statement point(db,
                     "INSERT INTO temporal_acf (temporal_id, lag_index, lag_h, rho, n_pairs, rho_fit) "
                     "VALUES (?1, ?2, ?3, ?4, ?5, ?6)");
     for (const auto& t : r.temporal_models) {
         temporal.bind(1, site.id).bind(2, run_id).bind(3, t.lead_h).bind(4, t.variable).bind(5, r.option_key);
         temporal.bind(6, t.tau_h).bind(7, t.tau_ci_lo_h).bind(8, t.tau_ci_hi_h).bind(9, t.fit_rmse);
-        temporal.bind(10, t.n_runs).bind(11, static_cast<std::int64_t>(t.from)).bind(12, static_cast<std::int64_t>(t.to));
+        temporal.bind(10, t.n_runs)
+            .bind(11, static_cast<std::int64_t>(t.from))
+            .bind(12, static_cast<std::int64_t>(t.to));
         temporal.bind(13, t.n_bootstrap).bind(14, t.n_bootstrap_failed);
         temporal.run();
         const std::int64_t id = db.last_insert_rowid();
@@ -262,8 +266,8 @@ std::vector<StoredTemporalModel> temporal_models(Catalog& catalog, const ErrorMo
     for (auto& m : out) {
         p.bind(1, m.id);
         while (p.step())
-            m.points.push_back({p.column_double(0), column_optional(p, 1), static_cast<long>(p.column_int64(2)),
-                                p.column_double(3)});
+            m.points.push_back(
+                {p.column_double(0), column_optional(p, 1), static_cast<long>(p.column_int64(2)), p.column_double(3)});
         p.reset();
     }
     return out;
@@ -287,9 +291,10 @@ std::vector<StoredTemporalModel> current_temporal_models(Catalog& catalog, const
         out = temporal_models(catalog, q);
     }
     if (out.empty())
-        throw DataError(fmt::format("there are no current temporal models {}{}; run bdisp stats with at least two "
-                                    "--leads",
-                                    where, option_key ? " and options '" + *option_key + "'" : ""));
+        throw DataError(
+            fmt::format("there are no current temporal models {}{}; run bdisp stats with at least two "
+                        "--leads",
+                        where, option_key ? " and options '" + *option_key + "'" : ""));
     return out;
 }
 
@@ -347,7 +352,8 @@ std::vector<StoredErrorModel> error_models(Catalog& catalog, const ErrorModelQue
                     "SELECT lag_m, r, n_products, r_fit FROM acf WHERE model_id = ?1 ORDER BY lag_index");
         for (auto& m : out) {
             a.bind(1, m.id);
-            while (a.step()) m.acf.push_back({a.column_double(0), column_optional(a, 1), a.column_double(2), a.column_double(3)});
+            while (a.step())
+                m.acf.push_back({a.column_double(0), column_optional(a, 1), a.column_double(2), a.column_double(3)});
             a.reset();
         }
     }
@@ -444,7 +450,8 @@ std::vector<StoredLeadSummary> current_lead_summaries(Catalog& catalog, const st
         lv.bind(1, st.column_int64(0));
         while (lv.step()) {
             const std::string var = lv.column_text(0);
-            if (s.by_altitude.empty() || s.by_altitude.back().variable != var) s.by_altitude.push_back({var, {}, {}, {}, {}});
+            if (s.by_altitude.empty() || s.by_altitude.back().variable != var)
+                s.by_altitude.push_back({var, {}, {}, {}, {}});
             auto& a = s.by_altitude.back();
             a.altitude_m.push_back(lv.column_double(1));
             a.n.push_back(static_cast<long>(lv.column_int64(2)));

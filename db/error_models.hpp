@@ -22,7 +22,7 @@ namespace bdisp::db {
 /// shortest round-trip form (fmt "{}"), so the same options always give the same key.
 struct StatsOptionSet {
     double dz_m = 100.0, zmin_m = 0.0, zmax_m = 35000.0, max_lag_m = 15000.0;
-    std::vector<int> months;  ///< of the valid time; empty: all
+    std::vector<int> months;             ///< of the valid time; empty: all
     std::optional<UtcSeconds> from, to;  ///< valid-time range, inclusive
 };
 std::string stats_option_key(const StatsOptionSet& options);
@@ -32,7 +32,7 @@ struct AcfPoint {
     double lag_m = 0.0;
     std::optional<double> r;  ///< empirical R, variable's unit squared; nullopt: no products
     double n_products = 0.0;
-    double r_fit = 0.0;       ///< r0 exp(-lag/z)
+    double r_fit = 0.0;  ///< r0 exp(-lag/z)
 };
 
 /// One error_models row (and its acf rows when asked for).
@@ -44,7 +44,7 @@ struct StoredErrorModel {
     std::string variable;   ///< u v t p
     std::string estimator;  ///< levels grid
     std::string option_key;
-    double r0 = 0.0;        ///< variable's SI unit squared (m2/s2, K2, Pa2)
+    double r0 = 0.0;  ///< variable's SI unit squared (m2/s2, K2, Pa2)
     double z_m = 0.0;
     std::optional<double> r0_ci_lo, r0_ci_hi, z_ci_lo_m, z_ci_hi_m;  ///< 95% intervals; nullopt: none
     double fit_rmse = 0.0;
@@ -122,10 +122,10 @@ struct StatsRunResults {
     int exit_code = 0;
     std::string site;
     std::string option_key;
-    std::vector<double> leads_h;  ///< every lead the run was asked for (their old current rows retire)
-    std::vector<StoredErrorModel> models;       ///< id, site, run_id, current, option_key ignored
+    std::vector<double> leads_h;           ///< every lead the run was asked for (their old current rows retire)
+    std::vector<StoredErrorModel> models;  ///< id, site, run_id, current, option_key ignored
     std::vector<StoredLeadSummary> summaries;
-    std::vector<StoredCovariance> covariances;  ///< site, run_id, option_key, current ignored
+    std::vector<StoredCovariance> covariances;         ///< site, run_id, option_key, current ignored
     std::vector<StoredTemporalModel> temporal_models;  ///< id, site, run_id, option_key, current ignored
 };
 
@@ -144,7 +144,7 @@ struct ErrorModelQuery {
     std::vector<std::string> variables;
     std::optional<std::string> estimator;
     std::optional<std::string> option_key;
-    bool history = false;   ///< also the rows that are no longer current
+    bool history = false;  ///< also the rows that are no longer current
     bool with_acf = false;
 };
 

@@ -35,7 +35,8 @@ Statement& Statement::bind(int index, double value) {
     return *this;
 }
 Statement& Statement::bind(int index, std::string_view text) {
-    check_bind(sqlite3_bind_text64(m_stmt.get(), index, text.data(), text.size(), SQLITE_TRANSIENT, SQLITE_UTF8), index);
+    check_bind(sqlite3_bind_text64(m_stmt.get(), index, text.data(), text.size(), SQLITE_TRANSIENT, SQLITE_UTF8),
+               index);
     return *this;
 }
 Statement& Statement::bind_blob(int index, std::span<const std::byte> blob) {
@@ -75,7 +76,8 @@ bool Statement::column_is_null(int col) const noexcept { return sqlite3_column_t
 std::string Statement::column_text(int col) const {
     const auto* p = sqlite3_column_text(m_stmt.get(), col);
     if (p == nullptr) return {};
-    return std::string(reinterpret_cast<const char*>(p), static_cast<std::size_t>(sqlite3_column_bytes(m_stmt.get(), col)));
+    return std::string(reinterpret_cast<const char*>(p),
+                       static_cast<std::size_t>(sqlite3_column_bytes(m_stmt.get(), col)));
 }
 
 std::vector<std::byte> Statement::column_blob(int col) const {

@@ -6,10 +6,10 @@
 #include "ingest/grib_decoder.hpp"
 #include "ingest/grib_file.hpp"
 #include "ingest/isolated_decoder.hpp"
-#include "ingest/wire.hpp"
 #include "ingest/message_info.hpp"
 #include "ingest/profile_assembler.hpp"
 #include "ingest/site_interpolator.hpp"
+#include "ingest/wire.hpp"
 
 #include <fmt/core.h>
 #include <fmt/format.h>
@@ -17,10 +17,10 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
-#include <map>
 #include <cstdint>
 #include <functional>
 #include <limits>
+#include <map>
 #include <mutex>
 #include <set>
 #include <unordered_map>
@@ -56,7 +56,7 @@ UtcSeconds select_run(const std::set<UtcSeconds>& runs, UtcSeconds launch_time, 
 // The complete profiles of every step of run `base` (sorted by valid time), extended down to the
 // launch altitude; `missing` collects what incomplete steps lack.
 std::vector<SiteProfile> assemble_run(const ValuesByKey& by_key, UtcSeconds base, double launch_altitude_m,
-                                              std::vector<std::string>& missing) {
+                                      std::vector<std::string>& missing) {
     std::vector<SiteProfile> out;
     for (const auto& [key, values] : by_key) {
         if (key.base_time != base) continue;
@@ -69,7 +69,8 @@ std::vector<SiteProfile> assemble_run(const ValuesByKey& by_key, UtcSeconds base
         model::extend_profile_down(p, launch_altitude_m);
         out.push_back(std::move(p));
     }
-    std::sort(out.begin(), out.end(), [](const auto& a, const auto& b) { return a.key.valid_time() < b.key.valid_time(); });
+    std::sort(out.begin(), out.end(),
+              [](const auto& a, const auto& b) { return a.key.valid_time() < b.key.valid_time(); });
     return out;
 }
 
@@ -92,8 +93,8 @@ std::set<UtcSeconds> runs_of(const ValuesByKey& by_key) {
 }
 
 std::string no_forecast_message(std::size_t n_files) {
-    return fmt::format(
-        "the {} forecast file(s) hold no deterministic or control forecast of u, v, t and geopotential", n_files);
+    return fmt::format("the {} forecast file(s) hold no deterministic or control forecast of u, v, t and geopotential",
+                       n_files);
 }
 
 }  // namespace
@@ -106,10 +107,11 @@ std::vector<fs::path> forecast_files(const std::vector<fs::path>& paths, std::ve
             std::vector<fs::path> others;
             const std::vector<fs::path> in_dir = ingest::grib_files_under(p, &others);
             if (in_dir.empty())
-                throw DataError(fmt::format("the forecast folder '{}' holds no GRIB file ({} other file{}; a GRIB file "
-                                            "has a .grib .grib1 .grib2 or .grb extension, or no extension and GRIB at "
-                                            "its start)",
-                                            p.string(), others.size(), others.size() == 1 ? "" : "s"));
+                throw DataError(
+                    fmt::format("the forecast folder '{}' holds no GRIB file ({} other file{}; a GRIB file "
+                                "has a .grib .grib1 .grib2 or .grb extension, or no extension and GRIB at "
+                                "its start)",
+                                p.string(), others.size(), others.size() == 1 ? "" : "s"));
             if (!others.empty() && notes) notes->push_back(ingest::not_grib_note(p, others));
             files.insert(files.end(), in_dir.begin(), in_dir.end());
         } else if (fs::exists(p, ec)) {
@@ -159,9 +161,10 @@ namespace {
 // `centre` is the index of the launch site.
 ForecastLattice make_lattice(double lat_deg, double lon_deg, const ForecastArea& area, std::size_t& centre) {
     if (!(area.half_width_deg > 0.0) || !(area.spacing_deg > 0.0) || area.spacing_deg > area.half_width_deg)
-        throw DataError(fmt::format("the forecast area half-width {} deg and spacing {} deg must be positive, the "
-                                    "spacing not larger than the half-width",
-                                    area.half_width_deg, area.spacing_deg));
+        throw DataError(
+            fmt::format("the forecast area half-width {} deg and spacing {} deg must be positive, the "
+                        "spacing not larger than the half-width",
+                        area.half_width_deg, area.spacing_deg));
     ForecastLattice out;
     const int n_half = static_cast<int>(std::ceil(area.half_width_deg / area.spacing_deg));
     const double coslat = std::max(0.1, std::cos(lat_deg * constants::deg_to_rad));
@@ -232,8 +235,9 @@ void read_stencil_values(codes_handle* h, const GridStencils& g, std::vector<dou
     out.resize(g.points.size());
     for (std::size_t k = 0; k < g.points.size(); ++k) {
         const auto i = static_cast<std::size_t>(g.points[k]);
-        if (i >= n) throw DataError(fmt::format("{}, message {}: interpolation point {} beyond the {} values", file,
-                                                index, i, n));
+        if (i >= n)
+            throw DataError(
+                fmt::format("{}, message {}: interpolation point {} beyond the {} values", file, index, i, n));
         out[k] = has_bitmap && field[i] == missing ? std::numeric_limits<double>::quiet_NaN() : field[i];
     }
 }
@@ -487,8 +491,8 @@ ForecastLatticeSet decode_forecast_lattices(const std::vector<fs::path>& paths, 
     std::vector<bool> outside(n_sites, false);
     std::set<UtcSeconds> seen;                                  // every forecast run in the files
     std::map<UtcSeconds, std::vector<LatticeMessage>> decoded;  // the runs the window may use
-    std::optional<UtcSeconds> floor_run;  // latest run at or before first_launch seen so far
-    std::unordered_map<std::string, GridStencils> grids;  // by GribMessage::grid_key, across files
+    std::optional<UtcSeconds> floor_run;                        // latest run at or before first_launch seen so far
+    std::unordered_map<std::string, GridStencils> grids;        // by GribMessage::grid_key, across files
     ingest::ConceptCache concepts;
     long n_messages = 0;
     for (const auto& f : files) {
@@ -510,7 +514,8 @@ ForecastLatticeSet decode_forecast_lattices(const std::vector<fs::path>& paths, 
         }
     }
     if (outside[centre])
-        throw DataError(fmt::format("the forecast grids do not cover the launch site {:.4f}N {:.4f}E", lat_deg, lon_deg));
+        throw DataError(
+            fmt::format("the forecast grids do not cover the launch site {:.4f}N {:.4f}E", lat_deg, lon_deg));
     if (seen.empty()) throw DataError(no_forecast_message(files.size()));
     if (base_time) select_run(seen, *base_time, base_time);  // throws when the asked run is absent
 
@@ -570,9 +575,10 @@ UtcSeconds ForecastLatticeSet::run_for(UtcSeconds launch_time) const {
     const UtcSeconds r = select_run(all, launch_time, m_base);
     for (const auto& run : m_runs)
         if (run->lattice.base_time == r) return r;
-    throw DataError(fmt::format("the forecast run {} that a launch at {} uses was not decoded (the window decoded "
-                                "runs issued up to its last launch)",
-                                format_iso8601(r), format_iso8601(launch_time)));
+    throw DataError(
+        fmt::format("the forecast run {} that a launch at {} uses was not decoded (the window decoded "
+                    "runs issued up to its last launch)",
+                    format_iso8601(r), format_iso8601(launch_time)));
 }
 
 ForecastLatticeSet::Run& ForecastLatticeSet::run(UtcSeconds base) const {
@@ -631,13 +637,15 @@ AreaAtmosphereField::AreaAtmosphereField(ForecastLattice lattice) : m_lattice(st
         m_fields.push_back(site.empty() ? nullptr : std::make_unique<model::ProfileAtmosphereField>(site));
 }
 
-model::AtmosphereSample AreaAtmosphereField::at(double lat_deg, double lon_deg, double altitude_m, double time_s) const {
+model::AtmosphereSample AreaAtmosphereField::at(double lat_deg, double lon_deg, double altitude_m,
+                                                double time_s) const {
     const auto& la = m_lattice.lats_deg;
     const auto& lo = m_lattice.lons_deg;
     auto leaves = [&] {
-        return DataError(fmt::format("the trajectory leaves the forecast area at {:.4f}N {:.4f}E (decoded area "
-                                     "{:.2f}..{:.2f}N, {:.2f}..{:.2f}E)",
-                                     lat_deg, lon_deg, la.front(), la.back(), lo.front(), lo.back()));
+        return DataError(
+            fmt::format("the trajectory leaves the forecast area at {:.4f}N {:.4f}E (decoded area "
+                        "{:.2f}..{:.2f}N, {:.2f}..{:.2f}E)",
+                        lat_deg, lon_deg, la.front(), la.back(), lo.front(), lo.back()));
     };
     if (!(lat_deg >= la.front() && lat_deg <= la.back() && lon_deg >= lo.front() && lon_deg <= lo.back()))
         throw leaves();

@@ -4,8 +4,8 @@
 // --forecast`). Target bdisp::forecast (links ecCodes through bdisp::ingest; bdisp::model does not).
 
 #include "core/datetime.hpp"
-#include "ingest/isolated_decoder.hpp"
 #include "core/site_profile.hpp"
+#include "ingest/isolated_decoder.hpp"
 #include "model/atmosphere_field.hpp"
 
 #include <filesystem>
@@ -41,9 +41,9 @@ inline constexpr char lattice_decode_request = 'L';
 ingest::WorkerHandler lattice_decode_handler();
 
 struct ForecastProfiles {
-    UtcSeconds base_time = 0;                  ///< the run used
-    std::vector<SiteProfile> profiles; ///< one per step, sorted by valid time
-    std::vector<UtcSeconds> other_runs;        ///< base times present but not used
+    UtcSeconds base_time = 0;            ///< the run used
+    std::vector<SiteProfile> profiles;   ///< one per step, sorted by valid time
+    std::vector<UtcSeconds> other_runs;  ///< base times present but not used
     long n_files = 0;
     long n_messages = 0;
 };
@@ -55,8 +55,8 @@ struct ForecastProfiles {
 /// two lowest levels, wind constant, pressure hydrostatic). Throws DataError when a file cannot be
 /// decoded, there is no forecast, the asked run is absent, no run precedes the launch, no step of
 /// the run is complete, or the steps do not cover the launch time within `time_margin_s`.
-ForecastProfiles load_forecast_profiles(const std::vector<std::filesystem::path>& paths, double lat_deg,
-                                        double lon_deg, UtcSeconds launch_time, double launch_altitude_m,
+ForecastProfiles load_forecast_profiles(const std::vector<std::filesystem::path>& paths, double lat_deg, double lon_deg,
+                                        UtcSeconds launch_time, double launch_altitude_m,
                                         std::optional<UtcSeconds> base_time = std::nullopt,
                                         double time_margin_s = 3.0 * 3600.0, const ForecastDecoding& decoding = {});
 
@@ -85,11 +85,10 @@ struct ForecastLattice {
 /// the launch site (each point interpolated from the grid by the ingest stage's site weights) so
 /// that the atmosphere can be interpolated horizontally. Same run selection and errors; lattice
 /// points outside the grids are left empty.
-ForecastLattice load_forecast_lattice(const std::vector<std::filesystem::path>& paths, double lat_deg,
-                                      double lon_deg, UtcSeconds launch_time, double launch_altitude_m,
-                                      std::optional<UtcSeconds> base_time = std::nullopt,
-                                      const ForecastArea& area = {}, double time_margin_s = 3.0 * 3600.0,
-                                      const ForecastDecoding& decoding = {});
+ForecastLattice load_forecast_lattice(const std::vector<std::filesystem::path>& paths, double lat_deg, double lon_deg,
+                                      UtcSeconds launch_time, double launch_altitude_m,
+                                      std::optional<UtcSeconds> base_time = std::nullopt, const ForecastArea& area = {},
+                                      double time_margin_s = 3.0 * 3600.0, const ForecastDecoding& decoding = {});
 
 class AreaAtmosphereField;
 class ForecastLatticeSet;
@@ -101,7 +100,8 @@ class ForecastLatticeSet;
 /// load_forecast_lattice; a window without a decodable run throws DataError.
 ForecastLatticeSet decode_forecast_lattices(const std::vector<std::filesystem::path>& paths, double lat_deg,
                                             double lon_deg, UtcSeconds first_launch, UtcSeconds last_launch,
-                                            double launch_altitude_m, std::optional<UtcSeconds> base_time = std::nullopt,
+                                            double launch_altitude_m,
+                                            std::optional<UtcSeconds> base_time = std::nullopt,
                                             const ForecastArea& area = {}, const ForecastDecoding& decoding = {});
 
 /// The forecast runs used by the launches of a window, decoded once on one lattice (the one of

@@ -200,10 +200,12 @@ std::string nothing_used_text(const FileDecodeResult& r) {
     // A wanted field missing at the site has its own note (FileDecodeResult::notes).
     if (r.n_used > 0 || r.n_messages == 0 || !r.notes.empty()) return {};
     std::string found;
-    for (const auto& [reason, n] : r.skip_reasons) found += fmt::format("{}{} ({} message{})", found.empty() ? "" : ", ", reason, n, n == 1 ? "" : "s");
-    return fmt::format("{}: none of its {} message{} is a field bdisp uses (found: {}); bdisp needs u, v, t and z or "
-                       "gh on pressure levels, or t, u, v, q on model levels with lnsp and the surface z",
-                       r.path, r.n_messages, r.n_messages == 1 ? "" : "s", found);
+    for (const auto& [reason, n] : r.skip_reasons)
+        found += fmt::format("{}{} ({} message{})", found.empty() ? "" : ", ", reason, n, n == 1 ? "" : "s");
+    return fmt::format(
+        "{}: none of its {} message{} is a field bdisp uses (found: {}); bdisp needs u, v, t and z or "
+        "gh on pressure levels, or t, u, v, q on model levels with lnsp and the surface z",
+        r.path, r.n_messages, r.n_messages == 1 ? "" : "s", found);
 }
 
 FileDecodeResult decode_file(const std::filesystem::path& path, double site_lat_deg, double site_lon_deg,

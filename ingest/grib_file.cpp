@@ -116,10 +116,10 @@ std::string not_grib_note(const std::filesystem::path& dir, const std::vector<st
     for (std::size_t i = 0; i < others.size() && i < max_named; ++i)
         names += (i ? ", " : "") + others[i].lexically_relative(dir).string();
     if (others.size() > max_named) names += fmt::format(" and {} more", others.size() - max_named);
-    return fmt::format("skipped {} file{} of the folder {} that {} not GRIB (a GRIB file has a .grib .grib1 .grib2 or "
-                       ".grb extension, or no extension and GRIB at its start): {}",
-                       others.size(), others.size() == 1 ? "" : "s", dir.string(), others.size() == 1 ? "is" : "are",
-                       names);
+    return fmt::format(
+        "skipped {} file{} of the folder {} that {} not GRIB (a GRIB file has a .grib .grib1 .grib2 or "
+        ".grb extension, or no extension and GRIB at its start): {}",
+        others.size(), others.size() == 1 ? "" : "s", dir.string(), others.size() == 1 ? "is" : "are", names);
 }
 
 }  // namespace bdisp::ingest

@@ -59,7 +59,8 @@ struct GribWriter::Impl {
     }
 };
 
-GribWriter::GribWriter(int edition, const GridDefinition& grid, long bits_per_value) : m_impl(std::make_unique<Impl>()) {
+GribWriter::GribWriter(int edition, const GridDefinition& grid, long bits_per_value)
+    : m_impl(std::make_unique<Impl>()) {
     if (edition != 1 && edition != 2) throw UsageError(fmt::format("GRIB edition must be 1 or 2, not {}", edition));
     if (bits_per_value < 1 || bits_per_value > 32)
         throw UsageError(fmt::format("bits per value must be in 1..32, not {}", bits_per_value));
@@ -68,9 +69,10 @@ GribWriter::GribWriter(int edition, const GridDefinition& grid, long bits_per_va
     const std::string sample = sample_name(edition, grid);
     m_impl->base.reset(codes_grib_handle_new_from_samples(nullptr, sample.c_str()));
     if (!m_impl->base)
-        throw UsageError(fmt::format("ecCodes has no sample '{}' (reduced Gaussian N must be one of ecCodes' "
-                                     "samples: 32, 48, 64, 80, 96, 128, ...)",
-                                     sample));
+        throw UsageError(
+            fmt::format("ecCodes has no sample '{}' (reduced Gaussian N must be one of ecCodes' "
+                        "samples: 32, 48, 64, 80, 96, 128, ...)",
+                        sample));
     codes_handle* h = m_impl->base.get();
     if (edition == 2) {
         set_long(h, "setLocalDefinition", 1);
@@ -127,7 +129,8 @@ const std::vector<double>& GribWriter::longitudes_deg() const noexcept { return 
 
 void GribWriter::encode(const MessageMeta& meta, std::span<const double> values, std::string& out) {
     if (values.size() != m_impl->lats.size())
-        throw DataError(fmt::format("GRIB writer got {} values for a grid of {} points", values.size(), m_impl->lats.size()));
+        throw DataError(
+            fmt::format("GRIB writer got {} values for a grid of {} points", values.size(), m_impl->lats.size()));
     // ecCodes keeps packing state in a handle: a constant field is packed with 0 bits and keeps the
     // binary scale factor of whatever the handle encoded before (a read-only key). So a constant
     // field is encoded from a fresh clone of the prepared handle's pristine copy, and any other

@@ -23,11 +23,11 @@ struct GridDefinition {
 
 /// The MARS description of one message.
 struct MessageMeta {
-    std::string type;         ///< "an" or "fc"
-    UtcSeconds base_time = 0; ///< dataDate/dataTime
+    std::string type;          ///< "an" or "fc"
+    UtcSeconds base_time = 0;  ///< dataDate/dataTime
     long step_h = 0;
-    long param_id = 0;        ///< 129 z, 130 t, 131 u, 132 v, 156 gh
-    long level_hpa = 0;       ///< isobaricInhPa
+    long param_id = 0;   ///< 129 z, 130 t, 131 u, 132 v, 156 gh
+    long level_hpa = 0;  ///< isobaricInhPa
 };
 
 class GribWriter {

@@ -1,8 +1,8 @@
 #pragma once
 // The metadata of one GRIB message that decides whether and where it enters a site profile.
 
-#include "ingest/codes.hpp"
 #include "core/field_value.hpp"
+#include "ingest/codes.hpp"
 
 #include <mutex>
 #include <optional>

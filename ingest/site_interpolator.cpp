@@ -83,9 +83,10 @@ std::vector<double> gaussian_latitudes(long n, long n_rows, double lat1, double 
     long bound = max_gaussian_n;
     if (dlat > 1e-3) bound = std::min<long>(bound, static_cast<long>(std::ceil(90.0 * (n_rows + 1) / dlat)) + 1);
     if (n < 1 || 2 * n < n_rows || n > bound)
-        throw DataError(fmt::format("{}, message {}: its Gaussian number N = {} does not fit its {} rows between "
-                                    "latitudes {:g} and {:g} (N must be {}..{})",
-                                    file, index, n, n_rows, lat1, lat2, std::max(1L, (n_rows + 1) / 2), bound));
+        throw DataError(
+            fmt::format("{}, message {}: its Gaussian number N = {} does not fit its {} rows between "
+                        "latitudes {:g} and {:g} (N must be {}..{})",
+                        file, index, n, n_rows, lat1, lat2, std::max(1L, (n_rows + 1) / 2), bound));
     std::vector<double> gauss(static_cast<std::size_t>(2 * n));
     check(codes_get_gaussian_latitudes(n, gauss.data()), "cannot compute Gaussian latitudes", file, index, "N");
     return gauss;

@@ -8,8 +8,8 @@
 #include "model/sun.hpp"
 #include "model/thermal.hpp"
 
-#include <boost/numeric/odeint.hpp>
 #include <fmt/core.h>
+#include <boost/numeric/odeint.hpp>
 
 #include <algorithm>
 #include <array>
@@ -22,8 +22,20 @@ namespace odeint = boost::numeric::odeint;
 
 // State vector: the seven physical states, then the bookkeeping integrals.
 enum Index : std::size_t {
-    Z, VZ, TG, TF, MG, LAT, LON,  // altitude, vertical speed, gas and film temperature, gas mass, position
-    VENT, ERAD, EEMIT, EEXT, EINT, EVDP, EFILM,
+    Z,
+    VZ,
+    TG,
+    TF,
+    MG,
+    LAT,
+    LON,  // altitude, vertical speed, gas and film temperature, gas mass, position
+    VENT,
+    ERAD,
+    EEMIT,
+    EEXT,
+    EINT,
+    EVDP,
+    EFILM,
     N_STATE
 };
 using State = std::array<double, N_STATE>;
@@ -62,7 +74,11 @@ class System {
 public:
     System(const Balloon& b, const SimulationOptions& o, const AtmosphereField& atm, double launch_time_s,
            double launch_altitude_m, AtmosphereSample surface)
-        : m_b(b), m_o(o), m_atm(atm), m_launch_time_s(launch_time_s), m_launch_altitude_m(launch_altitude_m),
+        : m_b(b),
+          m_o(o),
+          m_atm(atm),
+          m_launch_time_s(launch_time_s),
+          m_launch_altitude_m(launch_altitude_m),
           m_surface(surface) {}
 
     void operator()(const State& x, State& dxdt, double t) const { evaluate(x, dxdt, t, nullptr); }
@@ -248,7 +264,7 @@ private:
     double m_launch_altitude_m;
     AtmosphereSample m_surface;
     bool m_capped = false;
-    mutable SunCache m_sun;  // a cache only: at() depends on (lat, lon, time) alone
+    mutable SunCache m_sun;            // a cache only: at() depends on (lat, lon, time) alone
     SunCache* m_shared_sun = nullptr;  // the caller's, when given (AscentSimulator::rate)
 };
 
@@ -376,8 +392,8 @@ Trajectory AscentSimulator::run(const AtmosphereField& atmosphere, double launch
     return run_from(atmosphere, launch_time_s, launch_state(atmosphere, launch_time_s));
 }
 
-Trajectory AscentSimulator::run_from(const AtmosphereField& atmosphere, double launch_time_s,
-                                     const BalloonState& start, const AtmosphereSample* surface_in) const {
+Trajectory AscentSimulator::run_from(const AtmosphereField& atmosphere, double launch_time_s, const BalloonState& start,
+                                     const AtmosphereSample* surface_in) const {
     const Balloon& b = m_balloon;
     const SimulationOptions& o = m_options;
     const AtmosphereSample surface =
@@ -431,9 +447,8 @@ Trajectory AscentSimulator::run_from(const AtmosphereField& atmosphere, double l
             {
                 const State& xe = stepper.current_state();
                 if (!system.is_capped() && system.overfull(xe, t1)) {
-                    t1 = bisect(stepper, t0, t1, [&](const State& s, double t) {
-                        return system.overfull(s, t) ? 1.0 : -1.0;
-                    });
+                    t1 = bisect(stepper, t0, t1,
+                                [&](const State& s, double t) { return system.overfull(s, t) ? 1.0 : -1.0; });
                     restart = true;
                 } else if (system.is_capped() && system.vent_rate(xe, t1) > 0.0) {
                     t1 = bisect(stepper, t0, t1, [&](const State& s, double t) { return system.vent_rate(s, t); });
@@ -453,9 +468,10 @@ Trajectory AscentSimulator::run_from(const AtmosphereField& atmosphere, double l
                 traj.stop_reason = fmt::format("reached the target altitude of {:.0f} m", *o.to_altitude_m);
                 stop = true;
             } else if (venting && x1[VZ] <= o.float_speed_m_s) {
-                t_stop = x0[VZ] > o.float_speed_m_s
-                             ? bisect(stepper, t0, t1, [&](const State& s, double) { return o.float_speed_m_s - s[VZ]; })
-                             : t0;
+                t_stop =
+                    x0[VZ] > o.float_speed_m_s
+                        ? bisect(stepper, t0, t1, [&](const State& s, double) { return o.float_speed_m_s - s[VZ]; })
+                        : t0;
                 traj.reached_float = true;
                 stop = true;
             } else if (lifted && x1[Z] < b.launch_altitude_m) {

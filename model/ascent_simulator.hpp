@@ -61,7 +61,7 @@ struct SimulationOptions {
 
 /// One sample of the flight, SI units, degrees for latitude/longitude.
 struct TrajectoryPoint {
-    double time_s = 0.0;          ///< since launch
+    double time_s = 0.0;  ///< since launch
     double altitude_m = 0.0;
     double lat_deg = 0.0;
     double lon_deg = 0.0;
@@ -75,30 +75,30 @@ struct TrajectoryPoint {
     double t_film_k = 0.0;
     double volume_m3 = 0.0;
     double gas_mass_kg = 0.0;
-    double vented_kg = 0.0;        ///< gas vented so far
-    double internal_h_w_m2_k = 0.0;///< internal convection coefficient (Eq. 16's h_conv)
-    double surface_m2 = 0.0;       ///< film area (Eq. 16's A_eff)
-    double accel_m_s2 = 0.0;       ///< dV_z/dt
-    double gas_heat_w = 0.0;       ///< Q_IntConv
+    double vented_kg = 0.0;          ///< gas vented so far
+    double internal_h_w_m2_k = 0.0;  ///< internal convection coefficient (Eq. 16's h_conv)
+    double surface_m2 = 0.0;         ///< film area (Eq. 16's A_eff)
+    double accel_m_s2 = 0.0;         ///< dV_z/dt
+    double gas_heat_w = 0.0;         ///< Q_IntConv
     // Energy bookkeeping, J, integrated since launch:
-    double e_radiation_in_j = 0.0; ///< solar + albedo + Earth and sky IR absorbed by the film
+    double e_radiation_in_j = 0.0;  ///< solar + albedo + Earth and sky IR absorbed by the film
     double e_emitted_j = 0.0;
-    double e_external_j = 0.0;     ///< air to film
-    double e_internal_j = 0.0;     ///< film to gas
-    double e_pressure_work_j = 0.0;///< integral of vol dp (enthalpy form of the gas first law)
-    double e_film_inflow_j = 0.0;  ///< enthalpy of the film joining (leaving) the bubble
+    double e_external_j = 0.0;       ///< air to film
+    double e_internal_j = 0.0;       ///< film to gas
+    double e_pressure_work_j = 0.0;  ///< integral of vol dp (enthalpy form of the gas first law)
+    double e_film_inflow_j = 0.0;    ///< enthalpy of the film joining (leaving) the bubble
 };
 
 struct Trajectory {
     std::vector<TrajectoryPoint> points;
     bool reached_float = false;
     bool reached_target = false;
-    bool complete = false;         ///< stopped at float or target, not by an error or the time limit
-    double float_altitude_m = 0.0; ///< where the float criterion fired (if reached_float)
-    double venting_start_altitude_m = 0.0; ///< where the envelope first reached the design volume
-    std::string stop_reason;       ///< one sentence
-    std::size_t n_steps = 0;       ///< accepted integrator steps
-    double shortest_step_s = 0.0;  ///< the shortest accepted step (0 when none was taken)
+    bool complete = false;                  ///< stopped at float or target, not by an error or the time limit
+    double float_altitude_m = 0.0;          ///< where the float criterion fired (if reached_float)
+    double venting_start_altitude_m = 0.0;  ///< where the envelope first reached the design volume
+    std::string stop_reason;                ///< one sentence
+    std::size_t n_steps = 0;                ///< accepted integrator steps
+    double shortest_step_s = 0.0;           ///< the shortest accepted step (0 when none was taken)
 };
 
 /// The state the integration needs to start from (restarts of the numeric sensitivities).

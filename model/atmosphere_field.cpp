@@ -26,9 +26,7 @@ WindProfile::WindProfile(std::vector<WindLevel> levels) : m_levels(std::move(lev
     }
 }
 
-WindProfile WindProfile::constant(double u_m_s, double v_m_s) {
-    return WindProfile({{0.0, u_m_s, v_m_s}});
-}
+WindProfile WindProfile::constant(double u_m_s, double v_m_s) { return WindProfile({{0.0, u_m_s, v_m_s}}); }
 
 WindLevel WindProfile::at(double altitude_m) const noexcept {
     if (m_levels.empty()) return {altitude_m, 0.0, 0.0};
@@ -49,22 +47,20 @@ AtmosphereSample StandardAtmosphereField::at(double /*lat_deg*/, double /*lon_de
     return {w.u_m_s, w.v_m_s, s.temperature_k, s.pressure_pa, s.density_kg_m3};
 }
 
-ProfileAtmosphereField::ProfileAtmosphereField(std::vector<SiteProfile> profiles)
-    : m_profiles(std::move(profiles)) {
+ProfileAtmosphereField::ProfileAtmosphereField(std::vector<SiteProfile> profiles) : m_profiles(std::move(profiles)) {
     if (m_profiles.empty()) throw DataError("the atmosphere needs at least one vertical profile");
-    std::sort(m_profiles.begin(), m_profiles.end(), [](const auto& a, const auto& b) {
-        return a.key.valid_time() < b.key.valid_time();
-    });
+    std::sort(m_profiles.begin(), m_profiles.end(),
+              [](const auto& a, const auto& b) { return a.key.valid_time() < b.key.valid_time(); });
     m_bottom_m = -std::numeric_limits<double>::infinity();
     m_top_m = std::numeric_limits<double>::infinity();
     for (std::size_t i = 0; i < m_profiles.size(); ++i) {
         auto& levels = m_profiles[i].levels;
         if (levels.size() < 2)
-            throw DataError(fmt::format("vertical profile {} has {} level(s); at least 2 are needed", i + 1,
-                                        levels.size()));
+            throw DataError(
+                fmt::format("vertical profile {} has {} level(s); at least 2 are needed", i + 1, levels.size()));
         if (i > 0 && m_profiles[i].key.valid_time() == m_profiles[i - 1].key.valid_time())
-            throw DataError(fmt::format("two vertical profiles are valid at the same time ({} s)",
-                                        m_profiles[i].key.valid_time()));
+            throw DataError(
+                fmt::format("two vertical profiles are valid at the same time ({} s)", m_profiles[i].key.valid_time()));
         std::sort(levels.begin(), levels.end(),
                   [](const auto& a, const auto& b) { return a.altitude_m < b.altitude_m; });
         for (std::size_t j = 0; j < levels.size(); ++j) {
@@ -73,8 +69,8 @@ ProfileAtmosphereField::ProfileAtmosphereField(std::vector<SiteProfile> profiles
                 throw DataError(fmt::format("the vertical profile valid at {} level {}: {}",
                                             format_iso8601(m_profiles[i].key.valid_time()), j + 1, problem));
             if (j > 0 && l.altitude_m == levels[j - 1].altitude_m)
-                throw DataError(fmt::format("vertical profile {} has two levels at altitude {} m", i + 1,
-                                            l.altitude_m));
+                throw DataError(
+                    fmt::format("vertical profile {} has two levels at altitude {} m", i + 1, l.altitude_m));
         }
         m_bottom_m = std::max(m_bottom_m, levels.front().altitude_m);
         m_top_m = std::min(m_top_m, levels.back().altitude_m);
@@ -130,8 +126,7 @@ AtmosphereSample ProfileAtmosphereField::at(double /*lat_deg*/, double /*lon_deg
     return s;
 }
 
-AtmosphereSample PerturbedAtmosphereField::at(double lat_deg, double lon_deg, double altitude_m,
-                                              double time_s) const {
+AtmosphereSample PerturbedAtmosphereField::at(double lat_deg, double lon_deg, double altitude_m, double time_s) const {
     AtmosphereSample s = m_base.at(lat_deg, lon_deg, altitude_m, time_s);
     s.temperature_k += m_dt_k;
     s.pressure_pa *= 1.0 + m_dp_frac;
@@ -162,8 +157,8 @@ double wmo_tropopause_m(const std::vector<double>& altitude_m, const std::vector
     return std::numeric_limits<double>::quiet_NaN();
 }
 
-double wmo_tropopause_m(const AtmosphereField& field, double lat_deg, double lon_deg, double time_s,
-                        double bottom_m, double top_m, double dz_m) {
+double wmo_tropopause_m(const AtmosphereField& field, double lat_deg, double lon_deg, double time_s, double bottom_m,
+                        double top_m, double dz_m) {
     std::vector<double> z;
     std::vector<double> t;
     for (double h = bottom_m; h <= top_m + 1e-9; h += dz_m) {

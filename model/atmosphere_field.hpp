@@ -12,11 +12,11 @@ namespace bdisp::model {
 
 /// The state of the air at one point and time, SI units.
 struct AtmosphereSample {
-    double u_m_s = 0.0;            ///< eastward wind
-    double v_m_s = 0.0;            ///< northward wind
+    double u_m_s = 0.0;  ///< eastward wind
+    double v_m_s = 0.0;  ///< northward wind
     double temperature_k = 0.0;
     double pressure_pa = 0.0;
-    double density_kg_m3 = 0.0;    ///< dry air, p / (R_air T) unless the source says otherwise
+    double density_kg_m3 = 0.0;  ///< dry air, p / (R_air T) unless the source says otherwise
 };
 
 /// A field of air state in space and time. Implementations must be thread-safe for const use.
@@ -84,9 +84,9 @@ public:
 
 private:
     LogSample at_profile(std::size_t i, double altitude_m) const;
-    std::vector<SiteProfile> m_profiles;  // sorted by valid time, levels by altitude
-    std::vector<std::vector<double>> m_ln_p;      // ln p of every level, computed once
-    std::vector<double> m_valid_s;                // valid time of every profile
+    std::vector<SiteProfile> m_profiles;      // sorted by valid time, levels by altitude
+    std::vector<std::vector<double>> m_ln_p;  // ln p of every level, computed once
+    std::vector<double> m_valid_s;            // valid time of every profile
     double m_bottom_m = 0.0;
     double m_top_m = 0.0;
 };

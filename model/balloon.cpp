@@ -16,9 +16,9 @@
 namespace bdisp::model {
 namespace {
 
-constexpr double r_universal = 8314.32;        // J/(kmol K), USSA 1976
-constexpr double molar_mass_air = 28.9644;     // kg/kmol, USSA 1976
-constexpr double cv_air_j_kg_k = 717.6;        // c_p 1004.7 - R 287.05
+constexpr double r_universal = 8314.32;     // J/(kmol K), USSA 1976
+constexpr double molar_mass_air = 28.9644;  // kg/kmol, USSA 1976
+constexpr double cv_air_j_kg_k = 717.6;     // c_p 1004.7 - R 287.05
 
 struct PureGas {
     const char* name;
@@ -26,8 +26,7 @@ struct PureGas {
     double cv_j_kg_k;
 };
 // Helium: Farley (2005). Hydrogen: R = R*/2.01588, c_v = 10.16 kJ/(kg K) near 250 K.
-constexpr PureGas pure_gases[] = {{"helium", constants::r_helium_j_kg_k, 3121.5},
-                                  {"hydrogen", 4124.5, 10160.0}};
+constexpr PureGas pure_gases[] = {{"helium", constants::r_helium_j_kg_k, 3121.5}, {"hydrogen", 4124.5, 10160.0}};
 
 class Reader {
 public:

@@ -10,10 +10,10 @@ namespace bdisp::model {
 
 /// The lift gas as a mixture of the pure gas with air (purity = mole fraction of the pure gas).
 struct LiftGas {
-    std::string name = "helium";   ///< "helium" or "hydrogen"
-    double purity_frac = 1.0;      ///< mole fraction of the pure gas, (0, 1]
-    double r_j_kg_k = 0.0;         ///< specific gas constant of the mixture
-    double cv_j_kg_k = 0.0;        ///< specific heat at constant volume of the mixture
+    std::string name = "helium";  ///< "helium" or "hydrogen"
+    double purity_frac = 1.0;     ///< mole fraction of the pure gas, (0, 1]
+    double r_j_kg_k = 0.0;        ///< specific gas constant of the mixture
+    double cv_j_kg_k = 0.0;       ///< specific heat at constant volume of the mixture
     double cp_j_kg_k() const noexcept { return cv_j_kg_k + r_j_kg_k; }
     double gamma() const noexcept { return cp_j_kg_k() / cv_j_kg_k; }
 };
@@ -24,10 +24,10 @@ LiftGas make_lift_gas(std::string_view name, double purity_frac);
 
 /// Thin-film optical and thermal properties, bulk averaged (Farley 2005 nomenclature).
 struct FilmProperties {
-    double specific_heat_j_kg_k = 2092.0;   ///< polyethylene (Farley 2005)
-    double solar_absorptivity = 0.024;      ///< SUNRISE I film
+    double specific_heat_j_kg_k = 2092.0;  ///< polyethylene (Farley 2005)
+    double solar_absorptivity = 0.024;     ///< SUNRISE I film
     double solar_transmissivity = 0.916;
-    double ir_emissivity = 0.134;           ///< = IR absorptivity (Kirchhoff)
+    double ir_emissivity = 0.134;  ///< = IR absorptivity (Kirchhoff)
     double ir_transmissivity = 0.176;
 };
 
@@ -37,17 +37,17 @@ struct Balloon {
     std::string name;
     double launch_lat_deg = 0.0;
     double launch_lon_deg = 0.0;
-    double launch_altitude_m = 0.0;      ///< above mean sea level
+    double launch_altitude_m = 0.0;  ///< above mean sea level
     double film_mass_kg = 0.0;
-    double design_volume_m3 = 0.0;       ///< maximum (design) volume: venting beyond it
+    double design_volume_m3 = 0.0;  ///< maximum (design) volume: venting beyond it
     double payload_mass_kg = 0.0;
     double ballast_mass_kg = 0.0;
     LiftGas gas;
-    double gas_mass_kg = 0.0;            ///< M_gas at launch
-    double drag_coefficient = 0.8;       ///< C_D on A = k vol^(2/3)
-    double added_mass_coefficient = 0.5; ///< virtual mass = C_a rho_air vol (sphere: 0.5)
-    double geometric_factor_k = 1.2090;  ///< A_drag = k vol^(2/3); sphere pi^(1/3) (3/4)^(2/3)
-    double surface_factor = 4.8360;      ///< film area = f vol^(2/3); sphere (36 pi)^(1/3)
+    double gas_mass_kg = 0.0;             ///< M_gas at launch
+    double drag_coefficient = 0.8;        ///< C_D on A = k vol^(2/3)
+    double added_mass_coefficient = 0.5;  ///< virtual mass = C_a rho_air vol (sphere: 0.5)
+    double geometric_factor_k = 1.2090;   ///< A_drag = k vol^(2/3); sphere pi^(1/3) (3/4)^(2/3)
+    double surface_factor = 4.8360;       ///< film area = f vol^(2/3); sphere (36 pi)^(1/3)
     FilmProperties film;
     /// Multiplier on the internal natural-convection correlation (1 = Carlson & Horn as published).
     double internal_convection_factor = 1.0;

@@ -20,10 +20,9 @@ namespace {
 
 PositionErrorTerms lerp(const PositionErrorTerms& a, const PositionErrorTerms& b, double f) {
     auto l = [f](double x, double y) { return x + f * (y - x); };
-    return {l(a.east_wind, b.east_wind),   l(a.east_p, b.east_p),     l(a.east_t, b.east_t),
-            l(a.east_m, b.east_m),         l(a.north_wind, b.north_wind), l(a.north_p, b.north_p),
-            l(a.north_t, b.north_t),       l(a.north_m, b.north_m),   l(a.cross_wind, b.cross_wind),
-            l(a.cross_p, b.cross_p),       l(a.cross_t, b.cross_t),   l(a.cross_m, b.cross_m)};
+    return {l(a.east_wind, b.east_wind),   l(a.east_p, b.east_p),   l(a.east_t, b.east_t),   l(a.east_m, b.east_m),
+            l(a.north_wind, b.north_wind), l(a.north_p, b.north_p), l(a.north_t, b.north_t), l(a.north_m, b.north_m),
+            l(a.cross_wind, b.cross_wind), l(a.cross_p, b.cross_p), l(a.cross_t, b.cross_t), l(a.cross_m, b.cross_m)};
 }
 
 void set_degrees(DispersionRow& r) {
@@ -44,7 +43,8 @@ DispersionResult dispersion_from_rows(std::vector<DispersionRow> rows, const Dis
     out.rows = std::move(rows);
     out.n_rows_used = n;
     out.note = std::move(note);
-    while (out.note.size() >= 2 && out.note.compare(out.note.size() - 2, 2, "; ") == 0) out.note.resize(out.note.size() - 2);
+    while (out.note.size() >= 2 && out.note.compare(out.note.size() - 2, 2, "; ") == 0)
+        out.note.resize(out.note.size() - 2);
     for (DispersionRow& r : out.rows) set_degrees(r);
     std::vector<double> wanted = o.altitudes_m;
     if (wanted.empty()) wanted.push_back(out.rows.back().altitude_m);
@@ -65,7 +65,8 @@ DispersionResult dispersion_from_rows(std::vector<DispersionRow> rows, const Dis
         e.row.terms = lerp(lo.terms, hi.terms, f);
         if (lo.sigma_band_m && hi.sigma_band_m) {
             std::array<double, 4> band{};
-            for (std::size_t b = 0; b < 4; ++b) band[b] = (*lo.sigma_band_m)[b] + f * ((*hi.sigma_band_m)[b] - (*lo.sigma_band_m)[b]);
+            for (std::size_t b = 0; b < 4; ++b)
+                band[b] = (*lo.sigma_band_m)[b] + f * ((*hi.sigma_band_m)[b] - (*lo.sigma_band_m)[b]);
             e.row.sigma_band_m = band;
         }
         set_degrees(e.row);
@@ -82,25 +83,32 @@ DispersionResult dispersion_from_rows(std::vector<DispersionRow> rows, const Dis
 DispersionResult compute_dispersion(const TrajectoryTable& t, const PropagationModels& models,
                                     const DispersionOptions& o) {
     if (!t.has_sensitivities())
-        throw DataError("the trajectory has no dvz_dp, dvz_dt, dvz_dm columns: give the balloon description "
-                        "(--balloon) to compute them");
+        throw DataError(
+            "the trajectory has no dvz_dp, dvz_dt, dvz_dm columns: give the balloon description "
+            "(--balloon) to compute them");
     std::string note;
     RowRange range = ascending_rows(t);
     // Sensitivities may be missing (NaN): the steady-state ones (Eqs. 11-18) where the balloon
     // decelerates into float, the numeric ones in the first layer above launch. Trailing missing
     // rows end the ascent; leading ones take the first value found, gaps are interpolated linearly.
-    auto has = [&t](std::size_t i) { return !std::isnan(t.dvz_dp[i]) && !std::isnan(t.dvz_dt[i]) && !std::isnan(t.dvz_dm[i]); };
+    auto has = [&t](std::size_t i) {
+        return !std::isnan(t.dvz_dp[i]) && !std::isnan(t.dvz_dt[i]) && !std::isnan(t.dvz_dm[i]);
+    };
     std::size_t last_valid = range.last;
     while (last_valid > range.first && !has(last_valid - 1)) --last_valid;
     const bool cut_at_nan = last_valid < range.last;
     range.last = last_valid;
     const std::size_t n = range.size();
     if (n < 2)
-        throw DataError("the trajectory does not ascend with sensitivities: no two consecutive rows with v_up_mps > 0, "
-                        "rising altitude and dvz_dp, dvz_dt, dvz_dm");
-    std::vector<double> dp(t.dvz_dp.begin() + static_cast<std::ptrdiff_t>(range.first), t.dvz_dp.begin() + static_cast<std::ptrdiff_t>(range.last));
-    std::vector<double> dt(t.dvz_dt.begin() + static_cast<std::ptrdiff_t>(range.first), t.dvz_dt.begin() + static_cast<std::ptrdiff_t>(range.last));
-    std::vector<double> dm(t.dvz_dm.begin() + static_cast<std::ptrdiff_t>(range.first), t.dvz_dm.begin() + static_cast<std::ptrdiff_t>(range.last));
+        throw DataError(
+            "the trajectory does not ascend with sensitivities: no two consecutive rows with v_up_mps > 0, "
+            "rising altitude and dvz_dp, dvz_dt, dvz_dm");
+    std::vector<double> dp(t.dvz_dp.begin() + static_cast<std::ptrdiff_t>(range.first),
+                           t.dvz_dp.begin() + static_cast<std::ptrdiff_t>(range.last));
+    std::vector<double> dt(t.dvz_dt.begin() + static_cast<std::ptrdiff_t>(range.first),
+                           t.dvz_dt.begin() + static_cast<std::ptrdiff_t>(range.last));
+    std::vector<double> dm(t.dvz_dm.begin() + static_cast<std::ptrdiff_t>(range.first),
+                           t.dvz_dm.begin() + static_cast<std::ptrdiff_t>(range.last));
     std::size_t n_filled = 0;
     {
         std::size_t prev = n;  // last valid index seen
@@ -123,16 +131,19 @@ DispersionResult compute_dispersion(const TrajectoryTable& t, const PropagationM
             }
         }
     }
-    if (n_filled > 0) note += fmt::format("{} row(s) without sensitivities took them from their neighbours; ", n_filled);
+    if (n_filled > 0)
+        note += fmt::format("{} row(s) without sensitivities took them from their neighbours; ", n_filled);
     if (range.first > 0)
-        note += fmt::format("the first {} row(s) have v_up_mps <= 0 (launch from rest) and are not used; ", range.first);
+        note +=
+            fmt::format("the first {} row(s) have v_up_mps <= 0 (launch from rest) and are not used; ", range.first);
     if (range.last < t.size())
-        note += fmt::format("the ascent is used up to {:.0f} m (row {} of {}); above it {}, so the {} rows after "
-                                "it are not used",
-                                t.altitude_m[range.last - 1], range.last, t.size(),
-                                cut_at_nan ? "the trajectory has no sensitivities (the deceleration into float)"
-                                           : "the balloon floats or descends and Eq. (10) needs Vz > 0",
-                                t.size() - range.last);
+        note += fmt::format(
+            "the ascent is used up to {:.0f} m (row {} of {}); above it {}, so the {} rows after "
+            "it are not used",
+            t.altitude_m[range.last - 1], range.last, t.size(),
+            cut_at_nan ? "the trajectory has no sensitivities (the deceleration into float)"
+                       : "the balloon floats or descends and Eq. (10) needs Vz > 0",
+            t.size() - range.last);
     auto take = [&range](const std::vector<double>& v) {
         return std::vector<double>(v.begin() + static_cast<std::ptrdiff_t>(range.first),
                                    v.begin() + static_cast<std::ptrdiff_t>(range.last));

@@ -20,11 +20,11 @@ enum class EllipseKind {
 };
 
 struct DispersionOptions {
-    double probability = 0.997;             ///< in (0, 1): k^2 = -2 ln(1 - P)
-    std::optional<double> sigma_multiplier; ///< when set, k = this (e.g. 3) instead of from P
+    double probability = 0.997;              ///< in (0, 1): k^2 = -2 ln(1 - P)
+    std::optional<double> sigma_multiplier;  ///< when set, k = this (e.g. 3) instead of from P
     EllipseKind ellipse = EllipseKind::covariance;
     Quadrature quadrature = Quadrature::recursive;
-    std::vector<double> altitudes_m;        ///< where ellipses are wanted; empty: the top of the ascent
+    std::vector<double> altitudes_m;  ///< where ellipses are wanted; empty: the top of the ascent
 };
 
 /// The position error at one altitude of the ascent.
@@ -45,18 +45,18 @@ struct EllipseAtAltitude {
     Ellipse ellipse;     ///< the kind asked for
     Ellipse covariance;  ///< always both, for comparison
     Ellipse paper;
-    Ellipse wind_only;   ///< the earlier method's: wind terms only, axis-aligned
+    Ellipse wind_only;  ///< the earlier method's: wind terms only, axis-aligned
 };
 
 struct DispersionResult {
     std::vector<DispersionRow> rows;
     std::vector<EllipseAtAltitude> ellipses;
     double k = 0.0;
-    double probability = 0.0;  ///< the probability the ellipse holds for a 2-D Gaussian: 1 - exp(-k²/2)
-    std::string ellipse_kind;  ///< "covariance" or "paper"
+    double probability = 0.0;         ///< the probability the ellipse holds for a 2-D Gaussian: 1 - exp(-k²/2)
+    std::string ellipse_kind;         ///< "covariance" or "paper"
     std::string method = "Eq. (10)";  ///< how the rows were computed, for titles: "LinCov" or "Eq. (10)"
     std::size_t n_rows_used = 0;
-    std::string note;          ///< e.g. where the ascent was cut at float
+    std::string note;  ///< e.g. where the ascent was cut at float
 };
 
 /// The ellipses at options.altitudes_m (interpolated linearly in altitude between rows; empty:

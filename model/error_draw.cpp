@@ -1,8 +1,8 @@
 #include "model/error_draw.hpp"
 
 #include "core/error.hpp"
-#include "core/random.hpp"
 #include "core/exponential_process.hpp"
+#include "core/random.hpp"
 
 #include <fmt/core.h>
 

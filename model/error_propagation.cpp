@@ -89,9 +89,10 @@ void check_ascent(const AscentSamples& a) {
         if (v->size() != n) throw DataError("ascent samples: every column must have one value per altitude");
     for (std::size_t i = 0; i < n; ++i) {
         if (!(a.v_up_m_s[i] > 0.0))
-            throw DataError(fmt::format("the ascent rate is {} m/s at {:.0f} m: Eq. (10) needs Vz > 0 (stop the "
-                                        "trajectory at float)",
-                                        a.v_up_m_s[i], a.altitude_m[i]));
+            throw DataError(
+                fmt::format("the ascent rate is {} m/s at {:.0f} m: Eq. (10) needs Vz > 0 (stop the "
+                            "trajectory at float)",
+                            a.v_up_m_s[i], a.altitude_m[i]));
         if (i > 0 && !(a.altitude_m[i] > a.altitude_m[i - 1]))
             throw DataError(fmt::format("the altitude does not increase at {:.1f} m (after {:.1f} m)", a.altitude_m[i],
                                         a.altitude_m[i - 1]));
@@ -107,7 +108,7 @@ struct Integrands {
 Integrands integrands(const AscentSamples& a, std::size_t i) {
     const double vz = a.v_up_m_s[i];
     const double be = -a.v_east_m_s[i] / (vz * vz), bn = -a.v_north_m_s[i] / (vz * vz);
-    return {1.0 / vz,          be * a.dvz_dp[i], be * a.dvz_dt[i], be * a.dvz_dm[i],
+    return {1.0 / vz,         be * a.dvz_dp[i], be * a.dvz_dt[i], be * a.dvz_dm[i],
             bn * a.dvz_dp[i], bn * a.dvz_dt[i], bn * a.dvz_dm[i]};
 }
 
@@ -211,17 +212,18 @@ std::vector<PositionErrorTerms> propagate_errors(const AscentSamples& a, const P
                     const std::function<double(double, double)>& general) {
         if (general) return cumulative_double_integral(z, g1, g2, general);
         if (quadrature == Quadrature::recursive) return cumulative_double_integral_exponential(z, g1, g2, e.r0, e.z_m);
-        return cumulative_double_integral(z, g1, g2, [&](double z1, double z2) {
-            return e.r0 * std::exp(-std::abs(z1 - z2) / e.z_m);
-        });
+        return cumulative_double_integral(
+            z, g1, g2, [&](double z1, double z2) { return e.r0 * std::exp(-std::abs(z1 - z2) / e.z_m); });
     };
     const double inf = std::numeric_limits<double>::infinity();
     const ExponentialModel gas{m.sigma_gas_mass_kg * m.sigma_gas_mass_kg, inf};
     const std::function<double(double, double)> none;
     const auto ew = term(g_wind, g_wind, m.u, m.kernel_u);
     const auto nw = term(g_wind, g_wind, m.v, m.kernel_v);
-    const auto ep = term(e_p, e_p, m.p, m.kernel_p), np = term(n_p, n_p, m.p, m.kernel_p), cp = term(e_p, n_p, m.p, m.kernel_p);
-    const auto et = term(e_t, e_t, m.t, m.kernel_t), nt = term(n_t, n_t, m.t, m.kernel_t), ct = term(e_t, n_t, m.t, m.kernel_t);
+    const auto ep = term(e_p, e_p, m.p, m.kernel_p), np = term(n_p, n_p, m.p, m.kernel_p),
+               cp = term(e_p, n_p, m.p, m.kernel_p);
+    const auto et = term(e_t, e_t, m.t, m.kernel_t), nt = term(n_t, n_t, m.t, m.kernel_t),
+               ct = term(e_t, n_t, m.t, m.kernel_t);
     const auto em = term(e_m, e_m, gas, none), nm = term(n_m, n_m, gas, none), cm = term(e_m, n_m, gas, none);
     std::vector<double> cw(n, 0.0);
     if (m.uv_correlation != 0.0) {

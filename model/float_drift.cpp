@@ -23,8 +23,8 @@ std::vector<TrajectoryPoint> drift_at_float(const AtmosphereField& atmosphere, d
         try {
             return atmosphere.at(p.lat, p.lon, z, launch_time_s + t_s);
         } catch (const DataError& e) {
-            throw DataError(fmt::format("the float drift left the atmosphere field {:.0f} s after launch: {}", t_s,
-                                        e.what()));
+            throw DataError(
+                fmt::format("the float drift left the atmosphere field {:.0f} s after launch: {}", t_s, e.what()));
         }
     };
     // dφ/dt = v / (M + z), dλ/dt = u / ((N + z) cos φ), degrees per second.

@@ -15,7 +15,7 @@ namespace bdisp::model {
 /// at start.time_s + duration_s), air state filled in, vertical speed 0. Throws DataError when the
 /// drift leaves the field (the message says at which time since launch).
 std::vector<TrajectoryPoint> drift_at_float(const AtmosphereField& atmosphere, double launch_time_s,
-                                            const TrajectoryPoint& start, double duration_s,
-                                            double output_dt_s = 600.0, double step_s = 60.0);
+                                            const TrajectoryPoint& start, double duration_s, double output_dt_s = 600.0,
+                                            double step_s = 60.0);
 
 }  // namespace bdisp::model

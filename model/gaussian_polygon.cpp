@@ -71,9 +71,7 @@ Quadrature adaptive_integral(const F& f, double a, double b, double tolerance) {
 double cross(std::pair<double, double> a, std::pair<double, double> b) {
     return a.first * b.second - a.second * b.first;
 }
-double dot(std::pair<double, double> a, std::pair<double, double> b) {
-    return a.first * b.first + a.second * b.second;
-}
+double dot(std::pair<double, double> a, std::pair<double, double> b) { return a.first * b.first + a.second * b.second; }
 
 }  // namespace
 
@@ -170,8 +168,8 @@ bool inside_ring(const PlanarRing& ring, double x, double y) {
 bool inside_polygons(const std::vector<PlanarPolygon>& polygons, double east_m, double north_m) {
     for (const PlanarPolygon& p : polygons) {
         if (!inside_ring(p.outer, east_m, north_m)) continue;
-        const bool in_hole =
-            std::any_of(p.holes.begin(), p.holes.end(), [&](const PlanarRing& h) { return inside_ring(h, east_m, north_m); });
+        const bool in_hole = std::any_of(p.holes.begin(), p.holes.end(),
+                                         [&](const PlanarRing& h) { return inside_ring(h, east_m, north_m); });
         if (!in_hole) return true;
     }
     return false;

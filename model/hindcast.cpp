@@ -45,9 +45,9 @@ double ascent_top_m(const Trajectory& t) {
 
 }  // namespace
 
-HindcastResult fly_hindcast(const Balloon& balloon, std::vector<SiteProfile> forecast,
-                            std::vector<SiteProfile> truth, UtcSeconds launch_time, PropagationModels models,
-                            const std::vector<double>& altitudes_m, HindcastSensitivity sensitivity) {
+HindcastResult fly_hindcast(const Balloon& balloon, std::vector<SiteProfile> forecast, std::vector<SiteProfile> truth,
+                            UtcSeconds launch_time, PropagationModels models, const std::vector<double>& altitudes_m,
+                            HindcastSensitivity sensitivity) {
     if (forecast.empty() || truth.empty()) throw DataError("a hindcast needs forecast and analysis profiles");
     for (auto& p : forecast) extend_profile_down(p, balloon.launch_altitude_m);
     for (auto& p : truth) extend_profile_down(p, balloon.launch_altitude_m);

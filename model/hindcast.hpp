@@ -43,9 +43,8 @@ struct HindcastResult {
 /// launch altitude when they start above it. Altitudes the forecast or the truth balloon does not reach on its ascent
 /// are left out (and said in `note`). models.sigma_gas_mass_kg is ignored (set to 0). Throws DataError when a balloon
 /// cannot fly (profiles not covering the launch, the gas overfilling the envelope).
-HindcastResult fly_hindcast(const Balloon& balloon, std::vector<SiteProfile> forecast,
-                            std::vector<SiteProfile> truth, UtcSeconds launch_time, PropagationModels models,
-                            const std::vector<double>& altitudes_m,
+HindcastResult fly_hindcast(const Balloon& balloon, std::vector<SiteProfile> forecast, std::vector<SiteProfile> truth,
+                            UtcSeconds launch_time, PropagationModels models, const std::vector<double>& altitudes_m,
                             HindcastSensitivity sensitivity = HindcastSensitivity::numeric);
 
 }  // namespace bdisp::model

@@ -32,12 +32,10 @@ AtmosphereSample ErrorDrawField::at(double lat_deg, double lon_deg, double altit
 namespace {
 
 // Positions at the asked altitudes, by simulating with output exactly there.
-std::vector<std::optional<std::pair<double, double>>> positions_at(const AscentSimulator& base, const Balloon& balloon,
-                                                                   const AtmosphereField& atmosphere, double launch_time_s,
-                                                                   const std::vector<double>& altitudes_m,
-                                                                   std::vector<bool>& reached,
-                                                                   std::vector<double>& stop_altitude_m,
-                                                                   std::string& failure) {
+std::vector<std::optional<std::pair<double, double>>> positions_at(
+    const AscentSimulator& base, const Balloon& balloon, const AtmosphereField& atmosphere, double launch_time_s,
+    const std::vector<double>& altitudes_m, std::vector<bool>& reached, std::vector<double>& stop_altitude_m,
+    std::string& failure) {
     SimulationOptions o = base.options();
     o.output_altitudes_m = altitudes_m;
     o.to_altitude_m = altitudes_m.back();
@@ -69,8 +67,8 @@ std::vector<std::optional<std::pair<double, double>>> positions_at(const AscentS
 
 }  // namespace
 
-MonteCarloResult run_monte_carlo(const AscentSimulator& simulator, const AtmosphereField& forecast, double launch_time_s,
-                                 const PropagationModels& models, const DispersionResult& nominal,
+MonteCarloResult run_monte_carlo(const AscentSimulator& simulator, const AtmosphereField& forecast,
+                                 double launch_time_s, const PropagationModels& models, const DispersionResult& nominal,
                                  const MonteCarloOptions& o) {
     if (o.runs < 1) throw UsageError(fmt::format("--runs must be at least 1, not {}", o.runs));
     if (o.altitudes_m.empty() || nominal.ellipses.size() != o.altitudes_m.size())

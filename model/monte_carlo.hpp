@@ -33,8 +33,8 @@ struct MonteCarloOptions {
     int runs = 1000;
     std::uint64_t seed = 1;
     ErrorAxis axis = ErrorAxis::altitude;
-    double draw_step_m = 50.0;       ///< altitude spacing of the drawn error samples (linear between)
-    std::vector<double> altitudes_m; ///< where positions are taken, increasing
+    double draw_step_m = 50.0;        ///< altitude spacing of the drawn error samples (linear between)
+    std::vector<double> altitudes_m;  ///< where positions are taken, increasing
     int threads = 2;
     /// Called after each finished run with (runs done, runs in all), serialised; may be empty.
     /// Progress only: the results do not depend on it.
@@ -47,22 +47,22 @@ struct MonteCarloOptions {
 struct MonteCarloRun {
     double gas_mass_error_kg = 0.0;
     std::vector<std::optional<std::pair<double, double>>> lat_lon_deg;
-    std::vector<bool> reached;  ///< per altitude: the run got there
+    std::vector<bool> reached;            ///< per altitude: the run got there
     std::vector<double> stop_altitude_m;  ///< per altitude: where the position was taken
-    std::string failure;  ///< why the run stopped early, if it did
+    std::string failure;                  ///< why the run stopped early, if it did
 };
 
 /// Statistics at one altitude, offsets from the nominal (forecast) position in metres.
 struct CoverageRow {
     double altitude_m = 0.0;
-    int n_runs = 0;                   ///< all runs: the coverage and sample statistics count every run
-    int n_reached = 0;                ///< runs that reached the altitude
-    int n_short = 0;                  ///< runs that stopped below it: evaluated where they stopped
-    int n_failed = 0;                 ///< runs without any position (counted outside)
-    double inside_frac = 0.0;         ///< inside the covariance ellipse at P
-    double inside_frac_3sigma = 0.0;  ///< inside the covariance ellipse at k = 3 (P = 0.9889)
+    int n_runs = 0;                         ///< all runs: the coverage and sample statistics count every run
+    int n_reached = 0;                      ///< runs that reached the altitude
+    int n_short = 0;                        ///< runs that stopped below it: evaluated where they stopped
+    int n_failed = 0;                       ///< runs without any position (counted outside)
+    double inside_frac = 0.0;               ///< inside the covariance ellipse at P
+    double inside_frac_3sigma = 0.0;        ///< inside the covariance ellipse at k = 3 (P = 0.9889)
     double inside_frac_paper_3sigma = 0.0;  ///< inside the paper's axis-aligned ellipse at k = 3
-    double inside_frac_paper = 0.0;   ///< inside the paper's axis-aligned ellipse
+    double inside_frac_paper = 0.0;         ///< inside the paper's axis-aligned ellipse
     double inside_frac_wind_only = 0.0;
     double sample_sigma_east_m = 0.0, sample_sigma_north_m = 0.0;  ///< RMS about the nominal position
     double sample_mean_east_m = 0.0, sample_mean_north_m = 0.0;
@@ -82,8 +82,8 @@ struct MonteCarloResult {
 /// `nominal` the analytic dispersion of the nominal ascent with ellipses at options.altitudes_m
 /// (same order). Deterministic: run i draws from (seed, i), results are stored by run index, so
 /// the result is the same on any number of threads.
-MonteCarloResult run_monte_carlo(const AscentSimulator& simulator, const AtmosphereField& forecast, double launch_time_s,
-                                 const PropagationModels& models, const DispersionResult& nominal,
+MonteCarloResult run_monte_carlo(const AscentSimulator& simulator, const AtmosphereField& forecast,
+                                 double launch_time_s, const PropagationModels& models, const DispersionResult& nominal,
                                  const MonteCarloOptions& options);
 
 }  // namespace bdisp::model

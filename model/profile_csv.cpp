@@ -105,7 +105,8 @@ std::vector<SiteProfile> read_site_profiles_csv(const std::filesystem::path& pat
         UtcSeconds valid = 0;
         if (timed) {
             const auto& [line, cells] = t.rows[i];
-            if (ctime >= cells.size()) throw DataError(fmt::format("{}:{}: the column 'valid_time' is empty", t.file, line));
+            if (ctime >= cells.size())
+                throw DataError(fmt::format("{}:{}: the column 'valid_time' is empty", t.file, line));
             valid = parse_iso8601(cells[ctime], fmt::format("{}:{} valid_time", t.file, line));
         }
         auto& prof = by_time[valid];

@@ -56,10 +56,11 @@ Sensitivity eq12_14(const SteadyAscentInputs& in) noexcept {
     const double c = eq11_c(in) / std::cbrt(in.pressure_pa);
     const double m23 = std::cbrt(m * m);
     Sensitivity s;
-    s.dvz_dt = -c / m23 * (in.gross_mass_kg + m) / (2.0 * vz);                          // Eq. (12)
-    s.dvz_dp = -vz / (6.0 * in.pressure_pa);                                             // Eq. (13)
-    s.dvz_dm = c * ((2.0 / 3.0) * in.gross_mass_kg * in.t_air_k / (m23 * m) +           // Eq. (14)
-                    (sigma * in.t_gas_k - in.t_air_k) / (3.0 * m23)) /
+    s.dvz_dt = -c / m23 * (in.gross_mass_kg + m) / (2.0 * vz);  // Eq. (12)
+    s.dvz_dp = -vz / (6.0 * in.pressure_pa);                    // Eq. (13)
+    s.dvz_dm = c *
+               ((2.0 / 3.0) * in.gross_mass_kg * in.t_air_k / (m23 * m) +  // Eq. (14)
+                (sigma * in.t_gas_k - in.t_air_k) / (3.0 * m23)) /
                (2.0 * vz);
     return s;
 }
@@ -203,7 +204,8 @@ std::vector<Sensitivity> numeric_sensitivities(const AscentSimulator& simulator,
     const PerturbedAtmosphereField t_plus(atmosphere, steps.dt_k, 0.0), t_minus(atmosphere, -steps.dt_k, 0.0);
     const PerturbedAtmosphereField p_plus(atmosphere, 0.0, steps.dp_frac), p_minus(atmosphere, 0.0, -steps.dp_frac);
     // The layer perturbation is aloft: the ground of the radiative model stays nominal.
-    const AtmosphereSample surface = atmosphere.at(b.launch_lat_deg, b.launch_lon_deg, b.launch_altitude_m, launch_time_s);
+    const AtmosphereSample surface =
+        atmosphere.at(b.launch_lat_deg, b.launch_lon_deg, b.launch_altitude_m, launch_time_s);
     auto restart_vz = [&](const TrajectoryPoint& start, double z, const AtmosphereField& field) {
         SimulationOptions o = simulator.options();
         o.output_altitudes_m = {z};

@@ -13,13 +13,13 @@ namespace bdisp::model {
 
 /// The quantities Eq. (11) depends on, SI units.
 struct SteadyAscentInputs {
-    double pressure_pa = 0.0;       ///< p_air = p_gas
+    double pressure_pa = 0.0;  ///< p_air = p_gas
     double t_air_k = 0.0;
     double t_gas_k = 0.0;
-    double gas_mass_kg = 0.0;       ///< M_gas
-    double gross_mass_kg = 0.0;     ///< M_gross: everything but the gas
-    double drag_coefficient = 0.0;  ///< C_D
-    double geometric_factor_k = 0.0;///< k in A = k vol^(2/3)
+    double gas_mass_kg = 0.0;         ///< M_gas
+    double gross_mass_kg = 0.0;       ///< M_gross: everything but the gas
+    double drag_coefficient = 0.0;    ///< C_D
+    double geometric_factor_k = 0.0;  ///< k in A = k vol^(2/3)
     double r_gas_j_kg_k = 0.0;
     double r_air_j_kg_k = 0.0;
     double g_m_s2 = 0.0;
@@ -48,8 +48,8 @@ Sensitivity eq12_14(const SteadyAscentInputs& in) noexcept;
 
 /// The quantities of Eqs. (16)-(18) beyond Eq. (11)'s.
 struct ThermalSteadyInputs {
-    SteadyAscentInputs base;        ///< t_gas_k is not used: Eq. (16) gives it
-    double h_w_k = 0.0;             ///< H = h_conv A_eff, W/K
+    SteadyAscentInputs base;  ///< t_gas_k is not used: Eq. (16) gives it
+    double h_w_k = 0.0;       ///< H = h_conv A_eff, W/K
     double t_film_k = 0.0;
     double cv_gas_j_kg_k = 0.0;
     double gamma_gas = 0.0;
@@ -77,10 +77,10 @@ std::vector<Sensitivity> analytic_sensitivities(const Balloon& balloon, const st
 
 /// Perturbation sizes of the numeric sensitivities.
 struct NumericSteps {
-    double dt_k = 0.5;         ///< temperature shift, K
-    double dp_frac = 1e-3;     ///< relative pressure change
-    double dm_frac = 5e-3;     ///< relative gas mass change
-    double layer_m = 600.0;    ///< depth of the perturbed layer below each altitude (T and p)
+    double dt_k = 0.5;       ///< temperature shift, K
+    double dp_frac = 1e-3;   ///< relative pressure change
+    double dm_frac = 5e-3;   ///< relative gas mass change
+    double layer_m = 600.0;  ///< depth of the perturbed layer below each altitude (T and p)
 };
 
 /// Numeric sensitivities at the altitudes of `points` (an ascent of `simulator` in `atmosphere`):

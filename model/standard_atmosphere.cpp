@@ -64,9 +64,10 @@ std::size_t layer_index(double h_m) {
 
 AtmosphereState ussa1976_at_geopotential(double h_m) {
     if (!(h_m >= -5000.0 && h_m <= top_h_m))
-        throw DataError(fmt::format("geopotential height {} m is outside the US Standard Atmosphere "
-                                    "1976 range -5000..84852 m",
-                                    h_m));
+        throw DataError(
+            fmt::format("geopotential height {} m is outside the US Standard Atmosphere "
+                        "1976 range -5000..84852 m",
+                        h_m));
     constexpr double g0 = constants::g0_m_s2;
     constexpr double r = constants::r_air_j_kg_k;
     const std::size_t i = layer_index(h_m);

@@ -5,7 +5,7 @@
 namespace bdisp::model {
 
 struct SunPosition {
-    double elevation_rad = 0.0;    ///< above the astronomical horizon (no refraction)
+    double elevation_rad = 0.0;  ///< above the astronomical horizon (no refraction)
     double declination_rad = 0.0;
     double distance_factor = 1.0;  ///< (mean distance / distance)^2: scales the solar constant
 };
@@ -22,7 +22,8 @@ SunPosition sun_position(double lat_deg, double lon_deg, double time_s) noexcept
 /// 0.41 deg * h/1 day in declination plus 30 s * h/1 day of time (0.25 deg/min of hour angle) in
 /// hour angle, and the elevation moves by at most as much as either (|d el/d decl| and
 /// |d el/d H| <= 1): 0.0018 deg for the default 10 min, well inside the formula's own 0.1 deg
-/// (test SunCache.StaysWithinTheStatedBoundOfTheExactSeriesOverAYear measures it over a year). Not thread-safe: one per simulation.
+/// (test SunCache.StaysWithinTheStatedBoundOfTheExactSeriesOverAYear measures it over a year). Not thread-safe: one per
+/// simulation.
 class SunCache {
 public:
     explicit SunCache(double bucket_s = 600.0) : m_bucket_s(bucket_s) {}

@@ -20,8 +20,7 @@ public:
     explicit GeoJsonReader(const std::string& source) : m_source(source) {}
 
     void read(const json& j, TargetArea& area) const {
-        if (!j.is_object() || !j.contains("type") || !j["type"].is_string())
-            fail("a GeoJSON object needs a \"type\"");
+        if (!j.is_object() || !j.contains("type") || !j["type"].is_string()) fail("a GeoJSON object needs a \"type\"");
         const std::string type = j["type"];
         if (type == "FeatureCollection") {
             if (!j.contains("features") || !j["features"].is_array()) fail("a FeatureCollection needs \"features\"");
@@ -35,7 +34,8 @@ public:
             const json& c = coordinates(j);
             for (const json& p : c) area.polygons.push_back(polygon(p));
         } else if (type == "GeometryCollection") {
-            if (!j.contains("geometries") || !j["geometries"].is_array()) fail("a GeometryCollection needs \"geometries\"");
+            if (!j.contains("geometries") || !j["geometries"].is_array())
+                fail("a GeometryCollection needs \"geometries\"");
             for (const json& g : j["geometries"]) read(g, area);
         } else {
             fail(fmt::format("a target area must be a Polygon or MultiPolygon, not a {}", type));
@@ -43,9 +43,7 @@ public:
     }
 
 private:
-    [[noreturn]] void fail(const std::string& what) const {
-        throw DataError(fmt::format("{}: {}", m_source, what));
-    }
+    [[noreturn]] void fail(const std::string& what) const { throw DataError(fmt::format("{}: {}", m_source, what)); }
 
     const json& coordinates(const json& j) const {
         if (!j.contains("coordinates") || !j["coordinates"].is_array()) fail("a geometry has no \"coordinates\" array");
@@ -127,9 +125,8 @@ bool contains(const TargetArea& area, double lat_deg, double lon_deg) {
     return inside_polygons(to_tangent_plane(area, lat_deg, lon_deg, 0.0), 0.0, 0.0);
 }
 
-ProbabilityEstimate probability_inside(const TargetArea& area, double lat0_deg, double lon0_deg,
-                                       double altitude_m, double var_east_m2, double var_north_m2,
-                                       double cov_east_north_m2) {
+ProbabilityEstimate probability_inside(const TargetArea& area, double lat0_deg, double lon0_deg, double altitude_m,
+                                       double var_east_m2, double var_north_m2, double cov_east_north_m2) {
     const PlanarGaussian g{0.0, 0.0, var_east_m2, var_north_m2, cov_east_north_m2};
     return gaussian_probability_in_polygons(to_tangent_plane(area, lat0_deg, lon0_deg, altitude_m), g);
 }

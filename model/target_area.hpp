@@ -44,8 +44,7 @@ bool contains(const TargetArea& area, double lat_deg, double lon_deg);
 
 /// P(position inside the area) for a Gaussian position centred at (lat0, lon0) with the
 /// east-north covariance given (m²), evaluated in the tangent plane at the centre.
-ProbabilityEstimate probability_inside(const TargetArea& area, double lat0_deg, double lon0_deg,
-                                       double altitude_m, double var_east_m2, double var_north_m2,
-                                       double cov_east_north_m2);
+ProbabilityEstimate probability_inside(const TargetArea& area, double lat0_deg, double lon0_deg, double altitude_m,
+                                       double var_east_m2, double var_north_m2, double cov_east_north_m2);
 
 }  // namespace bdisp::model

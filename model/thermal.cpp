@@ -112,7 +112,8 @@ HeatFlows heat_flows(const Balloon& b, const ThermalInputs& in) noexcept {
     const double h_ext = external_convection_h_w_m2_k(in.air, t_f, diameter, in.relative_speed_m_s, g);
     q.external_convection_w = h_ext * area * (t_a - t_f);
     const double rho_gas = in.gas_pressure_pa / (b.gas.r_j_kg_k * in.gas_temperature_k);
-    q.internal_h_w_m2_k = b.internal_convection_factor * internal_convection_h_w_m2_k(in.gas_temperature_k, rho_gas, t_f - in.gas_temperature_k, g);
+    q.internal_h_w_m2_k = b.internal_convection_factor *
+                          internal_convection_h_w_m2_k(in.gas_temperature_k, rho_gas, t_f - in.gas_temperature_k, g);
     q.internal_convection_w = q.internal_h_w_m2_k * area * (t_f - in.gas_temperature_k);
     return q;
 }

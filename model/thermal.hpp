@@ -27,8 +27,8 @@ struct ThermalInputs {
     double volume_m3 = 0.0;
     double film_temperature_k = 0.0;
     double gas_temperature_k = 0.0;
-    double gas_pressure_pa = 0.0;         ///< = p_air (zero-pressure)
-    double relative_speed_m_s = 0.0;      ///< |V_z| (the balloon drifts with the horizontal wind)
+    double gas_pressure_pa = 0.0;     ///< = p_air (zero-pressure)
+    double relative_speed_m_s = 0.0;  ///< |V_z| (the balloon drifts with the horizontal wind)
     AtmosphereSample air;
     double sun_elevation_rad = 0.0;
     double sun_distance_factor = 1.0;
@@ -39,15 +39,15 @@ struct ThermalInputs {
 /// Heat flows in W; positive values heat the film (radiation, external convection) or the gas
 /// (internal convection).
 struct HeatFlows {
-    double solar_w = 0.0;              ///< direct sun absorbed by the film
-    double albedo_w = 0.0;             ///< sunlight reflected by the Earth, absorbed
-    double earth_ir_w = 0.0;           ///< upwelling infrared absorbed
-    double sky_ir_w = 0.0;             ///< downwelling infrared absorbed
-    double emitted_w = 0.0;            ///< film emission (a loss: subtract it)
-    double external_convection_w = 0.0;///< air to film
-    double internal_convection_w = 0.0;///< film to gas (Q_IntConv of Eq. 15)
-    double internal_h_w_m2_k = 0.0;    ///< internal convection coefficient h
-    double surface_m2 = 0.0;           ///< film area A_eff
+    double solar_w = 0.0;                ///< direct sun absorbed by the film
+    double albedo_w = 0.0;               ///< sunlight reflected by the Earth, absorbed
+    double earth_ir_w = 0.0;             ///< upwelling infrared absorbed
+    double sky_ir_w = 0.0;               ///< downwelling infrared absorbed
+    double emitted_w = 0.0;              ///< film emission (a loss: subtract it)
+    double external_convection_w = 0.0;  ///< air to film
+    double internal_convection_w = 0.0;  ///< film to gas (Q_IntConv of Eq. 15)
+    double internal_h_w_m2_k = 0.0;      ///< internal convection coefficient h
+    double surface_m2 = 0.0;             ///< film area A_eff
     /// Net heating of the film, W.
     double film_net_w() const noexcept {
         return solar_w + albedo_w + earth_ir_w + sky_ir_w - emitted_w + external_convection_w - internal_convection_w;

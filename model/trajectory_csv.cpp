@@ -39,21 +39,23 @@ TrajectoryTable read_trajectory_csv(const std::filesystem::path& path) {
     for (std::size_t i = 0; i < header.size(); ++i) col[header[i]] = i;
     TrajectoryTable t;
     const std::vector<std::pair<const char*, std::vector<double>*>> required{
-        {"time_s", &t.time_s},         {"altitude_m", &t.altitude_m},   {"lat_deg", &t.lat_deg},
-        {"lon_deg", &t.lon_deg},       {"v_east_mps", &t.v_east_m_s},   {"v_north_mps", &t.v_north_m_s},
-        {"v_up_mps", &t.v_up_m_s},     {"t_air_k", &t.t_air_k},         {"p_air_pa", &t.p_air_pa}};
+        {"time_s", &t.time_s},     {"altitude_m", &t.altitude_m}, {"lat_deg", &t.lat_deg},
+        {"lon_deg", &t.lon_deg},   {"v_east_mps", &t.v_east_m_s}, {"v_north_mps", &t.v_north_m_s},
+        {"v_up_mps", &t.v_up_m_s}, {"t_air_k", &t.t_air_k},       {"p_air_pa", &t.p_air_pa}};
     std::string missing;
     for (const auto& [name, _] : required)
         if (!col.count(name)) missing += std::string(missing.empty() ? "" : ", ") + name;
     if (!missing.empty())
-        throw DataError(fmt::format("{} lacks the column(s) {} (needed: time_s, altitude_m, lat_deg, lon_deg, "
-                                    "v_east_mps, v_north_mps, v_up_mps, t_air_k, p_air_pa)",
-                                    path.string(), missing));
+        throw DataError(
+            fmt::format("{} lacks the column(s) {} (needed: time_s, altitude_m, lat_deg, lon_deg, "
+                        "v_east_mps, v_north_mps, v_up_mps, t_air_k, p_air_pa)",
+                        path.string(), missing));
     const std::vector<std::pair<const char*, std::vector<double>*>> optional{
         {"dvz_dp", &t.dvz_dp}, {"dvz_dt", &t.dvz_dt}, {"dvz_dm", &t.dvz_dm}};
     const int n_optional = static_cast<int>(col.count("dvz_dp") + col.count("dvz_dt") + col.count("dvz_dm"));
     if (n_optional != 0 && n_optional != 3)
-        throw DataError(fmt::format("{} has only some of dvz_dp, dvz_dt, dvz_dm: give all three or none", path.string()));
+        throw DataError(
+            fmt::format("{} has only some of dvz_dp, dvz_dt, dvz_dm: give all three or none", path.string()));
     const bool sensitivities = n_optional == 3;
     long row = 1;
     while (std::getline(in, line)) {
@@ -67,7 +69,8 @@ TrajectoryTable read_trajectory_csv(const std::filesystem::path& path) {
             double v = 0;
             const auto [p, ec] = std::from_chars(cell.data(), cell.data() + cell.size(), v);
             if (ec != std::errc() || p != cell.data() + cell.size() || !std::isfinite(v))
-                throw DataError(fmt::format("{}: row {}, column {}: '{}' is not a number", path.string(), row, name, cell));
+                throw DataError(
+                    fmt::format("{}: row {}, column {}: '{}' is not a number", path.string(), row, name, cell));
             return v;
         };
         for (const auto& [name, vec] : required) vec->push_back(value(name, false));

@@ -43,8 +43,8 @@ db::SourceFile describe_file(const std::filesystem::path& path, const std::strin
 }  // namespace
 
 IngestSummary ingest_files(db::Catalog& catalog, const db::Site& site, std::vector<std::filesystem::path> files,
-                           const FileDecoder& decode, const db::ProfileAssembler& assemble, const IngestOptions& options,
-                           std::optional<std::int64_t> run_id,
+                           const FileDecoder& decode, const db::ProfileAssembler& assemble,
+                           const IngestOptions& options, std::optional<std::int64_t> run_id,
                            const std::function<void(const IngestProgress&)>& on_progress,
                            const std::function<void(const std::string&)>& on_file_error) {
     const auto start = std::chrono::steady_clock::now();

@@ -39,10 +39,10 @@ struct IngestSummary {
     long n_replaced = 0;  ///< of the ok ones, paths ingested before with other content
     long n_messages = 0;
     long n_values = 0;
-    long n_profiles_stored = 0;                 ///< distinct profiles this run wrote that are complete after it
-    long n_incomplete = 0;                      ///< keys this run touched that are incomplete after it
+    long n_profiles_stored = 0;                     ///< distinct profiles this run wrote that are complete after it
+    long n_incomplete = 0;                          ///< keys this run touched that are incomplete after it
     std::vector<db::IncompleteProfile> incomplete;  ///< those keys and what is missing
-    long n_incomplete_site = 0;                 ///< every key of the site kept aside as incomplete
+    long n_incomplete_site = 0;                     ///< every key of the site kept aside as incomplete
     double seconds = 0.0;
     double writer_seconds = 0.0;  ///< of those, spent in catalog transactions (the rest: waiting for decodes)
 };
@@ -53,8 +53,8 @@ struct IngestSummary {
 /// record_failed() and reported through `on_file_error`; the others go on. DbError from SQLite
 /// stops the run (after the worker threads have stopped) and is rethrown.
 IngestSummary ingest_files(db::Catalog& catalog, const db::Site& site, std::vector<std::filesystem::path> files,
-                           const FileDecoder& decode, const db::ProfileAssembler& assemble, const IngestOptions& options,
-                           std::optional<std::int64_t> run_id,
+                           const FileDecoder& decode, const db::ProfileAssembler& assemble,
+                           const IngestOptions& options, std::optional<std::int64_t> run_id,
                            const std::function<void(const IngestProgress&)>& on_progress,
                            const std::function<void(const std::string&)>& on_file_error);
 

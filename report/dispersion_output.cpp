@@ -1,9 +1,9 @@
 #include "report/dispersion_output.hpp"
 
+#include "core/error.hpp"
 #include "core/geodesy.hpp"
 #include "report/coastline.hpp"
 #include "report/gnuplot.hpp"
-#include "core/error.hpp"
 
 #include <fmt/core.h>
 
@@ -17,7 +17,9 @@ double sd(double var) { return std::sqrt(std::max(var, 0.0)); }
 
 struct KmBox {
     double x0 = 1e300, x1 = -1e300, y0 = 1e300, y1 = -1e300;
-    void add(double x, double y) { x0 = std::min(x0, x), x1 = std::max(x1, x), y0 = std::min(y0, y), y1 = std::max(y1, y); }
+    void add(double x, double y) {
+        x0 = std::min(x0, x), x1 = std::max(x1, x), y0 = std::min(y0, y), y1 = std::max(y1, y);
+    }
     /// Grown by `frac` of the larger side on every side, so that the map is not cut at the data.
     KmBox grown(double frac) const {
         const double m = frac * std::max({x1 - x0, y1 - y0, 1.0});
@@ -31,7 +33,8 @@ struct KmBox {
 void add_coastlines(Figure& f, double lat0, double lon0, const KmBox& box) {
     f.extra_commands.push_back(fmt::format("set xrange [{:.3f}:{:.3f}]", box.x0, box.x1));
     f.extra_commands.push_back(fmt::format("set yrange [{:.3f}:{:.3f}]", box.y0, box.y1));
-    const double dlat = 1.0 / (metres_per_degree_lat(lat0) / 1000.0), dlon = 1.0 / (metres_per_degree_lon(lat0) / 1000.0);
+    const double dlat = 1.0 / (metres_per_degree_lat(lat0) / 1000.0),
+                 dlon = 1.0 / (metres_per_degree_lon(lat0) / 1000.0);
     const LonLatBox ll{lon0 + box.x0 * dlon, lon0 + box.x1 * dlon, lat0 + box.y0 * dlat, lat0 + box.y1 * dlat};
     std::vector<Polyline> lines;
     try {
@@ -55,7 +58,8 @@ void add_coastlines(Figure& f, double lat0, double lon0, const KmBox& box) {
 }
 
 nlohmann::ordered_json ellipse_json(const model::Ellipse& e) {
-    return {{"semi_major_m", e.semi_major_m}, {"semi_minor_m", e.semi_minor_m}, {"azimuth_deg", e.azimuth_deg}, {"k", e.k}};
+    return {
+        {"semi_major_m", e.semi_major_m}, {"semi_minor_m", e.semi_minor_m}, {"azimuth_deg", e.azimuth_deg}, {"k", e.k}};
 }
 }  // namespace
 
@@ -73,12 +77,13 @@ std::string sigma_csv(const model::DispersionResult& r) {
         "sigma_east_p05_m,sigma_east_p95_m,sigma_north_p05_m,sigma_north_p95_m\n";
     for (const auto& row : r.rows) {
         const auto& t = row.terms;
-        s += fmt::format("{:.2f},{:.2f},{:.7f},{:.7f},{:.3f},{:.3f},{:.6g},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},"
-                         "{:.3f},{:.6g},{:.6g},{:.6g},{:.6g},{:.7g},{:.7g}",
-                         row.altitude_m, row.time_s, row.lat_deg, row.lon_deg, row.sigma_east_m(), row.sigma_north_m(),
-                         t.cov_east_north_m2(), sd(t.east_wind), sd(t.east_p), sd(t.east_t), sd(t.east_m),
-                         sd(t.north_wind), sd(t.north_p), sd(t.north_t), sd(t.north_m), t.cross_wind, t.cross_p,
-                         t.cross_t, t.cross_m, row.sigma_lon_deg, row.sigma_lat_deg);
+        s += fmt::format(
+            "{:.2f},{:.2f},{:.7f},{:.7f},{:.3f},{:.3f},{:.6g},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},"
+            "{:.3f},{:.6g},{:.6g},{:.6g},{:.6g},{:.7g},{:.7g}",
+            row.altitude_m, row.time_s, row.lat_deg, row.lon_deg, row.sigma_east_m(), row.sigma_north_m(),
+            t.cov_east_north_m2(), sd(t.east_wind), sd(t.east_p), sd(t.east_t), sd(t.east_m), sd(t.north_wind),
+            sd(t.north_p), sd(t.north_t), sd(t.north_m), t.cross_wind, t.cross_p, t.cross_t, t.cross_m,
+            row.sigma_lon_deg, row.sigma_lat_deg);
         if (row.sigma_band_m) {
             const auto& b = *row.sigma_band_m;
             s += fmt::format(",{:.3f},{:.3f},{:.3f},{:.3f}\n", b[0], b[1], b[2], b[3]);
@@ -98,27 +103,30 @@ nlohmann::ordered_json summary_json(const model::DispersionResult& r, const nloh
     j["rows"] = nlohmann::ordered_json::array();
     for (const auto& e : r.ellipses) {
         const auto& t = e.row.terms;
-        j["rows"].push_back({{"altitude_m", e.row.altitude_m},
-                             {"time_s", e.row.time_s},
-                             {"lat_deg", e.row.lat_deg},
-                             {"lon_deg", e.row.lon_deg},
-                             {"sigma_east_m", e.row.sigma_east_m()},
-                             {"sigma_north_m", e.row.sigma_north_m()},
-                             {"cov_east_north_m2", t.cov_east_north_m2()},
-                             {"correlation", e.row.correlation()},
-                             {"sigma_lon_deg", e.row.sigma_lon_deg},
-                             {"sigma_lat_deg", e.row.sigma_lat_deg},
-                             {"contributions_east_m", {{"wind", sd(t.east_wind)}, {"p", sd(t.east_p)}, {"t", sd(t.east_t)}, {"gas_mass", sd(t.east_m)}}},
-                             {"contributions_north_m", {{"wind", sd(t.north_wind)}, {"p", sd(t.north_p)}, {"t", sd(t.north_t)}, {"gas_mass", sd(t.north_m)}}},
-                             {"sigma_band_5_95_m",
-                              e.row.sigma_band_m
-                                  ? nlohmann::ordered_json{{"east", {(*e.row.sigma_band_m)[0], (*e.row.sigma_band_m)[1]}},
-                                                           {"north", {(*e.row.sigma_band_m)[2], (*e.row.sigma_band_m)[3]}}}
-                                  : nlohmann::ordered_json()},
-                             {"ellipse", ellipse_json(e.ellipse)},
-                             {"ellipse_covariance", ellipse_json(e.covariance)},
-                             {"ellipse_paper", ellipse_json(e.paper)},
-                             {"ellipse_wind_only", ellipse_json(e.wind_only)}});
+        j["rows"].push_back(
+            {{"altitude_m", e.row.altitude_m},
+             {"time_s", e.row.time_s},
+             {"lat_deg", e.row.lat_deg},
+             {"lon_deg", e.row.lon_deg},
+             {"sigma_east_m", e.row.sigma_east_m()},
+             {"sigma_north_m", e.row.sigma_north_m()},
+             {"cov_east_north_m2", t.cov_east_north_m2()},
+             {"correlation", e.row.correlation()},
+             {"sigma_lon_deg", e.row.sigma_lon_deg},
+             {"sigma_lat_deg", e.row.sigma_lat_deg},
+             {"contributions_east_m",
+              {{"wind", sd(t.east_wind)}, {"p", sd(t.east_p)}, {"t", sd(t.east_t)}, {"gas_mass", sd(t.east_m)}}},
+             {"contributions_north_m",
+              {{"wind", sd(t.north_wind)}, {"p", sd(t.north_p)}, {"t", sd(t.north_t)}, {"gas_mass", sd(t.north_m)}}},
+             {"sigma_band_5_95_m",
+              e.row.sigma_band_m
+                  ? nlohmann::ordered_json{{"east", {(*e.row.sigma_band_m)[0], (*e.row.sigma_band_m)[1]}},
+                                           {"north", {(*e.row.sigma_band_m)[2], (*e.row.sigma_band_m)[3]}}}
+                  : nlohmann::ordered_json()},
+             {"ellipse", ellipse_json(e.ellipse)},
+             {"ellipse_covariance", ellipse_json(e.covariance)},
+             {"ellipse_paper", ellipse_json(e.paper)},
+             {"ellipse_wind_only", ellipse_json(e.wind_only)}});
     }
     return j;
 }
@@ -127,7 +135,8 @@ std::vector<GeoPoint> ellipse_ring(const model::EllipseAtAltitude& e, const mode
     std::vector<GeoPoint> ring;
     for (const auto& [east, north] : model::ellipse_outline(shape, n_points))
         ring.push_back({e.row.lat_deg + north / metres_per_degree_lat(e.row.lat_deg, e.row.altitude_m),
-                        e.row.lon_deg + east / metres_per_degree_lon(e.row.lat_deg, e.row.altitude_m), e.row.altitude_m});
+                        e.row.lon_deg + east / metres_per_degree_lon(e.row.lat_deg, e.row.altitude_m),
+                        e.row.altitude_m});
     return ring;
 }
 
@@ -137,16 +146,26 @@ std::vector<GeoFeature> dispersion_features(const model::TrajectoryTable& t, con
     for (std::size_t i = 0; i < t.size(); ++i) track.points.push_back({t.lat_deg[i], t.lon_deg[i], t.altitude_m[i]});
     f.push_back(track);
     for (const auto& e : r.ellipses) {
-        GeoFeature poly{GeoFeature::Kind::polygon, fmt::format("{} ellipse at {:.0f} m (P = {:.4g})", r.ellipse_kind, e.row.altitude_m, r.probability),
-                        ellipse_ring(e, e.ellipse), {}};
-        poly.properties = {{"altitude_m", e.row.altitude_m}, {"probability", r.probability}, {"k", r.k},
-                           {"ellipse_kind", r.ellipse_kind}, {"sigma_east_m", e.row.sigma_east_m()},
-                           {"sigma_north_m", e.row.sigma_north_m()}, {"cov_east_north_m2", e.row.terms.cov_east_north_m2()},
-                           {"semi_major_m", e.ellipse.semi_major_m}, {"semi_minor_m", e.ellipse.semi_minor_m},
+        GeoFeature poly{
+            GeoFeature::Kind::polygon,
+            fmt::format("{} ellipse at {:.0f} m (P = {:.4g})", r.ellipse_kind, e.row.altitude_m, r.probability),
+            ellipse_ring(e, e.ellipse),
+            {}};
+        poly.properties = {{"altitude_m", e.row.altitude_m},
+                           {"probability", r.probability},
+                           {"k", r.k},
+                           {"ellipse_kind", r.ellipse_kind},
+                           {"sigma_east_m", e.row.sigma_east_m()},
+                           {"sigma_north_m", e.row.sigma_north_m()},
+                           {"cov_east_north_m2", e.row.terms.cov_east_north_m2()},
+                           {"semi_major_m", e.ellipse.semi_major_m},
+                           {"semi_minor_m", e.ellipse.semi_minor_m},
                            {"azimuth_deg", e.ellipse.azimuth_deg}};
         f.push_back(poly);
-        GeoFeature centre{GeoFeature::Kind::point, fmt::format("predicted position at {:.0f} m", e.row.altitude_m),
-                          {{e.row.lat_deg, e.row.lon_deg, e.row.altitude_m}}, {}};
+        GeoFeature centre{GeoFeature::Kind::point,
+                          fmt::format("predicted position at {:.0f} m", e.row.altitude_m),
+                          {{e.row.lat_deg, e.row.lon_deg, e.row.altitude_m}},
+                          {}};
         centre.properties = {{"altitude_m", e.row.altitude_m}, {"time_s", e.row.time_s}};
         f.push_back(centre);
     }
@@ -168,7 +187,8 @@ void draw_sigma_figure(const model::DispersionResult& r, const std::filesystem::
             for (const auto& row : r.rows) {
                 const auto& t = row.terms;
                 const double v[5] = {east ? t.var_east_m2() : t.var_north_m2(), east ? t.east_wind : t.north_wind,
-                                     east ? t.east_p : t.north_p, east ? t.east_t : t.north_t, east ? t.east_m : t.north_m};
+                                     east ? t.east_p : t.north_p, east ? t.east_t : t.north_t,
+                                     east ? t.east_m : t.north_m};
                 s.x.push_back(sd(v[k]) / 1000.0);
                 s.y.push_back(row.altitude_m / 1000.0);
             }
@@ -216,11 +236,13 @@ void draw_dispersion_map(const model::TrajectoryTable& t, const model::Dispersio
         const bool first = k == 0;
         if (k < points.size() && !points[k].empty()) {
             Series p{first ? "Monte Carlo positions" : "", {}, {}, "points", "pt 7 ps 0.4 lc rgb '#888888'"};
-            for (const auto& [e, n] : points[k]) p.x.push_back(e / 1000.0), p.y.push_back(n / 1000.0), box.add(e / 1000.0, n / 1000.0);
+            for (const auto& [e, n] : points[k])
+                p.x.push_back(e / 1000.0), p.y.push_back(n / 1000.0), box.add(e / 1000.0, n / 1000.0);
             f.series.push_back(p);
         }
-        const std::pair<const model::Ellipse*, const char*> shapes[3] = {
-            {&el.covariance, "lw 2 lc rgb '#d62728'"}, {&el.paper, "lw 2 dt 2 lc rgb '#1f77b4'"}, {&el.wind_only, "lw 1 dt 3 lc rgb '#2ca02c'"}};
+        const std::pair<const model::Ellipse*, const char*> shapes[3] = {{&el.covariance, "lw 2 lc rgb '#d62728'"},
+                                                                         {&el.paper, "lw 2 dt 2 lc rgb '#1f77b4'"},
+                                                                         {&el.wind_only, "lw 1 dt 3 lc rgb '#2ca02c'"}};
         const char* names[3] = {"covariance ellipse", "paper ellipse", "wind-only ellipse"};
         double label_x = -1e300, label_y = 0.0;  // the east-most point of the widest ring: the label goes beside it
         for (int s = 0; s < 3; ++s) {
@@ -234,15 +256,17 @@ void draw_dispersion_map(const model::TrajectoryTable& t, const model::Dispersio
             }
             f.series.push_back(ring);
         }
-        f.extra_commands.push_back(fmt::format("set label '{:g} km' at {:.3f},{:.3f} left offset 0.6,0 front textcolor rgb '#d62728'",
-                                               std::round(el.row.altitude_m / 100.0) / 10.0, label_x, label_y));
+        f.extra_commands.push_back(
+            fmt::format("set label '{:g} km' at {:.3f},{:.3f} left offset 0.6,0 front textcolor rgb '#d62728'",
+                        std::round(el.row.altitude_m / 100.0) / 10.0, label_x, label_y));
     }
     f.series.push_back(Series{"launch", {0.0}, {0.0}, "points", "pt 9 ps 2.2 lc rgb '#1a9641'"});
     const KmBox view = box.grown(0.08);
     add_coastlines(f, lat0, lon0, view);
     // Equal axes: give the canvas the data's aspect so that the map fills it.
     if (view.x1 > view.x0 && view.y1 > view.y0)
-        f.height_px = static_cast<int>(std::clamp(260.0 + 820.0 * (view.y1 - view.y0) / (view.x1 - view.x0), 480.0, 1100.0));
+        f.height_px =
+            static_cast<int>(std::clamp(260.0 + 820.0 * (view.y1 - view.y0) / (view.x1 - view.x0), 480.0, 1100.0));
     draw(f, out);
 }
 
@@ -263,8 +287,8 @@ std::string monte_carlo_points_csv(const model::MonteCarloResult& mc, const std:
             const double north = (p->first - lat0) * metres_per_degree_lat(lat0, altitudes_m[k]);
             const bool reached = k < mc.runs[i].reached.size() && mc.runs[i].reached[k];
             const double stop = k < mc.runs[i].stop_altitude_m.size() ? mc.runs[i].stop_altitude_m[k] : altitudes_m[k];
-            s += fmt::format("{},{:.1f},{:.7f},{:.7f},{:.2f},{:.2f},{:.4f},{},{:.1f}\n", i, altitudes_m[k], p->first, p->second,
-                             east, north, mc.runs[i].gas_mass_error_kg, reached ? 1 : 0, stop);
+            s += fmt::format("{},{:.1f},{:.7f},{:.7f},{:.2f},{:.2f},{:.4f},{},{:.1f}\n", i, altitudes_m[k], p->first,
+                             p->second, east, north, mc.runs[i].gas_mass_error_kg, reached ? 1 : 0, stop);
         }
     return s;
 }
@@ -286,7 +310,8 @@ void draw_monte_carlo(const model::MonteCarloResult& mc, const model::Dispersion
         const auto [lat0, lon0] = mc.nominal_lat_lon_deg[k];
         for (const auto& run : mc.runs) {
             if (!run.lat_lon_deg[k]) continue;
-            pts.x.push_back(std::remainder(run.lat_lon_deg[k]->second - lon0, 360.0) * metres_per_degree_lon(lat0, row.altitude_m) / 1000.0);
+            pts.x.push_back(std::remainder(run.lat_lon_deg[k]->second - lon0, 360.0) *
+                            metres_per_degree_lon(lat0, row.altitude_m) / 1000.0);
             pts.y.push_back((run.lat_lon_deg[k]->first - lat0) * metres_per_degree_lat(lat0, row.altitude_m) / 1000.0);
         }
         f.series.push_back(pts);
@@ -308,8 +333,11 @@ void draw_monte_carlo(const model::MonteCarloResult& mc, const model::Dispersion
         panels.push_back(f);
     }
     const int n = static_cast<int>(panels.size());
-    draw(panels, Layout{1, n, fmt::format("Monte Carlo check of the analytic dispersion ({} runs, P = {:.4g})", mc.runs.size(), nominal.probability),
-                        std::min(600 * n, 1800), 640},
+    draw(panels,
+         Layout{1, n,
+                fmt::format("Monte Carlo check of the analytic dispersion ({} runs, P = {:.4g})", mc.runs.size(),
+                            nominal.probability),
+                std::min(600 * n, 1800), 640},
          out);
 }
 

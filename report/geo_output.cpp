@@ -17,11 +17,20 @@ std::string xml_escape(const std::string& s) {
     std::string out;
     for (char c : s) {
         switch (c) {
-            case '&': out += "&amp;"; break;
-            case '<': out += "&lt;"; break;
-            case '>': out += "&gt;"; break;
-            case '"': out += "&quot;"; break;
-            default: out += c;
+            case '&':
+                out += "&amp;";
+                break;
+            case '<':
+                out += "&lt;";
+                break;
+            case '>':
+                out += "&gt;";
+                break;
+            case '"':
+                out += "&quot;";
+                break;
+            default:
+                out += c;
         }
     }
     return out;
@@ -30,7 +39,8 @@ std::string xml_escape(const std::string& s) {
 std::string kml_coordinates(const std::vector<GeoPoint>& pts, bool close) {
     std::string s;
     for (const auto& p : pts) s += fmt::format("{:.7f},{:.7f},{:.1f} ", p.lon_deg, p.lat_deg, p.altitude_m);
-    if (close && !pts.empty()) s += fmt::format("{:.7f},{:.7f},{:.1f}", pts[0].lon_deg, pts[0].lat_deg, pts[0].altitude_m);
+    if (close && !pts.empty())
+        s += fmt::format("{:.7f},{:.7f},{:.1f}", pts[0].lon_deg, pts[0].lat_deg, pts[0].altitude_m);
     return s;
 }
 
@@ -76,7 +86,8 @@ std::string to_geojson(const std::vector<GeoFeature>& features) {
 }
 
 std::string to_kml(const std::vector<GeoFeature>& features, const std::string& document_name) {
-    std::string s = "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<kml xmlns=\"http://www.opengis.net/kml/2.2\">\n<Document>\n";
+    std::string s =
+        "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<kml xmlns=\"http://www.opengis.net/kml/2.2\">\n<Document>\n";
     s += "<name>" + xml_escape(document_name) + "</name>\n";
     s += "<Style id=\"track\"><LineStyle><color>ff0000ff</color><width>2</width></LineStyle></Style>\n";
     s += "<Style id=\"ellipse\"><LineStyle><color>ff00ffff</color><width>2</width></LineStyle>"
@@ -105,10 +116,11 @@ std::string to_kml(const std::vector<GeoFeature>& features, const std::string& d
             const auto parts = split_at_antimeridian(f.points, polygon);
             if (parts.size() > 1) s += "<MultiGeometry>\n";
             for (const auto& part : parts)
-                s += polygon ? "<Polygon><altitudeMode>absolute</altitudeMode><outerBoundaryIs><LinearRing><coordinates>" +
-                                   kml_coordinates(part, true) + "</coordinates></LinearRing></outerBoundaryIs></Polygon>\n"
-                             : "<LineString><altitudeMode>absolute</altitudeMode><coordinates>" +
-                                   kml_coordinates(part, false) + "</coordinates></LineString>\n";
+                s += polygon
+                         ? "<Polygon><altitudeMode>absolute</altitudeMode><outerBoundaryIs><LinearRing><coordinates>" +
+                               kml_coordinates(part, true) + "</coordinates></LinearRing></outerBoundaryIs></Polygon>\n"
+                         : "<LineString><altitudeMode>absolute</altitudeMode><coordinates>" +
+                               kml_coordinates(part, false) + "</coordinates></LineString>\n";
             if (parts.size() > 1) s += "</MultiGeometry>\n";
         }
         s += "</Placemark>\n";

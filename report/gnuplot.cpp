@@ -30,7 +30,8 @@ std::string quote(const std::string& s) {
 std::string terminal(const fs::path& out, int width, int height) {
     const std::string ext = out.extension().string();
     if (ext == ".png") return fmt::format("set terminal pngcairo size {},{} enhanced font 'Sans,10'", width, height);
-    if (ext == ".svg") return fmt::format("set terminal svg size {},{} enhanced font 'Sans,10' background '#ffffff'", width, height);
+    if (ext == ".svg")
+        return fmt::format("set terminal svg size {},{} enhanced font 'Sans,10' background '#ffffff'", width, height);
     throw UsageError(fmt::format("{}: a figure must be .png or .svg", out.string()));
 }
 
@@ -138,7 +139,8 @@ void draw(const std::vector<Figure>& figures, const Layout& layout, const fs::pa
         if (!data) throw DataError(fmt::format("cannot write the plot data file {}", data_path.string()));
         int block = 0;
         if (figures.size() > 1 || !layout.title.empty())
-            script += fmt::format("set multiplot layout {},{} title {}\n", layout.rows, layout.columns, quote(layout.title));
+            script +=
+                fmt::format("set multiplot layout {},{} title {}\n", layout.rows, layout.columns, quote(layout.title));
         for (const Figure& f : figures)
             script += figure_script(f, data, data_path, block) + "unset label\nunset arrow\nunset logscale\n";
         if (figures.size() > 1 || !layout.title.empty()) script += "unset multiplot\n";

@@ -55,8 +55,8 @@ void write_trajectory_geojson(std::ostream& out, const std::vector<model::Trajec
     out << to_geojson(track_features(points, name, description));
 }
 
-void write_trajectory_kml(std::ostream& out, const std::vector<model::TrajectoryPoint>& points,
-                          const std::string& name, const std::string& description) {
+void write_trajectory_kml(std::ostream& out, const std::vector<model::TrajectoryPoint>& points, const std::string& name,
+                          const std::string& description) {
     out << to_kml(track_features(points, name, description), name);
 }
 

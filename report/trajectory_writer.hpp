@@ -28,7 +28,7 @@ void write_trajectory_geojson(std::ostream& out, const std::vector<model::Trajec
 
 /// A KML document with the track as a LineString at absolute altitude (Google Earth) and the last
 /// point as a Placemark.
-void write_trajectory_kml(std::ostream& out, const std::vector<model::TrajectoryPoint>& points,
-                          const std::string& name, const std::string& description);
+void write_trajectory_kml(std::ostream& out, const std::vector<model::TrajectoryPoint>& points, const std::string& name,
+                          const std::string& description);
 
 }  // namespace bdisp::report

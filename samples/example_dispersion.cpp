@@ -41,9 +41,10 @@ int main(int argc, char** argv) {
         if (argc > 5) options.altitudes_m = {std::atof(argv[5])};
         const auto result = bdisp::model::compute_dispersion(trajectory, models, options);
         for (const auto& e : result.ellipses)
-            std::printf("%.0f m: sigma_E %.1f m, sigma_N %.1f m, correlation %+.3f, ellipse %.0f x %.0f m at %.1f deg\n",
-                        e.row.altitude_m, e.row.sigma_east_m(), e.row.sigma_north_m(), e.row.correlation(),
-                        e.ellipse.semi_major_m, e.ellipse.semi_minor_m, e.ellipse.azimuth_deg);
+            std::printf(
+                "%.0f m: sigma_E %.1f m, sigma_N %.1f m, correlation %+.3f, ellipse %.0f x %.0f m at %.1f deg\n",
+                e.row.altitude_m, e.row.sigma_east_m(), e.row.sigma_north_m(), e.row.correlation(),
+                e.ellipse.semi_major_m, e.ellipse.semi_minor_m, e.ellipse.azimuth_deg);
         return 0;
     } catch (const std::exception& e) {
         std::fprintf(stderr, "example_dispersion: %s\n", e.what());

@@ -44,8 +44,7 @@ bool covers_range(const SiteProfile& profile, const StatsOptions& options) noexc
            profile.levels.back().altitude_m >= options.zmax_m - options.coverage_tolerance_m;
 }
 
-std::vector<VariableValues> interpolate_profile(const SiteProfile& profile,
-                                                std::span<const double> altitudes_m) {
+std::vector<VariableValues> interpolate_profile(const SiteProfile& profile, std::span<const double> altitudes_m) {
     const auto& lv = profile.levels;
     std::vector<VariableValues> out(altitudes_m.size());
     std::size_t k = 0;  // segment [k, k+1]; altitudes are increasing, so k only moves up
@@ -64,8 +63,7 @@ std::vector<VariableValues> interpolate_profile(const SiteProfile& profile,
     return out;
 }
 
-LevelErrors level_errors(const SiteProfile& forecast, const SiteProfile& analysis,
-                         const StatsOptions& options) {
+LevelErrors level_errors(const SiteProfile& forecast, const SiteProfile& analysis, const StatsOptions& options) {
     LevelErrors out;
     const auto& an = analysis.levels;
     for (std::size_t k = 0; k < an.size(); ++k) {
@@ -82,8 +80,7 @@ LevelErrors level_errors(const SiteProfile& forecast, const SiteProfile& analysi
     return out;
 }
 
-GridErrors grid_errors(const SiteProfile& forecast, const SiteProfile& analysis,
-                       const StatsOptions& options) {
+GridErrors grid_errors(const SiteProfile& forecast, const SiteProfile& analysis, const StatsOptions& options) {
     const int n = options.n_grid();
     std::vector<double> z(static_cast<std::size_t>(n));
     for (int c = 0; c < n; ++c) z[static_cast<std::size_t>(c)] = options.zmin_m + c * options.dz_m;
@@ -96,8 +93,7 @@ GridErrors grid_errors(const SiteProfile& forecast, const SiteProfile& analysis,
     return out;
 }
 
-Pairing match_pairs(std::span<const SiteProfile> forecasts, std::span<const SiteProfile> analyses,
-                    double lead_h) {
+Pairing match_pairs(std::span<const SiteProfile> forecasts, std::span<const SiteProfile> analyses, double lead_h) {
     std::map<UtcSeconds, std::size_t> by_valid;  // first analysis at each valid time
     for (std::size_t i = 0; i < analyses.size(); ++i)
         if (analyses[i].key.kind == ProfileKind::analysis) by_valid.emplace(analyses[i].key.valid_time(), i);

@@ -32,8 +32,7 @@ bool covers_range(const SiteProfile& profile, const StatsOptions& options) noexc
 /// linearly in altitude (p = exp of the interpolated ln p: exact for an isothermal layer, where
 /// ln p is linear in z). Outside the profile the two nearest levels are extrapolated linearly.
 /// The profile must satisfy profile_problem() == nullopt.
-std::vector<VariableValues> interpolate_profile(const SiteProfile& profile,
-                                                std::span<const double> altitudes_m);
+std::vector<VariableValues> interpolate_profile(const SiteProfile& profile, std::span<const double> altitudes_m);
 
 /// The error at the analysis levels inside [zmin_m, zmax_m] (levels estimator): the analysis
 /// values as they are, the forecast interpolated to each analysis level's altitude.
@@ -42,14 +41,12 @@ struct LevelErrors {
     std::vector<double> altitude_m;     ///< the analysis level's altitude
     std::vector<VariableValues> error;  ///< fc - an per point
 };
-LevelErrors level_errors(const SiteProfile& forecast, const SiteProfile& analysis,
-                         const StatsOptions& options);
+LevelErrors level_errors(const SiteProfile& forecast, const SiteProfile& analysis, const StatsOptions& options);
 
 /// The error on the grid zmin_m + c dz_m, c = 0..n_grid()-1 (grid estimator): both profiles
 /// interpolated. error[variable][node].
 using GridErrors = std::array<std::vector<double>, n_variables>;
-GridErrors grid_errors(const SiteProfile& forecast, const SiteProfile& analysis,
-                       const StatsOptions& options);
+GridErrors grid_errors(const SiteProfile& forecast, const SiteProfile& analysis, const StatsOptions& options);
 
 /// One forecast matched with the analysis valid at its base time + step.
 struct PairIndex {
@@ -62,7 +59,6 @@ struct Pairing {
 };
 /// Pairs each forecast of step `lead_h` (to 1 second) with the analysis whose valid time equals
 /// the forecast's base time + lead (analyses: kind analysis, step 0; ensemble member ignored).
-Pairing match_pairs(std::span<const SiteProfile> forecasts, std::span<const SiteProfile> analyses,
-                    double lead_h);
+Pairing match_pairs(std::span<const SiteProfile> forecasts, std::span<const SiteProfile> analyses, double lead_h);
 
 }  // namespace bdisp::stats

@@ -2,9 +2,9 @@
 
 #include "core/constants.hpp"
 #include "core/error.hpp"
+#include "core/exponential_process.hpp"
 #include "core/files.hpp"
 #include "core/random.hpp"
-#include "core/exponential_process.hpp"
 #include "synth/correlated_errors.hpp"
 #include "synth/synthetic_weather.hpp"
 
@@ -14,8 +14,8 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
-#include <functional>
 #include <fstream>
+#include <functional>
 #include <map>
 #include <mutex>
 #include <thread>
@@ -131,9 +131,10 @@ public:
             e.h_fc[k] = c.geopotential_height_of_pressure_m(p_k - e.dp[k]);
             e.z_fc[k] = geometric_from_geopotential_height_m(e.h_fc[k]);
             if (k > 0 && !(e.z_fc[k] > e.z_fc[k - 1]))
-                throw DataError(fmt::format("the pressure error at {} hPa reorders the forecast levels; lower r0 of p "
-                                            "for lead {} h",
-                                            m_levels[n - 1 - k], step_h));
+                throw DataError(
+                    fmt::format("the pressure error at {} hPa reorders the forecast levels; lower r0 of p "
+                                "for lead {} h",
+                                m_levels[n - 1 - k], step_h));
         }
         // u, v, T errors at the forecast levels' own altitudes.
         const char* names[3] = {"u", "v", "t"};
@@ -168,14 +169,15 @@ public:
             s.v_m_s.back() += e.err[1][k];
             s.t_k.back() += e.err[2][k];
             if (rows)
-                rows->push_back({base, step_h, m_levels[kk], e.z_an[k], e.z_fc[k], e.err[0][k], e.err[1][k],
-                                 e.err[2][k], e.dp[k]});
+                rows->push_back(
+                    {base, step_h, m_levels[kk], e.z_an[k], e.z_fc[k], e.err[0][k], e.err[1][k], e.err[2][k], e.dp[k]});
         }
         return s;
     }
 
     // The errors of every forecast correlated in time (docs/synth.md), drawn run after run.
-    std::map<std::pair<UtcSeconds, long>, ForecastErrors> correlated_errors(const std::vector<UtcSeconds>& bases) const {
+    std::map<std::pair<UtcSeconds, long>, ForecastErrors> correlated_errors(
+        const std::vector<UtcSeconds>& bases) const {
         const FineGrid grid;
         const std::size_t per_var = drivers_per_variable(grid, m_levels.size());
         SeparableTimeDrivers drivers(4 * per_var, m_o.steps_h, valid_time_lattice_h(m_o.steps_h, m_o.run_hours),
@@ -202,8 +204,12 @@ public:
         out.resize(n);
         const double u = s.u_m_s[k], v = s.v_m_s[k];
         switch (param_id) {
-            case param_u: std::fill(out.begin(), out.end(), u); break;
-            case param_v: std::fill(out.begin(), out.end(), v); break;
+            case param_u:
+                std::fill(out.begin(), out.end(), u);
+                break;
+            case param_v:
+                std::fill(out.begin(), out.end(), v);
+                break;
             case param_t: {
                 const double a = m_f0 / constants::r_air_j_kg_k;
                 for (std::size_t i = 0; i < n; ++i)
@@ -217,7 +223,8 @@ public:
                 for (std::size_t i = 0; i < n; ++i) out[i] = scale * (phi0 + m_f0 * (v * m_x_m[i] - u * m_y_m[i]));
                 break;
             }
-            default: throw DataError(fmt::format("synth cannot make parameter {}", param_id));
+            default:
+                throw DataError(fmt::format("synth cannot make parameter {}", param_id));
         }
     }
 
@@ -246,11 +253,16 @@ std::string stamp(UtcSeconds t) { return fmt::format("{:08d}_{:02d}", grib_date(
 
 const char* param_name(long id) {
     switch (id) {
-        case param_z: return "z";
-        case param_gh: return "gh";
-        case param_t: return "t";
-        case param_u: return "u";
-        case param_v: return "v";
+        case param_z:
+            return "z";
+        case param_gh:
+            return "gh";
+        case param_t:
+            return "t";
+        case param_u:
+            return "u";
+        case param_v:
+            return "v";
     }
     return "?";
 }
@@ -278,8 +290,12 @@ std::vector<FileJob> plan(const SynthOptions& o) {
         for (const Field& f : fields) {
             const std::string name = fmt::format("{}_{}", f.type, stamp(f.base));
             switch (o.layout) {
-                case Layout::per_base: add(fs::path(f.type) / (name + ".grib"), f); break;
-                case Layout::mixed: add(fmt::format("{:08d}.grib", grib_date(day)), f); break;
+                case Layout::per_base:
+                    add(fs::path(f.type) / (name + ".grib"), f);
+                    break;
+                case Layout::mixed:
+                    add(fmt::format("{:08d}.grib", grib_date(day)), f);
+                    break;
                 case Layout::per_param:
                     for (long p : params) {
                         Field g = f;
@@ -355,10 +371,11 @@ SynthSummary write_archive(const SynthOptions& o) {
                 for (const Field& f : jobs[j].fields) {
                     std::vector<ErrorRow>* rows =
                         o.dump_errors && (f.param_id == 0 || f.param_id == height_param) ? &error_rows[j] : nullptr;
-                    const SiteLevels s = f.type == "an" ? gen.analysis(f.base)
-                                         : correlated.empty()
-                                             ? gen.forecast(f.base, f.step_h, gen.independent_errors(f.base, f.step_h), rows)
-                                             : gen.forecast(f.base, f.step_h, correlated.at({f.base, f.step_h}), rows);
+                    const SiteLevels s =
+                        f.type == "an" ? gen.analysis(f.base)
+                        : correlated.empty()
+                            ? gen.forecast(f.base, f.step_h, gen.independent_errors(f.base, f.step_h), rows)
+                            : gen.forecast(f.base, f.step_h, correlated.at({f.base, f.step_h}), rows);
                     for (long p : all_params) {
                         if (f.param_id != 0 && f.param_id != p) continue;
                         for (std::size_t k = 0; k < gen.levels().size(); ++k) {

@@ -82,7 +82,8 @@ ErrorTruth ErrorTruth::read(const std::filesystem::path& path) {
             fail("has a field of the wrong type");
         }
         if (!(t.time.tau_h >= 0.0)) fail(fmt::format("has tau_h = {}, which must be >= 0", t.time.tau_h));
-        if (!(t.time.tau_base_h >= 0.0)) fail(fmt::format("has tau_base_h = {}, which must be >= 0", t.time.tau_base_h));
+        if (!(t.time.tau_base_h >= 0.0))
+            fail(fmt::format("has tau_base_h = {}, which must be >= 0", t.time.tau_base_h));
     }
     return t;
 }

@@ -27,22 +27,22 @@ double smooth_max(double a, double b, double w) { return 0.5 * (a + b + std::sqr
 
 // Standard deviations of the anomalies (SI units).
 constexpr WeatherAnomalies anomaly_sigma{
-    3.0,      // surface_t_k
-    0.4e-3,   // lapse_k_m
-    3.0,      // strat_t_k
-    10.0,     // jet_speed_m_s
-    1000.0,   // jet_altitude_m
-    7.0,      // meridional_m_s
-    6.0,      // strat_wind_m_s
-    900.0,    // surface_p_pa
-    0.8,      // wave_t_sin_k
-    0.8,      // wave_t_cos_k
+    3.0,     // surface_t_k
+    0.4e-3,  // lapse_k_m
+    3.0,     // strat_t_k
+    10.0,    // jet_speed_m_s
+    1000.0,  // jet_altitude_m
+    7.0,     // meridional_m_s
+    6.0,     // strat_wind_m_s
+    900.0,   // surface_p_pa
+    0.8,     // wave_t_sin_k
+    0.8,     // wave_t_cos_k
 };
 
 constexpr std::size_t n_anomalies = sizeof(WeatherAnomalies) / sizeof(double);
 
 std::array<double, n_anomalies> as_array(const WeatherAnomalies& a) {
-    return {a.surface_t_k, a.lapse_k_m,       a.strat_t_k,      a.jet_speed_m_s, a.jet_altitude_m,
+    return {a.surface_t_k,    a.lapse_k_m,      a.strat_t_k,    a.jet_speed_m_s, a.jet_altitude_m,
             a.meridional_m_s, a.strat_wind_m_s, a.surface_p_pa, a.wave_t_sin_k,  a.wave_t_cos_k};
 }
 WeatherAnomalies from_array(const std::array<double, n_anomalies>& x) {
@@ -87,8 +87,8 @@ double Column::temperature_k(double h) const {
     const double t_strat = model::ussa1976_at_geopotential(std::max(h, 11000.0)).temperature_k -
                            8.0 * m_season * smoothstep((h - 15000.0) / 15000.0) + m_a.strat_t_k;
     // Tropopause where the two meet, rounded over ~3 K; a travelling-wave perturbation above 2 km.
-    const double wave = smoothstep((h - 2000.0) / 3000.0) *
-                        (m_a.wave_t_sin_k * std::sin(two_pi * h / 7000.0) + m_a.wave_t_cos_k * std::cos(two_pi * h / 7000.0));
+    const double wave = smoothstep((h - 2000.0) / 3000.0) * (m_a.wave_t_sin_k * std::sin(two_pi * h / 7000.0) +
+                                                             m_a.wave_t_cos_k * std::cos(two_pi * h / 7000.0));
     return smooth_max(t_trop, t_strat, 3.0) + wave;
 }
 
@@ -110,7 +110,8 @@ double Column::v_m_s(double h) const {
 double Column::pressure_pa(double h) const {
     const double x = (h - m_h0_m) / m_dh_m;
     if (!(x >= 0.0 && x <= static_cast<double>(m_ln_p.size() - 1)))
-        throw DataError(fmt::format("synthetic column asked for height {} m outside {}..{} m", h, min_height_m(), max_height_m()));
+        throw DataError(
+            fmt::format("synthetic column asked for height {} m outside {}..{} m", h, min_height_m(), max_height_m()));
     const std::size_t i = std::min(static_cast<std::size_t>(x), m_ln_p.size() - 2);
     const double f = x - static_cast<double>(i);
     return std::exp(m_ln_p[i] + f * (m_ln_p[i + 1] - m_ln_p[i]));

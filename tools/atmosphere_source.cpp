@@ -42,7 +42,8 @@ void AtmosphereSource::add_options(CLI::App& app) {
                    "wind on the standard atmosphere: CSV with altitude_m,u_m_s,v_m_s (default calm)");
     app.add_option("--profile", m_profile,
                    "site profile(s): CSV with altitude_m,pressure_pa,temperature_k,u_m_s,v_m_s[,valid_time]");
-    app.add_option("--forecast", m_forecast, "forecast GRIB files or directories (u, v, t and z/gh on pressure or model levels)")
+    app.add_option("--forecast", m_forecast,
+                   "forecast GRIB files or directories (u, v, t and z/gh on pressure or model levels)")
         ->expected(1, -1);
     app.add_option("--base", m_base, "forecast run to use, ISO 8601 UTC (default: the latest before --launch)");
     app.add_flag("--profile-only", m_profile_only,
@@ -64,13 +65,15 @@ void AtmosphereSource::validate() {
         if (m_forecast.empty()) throw UsageError("--base chooses a forecast run: it needs --forecast");
     }
     if (!m_forecast.empty() && (m_standard || !m_wind_profile.empty() || !m_profile.empty()))
-        throw UsageError("--forecast gives the whole atmosphere: it cannot be combined with --standard-atmosphere, "
-                         "--wind-profile or --profile");
+        throw UsageError(
+            "--forecast gives the whole atmosphere: it cannot be combined with --standard-atmosphere, "
+            "--wind-profile or --profile");
     if (m_profile_only && m_forecast.empty()) throw UsageError("--profile-only applies to --forecast");
     if (m_area.spacing_deg > m_area.half_width_deg) throw UsageError("--area-spacing-deg must not exceed --area-deg");
     if (!m_profile.empty() && (m_standard || !m_wind_profile.empty()))
-        throw UsageError("--profile gives the whole atmosphere: it cannot be combined with --standard-atmosphere "
-                         "or --wind-profile");
+        throw UsageError(
+            "--profile gives the whole atmosphere: it cannot be combined with --standard-atmosphere "
+            "or --wind-profile");
 }
 
 std::unique_ptr<model::AtmosphereField> AtmosphereSource::build(const model::Balloon& balloon, UtcSeconds launch,
@@ -91,16 +94,17 @@ std::unique_ptr<model::AtmosphereField> AtmosphereSource::build(const model::Bal
         if (m_profile_only) {
             forecast::ForecastProfiles fc =
                 forecast::load_forecast_profiles(paths, balloon.launch_lat_deg, balloon.launch_lon_deg, launch,
-                                              balloon.launch_altitude_m, base, 3.0 * 3600.0, decoding);
-            fmt::print(stderr, "bdisp {}: forecast run {} at the launch site ({} step(s), {} message(s) in {} file(s)){}\n",
+                                                 balloon.launch_altitude_m, base, 3.0 * 3600.0, decoding);
+            fmt::print(stderr,
+                       "bdisp {}: forecast run {} at the launch site ({} step(s), {} message(s) in {} file(s)){}\n",
                        command, format_iso8601(fc.base_time), fc.profiles.size(), fc.n_messages, fc.n_files,
                        others(fc.other_runs));
             m_description = "forecast run " + format_iso8601(fc.base_time) + ", site profile";
             return std::make_unique<model::ProfileAtmosphereField>(std::move(fc.profiles));
         }
-        forecast::ForecastLattice fc = forecast::load_forecast_lattice(paths, balloon.launch_lat_deg, balloon.launch_lon_deg,
-                                                                 launch, balloon.launch_altitude_m, base, m_area,
-                                                                 3.0 * 3600.0, decoding);
+        forecast::ForecastLattice fc =
+            forecast::load_forecast_lattice(paths, balloon.launch_lat_deg, balloon.launch_lon_deg, launch,
+                                            balloon.launch_altitude_m, base, m_area, 3.0 * 3600.0, decoding);
         fmt::print(stderr,
                    "bdisp {}: forecast run {} on {} x {} points {:.2f}..{:.2f}N {:.2f}..{:.2f}E ({} without a complete "
                    "profile; {} message(s) in {} file(s)){}\n",
@@ -114,11 +118,15 @@ std::unique_ptr<model::AtmosphereField> AtmosphereSource::build(const model::Bal
         m_description = "site profiles " + m_profile;
         return std::make_unique<model::ProfileAtmosphereField>(model::read_site_profiles_csv(m_profile));
     }
-    m_description = m_wind_profile.empty() ? "US Standard Atmosphere 1976, calm" : "US Standard Atmosphere 1976, wind " + m_wind_profile;
+    m_description = m_wind_profile.empty() ? "US Standard Atmosphere 1976, calm"
+                                           : "US Standard Atmosphere 1976, wind " + m_wind_profile;
     // Never silent about the air it flies in: no atmosphere at all is legal but rarely meant.
     if (!m_standard && m_wind_profile.empty())
-        fmt::print(stderr, "bdisp {}: no --forecast, --profile or --standard-atmosphere: the balloon flies in calm standard air "
-                           "(US Standard Atmosphere 1976, no wind)\n", command);
+        fmt::print(
+            stderr,
+            "bdisp {}: no --forecast, --profile or --standard-atmosphere: the balloon flies in calm standard air "
+            "(US Standard Atmosphere 1976, no wind)\n",
+            command);
     else if (m_wind_profile.empty())
         fmt::print(stderr, "bdisp {}: --standard-atmosphere without --wind-profile: calm air (no wind)\n", command);
     return std::make_unique<model::StandardAtmosphereField>(

@@ -3,9 +3,9 @@
 // a site-profile CSV, or the US Standard Atmosphere with a wind profile.
 
 #include "core/datetime.hpp"
+#include "forecast/forecast_profiles.hpp"
 #include "model/atmosphere_field.hpp"
 #include "model/balloon.hpp"
-#include "forecast/forecast_profiles.hpp"
 
 #include <CLI/CLI.hpp>
 

@@ -27,8 +27,10 @@ public:
         m_app.description(
             "Writes a synthetic IFS-like archive for Arbatax (winter 2007, lead times 6 and 18 h), ingests it\n"
             "into a catalog, fits the error models, predicts the ascent of the sample balloon\n"
-            "(samples/balloon-dtft1.json) on the 18 h forecast for 2007-02-24, propagates the errors onto it by LinCov\n"
-            "and checks the ellipse by Monte Carlo. Prints sigma and the ellipse at 29.5 km (LinCov ends where the envelope reaches its design volume, just below 30 km), the\n"
+            "(samples/balloon-dtft1.json) on the 18 h forecast for 2007-02-24, propagates the errors onto it by "
+            "LinCov\n"
+            "and checks the ellipse by Monte Carlo. Prints sigma and the ellipse at 29.5 km (LinCov ends where the "
+            "envelope reaches its design volume, just below 30 km), the\n"
             "coverage of both ellipses, and where the files are; report.html shows it all on a map.");
         m_app.add_option("--out", m_out, "output folder (must not exist, or be empty)")->capture_default_str();
         m_app.add_option("--samples", m_samples,
@@ -44,7 +46,8 @@ public:
         const fs::path out(m_out);
         check_output_folder(out);
         if (fs::exists(out) && !fs::is_empty(out) && !m_force)
-            throw DataError(fmt::format("{} is not empty; the demo writes into a fresh folder (or use --force)", m_out));
+            throw DataError(
+                fmt::format("{} is not empty; the demo writes into a fresh folder (or use --force)", m_out));
         create_output_folder(out);
         const std::string balloon = (fs::path(m_samples) / "balloon-dtft1.json").string();
         if (!fs::exists(balloon)) throw DataError(fmt::format("the sample balloon {} is missing (--samples)", balloon));
@@ -64,13 +67,21 @@ public:
                          "2007-02-23T12:00Z", "--sensitivity", "numeric", "--out", traj, "--overwrite"});
         const std::string disp = (out / "disperse").string();
         step("disperse", {"--db", db, "--site", "arbatax", "--lead", "18", "--balloon", balloon, "--launch",
-                          "2007-02-24T06:00Z", "--forecast", archive + "/fc", "--base", "2007-02-23T12:00Z", "--altitudes",
-                          "10000,20000,29500", "--out", disp, "--force"});
+                          "2007-02-24T06:00Z", "--forecast", archive + "/fc", "--base", "2007-02-23T12:00Z",
+                          "--altitudes", "10000,20000,29500", "--out", disp, "--force"});
         const std::string mc = (out / "montecarlo").string();
-        step("montecarlo",
-             {"--db", db, "--site", "arbatax", "--lead", "18", "--balloon", balloon, "--launch", "2007-02-24T06:00Z",
-              "--forecast", archive + "/fc", "--base", "2007-02-23T12:00Z", "--runs",
-              std::to_string(m_runs), "--seed", "1", "--altitudes", "29500", "--out", mc, "--force"});
+        step("montecarlo", {"--db",        db,
+                            "--site",      "arbatax",
+                            "--lead",      "18",
+                            "--balloon",   balloon,
+                            "--launch",    "2007-02-24T06:00Z",
+                            "--forecast",  archive + "/fc",
+                            "--base",      "2007-02-23T12:00Z",
+                            "--runs",      std::to_string(m_runs),
+                            "--seed",      "1",
+                            "--altitudes", "29500",
+                            "--out",       mc,
+                            "--force"});
         const std::string report = (out / "report.html").string();
         step("report", {"--disperse", disp, "--montecarlo", mc, "--trajectory", traj, "--title",
                         "bdisp demo: Arbatax, launch 2007-02-24 06 UTC, lead 18 h", "--out", report, "--force"});
@@ -81,22 +92,25 @@ public:
         const auto coverage = read_json(fs::path(mc) / "coverage.json");
         fmt::print("\nbdisp demo: Arbatax, launch 2007-02-24 06 UTC, lead 18 h, P = {:.4g} ({:.0f} s)\n",
                    summary["probability"].get<double>(), seconds);
-        fmt::print("{:>9} {:>11} {:>11} {:>7} {:>26}\n", "altitude", "sigma_E", "sigma_N", "corr", "covariance ellipse");
+        fmt::print("{:>9} {:>11} {:>11} {:>7} {:>26}\n", "altitude", "sigma_E", "sigma_N", "corr",
+                   "covariance ellipse");
         for (const auto& r : summary["rows"])
             fmt::print("{:>7.0f} m {:>9.0f} m {:>9.0f} m {:>+7.2f} {:>9.0f} x {:>6.0f} m at {:>3.0f} deg\n",
                        r["altitude_m"].get<double>(), r["sigma_east_m"].get<double>(), r["sigma_north_m"].get<double>(),
                        r["correlation"].get<double>(), r["ellipse"]["semi_major_m"].get<double>(),
                        r["ellipse"]["semi_minor_m"].get<double>(), r["ellipse"]["azimuth_deg"].get<double>());
         for (const auto& r : coverage["rows"])
-            fmt::print("Monte Carlo at {:.0f} m ({} runs): {:.1f}% inside the covariance ellipse, {:.1f}% inside the "
-                       "paper's, {:.1f}% inside the wind-only one; sample/analytic sigma E {:.3f}, N {:.3f}\n",
-                       r["altitude_m"].get<double>(), r["n_runs"].get<int>(), 100 * r["inside_frac"].get<double>(),
-                       100 * r["inside_frac_paper"].get<double>(), 100 * r["inside_frac_wind_only"].get<double>(),
-                       r["sigma_ratio_east"].get<double>(), r["sigma_ratio_north"].get<double>());
-        fmt::print("files: {}/ (report.html, archive/, catalog.sqlite, trajectory.csv, disperse/: sigma.csv summary.json "
-                   "dispersion.geojson dispersion.kml sigma.png dispersion.png; montecarlo/: points.csv "
-                   "coverage.json montecarlo.png)\n",
-                   m_out);
+            fmt::print(
+                "Monte Carlo at {:.0f} m ({} runs): {:.1f}% inside the covariance ellipse, {:.1f}% inside the "
+                "paper's, {:.1f}% inside the wind-only one; sample/analytic sigma E {:.3f}, N {:.3f}\n",
+                r["altitude_m"].get<double>(), r["n_runs"].get<int>(), 100 * r["inside_frac"].get<double>(),
+                100 * r["inside_frac_paper"].get<double>(), 100 * r["inside_frac_wind_only"].get<double>(),
+                r["sigma_ratio_east"].get<double>(), r["sigma_ratio_north"].get<double>());
+        fmt::print(
+            "files: {}/ (report.html, archive/, catalog.sqlite, trajectory.csv, disperse/: sigma.csv summary.json "
+            "dispersion.geojson dispersion.kml sigma.png dispersion.png; montecarlo/: points.csv "
+            "coverage.json montecarlo.png)\n",
+            m_out);
         return 0;
     }
 
@@ -110,7 +124,8 @@ private:
             if (!c->setup(args)) throw Error(fmt::format("demo: bdisp {} printed its help instead of running", name));
             const int rc = c->run();
             std::fflush(stdout);
-            if (rc != 0) throw DataError(fmt::format("demo: bdisp {} left something out (exit {}); see above", name, rc));
+            if (rc != 0)
+                throw DataError(fmt::format("demo: bdisp {} left something out (exit {}); see above", name, rc));
             return;
         }
         throw Error(fmt::format("demo: no command {}", name));

@@ -6,8 +6,8 @@
 #include "model/dispersion.hpp"
 #include "model/lincov.hpp"
 #include "model/sensitivity.hpp"
-#include "report/trajectory_writer.hpp"
 #include "report/dispersion_output.hpp"
+#include "report/trajectory_writer.hpp"
 #include "tools/atmosphere_source.hpp"
 #include "tools/error_model_source.hpp"
 #include "tools/options.hpp"
@@ -39,42 +39,60 @@ public:
             "that holds the balloon with probability P. --method lincov (default): the simulator's own linear\n"
             "response (linear covariance analysis; flies --balloon from --launch on the atmosphere options).\n"
             "--method eq10: the paper's Eq. (10) on a --trajectory CSV. See docs/dispersion.md.");
-        m_app.add_option("--method", m_method, "lincov (re-flies --balloon) or eq10 (the paper's Eq. 10 on --trajectory)")
+        m_app
+            .add_option("--method", m_method,
+                        "lincov (re-flies --balloon) or eq10 (the paper's Eq. 10 on --trajectory)")
             ->check(CLI::IsMember({"lincov", "eq10"}))
             ->capture_default_str();
-        m_app.add_option("--trajectory", m_trajectory, "with --method eq10: trajectory CSV (bdisp predict, or your own predictor's)");
+        m_app.add_option("--trajectory", m_trajectory,
+                         "with --method eq10: trajectory CSV (bdisp predict, or your own predictor's)");
         m_app.add_option("--launch", m_launch, "with --method lincov: launch time, ISO 8601 UTC");
         m_app.add_option("--lincov-step", m_lincov.step_s, "LinCov covariance step along the nominal ascent, s")
             ->check(number_range(0.1, 120.0))
             ->capture_default_str();
         m_atmosphere.add_options(m_app);
-        m_app.add_option("--thermal", m_thermal, "with --method lincov: thermal model, full, adiabatic or off (T_gas = T_air)")
+        m_app
+            .add_option("--thermal", m_thermal,
+                        "with --method lincov: thermal model, full, adiabatic or off (T_gas = T_air)")
             ->check(CLI::IsMember({"full", "adiabatic", "off"}))
             ->capture_default_str();
-        m_app.add_option("--band-draws", m_band_draws,
-                         "with --method lincov: draws of R0 and Z within the catalog's 95% intervals for the 5-95% band "
-                         "of sigma (0: none)")
+        m_app
+            .add_option("--band-draws", m_band_draws,
+                        "with --method lincov: draws of R0 and Z within the catalog's 95% intervals for the 5-95% band "
+                        "of sigma (0: none)")
             ->check(number_range(0, 10000))
             ->capture_default_str();
         m_app.add_option("--band-seed", m_band_seed, "seed of the parameter band's draws")->capture_default_str();
         m_source.add_options(m_app, true);
-        m_app.add_option("--balloon", m_balloon,
-                         "balloon description (JSON): the balloon LinCov flies; with --method eq10 it gives the analytic "
-                         "sensitivities (Eqs. 11-14) when the trajectory has no dvz_dp, dvz_dt, dvz_dm columns, and the gas mass");
+        m_app.add_option(
+            "--balloon", m_balloon,
+            "balloon description (JSON): the balloon LinCov flies; with --method eq10 it gives the analytic "
+            "sensitivities (Eqs. 11-14) when the trajectory has no dvz_dp, dvz_dt, dvz_dm columns, and the gas mass");
         m_app.add_option("--lead", m_lead_h, "forecast lead time, hours")->required()->check(number_range(0.0, 480.0));
-        m_app.add_option("--probability", m_probability, "probability the ellipse holds, in (0, 1)")->capture_default_str();
-        m_app.add_option("--sigma-multiplier", m_sigma_multiplier, "semi-axes = this many standard deviations (instead of --probability)");
-        m_app.add_option("--ellipse", m_ellipse, "covariance (rotated, from the 2x2 covariance) or paper (axis-aligned, independent axes)")
+        m_app.add_option("--probability", m_probability, "probability the ellipse holds, in (0, 1)")
+            ->capture_default_str();
+        m_app.add_option("--sigma-multiplier", m_sigma_multiplier,
+                         "semi-axes = this many standard deviations (instead of --probability)");
+        m_app
+            .add_option("--ellipse", m_ellipse,
+                        "covariance (rotated, from the 2x2 covariance) or paper (axis-aligned, independent axes)")
             ->check(CLI::IsMember({"covariance", "paper"}))
             ->capture_default_str();
-        m_app.add_option("--altitudes", m_altitudes, "altitudes for the ellipses, metres, comma-separated (default: the top of the ascent)");
-        m_app.add_option("--gas-mass-error", m_gas_error_frac, "maximum (3 sigma) relative gas-mass error at inflation, fraction")
+        m_app.add_option("--altitudes", m_altitudes,
+                         "altitudes for the ellipses, metres, comma-separated (default: the top of the ascent)");
+        m_app
+            .add_option("--gas-mass-error", m_gas_error_frac,
+                        "maximum (3 sigma) relative gas-mass error at inflation, fraction")
             ->check(number_range(0.0, 0.5))
             ->capture_default_str();
-        m_app.add_option("--gas-mass-kg", m_gas_mass_kg, "nominal gas mass, kg (default: the trajectory's gas_mass_kg at launch)")
+        m_app
+            .add_option("--gas-mass-kg", m_gas_mass_kg,
+                        "nominal gas mass, kg (default: the trajectory's gas_mass_kg at launch)")
             ->check(number_range(0.0, 1e6));
-        m_app.add_option("--cross-correlation", m_uv_correlation,
-                         "lag-0 correlation of the u and v errors (default: the catalog's, or 0 with --models; the paper: 0)")
+        m_app
+            .add_option(
+                "--cross-correlation", m_uv_correlation,
+                "lag-0 correlation of the u and v errors (default: the catalog's, or 0 with --models; the paper: 0)")
             ->check(number_range(-1.0, 1.0));
         m_app.add_option("--quadrature", m_quadrature, "recursive (O(N), exponential kernel) or general (O(N^2))")
             ->check(CLI::IsMember({"recursive", "general"}))
@@ -94,7 +112,8 @@ public:
             const model::Balloon balloon = model::load_balloon(m_balloon);
             warn_if_far(balloon.launch_lat_deg, balloon.launch_lon_deg);
             const auto atmosphere = m_atmosphere.build(balloon, m_launch_s, "disperse");
-            models.sigma_gas_mass_kg = (m_gas_mass_kg > 0.0 ? m_gas_mass_kg : balloon.gas_mass_kg) * m_gas_error_frac / 3.0;
+            models.sigma_gas_mass_kg =
+                (m_gas_mass_kg > 0.0 ? m_gas_mass_kg : balloon.gas_mass_kg) * m_gas_error_frac / 3.0;
             model::Balloon flown = balloon;
             if (m_gas_mass_kg > 0.0) flown.gas_mass_kg = m_gas_mass_kg;
             model::SimulationOptions so;
@@ -113,8 +132,10 @@ public:
                 for (std::size_t i = 0; i < l.rows.size(); ++i)
                     l.rows[i].sigma_band_m = std::array<double, 4>{band.east_p05_m[i], band.east_p95_m[i],
                                                                    band.north_p05_m[i], band.north_p95_m[i]};
-                m_band_note = fmt::format("5-95% band of sigma from {} draws of R0 and Z within the catalog's 95% "
-                                          "bootstrap intervals (seed {})", band.draws, pu.seed);
+                m_band_note = fmt::format(
+                    "5-95% band of sigma from {} draws of R0 and Z within the catalog's 95% "
+                    "bootstrap intervals (seed {})",
+                    band.draws, pu.seed);
             } else if (m_band_draws > 0) {
                 m_band_note = "no parameter band: the error models carry no bootstrap intervals";
             }
@@ -141,15 +162,17 @@ private:
             const model::Balloon balloon = model::load_balloon(m_balloon);
             if (!traj.has_sensitivities()) {
                 model::add_analytic_sensitivities(traj, balloon);
-                fmt::print(stderr, "disperse: {} has no sensitivities: the analytic Eqs. (11-14) from {} are used "
-                                   "(T_gas {} the trajectory)\n",
+                fmt::print(stderr,
+                           "disperse: {} has no sensitivities: the analytic Eqs. (11-14) from {} are used "
+                           "(T_gas {} the trajectory)\n",
                            m_trajectory, m_balloon, traj.t_gas_k.empty() ? "= T_air: no t_gas_k in" : "from");
             }
             if (gas_mass <= 0.0 && traj.gas_mass_kg.empty()) gas_mass = balloon.gas_mass_kg;
         }
         if (gas_mass <= 0.0) {
             if (traj.gas_mass_kg.empty())
-                throw UsageError(fmt::format("{} has no gas_mass_kg column: give --gas-mass-kg or --balloon", m_trajectory));
+                throw UsageError(
+                    fmt::format("{} has no gas_mass_kg column: give --gas-mass-kg or --balloon", m_trajectory));
             gas_mass = traj.gas_mass_kg.front();
         }
         models.sigma_gas_mass_kg = gas_mass * m_gas_error_frac / 3.0;
@@ -162,12 +185,13 @@ private:
         if (!m_band_note.empty()) fmt::print(stderr, "disperse: {}\n", m_band_note);
 
         const fs::path out(m_out);
-        std::vector<std::string> files{"sigma.csv", "summary.json", "dispersion.geojson", "dispersion.kml", "sigma.png",
-                                             "dispersion.png"};
+        std::vector<std::string> files{"sigma.csv",      "summary.json", "dispersion.geojson",
+                                       "dispersion.kml", "sigma.png",    "dispersion.png"};
         if (m_method == "lincov") files.push_back("trajectory.csv");
         if (!m_force)
             for (const auto& f : files)
-                if (fs::exists(out / f)) throw DataError(fmt::format("{} exists; use --force to overwrite", (out / f).string()));
+                if (fs::exists(out / f))
+                    throw DataError(fmt::format("{} exists; use --force to overwrite", (out / f).string()));
         create_output_folder(out);
         write_text(out / "sigma.csv", report::sigma_csv(r));
         nlohmann::ordered_json context;
@@ -200,16 +224,20 @@ private:
         write_text(out / "summary.json", report::summary_json(r, context).dump(2) + "\n");
         const auto features = report::dispersion_features(traj, r);
         write_text(out / "dispersion.geojson", report::to_geojson(features));
-        write_text(out / "dispersion.kml", report::to_kml(features, fmt::format("bdisp dispersion, lead {} h", m_lead_h)));
+        write_text(out / "dispersion.kml",
+                   report::to_kml(features, fmt::format("bdisp dispersion, lead {} h", m_lead_h)));
         if (!m_no_plots) {
             report::draw_sigma_figure(r, out / "sigma.png");
-            report::draw_dispersion_map(traj, r, {}, fmt::format("dispersion at lead {} h (P = {:.4g})", m_lead_h, r.probability),
+            report::draw_dispersion_map(traj, r, {},
+                                        fmt::format("dispersion at lead {} h (P = {:.4g})", m_lead_h, r.probability),
                                         out / "dispersion.png");
         }
         for (const auto& e : r.ellipses)
-            fmt::print("{:>8.0f} m  sigma_E {:>8.0f} m  sigma_N {:>8.0f} m  corr {:+.2f}  {} ellipse {:.0f} x {:.0f} m at {:.0f} deg\n",
-                       e.row.altitude_m, e.row.sigma_east_m(), e.row.sigma_north_m(), e.row.correlation(), r.ellipse_kind,
-                       e.ellipse.semi_major_m, e.ellipse.semi_minor_m, e.ellipse.azimuth_deg);
+            fmt::print(
+                "{:>8.0f} m  sigma_E {:>8.0f} m  sigma_N {:>8.0f} m  corr {:+.2f}  {} ellipse {:.0f} x {:.0f} m at "
+                "{:.0f} deg\n",
+                e.row.altitude_m, e.row.sigma_east_m(), e.row.sigma_north_m(), e.row.correlation(), r.ellipse_kind,
+                e.ellipse.semi_major_m, e.ellipse.semi_minor_m, e.ellipse.azimuth_deg);
         return 0;
     }
 
@@ -219,25 +247,31 @@ protected:
         m_atmosphere.validate();
         if (m_method == "lincov") {
             if (!m_trajectory.empty())
-                throw UsageError("--trajectory goes with --method eq10: --method lincov (the default) re-flies --balloon "
-                                 "from --launch on the atmosphere (--forecast/--base, --profile or --standard-atmosphere)");
+                throw UsageError(
+                    "--trajectory goes with --method eq10: --method lincov (the default) re-flies --balloon "
+                    "from --launch on the atmosphere (--forecast/--base, --profile or --standard-atmosphere)");
             if (m_balloon.empty() || m_launch.empty())
-                throw UsageError("--method lincov (the default) needs --balloon and --launch (or use --method eq10 with "
-                                 "--trajectory)");
+                throw UsageError(
+                    "--method lincov (the default) needs --balloon and --launch (or use --method eq10 with "
+                    "--trajectory)");
             if (m_source.empirical())
-                throw UsageError("--covariance empirical is not Gauss-Markov: it goes with --method eq10 (general "
-                                 "quadrature of C(z1, z2))");
+                throw UsageError(
+                    "--covariance empirical is not Gauss-Markov: it goes with --method eq10 (general "
+                    "quadrature of C(z1, z2))");
             m_launch_s = parse_time_flag(m_launch, "--launch");
         } else if (m_trajectory.empty()) {
             throw UsageError("--method eq10 needs --trajectory");
         }
-        if (m_sigma_multiplier > 0.0) m_options.sigma_multiplier = m_sigma_multiplier;
+        if (m_sigma_multiplier > 0.0)
+            m_options.sigma_multiplier = m_sigma_multiplier;
         else if (!(m_probability > 0.0 && m_probability < 1.0))
             throw UsageError(fmt::format("--probability must be in (0, 1), not {}", m_probability));
         m_options.probability = m_probability;
         m_options.ellipse = m_ellipse == "paper" ? model::EllipseKind::paper : model::EllipseKind::covariance;
         m_options.quadrature = m_quadrature == "general" ? model::Quadrature::general : model::Quadrature::recursive;
-        if (!m_altitudes.empty()) m_options.altitudes_m = parse_number_list(m_altitudes, "--altitudes", 0.0, 60000.0, "an altitude in metres");
+        if (!m_altitudes.empty())
+            m_options.altitudes_m =
+                parse_number_list(m_altitudes, "--altitudes", 0.0, 60000.0, "an altitude in metres");
     }
 
 private:
@@ -248,7 +282,8 @@ private:
     mutable std::string m_band_note;
     std::vector<model::TrajectoryPoint> m_nominal_points;
     UtcSeconds m_launch_s = 0;
-    double m_lead_h = 0.0, m_probability = 0.997, m_sigma_multiplier = 0.0, m_gas_error_frac = 0.02, m_gas_mass_kg = 0.0;
+    double m_lead_h = 0.0, m_probability = 0.997, m_sigma_multiplier = 0.0, m_gas_error_frac = 0.02,
+           m_gas_mass_kg = 0.0;
     std::optional<double> m_uv_correlation;
     model::LinCovOptions m_lincov;
     AtmosphereSource m_atmosphere;

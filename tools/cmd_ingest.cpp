@@ -2,16 +2,16 @@
 // writes one transaction per file into the catalog (pipeline::ingest_files). docs/catalog.md.
 
 #include "tools/cmd_ingest.hpp"
-#include "tools/options.hpp"
 #include "tools/atmosphere_source.hpp"
+#include "tools/options.hpp"
 
 #include "core/error.hpp"
 #include "db/catalog.hpp"
-#include "pipeline/ingest_run.hpp"
 #include "ingest/grib_decoder.hpp"
 #include "ingest/grib_file.hpp"
 #include "ingest/isolated_decoder.hpp"
 #include "ingest/profile_assembler.hpp"
+#include "pipeline/ingest_run.hpp"
 
 #include <fmt/core.h>
 #include <nlohmann/json.hpp>
@@ -75,8 +75,10 @@ public:
             if (fs::is_directory(p, ec)) {
                 std::vector<fs::path> others;
                 auto found = ingest::grib_files_under(p, &others);
-                if (found.empty()) empty_dirs.push_back(arg);
-                else if (!others.empty()) fmt::print(stderr, "bdisp ingest: {}\n", ingest::not_grib_note(p, others));
+                if (found.empty())
+                    empty_dirs.push_back(arg);
+                else if (!others.empty())
+                    fmt::print(stderr, "bdisp ingest: {}\n", ingest::not_grib_note(p, others));
                 for (auto& f : found) files.push_back(normal_absolute(f));
             } else if (fs::exists(p, ec)) {
                 files.push_back(normal_absolute(p));
@@ -199,8 +201,10 @@ public:
         // decoded, the run has stored nothing and says so.
         const bool nothing_used = n_decoded > 0 && n_decoded_used == 0;
         if (nothing_used)
-            fmt::print(stderr, "bdisp ingest: nothing was stored: no message of the {} file{} decoded gave a value bdisp uses\n",
-                       n_decoded, n_decoded == 1 ? "" : "s");
+            fmt::print(
+                stderr,
+                "bdisp ingest: nothing was stored: no message of the {} file{} decoded gave a value bdisp uses\n",
+                n_decoded, n_decoded == 1 ? "" : "s");
         const int exit_code = (sum.n_failed > 0 || !empty_dirs.empty() || nothing_used) ? 1 : 0;
         fmt::print(stderr,
                    "bdisp ingest: {} files: {} ok, {} failed, {} skipped (unchanged); {} messages; {} profiles "

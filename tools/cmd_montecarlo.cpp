@@ -7,8 +7,8 @@
 #include "model/sensitivity.hpp"
 #include "report/dispersion_output.hpp"
 #include "tools/atmosphere_source.hpp"
-#include "tools/launch_site.hpp"
 #include "tools/error_model_source.hpp"
+#include "tools/launch_site.hpp"
 #include "tools/options.hpp"
 
 #include <fmt/core.h>
@@ -40,18 +40,25 @@ public:
             "docs/dispersion.md.");
         m_source.add_options(m_app, false);
         m_app.add_option("--lead", m_lead_h, "forecast lead time, hours")->required()->check(number_range(0.0, 480.0));
-        m_app.add_option("--balloon", m_balloon, "balloon description (JSON, see samples/balloon-dtft1.json)")->required();
+        m_app.add_option("--balloon", m_balloon, "balloon description (JSON, see samples/balloon-dtft1.json)")
+            ->required();
         m_app.add_option("--launch", m_launch, "launch time, ISO 8601 UTC")->required();
         m_atmosphere.add_options(m_app);
         m_launch_site.add_options(m_app);
-        m_app.add_option("--runs", m_runs, "number of Monte Carlo runs")->check(number_range(1, 1000000))->capture_default_str();
+        m_app.add_option("--runs", m_runs, "number of Monte Carlo runs")
+            ->check(number_range(1, 1000000))
+            ->capture_default_str();
         m_app.add_option("--seed", m_seed, "random seed")->capture_default_str();
-        m_app.add_option("--probability", m_probability, "probability of the ellipses, in (0, 1)")->capture_default_str();
-        m_app.add_option("--altitudes", m_altitudes, "altitudes of the positions, metres, comma-separated")->capture_default_str();
+        m_app.add_option("--probability", m_probability, "probability of the ellipses, in (0, 1)")
+            ->capture_default_str();
+        m_app.add_option("--altitudes", m_altitudes, "altitudes of the positions, metres, comma-separated")
+            ->capture_default_str();
         m_app.add_option("--gas-mass-error", m_gas_error_frac, "maximum (3 sigma) relative gas-mass error, fraction")
             ->check(number_range(0.0, 0.5))
             ->capture_default_str();
-        m_app.add_option("--error-axis", m_axis, "altitude (exact AR(1) in altitude) or time (the paper's filter, tau = Z/|Vz|)")
+        m_app
+            .add_option("--error-axis", m_axis,
+                        "altitude (exact AR(1) in altitude) or time (the paper's filter, tau = Z/|Vz|)")
             ->check(CLI::IsMember({"altitude", "time"}))
             ->capture_default_str();
         m_app.add_option("--method", m_method, "lincov (the simulator's linear response) or eq10 (the paper's Eq. 10)")
@@ -60,7 +67,9 @@ public:
         m_app.add_option("--lincov-step", m_lincov.step_s, "LinCov covariance step along the nominal ascent, s")
             ->check(number_range(0.1, 120.0))
             ->capture_default_str();
-        m_app.add_option("--sensitivity", m_sensitivity, "with --method eq10: sensitivities of Eq. 10, analytic or numeric")
+        m_app
+            .add_option("--sensitivity", m_sensitivity,
+                        "with --method eq10: sensitivities of Eq. 10, analytic or numeric")
             ->check(CLI::IsMember({"analytic", "numeric"}))
             ->capture_default_str();
         m_app.add_option("--thermal", m_thermal, "thermal model: full, adiabatic or off (T_gas = T_air)")
@@ -77,7 +86,8 @@ public:
     int run() override {
         check_output_folder(m_out);
         model::Balloon balloon = model::load_balloon(m_balloon);
-        if (const std::string note = m_launch_site.apply(balloon); !note.empty()) fmt::print(stderr, "montecarlo: launch site from the command line: {}\n", note);
+        if (const std::string note = m_launch_site.apply(balloon); !note.empty())
+            fmt::print(stderr, "montecarlo: launch site from the command line: {}\n", note);
         const auto atmosphere = m_atmosphere.build(balloon, m_launch_s, "montecarlo");
         model::PropagationModels models = m_source.load(m_lead_h);
         if (const std::string w = m_source.far_site_warning(balloon.launch_lat_deg, balloon.launch_lon_deg); !w.empty())
@@ -86,7 +96,8 @@ public:
 
         const fs::path out(m_out);
         for (const char* f : {"points.csv", "coverage.json", "montecarlo.png"})
-            if (!m_force && fs::exists(out / f)) throw DataError(fmt::format("{} exists; use --force to overwrite", (out / f).string()));
+            if (!m_force && fs::exists(out / f))
+                throw DataError(fmt::format("{} exists; use --force to overwrite", (out / f).string()));
 
         // The nominal ascent and its analytic dispersion.
         const auto t0 = std::chrono::steady_clock::now();
@@ -106,10 +117,11 @@ public:
             if (m_sensitivity == "numeric")
                 sens = model::numeric_sensitivities(simulator, *atmosphere, launch_s, nominal.points);
             else {
-                const double tropopause = model::wmo_tropopause_m(*atmosphere, balloon.launch_lat_deg,
-                                                                  balloon.launch_lon_deg, launch_s,
-                                                                  balloon.launch_altitude_m, 40000.0);
-                sens = model::analytic_sensitivities(balloon, nominal.points, std::isnan(tropopause) ? INFINITY : tropopause);
+                const double tropopause =
+                    model::wmo_tropopause_m(*atmosphere, balloon.launch_lat_deg, balloon.launch_lon_deg, launch_s,
+                                            balloon.launch_altitude_m, 40000.0);
+                sens = model::analytic_sensitivities(balloon, nominal.points,
+                                                     std::isnan(tropopause) ? INFINITY : tropopause);
             }
             analytic = model::compute_dispersion(model::to_table(nominal.points, sens), models, dopt);
         }
@@ -126,7 +138,8 @@ public:
                 if (done % 10 == 0 || done == total)
                     fmt::print(stderr, "\rmontecarlo: {}/{} runs{}", done, total, done == total ? "\n" : "");
             };
-        const model::MonteCarloResult mc = model::run_monte_carlo(simulator, *atmosphere, launch_s, models, analytic, mo);
+        const model::MonteCarloResult mc =
+            model::run_monte_carlo(simulator, *atmosphere, launch_s, models, analytic, mo);
         const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
         create_output_folder(out);
@@ -157,27 +170,29 @@ public:
         j["failed_runs"] = failed;
         j["rows"] = nlohmann::ordered_json::array();
         for (const auto& r : mc.rows)
-            j["rows"].push_back({{"altitude_m", r.altitude_m},
-                                 {"n_runs", r.n_runs},
-                                 {"n_reached", r.n_reached},
-                                 {"n_short", r.n_short},
-                                 {"n_failed", r.n_failed},
-                                 {"inside_frac", r.inside_frac},
-                                 {"inside_frac_binomial_se", std::sqrt(analytic.probability * (1.0 - analytic.probability) / std::max(r.n_runs, 1))},
-                                 {"inside_frac_3sigma", r.inside_frac_3sigma},
-                                 {"inside_frac_paper_3sigma", r.inside_frac_paper_3sigma},
-                                 {"inside_frac_paper", r.inside_frac_paper},
-                                 {"inside_frac_wind_only", r.inside_frac_wind_only},
-                                 {"sigma_ratio_east", r.sigma_ratio_east()},
-                                 {"sigma_ratio_north", r.sigma_ratio_north()},
-                                 {"sample_sigma_east_m", r.sample_sigma_east_m},
-                                 {"sample_sigma_north_m", r.sample_sigma_north_m},
-                                 {"analytic_sigma_east_m", r.analytic_sigma_east_m},
-                                 {"analytic_sigma_north_m", r.analytic_sigma_north_m},
-                                 {"sample_correlation", r.sample_correlation},
-                                 {"analytic_correlation", r.analytic_correlation},
-                                 {"sample_mean_east_m", r.sample_mean_east_m},
-                                 {"sample_mean_north_m", r.sample_mean_north_m}});
+            j["rows"].push_back(
+                {{"altitude_m", r.altitude_m},
+                 {"n_runs", r.n_runs},
+                 {"n_reached", r.n_reached},
+                 {"n_short", r.n_short},
+                 {"n_failed", r.n_failed},
+                 {"inside_frac", r.inside_frac},
+                 {"inside_frac_binomial_se",
+                  std::sqrt(analytic.probability * (1.0 - analytic.probability) / std::max(r.n_runs, 1))},
+                 {"inside_frac_3sigma", r.inside_frac_3sigma},
+                 {"inside_frac_paper_3sigma", r.inside_frac_paper_3sigma},
+                 {"inside_frac_paper", r.inside_frac_paper},
+                 {"inside_frac_wind_only", r.inside_frac_wind_only},
+                 {"sigma_ratio_east", r.sigma_ratio_east()},
+                 {"sigma_ratio_north", r.sigma_ratio_north()},
+                 {"sample_sigma_east_m", r.sample_sigma_east_m},
+                 {"sample_sigma_north_m", r.sample_sigma_north_m},
+                 {"analytic_sigma_east_m", r.analytic_sigma_east_m},
+                 {"analytic_sigma_north_m", r.analytic_sigma_north_m},
+                 {"sample_correlation", r.sample_correlation},
+                 {"analytic_correlation", r.analytic_correlation},
+                 {"sample_mean_east_m", r.sample_mean_east_m},
+                 {"sample_mean_north_m", r.sample_mean_north_m}});
         {
             std::ofstream f(out / "coverage.json", std::ios::trunc);
             f << j.dump(2) << "\n";
@@ -185,11 +200,12 @@ public:
         }
         if (!m_no_plots) report::draw_monte_carlo(mc, analytic, out / "montecarlo.png");
         for (const auto& r : mc.rows)
-            fmt::print("{:>7.0f} m: {:.1f}% inside the covariance ellipse at P = {:.4g}, {:.1f}% at 3 sigma; {:.1f}% the "
-                       "paper's, {:.1f}% the wind-only; sample/{} sigma E {:.3f} N {:.3f}; correlation {:+.2f} ({} {:+.2f})\n",
-                       r.altitude_m, 100 * r.inside_frac, analytic.probability, 100 * r.inside_frac_3sigma,
-                       100 * r.inside_frac_paper, 100 * r.inside_frac_wind_only, m_method, r.sigma_ratio_east(),
-                       r.sigma_ratio_north(), r.sample_correlation, m_method, r.analytic_correlation);
+            fmt::print(
+                "{:>7.0f} m: {:.1f}% inside the covariance ellipse at P = {:.4g}, {:.1f}% at 3 sigma; {:.1f}% the "
+                "paper's, {:.1f}% the wind-only; sample/{} sigma E {:.3f} N {:.3f}; correlation {:+.2f} ({} {:+.2f})\n",
+                r.altitude_m, 100 * r.inside_frac, analytic.probability, 100 * r.inside_frac_3sigma,
+                100 * r.inside_frac_paper, 100 * r.inside_frac_wind_only, m_method, r.sigma_ratio_east(),
+                r.sigma_ratio_north(), r.sample_correlation, m_method, r.analytic_correlation);
         fmt::print(stderr, "montecarlo: {} runs in {:.1f} s ({} failed)\n", m_runs, seconds, failed);
         for (const auto& r : mc.rows)
             if (r.n_short > 0) {
@@ -199,8 +215,9 @@ public:
                 for (std::size_t i = 0, k = static_cast<std::size_t>(&r - mc.rows.data()); i < mc.runs.size(); ++i)
                     if (mc.runs[i].lat_lon_deg[k] && !mc.runs[i].reached[k])
                         masses += fmt::format("{}{:+.1f}", masses.empty() ? "" : ", ", mc.runs[i].gas_mass_error_kg);
-                fmt::print(stderr, "montecarlo: {} run(s) floated below {:.0f} m and are counted where they float (gas-mass "
-                                   "errors {} kg)\n",
+                fmt::print(stderr,
+                           "montecarlo: {} run(s) floated below {:.0f} m and are counted where they float (gas-mass "
+                           "errors {} kg)\n",
                            r.n_short, r.altitude_m, masses);
             }
         return failed > 0 ? 1 : 0;
@@ -212,8 +229,7 @@ protected:
         if (!(m_probability > 0.0 && m_probability < 1.0))
             throw UsageError(fmt::format("--probability must be in (0, 1), not {}", m_probability));
         m_altitudes_m = parse_number_list(m_altitudes, "--altitudes", 0.0, 60000.0, "an altitude in metres");
-        if (!std::is_sorted(m_altitudes_m.begin(), m_altitudes_m.end()))
-            throw UsageError("--altitudes must increase");
+        if (!std::is_sorted(m_altitudes_m.begin(), m_altitudes_m.end())) throw UsageError("--altitudes must increase");
         m_atmosphere.validate();
         m_source.validate();
     }

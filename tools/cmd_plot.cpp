@@ -43,11 +43,13 @@ std::string interval(const std::optional<double>& lo, const std::optional<double
 class PlotCommand final : public Command {
 public:
     PlotCommand()
-        : Command("plot", "draw figures: acf (the paper's Figs. 3-4, from the catalog), sensitivity (along an ascent)") {
-        m_app.add_option("what", m_what,
-                         "acf: empirical and fitted autocorrelation of u, v, T, p at one lead (--db --site --lead); "
-                         "sensitivity: analytic (Eqs. 11-18) and numeric dVz/dp, dVz/dT, dVz/dM along the ascent of "
-                         "--balloon at --launch")
+        : Command("plot",
+                  "draw figures: acf (the paper's Figs. 3-4, from the catalog), sensitivity (along an ascent)") {
+        m_app
+            .add_option("what", m_what,
+                        "acf: empirical and fitted autocorrelation of u, v, T, p at one lead (--db --site --lead); "
+                        "sensitivity: analytic (Eqs. 11-18) and numeric dVz/dp, dVz/dT, dVz/dM along the ascent of "
+                        "--balloon at --launch")
             ->required()
             ->check(CLI::IsMember({"acf", "sensitivity"}));
         m_app.add_option("--db", m_db, "catalog file (SQLite), for acf");
@@ -55,7 +57,8 @@ public:
         m_app.add_option("--lead", m_lead_h, "lead time, hours (0..10000), for acf")->check(number_range(0.0, 10000.0));
         m_app.add_option("--balloon", m_balloon, "balloon description (JSON), for sensitivity");
         m_app.add_option("--launch", m_launch, "launch time, ISO 8601 UTC, for sensitivity");
-        m_app.add_option("--numeric-layer-m", m_layer_m, "depth of the perturbed layer of the numeric sensitivities, m")
+        m_app
+            .add_option("--numeric-layer-m", m_layer_m, "depth of the perturbed layer of the numeric sensitivities, m")
             ->check(number_range(50.0, 20000.0))
             ->capture_default_str();
         m_atmosphere.add_options(m_app);
@@ -74,7 +77,8 @@ protected:
         if (m_what == "acf" && (m_db.empty() || m_site.empty() || m_lead_h < 0.0))
             throw UsageError("plot acf needs --db, --site and --lead");
         if (m_what == "sensitivity") {
-            if (m_balloon.empty() || m_launch.empty()) throw UsageError("plot sensitivity needs --balloon and --launch");
+            if (m_balloon.empty() || m_launch.empty())
+                throw UsageError("plot sensitivity needs --balloon and --launch");
             m_launch_s = parse_time_flag(m_launch, "--launch");
             m_atmosphere.validate();
         }
@@ -90,7 +94,8 @@ protected:
         const model::Trajectory t = sim.run(*atmosphere, launch);
         const double tropopause = model::wmo_tropopause_m(*atmosphere, balloon.launch_lat_deg, balloon.launch_lon_deg,
                                                           launch, balloon.launch_altitude_m, 40000.0);
-        const auto analytic = model::analytic_sensitivities(balloon, t.points, std::isnan(tropopause) ? INFINITY : tropopause);
+        const auto analytic =
+            model::analytic_sensitivities(balloon, t.points, std::isnan(tropopause) ? INFINITY : tropopause);
         model::NumericSteps steps;
         steps.layer_m = m_layer_m;
         const auto numeric = model::numeric_sensitivities(sim, *atmosphere, launch, t.points, steps);
@@ -105,13 +110,19 @@ protected:
             f.extra_commands = {"set key bottom right"};
             if (k == 0) f.extra_commands.push_back("set logscale x");
             if (!std::isnan(tropopause))
-                f.extra_commands.push_back(fmt::format("set arrow from graph 0, first {0:.3f} to graph 1, first {0:.3f} "
-                                                       "nohead dt 3 lc rgb '#888888'",
-                                                       tropopause / 1000.0));
+                f.extra_commands.push_back(
+                    fmt::format("set arrow from graph 0, first {0:.3f} to graph 1, first {0:.3f} "
+                                "nohead dt 3 lc rgb '#888888'",
+                                tropopause / 1000.0));
             report::Series a{"analytic (Eqs. 11-18)", {}, {}, "lines", "lw 2 lc rgb '#d62728'"};
-            report::Series n{fmt::format("numeric (simulator, {:.0f} m layer)", m_layer_m), {}, {}, "lines", "lw 2 lc rgb '#1f77b4'"};
+            report::Series n{fmt::format("numeric (simulator, {:.0f} m layer)", m_layer_m),
+                             {},
+                             {},
+                             "lines",
+                             "lw 2 lc rgb '#1f77b4'"};
             // The ascent until the envelope is full: beyond, the balloon decelerates into float.
-            for (std::size_t i = 0; i < t.points.size() && t.points[i].volume_m3 < 0.999 * balloon.design_volume_m3; ++i) {
+            for (std::size_t i = 0; i < t.points.size() && t.points[i].volume_m3 < 0.999 * balloon.design_volume_m3;
+                 ++i) {
                 const double va[3] = {-analytic[i].dvz_dp, analytic[i].dvz_dt, analytic[i].dvz_dm};
                 const double vn[3] = {-numeric[i].dvz_dp, numeric[i].dvz_dt, numeric[i].dvz_dm};
                 const double z = t.points[i].altitude_m / 1000.0;
@@ -123,8 +134,9 @@ protected:
             figures.push_back(f);
         }
         report::draw(figures,
-                     report::Layout{1, 3, fmt::format("sensitivities of the ascent rate, {} (WMO tropopause {:.0f} m)",
-                                                      balloon.name.empty() ? m_balloon : balloon.name, tropopause),
+                     report::Layout{1, 3,
+                                    fmt::format("sensitivities of the ascent rate, {} (WMO tropopause {:.0f} m)",
+                                                balloon.name.empty() ? m_balloon : balloon.name, tropopause),
                                     1500, 600},
                      m_out);
         fmt::print(stderr, "bdisp plot sensitivity: wrote {} ({} points, float {:.0f} m)\n", m_out, t.points.size(),
@@ -137,9 +149,9 @@ public:
         report::check_figure_path(m_out);
         if (m_what == "sensitivity") return run_sensitivity();
         db::Catalog catalog(m_db, db::OpenMode::read_only);
-        const auto models = db::current_error_models(catalog, m_site, m_lead_h, m_estimator,
-                                                     m_option_key.empty() ? std::nullopt
-                                                                          : std::optional<std::string>(m_option_key));
+        const auto models =
+            db::current_error_models(catalog, m_site, m_lead_h, m_estimator,
+                                     m_option_key.empty() ? std::nullopt : std::optional<std::string>(m_option_key));
         std::vector<report::Figure> figures;
         for (const auto& m : models) {
             const VariableLabel l = label_of(m.variable);
@@ -180,10 +192,11 @@ public:
         layout.width_px = 1400;
         layout.height_px = 1000;
         const auto& first = models.front();
-        layout.title = fmt::format("{}: forecast-error autocorrelation, lead {:g} h, {} estimator, {} .. {} (mean by "
-                                   "altitude removed)",
-                                   m_site, m_lead_h, m_estimator, format_iso8601(first.from).substr(0, 10),
-                                   format_iso8601(first.to).substr(0, 10));
+        layout.title = fmt::format(
+            "{}: forecast-error autocorrelation, lead {:g} h, {} estimator, {} .. {} (mean by "
+            "altitude removed)",
+            m_site, m_lead_h, m_estimator, format_iso8601(first.from).substr(0, 10),
+            format_iso8601(first.to).substr(0, 10));
         report::draw(figures, layout, m_out);
         fmt::print(stderr, "bdisp plot acf: wrote {} ({} panels, run {}, options {})\n", m_out, figures.size(),
                    first.run_id, first.option_key);
@@ -192,7 +205,8 @@ public:
             for (const char* v : {"u", "v", "t", "p"})
                 if (std::none_of(models.begin(), models.end(), [&](const auto& m) { return m.variable == v; }))
                     missing += (missing.empty() ? "" : ", ") + std::string(v);
-            fmt::print(stderr, "bdisp plot acf: no current model of {} at lead {:g} h (its fit was left out): not drawn\n",
+            fmt::print(stderr,
+                       "bdisp plot acf: no current model of {} at lead {:g} h (its fit was left out): not drawn\n",
                        missing, m_lead_h);
             return 1;
         }

@@ -6,10 +6,10 @@
 
 #include "core/datetime.hpp"
 #include "core/error.hpp"
+#include "forecast/forecast_profiles.hpp"
 #include "model/ascent_simulator.hpp"
 #include "model/atmosphere_field.hpp"
 #include "model/balloon.hpp"
-#include "forecast/forecast_profiles.hpp"
 #include "model/profile_csv.hpp"
 #include "model/sensitivity.hpp"
 #include "report/trajectory_writer.hpp"
@@ -37,13 +37,15 @@ public:
         m_launch_site.add_options(m_app);
         m_app.add_option("--sensitivity", m_sensitivity, "dvz_dp, dvz_dt, dvz_dm columns: analytic, numeric or none")
             ->check(CLI::IsMember({"analytic", "numeric", "none"}));
-        m_app.add_option("--numeric-layer-m", m_numeric_layer_m,
-                         "depth of the perturbed layer below each altitude for --sensitivity numeric, m "
-                         "(docs/model.md section 8)")
+        m_app
+            .add_option("--numeric-layer-m", m_numeric_layer_m,
+                        "depth of the perturbed layer below each altitude for --sensitivity numeric, m "
+                        "(docs/model.md section 8)")
             ->check(number_range(50.0, 20000.0));
         m_app.add_option("--thermal", m_thermal, "thermal model: full, adiabatic or off (T_gas = T_air)")
             ->check(CLI::IsMember({"full", "adiabatic", "off"}));
-        auto* dt = m_app.add_option("--dt-s", m_dt_s, "output time step, s (default 10)")->check(number_range(0.1, 3600.0));
+        auto* dt =
+            m_app.add_option("--dt-s", m_dt_s, "output time step, s (default 10)")->check(number_range(0.1, 3600.0));
         m_app.add_option("--dz-m", m_dz_m, "output every this many metres of altitude instead of every --dt-s")
             ->check(number_range(1.0, 10000.0))
             ->excludes(dt);
@@ -64,14 +66,16 @@ public:
         if (std::filesystem::exists(m_out) && !m_overwrite)
             throw DataError(fmt::format("the output file '{}' exists; use --overwrite to replace it", m_out));
         model::Balloon balloon = model::load_balloon(m_balloon);
-        if (const std::string note = m_launch_site.apply(balloon); !note.empty()) fmt::print(stderr, "predict: launch site from the command line: {}\n", note);
+        if (const std::string note = m_launch_site.apply(balloon); !note.empty())
+            fmt::print(stderr, "predict: launch site from the command line: {}\n", note);
         const std::unique_ptr<model::AtmosphereField> atmosphere = m_atmosphere.build(balloon, m_launch_s, "predict");
 
         model::SimulationOptions options;
         options.thermal = model::parse_thermal_mode(m_thermal);
         options.output_dt_s = m_dt_s;
         if (m_dz_m) {
-            for (double z = balloon.launch_altitude_m; z <= 60000.0; z += *m_dz_m) options.output_altitudes_m.push_back(z);
+            for (double z = balloon.launch_altitude_m; z <= 60000.0; z += *m_dz_m)
+                options.output_altitudes_m.push_back(z);
             options.output_stop_point = true;
         }
         if (m_to_altitude_m) options.to_altitude_m = *m_to_altitude_m;
@@ -82,8 +86,8 @@ public:
         std::vector<model::Sensitivity> sensitivities;
         double tropopause_m = NAN;
         if (m_sensitivity == "analytic") {
-            tropopause_m = model::wmo_tropopause_m(*atmosphere, balloon.launch_lat_deg, balloon.launch_lon_deg, launch_s,
-                                                   balloon.launch_altitude_m,
+            tropopause_m = model::wmo_tropopause_m(*atmosphere, balloon.launch_lat_deg, balloon.launch_lon_deg,
+                                                   launch_s, balloon.launch_altitude_m,
                                                    std::min(40000.0, trajectory.points.back().altitude_m + 2000.0));
             sensitivities = model::analytic_sensitivities(balloon, trajectory.points,
                                                           std::isnan(tropopause_m) ? INFINITY : tropopause_m);

@@ -39,8 +39,7 @@ protected:
         if (m_query.valid_from && m_query.valid_to && *m_query.valid_from > *m_query.valid_to)
             throw UsageError("--from " + m_from + " is after --to " + m_to);
         m_query.site = m_site;
-        if (!m_kind.empty())
-            m_query.kind = m_kind == "an" ? ProfileKind::analysis : ProfileKind::forecast;
+        if (!m_kind.empty()) m_query.kind = m_kind == "an" ? ProfileKind::analysis : ProfileKind::forecast;
         if (m_step_h >= 0) m_query.step_h = m_step_h;
     }
 

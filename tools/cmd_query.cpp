@@ -80,8 +80,8 @@ public:
             else
                 print_temporal_table(t);
             if (t.empty())
-                fmt::print(stderr, "bdisp query: no {}temporal models match in {}{}\n", m_history ? "" : "current ", m_db,
-                           catalog.schema_version() < 3 ? " (the catalog has none yet: run bdisp stats)" : "");
+                fmt::print(stderr, "bdisp query: no {}temporal models match in {}{}\n", m_history ? "" : "current ",
+                           m_db, catalog.schema_version() < 3 ? " (the catalog has none yet: run bdisp stats)" : "");
             return 0;
         }
         const auto models = db::error_models(catalog, m_query);
@@ -124,8 +124,8 @@ private:
                                 {"current", m.current},
                                 {"option_key", m.option_key}};
             if (m_acf) {
-                nlohmann::json lag = nlohmann::json::array(), r = nlohmann::json::array(),
-                               n = nlohmann::json::array(), fit = nlohmann::json::array();
+                nlohmann::json lag = nlohmann::json::array(), r = nlohmann::json::array(), n = nlohmann::json::array(),
+                               fit = nlohmann::json::array();
                 for (const auto& p : m.acf) {
                     lag.push_back(p.lag_m);
                     r.push_back(nullable(p.r));
@@ -147,16 +147,17 @@ private:
         if (m_acf) head += ",lag_m,r,n_products,r_fit";
         fmt::print("{}\n", head);
         for (const auto& m : models) {
-            const std::string row = fmt::format(
-                "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},\"{}\"", m.site, m.lead_h, m.variable, m.estimator,
-                m.r0, m.z_m, csv_num(m.r0_ci_lo), csv_num(m.r0_ci_hi), csv_num(m.z_ci_lo_m), csv_num(m.z_ci_hi_m),
-                m.n_pairs, format_iso8601(m.from), format_iso8601(m.to), m.fit_rmse, m.run_id, m.current ? 1 : 0,
-                m.option_key);
+            const std::string row =
+                fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},\"{}\"", m.site, m.lead_h, m.variable,
+                            m.estimator, m.r0, m.z_m, csv_num(m.r0_ci_lo), csv_num(m.r0_ci_hi), csv_num(m.z_ci_lo_m),
+                            csv_num(m.z_ci_hi_m), m.n_pairs, format_iso8601(m.from), format_iso8601(m.to), m.fit_rmse,
+                            m.run_id, m.current ? 1 : 0, m.option_key);
             if (!m_acf) {
                 fmt::print("{}\n", row);
                 continue;
             }
-            for (const auto& p : m.acf) fmt::print("{},{},{},{},{}\n", row, p.lag_m, csv_num(p.r), p.n_products, p.r_fit);
+            for (const auto& p : m.acf)
+                fmt::print("{},{},{},{},{}\n", row, p.lag_m, csv_num(p.r), p.n_products, p.r_fit);
         }
     }
 
@@ -167,20 +168,22 @@ private:
         const auto key_number = [&](const std::string& k) {
             return std::find(keys.begin(), keys.end(), k) - keys.begin() + 1;
         };
-        fmt::print("{:<12} {:>6} {:>3} {:>7} {:>12} {:>6} {:>25} {:>9} {:>17} {:>6} {:>10} {:>10} {:>10} {:>4} {:>4} {}\n",
-                   "site", "lead_h", "var", "estim", "r0", "unit", "r0_ci", "z_m", "z_ci", "pairs", "from", "to",
-                   "fit_rmse", "run", "opts", m_history ? "current" : "");
+        fmt::print(
+            "{:<12} {:>6} {:>3} {:>7} {:>12} {:>6} {:>25} {:>9} {:>17} {:>6} {:>10} {:>10} {:>10} {:>4} {:>4} {}\n",
+            "site", "lead_h", "var", "estim", "r0", "unit", "r0_ci", "z_m", "z_ci", "pairs", "from", "to", "fit_rmse",
+            "run", "opts", m_history ? "current" : "");
         const auto ci = [](const std::optional<double>& lo, const std::optional<double>& hi, int digits) {
             if (!lo || !hi) return std::string("[-]");
             return fmt::format("[{:.{}g}, {:.{}g}]", *lo, digits, *hi, digits);
         };
         for (const auto& m : models) {
-            fmt::print("{:<12} {:>6g} {:>3} {:>7} {:>12.5g} {:>6} {:>25} {:>9.1f} {:>17} {:>6} {:>10} {:>10} {:>10.3g} "
-                       "{:>4} {:>4} {}\n",
-                       m.site, m.lead_h, m.variable, m.estimator, m.r0, r0_unit(m.variable),
-                       ci(m.r0_ci_lo, m.r0_ci_hi, 5), m.z_m, ci(m.z_ci_lo_m, m.z_ci_hi_m, 5), m.n_pairs,
-                       format_iso8601(m.from).substr(0, 10), format_iso8601(m.to).substr(0, 10), m.fit_rmse, m.run_id,
-                       key_number(m.option_key), m_history ? (m.current ? "yes" : "no") : "");
+            fmt::print(
+                "{:<12} {:>6g} {:>3} {:>7} {:>12.5g} {:>6} {:>25} {:>9.1f} {:>17} {:>6} {:>10} {:>10} {:>10.3g} "
+                "{:>4} {:>4} {}\n",
+                m.site, m.lead_h, m.variable, m.estimator, m.r0, r0_unit(m.variable), ci(m.r0_ci_lo, m.r0_ci_hi, 5),
+                m.z_m, ci(m.z_ci_lo_m, m.z_ci_hi_m, 5), m.n_pairs, format_iso8601(m.from).substr(0, 10),
+                format_iso8601(m.to).substr(0, 10), m.fit_rmse, m.run_id, key_number(m.option_key),
+                m_history ? (m.current ? "yes" : "no") : "");
             if (m_acf) {
                 fmt::print("    {:>10} {:>14} {:>12} {:>14}\n", "lag_m", "r", "n_products", "r_fit");
                 for (const auto& p : m.acf)
@@ -226,19 +229,21 @@ private:
     }
 
     void print_temporal_csv(const std::vector<db::StoredTemporalModel>& models) const {
-        std::string head = "site,lead_h,variable,tau_h,tau_ci_lo_h,tau_ci_hi_h,runs,from,to,fit_rmse,run,current,option_key";
+        std::string head =
+            "site,lead_h,variable,tau_h,tau_ci_lo_h,tau_ci_hi_h,runs,from,to,fit_rmse,run,current,option_key";
         if (m_acf) head += ",lag_h,rho,n_pairs,rho_fit";
         fmt::print("{}\n", head);
         for (const auto& m : models) {
-            const std::string row = fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},\"{}\"", m.site, m.lead_h,
-                                                m.variable, m.tau_h, csv_num(m.tau_ci_lo_h), csv_num(m.tau_ci_hi_h),
-                                                m.n_runs, format_iso8601(m.from), format_iso8601(m.to), m.fit_rmse,
-                                                m.run_id, m.current ? 1 : 0, m.option_key);
+            const std::string row =
+                fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},\"{}\"", m.site, m.lead_h, m.variable, m.tau_h,
+                            csv_num(m.tau_ci_lo_h), csv_num(m.tau_ci_hi_h), m.n_runs, format_iso8601(m.from),
+                            format_iso8601(m.to), m.fit_rmse, m.run_id, m.current ? 1 : 0, m.option_key);
             if (!m_acf) {
                 fmt::print("{}\n", row);
                 continue;
             }
-            for (const auto& p : m.points) fmt::print("{},{},{},{},{}\n", row, p.lag_h, csv_num(p.rho), p.n_pairs, p.rho_fit);
+            for (const auto& p : m.points)
+                fmt::print("{},{},{},{},{}\n", row, p.lag_h, csv_num(p.rho), p.n_pairs, p.rho_fit);
         }
     }
 
@@ -256,8 +261,8 @@ private:
             if (m_acf) {
                 fmt::print("    {:>8} {:>9} {:>8} {:>9}\n", "lag_h", "rho", "n_pairs", "rho_fit");
                 for (const auto& p : m.points)
-                    fmt::print("    {:>8g} {:>9} {:>8} {:>9.4f}\n", p.lag_h, p.rho ? fmt::format("{:.4f}", *p.rho) : "-",
-                               p.n_pairs, p.rho_fit);
+                    fmt::print("    {:>8g} {:>9} {:>8} {:>9.4f}\n", p.lag_h,
+                               p.rho ? fmt::format("{:.4f}", *p.rho) : "-", p.n_pairs, p.rho_fit);
             }
         }
     }

@@ -57,23 +57,29 @@ public:
         m_app.add_option("--max-lag", m_o.max_lag_m, "largest altitude difference kept and fitted, m (>= 3 dz)")
             ->check(number_range(1.0, 100000.0))
             ->capture_default_str();
-        m_app.add_option("--from", m_from, "first valid time of the pairs, UTC (YYYY-MM-DD[THH:MM[:SS]][Z]), inclusive");
+        m_app.add_option("--from", m_from,
+                         "first valid time of the pairs, UTC (YYYY-MM-DD[THH:MM[:SS]][Z]), inclusive");
         m_app.add_option("--to", m_to, "last valid time of the pairs, UTC, inclusive (a bare date means its 00:00)");
-        m_app.add_option("--months", m_months, "months of the valid time, 1..12, comma-separated (e.g. 12,1,2); default all");
-        m_app.add_option("--estimator", m_estimator,
-                         "levels (native levels; right for pressure levels), grid (uniform dz grid; dense model "
-                         "levels) or both, each stored and labelled")
+        m_app.add_option("--months", m_months,
+                         "months of the valid time, 1..12, comma-separated (e.g. 12,1,2); default all");
+        m_app
+            .add_option("--estimator", m_estimator,
+                        "levels (native levels; right for pressure levels), grid (uniform dz grid; dense model "
+                        "levels) or both, each stored and labelled")
             ->check(CLI::IsMember({"levels", "grid", "both"}))
             ->capture_default_str();
-        m_app.add_option("--bootstrap", m_o.n_bootstrap, "block-bootstrap replicates for the 95% intervals (0..10000; 0: none)")
+        m_app
+            .add_option("--bootstrap", m_o.n_bootstrap,
+                        "block-bootstrap replicates for the 95% intervals (0..10000; 0: none)")
             ->check(number_range(0, 10000))
             ->capture_default_str();
         m_app.add_option("--block-days", m_o.block_days, "bootstrap block length over base dates, days (0.01..3650)")
             ->check(number_range(0.01, 3650.0))
             ->capture_default_str();
-        m_app.add_option("--coverage-tolerance", m_o.coverage_tolerance_m,
-                         "a pair is used when both profiles reach within this distance of --zmin and --zmax, m "
-                         "(0..5000); the default lets 1000 hPa (near 110 m, +-300 m with the weather) stand for 0 m")
+        m_app
+            .add_option("--coverage-tolerance", m_o.coverage_tolerance_m,
+                        "a pair is used when both profiles reach within this distance of --zmin and --zmax, m "
+                        "(0..5000); the default lets 1000 hPa (near 110 m, +-300 m with the weather) stand for 0 m")
             ->check(number_range(0.0, 5000.0))
             ->capture_default_str();
         m_app.add_option("--min-pairs", m_o.min_pairs, "fewest forecast-analysis pairs a fit accepts (3..1000000)")
@@ -110,8 +116,8 @@ public:
         db::Catalog catalog(m_db, db::OpenMode::read_write);
         const db::Site site = catalog.require_site(m_site);
         if (catalog.count_profiles(site.id) == 0)
-            throw DataError(fmt::format("the catalog {} holds no profiles of site '{}': run bdisp ingest first", m_db,
-                                        m_site));
+            throw DataError(
+                fmt::format("the catalog {} holds no profiles of site '{}': run bdisp ingest first", m_db, m_site));
 
         std::vector<stats::Estimator> estimators;
         if (m_o.levels_estimator) estimators.push_back(stats::Estimator::levels);
@@ -159,7 +165,8 @@ public:
                                       {"level_set_differs", acc.n_level_set_differs()},
                                       {"invalid", acc.n_invalid()}});
             if (acc.n_used() == 0) {
-                fmt::print(stderr, "bdisp stats: lead {:g} h has no forecast-analysis pairs ({}); nothing stored for it\n",
+                fmt::print(stderr,
+                           "bdisp stats: lead {:g} h has no forecast-analysis pairs ({}); nothing stored for it\n",
                            lead, counts);
                 n_left_out += static_cast<long>(estimators.size() * stats::n_variables);
                 continue;
@@ -253,8 +260,9 @@ public:
                 res.temporal_models.push_back(std::move(st));
             }
         if (!temporal_header && m_leads_h.size() > 1)
-            fmt::print(stderr, "bdisp stats: no lead has {} run(s) holding it and another lead: no correlation in time "
-                               "fitted\n",
+            fmt::print(stderr,
+                       "bdisp stats: no lead has {} run(s) holding it and another lead: no correlation in time "
+                       "fitted\n",
                        m_o.min_pairs);
         res.exit_code = n_left_out > 0 ? 1 : 0;
         res.run = {BDISP_VERSION, "stats", options_json().dump(), nlohmann::json::array({m_db}).dump(), started};

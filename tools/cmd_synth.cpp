@@ -22,8 +22,7 @@ synth::SynthOptions default_options() {
 
 class SynthCommand final : public Command {
 public:
-    SynthCommand()
-        : Command("synth", "write a synthetic IFS-like GRIB archive with known forecast-error statistics") {
+    SynthCommand() : Command("synth", "write a synthetic IFS-like GRIB archive with known forecast-error statistics") {
         m_app.description(
             "Writes analyses (an, step 0) and forecasts (fc) on pressure levels around a site, like a MARS\n"
             "retrieval, and DIR/truth.json with the error statistics injected: forecast = analysis + a\n"
@@ -38,7 +37,8 @@ public:
         m_app.add_option("--start", m_start, "first base date, YYYY-MM-DD (UTC)")->capture_default_str();
         m_app.add_option("--days", m_o.days, "number of days of base times")->capture_default_str();
         m_app.add_option("--edition", m_o.edition, "GRIB edition")->check(CLI::IsMember({1, 2}))->capture_default_str();
-        m_app.add_option("--height-param", m_o.height_param, "z (geopotential, m2/s2) or gh (geopotential height, gpm)")
+        m_app
+            .add_option("--height-param", m_o.height_param, "z (geopotential, m2/s2) or gh (geopotential height, gpm)")
             ->check(CLI::IsMember({"z", "gh"}))
             ->capture_default_str();
         m_app.add_option("--levels", m_levels, "era5 (37 levels 1000..1 hPa) or opendata (13 levels 1000..50 hPa)")
@@ -50,14 +50,19 @@ public:
         m_app.add_option("--grid-step", m_o.grid.step_deg, "regular_ll increment, degrees")
             ->check(number_range(0.01, 10.0))
             ->capture_default_str();
-        m_app.add_option("--gaussian-n", m_o.grid.gaussian_n, "reduced_gg Gaussian number N (an ecCodes sample: 32, 48, 64, 80, 96, 128, ...)")
+        m_app
+            .add_option("--gaussian-n", m_o.grid.gaussian_n,
+                        "reduced_gg Gaussian number N (an ecCodes sample: 32, 48, 64, 80, 96, 128, ...)")
             ->capture_default_str();
         m_app.add_option("--area", m_area, "N/W/S/E in degrees (default: the site +-2.5 degrees, on the grid step)");
         m_app.add_option("--steps", m_steps, "forecast steps, hours, comma-separated")->capture_default_str();
         m_app.add_option("--runs", m_runs, "forecast base hours (UTC), comma-separated")->capture_default_str();
-        m_app.add_option("--analysis-hours", m_an_hours, "analysis hours (UTC), comma-separated")->capture_default_str();
-        m_app.add_option("--layout", m_layout,
-                         "per-base (a file per analysis and per run), mixed (a file per day), per-param (split archives)")
+        m_app.add_option("--analysis-hours", m_an_hours, "analysis hours (UTC), comma-separated")
+            ->capture_default_str();
+        m_app
+            .add_option(
+                "--layout", m_layout,
+                "per-base (a file per analysis and per run), mixed (a file per day), per-param (split archives)")
             ->check(CLI::IsMember({"per-base", "mixed", "per-param"}))
             ->capture_default_str();
         m_app.add_option("--bits", m_o.bits_per_value, "bits per packed value (simple packing)")
@@ -65,18 +70,24 @@ public:
             ->capture_default_str();
         m_app.add_option("--seed", m_o.seed, "random seed; the same options and seed give byte-identical files")
             ->capture_default_str();
-        m_app.add_option("--truth-in", m_truth_in, "read the error statistics to inject from this file (truth.json format)");
-        m_app.add_option("--threads", m_o.threads, "encoding threads")->check(number_range(1, 64))->capture_default_str();
-        m_app.add_option("--tau-h", m_tau_h,
-                         "e-folding time of the errors along a run's steps, hours (0..10000; default 36, or the "
-                         "--truth-in file's)")
+        m_app.add_option("--truth-in", m_truth_in,
+                         "read the error statistics to inject from this file (truth.json format)");
+        m_app.add_option("--threads", m_o.threads, "encoding threads")
+            ->check(number_range(1, 64))
+            ->capture_default_str();
+        m_app
+            .add_option("--tau-h", m_tau_h,
+                        "e-folding time of the errors along a run's steps, hours (0..10000; default 36, or the "
+                        "--truth-in file's)")
             ->check(number_range(0.0, 10000.0));
-        m_app.add_option("--tau-base-h", m_tau_base_h,
-                         "e-folding time of the errors between runs of different base times at the same valid time, "
-                         "hours (0..10000; default 48)")
+        m_app
+            .add_option("--tau-base-h", m_tau_base_h,
+                        "e-folding time of the errors between runs of different base times at the same valid time, "
+                        "hours (0..10000; default 48)")
             ->check(number_range(0.0, 10000.0));
-        m_app.add_flag("--independent-errors", m_independent,
-                       "draw every forecast's errors independently (no time correlation, the archives before issue 11)");
+        m_app.add_flag(
+            "--independent-errors", m_independent,
+            "draw every forecast's errors independently (no time correlation, the archives before issue 11)");
         m_app.add_flag("--dump-errors", m_o.dump_errors, "also write DIR/errors.csv with every injected error value");
         m_app.add_flag("--force", m_o.force, "overwrite an existing archive in DIR");
     }
@@ -96,12 +107,13 @@ protected:
     void validate() override {
         m_o.out_dir = m_out;
         m_o.start = parse_date(m_start);
-        if (m_o.days < 1 || m_o.days > 36600) throw UsageError(fmt::format("--days must be in 1..36600, not {}", m_o.days));
+        if (m_o.days < 1 || m_o.days > 36600)
+            throw UsageError(fmt::format("--days must be in 1..36600, not {}", m_o.days));
         m_o.levels_hpa = m_levels == "era5" ? synth::era5_levels_hpa() : synth::opendata_levels_hpa();
         m_o.steps_h = parse_integer_list(m_steps, "--steps", 1, 240, "a whole number of hours");
         m_o.run_hours = parse_integer_list(m_runs, "--runs", 0, 23, "a whole number of hours");
         m_o.analysis_hours = parse_integer_list(m_an_hours, "--analysis-hours", 0, 23, "a whole number of hours");
-        m_o.layout = m_layout == "mixed" ? synth::Layout::mixed
+        m_o.layout = m_layout == "mixed"       ? synth::Layout::mixed
                      : m_layout == "per-param" ? synth::Layout::per_param
                                                : synth::Layout::per_base;
         if (m_o.site_lon_deg > 180.0) m_o.site_lon_deg -= 360.0;
@@ -133,7 +145,8 @@ protected:
             while (lon < w) lon += 360.0;
             while (lon > e) lon -= 360.0;
             if (m_o.site_lat_deg > n || m_o.site_lat_deg < so || lon < w)
-                throw UsageError(fmt::format("the site {} N {} E is outside --area {}", m_o.site_lat_deg, m_o.site_lon_deg, m_area));
+                throw UsageError(
+                    fmt::format("the site {} N {} E is outside --area {}", m_o.site_lat_deg, m_o.site_lon_deg, m_area));
         }
         if (m_truth_in.empty()) m_o.truth = synth::ErrorTruth::defaults(m_o.steps_h);
         if (m_independent && (m_tau_h || m_tau_base_h))
@@ -141,9 +154,7 @@ protected:
     }
 
 private:
-    static UtcSeconds parse_date(const std::string& text) {
-        return parse_time_flag(text, "--start");
-    }
+    static UtcSeconds parse_date(const std::string& text) { return parse_time_flag(text, "--start"); }
 
     synth::SynthOptions m_o = default_options();
     std::string m_out;

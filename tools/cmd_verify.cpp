@@ -146,9 +146,7 @@ protected:
             throw UsageError("--folds and the --train/--test ranges exclude each other");
         if (ranges && (!m_from.empty() || !m_to.empty()))
             throw UsageError("--from/--to and --test-from/--test-to exclude each other");
-        auto date = [](const std::string& s, const char* flag) {
-            return parse_time_flag(s, flag);
-        };
+        auto date = [](const std::string& s, const char* flag) { return parse_time_flag(s, flag); };
         m_ranges = ranges;
         if (ranges) {
             m_train = {date(m_train_from, "--train-from"), date(m_train_to, "--train-to")};

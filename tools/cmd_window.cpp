@@ -3,13 +3,13 @@
 #include "core/datetime.hpp"
 #include "core/error.hpp"
 #include "core/geodesy.hpp"
+#include "forecast/forecast_profiles.hpp"
 #include "model/ascent_simulator.hpp"
 #include "model/balloon.hpp"
 #include "model/dispersion.hpp"
 #include "model/ellipse.hpp"
 #include "model/float_drift.hpp"
 #include "model/float_phase.hpp"
-#include "forecast/forecast_profiles.hpp"
 #include "model/lincov.hpp"
 #include "model/target_area.hpp"
 #include "report/geo_output.hpp"
@@ -21,6 +21,7 @@
 #include <fmt/core.h>
 #include <nlohmann/json.hpp>
 
+#include <unistd.h>
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
@@ -29,7 +30,6 @@
 #include <memory>
 #include <optional>
 #include <sstream>
-#include <unistd.h>
 
 namespace bdisp::tools {
 namespace {
@@ -52,11 +52,16 @@ double parse_duration_s(const std::string& text, const std::string& flag) {
     }
     const std::string unit = text.substr(used);
     double scale = 0.0;
-    if (unit.empty() || unit == "h") scale = 3600.0;
-    else if (unit == "min" || unit == "m") scale = 60.0;
-    else if (unit == "s") scale = 1.0;
-    else if (unit == "d") scale = 86400.0;
-    else throw UsageError(fmt::format("{} '{}': the unit must be s, min, h or d", flag, text));
+    if (unit.empty() || unit == "h")
+        scale = 3600.0;
+    else if (unit == "min" || unit == "m")
+        scale = 60.0;
+    else if (unit == "s")
+        scale = 1.0;
+    else if (unit == "d")
+        scale = 86400.0;
+    else
+        throw UsageError(fmt::format("{} '{}': the unit must be s, min, h or d", flag, text));
     if (!(v > 0.0) || !std::isfinite(v)) throw UsageError(fmt::format("{} '{}' must be positive", flag, text));
     return v * scale;
 }
@@ -65,7 +70,7 @@ double parse_duration_s(const std::string& text, const std::string& flag) {
 struct WindowRow {
     UtcSeconds launch = 0, base = 0;
     double lead_h = 0.0, models_lead_h = 0.0;
-    std::string event;            // "drop" or "float+Nh"
+    std::string event;  // "drop" or "float+Nh"
     double time_since_launch_s = 0.0;
     double lat_deg = 0.0, lon_deg = 0.0, altitude_m = 0.0;
     double var_east_m2 = 0.0, var_north_m2 = 0.0, cov_east_north_m2 = 0.0;
@@ -103,33 +108,40 @@ public:
         m_app.add_option("--from", m_from, "first launch time, ISO 8601 UTC")->required();
         m_app.add_option("--to", m_to, "last launch time, ISO 8601 UTC")->required();
         m_app.add_option("--every", m_every, "launch every this long: 1h, 30min, 900s, 1d")->capture_default_str();
-        auto* drop = m_app.add_option("--drop-altitude-m,--drop-altitude", m_drop_altitude_m,
-                                      "evaluate where the ascent reaches this altitude, m above sea level")
+        auto* drop = m_app
+                         .add_option("--drop-altitude-m,--drop-altitude", m_drop_altitude_m,
+                                     "evaluate where the ascent reaches this altitude, m above sea level")
                          ->check(number_range(100.0, 60000.0));
-        auto* flt = m_app.add_option("--float-hours", m_float_hours,
-                                     "evaluate at every hour of this many hours of float after the ascent, h")
+        auto* flt = m_app
+                        .add_option("--float-hours", m_float_hours,
+                                    "evaluate at every hour of this many hours of float after the ascent, h")
                         ->check(number_range(1, 240));
         drop->excludes(flt);
-        m_app.add_option("--float-tau-h", m_float_tau_h,
-                         "e-folding time of the wind error at the float altitude, h (Gauss-Markov in time)")
+        m_app
+            .add_option("--float-tau-h", m_float_tau_h,
+                        "e-folding time of the wind error at the float altitude, h (Gauss-Markov in time)")
             ->check(number_range(0.1, 1e6));
         m_app.add_option("--target", m_target, "target area: GeoJSON Polygon or MultiPolygon (holes allowed)");
-        m_app.add_option("--probability", m_probability, "probability the ellipses hold, in (0, 1)")->capture_default_str();
+        m_app.add_option("--probability", m_probability, "probability the ellipses hold, in (0, 1)")
+            ->capture_default_str();
         m_app.add_option("--gas-mass-error", m_gas_error_frac, "maximum (3 sigma) relative gas-mass error, fraction")
             ->check(number_range(0.0, 0.5))
             ->capture_default_str();
         m_app.add_option("--thermal", m_thermal, "thermal model: full, adiabatic or off")
             ->check(CLI::IsMember({"full", "adiabatic", "off"}))
             ->capture_default_str();
-        m_app.add_option("--area-deg", m_area.half_width_deg,
-                         "half-width of the forecast area decoded around the launch site, degrees of latitude")
+        m_app
+            .add_option("--area-deg", m_area.half_width_deg,
+                        "half-width of the forecast area decoded around the launch site, degrees of latitude")
             ->check(number_range(0.1, 30.0))
             ->capture_default_str();
-        m_app.add_option("--area-spacing-deg", m_area.spacing_deg, "spacing of the decoded lattice, degrees of latitude")
+        m_app
+            .add_option("--area-spacing-deg", m_area.spacing_deg, "spacing of the decoded lattice, degrees of latitude")
             ->check(number_range(0.01, 5.0))
             ->capture_default_str();
         add_isolation_options(m_app, m_decode_timeout_s, m_no_isolation, "the command");
-        m_app.add_option("--format", m_format, "stdout: table or json")->check(CLI::IsMember({"table", "json"}))
+        m_app.add_option("--format", m_format, "stdout: table or json")
+            ->check(CLI::IsMember({"table", "json"}))
             ->capture_default_str();
         m_app.add_option("--out", m_out, "output directory")->required();
         m_app.add_flag("--force", m_force, "overwrite the outputs in --out");
@@ -177,7 +189,9 @@ public:
         std::vector<LaunchResult> results;
         std::vector<std::string> failed;
         for (std::size_t i = 0; i < launches.size(); ++i) {
-            if (progress) fmt::print(stderr, "\rbdisp window: launch {}/{} {}", i + 1, launches.size(), format_iso8601(launches[i]));
+            if (progress)
+                fmt::print(stderr, "\rbdisp window: launch {}/{} {}", i + 1, launches.size(),
+                           format_iso8601(launches[i]));
             try {
                 results.push_back(fly(balloon, launches[i], stored, target));
             } catch (const DataError& e) {
@@ -211,7 +225,7 @@ private:
         const std::vector<fs::path>& paths = m_files;
         const auto load = [&](std::optional<UtcSeconds> run) {
             return forecast::load_forecast_lattice(paths, balloon.launch_lat_deg, balloon.launch_lon_deg, launch,
-                                                balloon.launch_altitude_m, run, m_area, 3.0 * 3600.0, m_decoding);
+                                                   balloon.launch_altitude_m, run, m_area, 3.0 * 3600.0, m_decoding);
         };
         if (m_runs.empty()) {
             // The first decode names every run in the files; later launches pick among them.
@@ -263,7 +277,8 @@ private:
         model::PropagationModels models = m_source.load(models_lead);
         if (!m_far_site_warned) {  // one launch site for the whole window: said once
             m_far_site_warned = true;
-            if (const std::string w = m_source.far_site_warning(balloon.launch_lat_deg, balloon.launch_lon_deg); !w.empty())
+            if (const std::string w = m_source.far_site_warning(balloon.launch_lat_deg, balloon.launch_lon_deg);
+                !w.empty())
                 fmt::print(stderr, "bdisp window: warning: {}\n", w);
         }
         models.sigma_gas_mass_kg = balloon.gas_mass_kg * m_gas_error_frac / 3.0;
@@ -316,8 +331,8 @@ private:
             throw DataError(fmt::format("the ascent does not reach float ({})", l.nominal.stop_reason));
         const model::DispersionRow& top = l.rows.back();
         const model::TrajectoryPoint& float_start = l.nominal.points.back();
-        const auto drift = model::drift_at_float(field, static_cast<double>(launch), float_start,
-                                                 *m_float_hours * 3600.0, 3600.0);
+        const auto drift =
+            model::drift_at_float(field, static_cast<double>(launch), float_start, *m_float_hours * 3600.0, 3600.0);
         model::FloatErrorModel fm;
         fm.r0_u_m2_s2 = models.u.r0;
         fm.r0_v_m2_s2 = models.v.r0;
@@ -348,26 +363,30 @@ private:
              "sigma_north_m,correlation,semi_major_m,semi_minor_m,azimuth_deg,p_target,p_target_error\n";
         for (const auto& r : results)
             for (const auto& w : r.rows)
-                s << fmt::format("{},{},{:.3f},{:.3f},{},{},{:.6f},{:.6f},{:.1f},{:.1f},{:.1f},{:.4f},{:.1f},{:.1f},{:.2f},{},{}\n",
-                                 format_iso8601(w.launch), format_iso8601(w.base), w.lead_h, w.models_lead_h, w.event,
-                                 format_iso8601(w.launch + static_cast<UtcSeconds>(std::llround(w.time_since_launch_s))),
-                                 w.lat_deg, w.lon_deg, w.altitude_m, w.sigma_east_m(), w.sigma_north_m(), w.correlation(),
-                                 w.ellipse.semi_major_m, w.ellipse.semi_minor_m, w.ellipse.azimuth_deg,
-                                 w.p_target ? fmt::format("{:.6g}", w.p_target->probability) : "",
-                                 w.p_target ? fmt::format("{:.2g}", w.p_target->error_bound) : "");
+                s << fmt::format(
+                    "{},{},{:.3f},{:.3f},{},{},{:.6f},{:.6f},{:.1f},{:.1f},{:.1f},{:.4f},{:.1f},{:.1f},{:.2f},{},{}\n",
+                    format_iso8601(w.launch), format_iso8601(w.base), w.lead_h, w.models_lead_h, w.event,
+                    format_iso8601(w.launch + static_cast<UtcSeconds>(std::llround(w.time_since_launch_s))), w.lat_deg,
+                    w.lon_deg, w.altitude_m, w.sigma_east_m(), w.sigma_north_m(), w.correlation(),
+                    w.ellipse.semi_major_m, w.ellipse.semi_minor_m, w.ellipse.azimuth_deg,
+                    w.p_target ? fmt::format("{:.6g}", w.p_target->probability) : "",
+                    w.p_target ? fmt::format("{:.2g}", w.p_target->error_bound) : "");
         return s.str();
     }
 
-    nlohmann::ordered_json json(const std::vector<LaunchResult>& results, const std::vector<std::string>& failed) const {
+    nlohmann::ordered_json json(const std::vector<LaunchResult>& results,
+                                const std::vector<std::string>& failed) const {
         nlohmann::ordered_json j;
         j["method"] = "LinCov";
         j["probability"] = m_probability;
-        j["models_lead_rule"] = "the stored lead nearest to each launch's lead (launch - base); of two equally near, the longer";
+        j["models_lead_rule"] =
+            "the stored lead nearest to each launch's lead (launch - base); of two equally near, the longer";
         if (m_float_hours) {
             j["float_hours"] = *m_float_hours;
             j["float_tau_h"] = *m_float_tau_h;
-            j["float_note"] = "wind error at the float altitude Gauss-Markov in time (docs/planning.md); its covariance with "
-                              "the position error at float entry taken as 0";
+            j["float_note"] =
+                "wind error at the float altitude Gauss-Markov in time (docs/planning.md); its covariance with "
+                "the position error at float entry taken as 0";
         } else {
             j["drop_altitude_m"] = *m_drop_altitude_m;
         }
@@ -487,7 +506,8 @@ private:
         }
         const double kx = metres_per_degree_lon(lat0), ky = metres_per_degree_lat(lat0);
         const auto en = [&](double lat, double lon) {
-            return std::pair<double, double>{std::remainder(lon - lon0, 360.0) * kx / 1000.0, (lat - lat0) * ky / 1000.0};
+            return std::pair<double, double>{std::remainder(lon - lon0, 360.0) * kx / 1000.0,
+                                             (lat - lat0) * ky / 1000.0};
         };
         if (target)
             for (const auto& poly : target->polygons)

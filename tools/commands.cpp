@@ -1,22 +1,21 @@
 // The list of subcommands. Each cmd_<name>.hpp declares one factory.
 
-
 #include "tools/cmd_check.hpp"
 #include "tools/cmd_demo.hpp"
 #include "tools/cmd_disperse.hpp"
-#include "tools/cmd_montecarlo.hpp"
-#include "tools/cmd_window.hpp"
-#include "tools/cmd_synth.hpp"
-#include "tools/command.hpp"
-#include "tools/cmd_predict.hpp"
 #include "tools/cmd_ingest.hpp"
-#include "tools/cmd_profiles.hpp"
-#include "tools/cmd_stats.hpp"
-#include "tools/cmd_query.hpp"
+#include "tools/cmd_montecarlo.hpp"
 #include "tools/cmd_plot.hpp"
-#include "tools/cmd_verify.hpp"
+#include "tools/cmd_predict.hpp"
+#include "tools/cmd_profiles.hpp"
+#include "tools/cmd_query.hpp"
 #include "tools/cmd_report.hpp"
 #include "tools/cmd_sources.hpp"
+#include "tools/cmd_stats.hpp"
+#include "tools/cmd_synth.hpp"
+#include "tools/cmd_verify.hpp"
+#include "tools/cmd_window.hpp"
+#include "tools/command.hpp"
 
 namespace bdisp::tools {
 

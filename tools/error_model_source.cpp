@@ -32,7 +32,8 @@ void ErrorModelSource::add_options(CLI::App& app, bool allow_empirical) {
 
 void ErrorModelSource::validate() const {
     const bool db = !m_db.empty() || !m_site.empty();
-    if (db && !m_models.empty()) throw UsageError("give the error models either by --db/--site or by --models, not both");
+    if (db && !m_models.empty())
+        throw UsageError("give the error models either by --db/--site or by --models, not both");
     if (!db && m_models.empty()) throw UsageError("give the error models: --db CAT --site NAME, or --models FILE");
     if (db && (m_db.empty() || m_site.empty())) throw UsageError("--db and --site go together");
     if (m_covariance == "empirical" && m_db.empty()) throw UsageError("--covariance empirical needs --db and --site");
@@ -52,7 +53,9 @@ std::function<double(double, double)> covariance_kernel(const db::StoredCovarian
         };
         const auto [i, fi] = coord(z1);
         const auto [j, fj] = coord(z2);
-        auto at = [&](int a, int b) { return m.matrix[static_cast<std::size_t>(a) * static_cast<std::size_t>(m.n) + static_cast<std::size_t>(b)]; };
+        auto at = [&](int a, int b) {
+            return m.matrix[static_cast<std::size_t>(a) * static_cast<std::size_t>(m.n) + static_cast<std::size_t>(b)];
+        };
         return (1 - fi) * (1 - fj) * at(i, j) + fi * (1 - fj) * at(i + 1, j) + (1 - fi) * fj * at(i, j + 1) +
                fi * fj * at(i + 1, j + 1);
     };
@@ -72,7 +75,8 @@ std::optional<std::pair<double, double>> models_file_site(const std::string& pat
 
 std::string lat_lon_text(double lat_deg, double lon_deg) {
     const double lon = std::remainder(lon_deg, 360.0);
-    return fmt::format("{:.4f}{} {:.4f}{}", std::abs(lat_deg), lat_deg < 0 ? 'S' : 'N', std::abs(lon), lon < 0 ? 'W' : 'E');
+    return fmt::format("{:.4f}{} {:.4f}{}", std::abs(lat_deg), lat_deg < 0 ? 'S' : 'N', std::abs(lon),
+                       lon < 0 ? 'W' : 'E');
 }
 
 }  // namespace
@@ -82,12 +86,13 @@ std::string ErrorModelSource::far_site_warning(double launch_lat_deg, double lau
     const auto [lat, lon] = *m_site_lat_lon;
     const double d_km = great_circle_distance_m(launch_lat_deg, launch_lon_deg, lat, lon) / 1000.0;
     if (!(d_km > far_site_km)) return {};
-    const std::string where = m_models.empty() ? fmt::format("the site '{}' of {}", m_site, m_db)
-                                               : fmt::format("the site of {}", m_models);
-    return fmt::format("the launch at {} is {:.0f} km from {} ({}), where the error models were measured (more than "
-                       "{:.0f} km): forecast errors change from place to place, so they may not hold for this launch "
-                       "(docs/dispersion.md)",
-                       lat_lon_text(launch_lat_deg, launch_lon_deg), d_km, where, lat_lon_text(lat, lon), far_site_km);
+    const std::string where =
+        m_models.empty() ? fmt::format("the site '{}' of {}", m_site, m_db) : fmt::format("the site of {}", m_models);
+    return fmt::format(
+        "the launch at {} is {:.0f} km from {} ({}), where the error models were measured (more than "
+        "{:.0f} km): forecast errors change from place to place, so they may not hold for this launch "
+        "(docs/dispersion.md)",
+        lat_lon_text(launch_lat_deg, launch_lon_deg), d_km, where, lat_lon_text(lat, lon), far_site_km);
 }
 
 model::PropagationModels ErrorModelSource::load(double lead_h) const {
@@ -117,15 +122,22 @@ model::PropagationModels ErrorModelSource::load(double lead_h) const {
     nlohmann::ordered_json used = nlohmann::ordered_json::array();
     for (const auto& r : rows) {
         model::ExponentialModel e{r.r0, r.z_m};
-        const int k = r.variable == "u" ? 0 : r.variable == "v" ? 1 : r.variable == "t" ? 2 : r.variable == "p" ? 3 : -1;
+        const int k = r.variable == "u"   ? 0
+                      : r.variable == "v" ? 1
+                      : r.variable == "t" ? 2
+                      : r.variable == "p" ? 3
+                                          : -1;
         if (k < 0) continue;
         (k == 0 ? m.u : k == 1 ? m.v : k == 2 ? m.t : m.p) = e;
         seen[k] = true;
         if (r.r0_ci_lo && r.r0_ci_hi && r.z_ci_lo_m && r.z_ci_hi_m && *r.r0_ci_lo > 0.0 && *r.z_ci_lo_m > 0.0)
-            (k == 0 ? m_uncertainty.u : k == 1 ? m_uncertainty.v : k == 2 ? m_uncertainty.t : m_uncertainty.p) =
+            (k == 0   ? m_uncertainty.u
+             : k == 1 ? m_uncertainty.v
+             : k == 2 ? m_uncertainty.t
+                      : m_uncertainty.p) =
                 model::ParameterInterval{*r.r0_ci_lo, *r.r0_ci_hi, *r.z_ci_lo_m, *r.z_ci_hi_m};
-        nlohmann::ordered_json u{{"variable", r.variable}, {"r0", r.r0}, {"z_m", r.z_m}, {"n_pairs", r.n_pairs},
-                                 {"run", r.run_id}, {"option_key", r.option_key}};
+        nlohmann::ordered_json u{{"variable", r.variable}, {"r0", r.r0},      {"z_m", r.z_m},
+                                 {"n_pairs", r.n_pairs},   {"run", r.run_id}, {"option_key", r.option_key}};
         // The 95% bootstrap intervals, where the fit has them (the report shows them).
         if (r.r0_ci_lo && r.r0_ci_hi) u["r0_ci_lo"] = *r.r0_ci_lo, u["r0_ci_hi"] = *r.r0_ci_hi;
         if (r.z_ci_lo_m && r.z_ci_hi_m) u["z_ci_lo_m"] = *r.z_ci_lo_m, u["z_ci_hi_m"] = *r.z_ci_hi_m;

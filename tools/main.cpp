@@ -3,8 +3,8 @@
 
 #include "core/allocator.hpp"
 #include "core/error.hpp"
-#include "ingest/isolated_decoder.hpp"
 #include "forecast/forecast_profiles.hpp"
+#include "ingest/isolated_decoder.hpp"
 #include "tools/command.hpp"
 
 #include <fmt/core.h>
@@ -18,9 +18,10 @@
 namespace {
 
 void print_overview(const std::vector<std::unique_ptr<bdisp::tools::Command>>& commands) {
-    fmt::print("bdisp {}: forecast-error statistics and ascent dispersion for stratospheric balloons\n\n"
-               "Usage: bdisp COMMAND [OPTIONS]\n       bdisp COMMAND --help\n\nCommands:\n",
-               BDISP_VERSION);
+    fmt::print(
+        "bdisp {}: forecast-error statistics and ascent dispersion for stratospheric balloons\n\n"
+        "Usage: bdisp COMMAND [OPTIONS]\n       bdisp COMMAND --help\n\nCommands:\n",
+        BDISP_VERSION);
     for (const auto& c : commands) fmt::print("  {:<12} {}\n", c->name(), c->synopsis());
     fmt::print("\nExit status: 0 success, 1 runtime or data error, 2 bad usage.\n");
 }

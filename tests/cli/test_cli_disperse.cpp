@@ -26,7 +26,8 @@ fs::path write_trajectory(const fs::path& dir, double top_m, bool with_float) {
     out << "time_s,altitude_m,lat_deg,lon_deg,v_east_mps,v_north_mps,v_up_mps,t_air_k,p_air_pa,gas_mass_kg,dvz_dp,"
            "dvz_dt,dvz_dm\n";
     for (int i = 0; 50.0 * i <= top_m; ++i)
-        out << 10.0 * i << "," << 50.0 * i << ",39.93," << 9.70 + 0.0023 * i << ",20,0,5,250,20000,792,-4e-5,0.01,0.002\n";
+        out << 10.0 * i << "," << 50.0 * i << ",39.93," << 9.70 + 0.0023 * i
+            << ",20,0,5,250,20000,792,-4e-5,0.01,0.002\n";
     if (with_float) out << 10.0 * (top_m / 50 + 1) << "," << top_m << ",39.93,10.5,20,0,0,250,1200,792,0,0,0\n";
     return p;
 }
@@ -45,11 +46,13 @@ TEST(CliDisperse, WindOnlySigmaMatchesTheClosedFormAndFilesAreWritten) {
     const auto dir = temp_dir("cli-disperse");
     const auto traj = write_trajectory(dir, 30000, true);
     const auto models = write_models(dir, 4.0);
-    const auto r = run_bdisp("disperse --method eq10 --trajectory '" + traj.string() + "' --models '" + models.string() +
-                             "' --lead 18 --gas-mass-error 0 --altitudes 10000,30000 --out '" + (dir / "out").string() + "'");
+    const auto r =
+        run_bdisp("disperse --method eq10 --trajectory '" + traj.string() + "' --models '" + models.string() +
+                  "' --lead 18 --gas-mass-error 0 --altitudes 10000,30000 --out '" + (dir / "out").string() + "'");
     ASSERT_EQ(r.exit_code, 0) << r.err;
     EXPECT_NE(r.err.find("float"), std::string::npos) << "the cut at float is reported: " << r.err;
-    for (const char* f : {"sigma.csv", "summary.json", "dispersion.geojson", "dispersion.kml", "sigma.png", "dispersion.png"})
+    for (const char* f :
+         {"sigma.csv", "summary.json", "dispersion.geojson", "dispersion.kml", "sigma.png", "dispersion.png"})
         EXPECT_TRUE(fs::exists(dir / "out" / f)) << f;
     const auto summary = nlohmann::json::parse(slurp(dir / "out" / "summary.json"));
     ASSERT_EQ(summary["rows"].size(), 2u);
@@ -72,8 +75,8 @@ TEST(CliDisperse, BadInputsAreClearErrors) {
     const auto dir = temp_dir("cli-disperse-bad");
     const auto traj = write_trajectory(dir, 5000, false);
     const auto models = write_models(dir, 4.0);
-    const std::string base = "disperse --method eq10 --trajectory '" + traj.string() + "' --models '" + models.string() + "' --out '" +
-                             (dir / "o").string() + "'";
+    const std::string base = "disperse --method eq10 --trajectory '" + traj.string() + "' --models '" +
+                             models.string() + "' --out '" + (dir / "o").string() + "'";
     auto p = run_bdisp(base + " --lead 18 --probability 1.5");
     EXPECT_EQ(p.exit_code, 2) << p.err;
     EXPECT_NE(p.err.find("--probability"), std::string::npos) << p.err;
@@ -84,13 +87,14 @@ TEST(CliDisperse, BadInputsAreClearErrors) {
     EXPECT_EQ(alt.exit_code, 1);
     EXPECT_NE(alt.err.find("outside the ascent"), std::string::npos) << alt.err;
     std::ofstream(dir / "short.csv") << "time_s,altitude_m\n0,0\n10,50\n";
-    auto cols = run_bdisp("disperse --method eq10 --trajectory '" + (dir / "short.csv").string() + "' --models '" + models.string() +
-                          "' --lead 18 --out '" + (dir / "o2").string() + "'");
+    auto cols = run_bdisp("disperse --method eq10 --trajectory '" + (dir / "short.csv").string() + "' --models '" +
+                          models.string() + "' --lead 18 --out '" + (dir / "o2").string() + "'");
     EXPECT_EQ(cols.exit_code, 1);
     EXPECT_NE(cols.err.find("v_east_mps"), std::string::npos) << cols.err;
     EXPECT_EQ(run_bdisp("disperse --help").exit_code, 0);
     // LinCov (the default) flies the balloon: a bare trajectory goes with --method eq10.
-    const std::string lincov = "disperse --models '" + models.string() + "' --lead 18 --out '" + (dir / "o3").string() + "'";
+    const std::string lincov =
+        "disperse --models '" + models.string() + "' --lead 18 --out '" + (dir / "o3").string() + "'";
     auto bare = run_bdisp(lincov + " --trajectory '" + traj.string() + "'");
     EXPECT_EQ(bare.exit_code, 2);
     EXPECT_NE(bare.err.find("bdisp disperse: --trajectory goes with --method eq10"), std::string::npos) << bare.err;
@@ -107,19 +111,21 @@ TEST(CliDisperse, ABareTrajectoryTakesItsSensitivitiesFromTheBalloon) {
         out << "time_s,altitude_m,lat_deg,lon_deg,v_east_mps,v_north_mps,v_up_mps,t_air_k,p_air_pa\n";
         for (int i = 0; i <= 200; ++i) {
             const double z = 100.0 * i, t = z < 11000 ? 288.15 - 0.0065 * z : 216.65;
-            out << 20.0 * i << "," << z << ",39.93," << 9.70 + 0.0019 * i << ",15,2,5," << t << "," << 101325 * std::exp(-z / 7400) << "\n";
+            out << 20.0 * i << "," << z << ",39.93," << 9.70 + 0.0019 * i << ",15,2,5," << t << ","
+                << 101325 * std::exp(-z / 7400) << "\n";
         }
     }
     const auto models = write_models(dir, 4.0);
     const std::string src = BDISP_SOURCE_DIR;
-    const auto ok = run_bdisp("disperse --method eq10 --trajectory '" + traj.string() + "' --models '" + models.string() + "' --lead 18 --balloon '" +
-                              src + "/samples/balloon-dtft1.json' --no-plots --out '" + (dir / "o").string() + "'");
+    const auto ok = run_bdisp("disperse --method eq10 --trajectory '" + traj.string() + "' --models '" +
+                              models.string() + "' --lead 18 --balloon '" + src +
+                              "/samples/balloon-dtft1.json' --no-plots --out '" + (dir / "o").string() + "'");
     ASSERT_EQ(ok.exit_code, 0) << ok.err;
     EXPECT_NE(ok.err.find("analytic Eqs. (11-14)"), std::string::npos) << ok.err;
     const auto summary = nlohmann::json::parse(slurp(dir / "o" / "summary.json"));
     EXPECT_GT(summary["rows"][0]["contributions_east_m"]["gas_mass"].get<double>(), 0.0);  // 792 kg from the balloon
-    const auto bad = run_bdisp("disperse --method eq10 --trajectory '" + traj.string() + "' --models '" + models.string() +
-                               "' --lead 18 --gas-mass-kg 792 --out '" + (dir / "p").string() + "'");
+    const auto bad = run_bdisp("disperse --method eq10 --trajectory '" + traj.string() + "' --models '" +
+                               models.string() + "' --lead 18 --gas-mass-kg 792 --out '" + (dir / "p").string() + "'");
     EXPECT_EQ(bad.exit_code, 1);
     EXPECT_NE(bad.err.find("--balloon"), std::string::npos) << bad.err;
 }
@@ -159,16 +165,19 @@ TEST(CliDisperse, AFarLaunchAcrossTheAntimeridianWarnsAndCutsItsGeometry) {
                "dvz_dt,dvz_dm\n";
         // 8.5 m/s west (0.00092 degrees of longitude per 10 s at 34S): -179.5 to -180.052 at 30 km.
         for (int i = 0; i <= 600; ++i)
-            out << 10.0 * i << "," << 50.0 * i << ",-34," << -179.5 - 0.00092 * i << ",-8.5,0,5,250,20000,792,-4e-5,0.01,0.002\n";
+            out << 10.0 * i << "," << 50.0 * i << ",-34," << -179.5 - 0.00092 * i
+                << ",-8.5,0,5,250,20000,792,-4e-5,0.01,0.002\n";
     }
     const double site_lat = 39.93, site_lon = 9.70, lat = -34.0, lon = -179.5;
     const auto arbatax = write_models_of_site(dir, "arbatax.json", site_lat, site_lon);
-    const std::string args = "disperse --method eq10 --trajectory '" + traj.string() + "' --lead 18 --altitudes 30000 --no-plots";
+    const std::string args =
+        "disperse --method eq10 --trajectory '" + traj.string() + "' --lead 18 --altitudes 30000 --no-plots";
     const auto r = run_bdisp(args + " --models '" + arbatax.string() + "' --out '" + (dir / "out").string() + "'");
     ASSERT_EQ(r.exit_code, 0) << r.err;
     const auto w = r.err.find("disperse: warning: the launch at 34.0000S 179.5000W is ");
     ASSERT_NE(w, std::string::npos) << r.err;
-    EXPECT_NE(r.err.find("km from the site of " + arbatax.string() + " (39.9300N 9.7000E), where the error models were "
+    EXPECT_NE(r.err.find("km from the site of " + arbatax.string() +
+                         " (39.9300N 9.7000E), where the error models were "
                          "measured (more than 500 km)"),
               std::string::npos)
         << r.err;
@@ -177,7 +186,8 @@ TEST(CliDisperse, AFarLaunchAcrossTheAntimeridianWarnsAndCutsItsGeometry) {
     const double cos_c = std::sin(lat * d2r) * std::sin(site_lat * d2r) +
                          std::cos(lat * d2r) * std::cos(site_lat * d2r) * std::cos((site_lon - lon) * d2r);
     const double expected_km = 6371.0088 * std::acos(cos_c);
-    const double said_km = std::stod(r.err.substr(w + std::string("disperse: warning: the launch at 34.0000S 179.5000W is ").size()));
+    const double said_km =
+        std::stod(r.err.substr(w + std::string("disperse: warning: the launch at 34.0000S 179.5000W is ").size()));
     EXPECT_NEAR(said_km, expected_km, 1.0) << r.err;
 
     const auto geo = nlohmann::json::parse(slurp(dir / "out" / "dispersion.geojson"));
@@ -222,7 +232,8 @@ TEST(CliDisperse, AFarLaunchAcrossTheAntimeridianWarnsAndCutsItsGeometry) {
     const auto near = run_bdisp(args + " --models '" + here.string() + "' --out '" + (dir / "near").string() + "'");
     EXPECT_EQ(near.exit_code, 0) << near.err;
     EXPECT_EQ(near.err.find("warning"), std::string::npos) << near.err;
-    const auto none = run_bdisp(args + " --models '" + write_models(dir, 4.0).string() + "' --out '" + (dir / "none").string() + "'");
+    const auto none =
+        run_bdisp(args + " --models '" + write_models(dir, 4.0).string() + "' --out '" + (dir / "none").string() + "'");
     EXPECT_EQ(none.exit_code, 0) << none.err;
     EXPECT_EQ(none.err.find("warning"), std::string::npos) << none.err;
 }

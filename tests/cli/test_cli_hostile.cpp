@@ -186,8 +186,8 @@ TEST(CliHostileItem7, OutputsOnFilesAndUnreadableForecastFoldersNameThePath) {
     write(file, "x");
     // Eq. (10) on a trajectory file (LinCov, the default, re-flies a balloon instead): the output
     // folder is checked before any input is read.
-    auto d = run_bdisp("disperse --method eq10 --trajectory " + q(dir / "none.csv") + " --models " + q(dir / "none.json") +
-                       " --lead 6 --out " + q(file));
+    auto d = run_bdisp("disperse --method eq10 --trajectory " + q(dir / "none.csv") + " --models " +
+                       q(dir / "none.json") + " --lead 6 --out " + q(file));
     EXPECT_EQ(d.exit_code, 1) << d.err;
     EXPECT_NE(d.err.find("bdisp disperse: the output folder " + file.string() + " exists and is not a folder"),
               std::string::npos)
@@ -287,8 +287,7 @@ TEST_F(CliHostile, Item9FigureFolderAndCorruptGribMessagesAreOneSentenceWithEcco
     for (const Mutant& m :
          {Mutant{"bad-section.grib", bad_section1, 1,
                  "bad-section.grib, message 1: "},  // refused by bdisp's byte checks before ecCodes
-          Mutant{"truncated.grib", bytes1.substr(0, 300), 1,
-                 "truncated.grib, message 1: truncated"},
+          Mutant{"truncated.grib", bytes1.substr(0, 300), 1, "truncated.grib, message 1: truncated"},
           Mutant{"zero-section.grib", zero_section1, -1, "zero-section.grib"}}) {  // -1: refused or read
         const auto f = dir / m.name;
         write(f, m.bytes);

@@ -574,7 +574,8 @@ TEST(CliIngest, AWorkerKilledByASignalFailsItsFileNamingTheSignal) {
     // The only worker (--threads 1) takes the files in path order: the pipe first, where it blocks.
     // Under AddressSanitizer (./run sanitize) ASan's SEGV handler would catch the signal and exit 1;
     // handle_segv=0 lets it kill the worker as in the normal build (other builds ignore ASAN_OPTIONS).
-    test::write_text(dir / "kill.sh", "ASAN_OPTIONS=\"${ASAN_OPTIONS:+$ASAN_OPTIONS:}handle_segv=0\" " + q(BDISP_BINARY) + " " +
+    test::write_text(dir / "kill.sh", "ASAN_OPTIONS=\"${ASAN_OPTIONS:+$ASAN_OPTIONS:}handle_segv=0\" " +
+                                          q(BDISP_BINARY) + " " +
                                           ingest_args(db, q(dir / "a") + " " + q(fifo), "--threads 1") +
                                           " & pid=$!\n"
                                           "for i in $(seq 1200); do\n"
@@ -697,7 +698,8 @@ TEST(CliIngest, AMessageMissingAtTheSiteIsNamedWithItsReason) {
     const fs::path file = fs::absolute(test::realdata("ecmwf__cfgrib__hpa_and_pa.grib")).lexically_normal();
     if (!fs::exists(file)) GTEST_SKIP() << file << " is absent (../shared/realdata holds the real GRIB files)";
     TempDir dir;
-    const auto r = run_bdisp("ingest --db " + q(dir / "cat.sqlite") + " --site arbatax --lat 39.93 --lon 9.70 " + q(file));
+    const auto r =
+        run_bdisp("ingest --db " + q(dir / "cat.sqlite") + " --site arbatax --lat 39.93 --lon 9.70 " + q(file));
     // The two other values are stored; their profile waits for u, v and z (an incomplete profile).
     EXPECT_EQ(r.exit_code, 0) << r.err;
     EXPECT_NE(r.err.find(file.string() + ", message 3, t at 1 Pa, is not stored: its bitmap marks every grid point "
@@ -727,12 +729,15 @@ TEST(CliIngest, AFileOfFieldsBdispDoesNotUseSaysWhatItFoundAndWhatIsNeeded) {
         if (!fs::exists(f)) GTEST_SKIP() << f << " is absent (../shared/realdata holds the real GRIB files)";
     TempDir dir;
     const std::string needs = "bdisp needs u, v, t and z or gh on pressure levels, or t, u, v, q on model levels";
-    const std::vector<std::pair<fs::path, std::string>> cases{{r_pl, "none of its 6 messages is a field bdisp uses "
-                                                                     "(found: shortName r (6 messages))"},
-                                                              {w_pl, "none of its 4 messages is a field bdisp uses "
-                                                                     "(found: shortName w (4 messages))"},
-                                                              {u10, "none of its 2 messages is a field bdisp uses "
-                                                                    "(found: shortName 10u (2 messages))"}};
+    const std::vector<std::pair<fs::path, std::string>> cases{{r_pl,
+                                                               "none of its 6 messages is a field bdisp uses "
+                                                               "(found: shortName r (6 messages))"},
+                                                              {w_pl,
+                                                               "none of its 4 messages is a field bdisp uses "
+                                                               "(found: shortName w (4 messages))"},
+                                                              {u10,
+                                                               "none of its 2 messages is a field bdisp uses "
+                                                               "(found: shortName 10u (2 messages))"}};
     int k = 0;
     for (const auto& [file, found] : cases) {
         const auto r = run_bdisp("ingest --db " + q(dir / ("cat" + std::to_string(k++) + ".sqlite")) +
@@ -744,8 +749,8 @@ TEST(CliIngest, AFileOfFieldsBdispDoesNotUseSaysWhatItFoundAndWhatIsNeeded) {
                   std::string::npos)
             << r.err;
     }
-    const auto both = run_bdisp("ingest --db " + q(dir / "both.sqlite") + " --site arbatax --lat 40 --lon 10 " + q(r_pl) +
-                                " " + q(good));
+    const auto both = run_bdisp("ingest --db " + q(dir / "both.sqlite") + " --site arbatax --lat 40 --lon 10 " +
+                                q(r_pl) + " " + q(good));
     EXPECT_EQ(both.exit_code, 0) << both.err;
     EXPECT_NE(both.err.find(r_pl.string() + ": none of its 6 messages"), std::string::npos) << both.err;
     EXPECT_EQ(both.err.find("nothing was stored"), std::string::npos) << both.err;

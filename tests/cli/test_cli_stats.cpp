@@ -12,17 +12,17 @@
 
 #include <nlohmann/json.hpp>
 
+#include <sys/wait.h>
+#include <unistd.h>
 #include <chrono>
 #include <cmath>
 #include <csignal>
-#include <thread>
-#include <sys/wait.h>
-#include <unistd.h>
 #include <ctime>
 #include <filesystem>
 #include <fstream>
 #include <map>
 #include <sstream>
+#include <thread>
 
 using bdisp::test::run_bdisp;
 using bdisp::test::temp_dir;
@@ -149,15 +149,16 @@ TEST_F(CliStats, DisperseWarnsWhenTheLaunchIsFarFromTheSiteOfTheCatalogModels) {
         return p;
     };
     const std::string args = "disperse --method eq10 --db " + q(db) + " --site arbatax --lead 6 --no-plots";
-    const auto far = run_bdisp(args + " --trajectory " + q(trajectory("far.csv", -34.0, -179.5)) + " --out " +
-                               q(dir / "far"));
+    const auto far =
+        run_bdisp(args + " --trajectory " + q(trajectory("far.csv", -34.0, -179.5)) + " --out " + q(dir / "far"));
     EXPECT_EQ(far.exit_code, 0) << far.err;
-    EXPECT_NE(far.err.find("disperse: warning: the launch at 34.0000S 179.5000W is 18966 km from the site 'arbatax' of " +
-                           db.string() + " (39.9300N 9.7000E), where the error models were measured (more than 500 km)"),
-              std::string::npos)
+    EXPECT_NE(
+        far.err.find("disperse: warning: the launch at 34.0000S 179.5000W is 18966 km from the site 'arbatax' of " +
+                     db.string() + " (39.9300N 9.7000E), where the error models were measured (more than 500 km)"),
+        std::string::npos)
         << far.err;
-    const auto near = run_bdisp(args + " --trajectory " + q(trajectory("near.csv", 40.5, 9.0)) + " --out " +
-                                q(dir / "near"));
+    const auto near =
+        run_bdisp(args + " --trajectory " + q(trajectory("near.csv", 40.5, 9.0)) + " --out " + q(dir / "near"));
     EXPECT_EQ(near.exit_code, 0) << near.err;
     EXPECT_EQ(near.err.find("warning"), std::string::npos) << near.err;
 }
@@ -202,7 +203,8 @@ TEST_F(CliStats, ARerunReplacesTheCurrentModelsAndKeepsTheHistory) {
 
 TEST_F(CliStats, MonthsUsesOnlyThosePairs) {
     const auto db = catalog("months");
-    const auto r = run_bdisp("stats --db " + q(db) + " --site arbatax --leads 6,18 --months 2 --min-pairs 5 --bootstrap 0");
+    const auto r =
+        run_bdisp("stats --db " + q(db) + " --site arbatax --leads 6,18 --months 2 --min-pairs 5 --bootstrap 0");
     ASSERT_EQ(r.exit_code, 0) << r.err;
     const auto rows = query_json(db);
     ASSERT_EQ(rows.size(), 16u);
@@ -221,8 +223,9 @@ TEST_F(CliStats, MonthsUsesOnlyThosePairs) {
 
 TEST_F(CliStats, FromAndToFilterTheValidTimeInclusively) {
     const auto db = catalog("fromto");
-    const auto r = run_bdisp("stats --db " + q(db) +
-                             " --site arbatax --leads 6,18 --from 2007-01-05T06:00 --to 2007-01-25T18:00 --bootstrap 0");
+    const auto r =
+        run_bdisp("stats --db " + q(db) +
+                  " --site arbatax --leads 6,18 --from 2007-01-05T06:00 --to 2007-01-25T18:00 --bootstrap 0");
     ASSERT_EQ(r.exit_code, 0) << r.err;
     const std::int64_t from = start_utc + 4 * 86400 + 6 * 3600, to = start_utc + 24 * 86400 + 18 * 3600;
     const auto rows = query_json(db);
@@ -332,8 +335,8 @@ TEST_F(CliStats, PlotAcfWritesARealImage) {
     ASSERT_GT(bytes.size(), 20000u);
     EXPECT_EQ(bytes.substr(0, 8), std::string("\x89PNG\r\n\x1a\n", 8));
     const auto svg = dir / "acf.svg";
-    ASSERT_EQ(run_bdisp("plot acf --db " + q(db) + " --site arbatax --lead 6 --estimator grid --out " + q(svg)).exit_code,
-              0);
+    ASSERT_EQ(
+        run_bdisp("plot acf --db " + q(db) + " --site arbatax --lead 6 --estimator grid --out " + q(svg)).exit_code, 0);
     const std::string text = slurp(svg);
     EXPECT_NE(text.find("<svg"), std::string::npos);
     EXPECT_NE(text.find("Pa"), std::string::npos);  // the p panel's unit

@@ -39,10 +39,10 @@ TEST(CliSynth, BadOptionValuesAreUsageErrorsNamingTheFlag) {
         const char* args;
         const char* expected;
     };
-    for (const Case& c : {Case{"--days -3", "--days"}, Case{"--levels era6", "--levels"}, Case{"--lat 95", "--lat"},
-                          Case{"--edition 3", "--edition"}, Case{"--steps 6,x", "--steps"},
-                          Case{"--start 2007-02-30", "--start"}, Case{"--area 41/9/42/10", "--area"},
-                          Case{"--lat 20 --area 41/9/39/10.5", "outside"}}) {
+    for (const Case& c :
+         {Case{"--days -3", "--days"}, Case{"--levels era6", "--levels"}, Case{"--lat 95", "--lat"},
+          Case{"--edition 3", "--edition"}, Case{"--steps 6,x", "--steps"}, Case{"--start 2007-02-30", "--start"},
+          Case{"--area 41/9/42/10", "--area"}, Case{"--lat 20 --area 41/9/39/10.5", "outside"}}) {
         const auto r = run_bdisp("synth --out '" + (dir / "x").string() + "' " + c.args);
         EXPECT_EQ(r.exit_code, 2) << c.args << ": " << r.err;
         EXPECT_NE(r.err.find(c.expected), std::string::npos) << c.args << ": " << r.err;
@@ -79,8 +79,8 @@ TEST(CliSynth, TruthInReplacesTheDefaultStatistics) {
     ss << in.rdbuf();
     EXPECT_NE(ss.str().find("\"r0\": 9.0"), std::string::npos) << ss.str();
     // A truth without the lead asked for is a clear error naming lead and variable.
-    const auto missing = run_bdisp("synth --out '" + (dir / "b").string() + "' --days 1 --steps 18 --area 41/9/39/10.5 --truth-in '" +
-                                   truth.string() + "'");
+    const auto missing = run_bdisp("synth --out '" + (dir / "b").string() +
+                                   "' --days 1 --steps 18 --area 41/9/39/10.5 --truth-in '" + truth.string() + "'");
     EXPECT_EQ(missing.exit_code, 1);
     EXPECT_NE(missing.err.find("lead 18"), std::string::npos) << missing.err;
 }

@@ -33,16 +33,17 @@ const fs::path& archive() {
 }
 
 std::string common() {
-    return "--forecast '" + (archive() / "fc").string() + "' --balloon '" + src + "/samples/balloon-dtft1.json' --models '" +
-           (archive() / "truth.json").string() + "'";
+    return "--forecast '" + (archive() / "fc").string() + "' --balloon '" + src +
+           "/samples/balloon-dtft1.json' --models '" + (archive() / "truth.json").string() + "'";
 }
 
-fs::path square(const fs::path& dir, const std::string& name, double lat0, double lon0, double half_lat, double half_lon) {
+fs::path square(const fs::path& dir, const std::string& name, double lat0, double lon0, double half_lat,
+                double half_lon) {
     const fs::path f = dir / name;
-    std::ofstream(f) << "{\"type\":\"Polygon\",\"coordinates\":[[[" << lon0 - half_lon << "," << lat0 - half_lat << "],["
-                     << lon0 + half_lon << "," << lat0 - half_lat << "],[" << lon0 + half_lon << "," << lat0 + half_lat
-                     << "],[" << lon0 - half_lon << "," << lat0 + half_lat << "],[" << lon0 - half_lon << ","
-                     << lat0 - half_lat << "]]]}";
+    std::ofstream(f) << "{\"type\":\"Polygon\",\"coordinates\":[[[" << lon0 - half_lon << "," << lat0 - half_lat
+                     << "],[" << lon0 + half_lon << "," << lat0 - half_lat << "],[" << lon0 + half_lon << ","
+                     << lat0 + half_lat << "],[" << lon0 - half_lon << "," << lat0 + half_lat << "],["
+                     << lon0 - half_lon << "," << lat0 - half_lat << "]]]}";
     return f;
 }
 
@@ -50,8 +51,10 @@ fs::path square(const fs::path& dir, const std::string& name, double lat0, doubl
 
 TEST(CliWindow, EachLaunchEqualsDisperseByHandWithTheLeadOfItsRun) {
     const auto dir = temp_dir("cli-window");
-    const auto w = run_bdisp("window " + common() + " --from 2007-02-21T06:00Z --to 2007-02-21T18:00Z --every 6h "
-                             "--drop-altitude-m 25000 --format json --out '" + (dir / "w").string() + "'");
+    const auto w = run_bdisp("window " + common() +
+                             " --from 2007-02-21T06:00Z --to 2007-02-21T18:00Z --every 6h "
+                             "--drop-altitude-m 25000 --format json --out '" +
+                             (dir / "w").string() + "'");
     ASSERT_EQ(w.exit_code, 0) << w.err;
     const auto j = nlohmann::json::parse(slurp(dir / "w" / "window.json"));
     ASSERT_EQ(j["launches"].size(), 3u);
@@ -68,22 +71,28 @@ TEST(CliWindow, EachLaunchEqualsDisperseByHandWithTheLeadOfItsRun) {
     EXPECT_TRUE(fs::exists(dir / "w" / "window.png"));
     EXPECT_NE(slurp(dir / "w" / "window.kml").find("<kml"), std::string::npos);
     // The 18Z launch by hand: disperse (LinCov) on the same run, launch and lead.
-    const auto d = run_bdisp("disperse " + common() + " --base 2007-02-21T12:00Z --launch 2007-02-21T18:00Z --lead 6 "
-                             "--altitudes 25000 --no-plots --out '" + (dir / "d").string() + "'");
+    const auto d = run_bdisp("disperse " + common() +
+                             " --base 2007-02-21T12:00Z --launch 2007-02-21T18:00Z --lead 6 "
+                             "--altitudes 25000 --no-plots --out '" +
+                             (dir / "d").string() + "'");
     ASSERT_EQ(d.exit_code, 0) << d.err;
     const auto s = nlohmann::json::parse(slurp(dir / "d" / "summary.json"));
     const auto& row = s["rows"][0];
     const auto& l = j["launches"][2];
-    EXPECT_NEAR(l["sigma_east_m"].get<double>(), row["sigma_east_m"].get<double>(), 1e-9 * row["sigma_east_m"].get<double>());
-    EXPECT_NEAR(l["sigma_north_m"].get<double>(), row["sigma_north_m"].get<double>(), 1e-9 * row["sigma_north_m"].get<double>());
+    EXPECT_NEAR(l["sigma_east_m"].get<double>(), row["sigma_east_m"].get<double>(),
+                1e-9 * row["sigma_east_m"].get<double>());
+    EXPECT_NEAR(l["sigma_north_m"].get<double>(), row["sigma_north_m"].get<double>(),
+                1e-9 * row["sigma_north_m"].get<double>());
     EXPECT_NEAR(l["lat_deg"].get<double>(), row["lat_deg"].get<double>(), 1e-9);
     EXPECT_NEAR(l["lon_deg"].get<double>(), row["lon_deg"].get<double>(), 1e-9);
 }
 
 TEST(CliWindow, TargetProbabilityIsNearZeroFarAwayAndNearOneAroundTheFiveSigmaEllipse) {
     const auto dir = temp_dir("cli-window-target");
-    const auto first = run_bdisp("window " + common() + " --from 2007-02-21T18:00Z --to 2007-02-21T18:00Z "
-                                 "--drop-altitude-m 25000 --no-plots --out '" + (dir / "a").string() + "'");
+    const auto first = run_bdisp("window " + common() +
+                                 " --from 2007-02-21T18:00Z --to 2007-02-21T18:00Z "
+                                 "--drop-altitude-m 25000 --no-plots --out '" +
+                                 (dir / "a").string() + "'");
     ASSERT_EQ(first.exit_code, 0) << first.err;
     const auto l = nlohmann::json::parse(slurp(dir / "a" / "window.json"))["launches"][0];
     const double lat = l["lat_deg"], lon = l["lon_deg"];
@@ -95,9 +104,10 @@ TEST(CliWindow, TargetProbabilityIsNearZeroFarAwayAndNearOneAroundTheFiveSigmaEl
     const fs::path far = square(dir, "far.geojson", lat + 3.0, lon + 3.0, 0.2, 0.2);
     for (const auto& [target, in] : {std::pair{around, true}, std::pair{far, false}}) {
         const fs::path out = dir / target.stem();
-        const auto r = run_bdisp("window " + common() + " --from 2007-02-21T18:00Z --to 2007-02-21T18:00Z "
-                                 "--drop-altitude-m 25000 --no-plots --target '" + target.string() + "' --out '" +
-                                 out.string() + "'");
+        const auto r = run_bdisp("window " + common() +
+                                 " --from 2007-02-21T18:00Z --to 2007-02-21T18:00Z "
+                                 "--drop-altitude-m 25000 --no-plots --target '" +
+                                 target.string() + "' --out '" + out.string() + "'");
         ASSERT_EQ(r.exit_code, 0) << r.err;
         const double p = nlohmann::json::parse(slurp(out / "window.json"))["launches"][0]["p_target"];
         if (in)
@@ -109,8 +119,10 @@ TEST(CliWindow, TargetProbabilityIsNearZeroFarAwayAndNearOneAroundTheFiveSigmaEl
 
 TEST(CliWindow, FloatPhaseSigmaGrowsEveryHour) {
     const auto dir = temp_dir("cli-window-float");
-    const auto r = run_bdisp("window " + common() + " --from 2007-02-21T06:00Z --to 2007-02-21T06:00Z --float-hours 3 "
-                             "--float-tau-h 36 --no-plots --out '" + (dir / "f").string() + "'");
+    const auto r = run_bdisp("window " + common() +
+                             " --from 2007-02-21T06:00Z --to 2007-02-21T06:00Z --float-hours 3 "
+                             "--float-tau-h 36 --no-plots --out '" +
+                             (dir / "f").string() + "'");
     ASSERT_EQ(r.exit_code, 0) << r.err;
     const auto j = nlohmann::json::parse(slurp(dir / "f" / "window.json"));
     ASSERT_EQ(j["launches"].size(), 3u);
@@ -127,11 +139,13 @@ TEST(CliWindow, BadUsageSaysWhichFlag) {
     const auto a = run_bdisp("window " + common() + " --from 2007-02-21T06:00Z --to 2007-02-21T06:00Z --out /tmp/x");
     EXPECT_EQ(a.exit_code, 2);
     EXPECT_NE(a.err.find("--drop-altitude-m"), std::string::npos) << a.err;
-    const auto b = run_bdisp("window " + common() + " --from 2007-02-21T06:00Z --to 2007-02-21T06:00Z --every 1x "
+    const auto b = run_bdisp("window " + common() +
+                             " --from 2007-02-21T06:00Z --to 2007-02-21T06:00Z --every 1x "
                              "--drop-altitude-m 20000 --out /tmp/x");
     EXPECT_EQ(b.exit_code, 2);
     EXPECT_NE(b.err.find("--every"), std::string::npos) << b.err;
-    const auto c = run_bdisp("window " + common() + " --from 2007-02-21T06:00Z --to 2007-02-21T06:00Z --float-hours 2 "
+    const auto c = run_bdisp("window " + common() +
+                             " --from 2007-02-21T06:00Z --to 2007-02-21T06:00Z --float-hours 2 "
                              "--out /tmp/x");
     EXPECT_EQ(c.exit_code, 2);
     EXPECT_NE(c.err.find("--float-tau-h"), std::string::npos) << c.err;

@@ -8,6 +8,9 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -17,9 +20,6 @@
 #include <fstream>
 #include <sstream>
 #include <string>
-#include <sys/stat.h>
-#include <sys/wait.h>
-#include <unistd.h>
 #include <vector>
 
 namespace {
@@ -95,7 +95,7 @@ TEST(CliPredict, SampleBalloonOnTheStandardAtmosphereWithWindsFloatsAbove30Km) {
     EXPECT_GT(z, 30000.0);
     EXPECT_LT(z, 31000.0);
     EXPECT_GT(z / t, 4.0);
-    EXPECT_GT(lon, 9.70);  // the westerlies carry it east
+    EXPECT_GT(lon, 9.70);                // the westerlies carry it east
     EXPECT_FALSE(rows[50][13].empty());  // sensitivities written
     EXPECT_LT(std::stod(rows[50][13]), 0.0);
 }
@@ -127,22 +127,22 @@ TEST(CliPredict, BadInputIsOneClearSentenceAndTheRightExitCode) {
     r = run("predict --balloon /nonexistent.json --launch 2007-02-24T10:00Z --out " + out.string());
     EXPECT_EQ(r.code, 1) << r.output;
     EXPECT_NE(r.output.find("/nonexistent.json"), std::string::npos) << r.output;
-    r = run("predict --balloon " + sample("balloon-dtft1.json") + " --launch 2007-02-24T10:00Z --sensitivity maybe --out " +
-            out.string());
+    r = run("predict --balloon " + sample("balloon-dtft1.json") +
+            " --launch 2007-02-24T10:00Z --sensitivity maybe --out " + out.string());
     EXPECT_EQ(r.code, 2) << r.output;
-    r = run("predict --balloon " + sample("balloon-dtft1.json") + " --launch 2007-02-24T10:00Z --dt-s 5 --dz-m 100 --out " +
-            out.string());
+    r = run("predict --balloon " + sample("balloon-dtft1.json") +
+            " --launch 2007-02-24T10:00Z --dt-s 5 --dz-m 100 --out " + out.string());
     EXPECT_EQ(r.code, 2) << r.output;
     r = run("predict --balloon " + sample("balloon-dtft1.json") +
             " --launch 2007-02-24T10:00Z --standard-atmosphere --profile x.csv --out " + out.string());
     EXPECT_EQ(r.code, 2) << r.output;
     const auto stall = temp("stall.csv");
-    r = run("predict --balloon " + sample("balloon-dtft1.json") + " --launch 2007-02-24T10:00Z --thermal adiabatic --out " +
-            stall.string());
+    r = run("predict --balloon " + sample("balloon-dtft1.json") +
+            " --launch 2007-02-24T10:00Z --thermal adiabatic --out " + stall.string());
     EXPECT_EQ(r.code, 1) << r.output;
     EXPECT_NE(r.output.find("did not reach float"), std::string::npos) << r.output;
-    r = run("predict --balloon " + sample("balloon-dtft1.json") + " --launch 2007-02-24T10:00Z --to-altitude 2000 --out " +
-            out.string());
+    r = run("predict --balloon " + sample("balloon-dtft1.json") +
+            " --launch 2007-02-24T10:00Z --to-altitude 2000 --out " + out.string());
     EXPECT_EQ(r.code, 0) << r.output;
     r = run("predict --balloon " + sample("balloon-dtft1.json") + " --launch 2007-02-24T10:00Z --out " + out.string());
     EXPECT_EQ(r.code, 1) << r.output;
@@ -158,8 +158,8 @@ TEST(CliPredict, AProfileThatEndsTooLowWritesWhatExistsAndExitsOne) {
             p << z << "," << 101325.0 * std::exp(-z / 8000.0) << "," << 288.15 - 0.0065 * z << ",5,0\n";
     }
     const auto out = temp("short.csv");
-    const Result r = run("predict --balloon " + sample("balloon-dtft1.json") + " --launch 2007-02-24T10:00Z --profile " +
-                         prof.string() + " --out " + out.string());
+    const Result r = run("predict --balloon " + sample("balloon-dtft1.json") +
+                         " --launch 2007-02-24T10:00Z --profile " + prof.string() + " --out " + out.string());
     EXPECT_EQ(r.code, 1) << r.output;
     EXPECT_NE(r.output.find("outside the vertical profile"), std::string::npos) << r.output;
     EXPECT_NE(r.output.find("incomplete"), std::string::npos) << r.output;
@@ -218,9 +218,9 @@ TEST(CliPredictRealData, IfsModelLevelForecastOverSardinia) {
     if (!std::filesystem::exists(grib)) GTEST_SKIP() << grib << " is absent (set BDISP_REALDATA)";
     const auto out = temp("ifs.csv");
     // Run 2018-11-14 12Z, step +24 h: valid 2018-11-15 12Z, a daytime launch.
-    const Result r = run("predict --balloon " + sample("balloon-dtft1.json") +
-                         " --launch 2018-11-15T12:00Z --profile-only --forecast " + grib.string() + " --out " +
-                         out.string());
+    const Result r =
+        run("predict --balloon " + sample("balloon-dtft1.json") +
+            " --launch 2018-11-15T12:00Z --profile-only --forecast " + grib.string() + " --out " + out.string());
     ASSERT_EQ(r.code, 0) << r.output;
     EXPECT_NE(r.output.find("forecast run 2018-11-14T12:00:00Z"), std::string::npos) << r.output;
     const Track k = read_track(out);
@@ -276,8 +276,9 @@ TEST(CliPredictRealData, ALaunchTheForecastDoesNotCoverIsAClearError) {
             grib.string() + " --out " + out.string());
     EXPECT_EQ(r.code, 1) << r.output;
     EXPECT_NE(r.output.find("issued after the launch"), std::string::npos) << r.output;
-    r = run("predict --balloon " + sample("balloon-dtft1.json") + " --launch 2018-11-15T12:00Z --base 2018-11-13T00:00Z --forecast " +
-            grib.string() + " --out " + out.string());
+    r = run("predict --balloon " + sample("balloon-dtft1.json") +
+            " --launch 2018-11-15T12:00Z --base 2018-11-13T00:00Z --forecast " + grib.string() + " --out " +
+            out.string());
     EXPECT_EQ(r.code, 1) << r.output;
     EXPECT_NE(r.output.find("--base"), std::string::npos) << r.output;
 }
@@ -286,8 +287,8 @@ TEST(CliPredictRealData, IfsFieldsInterpolatedHorizontallyStayCloseToTheSiteProf
     const auto grib = realdata("ecmwf__metview-python__forecast_ml.grib");
     if (!std::filesystem::exists(grib)) GTEST_SKIP() << grib << " is absent (set BDISP_REALDATA)";
     const auto area = temp("ifs-area.csv"), site = temp("ifs-site.csv");
-    const std::string common = "predict --balloon " + sample("balloon-dtft1.json") +
-                               " --launch 2018-11-15T12:00Z --forecast " + grib.string();
+    const std::string common =
+        "predict --balloon " + sample("balloon-dtft1.json") + " --launch 2018-11-15T12:00Z --forecast " + grib.string();
     Result r = run(common + " --out " + area.string());
     ASSERT_EQ(r.code, 0) << r.output;
     EXPECT_NE(r.output.find("13 x 13 points"), std::string::npos) << r.output;
@@ -309,8 +310,9 @@ TEST(CliPredictRealData, ATrajectoryLeavingTheForecastAreaStopsThereAndExitsOne)
     if (!std::filesystem::exists(grib)) GTEST_SKIP() << grib << " is absent (set BDISP_REALDATA)";
     const auto out = temp("ifs-small-area.csv");
     // +-0.1 deg of latitude (0.13 deg of longitude): the 0.27-degree eastward drift leaves it.
-    const Result r = run("predict --balloon " + sample("balloon-dtft1.json") + " --launch 2018-11-15T12:00Z --forecast " +
-                         grib.string() + " --area-deg 0.1 --area-spacing-deg 0.05 --out " + out.string());
+    const Result r =
+        run("predict --balloon " + sample("balloon-dtft1.json") + " --launch 2018-11-15T12:00Z --forecast " +
+            grib.string() + " --area-deg 0.1 --area-spacing-deg 0.05 --out " + out.string());
     EXPECT_EQ(r.code, 1) << r.output;
     EXPECT_NE(r.output.find("leaves the forecast area"), std::string::npos) << r.output;
     const Track k = read_track(out);
@@ -365,7 +367,8 @@ TEST(CliPredictRealData, ALaunchSiteOutsideTheForecastGridIsAClearError) {
 TEST(CliPredictRealData, AForecastFolderWithOtherFilesNamesThemAndFliesOnItsGribFiles) {
     const auto grib = realdata("ecmwf__metview-python__forecast_ml.grib");
     if (!std::filesystem::exists(grib)) GTEST_SKIP() << grib << " is absent (set BDISP_REALDATA)";
-    const auto dir = std::filesystem::temp_directory_path() / ("bdisp-test-predict-folder-" + std::to_string(::getpid()));
+    const auto dir =
+        std::filesystem::temp_directory_path() / ("bdisp-test-predict-folder-" + std::to_string(::getpid()));
     std::filesystem::remove_all(dir);
     std::filesystem::create_directories(dir / "fc");
     std::filesystem::create_directories(dir / "docs");
@@ -378,9 +381,9 @@ TEST(CliPredictRealData, AForecastFolderWithOtherFilesNamesThemAndFliesOnItsGrib
                                (dir / "track.csv").string() + " --forecast ";
     Result r = run(common + (dir / "fc").string());
     EXPECT_EQ(r.code, 0) << r.output;
-    EXPECT_NE(r.output.find("bdisp predict: skipped 2 files of the folder " + (dir / "fc").string() +
-                            " that are not GRIB"),
-              std::string::npos)
+    EXPECT_NE(
+        r.output.find("bdisp predict: skipped 2 files of the folder " + (dir / "fc").string() + " that are not GRIB"),
+        std::string::npos)
         << r.output;
     EXPECT_NE(r.output.find(": README.txt, truth.json"), std::string::npos) << r.output;
     EXPECT_NE(r.output.find("forecast run 2018-11-14T12:00:00Z"), std::string::npos) << r.output;
@@ -401,7 +404,8 @@ TEST(CliPredictRealData, AForecastFolderWithOtherFilesNamesThemAndFliesOnItsGrib
 TEST(CliPredictRealData, ForecastDecodingInAWorkerIsTheSameAndACrashOrHangIsOneSentence) {
     const auto grib = realdata("ecmwf__metview-python__forecast_ml.grib");
     if (!std::filesystem::exists(grib)) GTEST_SKIP() << grib << " is absent (set BDISP_REALDATA)";
-    const auto dir = std::filesystem::temp_directory_path() / ("bdisp-test-predict-isolation-" + std::to_string(::getpid()));
+    const auto dir =
+        std::filesystem::temp_directory_path() / ("bdisp-test-predict-isolation-" + std::to_string(::getpid()));
     std::filesystem::remove_all(dir);
     std::filesystem::create_directories(dir);
     auto slurp = [](const std::filesystem::path& p) {
@@ -421,8 +425,8 @@ TEST(CliPredictRealData, ForecastDecodingInAWorkerIsTheSameAndACrashOrHangIsOneS
     }
     const auto fifo = dir / "hang.grib";
     ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
-    const Result hang = run(common + grib.string() + " " + fifo.string() + " --decode-timeout 3 --out " +
-                            (dir / "hang.csv").string());
+    const Result hang =
+        run(common + grib.string() + " " + fifo.string() + " --decode-timeout 3 --out " + (dir / "hang.csv").string());
     EXPECT_EQ(hang.code, 1) << hang.output;
     EXPECT_NE(hang.output.find("decoding " + fifo.string() + " stopped after 3 s (at message 1)"), std::string::npos)
         << hang.output;
@@ -431,7 +435,8 @@ TEST(CliPredictRealData, ForecastDecodingInAWorkerIsTheSameAndACrashOrHangIsOneS
     // kill the worker as it does in the normal build (other builds ignore ASAN_OPTIONS).
     {
         std::ofstream sh(dir / "kill.sh");
-        sh << "ASAN_OPTIONS=\"${ASAN_OPTIONS:+$ASAN_OPTIONS:}handle_segv=0\" " << BDISP_BINARY << " " << common << fifo.string() << " --out " << (dir / "crash.csv").string()
+        sh << "ASAN_OPTIONS=\"${ASAN_OPTIONS:+$ASAN_OPTIONS:}handle_segv=0\" " << BDISP_BINARY << " " << common
+           << fifo.string() << " --out " << (dir / "crash.csv").string()
            << " & pid=$!\n"
               "for i in $(seq 1200); do\n"
               "  w=$(pgrep -P $pid -f decode-worker)\n"
@@ -461,7 +466,8 @@ TEST(CliPredict, ATrackAcrossTheAntimeridianIsCutInItsGeoJsonAndKml) {
     std::ofstream(wind) << "altitude_m,u_m_s,v_m_s\n0,-20,0\n40000,-20,0\n";
     const std::string common = "predict --balloon " + sample("balloon-dtft1.json") +
                                " --launch 2007-02-24T10:00Z --launch-lat -34 --launch-lon -179.98 --to-altitude 5000 "
-                               "--standard-atmosphere --wind-profile " + wind.string();
+                               "--standard-atmosphere --wind-profile " +
+                               wind.string();
     const auto gj = temp("pacific.geojson");
     Result r = run(common + " --format geojson --out " + gj.string());
     ASSERT_EQ(r.code, 0) << r.output;
@@ -490,7 +496,8 @@ TEST(CliPredict, ATrackAcrossTheAntimeridianIsCutInItsGeoJsonAndKml) {
     EXPECT_NE(ss2.str().find("<MultiGeometry>"), std::string::npos);
     // The cut's two ends, each a coordinate tuple of its own (after ">" or a space in KML).
     const auto has_tuple = [&](const std::string& lon) {
-        return ss2.str().find(">" + lon + ",") != std::string::npos || ss2.str().find(" " + lon + ",") != std::string::npos;
+        return ss2.str().find(">" + lon + ",") != std::string::npos ||
+               ss2.str().find(" " + lon + ",") != std::string::npos;
     };
     EXPECT_TRUE(has_tuple("-180.0000000")) << ss2.str().substr(0, 2000);
     EXPECT_TRUE(has_tuple("180.0000000")) << ss2.str().substr(0, 2000);

@@ -276,8 +276,7 @@ TEST_F(CatalogIngest, ReadsFilterByKindStepValidTimeAndMonth) {
 }
 
 TEST(CatalogLevels, BlobRoundTripsEveryDoubleBitForBit) {
-    std::vector<ProfileLevel> levels = {{100000.0, 110.5, -3.25, 1e-300, 288.15},
-                                                {1000.0, 31000.0, 40.0, -0.0, 226.5}};
+    std::vector<ProfileLevel> levels = {{100000.0, 110.5, -3.25, 1e-300, 288.15}, {1000.0, 31000.0, 40.0, -0.0, 226.5}};
     const auto blob = encode_levels(levels);
     EXPECT_EQ(blob.size(), 80u);
     const auto back = decode_levels(blob);

@@ -65,7 +65,7 @@ TEST(SchemaV2, MigratingAV1CatalogWithProfilesKeepsThemAndAddsTheErrorTables) {
     TempDir dir;
     const auto path = dir / "v1.sqlite";
     const std::vector<ProfileLevel> levels = {{100000.0, 111.0, 1.25, -2.5, 288.0},
-                                                      {50000.0, 5574.0, 10.0 / 3.0, 0.1, 252.0}};
+                                              {50000.0, 5574.0, 10.0 / 3.0, 0.1, 252.0}};
     {
         // A catalog as a build of schema v1 left it: only the first step, one site, one profile.
         Database db(path, OpenMode::create);
@@ -130,11 +130,13 @@ TEST(SchemaV3, AV2CatalogMigratesKeepingItsModelsAndStoresTemporalOnes) {
         db.exec(migrations()[1].sql);
         db.exec("PRAGMA user_version = 2");
         db.exec("INSERT INTO sites (name, lat_deg, lon_deg, created_at) VALUES ('arbatax', 39.93, 9.7, 0)");
-        db.exec("INSERT INTO runs (tool_version, command, options_json, inputs_json, started_at) "
-                "VALUES ('old', 'stats', '{}', '[]', 5)");
-        db.exec("INSERT INTO error_models (site_id, run_id, lead_h, variable, estimator, option_key, r0, z_m, fit_rmse, "
-                "n_pairs, from_time, to_time, n_bootstrap, n_bootstrap_failed, current) "
-                "VALUES (1, 1, 6, 'u', 'levels', 'k', 2.5, 1500, 0.01, 40, 0, 1, 0, 0, 1)");
+        db.exec(
+            "INSERT INTO runs (tool_version, command, options_json, inputs_json, started_at) "
+            "VALUES ('old', 'stats', '{}', '[]', 5)");
+        db.exec(
+            "INSERT INTO error_models (site_id, run_id, lead_h, variable, estimator, option_key, r0, z_m, fit_rmse, "
+            "n_pairs, from_time, to_time, n_bootstrap, n_bootstrap_failed, current) "
+            "VALUES (1, 1, 6, 'u', 'levels', 'k', 2.5, 1500, 0.01, 40, 0, 1, 0, 0, 1)");
         tx.commit();
     }
     Catalog cat(path, OpenMode::read_write);
@@ -255,10 +257,10 @@ TEST(ErrorModelStore, ANewRunReplacesTheCurrentRowsOfItsOptionSetAndLeadsAndKeep
     TempDir dir;
     Catalog cat(dir / "c.sqlite", OpenMode::create);
     cat.ensure_site("arbatax", 39.93, 9.7);
-    const std::int64_t a = store_stats_run(cat, run_of("K", {6, 18},
-                                                       {model(6, "u", "levels", 2.0, 1000.0),
-                                                        model(6, "v", "levels", 3.0, 1100.0),
-                                                        model(18, "u", "levels", 4.0, 1200.0)}));
+    const std::int64_t a =
+        store_stats_run(cat, run_of("K", {6, 18},
+                                    {model(6, "u", "levels", 2.0, 1000.0), model(6, "v", "levels", 3.0, 1100.0),
+                                     model(18, "u", "levels", 4.0, 1200.0)}));
     // Run b: same option set, only lead 6, and only u could be fitted.
     const std::int64_t b = store_stats_run(cat, run_of("K", {6}, {model(6, "u", "levels", 2.5, 900.0)}));
     // Run c: another option set (say --months 2): its rows coexist.
@@ -280,7 +282,7 @@ TEST(ErrorModelStore, ANewRunReplacesTheCurrentRowsOfItsOptionSetAndLeadsAndKeep
     ASSERT_EQ(all.size(), 4u);
     long n_old = 0;
     for (const auto& m : all) n_old += m.current ? 0 : 1;
-    EXPECT_EQ(n_old, 2);  // a's lead 6 u and v
+    EXPECT_EQ(n_old, 2);                                       // a's lead 6 u and v
     EXPECT_EQ(count(cat, "SELECT count(*) FROM acf"), 5 * 4);  // history keeps its curves
 
     // The read API: without an option key, the option set of the newest run (c); with one, that set.
@@ -321,8 +323,7 @@ TEST(ErrorModelStore, TheOptionKeyIsCanonical) {
     StatsOptionSet b;
     b.months = {1, 2, 12};
     EXPECT_EQ(stats_option_key(a), stats_option_key(b));
-    EXPECT_EQ(stats_option_key(StatsOptionSet{}),
-              "dz=100 zmin=0 zmax=35000 max_lag=15000 months=all from=- to=-");
+    EXPECT_EQ(stats_option_key(StatsOptionSet{}), "dz=100 zmin=0 zmax=35000 max_lag=15000 months=all from=- to=-");
     b.from = 1167609600;
     EXPECT_NE(stats_option_key(b).find("from=2007-01-01T00:00:00Z"), std::string::npos) << stats_option_key(b);
 }

@@ -24,7 +24,8 @@ ForecastLattice linear_lattice() {
         for (double lo : l.lons_deg) {
             SiteProfile p;
             for (double z : {0.0, 10000.0, 40000.0})
-                p.levels.push_back({1e5 * std::exp(-z / 7000.0 - 0.01 * (la - 40.0)), z, 2.0 * la + lo, -lo, 250.0 + la - lo});
+                p.levels.push_back(
+                    {1e5 * std::exp(-z / 7000.0 - 0.01 * (la - 40.0)), z, 2.0 * la + lo, -lo, 250.0 + la - lo});
             l.sites.push_back({p});
         }
     return l;

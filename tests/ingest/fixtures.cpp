@@ -118,7 +118,8 @@ long long_key(codes_handle* h, const char* key) {
 }
 
 void put_be(std::vector<unsigned char>& m, std::size_t at, std::uint64_t v, int n) {
-    for (int i = n - 1; i >= 0; --i, v >>= 8) m[at + static_cast<std::size_t>(i)] = static_cast<unsigned char>(v & 0xFF);
+    for (int i = n - 1; i >= 0; --i, v >>= 8)
+        m[at + static_cast<std::size_t>(i)] = static_cast<unsigned char>(v & 0xFF);
 }
 
 void append_bytes(const std::filesystem::path& path, const std::vector<unsigned char>& bytes) {

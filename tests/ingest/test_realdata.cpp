@@ -209,8 +209,9 @@ TEST(RealData, LevelsInPascalAreKept) {
     EXPECT_EQ(r.skip_reasons.at("missing at the site (bitmap)"), 1);
     // ... and said: grib_ls gives numberOfValues 0 of numberOfDataPoints 2664 for it.
     ASSERT_EQ(r.notes.size(), 1u);
-    EXPECT_EQ(r.notes[0], "message 3, t at 1 Pa, is not stored: its bitmap marks every grid point around the site "
-                          "missing (0 of the field's 2664 points have a value)");
+    EXPECT_EQ(r.notes[0],
+              "message 3, t at 1 Pa, is not stored: its bitmap marks every grid point around the site "
+              "missing (0 of the field's 2664 points have a value)");
     EXPECT_EQ(nothing_used_text(r), "");
     std::set<double> levels;
     for (const auto& v : r.values) levels.insert(v.level);
@@ -228,9 +229,10 @@ TEST(RealData, AFileOfRelativeHumidityOnlySaysWhatItHoldsAndWhatIsNeeded) {
     EXPECT_EQ(r.n_messages, 6);
     EXPECT_EQ(r.n_used, 0);
     EXPECT_TRUE(r.notes.empty());
-    EXPECT_EQ(nothing_used_text(r), path.string() + ": none of its 6 messages is a field bdisp uses (found: shortName r "
-                                                    "(6 messages)); bdisp needs u, v, t and z or gh on pressure levels, "
-                                                    "or t, u, v, q on model levels with lnsp and the surface z");
+    EXPECT_EQ(nothing_used_text(r), path.string() +
+                                        ": none of its 6 messages is a field bdisp uses (found: shortName r "
+                                        "(6 messages)); bdisp needs u, v, t and z or gh on pressure levels, "
+                                        "or t, u, v, q on model levels with lnsp and the surface z");
     // A file that gives values needs no such sentence.
     const auto t = decode_file(realdata("ecmwf__earthkit-data__t_2020-09-22T12-00-00_0.grib"), 39.93, 9.70);
     EXPECT_EQ(t.n_used, 6);

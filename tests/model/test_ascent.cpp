@@ -62,10 +62,12 @@ TEST(AscentSimulator, VentingKeepsTheDesignVolumeAndStartsWhereVolMaxPEqualsMRT)
     const Trajectory t = fly(ThermalMode::air, atm, 2.0);
     ASSERT_TRUE(t.reached_float) << t.stop_reason;
     // Thermal off: T_gas = T_air, so venting starts where vol_max p(z) = M_gas R_gas T_air(z).
-    const double z_vent = root([&](double z) {
-        const AtmosphereState s = ussa1976(z);
-        return b.design_volume_m3 * s.pressure_pa - b.gas_mass_kg * b.gas.r_j_kg_k * s.temperature_k;
-    }, 20000.0, 40000.0);
+    const double z_vent = root(
+        [&](double z) {
+            const AtmosphereState s = ussa1976(z);
+            return b.design_volume_m3 * s.pressure_pa - b.gas_mass_kg * b.gas.r_j_kg_k * s.temperature_k;
+        },
+        20000.0, 40000.0);
     EXPECT_NEAR(t.venting_start_altitude_m, z_vent, 0.5);
     int vented = 0;
     for (const auto& p : t.points) {
@@ -81,9 +83,9 @@ TEST(AscentSimulator, VentingKeepsTheDesignVolumeAndStartsWhereVolMaxPEqualsMRT)
     // Float: the balloon stops climbing a little above the neutral altitude where
     // rho_air vol_max = M_gross + M_gas (thermal off, the gas that is left).
     const double m_final = t.points.back().gas_mass_kg;
-    const double z_neutral = root([&](double z) {
-        return ussa1976(z).density_kg_m3 * b.design_volume_m3 - b.gross_mass_kg() - m_final;
-    }, 20000.0, 40000.0);
+    const double z_neutral =
+        root([&](double z) { return ussa1976(z).density_kg_m3 * b.design_volume_m3 - b.gross_mass_kg() - m_final; },
+             20000.0, 40000.0);
     EXPECT_GT(t.float_altitude_m, z_vent);
     EXPECT_NEAR(t.float_altitude_m, z_neutral, 300.0);
 }
@@ -154,7 +156,8 @@ TEST(AscentSimulator, GroundTrackIsTheIntegralOfTheWinds) {
         };
         auto dlon = [&](const TrajectoryPoint& p) {
             return p.v_east_m_s /
-                   ((wgs84_prime_vertical_radius_m(p.lat_deg) + p.altitude_m) * std::cos(p.lat_deg * constants::deg_to_rad)) /
+                   ((wgs84_prime_vertical_radius_m(p.lat_deg) + p.altitude_m) *
+                    std::cos(p.lat_deg * constants::deg_to_rad)) /
                    constants::deg_to_rad;
         };
         lat += 0.5 * dt * (dlat(a) + dlat(c));
@@ -167,7 +170,8 @@ TEST(AscentSimulator, GroundTrackIsTheIntegralOfTheWinds) {
     EXPECT_NEAR(last.lon_deg, lon, 2e-6);
     // And the east displacement is the time integral of u, to the flat-Earth approximation.
     const double east_sim = (last.lon_deg - b.launch_lon_deg) * constants::deg_to_rad *
-                            wgs84_prime_vertical_radius_m(b.launch_lat_deg) * std::cos(b.launch_lat_deg * constants::deg_to_rad);
+                            wgs84_prime_vertical_radius_m(b.launch_lat_deg) *
+                            std::cos(b.launch_lat_deg * constants::deg_to_rad);
     EXPECT_NEAR(east_sim / east_m, 1.0, 0.01);
 }
 

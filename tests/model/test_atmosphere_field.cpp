@@ -59,13 +59,13 @@ TEST(ProfileAtmosphereField, LogPressureInterpolationIsExactForAnExponentialAtmo
 }
 
 TEST(ProfileAtmosphereField, InterpolatesLinearlyInTimeBetweenSteps) {
-    const ProfileAtmosphereField f({isothermal_profile(3600, 260.0, 10.0, 500.0),
-                                    isothermal_profile(0, 240.0, 0.0, 500.0)});
+    const ProfileAtmosphereField f(
+        {isothermal_profile(3600, 260.0, 10.0, 500.0), isothermal_profile(0, 240.0, 0.0, 500.0)});
     const AtmosphereSample mid = f.at(0.0, 0.0, 0.0, 900.0);  // a quarter of the way
     EXPECT_NEAR(mid.temperature_k, 245.0, 1e-12);
     EXPECT_NEAR(mid.u_m_s, 2.5, 1e-12);
     EXPECT_NEAR(f.at(0.0, 0.0, 0.0, -100.0).temperature_k, 240.0, 1e-12);  // before: first step
-    EXPECT_NEAR(f.at(0.0, 0.0, 0.0, 1e6).temperature_k, 260.0, 1e-12);    // after: last step
+    EXPECT_NEAR(f.at(0.0, 0.0, 0.0, 1e6).temperature_k, 260.0, 1e-12);     // after: last step
 }
 
 TEST(PerturbedAtmosphereField, ShiftsTemperatureAndScalesPressure) {
@@ -105,8 +105,8 @@ TEST(SunPosition, NoonElevationOnTheSolsticeIsNinetyMinusLatitudePlusTilt) {
     EXPECT_NEAR(s.declination_rad / constants::deg_to_rad, 23.44, 0.1);
     EXPECT_NEAR(s.elevation_rad / constants::deg_to_rad, 90.0 - 51.48 + 23.44, 0.2);
     // Midnight: the sun is below the horizon by (90 - lat - decl).
-    EXPECT_NEAR(sun_position(51.48, 0.0, t + 43200.0).elevation_rad / constants::deg_to_rad,
-                -(90.0 - 51.48 - 23.44), 0.3);
+    EXPECT_NEAR(sun_position(51.48, 0.0, t + 43200.0).elevation_rad / constants::deg_to_rad, -(90.0 - 51.48 - 23.44),
+                0.3);
     // Equinox 2007-03-21 12:00 UTC: declination ~ 0.
     EXPECT_NEAR(sun_position(0.0, 0.0, 1174478400.0).declination_rad / constants::deg_to_rad, 0.0, 0.5);
     EXPECT_NEAR(s.distance_factor, 1.0 / (1.0163 * 1.0163), 0.002);  // aphelion is early July

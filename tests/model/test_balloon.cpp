@@ -14,7 +14,7 @@ using namespace bdisp::model;
 namespace {
 
 nlohmann::json minimal() {
-    return {{"launch_lat_deg", 39.93}, {"launch_lon_deg", 9.70}, {"film_mass_kg", 900.0},
+    return {{"launch_lat_deg", 39.93},      {"launch_lon_deg", 9.70},    {"film_mass_kg", 900.0},
             {"design_volume_m3", 296000.0}, {"payload_mass_kg", 3193.0}, {"ballast_mass_kg", 400.0},
             {"gas_mass_kg", 792.0}};
 }

@@ -193,26 +193,25 @@ TEST(ErrorPropagation, OnePassIntoAReusedBufferEqualsEachTermIntegratedAlone) {
     const auto& zz = a.altitude_m;
     const double inf = std::numeric_limits<double>::infinity(), r_m = m.sigma_gas_mass_kg * m.sigma_gas_mass_kg;
     const double r_uv = m.uv_correlation * std::sqrt(m.u.r0 * m.v.r0), z_uv = 0.5 * (m.u.z_m + m.v.z_m);
-    const std::vector<std::vector<double>> expect{
-        cumulative_double_integral_exponential(zz, gw, gw, m.u.r0, m.u.z_m),
-        cumulative_double_integral_exponential(zz, ep, ep, m.p.r0, m.p.z_m),
-        cumulative_double_integral_exponential(zz, et, et, m.t.r0, m.t.z_m),
-        cumulative_double_integral_exponential(zz, em, em, r_m, inf),
-        cumulative_double_integral_exponential(zz, gw, gw, m.v.r0, m.v.z_m),
-        cumulative_double_integral_exponential(zz, np, np, m.p.r0, m.p.z_m),
-        cumulative_double_integral_exponential(zz, nt, nt, m.t.r0, m.t.z_m),
-        cumulative_double_integral_exponential(zz, nm, nm, r_m, inf),
-        cumulative_double_integral_exponential(zz, gw, gw, r_uv, z_uv),
-        cumulative_double_integral_exponential(zz, ep, np, m.p.r0, m.p.z_m),
-        cumulative_double_integral_exponential(zz, et, nt, m.t.r0, m.t.z_m),
-        cumulative_double_integral_exponential(zz, em, nm, r_m, inf)};
+    const std::vector<std::vector<double>> expect{cumulative_double_integral_exponential(zz, gw, gw, m.u.r0, m.u.z_m),
+                                                  cumulative_double_integral_exponential(zz, ep, ep, m.p.r0, m.p.z_m),
+                                                  cumulative_double_integral_exponential(zz, et, et, m.t.r0, m.t.z_m),
+                                                  cumulative_double_integral_exponential(zz, em, em, r_m, inf),
+                                                  cumulative_double_integral_exponential(zz, gw, gw, m.v.r0, m.v.z_m),
+                                                  cumulative_double_integral_exponential(zz, np, np, m.p.r0, m.p.z_m),
+                                                  cumulative_double_integral_exponential(zz, nt, nt, m.t.r0, m.t.z_m),
+                                                  cumulative_double_integral_exponential(zz, nm, nm, r_m, inf),
+                                                  cumulative_double_integral_exponential(zz, gw, gw, r_uv, z_uv),
+                                                  cumulative_double_integral_exponential(zz, ep, np, m.p.r0, m.p.z_m),
+                                                  cumulative_double_integral_exponential(zz, et, nt, m.t.r0, m.t.z_m),
+                                                  cumulative_double_integral_exponential(zz, em, nm, r_m, inf)};
     std::vector<PositionErrorTerms> out(2 * n);  // a larger buffer from an earlier, longer ascent
     propagate_errors(a, m, Quadrature::recursive, out);
     ASSERT_EQ(out.size(), n);
     for (std::size_t i = 0; i < n; ++i) {
         const PositionErrorTerms& t = out[i];
-        const double got[12] = {t.east_wind,  t.east_p,  t.east_t,  t.east_m,  t.north_wind, t.north_p,
-                                t.north_t,    t.north_m, t.cross_wind, t.cross_p, t.cross_t,  t.cross_m};
+        const double got[12] = {t.east_wind, t.east_p,  t.east_t,     t.east_m,  t.north_wind, t.north_p,
+                                t.north_t,   t.north_m, t.cross_wind, t.cross_p, t.cross_t,    t.cross_m};
         for (std::size_t k = 0; k < 12; ++k)
             ASSERT_NEAR(got[k], expect[k][i], 1e-12 * std::abs(expect[k][i]) + 1e-300) << "term " << k << " at " << i;
     }

@@ -218,7 +218,7 @@ TEST(HostileIntegrator, AFewShortStepsAtTightTolerancesDoNotEndTheRun) {
     const Trajectory fine = AscentSimulator(b, o).run(StandardAtmosphereField{}, launch_time());
     ASSERT_TRUE(coarse.complete) << coarse.stop_reason;
     ASSERT_TRUE(fine.complete) << fine.stop_reason;
-    EXPECT_LT(fine.shortest_step_s, o.min_step_s);  // the case this test is about
+    EXPECT_LT(fine.shortest_step_s, o.min_step_s);                     // the case this test is about
     EXPECT_NEAR(fine.float_altitude_m, coarse.float_altitude_m, 0.1);  // m
     std::printf("tolerance 1e-10: %zu steps, shortest %.3g s, float %.3f m (1e-7: %.3f m)\n", fine.n_steps,
                 fine.shortest_step_s, fine.float_altitude_m, coarse.float_altitude_m);
@@ -237,7 +237,8 @@ TEST(HostileIntegrator, TheStepBudgetEndsTheRun) {
 TEST(HostileIntegrator, TheReferenceFlightStaysFarAboveTheMinimumStepAndWithinTheBudget) {
     const Balloon b = load_balloon(fs::path(BDISP_SOURCE_DIR) / "samples/balloon-dtft1.json");
     const SimulationOptions o;
-    for (ThermalMode mode : {ThermalMode::full, ThermalMode::air}) {  // adiabatic: the gas cools, the sample stalls near 3 km
+    for (ThermalMode mode :
+         {ThermalMode::full, ThermalMode::air}) {  // adiabatic: the gas cools, the sample stalls near 3 km
         SimulationOptions om = o;
         om.thermal = mode;
         const Trajectory t = AscentSimulator(b, om).run(StandardAtmosphereField{}, launch_time());

@@ -40,7 +40,8 @@ TEST(ErrorDrawField, AddsTheDrawnErrorsAndKeepsTheGasLaw) {
     EXPECT_NEAR(b.temperature_k, a.temperature_k + 2.0, 1e-12);
     EXPECT_NEAR(b.pressure_pa, a.pressure_pa - 55.0, 1e-9);
     // rho = p / (R T) for the perturbed air, as for the base.
-    EXPECT_NEAR(b.density_kg_m3 / (b.pressure_pa / b.temperature_k), a.density_kg_m3 / (a.pressure_pa / a.temperature_k), 1e-12);
+    EXPECT_NEAR(b.density_kg_m3 / (b.pressure_pa / b.temperature_k),
+                a.density_kg_m3 / (a.pressure_pa / a.temperature_k), 1e-12);
 }
 
 TEST(MonteCarlo, SameSeedGivesTheSameResultOnOneAndTwoThreads) {

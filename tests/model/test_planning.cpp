@@ -2,8 +2,8 @@
 // Gauss–Markov propagation, each against closed forms or an independent computation.
 
 #include "core/error.hpp"
-#include "core/random.hpp"
 #include "core/geodesy.hpp"
+#include "core/random.hpp"
 #include "model/float_drift.hpp"
 #include "model/float_phase.hpp"
 #include "model/gaussian_polygon.hpp"
@@ -12,9 +12,9 @@
 #include <gtest/gtest.h>
 #include <unsupported/Eigen/MatrixFunctions>
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
-#include <algorithm>
 
 using namespace bdisp::model;
 

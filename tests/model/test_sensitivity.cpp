@@ -62,9 +62,21 @@ TEST(Eq11, EqualsTheForceBalanceWithDragOnKVolTwoThirds) {
 TEST(Eq12to14, EqualFiniteDifferencesOfEq11) {
     const SteadyAscentInputs in = state();
     const Sensitivity s = eq12_14(in);
-    auto vz_p = [&](double p) { auto x = in; x.pressure_pa = p; return eq11_ascent_rate_m_s(x); };
-    auto vz_t = [&](double t) { auto x = in; x.t_air_k = t; return eq11_ascent_rate_m_s(x); };
-    auto vz_m = [&](double m) { auto x = in; x.gas_mass_kg = m; return eq11_ascent_rate_m_s(x); };
+    auto vz_p = [&](double p) {
+        auto x = in;
+        x.pressure_pa = p;
+        return eq11_ascent_rate_m_s(x);
+    };
+    auto vz_t = [&](double t) {
+        auto x = in;
+        x.t_air_k = t;
+        return eq11_ascent_rate_m_s(x);
+    };
+    auto vz_m = [&](double m) {
+        auto x = in;
+        x.gas_mass_kg = m;
+        return eq11_ascent_rate_m_s(x);
+    };
     expect_rel(s.dvz_dp, central(vz_p, in.pressure_pa, 1e-3 * in.pressure_pa), 1e-6);
     expect_rel(s.dvz_dt, central(vz_t, in.t_air_k, 1e-3), 1e-6);
     expect_rel(s.dvz_dm, central(vz_m, in.gas_mass_kg, 1e-3), 1e-6);
@@ -78,8 +90,16 @@ TEST(Eq12to14, HoldAtTroposphericAndNearFloatStates) {
         in.t_air_k = 250.0;
         in.t_gas_k = 243.0;
         const Sensitivity s = eq12_14(in);
-        auto vz_t = [&](double t) { auto x = in; x.t_air_k = t; return eq11_ascent_rate_m_s(x); };
-        auto vz_m = [&](double m) { auto x = in; x.gas_mass_kg = m; return eq11_ascent_rate_m_s(x); };
+        auto vz_t = [&](double t) {
+            auto x = in;
+            x.t_air_k = t;
+            return eq11_ascent_rate_m_s(x);
+        };
+        auto vz_m = [&](double m) {
+            auto x = in;
+            x.gas_mass_kg = m;
+            return eq11_ascent_rate_m_s(x);
+        };
         expect_rel(s.dvz_dt, central(vz_t, in.t_air_k, 1e-3), 1e-6);
         expect_rel(s.dvz_dm, central(vz_m, in.gas_mass_kg, 1e-3), 1e-6);
     }

@@ -30,7 +30,10 @@ TEST(SensitivityAlongAscent, AnalyticAgreesWithNumeric) {
     // Ratio analytic / numeric, per regime (extremes over the samples).
     struct Range {
         double lo = 1e300, hi = -1e300;
-        void add(double x) { lo = std::min(lo, x); hi = std::max(hi, x); }
+        void add(double x) {
+            lo = std::min(lo, x);
+            hi = std::max(hi, x);
+        }
     };
     Range tp, tt, tm, sp, st, sm, sm14;
     for (std::size_t i = 0; i < t.points.size(); ++i) {
@@ -52,9 +55,10 @@ TEST(SensitivityAlongAscent, AnalyticAgreesWithNumeric) {
     }
     std::printf("above, Eq. (14) instead of (18): dM %.3f..%.3f\n", sm14.lo, sm14.hi);
     EXPECT_GT(sm14.lo, sm.lo);  // Eq. (18) is closer to the simulator than Eq. (14) above the tropopause
-    std::printf("tropopause %.0f m\nbelow: dp %.3f..%.3f dT %.3f..%.3f dM %.3f..%.3f\n"
-                "above: dp %.3f..%.3f dT %.3f..%.3f dM %.3f..%.3f\n",
-                tropopause, tp.lo, tp.hi, tt.lo, tt.hi, tm.lo, tm.hi, sp.lo, sp.hi, st.lo, st.hi, sm.lo, sm.hi);
+    std::printf(
+        "tropopause %.0f m\nbelow: dp %.3f..%.3f dT %.3f..%.3f dM %.3f..%.3f\n"
+        "above: dp %.3f..%.3f dT %.3f..%.3f dM %.3f..%.3f\n",
+        tropopause, tp.lo, tp.hi, tt.lo, tt.hi, tm.lo, tm.hi, sp.lo, sp.hi, st.lo, st.hi, sm.lo, sm.hi);
     // Measured agreement (docs/model.md, "Analytic against numeric"): below the tropopause Eq. (13)
     // within 30% (within 6% up to 6 km), Eq. (12) overestimates by up to 1.8x, Eq. (14) by up to
     // 3.2x near the tropopause.

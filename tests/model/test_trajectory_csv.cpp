@@ -20,8 +20,9 @@ const std::string header = "time_s,altitude_m,lat_deg,lon_deg,v_east_mps,v_north
 }  // namespace
 
 TEST(TrajectoryCsv, ReadsColumnsInAnyOrderWithExtraColumns) {
-    const auto p = write("a.csv", "note,altitude_m,time_s,lat_deg,lon_deg,v_east_mps,v_north_mps,v_up_mps,t_air_k,p_air_pa\n"
-                                  "x,0,0,39.93,9.7,1,2,5,288,101325\nx,500,100,39.94,9.71,1.5,2.5,5.2,285,95000\n");
+    const auto p = write("a.csv",
+                         "note,altitude_m,time_s,lat_deg,lon_deg,v_east_mps,v_north_mps,v_up_mps,t_air_k,p_air_pa\n"
+                         "x,0,0,39.93,9.7,1,2,5,288,101325\nx,500,100,39.94,9.71,1.5,2.5,5.2,285,95000\n");
     const auto t = read_trajectory_csv(p);
     ASSERT_EQ(t.size(), 2u);
     EXPECT_EQ(t.altitude_m[1], 500.0);
@@ -30,11 +31,13 @@ TEST(TrajectoryCsv, ReadsColumnsInAnyOrderWithExtraColumns) {
 }
 
 TEST(TrajectoryCsv, ReadsEmptySensitivityCellsAsNotANumber) {
-    const auto full = write("b.csv", header + ",dvz_dp,dvz_dt,dvz_dm\n0,0,39.9,9.7,1,2,5,288,101325,-1e-5,0.01,0.003\n"
-                                             "100,500,39.9,9.7,1,2,5,285,95000,-1e-5,0.01,0.003\n");
+    const auto full = write("b.csv", header +
+                                         ",dvz_dp,dvz_dt,dvz_dm\n0,0,39.9,9.7,1,2,5,288,101325,-1e-5,0.01,0.003\n"
+                                         "100,500,39.9,9.7,1,2,5,285,95000,-1e-5,0.01,0.003\n");
     EXPECT_TRUE(read_trajectory_csv(full).has_sensitivities());
-    const auto gap = write("c.csv", header + ",dvz_dp,dvz_dt,dvz_dm\n0,0,39.9,9.7,1,2,5,288,101325,,,\n"
-                                            "100,500,39.9,9.7,1,2,5,285,95000,-1e-5,0.01,0.003\n");
+    const auto gap = write("c.csv", header +
+                                        ",dvz_dp,dvz_dt,dvz_dm\n0,0,39.9,9.7,1,2,5,288,101325,,,\n"
+                                        "100,500,39.9,9.7,1,2,5,285,95000,-1e-5,0.01,0.003\n");
     const auto t = read_trajectory_csv(gap);
     ASSERT_TRUE(t.has_sensitivities());
     EXPECT_TRUE(std::isnan(t.dvz_dp[0]));
@@ -60,8 +63,10 @@ TEST(TrajectoryCsv, NamesTheMissingColumnAndTheBadCell) {
 }
 
 TEST(TrajectoryCsv, AscendingPartSkipsTheLaunchFromRestAndStopsAtFloat) {
-    const auto p = write("f.csv", header + "\n0,0,39.9,9.7,1,2,0,288,1e5\n1,1,39.9,9.7,1,2,5,288,1e5\n"
-                                           "2,6,39.9,9.7,1,2,5,288,1e5\n3,10,39.9,9.7,1,2,0,288,1e5\n4,10,39.9,9.7,1,2,0,288,1e5\n");
+    const auto p =
+        write("f.csv", header +
+                           "\n0,0,39.9,9.7,1,2,0,288,1e5\n1,1,39.9,9.7,1,2,5,288,1e5\n"
+                           "2,6,39.9,9.7,1,2,5,288,1e5\n3,10,39.9,9.7,1,2,0,288,1e5\n4,10,39.9,9.7,1,2,0,288,1e5\n");
     const auto r = ascending_rows(read_trajectory_csv(p));
     EXPECT_EQ(r.first, 1u);
     EXPECT_EQ(r.last, 3u);

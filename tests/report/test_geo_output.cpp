@@ -13,9 +13,13 @@ using namespace bdisp::report;
 
 namespace {
 std::vector<GeoFeature> sample() {
-    GeoFeature track{GeoFeature::Kind::line, "predicted ascent", {{39.93, 9.70, 0}, {40.0, 10.2, 15000}, {40.05, 10.9, 30000}}, {}};
+    GeoFeature track{
+        GeoFeature::Kind::line, "predicted ascent", {{39.93, 9.70, 0}, {40.0, 10.2, 15000}, {40.05, 10.9, 30000}}, {}};
     track.properties["lead_h"] = 18;
-    GeoFeature ellipse{GeoFeature::Kind::polygon, "ellipse 30000 m", {{40.0, 10.8, 30000}, {40.1, 10.9, 30000}, {40.0, 11.0, 30000}}, {}};
+    GeoFeature ellipse{GeoFeature::Kind::polygon,
+                       "ellipse 30000 m",
+                       {{40.0, 10.8, 30000}, {40.1, 10.9, 30000}, {40.0, 11.0, 30000}},
+                       {}};
     ellipse.properties["probability"] = 0.997;
     return {track, ellipse};
 }
@@ -103,7 +107,8 @@ TEST(Antimeridian, ALineIsCutWithTheCrossingInterpolatedAndEveryLongitudeWrapped
     EXPECT_DOUBLE_EQ(parts[1][0].lat_deg, parts[0][2].lat_deg);
     EXPECT_NEAR(parts[1][1].lon_deg, 179.7, 1e-12);
     // The same track in the 0..360 convention is cut the same way; one that does not cross is one part.
-    const auto same = split_at_antimeridian({{-34.0, 180.5, 0.0}, {-34.2, 180.1, 10000.0}, {-34.4, 179.7, 20000.0}}, false);
+    const auto same =
+        split_at_antimeridian({{-34.0, 180.5, 0.0}, {-34.2, 180.1, 10000.0}, {-34.4, 179.7, 20000.0}}, false);
     ASSERT_EQ(same.size(), 2u);
     EXPECT_DOUBLE_EQ(same[0].back().lon_deg, -180.0);
     EXPECT_EQ(split_at_antimeridian({{40.0, 9.7, 0.0}, {40.1, 370.2, 0.0}}, false).size(), 1u);

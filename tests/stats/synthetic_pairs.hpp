@@ -5,9 +5,9 @@
 // an exact exponential process R0 exp(-|dz|/Z) drawn at the level altitudes plus a bias.
 
 #include "core/constants.hpp"
+#include "core/exponential_process.hpp"
 #include "core/random.hpp"
 #include "core/site_profile.hpp"
-#include "core/exponential_process.hpp"
 #include "model/standard_atmosphere.hpp"
 #include "stats/variable.hpp"
 

@@ -98,7 +98,7 @@ TEST(Pairing, EachForecastMeetsTheAnalysisValidAtBasePlusLead) {
     }
     fc.push_back({});
     fc.back().key = {ProfileKind::forecast, 0, 6.0, 0};  // another lead: ignored
-    an[2].key.base_time += 6 * 3600;                             // no analysis for the third forecast
+    an[2].key.base_time += 6 * 3600;                     // no analysis for the third forecast
     const auto pairing = match_pairs(fc, an, 18.0);
     ASSERT_EQ(pairing.pairs.size(), 2u);
     EXPECT_EQ(pairing.pairs[0].forecast, 0u);

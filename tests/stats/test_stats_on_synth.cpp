@@ -13,8 +13,8 @@
 
 #include <fmt/core.h>
 
-#include <cstdlib>
 #include <stdlib.h>
+#include <cstdlib>
 #include <filesystem>
 #include <map>
 
@@ -24,7 +24,8 @@ using namespace bdisp::stats;
 TEST(StatsOnSynthArchive, RecoversTheInjectedModelsOfEveryLead) {
     const int days = std::getenv("BDISP_SYNTH_DAYS") ? std::atoi(std::getenv("BDISP_SYNTH_DAYS")) : 180;
     // A folder of its own (mkdtemp): other runs of this test on the machine must not share it.
-    std::string pattern = (std::filesystem::temp_directory_path() / fmt::format("bdisp_stats_synth_{}_XXXXXX", days)).string();
+    std::string pattern =
+        (std::filesystem::temp_directory_path() / fmt::format("bdisp_stats_synth_{}_XXXXXX", days)).string();
     ASSERT_NE(::mkdtemp(pattern.data()), nullptr);
     const std::filesystem::path dir(pattern);
     synth::SynthOptions so;

@@ -121,8 +121,10 @@ TEST_P(SynthArchive, MessagesHaveTheKeysOfAMarsRetrieval) {
         EXPECT_EQ(m.edition, edition);
         EXPECT_EQ(m.date, 20070101);
         EXPECT_EQ(m.values.size(), 9u * 7u);  // 1.5 x 2 degrees at 0.25
-        if (m.type == "an") EXPECT_EQ(m.step, 0);
-        else EXPECT_EQ(m.type, "fc");
+        if (m.type == "an")
+            EXPECT_EQ(m.step, 0);
+        else
+            EXPECT_EQ(m.type, "fc");
         seen[{m.type, m.time, m.step}].insert({m.short_name, m.level});
     }
     for (long t : {0L, 600L, 1200L, 1800L}) EXPECT_EQ((seen[{"an", t, 0L}].size()), 148u) << t;
@@ -170,8 +172,9 @@ TEST_P(SynthArchive, AnalysisIsHydrostaticAndGeostrophic) {
 TEST_P(SynthArchive, RecoversTheInjectedPressureErrorAtFixedAltitude) {
     const int edition = GetParam();
     const auto dir = temp_dir("synth-dp");
-    const auto r = run_bdisp("synth --out '" + dir.string() + "' --days 2 --steps 18 --runs 12 --edition " +
-                             std::to_string(edition) + " --lat 40 --lon 9.75 --area 41/9/39/10.5 --dump-errors --bits 24");
+    const auto r =
+        run_bdisp("synth --out '" + dir.string() + "' --days 2 --steps 18 --runs 12 --edition " +
+                  std::to_string(edition) + " --lat 40 --lon 9.75 --area 41/9/39/10.5 --dump-errors --bits 24");
     ASSERT_EQ(r.exit_code, 0) << r.err;
     // Forecast 2007-01-01 12 UTC + 18 h and the analysis valid 2007-01-02 06 UTC.
     const auto fc = read_all(dir / "fc" / "fc_20070101_12.grib", true);
@@ -222,14 +225,14 @@ TEST_P(SynthArchive, RecoversTheInjectedPressureErrorAtFixedAltitude) {
         // recovered value is (1 - w) dp + w dp_o p / p_o. The tolerance adds that mixing term.
         const long other = p_hi == lev ? p_lo : p_hi;  // the bracketing forecast level that is not lev
         const double w_mix = std::abs(z_fc_m[lev] - z_an_m[lev]) / std::abs(z_fc_m[other] - z_fc_m[lev]);
-        const double mix = w_mix * std::abs(dp[other] * static_cast<double>(lev) / static_cast<double>(other) - dp[lev]);
+        const double mix =
+            w_mix * std::abs(dp[other] * static_cast<double>(lev) / static_cast<double>(other) - dp[lev]);
         // And ln p is linear in z only for an isothermal layer: d2 ln p/dz2 = (g0/R) d(1/T)/dz bounds
         // the interpolation error over the layer of depth D by w (1 - w) D (g0/R) |1/T1 - 1/T2| / 2, times p.
         const double depth = std::abs(z_fc_m[other] - z_fc_m[lev]);
-        const double curvature = 0.5 * w_mix * (1.0 - w_mix) * depth * bdisp::constants::g0_m_s2 /
-                                 bdisp::constants::r_air_j_kg_k *
-                                 std::abs(1.0 / temperature(an, lev) - 1.0 / temperature(an, other)) * 100.0 *
-                                 static_cast<double>(lev);
+        const double curvature =
+            0.5 * w_mix * (1.0 - w_mix) * depth * bdisp::constants::g0_m_s2 / bdisp::constants::r_air_j_kg_k *
+            std::abs(1.0 / temperature(an, lev) - 1.0 / temperature(an, other)) * 100.0 * static_cast<double>(lev);
         EXPECT_NEAR(recovered, dp[lev], 0.01 * std::abs(dp[lev]) + 0.05 + mix + curvature) << lev << " hPa";
     }
 }
@@ -247,8 +250,7 @@ TEST(SynthArchiveOptions, GeopotentialHeightIsGeopotentialOverG0) {
     for (std::size_t i = 0; i < z.size(); ++i) {
         if (z[i].short_name != "z") continue;
         ASSERT_EQ(gh[i].short_name, "gh");
-        for (std::size_t j = 0; j < z[i].values.size(); j += 7)
-        {
+        for (std::size_t j = 0; j < z[i].values.size(); j += 7) {
             EXPECT_NEAR(gh[i].values[j], z[i].values[j] / bdisp::constants::g0_m_s2, 0.02);
             ++checked;
         }
@@ -290,8 +292,11 @@ TEST(SynthArchiveOptions, SameSeedGivesByteIdenticalFilesOnAnyThreadCount) {
 
 TEST(SynthArchiveOptions, PerParamLayoutSplitsEveryParameter) {
     const auto dir = temp_dir("synth-split");
-    ASSERT_EQ(run_bdisp("synth --out '" + dir.string() + "' --days 1 --steps 6 --runs 0 --analysis-hours 0 "
-                        "--area 41/9/39/10.5 --layout per-param").exit_code, 0);
+    ASSERT_EQ(run_bdisp("synth --out '" + dir.string() +
+                        "' --days 1 --steps 6 --runs 0 --analysis-hours 0 "
+                        "--area 41/9/39/10.5 --layout per-param")
+                  .exit_code,
+              0);
     for (const char* p : {"z", "t", "u", "v"}) {
         const auto m = read_all(dir / "fc" / (std::string("fc_20070101_00_") + p + ".grib"), false);
         ASSERT_EQ(m.size(), 37u) << p;

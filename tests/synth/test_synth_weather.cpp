@@ -25,8 +25,8 @@ TEST(SyntheticColumn, WinterAndSummerDifferAsAtMidLatitudes) {
     const Column winter(39.93, parse_iso8601("2007-01-15", "t"), WeatherAnomalies{});
     const Column summer(39.93, parse_iso8601("2007-07-15", "t"), WeatherAnomalies{});
     EXPECT_GT(winter.u_m_s(11500.0), summer.u_m_s(11500.0) + 20.0);  // a stronger subtropical jet
-    EXPECT_GT(winter.u_m_s(32000.0), 5.0);                            // stratospheric westerlies
-    EXPECT_LT(summer.u_m_s(32000.0), -5.0);                           // stratospheric easterlies
+    EXPECT_GT(winter.u_m_s(32000.0), 5.0);                           // stratospheric westerlies
+    EXPECT_LT(summer.u_m_s(32000.0), -5.0);                          // stratospheric easterlies
     EXPECT_GT(summer.temperature_k(0.0), winter.temperature_k(0.0) + 8.0);
     // The tropopause by the WMO rule (the lowest height above 5 km where the lapse rate falls to
     // 2 K/km and stays below it on average over the 2 km above) lies between 9 and 14 km.

@@ -89,8 +89,8 @@ TEST(Commands, HelpIsAskedForNotAnErrorAndShowsUsageAndExitStatus) {
 
 TEST(Commands, AnUnknownFlagIsAUsageErrorNamingIt) {
     for (const auto& c : make_commands()) {
-        std::vector<std::string> args = minimal_arguments().count(c->name()) ? minimal_arguments().at(c->name())
-                                                                              : std::vector<std::string>{};
+        std::vector<std::string> args =
+            minimal_arguments().count(c->name()) ? minimal_arguments().at(c->name()) : std::vector<std::string>{};
         args.push_back("--no-such-flag");
         const std::string m = usage_error(*c, args);
         EXPECT_NE(m.find("--no-such-flag"), std::string::npos) << c->name() << ": '" << m << "'";
@@ -134,7 +134,8 @@ TEST(Commands, EveryRequiredOptionMissingIsAUsageErrorNamingIt) {
             for (auto& f : fresh)
                 if (f->name() == c->name()) {
                     const std::string m = usage_error(*f, fewer);
-                    EXPECT_NE(m.find(args[i]), std::string::npos) << c->name() << " without " << args[i] << ": '" << m << "'";
+                    EXPECT_NE(m.find(args[i]), std::string::npos)
+                        << c->name() << " without " << args[i] << ": '" << m << "'";
                 }
         }
     }
