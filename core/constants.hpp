@@ -1,5 +1,5 @@
 #pragma once
-// Physical constants used across the stages, SI units. Sources in docs/physics.md.
+// Physical constants used across the stages, SI units. Sources: docs/model.md.
 
 namespace bdisp::constants {
 

@@ -1,6 +1,6 @@
 #pragma once
 // Filesystem steps every command shares, with their failures as one DataError sentence naming the
-// path (issue 16: std::filesystem's exceptions reached main as "internal error").
+// path (std::filesystem's exceptions reached main as "internal error").
 
 #include "core/error.hpp"
 

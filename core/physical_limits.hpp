@@ -1,7 +1,7 @@
 #pragma once
 // The physical ranges bdisp accepts for the air a balloon flies through (docs/model.md, "Physical
 // ranges"). A value outside them is not weather: it is a corrupt or mistyped input, refused with the
-// field named before it reaches the integrator (issue 16: a 1e308 m/s wind made the step size
+// field named before it reaches the integrator (a 1e308 m/s wind made the step size
 // collapse and the run hang).
 
 #include <fmt/core.h>

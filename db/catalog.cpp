@@ -117,7 +117,7 @@ Catalog::Catalog(const std::filesystem::path& path, OpenMode mode) : m_db(open_d
     if ((mode == OpenMode::read_write || mode == OpenMode::create) && m_db.is_read_only())
         throw DbError(name +
                           " is read-only (file permissions); bdisp needs to write the catalog: make it writable "
-                          "or give --db another file",
+                          "or use another catalog file",
                       SQLITE_READONLY, {});
     // One statement, so one snapshot: another process may be initialising the catalog right now,
     // and separate reads could see its application_id before and its user_version after.
@@ -148,7 +148,7 @@ Catalog::Catalog(const std::filesystem::path& path, OpenMode mode) : m_db(open_d
     const bool fresh = app_id == 0 && version == 0 && n_objects == 0;
     if (!fresh && app_id != catalog_application_id)
         throw DbError(fmt::format("{} is a SQLite database but not a bdisp catalog (application_id {:#x}, "
-                                  "user_version {}, {} schema objects); give --db a new or a bdisp catalog file",
+                                  "user_version {}, {} schema objects); use a new or a bdisp catalog file",
                                   name, app_id, version, n_objects),
                       0, {});
     if (version > latest_schema_version())
@@ -202,8 +202,8 @@ Site Catalog::ensure_site(const std::string& name, double lat_deg, double lon_de
         dlon = std::min(dlon, 360.0 - dlon);
         if (std::fabs(s->lat_deg - lat_deg) > 1e-9 || dlon > 1e-9)
             throw DataError(
-                fmt::format("site '{}' is at lat {} lon {} in the catalog {}, not at lat {} lon {}; use "
-                            "another --site name for another place",
+                fmt::format("site '{}' is at lat {} lon {} in the catalog {}, not at lat {} lon {}; another "
+                            "place needs another site name",
                             name, s->lat_deg, s->lon_deg, m_db.path().string(), lat_deg, lon_deg));
         return *s;
     }
@@ -561,6 +561,18 @@ void Catalog::for_each_profile(const ProfileQuery& q, const std::function<void(c
         p.levels = decode_levels(st.column_blob(5));
         fn(p);
     }
+}
+
+std::vector<double> Catalog::model_level_numbers(std::int64_t site_id, const ProfileKey& key) {
+    Statement st(
+        m_db,
+        "SELECT DISTINCT level FROM site_values WHERE site_id = ?1 AND kind = ?2 AND base_time = ?3 AND "
+        "step_h = ?4 AND ensemble_number = ?5 AND level_type = 'hybrid' AND variable = 't' ORDER BY level DESC");
+    st.bind(1, site_id);
+    bind_key(st, 2, key);
+    std::vector<double> out;
+    while (st.step()) out.push_back(st.column_double(0));
+    return out;
 }
 
 std::vector<SiteProfile> Catalog::profiles(const ProfileQuery& query) {

@@ -150,6 +150,11 @@ public:
     /// The same, one at a time (memory does not grow with the catalog).
     void for_each_profile(const ProfileQuery& query, const std::function<void(const SiteProfile&)>& fn);
 
+    /// The model level numbers of the temperature values stored for a hybrid profile's key,
+    /// bottom-up (the highest number, nearest the ground, first): the GRIB levels of its levels
+    /// when their counts agree.
+    std::vector<double> model_level_numbers(std::int64_t site_id, const ProfileKey& key);
+
     /// The keys kept aside as incomplete, with what is missing.
     std::vector<IncompleteProfile> incomplete_profiles(std::int64_t site_id);
     /// Number of stored profiles of a site.

@@ -79,7 +79,7 @@ void check_not_damaged(Database& db) {
     }
     if (!problems.empty())
         throw DbError(fmt::format("the catalog {} is damaged (SQLite's quick_check: {}{}); nothing was read from or "
-                                  "written to it: run bdisp check --db {} for the details and restore it from a copy",
+                                  "written to it: bdisp check on {} says more; restore it from a copy",
                                   db.path().string(), problems.front(),
                                   problems.size() > 1 ? fmt::format(" and {} more", problems.size() - 1) : "",
                                   db.path().string()),

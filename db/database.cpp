@@ -65,7 +65,7 @@ void Database::fail(int rc, const std::string& what, const std::string& sql) con
     const int primary = erc & 0xff;
     if (primary == SQLITE_CORRUPT)
         msg = "the catalog " + m_path.string() + " is damaged (SQLite: " + detail + "; " + what +
-              "); run bdisp check --db " + m_path.string() + " for the details and restore it from a copy";
+              "); bdisp check on it says more; restore it from a copy";
     else if (primary == SQLITE_IOERR || primary == SQLITE_FULL)
         msg += " (the disk is full, a file-size limit such as ulimit -f was reached, or the disk failed)";
     else if (primary == SQLITE_NOTADB)

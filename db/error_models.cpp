@@ -292,8 +292,8 @@ std::vector<StoredTemporalModel> current_temporal_models(Catalog& catalog, const
     }
     if (out.empty())
         throw DataError(
-            fmt::format("there are no current temporal models {}{}; run bdisp stats with at least two "
-                        "--leads",
+            fmt::format("there are no current temporal models {}{}; the temporal models need "
+                        "statistics of at least two leads",
                         where, option_key ? " and options '" + *option_key + "'" : ""));
     return out;
 }
@@ -416,7 +416,8 @@ StoredCovariance current_covariance(Catalog& catalog, const std::string& site_na
             return c;
         }
     }
-    throw DataError("there is " + what + " (it comes from the grid estimator: run bdisp stats --estimator grid|both)");
+    throw DataError("there is " + what +
+                    " (it comes from the grid estimator: run bdisp stats with the grid estimator)");
 }
 
 std::vector<StoredLeadSummary> current_lead_summaries(Catalog& catalog, const std::string& site_name,

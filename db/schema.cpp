@@ -107,7 +107,7 @@ CREATE TABLE incomplete_profiles (
 );
 )sql";
 
-// Schema v2 (issue 4): the fitted forecast-error models and what they were fitted from.
+// Schema v2: the fitted forecast-error models and what they were fitted from.
 // option_key is the canonical text of the stats options that change the statistics
 // (db::stats_option_key); a new `bdisp stats` run of a site, option set and lead makes the older
 // rows of that key history (current = 0) and adds its own (current = 1): docs/stats.md.
@@ -201,7 +201,7 @@ CREATE TABLE error_profiles (
 );
 )sql";
 
-// Schema v3 (issue 11): the correlation of a run's errors in time. Per site x lead x variable,
+// Schema v3 : the correlation of a run's errors in time. Per site x lead x variable,
 // the fit rho(dt) = exp(-dt / tau) of the pooled correlation between the run's steps at fixed
 // altitude (docs/stats.md "Correlation in time"), and the empirical points it was fitted to.
 const char* const schema_v3 = R"sql(

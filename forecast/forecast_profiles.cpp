@@ -42,7 +42,7 @@ std::string list_runs(const std::set<UtcSeconds>& runs) {
 UtcSeconds select_run(const std::set<UtcSeconds>& runs, UtcSeconds launch_time, std::optional<UtcSeconds> base_time) {
     if (base_time) {
         if (!runs.count(*base_time))
-            throw DataError(fmt::format("the forecast run {} asked by --base is not in the files (runs: {})",
+            throw DataError(fmt::format("the forecast run {} asked for is not in the files (runs: {})",
                                         format_iso8601(*base_time), list_runs(runs)));
         return *base_time;
     }

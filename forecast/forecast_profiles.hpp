@@ -25,10 +25,10 @@ std::vector<std::filesystem::path> forecast_files(const std::vector<std::filesys
                                                   std::vector<std::string>* notes = nullptr);
 
 /// How the forecast files are decoded: in this process, or (`workers` set) each file in a
-/// supervised worker process of the pool, as `bdisp ingest` decodes (issue 14), so that a crash or
-/// a hang of ecCodes on a corrupt file is one sentence ("ecCodes crashed on message N of FILE
-/// (signal 11, SIGSEGV)", "decoding FILE stopped after T s") and not the end of the process. The
-/// results are the same bit for bit. The worker runs lattice_decode_handler for the lattice.
+/// supervised worker process of the pool, as `bdisp ingest` decodes (hostile GRIB, docs/robustness.md), so that a crash
+/// or a hang of ecCodes on a corrupt file is one sentence ("ecCodes crashed on message N of FILE (signal 11, SIGSEGV)",
+/// "decoding FILE stopped after T s") and not the end of the process. The results are the same bit for bit. The worker
+/// runs lattice_decode_handler for the lattice.
 struct ForecastDecoding {
     std::shared_ptr<const ingest::WorkerPool> workers;  ///< null: in this process
 };

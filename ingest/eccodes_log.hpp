@@ -1,6 +1,6 @@
 #pragma once
 // ecCodes' own messages ("ECCODES ERROR   :  ...") as detail of bdisp's error for the file being
-// read, instead of raw lines on stderr (issue 16, item 9). The one place bdisp installs ecCodes'
+// read, instead of raw lines on stderr (hostile input, docs/hostile.md). The one place bdisp installs ecCodes'
 // logging procedure; check() in ingest/codes.hpp appends what was collected.
 
 #include <string>

@@ -17,9 +17,9 @@ SiteDecoder::SiteDecoder(double site_lat_deg, double site_lon_deg, DecodeOptions
       m_cache(std::make_shared<SiteWeightCache>(site_lat_deg, site_lon_deg, options.interp)),
       m_concepts(std::make_shared<ConceptCache>()) {
     if (!(site_lat_deg >= -90.0 && site_lat_deg <= 90.0))
-        throw UsageError(fmt::format("site latitude {} is outside -90..90 degrees", site_lat_deg));
+        throw DataError(fmt::format("site latitude {} is outside -90..90 degrees", site_lat_deg));
     if (!(site_lon_deg >= -360.0 && site_lon_deg <= 360.0))
-        throw UsageError(fmt::format("site longitude {} is outside -360..360 degrees", site_lon_deg));
+        throw DataError(fmt::format("site longitude {} is outside -360..360 degrees", site_lon_deg));
 }
 
 namespace {

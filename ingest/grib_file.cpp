@@ -100,7 +100,7 @@ bool has_grib_extension(const std::filesystem::path& path) {
 std::vector<std::filesystem::path> grib_files_under(const std::filesystem::path& dir,
                                                     std::vector<std::filesystem::path>* others) {
     std::vector<std::filesystem::path> out;
-    // Sorted; an unreadable subfolder is a DataError naming it, not a silent skip (issue 16 item 7:
+    // Sorted; an unreadable subfolder is a DataError naming it, not a silent skip:
     // a forecast folder with a locked subfolder would fly on part of the run).
     for (const std::filesystem::path& p : regular_files_under(dir))
         if (has_grib_extension(p) || (!p.has_extension() && looks_like_grib(p)))

@@ -29,7 +29,7 @@ struct GribMessage {
 /// (check_and_split_message) before ecCodes sees it. Multi-field messages (sections 2-7 repeated,
 /// as NCEP writes u and v) are split by bdisp into one single-field message per field, as grib_ls
 /// and grib_get count them: "message" numbers count fields. ecCodes' multi-field mode (a global
-/// flag whose re-read of corrupt messages crashed, issues 14 and 16) is never used.
+/// flag whose re-read of corrupt messages crashed; docs/robustness.md) is never used.
 /// Several GribFiles may be read on different threads at once.
 class GribFile {
 public:

@@ -1,9 +1,9 @@
 #pragma once
-// Checks of a GRIB message on its bytes, before ecCodes sees it (issue 14), and the splitting of
-// multi-field GRIB2 messages into single-field messages. No ecCodes call here: a message that
-// fails is refused with a sentence naming what is wrong, and ecCodes never reads it.
-// The layouts checked are WMO FM 92 GRIB edition 2 (sections 0-8, regulation 92.1.3 on repeated
-// sections) and FM 92 GRIB edition 1 (sections 0-5); docs/robustness.md lists every check.
+// Checks of a GRIB message on its bytes, before ecCodes sees it (hostile GRIB, docs/robustness.md), and the splitting
+// of multi-field GRIB2 messages into single-field messages. No ecCodes call here: a message that fails is refused with
+// a sentence naming what is wrong, and ecCodes never reads it. The layouts checked are WMO FM 92 GRIB edition 2
+// (sections 0-8, regulation 92.1.3 on repeated sections) and FM 92 GRIB edition 1 (sections 0-5); docs/robustness.md
+// lists every check.
 
 #include <cstddef>
 #include <cstdint>

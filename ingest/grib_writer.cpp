@@ -61,15 +61,15 @@ struct GribWriter::Impl {
 
 GribWriter::GribWriter(int edition, const GridDefinition& grid, long bits_per_value)
     : m_impl(std::make_unique<Impl>()) {
-    if (edition != 1 && edition != 2) throw UsageError(fmt::format("GRIB edition must be 1 or 2, not {}", edition));
+    if (edition != 1 && edition != 2) throw DataError(fmt::format("GRIB edition must be 1 or 2, not {}", edition));
     if (bits_per_value < 1 || bits_per_value > 32)
-        throw UsageError(fmt::format("bits per value must be in 1..32, not {}", bits_per_value));
+        throw DataError(fmt::format("bits per value must be in 1..32, not {}", bits_per_value));
     m_impl->edition = edition;
     m_impl->bits = bits_per_value;
     const std::string sample = sample_name(edition, grid);
     m_impl->base.reset(codes_grib_handle_new_from_samples(nullptr, sample.c_str()));
     if (!m_impl->base)
-        throw UsageError(
+        throw DataError(
             fmt::format("ecCodes has no sample '{}' (reduced Gaussian N must be one of ecCodes' "
                         "samples: 32, 48, 64, 80, 96, 128, ...)",
                         sample));
@@ -88,8 +88,8 @@ GribWriter::GribWriter(int edition, const GridDefinition& grid, long bits_per_va
         const long nj = std::lround((grid.north_deg - grid.south_deg) / step) + 1;
         if (ni < 2 || nj < 2 || std::abs((ni - 1) * step - (grid.east_deg - grid.west_deg)) > 1e-6 ||
             std::abs((nj - 1) * step - (grid.north_deg - grid.south_deg)) > 1e-6)
-            throw UsageError(fmt::format("the area {}/{}/{}/{} (N/W/S/E) is not a whole number of {} degree steps",
-                                         grid.north_deg, grid.west_deg, grid.south_deg, grid.east_deg, step));
+            throw DataError(fmt::format("the area {}/{}/{}/{} (N/W/S/E) is not a whole number of {} degree steps",
+                                        grid.north_deg, grid.west_deg, grid.south_deg, grid.east_deg, step));
         set_long(h, "Ni", ni);
         set_long(h, "Nj", nj);
         if (edition == 2) set_long(h, "numberOfDataPoints", ni * nj);  // GRIB1 derives it, GRIB2 stores it

@@ -214,7 +214,7 @@ struct WorkerPool::Worker {
 
 WorkerPool::WorkerPool(IsolationOptions isolation) : m_isolation(std::move(isolation)) {
     if (!(m_isolation.timeout_s > 0.0))
-        throw UsageError(fmt::format("the decode timeout {} s must be positive", m_isolation.timeout_s));
+        throw DataError(fmt::format("the decode timeout {} s must be positive", m_isolation.timeout_s));
 }
 
 WorkerPool::~WorkerPool() = default;
@@ -330,7 +330,6 @@ std::string WorkerPool::call(char kind, const std::string& payload, const std::s
             std::string efile = in.str(), key = in.str(), what = in.str();
             give_back();
             if (error_kind == 1) throw GribError(what, rc, std::move(efile), index, std::move(key));
-            if (error_kind == 2) throw UsageError(what);
             if (error_kind == 3) throw DataError(fmt::format("decoding {} failed: {}", file, what));
             throw DataError(what);
         }
@@ -432,7 +431,7 @@ int run_decode_worker(int fd, const std::map<char, WorkerHandler>& handlers) {
             reply = 'E';
             wire::Writer o;
             const auto* g = dynamic_cast<const GribError*>(&e);
-            o.u8(g ? 1 : dynamic_cast<const UsageError*>(&e) ? 2 : dynamic_cast<const Error*>(&e) ? 0 : 3);
+            o.u8(g ? 1 : dynamic_cast<const Error*>(&e) ? 0 : 3);
             o.raw<int>(g ? g->rc() : 0);
             o.raw<long>(g ? g->message_index() : 0);
             o.str(g ? g->file() : std::string());

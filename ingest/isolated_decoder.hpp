@@ -1,7 +1,7 @@
 #pragma once
-// Decoding GRIB files in supervised worker processes (issue 14): ecCodes 2.28 crashes or hangs on
-// some corrupt messages that pass every cheap check; a worker that dies by a signal or runs past
-// the timeout costs its file, never the run. docs/robustness.md.
+// Decoding GRIB files in supervised worker processes (hostile GRIB, docs/robustness.md): ecCodes 2.28 crashes or hangs
+// on some corrupt messages that pass every cheap check; a worker that dies by a signal or runs past the timeout costs
+// its file, never the run. docs/robustness.md.
 
 #include "ingest/grib_decoder.hpp"
 
@@ -28,7 +28,7 @@ struct IsolationOptions {
 /// number of threads calling at once); a worker is kept for the next requests until it fails.
 class WorkerPool {
 public:
-    /// Throws UsageError for a timeout that is not positive.
+    /// Throws DataError for a timeout that is not positive.
     explicit WorkerPool(IsolationOptions isolation = {});
     ~WorkerPool();
     WorkerPool(const WorkerPool&) = delete;

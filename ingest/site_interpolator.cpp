@@ -15,7 +15,7 @@ namespace bdisp::ingest {
 InterpMethod parse_interp_method(const std::string& text) {
     if (text == "bilinear") return InterpMethod::bilinear;
     if (text == "nearest") return InterpMethod::nearest;
-    throw UsageError("--interp must be bilinear or nearest, not '" + text + "'");
+    throw DataError("the interpolation must be bilinear or nearest, not '" + text + "'");
 }
 
 const char* to_string(InterpMethod m) noexcept { return m == InterpMethod::bilinear ? "bilinear" : "nearest"; }
@@ -71,7 +71,7 @@ struct LonAxis {
 };
 
 /// The 2N Gaussian latitudes (north to south) of a grid of n_rows rows between lat1 and lat2,
-/// deg, after bounding N by what those rows allow (issue 16.2: N = 1e6 made ecCodes compute for
+/// deg, after bounding N by what those rows allow (N = 1e6 made ecCodes compute for
 /// minutes, N near 2^31 allocated 32 GB). The 2N latitudes of a Gaussian grid are spaced about
 /// 180/(2N) = 90/N deg apart, so rows spanning dlat = |lat1 - lat2| deg number about dlat N / 90 + 1;
 /// n_rows rows allow at most N = 90 (n_rows + 1) / dlat (one row of slack for the ends). A grid
@@ -411,7 +411,7 @@ SiteWeightCache::SiteWeightCache(double site_lat_deg, double site_lon_deg, Inter
 std::shared_ptr<const SiteWeights> SiteWeightCache::weights(codes_handle* h, const std::string& grid_key,
                                                             const std::string& file, long index) {
     // The key is the grid section's bytes as bdisp read and checked them (GribMessage::grid_key),
-    // not ecCodes' md5GridSection: that key read past a corrupt section 3 (issue 14).
+    // not ecCodes' md5GridSection: that key read past a corrupt section 3 (hostile GRIB, docs/robustness.md).
     std::string key = grid_key;
     {
         std::lock_guard lock(m_mutex);

@@ -20,7 +20,7 @@ enum class InterpMethod {
     nearest,
 };
 
-/// Parses "bilinear" or "nearest"; throws UsageError otherwise.
+/// Parses "bilinear" or "nearest"; throws DataError otherwise.
 InterpMethod parse_interp_method(const std::string& text);
 const char* to_string(InterpMethod m) noexcept;
 

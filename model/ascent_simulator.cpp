@@ -323,7 +323,7 @@ ThermalMode parse_thermal_mode(const std::string& text) {
     if (text == "full") return ThermalMode::full;
     if (text == "adiabatic") return ThermalMode::adiabatic;
     if (text == "off" || text == "air") return ThermalMode::air;
-    throw UsageError(fmt::format("thermal mode '{}' is not one of full, adiabatic, off", text));
+    throw DataError(fmt::format("thermal mode '{}' is not one of full, adiabatic, off", text));
 }
 
 double bubble_film_mass_kg(const Balloon& b, double volume_m3) noexcept {

@@ -23,7 +23,7 @@ enum class ThermalMode {
     air,        ///< "thermal off": T_gas = T_film = T_air at every instant
 };
 
-/// Parses "full", "adiabatic" or "off"/"air". Throws UsageError.
+/// Parses "full", "adiabatic" or "off"/"air". Throws DataError.
 ThermalMode parse_thermal_mode(const std::string& text);
 
 struct SimulationOptions {
@@ -44,7 +44,7 @@ struct SimulationOptions {
     double rel_tol = 1e-7;
     double max_step_s = 30.0;
     /// The run ends with an error when max_short_steps accepted steps in a row are shorter than
-    /// this (s): a collapsing step is how absurd inputs show up (issue 16: 1e-62 s, for ever). A
+    /// this (s): a collapsing step is how absurd inputs show up (1e-62 s, for ever). A
     /// few short steps are legitimate: the error control shrinks the step across a kink of the
     /// right-hand side and grows it again within a few steps (the convection's |dT|^(1/3) and
     /// max(natural, forced) near lift-off take 4 steps down to 6e-6 s at a tolerance of 1e-10;

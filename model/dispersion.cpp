@@ -35,7 +35,8 @@ void set_degrees(DispersionRow& r) {
 DispersionResult dispersion_from_rows(std::vector<DispersionRow> rows, const DispersionOptions& o, std::string note) {
     DispersionResult out;
     out.k = o.sigma_multiplier ? *o.sigma_multiplier : ellipse_scale_for_probability(o.probability);
-    if (!(out.k > 0.0)) throw UsageError(fmt::format("--sigma-multiplier must be > 0, not {}", out.k));
+    if (!(out.k > 0.0))
+        throw DataError(fmt::format("the ellipse scale k (standard deviations) must be > 0, not {}", out.k));
     out.probability = 1.0 - std::exp(-0.5 * out.k * out.k);
     out.ellipse_kind = o.ellipse == EllipseKind::covariance ? "covariance" : "paper";
     const std::size_t n = rows.size();
@@ -84,8 +85,8 @@ DispersionResult compute_dispersion(const TrajectoryTable& t, const PropagationM
                                     const DispersionOptions& o) {
     if (!t.has_sensitivities())
         throw DataError(
-            "the trajectory has no dvz_dp, dvz_dt, dvz_dm columns: give the balloon description "
-            "(--balloon) to compute them");
+            "the trajectory has no dvz_dp, dvz_dt, dvz_dm columns: the balloon description is "
+            "needed to compute them");
     std::string note;
     RowRange range = ascending_rows(t);
     // Sensitivities may be missing (NaN): the steady-state ones (Eqs. 11-18) where the balloon
@@ -101,7 +102,7 @@ DispersionResult compute_dispersion(const TrajectoryTable& t, const PropagationM
     const std::size_t n = range.size();
     if (n < 2)
         throw DataError(
-            "the trajectory does not ascend with sensitivities: no two consecutive rows with v_up_mps > 0, "
+            "the trajectory does not ascend with sensitivities: no two consecutive rows with v_up_m_s > 0, "
             "rising altitude and dvz_dp, dvz_dt, dvz_dm");
     std::vector<double> dp(t.dvz_dp.begin() + static_cast<std::ptrdiff_t>(range.first),
                            t.dvz_dp.begin() + static_cast<std::ptrdiff_t>(range.last));
@@ -135,7 +136,7 @@ DispersionResult compute_dispersion(const TrajectoryTable& t, const PropagationM
         note += fmt::format("{} row(s) without sensitivities took them from their neighbours; ", n_filled);
     if (range.first > 0)
         note +=
-            fmt::format("the first {} row(s) have v_up_mps <= 0 (launch from rest) and are not used; ", range.first);
+            fmt::format("the first {} row(s) have v_up_m_s <= 0 (launch from rest) and are not used; ", range.first);
     if (range.last < t.size())
         note += fmt::format(
             "the ascent is used up to {:.0f} m (row {} of {}); above it {}, so the {} rows after "

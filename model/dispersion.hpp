@@ -61,14 +61,14 @@ struct DispersionResult {
 
 /// The ellipses at options.altitudes_m (interpolated linearly in altitude between rows; empty:
 /// the top row) for rows of increasing altitude (Eq. 10's or LinCov's), with sigma in degrees
-/// filled in. Throws DataError for an altitude outside the rows or fewer than two rows,
-/// UsageError for a bad multiplier.
+/// filled in. Throws DataError for an altitude outside the rows, fewer than two rows or a
+/// multiplier that is not positive.
 DispersionResult dispersion_from_rows(std::vector<DispersionRow> rows, const DispersionOptions& options,
                                       std::string note);
 
 /// Needs sensitivities in the table (dvz_*). Uses the ascending part (up to float) and says so in
-/// `note`. Throws DataError when an altitude asked for lies outside the ascent, UsageError for a
-/// probability outside (0, 1).
+/// `note`. Throws DataError when an altitude asked for lies outside the ascent or the
+/// probability is outside (0, 1).
 DispersionResult compute_dispersion(const TrajectoryTable& trajectory, const PropagationModels& models,
                                     const DispersionOptions& options);
 

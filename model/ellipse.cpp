@@ -11,7 +11,7 @@ namespace bdisp::model {
 
 double ellipse_scale_for_probability(double probability) {
     if (!(probability > 0.0 && probability < 1.0))
-        throw UsageError(fmt::format("the probability must be in (0, 1), not {}", probability));
+        throw DataError(fmt::format("the probability must be in (0, 1), not {}", probability));
     return std::sqrt(-2.0 * std::log1p(-probability));
 }
 

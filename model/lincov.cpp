@@ -342,7 +342,7 @@ Eigen::Matrix<double, 2, lincov::count> position_map(const TrajectoryPoint& pt) 
 
 LinCovPlan::LinCovPlan(const AscentSimulator& simulator, const AtmosphereField& forecast, double launch_time_s,
                        const LinCovOptions& options) {
-    if (!(options.step_s > 0.0)) throw UsageError(fmt::format("the LinCov step must be > 0 s, not {}", options.step_s));
+    if (!(options.step_s > 0.0)) throw DataError(fmt::format("the LinCov step must be > 0 s, not {}", options.step_s));
     SimulationOptions so = simulator.options();
     so.output_dt_s = options.step_s;
     so.output_altitudes_m.clear();
@@ -401,7 +401,7 @@ LinCovResult LinCovPlan::propagate(const PropagationModels& models) const {
     if (models.kernel_u || models.kernel_v || models.kernel_t || models.kernel_p)
         throw DataError(
             "LinCov needs the exponential fits R0 exp(-|dz|/Z) (Gauss-Markov in altitude); an empirical "
-            "covariance C(z1, z2) goes through Eq. (10): use --method eq10 with --covariance empirical");
+            "covariance C(z1, z2) goes through Eq. (10) with the empirical covariance");
     for (const ExponentialModel* e : {&models.u, &models.v, &models.t, &models.p})
         if (!(e->r0 >= 0.0) || !(e->z_m > 0.0))
             throw DataError(fmt::format("LinCov needs R0 >= 0 and Z > 0, got R0 = {} and Z = {} m", e->r0, e->z_m));
@@ -484,7 +484,7 @@ LinCovResult lincov_dispersion(const AscentSimulator& simulator, const Atmospher
 }
 
 SigmaBand lincov_sigma_band(const LinCovPlan& plan, const PropagationModels& models, const ParameterUncertainty& u) {
-    if (u.draws < 2) throw UsageError(fmt::format("the parameter band needs at least 2 draws, not {}", u.draws));
+    if (u.draws < 2) throw DataError(fmt::format("the parameter band needs at least 2 draws, not {}", u.draws));
     const std::optional<ParameterInterval>* intervals[4] = {&u.u, &u.v, &u.t, &u.p};
     const char* names[4] = {"u", "v", "t", "p"};
     for (int k = 0; k < 4; ++k)

@@ -70,7 +70,7 @@ std::vector<std::optional<std::pair<double, double>>> positions_at(
 MonteCarloResult run_monte_carlo(const AscentSimulator& simulator, const AtmosphereField& forecast,
                                  double launch_time_s, const PropagationModels& models, const DispersionResult& nominal,
                                  const MonteCarloOptions& o) {
-    if (o.runs < 1) throw UsageError(fmt::format("--runs must be at least 1, not {}", o.runs));
+    if (o.runs < 1) throw DataError(fmt::format("the Monte Carlo needs at least one run, not {}", o.runs));
     if (o.altitudes_m.empty() || nominal.ellipses.size() != o.altitudes_m.size())
         throw DataError("the Monte Carlo needs the analytic ellipses at the same altitudes as its positions");
     MonteCarloResult r;

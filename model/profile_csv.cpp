@@ -100,6 +100,12 @@ std::vector<SiteProfile> read_site_profiles_csv(const std::filesystem::path& pat
                       cu = t.column("u_m_s"), cv = t.column("v_m_s");
     const bool timed = t.has("valid_time");
     const std::size_t ctime = timed ? t.column("valid_time") : 0;
+    // A listing of `bdisp profiles --format csv` names the run of every row: one run per valid time,
+    // or the levels of two runs would be mixed into one profile.
+    std::vector<std::size_t> run_columns;
+    for (const char* c : {"kind", "base_time", "number"})
+        if (t.has(c)) run_columns.push_back(t.column(c));
+    std::map<UtcSeconds, std::string> run_of_time;
     std::map<UtcSeconds, SiteProfile> by_time;
     for (std::size_t i = 0; i < t.rows.size(); ++i) {
         UtcSeconds valid = 0;
@@ -108,6 +114,17 @@ std::vector<SiteProfile> read_site_profiles_csv(const std::filesystem::path& pat
             if (ctime >= cells.size())
                 throw DataError(fmt::format("{}:{}: the column 'valid_time' is empty", t.file, line));
             valid = parse_iso8601(cells[ctime], fmt::format("{}:{} valid_time", t.file, line));
+        }
+        if (!run_columns.empty()) {
+            const auto& [line, cells] = t.rows[i];
+            std::string run;
+            for (std::size_t c : run_columns) run += (c < cells.size() ? cells[c] : std::string()) + " ";
+            const auto [it, fresh] = run_of_time.emplace(valid, run);
+            if (!fresh && it->second != run)
+                throw DataError(
+                    fmt::format("{}:{}: the valid time {} has rows of two runs ({}and {}); a profile "
+                                "file holds one run (one kind, base time and member) per valid time",
+                                t.file, line, format_iso8601(valid), it->second, run));
         }
         auto& prof = by_time[valid];
         prof.key.kind = ProfileKind::forecast;

@@ -37,18 +37,22 @@ TrajectoryTable read_trajectory_csv(const std::filesystem::path& path) {
     const auto header = split_csv_line(line);
     std::map<std::string, std::size_t> col;
     for (std::size_t i = 0; i < header.size(); ++i) col[header[i]] = i;
+    // Files written before the CSV columns took the unit suffix of the rest (u_m_s) say "mps".
+    for (const char* v : {"v_east", "v_north", "v_up"})
+        if (const auto old = col.find(std::string(v) + "_mps"); old != col.end() && !col.count(std::string(v) + "_m_s"))
+            col[std::string(v) + "_m_s"] = old->second;
     TrajectoryTable t;
     const std::vector<std::pair<const char*, std::vector<double>*>> required{
         {"time_s", &t.time_s},     {"altitude_m", &t.altitude_m}, {"lat_deg", &t.lat_deg},
-        {"lon_deg", &t.lon_deg},   {"v_east_mps", &t.v_east_m_s}, {"v_north_mps", &t.v_north_m_s},
-        {"v_up_mps", &t.v_up_m_s}, {"t_air_k", &t.t_air_k},       {"p_air_pa", &t.p_air_pa}};
+        {"lon_deg", &t.lon_deg},   {"v_east_m_s", &t.v_east_m_s}, {"v_north_m_s", &t.v_north_m_s},
+        {"v_up_m_s", &t.v_up_m_s}, {"t_air_k", &t.t_air_k},       {"p_air_pa", &t.p_air_pa}};
     std::string missing;
     for (const auto& [name, _] : required)
         if (!col.count(name)) missing += std::string(missing.empty() ? "" : ", ") + name;
     if (!missing.empty())
         throw DataError(
             fmt::format("{} lacks the column(s) {} (needed: time_s, altitude_m, lat_deg, lon_deg, "
-                        "v_east_mps, v_north_mps, v_up_mps, t_air_k, p_air_pa)",
+                        "v_east_m_s, v_north_m_s, v_up_m_s, t_air_k, p_air_pa)",
                         path.string(), missing));
     const std::vector<std::pair<const char*, std::vector<double>*>> optional{
         {"dvz_dp", &t.dvz_dp}, {"dvz_dt", &t.dvz_dt}, {"dvz_dm", &t.dvz_dm}};

@@ -8,7 +8,7 @@
 namespace bdisp::model {
 
 /// Columns by name (any order, extra columns ignored). Required: time_s, altitude_m, lat_deg,
-/// lon_deg, v_east_mps, v_north_mps, v_up_mps, t_air_k, p_air_pa. Optional: dvz_dp, dvz_dt,
+/// lon_deg, v_east_m_s, v_north_m_s, v_up_m_s, t_air_k, p_air_pa. Optional: dvz_dp, dvz_dt,
 /// dvz_dm (all three or none; empty when absent; an empty cell reads as NaN, as `bdisp predict`
 /// leaves them at float), gas_mass_kg.
 struct TrajectoryTable {
@@ -39,9 +39,9 @@ std::vector<std::string> split_csv_line(const std::string& line);
 /// Throws DataError naming the file, the row and the column at fault.
 TrajectoryTable read_trajectory_csv(const std::filesystem::path& path);
 
-/// The ascending part [first, last): from the first row with v_up_mps > 0 (a launch from rest
+/// The ascending part [first, last): from the first row with v_up_m_s > 0 (a launch from rest
 /// starts at 0 m/s) up to, not including, the first later row whose altitude does not increase or
-/// whose v_up_mps <= 0 (float, or a descent).
+/// whose v_up_m_s <= 0 (float, or a descent).
 struct RowRange {
     std::size_t first = 0, last = 0;
     std::size_t size() const noexcept { return last - first; }

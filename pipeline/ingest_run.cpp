@@ -50,7 +50,7 @@ IngestSummary ingest_files(db::Catalog& catalog, const db::Site& site, std::vect
     const auto start = std::chrono::steady_clock::now();
     auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(); };
     if (options.n_threads < 1 || options.n_threads > 64)
-        throw UsageError("--threads " + std::to_string(options.n_threads) + " is outside 1..64");
+        throw DataError("the number of decoding threads must be in 1..64, not " + std::to_string(options.n_threads));
 
     std::sort(files.begin(), files.end());
     files.erase(std::unique(files.begin(), files.end()), files.end());

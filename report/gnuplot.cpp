@@ -32,7 +32,7 @@ std::string terminal(const fs::path& out, int width, int height) {
     if (ext == ".png") return fmt::format("set terminal pngcairo size {},{} enhanced font 'Sans,10'", width, height);
     if (ext == ".svg")
         return fmt::format("set terminal svg size {},{} enhanced font 'Sans,10' background '#ffffff'", width, height);
-    throw UsageError(fmt::format("{}: a figure must be .png or .svg", out.string()));
+    throw DataError(fmt::format("{}: a figure must be .png or .svg", out.string()));
 }
 
 // Writes the figure's data blocks into `data` and returns its plot commands.

@@ -31,14 +31,14 @@ using json = nlohmann::json;
 /// The named columns of a CSV file as numbers, one vector per name.
 std::vector<std::vector<double>> read_columns(const fs::path& path, const std::vector<std::string>& names) {
     std::ifstream in(path);
-    if (!in) throw DataError(fmt::format("report: cannot open {}", path.string()));
+    if (!in) throw DataError(fmt::format("cannot open {}", path.string()));
     std::string line;
-    if (!std::getline(in, line)) throw DataError(fmt::format("report: {} is empty: no header row", path.string()));
+    if (!std::getline(in, line)) throw DataError(fmt::format("{} is empty: no header row", path.string()));
     const auto header = model::split_csv_line(line);
     std::vector<std::size_t> col;
     for (const auto& n : names) {
         const auto it = std::find(header.begin(), header.end(), n);
-        if (it == header.end()) throw DataError(fmt::format("report: {} has no column {}", path.string(), n));
+        if (it == header.end()) throw DataError(fmt::format("{} has no column {}", path.string(), n));
         col.push_back(static_cast<std::size_t>(it - header.begin()));
     }
     std::vector<std::vector<double>> out(names.size());
@@ -52,8 +52,8 @@ std::vector<std::vector<double>> read_columns(const fs::path& path, const std::v
             double v = 0;
             const auto [p, ec] = std::from_chars(cell.data(), cell.data() + cell.size(), v);
             if (ec != std::errc() || p != cell.data() + cell.size() || !std::isfinite(v))
-                throw DataError(fmt::format("report: {}: row {}, column {}: '{}' is not a number", path.string(), row,
-                                            names[k], cell));
+                throw DataError(
+                    fmt::format("{}: row {}, column {}: '{}' is not a number", path.string(), row, names[k], cell));
             out[k].push_back(v);
         }
     }
@@ -107,7 +107,7 @@ std::string base64(std::string_view bytes) {
 
 std::string asset(std::string_view name) {
     const auto a = detail::web_asset(name);
-    if (a.empty()) throw Error(fmt::format("report: the build embedded no {} (Leaflet from npm)", name));
+    if (a.empty()) throw Error(fmt::format("the build embedded no {} (Leaflet from npm)", name));
     return std::string(a);
 }
 
@@ -389,7 +389,7 @@ LonLatBox report_box(const ReportInput& in) {
         for (const auto& row : in.summary["rows"])
             for (const auto& [lat, lon] : ring_of(row)) add(lat, lon);
     for (const auto& p : in.mc_points) add(p.lat_deg, p.lon_deg);
-    if (b.west_deg > b.east_deg) throw DataError("report: nothing to map (an empty trajectory)");
+    if (b.west_deg > b.east_deg) throw DataError("nothing to map (an empty trajectory)");
     const double margin_lon = std::max(1.0, 0.25 * (b.east_deg - b.west_deg));
     const double margin_lat = std::max(1.0, 0.25 * (b.north_deg - b.south_deg));
     return {b.west_deg - margin_lon, b.east_deg + margin_lon, std::max(-90.0, b.south_deg - margin_lat),
@@ -398,7 +398,7 @@ LonLatBox report_box(const ReportInput& in) {
 
 std::string html_report(const ReportInput& in) {
     const auto& t = in.trajectory;
-    if (t.size() == 0) throw DataError("report: the trajectory is empty");
+    if (t.size() == 0) throw DataError("the trajectory is empty");
     json d;
     d["track"] = json::array();
     for (std::size_t i = 0; i < t.size(); ++i) d["track"].push_back(lat_lon(t.lat_deg[i], t.lon_deg[i]));

@@ -13,7 +13,7 @@ namespace bdisp::report {
 
 /// The CSV header of `bdisp predict`.
 inline constexpr const char* trajectory_csv_header =
-    "time_s,altitude_m,lat_deg,lon_deg,v_east_mps,v_north_mps,v_up_mps,t_air_k,p_air_pa,t_gas_k,t_film_k,"
+    "time_s,altitude_m,lat_deg,lon_deg,v_east_m_s,v_north_m_s,v_up_m_s,t_air_k,p_air_pa,t_gas_k,t_film_k,"
     "volume_m3,gas_mass_kg,dvz_dp,dvz_dt,dvz_dm";
 
 /// One row per point; `sensitivities` is empty (columns left empty) or as long as `points`.

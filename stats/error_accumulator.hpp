@@ -54,7 +54,7 @@ struct EstimatorSummary {
 
 class ErrorAccumulator {
 public:
-    /// Throws UsageError when the options are out of range.
+    /// Throws DataError when the options are out of range.
     explicit ErrorAccumulator(const StatsOptions& options);
 
     /// Adds the error of `forecast` against `analysis` (the analysis valid at the forecast's base

@@ -3,6 +3,8 @@
 // stored with the results (catalog `runs`), and two accumulators merge only when they agree.
 
 #include <cstdint>
+#include <optional>
+#include <string>
 
 namespace bdisp::stats {
 
@@ -29,7 +31,15 @@ struct StatsOptions {
     int n_grid() const noexcept;
     /// Number of lag bins 0, dz, ..., max lag (bin l holds |dz| in [(l-1/2) dz, (l+1/2) dz)).
     int n_lags() const noexcept;
-    /// Throws UsageError naming the option (and its flag) when a value is out of range.
+    /// The first option out of range: the member's name ("dz_m") and what is wrong with it, in
+    /// words that fit after the name or a flag ("must be a positive number of metres, got 0").
+    struct Problem {
+        std::string member;
+        std::string what;
+    };
+    std::optional<Problem> problem() const;
+    /// Throws DataError naming the member when an option is out of range (tools/ turns the same
+    /// problem into a usage error naming its flag).
     void validate() const;
 
     friend bool operator==(const StatsOptions&, const StatsOptions&) = default;

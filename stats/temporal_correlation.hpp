@@ -1,6 +1,6 @@
 #pragma once
-// The temporal statistic of the forecast errors (issue 11): at fixed altitude, the correlation of
-// one run's errors between two of its steps, rho(L, L') = corr(e_L(z), e_L'(z)), pooled over the
+// The temporal statistic of the forecast errors (docs/stats.md, "Correlation in time"): at fixed altitude, the
+// correlation of one run's errors between two of its steps, rho(L, L') = corr(e_L(z), e_L'(z)), pooled over the
 // altitudes (sum_k cov_k / sqrt(sum_k var_k(L) sum_k var_k(L')), the per-altitude means removed),
 // and per lead L the fit rho = exp(-|L' - L| / tau) over the other steps L', with a 95% block
 // bootstrap interval of tau (blocks of whole base dates, Poisson weights as ErrorAccumulator).

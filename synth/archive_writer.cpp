@@ -148,7 +148,8 @@ public:
     // Independent errors: every (base, step, variable) from its own stream.
     ForecastErrors independent_errors(UtcSeconds base, long step_h) const {
         return errors(base, step_h, [&](int var, std::span<const double> z, double r0, double z_m) {
-            // Streams 0..2 are u v t, 3 is p, as before issue 11 (the same archives for the same seed).
+            // Streams 0..2 are u v t, 3 is p, as before the errors were correlated in time (the same archives for the
+            // same seed).
             Rng rng(derive_seed(m_o.seed, {base, step_h, var}));
             return sample_exponential_process(z, r0, z_m, rng);
         });
@@ -325,19 +326,22 @@ void write_file_atomically(const fs::path& path, const std::string& bytes) {
 
 }  // namespace
 
+std::optional<fs::path> first_existing_output(const SynthOptions& o) {
+    if (const fs::path truth = o.out_dir / "truth.json"; fs::exists(truth)) return truth;
+    for (const auto& j : plan(o))
+        if (fs::exists(j.path)) return j.path;
+    return std::nullopt;
+}
+
 SynthSummary write_archive(const SynthOptions& o) {
-    if (o.days < 1) throw UsageError(fmt::format("--days must be at least 1, not {}", o.days));
+    if (o.days < 1) throw DataError(fmt::format("an archive needs at least one day, not {}", o.days));
     std::vector<long> leads = o.steps_h;
     for (long s : leads) o.truth.find(static_cast<double>(s), "u");  // every lead has a truth
     const std::vector<FileJob> jobs = plan(o);
     const fs::path truth_path = o.out_dir / "truth.json";
-    if (!o.force) {
-        if (fs::exists(truth_path))
-            throw DataError(fmt::format("{} exists; use --force to overwrite the archive", truth_path.string()));
-        for (const auto& j : jobs)
-            if (fs::exists(j.path))
-                throw DataError(fmt::format("{} exists; use --force to overwrite the archive", j.path.string()));
-    }
+    if (!o.force)
+        if (const auto existing = first_existing_output(o))
+            throw DataError(fmt::format("{} exists and the archive is not to be overwritten", existing->string()));
     create_output_folder(o.out_dir);
 
     const Generator gen(o);

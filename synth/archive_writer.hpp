@@ -8,6 +8,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -56,6 +57,10 @@ struct SynthSummary {
 /// so an interrupted run leaves no partial GRIB file. Throws DataError when an output exists and
 /// `force` is off.
 SynthSummary write_archive(const SynthOptions& options);
+
+/// The first output of the archive that exists already (DIR/truth.json, then the GRIB files), if
+/// any: what write_archive would refuse to overwrite with `force` off.
+std::optional<std::filesystem::path> first_existing_output(const SynthOptions& options);
 
 /// The atmosphere above the p error's validity: the injected pressure error is multiplied by
 /// p(z)/p(36 km) above 36 km, so that the stratospheric levels keep their order (docs/synth.md).

@@ -4,6 +4,7 @@
 #include "core/error.hpp"
 #include "forecast/forecast_profiles.hpp"
 #include "model/profile_csv.hpp"
+#include "model/profile_extension.hpp"
 
 #include <fmt/core.h>
 
@@ -13,7 +14,7 @@
 namespace bdisp::tools {
 
 void add_isolation_options(CLI::App& app, double& timeout_s, bool& no_isolation, const std::string& what_fails) {
-    app.add_option("--decode-timeout", timeout_s,
+    app.add_option("--decode-timeout-s,--decode-timeout", timeout_s,
                    fmt::format("seconds (1..86400) a file's decoding may take in its worker process before it is "
                                "stopped and {} fails",
                                what_fails))
@@ -41,7 +42,8 @@ void AtmosphereSource::add_options(CLI::App& app) {
     app.add_option("--wind-profile", m_wind_profile,
                    "wind on the standard atmosphere: CSV with altitude_m,u_m_s,v_m_s (default calm)");
     app.add_option("--profile", m_profile,
-                   "site profile(s): CSV with altitude_m,pressure_pa,temperature_k,u_m_s,v_m_s[,valid_time]");
+                   "site profile(s): CSV with altitude_m,pressure_pa,temperature_k,u_m_s,v_m_s[,valid_time] (what "
+                   "bdisp profiles --format csv writes, for one run)");
     app.add_option("--forecast", m_forecast,
                    "forecast GRIB files or directories (u, v, t and z/gh on pressure or model levels)")
         ->expected(1, -1);
@@ -116,7 +118,10 @@ std::unique_ptr<model::AtmosphereField> AtmosphereSource::build(const model::Bal
     }
     if (!m_profile.empty()) {
         m_description = "site profiles " + m_profile;
-        return std::make_unique<model::ProfileAtmosphereField>(model::read_site_profiles_csv(m_profile));
+        // Extended down to the launch as a forecast's profiles are (forecast/forecast_profiles.cpp).
+        std::vector<SiteProfile> profiles = model::read_site_profiles_csv(m_profile);
+        for (auto& p : profiles) model::extend_profile_down(p, balloon.launch_altitude_m);
+        return std::make_unique<model::ProfileAtmosphereField>(std::move(profiles));
     }
     m_description = m_wind_profile.empty() ? "US Standard Atmosphere 1976, calm"
                                            : "US Standard Atmosphere 1976, wind " + m_wind_profile;

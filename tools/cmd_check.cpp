@@ -20,7 +20,7 @@ public:
     int run() override {
         const db::CatalogCheck c = db::check_catalog(m_db);
         if (!c.problems.empty()) {
-            for (const auto& p : c.problems) fmt::print(stderr, "bdisp check: {}: {}\n", m_db, p);
+            for (const auto& p : c.problems) say("{}: {}", m_db, p);
             throw DataError(
                 fmt::format("the catalog {} is damaged: SQLite's integrity_check found {}{} problem(s); "
                             "restore it from a copy",

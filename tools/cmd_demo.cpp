@@ -57,30 +57,31 @@ public:
 
         // 0.5 degrees over 36..44 N, 3..17 E: the forecast area predict decodes around the site
         // (3 degrees of latitude each side) with room for a winter drift to the east.
-        step("synth", {"--out", archive, "--start", "2007-01-26", "--days", std::to_string(m_days), "--steps", "6,18",
-                       "--area", "44/3/36/17", "--grid-step", "0.5", "--seed", "2007", force});
-        step("ingest", {"--db", db, "--site", "arbatax", "--lat", "39.93", "--lon", "9.70", "--no-progress", archive});
-        step("stats", {"--db", db, "--site", "arbatax", "--leads", "6,18"});
+        step("synth", {"--out", archive, "--start", "2007-01-26", "--days", std::to_string(m_days), "--steps-h", "6,18",
+                       "--bbox-deg", "44/3/36/17", "--grid-step-deg", "0.5", "--seed", "2007", force});
+        step("ingest",
+             {"--db", db, "--site", "arbatax", "--lat-deg", "39.93", "--lon-deg", "9.70", "--no-progress", archive});
+        step("stats", {"--db", db, "--site", "arbatax", "--leads-h", "6,18"});
         // The ascent on the 18 h forecast of the 2007-02-23 12 UTC run, launch 06 UTC on the 24th.
         const std::string traj = (out / "trajectory.csv").string();
         step("predict", {"--balloon", balloon, "--launch", "2007-02-24T06:00Z", "--forecast", archive + "/fc", "--base",
-                         "2007-02-23T12:00Z", "--sensitivity", "numeric", "--out", traj, "--overwrite"});
+                         "2007-02-23T12:00Z", "--sensitivity", "numeric", "--out", traj, "--force"});
         const std::string disp = (out / "disperse").string();
-        step("disperse", {"--db", db, "--site", "arbatax", "--lead", "18", "--balloon", balloon, "--launch",
+        step("disperse", {"--db", db, "--site", "arbatax", "--lead-h", "18", "--balloon", balloon, "--launch",
                           "2007-02-24T06:00Z", "--forecast", archive + "/fc", "--base", "2007-02-23T12:00Z",
-                          "--altitudes", "10000,20000,29500", "--out", disp, "--force"});
+                          "--altitudes-m", "10000,20000,29500", "--out", disp, "--force"});
         const std::string mc = (out / "montecarlo").string();
-        step("montecarlo", {"--db",        db,
-                            "--site",      "arbatax",
-                            "--lead",      "18",
-                            "--balloon",   balloon,
-                            "--launch",    "2007-02-24T06:00Z",
-                            "--forecast",  archive + "/fc",
-                            "--base",      "2007-02-23T12:00Z",
-                            "--runs",      std::to_string(m_runs),
-                            "--seed",      "1",
-                            "--altitudes", "29500",
-                            "--out",       mc,
+        step("montecarlo", {"--db",          db,
+                            "--site",        "arbatax",
+                            "--lead-h",      "18",
+                            "--balloon",     balloon,
+                            "--launch",      "2007-02-24T06:00Z",
+                            "--forecast",    archive + "/fc",
+                            "--base",        "2007-02-23T12:00Z",
+                            "--runs",        std::to_string(m_runs),
+                            "--seed",        "1",
+                            "--altitudes-m", "29500",
+                            "--out",         mc,
                             "--force"});
         const std::string report = (out / "report.html").string();
         step("report", {"--disperse", disp, "--montecarlo", mc, "--trajectory", traj, "--title",
@@ -121,19 +122,18 @@ private:
         std::fflush(stdout);
         for (auto& c : make_commands()) {
             if (c->name() != name) continue;
-            if (!c->setup(args)) throw Error(fmt::format("demo: bdisp {} printed its help instead of running", name));
+            if (!c->setup(args)) throw Error(fmt::format("bdisp {} printed its help instead of running", name));
             const int rc = c->run();
             std::fflush(stdout);
-            if (rc != 0)
-                throw DataError(fmt::format("demo: bdisp {} left something out (exit {}); see above", name, rc));
+            if (rc != 0) throw DataError(fmt::format("bdisp {} left something out (exit {}); see above", name, rc));
             return;
         }
-        throw Error(fmt::format("demo: no command {}", name));
+        throw Error(fmt::format("no command {}", name));
     }
 
     static nlohmann::json read_json(const fs::path& p) {
         std::ifstream in(p);
-        if (!in) throw DataError(fmt::format("demo: {} is missing", p.string()));
+        if (!in) throw DataError(fmt::format("{} is missing", p.string()));
         return nlohmann::json::parse(in);
     }
 

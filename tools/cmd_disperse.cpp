@@ -47,7 +47,9 @@ public:
         m_app.add_option("--trajectory", m_trajectory,
                          "with --method eq10: trajectory CSV (bdisp predict, or your own predictor's)");
         m_app.add_option("--launch", m_launch, "with --method lincov: launch time, ISO 8601 UTC");
-        m_app.add_option("--lincov-step", m_lincov.step_s, "LinCov covariance step along the nominal ascent, s")
+        m_app
+            .add_option("--lincov-step-s,--lincov-step", m_lincov.step_s,
+                        "LinCov covariance step along the nominal ascent, s")
             ->check(number_range(0.1, 120.0))
             ->capture_default_str();
         m_atmosphere.add_options(m_app);
@@ -68,17 +70,22 @@ public:
             "--balloon", m_balloon,
             "balloon description (JSON): the balloon LinCov flies; with --method eq10 it gives the analytic "
             "sensitivities (Eqs. 11-14) when the trajectory has no dvz_dp, dvz_dt, dvz_dm columns, and the gas mass");
-        m_app.add_option("--lead", m_lead_h, "forecast lead time, hours")->required()->check(number_range(0.0, 480.0));
+        m_app.add_option("--lead-h,--lead", m_lead_h, "forecast lead time, hours")
+            ->required()
+            ->check(number_range(0.0, max_lead_h));
         m_app.add_option("--probability", m_probability, "probability the ellipse holds, in (0, 1)")
+            ->check(open_number_range(0.0, 1.0))
             ->capture_default_str();
-        m_app.add_option("--sigma-multiplier", m_sigma_multiplier,
-                         "semi-axes = this many standard deviations (instead of --probability)");
+        m_app
+            .add_option("--sigma-multiplier", m_sigma_multiplier,
+                        "semi-axes = this many standard deviations (default: none, the semi-axes follow --probability)")
+            ->check(open_number_range(0.0, 100.0));
         m_app
             .add_option("--ellipse", m_ellipse,
                         "covariance (rotated, from the 2x2 covariance) or paper (axis-aligned, independent axes)")
             ->check(CLI::IsMember({"covariance", "paper"}))
             ->capture_default_str();
-        m_app.add_option("--altitudes", m_altitudes,
+        m_app.add_option("--altitudes-m,--altitudes", m_altitudes,
                          "altitudes for the ellipses, metres, comma-separated (default: the top of the ascent)");
         m_app
             .add_option("--gas-mass-error", m_gas_error_frac,
@@ -151,8 +158,7 @@ public:
 
 private:
     void warn_if_far(double lat_deg, double lon_deg) const {
-        if (const std::string w = m_source.far_site_warning(lat_deg, lon_deg); !w.empty())
-            fmt::print(stderr, "disperse: warning: {}\n", w);
+        if (const std::string w = m_source.far_site_warning(lat_deg, lon_deg); !w.empty()) say("warning: {}", w);
     }
 
     model::TrajectoryTable eq10_trajectory(model::PropagationModels& models) const {
@@ -162,12 +168,14 @@ private:
             const model::Balloon balloon = model::load_balloon(m_balloon);
             if (!traj.has_sensitivities()) {
                 model::add_analytic_sensitivities(traj, balloon);
-                fmt::print(stderr,
-                           "disperse: {} has no sensitivities: the analytic Eqs. (11-14) from {} are used "
-                           "(T_gas {} the trajectory)\n",
-                           m_trajectory, m_balloon, traj.t_gas_k.empty() ? "= T_air: no t_gas_k in" : "from");
+                say("{} has no sensitivities: the analytic Eqs. (11-14) from {} are used "
+                    "(T_gas {} the trajectory)",
+                    m_trajectory, m_balloon, traj.t_gas_k.empty() ? "= T_air: no t_gas_k in" : "from");
             }
             if (gas_mass <= 0.0 && traj.gas_mass_kg.empty()) gas_mass = balloon.gas_mass_kg;
+        } else if (!traj.has_sensitivities()) {
+            throw DataError(
+                fmt::format("{} has no dvz_dp, dvz_dt, dvz_dm columns: give --balloon to compute them", m_trajectory));
         }
         if (gas_mass <= 0.0) {
             if (traj.gas_mass_kg.empty())
@@ -181,8 +189,8 @@ private:
 
     int write_outputs(const model::TrajectoryTable& traj, const model::PropagationModels& models,
                       const model::DispersionResult& r) const {
-        if (!r.note.empty()) fmt::print(stderr, "disperse: {}\n", r.note);
-        if (!m_band_note.empty()) fmt::print(stderr, "disperse: {}\n", m_band_note);
+        if (!r.note.empty()) say(r.note);
+        if (!m_band_note.empty()) say(m_band_note);
 
         const fs::path out(m_out);
         std::vector<std::string> files{"sigma.csv",      "summary.json", "dispersion.geojson",
@@ -271,7 +279,7 @@ protected:
         m_options.quadrature = m_quadrature == "general" ? model::Quadrature::general : model::Quadrature::recursive;
         if (!m_altitudes.empty())
             m_options.altitudes_m =
-                parse_number_list(m_altitudes, "--altitudes", 0.0, 60000.0, "an altitude in metres");
+                parse_number_list(m_altitudes, "--altitudes-m", 0.0, 60000.0, "an altitude in metres");
     }
 
 private:

@@ -38,10 +38,10 @@ public:
     IngestCommand() : Command("ingest", "decode GRIB forecasts and analyses into site profiles in the catalog") {
         m_app.add_option("--db", m_db, "catalog file (SQLite), created when absent")->required();
         m_app.add_option("--site", m_site, "launch site name; created on first use")->required();
-        m_app.add_option("--lat", m_lat, "site latitude, degrees north (-90..90)")
+        m_app.add_option("--lat-deg,--lat", m_lat, "site latitude, degrees north (-90..90)")
             ->required()
             ->check(number_range(-90.0, 90.0));
-        m_app.add_option("--lon", m_lon, "site longitude, degrees east (-180..360, either convention)")
+        m_app.add_option("--lon-deg,--lon", m_lon, "site longitude, degrees east (-180..360, either convention)")
             ->required()
             ->check(number_range(-180.0, 360.0));
         m_app
@@ -78,7 +78,7 @@ public:
                 if (found.empty())
                     empty_dirs.push_back(arg);
                 else if (!others.empty())
-                    fmt::print(stderr, "bdisp ingest: {}\n", ingest::not_grib_note(p, others));
+                    say(ingest::not_grib_note(p, others));
                 for (auto& f : found) files.push_back(normal_absolute(f));
             } else if (fs::exists(p, ec)) {
                 files.push_back(normal_absolute(p));
@@ -87,13 +87,12 @@ public:
             }
         }
         for (const auto& d : empty_dirs)
-            fmt::print(stderr,
-                       "bdisp ingest: no GRIB files in the folder {} (looked for .grib .grib1 .grib2 .grb and files "
-                       "without extension starting with GRIB)\n",
-                       d);
+            say("no GRIB files in the folder {} (looked for .grib .grib1 .grib2 .grb and files "
+                "without extension starting with GRIB)",
+                d);
 
         if (files.empty()) {
-            fmt::print(stderr, "bdisp ingest: 0 files: nothing to ingest; the catalog {} was not touched\n", m_db);
+            say("0 files: nothing to ingest; the catalog {} was not touched", m_db);
             return 1;
         }
         db::Catalog catalog(m_db, db::OpenMode::create);
@@ -103,7 +102,7 @@ public:
         dopt.interp = m_interp == "nearest" ? ingest::InterpMethod::nearest : ingest::InterpMethod::bilinear;
         dopt.analysis_from_step0 = m_analysis_from_step0;
         // Each file is decoded in a supervised worker process: a crash or hang inside ecCodes costs
-        // that file, never the run (issue 14).
+        // that file, never the run (hostile GRIB, docs/robustness.md).
         ingest::IsolationOptions isolation;
         isolation.timeout_s = m_decode_timeout_s;
         const ingest::IsolatedDecoder isolated(m_lat, m_lon, dopt, isolation);
@@ -159,7 +158,7 @@ public:
         };
         auto on_error = [&](const std::string& msg) {
             clear_progress();
-            fmt::print(stderr, "bdisp ingest: {}\n", msg);
+            say(msg);
         };
 
         pipeline::IngestSummary sum;
@@ -174,28 +173,25 @@ public:
         } catch (const DbError&) {
             // The catalog itself failed (disk full, locked): every file before stays committed.
             clear_progress();
-            fmt::print(stderr,
-                       "bdisp ingest: stopped after {} of {} files ({} messages, {} profiles stored); the "
-                       "files before are in the catalog, a re-run goes on from there\n",
-                       last.n_files_done, files.size(), last.n_messages, last.n_profiles);
+            say("stopped after {} of {} files ({} messages, {} profiles stored); the "
+                "files before are in the catalog, a re-run goes on from there",
+                last.n_files_done, files.size(), last.n_messages, last.n_profiles);
             throw;
         }
         clear_progress();
 
         for (const auto& [path, notes] : file_notes)
-            for (const auto& n : notes) fmt::print(stderr, "bdisp ingest: {}\n", n);
+            for (const auto& n : notes) say(n);
         constexpr std::size_t max_listed = 10;
         for (std::size_t i = 0; i < sum.incomplete.size() && i < max_listed; ++i) {
             const auto& k = sum.incomplete[i].key;
-            fmt::print(stderr, "bdisp ingest: incomplete profile {} {} +{} h{}: missing {}\n", to_string(k.kind),
-                       format_iso8601(k.base_time), k.step_h,
-                       k.ensemble_number != 0 ? fmt::format(" member {}", k.ensemble_number) : std::string(),
-                       sum.incomplete[i].missing);
+            say("incomplete profile {} {} +{} h{}: missing {}", to_string(k.kind), format_iso8601(k.base_time),
+                k.step_h, k.ensemble_number != 0 ? fmt::format(" member {}", k.ensemble_number) : std::string(),
+                sum.incomplete[i].missing);
         }
         if (sum.incomplete.size() > max_listed)
-            fmt::print(stderr,
-                       "bdisp ingest: ... and {} more incomplete profiles (kept aside until a file completes them)\n",
-                       sum.incomplete.size() - max_listed);
+            say("... and {} more incomplete profiles (kept aside until a file completes them)",
+                sum.incomplete.size() - max_listed);
 
         // Files that decode but hold no field bdisp uses give no profile: when that is every file
         // decoded, the run has stored nothing and says so.
@@ -206,15 +202,13 @@ public:
                 "bdisp ingest: nothing was stored: no message of the {} file{} decoded gave a value bdisp uses\n",
                 n_decoded, n_decoded == 1 ? "" : "s");
         const int exit_code = (sum.n_failed > 0 || !empty_dirs.empty() || nothing_used) ? 1 : 0;
-        fmt::print(stderr,
-                   "bdisp ingest: {} files: {} ok, {} failed, {} skipped (unchanged); {} messages; {} profiles "
-                   "stored, {} incomplete{}; {:.2f} s\n",
-                   sum.n_files, sum.n_ok, sum.n_failed, sum.n_skipped, sum.n_messages, sum.n_profiles_stored,
-                   sum.n_incomplete,
-                   sum.n_incomplete_site != sum.n_incomplete
-                       ? fmt::format(" ({} in the catalog for the site)", sum.n_incomplete_site)
-                       : std::string(),
-                   sum.seconds);
+        say("{} files: {} ok, {} failed, {} skipped (unchanged); {} messages; {} profiles "
+            "stored, {} incomplete{}; {:.2f} s",
+            sum.n_files, sum.n_ok, sum.n_failed, sum.n_skipped, sum.n_messages, sum.n_profiles_stored, sum.n_incomplete,
+            sum.n_incomplete_site != sum.n_incomplete
+                ? fmt::format(" ({} in the catalog for the site)", sum.n_incomplete_site)
+                : std::string(),
+            sum.seconds);
         const nlohmann::json summary = {{"files", sum.n_files},           {"ok", sum.n_ok},
                                         {"failed", sum.n_failed},         {"skipped", sum.n_skipped},
                                         {"replaced", sum.n_replaced},     {"messages", sum.n_messages},

@@ -39,7 +39,9 @@ public:
             "evaluated where it floats). Deterministic for a --seed on any number of --threads. See\n"
             "docs/dispersion.md.");
         m_source.add_options(m_app, false);
-        m_app.add_option("--lead", m_lead_h, "forecast lead time, hours")->required()->check(number_range(0.0, 480.0));
+        m_app.add_option("--lead-h,--lead", m_lead_h, "forecast lead time, hours")
+            ->required()
+            ->check(number_range(0.0, max_lead_h));
         m_app.add_option("--balloon", m_balloon, "balloon description (JSON, see samples/balloon-dtft1.json)")
             ->required();
         m_app.add_option("--launch", m_launch, "launch time, ISO 8601 UTC")->required();
@@ -50,8 +52,10 @@ public:
             ->capture_default_str();
         m_app.add_option("--seed", m_seed, "random seed")->capture_default_str();
         m_app.add_option("--probability", m_probability, "probability of the ellipses, in (0, 1)")
+            ->check(open_number_range(0.0, 1.0))
             ->capture_default_str();
-        m_app.add_option("--altitudes", m_altitudes, "altitudes of the positions, metres, comma-separated")
+        m_app
+            .add_option("--altitudes-m,--altitudes", m_altitudes, "altitudes of the positions, metres, comma-separated")
             ->capture_default_str();
         m_app.add_option("--gas-mass-error", m_gas_error_frac, "maximum (3 sigma) relative gas-mass error, fraction")
             ->check(number_range(0.0, 0.5))
@@ -64,7 +68,9 @@ public:
         m_app.add_option("--method", m_method, "lincov (the simulator's linear response) or eq10 (the paper's Eq. 10)")
             ->check(CLI::IsMember({"lincov", "eq10"}))
             ->capture_default_str();
-        m_app.add_option("--lincov-step", m_lincov.step_s, "LinCov covariance step along the nominal ascent, s")
+        m_app
+            .add_option("--lincov-step-s,--lincov-step", m_lincov.step_s,
+                        "LinCov covariance step along the nominal ascent, s")
             ->check(number_range(0.1, 120.0))
             ->capture_default_str();
         m_app
@@ -87,11 +93,11 @@ public:
         check_output_folder(m_out);
         model::Balloon balloon = model::load_balloon(m_balloon);
         if (const std::string note = m_launch_site.apply(balloon); !note.empty())
-            fmt::print(stderr, "montecarlo: launch site from the command line: {}\n", note);
+            say("launch site from the command line: {}", note);
         const auto atmosphere = m_atmosphere.build(balloon, m_launch_s, "montecarlo");
         model::PropagationModels models = m_source.load(m_lead_h);
         if (const std::string w = m_source.far_site_warning(balloon.launch_lat_deg, balloon.launch_lon_deg); !w.empty())
-            fmt::print(stderr, "montecarlo: warning: {}\n", w);
+            say("warning: {}", w);
         models.sigma_gas_mass_kg = balloon.gas_mass_kg * m_gas_error_frac / 3.0;
 
         const fs::path out(m_out);
@@ -125,7 +131,7 @@ public:
             }
             analytic = model::compute_dispersion(model::to_table(nominal.points, sens), models, dopt);
         }
-        if (!analytic.note.empty()) fmt::print(stderr, "montecarlo: {}\n", analytic.note);
+        if (!analytic.note.empty()) say(analytic.note);
 
         model::MonteCarloOptions mo;
         mo.runs = m_runs;
@@ -136,7 +142,7 @@ public:
         if (m_progress_on || (!m_progress_off && ::isatty(STDERR_FILENO) == 1))
             mo.on_progress = [](int done, int total) {
                 if (done % 10 == 0 || done == total)
-                    fmt::print(stderr, "\rmontecarlo: {}/{} runs{}", done, total, done == total ? "\n" : "");
+                    fmt::print(stderr, "\rbdisp montecarlo: {}/{} runs{}", done, total, done == total ? "\n" : "");
             };
         const model::MonteCarloResult mc =
             model::run_monte_carlo(simulator, *atmosphere, launch_s, models, analytic, mo);
@@ -206,7 +212,7 @@ public:
                 r.altitude_m, 100 * r.inside_frac, analytic.probability, 100 * r.inside_frac_3sigma,
                 100 * r.inside_frac_paper, 100 * r.inside_frac_wind_only, m_method, r.sigma_ratio_east(),
                 r.sigma_ratio_north(), r.sample_correlation, m_method, r.analytic_correlation);
-        fmt::print(stderr, "montecarlo: {} runs in {:.1f} s ({} failed)\n", m_runs, seconds, failed);
+        say("{} runs in {:.1f} s ({} failed)", m_runs, seconds, failed);
         for (const auto& r : mc.rows)
             if (r.n_short > 0) {
                 // Why they stop short: their gas-mass errors (either sign: the float altitude depends on
@@ -215,10 +221,9 @@ public:
                 for (std::size_t i = 0, k = static_cast<std::size_t>(&r - mc.rows.data()); i < mc.runs.size(); ++i)
                     if (mc.runs[i].lat_lon_deg[k] && !mc.runs[i].reached[k])
                         masses += fmt::format("{}{:+.1f}", masses.empty() ? "" : ", ", mc.runs[i].gas_mass_error_kg);
-                fmt::print(stderr,
-                           "montecarlo: {} run(s) floated below {:.0f} m and are counted where they float (gas-mass "
-                           "errors {} kg)\n",
-                           r.n_short, r.altitude_m, masses);
+                say("{} run(s) floated below {:.0f} m and are counted where they float (gas-mass "
+                    "errors {} kg)",
+                    r.n_short, r.altitude_m, masses);
             }
         return failed > 0 ? 1 : 0;
     }
@@ -228,8 +233,9 @@ protected:
         m_launch_s = parse_time_flag(m_launch, "--launch");
         if (!(m_probability > 0.0 && m_probability < 1.0))
             throw UsageError(fmt::format("--probability must be in (0, 1), not {}", m_probability));
-        m_altitudes_m = parse_number_list(m_altitudes, "--altitudes", 0.0, 60000.0, "an altitude in metres");
-        if (!std::is_sorted(m_altitudes_m.begin(), m_altitudes_m.end())) throw UsageError("--altitudes must increase");
+        m_altitudes_m = parse_number_list(m_altitudes, "--altitudes-m", 0.0, 60000.0, "an altitude in metres");
+        if (!std::is_sorted(m_altitudes_m.begin(), m_altitudes_m.end()))
+            throw UsageError("--altitudes-m must increase");
         m_atmosphere.validate();
         m_source.validate();
     }

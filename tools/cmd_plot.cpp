@@ -47,14 +47,16 @@ public:
                   "draw figures: acf (the paper's Figs. 3-4, from the catalog), sensitivity (along an ascent)") {
         m_app
             .add_option("what", m_what,
-                        "acf: empirical and fitted autocorrelation of u, v, T, p at one lead (--db --site --lead); "
+                        "acf: empirical and fitted autocorrelation of u, v, T, p at one lead (--db --site --lead-h); "
                         "sensitivity: analytic (Eqs. 11-18) and numeric dVz/dp, dVz/dT, dVz/dM along the ascent of "
                         "--balloon at --launch")
             ->required()
             ->check(CLI::IsMember({"acf", "sensitivity"}));
         m_app.add_option("--db", m_db, "catalog file (SQLite), for acf");
         m_app.add_option("--site", m_site, "launch site name, for acf");
-        m_app.add_option("--lead", m_lead_h, "lead time, hours (0..10000), for acf")->check(number_range(0.0, 10000.0));
+        m_app
+            .add_option("--lead-h,--lead", m_lead_h, "lead time, hours (0..10000), for acf (no default: acf needs it)")
+            ->check(number_range(0.0, max_lead_h));
         m_app.add_option("--balloon", m_balloon, "balloon description (JSON), for sensitivity");
         m_app.add_option("--launch", m_launch, "launch time, ISO 8601 UTC, for sensitivity");
         m_app
@@ -63,6 +65,7 @@ public:
             ->capture_default_str();
         m_atmosphere.add_options(m_app);
         m_app.add_option("--out", m_out, "image file, .png or .svg")->required();
+        m_app.add_flag("--force", m_force, "replace --out if it exists");
         m_app.add_option("--estimator", m_estimator, "levels or grid")
             ->check(CLI::IsMember({"levels", "grid"}))
             ->capture_default_str();
@@ -75,7 +78,7 @@ protected:
         const std::string ext = std::filesystem::path(m_out).extension().string();
         if (ext != ".png" && ext != ".svg") throw UsageError("--out " + m_out + " must end in .png or .svg");
         if (m_what == "acf" && (m_db.empty() || m_site.empty() || m_lead_h < 0.0))
-            throw UsageError("plot acf needs --db, --site and --lead");
+            throw UsageError("plot acf needs --db, --site and --lead-h");
         if (m_what == "sensitivity") {
             if (m_balloon.empty() || m_launch.empty())
                 throw UsageError("plot sensitivity needs --balloon and --launch");
@@ -147,6 +150,8 @@ protected:
 public:
     int run() override {
         report::check_figure_path(m_out);
+        if (std::filesystem::exists(m_out) && !m_force)
+            throw DataError(fmt::format("the output file '{}' exists; use --force to replace it", m_out));
         if (m_what == "sensitivity") return run_sensitivity();
         db::Catalog catalog(m_db, db::OpenMode::read_only);
         const auto models =
@@ -216,6 +221,7 @@ public:
 private:
     std::string m_what, m_db, m_site, m_out, m_option_key, m_balloon, m_launch;
     double m_lead_h = -1.0, m_layer_m = 600.0;
+    bool m_force = false;
     UtcSeconds m_launch_s = 0;
     AtmosphereSource m_atmosphere;
     std::string m_estimator = "levels";

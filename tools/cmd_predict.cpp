@@ -31,19 +31,24 @@ public:
         m_app.add_option("--balloon", m_balloon, "balloon description (JSON, see samples/balloon-dtft1.json)")
             ->required();
         m_app.add_option("--launch", m_launch, "launch time, ISO 8601 UTC (YYYY-MM-DDTHH:MM[:SS][Z])")->required();
-        m_app.add_option("--to-altitude", m_to_altitude_m, "stop at this altitude, m above sea level (default: float)")
+        m_app
+            .add_option("--to-altitude-m,--to-altitude", m_to_altitude_m,
+                        "stop at this altitude, m above sea level (default: float)")
             ->check(number_range(0.0, 60000.0));
         m_atmosphere.add_options(m_app);
         m_launch_site.add_options(m_app);
         m_app.add_option("--sensitivity", m_sensitivity, "dvz_dp, dvz_dt, dvz_dm columns: analytic, numeric or none")
-            ->check(CLI::IsMember({"analytic", "numeric", "none"}));
+            ->check(CLI::IsMember({"analytic", "numeric", "none"}))
+            ->capture_default_str();
         m_app
             .add_option("--numeric-layer-m", m_numeric_layer_m,
                         "depth of the perturbed layer below each altitude for --sensitivity numeric, m "
                         "(docs/model.md section 8)")
-            ->check(number_range(50.0, 20000.0));
+            ->check(number_range(50.0, 20000.0))
+            ->capture_default_str();
         m_app.add_option("--thermal", m_thermal, "thermal model: full, adiabatic or off (T_gas = T_air)")
-            ->check(CLI::IsMember({"full", "adiabatic", "off"}));
+            ->check(CLI::IsMember({"full", "adiabatic", "off"}))
+            ->capture_default_str();
         auto* dt =
             m_app.add_option("--dt-s", m_dt_s, "output time step, s (default 10)")->check(number_range(0.1, 3600.0));
         m_app.add_option("--dz-m", m_dz_m, "output every this many metres of altitude instead of every --dt-s")
@@ -51,8 +56,9 @@ public:
             ->excludes(dt);
         m_app.add_option("--out", m_out, "output file")->required();
         m_app.add_option("--format", m_format, "output format: csv, geojson or kml")
-            ->check(CLI::IsMember({"csv", "geojson", "kml"}));
-        m_app.add_flag("--overwrite", m_overwrite, "replace --out if it exists");
+            ->check(CLI::IsMember({"csv", "geojson", "kml"}))
+            ->capture_default_str();
+        m_app.add_flag("--force,--overwrite", m_force, "replace --out if it exists");
     }
 
 protected:
@@ -63,11 +69,11 @@ protected:
 
 public:
     int run() override {
-        if (std::filesystem::exists(m_out) && !m_overwrite)
-            throw DataError(fmt::format("the output file '{}' exists; use --overwrite to replace it", m_out));
+        if (std::filesystem::exists(m_out) && !m_force)
+            throw DataError(fmt::format("the output file '{}' exists; use --force to replace it", m_out));
         model::Balloon balloon = model::load_balloon(m_balloon);
         if (const std::string note = m_launch_site.apply(balloon); !note.empty())
-            fmt::print(stderr, "predict: launch site from the command line: {}\n", note);
+            say("launch site from the command line: {}", note);
         const std::unique_ptr<model::AtmosphereField> atmosphere = m_atmosphere.build(balloon, m_launch_s, "predict");
 
         model::SimulationOptions options;
@@ -115,15 +121,13 @@ public:
 
         const auto& first = trajectory.points.front();
         const auto& last = trajectory.points.back();
-        fmt::print(stderr,
-                   "bdisp predict: {}; {} points to {}; {:.0f} m in {:.0f} s ({:.2f} m/s mean), drift to {:.4f}N "
-                   "{:.4f}E{}\n",
-                   trajectory.stop_reason, trajectory.points.size(), m_out, last.altitude_m - first.altitude_m,
-                   last.time_s, (last.altitude_m - first.altitude_m) / std::max(last.time_s, 1.0), last.lat_deg,
-                   last.lon_deg,
-                   std::isnan(tropopause_m) ? std::string{} : fmt::format("; WMO tropopause {:.0f} m", tropopause_m));
+        say("{}; {} points to {}; {:.0f} m in {:.0f} s ({:.2f} m/s mean), drift to {:.4f}N "
+            "{:.4f}E{}",
+            trajectory.stop_reason, trajectory.points.size(), m_out, last.altitude_m - first.altitude_m, last.time_s,
+            (last.altitude_m - first.altitude_m) / std::max(last.time_s, 1.0), last.lat_deg, last.lon_deg,
+            std::isnan(tropopause_m) ? std::string{} : fmt::format("; WMO tropopause {:.0f} m", tropopause_m));
         if (!trajectory.complete) {
-            fmt::print(stderr, "bdisp predict: the trajectory is incomplete; what was computed has been written\n");
+            say("the trajectory is incomplete; what was computed has been written");
             return 1;
         }
         return 0;
@@ -141,7 +145,7 @@ private:
     std::optional<double> m_dz_m;
     std::string m_out;
     std::string m_format = "csv";
-    bool m_overwrite = false;
+    bool m_force = false;
     AtmosphereSource m_atmosphere;
     LaunchSite m_launch_site;
 };

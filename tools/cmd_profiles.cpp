@@ -22,7 +22,8 @@ public:
         m_app.add_option("--site", m_site, "launch site name")->required();
         m_app.add_option("--kind", m_kind, "an (analyses) or fc (forecasts); default both")
             ->check(CLI::IsMember({"an", "fc"}));
-        m_app.add_option("--step", m_step_h, "forecast step, hours (0..10000)")->check(number_range(0.0, 10000.0));
+        m_app.add_option("--step-h,--step", m_step_h, "forecast step, hours (0..10000; default every step)")
+            ->check(number_range(0.0, max_lead_h));
         m_app.add_option("--from", m_from, "first valid time, UTC (YYYY-MM-DD[THH:MM[:SS]][Z]), inclusive");
         m_app.add_option("--to", m_to, "last valid time, UTC, inclusive (a bare date means its 00:00)");
         m_app.add_flag("--incomplete", m_incomplete,
@@ -50,17 +51,33 @@ public:
         long n = 0;
         if (m_format == "csv") {
             std::fputs(
-                "kind,base_time,step_h,valid_time,number,level_type,level,pressure_pa,altitude_m,u_m_s,v_m_s,t_k\n",
+                "kind,base_time,step_h,valid_time,number,level_type,level,level_unit,pressure_pa,altitude_m,u_m_s,v_m_"
+                "s,"
+                "temperature_k\n",
                 stdout);
+            const std::int64_t site_id = catalog.require_site(m_site).id;
             catalog.for_each_profile(m_query, [&](const SiteProfile& p) {
                 ++n;
                 const std::string head =
                     fmt::format("{},{},{},{},{},{}", to_string(p.key.kind), format_iso8601(p.key.base_time),
                                 p.key.step_h, format_iso8601(p.key.valid_time()), p.key.ensemble_number, p.level_type);
+                // The GRIB level of each row, as the messages give it: isobaric levels in hPa from
+                // 1 hPa up (isobaricInhPa), in Pa below (isobaricInPa); model level numbers.
+                std::vector<double> model_levels;
+                if (p.level_type == "hybrid") model_levels = catalog.model_level_numbers(site_id, p.key);
                 for (std::size_t i = 0; i < p.levels.size(); ++i) {
                     const auto& l = p.levels[i];
-                    fmt::print("{},{},{},{},{},{},{}\n", head, i + 1, l.pressure_pa, l.altitude_m, l.u_m_s, l.v_m_s,
-                               l.temperature_k);
+                    std::string level, unit;
+                    if (p.level_type == "hybrid") {
+                        unit = "model_level";
+                        if (model_levels.size() == p.levels.size()) level = fmt::format("{}", model_levels[i]);
+                    } else if (l.pressure_pa >= 100.0) {
+                        level = fmt::format("{}", l.pressure_pa / 100.0), unit = "hPa";
+                    } else {
+                        level = fmt::format("{}", l.pressure_pa), unit = "Pa";
+                    }
+                    fmt::print("{},{},{},{},{},{},{},{}\n", head, level, unit, l.pressure_pa, l.altitude_m, l.u_m_s,
+                               l.v_m_s, l.temperature_k);
                 }
             });
         } else {
@@ -73,7 +90,7 @@ public:
                                       {"altitude_m", l.altitude_m},
                                       {"u_m_s", l.u_m_s},
                                       {"v_m_s", l.v_m_s},
-                                      {"t_k", l.temperature_k}});
+                                      {"temperature_k", l.temperature_k}});
                 const nlohmann::json j = {
                     {"kind", to_string(p.key.kind)},   {"base_time", format_iso8601(p.key.base_time)},
                     {"step_h", p.key.step_h},          {"valid_time", format_iso8601(p.key.valid_time())},
@@ -83,7 +100,7 @@ public:
             });
             std::fputs(n == 0 ? "]\n" : "\n]\n", stdout);
         }
-        if (n == 0) fmt::print(stderr, "bdisp profiles: no profiles of site '{}' match in {}\n", m_site, m_db);
+        if (n == 0) say("no profiles of site '{}' match in {}", m_site, m_db);
         return 0;
     }
 

@@ -33,8 +33,8 @@ public:
     QueryCommand() : Command("query", "print the error models stored in the catalog (table, CSV or JSON)") {
         m_app.add_option("--db", m_db, "catalog file (SQLite)")->required();
         m_app.add_option("--site", m_site, "launch site name; default every site");
-        m_app.add_option("--lead", m_lead_h, "lead time, hours (0..10000); default every lead")
-            ->check(number_range(0.0, 10000.0));
+        m_app.add_option("--lead-h,--lead", m_lead_h, "lead time, hours (0..10000); default every lead")
+            ->check(number_range(0.0, max_lead_h));
         m_app.add_option("--var", m_vars, "variables, comma-separated: u, v (m/s), t (K), p (Pa at fixed altitude)");
         m_app.add_option("--estimator", m_estimator, "levels or grid; default both")
             ->check(CLI::IsMember({"levels", "grid"}));
@@ -80,8 +80,8 @@ public:
             else
                 print_temporal_table(t);
             if (t.empty())
-                fmt::print(stderr, "bdisp query: no {}temporal models match in {}{}\n", m_history ? "" : "current ",
-                           m_db, catalog.schema_version() < 3 ? " (the catalog has none yet: run bdisp stats)" : "");
+                say("no {}temporal models match in {}{}", m_history ? "" : "current ", m_db,
+                    catalog.schema_version() < 3 ? " (the catalog has none yet: run bdisp stats)" : "");
             return 0;
         }
         const auto models = db::error_models(catalog, m_query);

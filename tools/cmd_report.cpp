@@ -21,7 +21,7 @@ namespace fs = std::filesystem;
 
 std::string read_file(const fs::path& p) {
     std::ifstream in(p, std::ios::binary);
-    if (!in) throw DataError(fmt::format("report: cannot open {}", p.string()));
+    if (!in) throw DataError(fmt::format("cannot open {}", p.string()));
     std::stringstream ss;
     ss << in.rdbuf();
     return ss.str();
@@ -31,7 +31,7 @@ nlohmann::json read_json(const fs::path& p) {
     try {
         return nlohmann::json::parse(read_file(p));
     } catch (const nlohmann::json::exception& e) {
-        throw DataError(fmt::format("report: {} is not JSON: {}", p.string(), e.what()));
+        throw DataError(fmt::format("{} is not JSON: {}", p.string(), e.what()));
     }
 }
 
@@ -67,11 +67,11 @@ public:
         if (traj.empty()) {
             if (!in.summary.contains("trajectory") || !in.summary["trajectory"].is_string())
                 throw DataError(
-                    fmt::format("report: {} names no trajectory; give --trajectory", (disp / "summary.json").string()));
+                    fmt::format("{} names no trajectory; give --trajectory", (disp / "summary.json").string()));
             traj = in.summary["trajectory"].get<std::string>();
             if (!fs::exists(traj))
-                throw DataError(fmt::format("report: the trajectory {} named in {} is not there; give --trajectory",
-                                            traj, (disp / "summary.json").string()));
+                throw DataError(fmt::format("the trajectory {} named in {} is not there; give --trajectory", traj,
+                                            (disp / "summary.json").string()));
         }
         in.trajectory = model::read_trajectory_csv(traj);
         in.sigma = report::read_sigma_csv(disp / "sigma.csv");
@@ -99,23 +99,22 @@ public:
                 in.coastline_note = fmt::format("GSHHG 2.3 ({} resolution) from {}, {} pieces", res,
                                                 report::gshhg_dir().string(), in.coastlines.size());
             } catch (const DataError& e) {
-                fmt::print(stderr, "report: no offline coastlines: {}\n", e.what());
+                say("no offline coastlines: {}", e.what());
                 in.coastline_note = "none (" + std::string(e.what()) + ")";
             }
         }
         const std::string html = report::html_report(in);
         const fs::path out(m_out);
-        if (fs::exists(out) && !m_force)
-            throw DataError(fmt::format("report: {} exists; use --force to overwrite", m_out));
+        if (fs::exists(out) && !m_force) throw DataError(fmt::format("{} exists; use --force to overwrite", m_out));
         if (out.has_parent_path()) fs::create_directories(out.parent_path());
         // Written beside and renamed: a reader never sees half a page.
         const fs::path tmp = out.string() + ".tmp";
         {
             std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
-            if (!f || !(f << html) || !f.flush()) throw DataError(fmt::format("report: cannot write {}", tmp.string()));
+            if (!f || !(f << html) || !f.flush()) throw DataError(fmt::format("cannot write {}", tmp.string()));
         }
         fs::rename(tmp, out);
-        fmt::print("report: {} ({:.0f} kB, {} ellipses, {} coastline pieces{})\n", m_out, html.size() / 1024.0,
+        fmt::print("bdisp report: {} ({:.0f} kB, {} ellipses, {} coastline pieces{})\n", m_out, html.size() / 1024.0,
                    in.summary.contains("rows") ? in.summary["rows"].size() : 0, in.coastlines.size(),
                    in.coverage ? ", Monte Carlo" : "");
         return 0;

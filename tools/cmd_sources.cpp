@@ -64,8 +64,7 @@ public:
                            s.error_text.empty() ? "" : "\n       error: " + s.error_text);
         }
         if (m_format == "json") fmt::print("{}\n", rows.dump(2));
-        fmt::print(stderr, "bdisp sources: {} file(s) for site '{}': {} ok, {} failed\n", sources.size(), m_site, n_ok,
-                   n_failed);
+        say("{} file(s) for site '{}': {} ok, {} failed", sources.size(), m_site, n_ok, n_failed);
         return 0;
     }
 

@@ -44,17 +44,20 @@ public:
             "as history. See docs/stats.md.");
         m_app.add_option("--db", m_db, "catalog file (SQLite), written by bdisp ingest")->required();
         m_app.add_option("--site", m_site, "launch site name")->required();
-        m_app.add_option("--leads", m_leads, "lead times, hours, comma-separated (0..10000)")->capture_default_str();
-        m_app.add_option("--dz", m_o.dz_m, "grid spacing and lag-bin width, m (1..5000)")
+        m_app.add_option("--leads-h,--leads", m_leads, "lead times, hours, comma-separated (0..10000)")
+            ->capture_default_str();
+        m_app.add_option("--dz-m,--dz", m_o.dz_m, "grid spacing and lag-bin width, m (1..5000)")
             ->check(number_range(1.0, 5000.0))
             ->capture_default_str();
-        m_app.add_option("--zmin", m_o.zmin_m, "bottom of the altitude range, m (-1000..100000)")
+        m_app.add_option("--zmin-m,--zmin", m_o.zmin_m, "bottom of the altitude range, m (-1000..100000)")
             ->check(number_range(-1000.0, 100000.0))
             ->capture_default_str();
-        m_app.add_option("--zmax", m_o.zmax_m, "top of the altitude range, m (0..100000)")
+        m_app.add_option("--zmax-m,--zmax", m_o.zmax_m, "top of the altitude range, m (0..100000)")
             ->check(number_range(0.0, 100000.0))
             ->capture_default_str();
-        m_app.add_option("--max-lag", m_o.max_lag_m, "largest altitude difference kept and fitted, m (>= 3 dz)")
+        m_app
+            .add_option("--max-lag-m,--max-lag", m_o.max_lag_m,
+                        "largest altitude difference kept and fitted, m (>= 3 dz)")
             ->check(number_range(1.0, 100000.0))
             ->capture_default_str();
         m_app.add_option("--from", m_from,
@@ -77,8 +80,8 @@ public:
             ->check(number_range(0.01, 3650.0))
             ->capture_default_str();
         m_app
-            .add_option("--coverage-tolerance", m_o.coverage_tolerance_m,
-                        "a pair is used when both profiles reach within this distance of --zmin and --zmax, m "
+            .add_option("--coverage-tolerance-m,--coverage-tolerance", m_o.coverage_tolerance_m,
+                        "a pair is used when both profiles reach within this distance of --zmin-m and --zmax-m, m "
                         "(0..5000); the default lets 1000 hPa (near 110 m, +-300 m with the weather) stand for 0 m")
             ->check(number_range(0.0, 5000.0))
             ->capture_default_str();
@@ -90,8 +93,8 @@ public:
 
 protected:
     void validate() override {
-        m_leads_h = parse_number_list(m_leads, "--leads", 0.0, 10000.0, "a lead time in hours");
-        if (m_leads_h.empty()) throw UsageError("--leads needs at least one lead time");
+        m_leads_h = parse_number_list(m_leads, "--leads-h", 0.0, max_lead_h, "a lead time in hours");
+        if (m_leads_h.empty()) throw UsageError("--leads-h needs at least one lead time");
         if (!m_months.empty())
             for (long m : parse_integer_list(m_months, "--months", 1, 12, "a month number"))
                 m_set.months.push_back(static_cast<int>(m));
@@ -102,7 +105,7 @@ protected:
         m_o.levels_estimator = m_estimator != "grid";
         m_o.grid_estimator = m_estimator != "levels";
         m_o.covariance = m_o.grid_estimator;
-        m_o.validate();
+        check_stats_flags(m_o);
         m_set.dz_m = m_o.dz_m;
         m_set.zmin_m = m_o.zmin_m;
         m_set.zmax_m = m_o.zmax_m;
@@ -123,10 +126,9 @@ public:
         if (m_o.levels_estimator) estimators.push_back(stats::Estimator::levels);
         if (m_o.grid_estimator) estimators.push_back(stats::Estimator::grid);
 
-        fmt::print(stderr,
-                   "bdisp stats: R(dz) is the autocorrelation of the error fc - an with the per-altitude mean "
-                   "(bias) removed; {:g}..{:g} m, dz {:g} m, lags up to {:g} m, coverage tolerance {:g} m\n",
-                   m_o.zmin_m, m_o.zmax_m, m_o.dz_m, m_o.max_lag_m, m_o.coverage_tolerance_m);
+        say("R(dz) is the autocorrelation of the error fc - an with the per-altitude mean "
+            "(bias) removed; {:g}..{:g} m, dz {:g} m, lags up to {:g} m, coverage tolerance {:g} m",
+            m_o.zmin_m, m_o.zmax_m, m_o.dz_m, m_o.max_lag_m, m_o.coverage_tolerance_m);
 
         db::StatsRunResults res;
         res.site = m_site;
@@ -155,8 +157,7 @@ public:
                 "{:g}..{:g} m (tolerance {:g} m), {} with another level set, {} invalid",
                 n_forecasts, lead, n_without, acc.n_not_covering(), m_o.zmin_m, m_o.zmax_m, m_o.coverage_tolerance_m,
                 acc.n_level_set_differs(), acc.n_invalid());
-            if (acc.n_used() > 0)
-                fmt::print(stderr, "bdisp stats: lead {:g} h: {} pair(s) used; {}\n", lead, acc.n_used(), counts);
+            if (acc.n_used() > 0) say("lead {:g} h: {} pair(s) used; {}", lead, acc.n_used(), counts);
             lead_summaries.push_back({{"lead_h", lead},
                                       {"forecasts", n_forecasts},
                                       {"without_analysis", n_without},
@@ -165,9 +166,7 @@ public:
                                       {"level_set_differs", acc.n_level_set_differs()},
                                       {"invalid", acc.n_invalid()}});
             if (acc.n_used() == 0) {
-                fmt::print(stderr,
-                           "bdisp stats: lead {:g} h has no forecast-analysis pairs ({}); nothing stored for it\n",
-                           lead, counts);
+                say("lead {:g} h has no forecast-analysis pairs ({}); nothing stored for it", lead, counts);
                 n_left_out += static_cast<long>(estimators.size() * stats::n_variables);
                 continue;
             }
@@ -199,8 +198,8 @@ public:
                     st.by_altitude.push_back(std::move(alt));
                 }
                 res.summaries.push_back(std::move(st));
-                fmt::print(stderr, "bdisp stats: lead {:g} h, {}: lag-0 correlation u-v {:.3f}, T-p {:.3f}\n", lead,
-                           to_string(s.estimator), s.corr_uv, s.corr_tp);
+                say("lead {:g} h, {}: lag-0 correlation u-v {:.3f}, T-p {:.3f}", lead, to_string(s.estimator),
+                    s.corr_uv, s.corr_tp);
             }
             for (const stats::ErrorModel& m : ls.models) {
                 res.models.push_back(to_stored(m, lead));
@@ -226,7 +225,7 @@ public:
             }
             for (const std::string& problem : ls.problems) {
                 ++n_left_out;
-                fmt::print(stderr, "bdisp stats: {}; nothing stored for it\n", problem);
+                say("{}; nothing stored for it", problem);
             }
         }
         // The correlation of a run's errors between its steps (needs the pairs of every lead).
@@ -260,10 +259,9 @@ public:
                 res.temporal_models.push_back(std::move(st));
             }
         if (!temporal_header && m_leads_h.size() > 1)
-            fmt::print(stderr,
-                       "bdisp stats: no lead has {} run(s) holding it and another lead: no correlation in time "
-                       "fitted\n",
-                       m_o.min_pairs);
+            say("no lead has {} run(s) holding it and another lead: no correlation in time "
+                "fitted",
+                m_o.min_pairs);
         res.exit_code = n_left_out > 0 ? 1 : 0;
         res.run = {BDISP_VERSION, "stats", options_json().dump(), nlohmann::json::array({m_db}).dump(), started};
         res.ended_at = now();
@@ -274,9 +272,9 @@ public:
                                            {"leads", lead_summaries}})
                                .dump();
         const std::int64_t run_id = db::store_stats_run(catalog, res);
-        fmt::print(stderr, "bdisp stats: run {}: {} model(s) stored for site '{}' (options: {}){}\n", run_id,
-                   res.models.size(), m_site, res.option_key,
-                   n_left_out > 0 ? fmt::format("; {} lead/variable/estimator fit(s) left out", n_left_out) : "");
+        say("run {}: {} model(s) stored for site '{}' (options: {}){}", run_id, res.models.size(), m_site,
+            res.option_key,
+            n_left_out > 0 ? fmt::format("; {} lead/variable/estimator fit(s) left out", n_left_out) : "");
         return res.exit_code;
     }
 

@@ -30,12 +30,14 @@ public:
             "R0 exp(-|dz|/Z) per variable and lead time, correlated in time along a run (--tau-h) and between\n"
             "runs at the same valid time (--tau-base-h). See docs/synth.md.");
         m_app.add_option("--out", m_out, "output directory (created)")->required();
-        m_app.add_option("--lat", m_o.site_lat_deg, "site latitude, degrees north (default Arbatax 39.93)")
+        m_app.add_option("--lat-deg,--lat", m_o.site_lat_deg, "site latitude, degrees north (default Arbatax 39.93)")
             ->check(number_range(-89.0, 89.0));
-        m_app.add_option("--lon", m_o.site_lon_deg, "site longitude, degrees east (default Arbatax 9.70)")
+        m_app.add_option("--lon-deg,--lon", m_o.site_lon_deg, "site longitude, degrees east (default Arbatax 9.70)")
             ->check(number_range(-180.0, 360.0));
         m_app.add_option("--start", m_start, "first base date, YYYY-MM-DD (UTC)")->capture_default_str();
-        m_app.add_option("--days", m_o.days, "number of days of base times")->capture_default_str();
+        m_app.add_option("--days", m_o.days, "number of days of base times")
+            ->check(number_range(1, 36600))
+            ->capture_default_str();
         m_app.add_option("--edition", m_o.edition, "GRIB edition")->check(CLI::IsMember({1, 2}))->capture_default_str();
         m_app
             .add_option("--height-param", m_o.height_param, "z (geopotential, m2/s2) or gh (geopotential height, gpm)")
@@ -47,16 +49,19 @@ public:
         m_app.add_option("--grid", m_grid, "regular_ll or reduced_gg (global classic reduced Gaussian)")
             ->check(CLI::IsMember({"regular_ll", "reduced_gg"}))
             ->capture_default_str();
-        m_app.add_option("--grid-step", m_o.grid.step_deg, "regular_ll increment, degrees")
+        m_app.add_option("--grid-step-deg,--grid-step", m_o.grid.step_deg, "regular_ll increment, degrees")
             ->check(number_range(0.01, 10.0))
             ->capture_default_str();
         m_app
             .add_option("--gaussian-n", m_o.grid.gaussian_n,
                         "reduced_gg Gaussian number N (an ecCodes sample: 32, 48, 64, 80, 96, 128, ...)")
             ->capture_default_str();
-        m_app.add_option("--area", m_area, "N/W/S/E in degrees (default: the site +-2.5 degrees, on the grid step)");
-        m_app.add_option("--steps", m_steps, "forecast steps, hours, comma-separated")->capture_default_str();
-        m_app.add_option("--runs", m_runs, "forecast base hours (UTC), comma-separated")->capture_default_str();
+        m_app.add_option("--bbox-deg,--area", m_area,
+                         "N/W/S/E in degrees (default: the site +-2.5 degrees, on the grid step)");
+        m_app.add_option("--steps-h,--steps", m_steps, "forecast steps, hours, comma-separated")->capture_default_str();
+        m_app.add_option("--run-hours", m_runs, "forecast base hours (UTC), comma-separated")->capture_default_str();
+        // --runs counts Monte Carlo runs in the other commands; here it once named the base hours.
+        m_app.add_option("--runs", m_old_runs)->group("");
         m_app.add_option("--analysis-hours", m_an_hours, "analysis hours (UTC), comma-separated")
             ->capture_default_str();
         m_app
@@ -85,9 +90,9 @@ public:
                         "e-folding time of the errors between runs of different base times at the same valid time, "
                         "hours (0..10000; default 48)")
             ->check(number_range(0.0, 10000.0));
-        m_app.add_flag(
-            "--independent-errors", m_independent,
-            "draw every forecast's errors independently (no time correlation, the archives before issue 11)");
+        m_app.add_flag("--independent-errors", m_independent,
+                       "draw every forecast's errors independently (no time correlation, as archives were before the "
+                       "errors were correlated in time)");
         m_app.add_flag("--dump-errors", m_o.dump_errors, "also write DIR/errors.csv with every injected error value");
         m_app.add_flag("--force", m_o.force, "overwrite an existing archive in DIR");
     }
@@ -97,9 +102,12 @@ public:
         if (m_tau_h) m_o.truth.time.tau_h = *m_tau_h;
         if (m_tau_base_h) m_o.truth.time.tau_base_h = *m_tau_base_h;
         if (m_independent) m_o.truth.time.independent = true;
+        if (!m_o.force)
+            if (const auto existing = synth::first_existing_output(m_o))
+                throw DataError(fmt::format("{} exists; use --force to overwrite the archive", existing->string()));
         const synth::SynthSummary s = synth::write_archive(m_o);
-        fmt::print(stderr, "synth: wrote {} files, {} messages, {:.1f} MB to {}\n", s.n_files, s.n_messages,
-                   static_cast<double>(s.n_bytes) / 1e6, m_o.out_dir.string());
+        say("wrote {} files, {} messages, {:.1f} MB to {}", s.n_files, s.n_messages,
+            static_cast<double>(s.n_bytes) / 1e6, m_o.out_dir.string());
         return 0;
     }
 
@@ -110,8 +118,12 @@ protected:
         if (m_o.days < 1 || m_o.days > 36600)
             throw UsageError(fmt::format("--days must be in 1..36600, not {}", m_o.days));
         m_o.levels_hpa = m_levels == "era5" ? synth::era5_levels_hpa() : synth::opendata_levels_hpa();
-        m_o.steps_h = parse_integer_list(m_steps, "--steps", 1, 240, "a whole number of hours");
-        m_o.run_hours = parse_integer_list(m_runs, "--runs", 0, 23, "a whole number of hours");
+        m_o.steps_h = parse_integer_list(m_steps, "--steps-h", 1, 240, "a whole number of hours");
+        if (!m_old_runs.empty())
+            throw UsageError(
+                "--runs is now --run-hours here (the base hours of the forecast runs, UTC); --runs counts "
+                "Monte Carlo runs in montecarlo and demo");
+        m_o.run_hours = parse_integer_list(m_runs, "--run-hours", 0, 23, "a whole number of hours");
         m_o.analysis_hours = parse_integer_list(m_an_hours, "--analysis-hours", 0, 23, "a whole number of hours");
         m_o.layout = m_layout == "mixed"       ? synth::Layout::mixed
                      : m_layout == "per-param" ? synth::Layout::per_param
@@ -120,7 +132,8 @@ protected:
         auto& g = m_o.grid;
         if (m_grid == "reduced_gg") {
             g.kind = ingest::GridDefinition::Kind::reduced_gg;
-            if (!m_area.empty()) throw UsageError("--area applies to --grid regular_ll only (reduced_gg is global)");
+            if (!m_area.empty())
+                throw UsageError("--bbox-deg applies to --grid regular_ll only (reduced_gg is global)");
         } else if (m_area.empty()) {
             const double s = g.step_deg;
             g.north_deg = std::ceil((m_o.site_lat_deg + 2.5) / s) * s;
@@ -134,9 +147,10 @@ protected:
             char c1 = 0, c2 = 0, c3 = 0;
             std::istringstream in(m_area);
             if (!(in >> n >> c1 >> w >> c2 >> so >> c3 >> e) || c1 != '/' || c2 != '/' || c3 != '/' || !in.eof())
-                throw UsageError(fmt::format("--area '{}' is not N/W/S/E in degrees", m_area));
+                throw UsageError(fmt::format("--bbox-deg '{}' is not N/W/S/E in degrees", m_area));
             if (!(n > so) || !(e > w) || n > 90 || so < -90 || e - w > 360)
-                throw UsageError(fmt::format("--area '{}' needs N > S, E > W, within -90..90 and 360 degrees", m_area));
+                throw UsageError(
+                    fmt::format("--bbox-deg '{}' needs N > S, E > W, within -90..90 and 360 degrees", m_area));
             g.north_deg = n;
             g.west_deg = w;
             g.south_deg = so;
@@ -145,8 +159,8 @@ protected:
             while (lon < w) lon += 360.0;
             while (lon > e) lon -= 360.0;
             if (m_o.site_lat_deg > n || m_o.site_lat_deg < so || lon < w)
-                throw UsageError(
-                    fmt::format("the site {} N {} E is outside --area {}", m_o.site_lat_deg, m_o.site_lon_deg, m_area));
+                throw UsageError(fmt::format("the site {} N {} E is outside --bbox-deg {}", m_o.site_lat_deg,
+                                             m_o.site_lon_deg, m_area));
         }
         if (m_truth_in.empty()) m_o.truth = synth::ErrorTruth::defaults(m_o.steps_h);
         if (m_independent && (m_tau_h || m_tau_base_h))
@@ -164,6 +178,7 @@ private:
     std::string m_area;
     std::string m_steps = "6,18,30,42,54,66";
     std::string m_runs = "0,12";
+    std::string m_old_runs;
     std::string m_an_hours = "0,6,12,18";
     std::string m_layout = "per-base";
     std::string m_truth_in;

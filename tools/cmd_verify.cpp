@@ -1,4 +1,4 @@
-// bdisp verify: hindcast verification of the dispersion ellipses (issue 11, docs/verification.md).
+// bdisp verify: hindcast verification of the dispersion ellipses (docs/verification.md).
 // For every test date and launch hour, the balloon flown through the forecast issued --lead hours
 // before launch and through the analyses valid during the flight; their difference against the
 // covariance the statistics predict, the statistics fitted without the test dates (week-block
@@ -59,7 +59,7 @@ public:
                   "hindcasts: forecast-flown against analysis-flown balloons, coverage and PIT of the ellipses") {
         m_app.description(
             "For every test date and launch hour: the balloon flown through the site profiles of the forecast run\n"
-            "issued --lead hours before launch (interpolated in time between its steps) and through the analyses\n"
+            "issued --lead-h hours before launch (interpolated in time between its steps) and through the analyses\n"
             "valid during the flight (interpolated in time), with the same gas; D(h) = truth - forecast position.\n"
             "The covariance S(h) comes from statistics fitted without the test dates (--folds K: blocks of whole\n"
             "weeks; or --train-from/--train-to/--test-from/--test-to) and the --sensitivity (numeric) of the forecast\n"
@@ -70,9 +70,9 @@ public:
         m_app.add_option("--db", m_db, "catalog file (SQLite) with the site's forecast and analysis profiles")
             ->required();
         m_app.add_option("--site", m_site, "launch site name")->required();
-        m_app.add_option("--lead", m_lead_h, "lead time of the forecast at launch, hours (0..10000)")
+        m_app.add_option("--lead-h,--lead", m_lead_h, "lead time of the forecast at launch, hours (0..10000)")
             ->required()
-            ->check(number_range(0.0, 10000.0));
+            ->check(number_range(0.0, max_lead_h));
         m_app.add_option("--balloon", m_balloon, "balloon description (JSON), flown in both atmospheres")->required();
         m_app.add_option("--launch-hours", m_launch_hours, "launch hours of every test date, UTC, comma-separated")
             ->capture_default_str();
@@ -85,7 +85,7 @@ public:
         m_app.add_option("--train-to", m_train_to, "last valid time of the training pairs, inclusive");
         m_app.add_option("--test-from", m_test_from, "first test date (with --train-from/--train-to)");
         m_app.add_option("--test-to", m_test_to, "last test date, inclusive");
-        m_app.add_option("--altitudes", m_altitudes,
+        m_app.add_option("--altitudes-m,--altitudes", m_altitudes,
                          "altitudes of the verification, m, comma-separated; default "
                          "every 5 km up to --zmax-m");
         m_app.add_option("--probabilities", m_probabilities, "nominal probabilities of the coverage, in (0, 1)")
@@ -135,7 +135,7 @@ protected:
             m_launch_hours_h.push_back(h);
         m_probs = parse_number_list(m_probabilities, "--probabilities", 1e-9, 1.0 - 1e-9, "a probability in (0, 1)");
         if (!m_altitudes.empty())
-            m_altitudes_m = parse_number_list(m_altitudes, "--altitudes", 1.0, 100000.0, "an altitude in m");
+            m_altitudes_m = parse_number_list(m_altitudes, "--altitudes-m", 1.0, 100000.0, "an altitude in m");
         else
             for (double z = 5000.0; z <= m_stats.zmax_m + 1e-6; z += 5000.0) m_altitudes_m.push_back(z);
         std::sort(m_altitudes_m.begin(), m_altitudes_m.end());
@@ -166,7 +166,7 @@ protected:
         m_stats.grid_estimator = false;
         m_stats.covariance = false;
         m_stats.n_bootstrap = 0;
-        m_stats.validate();
+        check_stats_flags(m_stats);
     }
 
 public:
@@ -263,11 +263,10 @@ public:
             min_pairs = std::min(min_pairs, a->n_used());
             max_pairs = std::max(max_pairs, a->n_used());
         }
-        fmt::print(stderr,
-                   "bdisp verify: the gas-mass term is left out (both balloons carry the same gas); {}, training pairs "
-                   "{}..{}\n",
-                   m_ranges ? std::string("training and test ranges") : fmt::format("{} folds of whole weeks", n_folds),
-                   min_pairs, max_pairs);
+        say("the gas-mass term is left out (both balloons carry the same gas); {}, training pairs "
+            "{}..{}",
+            m_ranges ? std::string("training and test ranges") : fmt::format("{} folds of whole weeks", n_folds),
+            min_pairs, max_pairs);
 
         // The cases.
         const UtcSeconds lead_s = static_cast<UtcSeconds>(std::llround(m_lead_h * 3600.0));
@@ -331,10 +330,9 @@ public:
         if (n_missing > 0) {
             std::string list;
             for (const auto& m : missing) list += (list.empty() ? "" : ", ") + m;
-            fmt::print(stderr, "bdisp verify: {} case(s) lack the profiles they need (of {} asked): {}\n", n_missing,
-                       n_missing + n_cases, list);
+            say("{} case(s) lack the profiles they need (of {} asked): {}", n_missing, n_missing + n_cases, list);
         }
-        for (const auto& n : notes) fmt::print(stderr, "bdisp verify: {}\n", n);
+        for (const auto& n : notes) say(n);
         if (rows.empty()) throw DataError("no case could be verified (no test date has the profiles it needs)");
 
         // Per altitude and ellipse kind.

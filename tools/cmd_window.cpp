@@ -123,6 +123,7 @@ public:
             ->check(number_range(0.1, 1e6));
         m_app.add_option("--target", m_target, "target area: GeoJSON Polygon or MultiPolygon (holes allowed)");
         m_app.add_option("--probability", m_probability, "probability the ellipses hold, in (0, 1)")
+            ->check(open_number_range(0.0, 1.0))
             ->capture_default_str();
         m_app.add_option("--gas-mass-error", m_gas_error_frac, "maximum (3 sigma) relative gas-mass error, fraction")
             ->check(number_range(0.0, 0.5))
@@ -179,7 +180,7 @@ public:
         std::vector<std::string> notes;
         m_files = forecast::forecast_files(std::vector<fs::path>(m_forecast.begin(), m_forecast.end()), &notes);
         m_decoding = forecast_decoding(m_decode_timeout_s, m_no_isolation);  // one pool for every run decoded
-        for (const auto& n : notes) fmt::print(stderr, "bdisp window: {}\n", n);
+        for (const auto& n : notes) say(n);
 
         std::vector<UtcSeconds> launches;
         for (double t = static_cast<double>(m_from_s); t <= static_cast<double>(m_to_s) + 1e-6; t += m_every_s)
@@ -199,7 +200,7 @@ public:
             }
         }
         if (progress) fmt::print(stderr, "\n");
-        for (const auto& f : failed) fmt::print(stderr, "bdisp window: launch {}\n", f);
+        for (const auto& f : failed) say("launch {}", f);
         if (results.empty()) throw DataError("bdisp window: no launch of the window could be evaluated");
 
         fs::create_directories(out);
@@ -279,7 +280,7 @@ private:
             m_far_site_warned = true;
             if (const std::string w = m_source.far_site_warning(balloon.launch_lat_deg, balloon.launch_lon_deg);
                 !w.empty())
-                fmt::print(stderr, "bdisp window: warning: {}\n", w);
+                say("warning: {}", w);
         }
         models.sigma_gas_mass_kg = balloon.gas_mass_kg * m_gas_error_frac / 3.0;
         model::SimulationOptions so;

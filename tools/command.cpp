@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
+#include <memory>
 
 namespace bdisp::tools {
 namespace {
@@ -33,6 +34,19 @@ void reject_non_finite_and_empty(const CLI::App& app) {
     }
 }
 
+/// --help shows one long name per option: the current one. A flag renamed to carry its unit keeps
+/// its old name as a second, unlisted name (`add_option("--dz-m,--dz", ...)`), so that scripts
+/// written for the old name go on working.
+class CurrentNameFormatter : public CLI::Formatter {
+public:
+    std::string make_option_name(const CLI::Option* opt, bool is_positional) const override {
+        if (is_positional) return CLI::Formatter::make_option_name(opt, is_positional);
+        std::string shorts;
+        for (const std::string& s : opt->get_snames()) shorts += "-" + s + ",";
+        return shorts + opt->get_name();
+    }
+};
+
 }  // namespace
 
 Command::Command(std::string name, std::string synopsis)
@@ -40,7 +54,9 @@ Command::Command(std::string name, std::string synopsis)
     m_app.footer(
         "EXIT STATUS\n  0  success\n  1  runtime or data error (a file that cannot be read, nothing to "
         "compute, something left out)\n  2  bad usage (unknown flag, value out of range)\n");
-    m_app.get_formatter()->column_width(34);
+    auto formatter = std::make_shared<CurrentNameFormatter>();
+    formatter->column_width(34);
+    m_app.formatter(formatter);
 }
 
 bool Command::setup(const std::vector<std::string>& args) {
@@ -61,5 +77,7 @@ bool Command::setup(const std::vector<std::string>& args) {
 }
 
 std::string Command::help() const { return m_app.help(); }
+
+void Command::say(const std::string& text) const { fmt::print(stderr, "bdisp {}: {}\n", m_name, text); }
 
 }  // namespace bdisp::tools

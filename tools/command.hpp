@@ -3,6 +3,7 @@
 // constructor with their units and ranges, setup() parses and validates without any I/O (so it is
 // unit-testable), run() does the work and returns the exit code.
 
+#include <fmt/core.h>
 #include <CLI/CLI.hpp>
 
 #include <memory>
@@ -31,9 +32,20 @@ public:
     /// Does the work: 0 success, 1 when something was left out or failed. Throws bdisp::Error.
     virtual int run() = 0;
 
+    /// The parsed options (for tests that check every command's --help, e.g. that it shows every default).
+    const CLI::App& app() const noexcept { return m_app; }
+
 protected:
     /// Checks that need more than one option at a time; throws UsageError.
     virtual void validate() {}
+
+    /// One line on stderr, "bdisp NAME: TEXT": every note, warning and summary a command prints
+    /// starts the same way as its errors (tools/main.cpp).
+    void say(const std::string& text) const;
+    template <typename... Args>
+    void say(fmt::format_string<Args...> format, Args&&... args) const {
+        say(fmt::format(format, std::forward<Args>(args)...));
+    }
 
     CLI::App m_app;
 

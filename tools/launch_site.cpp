@@ -6,9 +6,11 @@
 namespace bdisp::tools {
 
 void LaunchSite::add_options(CLI::App& app) {
-    app.add_option("--launch-lat", m_lat_deg, "launch latitude, degrees north (overrides the balloon file)")
+    app.add_option("--launch-lat-deg,--launch-lat", m_lat_deg,
+                   "launch latitude, degrees north (overrides the balloon file)")
         ->check(number_range(-90.0, 90.0));
-    app.add_option("--launch-lon", m_lon_deg, "launch longitude, degrees east (overrides the balloon file)")
+    app.add_option("--launch-lon-deg,--launch-lon", m_lon_deg,
+                   "launch longitude, degrees east (overrides the balloon file)")
         ->check(number_range(-180.0, 360.0));
     app.add_option("--launch-altitude-m", m_altitude_m,
                    "launch altitude, m above mean sea level (overrides the balloon file)")
@@ -22,8 +24,8 @@ std::string LaunchSite::apply(model::Balloon& balloon) const {
         note += fmt::format("{}{} {:g} (the balloon file says {:g})", note.empty() ? "" : ", ", flag, *v, field);
         field = *v;
     };
-    set(m_lat_deg, balloon.launch_lat_deg, "--launch-lat");
-    set(m_lon_deg, balloon.launch_lon_deg, "--launch-lon");
+    set(m_lat_deg, balloon.launch_lat_deg, "--launch-lat-deg");
+    set(m_lon_deg, balloon.launch_lon_deg, "--launch-lon-deg");
     set(m_altitude_m, balloon.launch_altitude_m, "--launch-altitude-m");
     return note;
 }

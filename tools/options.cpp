@@ -26,6 +26,39 @@ CLI::Validator number_range(double lo, double hi) {
         fmt::format("in [{} - {}]", lo, hi), "number_range");
 }
 
+CLI::Validator open_number_range(double lo, double hi) {
+    return CLI::Validator(
+        [lo, hi](std::string& text) -> std::string {
+            std::string closed = number_range(lo, hi)(text);
+            if (!closed.empty())
+                return closed.find("is outside") != std::string::npos
+                           ? fmt::format("{} is outside ({}, {})", text, lo, hi)
+                           : closed;
+            const double v = std::stod(text);
+            if (!(v > lo && v < hi)) return fmt::format("{} is outside ({}, {})", text, lo, hi);
+            return {};
+        },
+        fmt::format("in ({} - {})", lo, hi), "open_number_range");
+}
+
+void check_stats_flags(const stats::StatsOptions& options) {
+    const auto p = options.problem();
+    if (!p) return;
+    // The member each flag sets (tools/cmd_stats.cpp, tools/cmd_verify.cpp).
+    static const std::pair<const char*, const char*> flags[] = {{"dz_m", "--dz-m"},
+                                                                {"zmin_m", "--zmin-m"},
+                                                                {"zmax_m", "--zmax-m"},
+                                                                {"max_lag_m", "--max-lag-m"},
+                                                                {"coverage_tolerance_m", "--coverage-tolerance-m"},
+                                                                {"block_days", "--block-days"},
+                                                                {"n_bootstrap", "--bootstrap"},
+                                                                {"levels_estimator", "--estimator"},
+                                                                {"min_pairs", "--min-pairs"}};
+    for (const auto& [member, flag] : flags)
+        if (p->member == member) throw UsageError(flag + std::string(p->what.front() == ':' ? "" : " ") + p->what);
+    throw UsageError(fmt::format("the statistics option {} {}", p->member, p->what));
+}
+
 UtcSeconds parse_time_flag(const std::string& text, const std::string& flag) {
     try {
         return parse_iso8601(text, flag);

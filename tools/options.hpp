@@ -2,6 +2,8 @@
 // Parsing helpers shared by the commands' option validation.
 
 #include "core/datetime.hpp"
+#include "core/error.hpp"
+#include "stats/stats_options.hpp"
 
 #include <CLI/CLI.hpp>
 
@@ -9,6 +11,10 @@
 #include <vector>
 
 namespace bdisp::tools {
+
+/// The range of every lead-time flag (--lead-h, --leads-h), hours: 0 to beyond the longest forecast
+/// a catalog may hold (ECMWF's extended range reaches 46 days).
+inline constexpr double max_lead_h = 10000.0;
 
 /// Parses a comma-separated list of numbers in [lo, hi]; throws UsageError naming the flag, the
 /// item and the range. `what` describes one item ("a whole number of hours").
@@ -22,6 +28,24 @@ std::vector<long> parse_integer_list(const std::string& text, const std::string&
 /// The check of a numeric flag in [lo, hi] (in place of CLI::Range, which calls "abc" out of
 /// range): "'abc' is not a number", "95 is outside [-90, 90]"; NaN is outside every range.
 CLI::Validator number_range(double lo, double hi);
+
+/// The same for an open interval (lo, hi): a probability in (0, 1).
+CLI::Validator open_number_range(double lo, double hi);
+
+/// Runs a library's parse of a flag's text (`parse(text)`) and turns its DataError into a UsageError
+/// naming the flag: "--thermal: thermal mode 'x' is not one of full, adiabatic, off".
+template <typename Parse>
+auto parse_flag(const std::string& text, const std::string& flag, Parse&& parse) {
+    try {
+        return parse(text);
+    } catch (const DataError& e) {
+        throw UsageError(flag + ": " + e.what());
+    }
+}
+
+/// The statistics options as stats and verify take them: UsageError naming the flag of the first
+/// option out of range (stats::StatsOptions::problem()).
+void check_stats_flags(const stats::StatsOptions& options);
 
 /// A time flag (ISO 8601 UTC, core/datetime.hpp): the instant, or UsageError naming `flag` and the
 /// text. The one place where a bad date on the command line becomes a usage error (exit 2).

@@ -19,7 +19,7 @@ bdisp_add_test(test_cli_hostile SOURCES test_cli_hostile.cpp LIBS bdisp::core nl
 add_dependencies(test_cli_hostile bdisp)
 bdisp_add_test(test_cli_verify SOURCES test_cli_verify.cpp LIBS bdisp::core nlohmann_json::nlohmann_json)
 add_dependencies(test_cli_verify bdisp)
-# Issue 11's acceptance on a 182-day archive, built once by the fixture verify182 (slow).
+# The hindcast acceptance (docs/verification.md) on a 182-day archive, built once by the fixture verify182 (slow).
 add_executable(test_cli_verify_slow test_cli_verify_slow.cpp)
 target_link_libraries(test_cli_verify_slow PRIVATE nlohmann_json::nlohmann_json GTest::gtest GTest::gtest_main bdisp_options
   bdisp_test_support)

@@ -1,5 +1,5 @@
 // The demo scenario end to end (synth -> ingest -> stats -> predict -> disperse -> montecarlo) and
-// the Monte Carlo criteria of issue 6 on it; then --covariance empirical on the demo's catalog.
+// the Monte Carlo criteria of docs/dispersion.md on it; then --covariance empirical on the demo's catalog.
 // A few minutes: labelled `slow` (left out of the sanitizer pass).
 
 #include "tests/support/cli.hpp"
@@ -114,7 +114,7 @@ TEST_F(CliDemo, MonteCarloOnTheDemoScenarioConfirmsTheAnalyticEllipse) {
     EXPECT_NE(lead.err.find("18"), std::string::npos) << lead.err;
 }
 
-// Issue 10's acceptance 2 on the demo scenario: what `bdisp demo` runs (the synth archive's 18 h
+// The LinCov acceptance (docs/dispersion.md) on the demo scenario: what `bdisp demo` runs (the synth archive's 18 h
 // forecast of the 2007-02-23 12 UTC run on its lattice, the catalog's fitted models and u-v
 // correlation, launch 2007-02-24 06 UTC, before sunrise), Monte Carlo with 1000 runs (the demo's
 // seed 1) and default flags against LinCov at every 5 km from 5 km to the top of the linearised

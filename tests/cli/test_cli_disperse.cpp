@@ -23,7 +23,7 @@ namespace {
 fs::path write_trajectory(const fs::path& dir, double top_m, bool with_float) {
     const fs::path p = dir / "traj.csv";
     std::ofstream out(p);
-    out << "time_s,altitude_m,lat_deg,lon_deg,v_east_mps,v_north_mps,v_up_mps,t_air_k,p_air_pa,gas_mass_kg,dvz_dp,"
+    out << "time_s,altitude_m,lat_deg,lon_deg,v_east_m_s,v_north_m_s,v_up_m_s,t_air_k,p_air_pa,gas_mass_kg,dvz_dp,"
            "dvz_dt,dvz_dm\n";
     for (int i = 0; 50.0 * i <= top_m; ++i)
         out << 10.0 * i << "," << 50.0 * i << ",39.93," << 9.70 + 0.0023 * i
@@ -90,7 +90,7 @@ TEST(CliDisperse, BadInputsAreClearErrors) {
     auto cols = run_bdisp("disperse --method eq10 --trajectory '" + (dir / "short.csv").string() + "' --models '" +
                           models.string() + "' --lead 18 --out '" + (dir / "o2").string() + "'");
     EXPECT_EQ(cols.exit_code, 1);
-    EXPECT_NE(cols.err.find("v_east_mps"), std::string::npos) << cols.err;
+    EXPECT_NE(cols.err.find("v_east_m_s"), std::string::npos) << cols.err;
     EXPECT_EQ(run_bdisp("disperse --help").exit_code, 0);
     // LinCov (the default) flies the balloon: a bare trajectory goes with --method eq10.
     const std::string lincov =
@@ -108,7 +108,7 @@ TEST(CliDisperse, ABareTrajectoryTakesItsSensitivitiesFromTheBalloon) {
     const fs::path traj = dir / "bare.csv";
     {
         std::ofstream out(traj);
-        out << "time_s,altitude_m,lat_deg,lon_deg,v_east_mps,v_north_mps,v_up_mps,t_air_k,p_air_pa\n";
+        out << "time_s,altitude_m,lat_deg,lon_deg,v_east_m_s,v_north_m_s,v_up_m_s,t_air_k,p_air_pa\n";
         for (int i = 0; i <= 200; ++i) {
             const double z = 100.0 * i, t = z < 11000 ? 288.15 - 0.0065 * z : 216.65;
             out << 20.0 * i << "," << z << ",39.93," << 9.70 + 0.0019 * i << ",15,2,5," << t << ","
@@ -153,7 +153,7 @@ void positions(const nlohmann::json& c, std::vector<std::pair<double, double>>& 
 
 }  // namespace
 
-// Issue 14: a launch at 34S 179.5W drifting west across the antimeridian, with the error models of
+// a launch at 34S 179.5W drifting west across the antimeridian, with the error models of
 // Arbatax (39.93N 9.70E). disperse warns with the distance and the threshold; its GeoJSON is cut at
 // the antimeridian (RFC 7946 section 3.1.9) with every longitude in [-180, 180], and so is its KML.
 TEST(CliDisperse, AFarLaunchAcrossTheAntimeridianWarnsAndCutsItsGeometry) {
@@ -161,7 +161,7 @@ TEST(CliDisperse, AFarLaunchAcrossTheAntimeridianWarnsAndCutsItsGeometry) {
     const fs::path traj = dir / "pacific.csv";
     {
         std::ofstream out(traj);
-        out << "time_s,altitude_m,lat_deg,lon_deg,v_east_mps,v_north_mps,v_up_mps,t_air_k,p_air_pa,gas_mass_kg,dvz_dp,"
+        out << "time_s,altitude_m,lat_deg,lon_deg,v_east_m_s,v_north_m_s,v_up_m_s,t_air_k,p_air_pa,gas_mass_kg,dvz_dp,"
                "dvz_dt,dvz_dm\n";
         // 8.5 m/s west (0.00092 degrees of longitude per 10 s at 34S): -179.5 to -180.052 at 30 km.
         for (int i = 0; i <= 600; ++i)

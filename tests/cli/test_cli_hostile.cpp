@@ -1,4 +1,4 @@
-// Hostile input on bdisp's own paths (issue 16, items 4-9), as users meet it: the real binary on
+// Hostile input on bdisp's own paths (docs/hostile.md), as users meet it: the real binary on
 // inputs made at test time from the repository's samples, a small `bdisp synth` archive ingested
 // into a real catalog, and the real GRIB files of ../shared/realdata. Each test names its item.
 
@@ -47,7 +47,7 @@ protected:
     static void SetUpTestSuite() {
         s_dir = new fs::path(temp_dir("cli-hostile"));
         const auto r = run_bdisp("synth --out " + q(archive()) +
-                                 " --days 2 --start 2007-01-01 --runs 0 --analysis-hours 0,6,12,18 "
+                                 " --days 2 --start 2007-01-01 --run-hours 0 --analysis-hours 0,6,12,18 "
                                  "--area 41/9/39/10.5 --steps 6");
         ASSERT_EQ(r.exit_code, 0) << r.err;
         const auto i = run_bdisp("ingest --db " + q(*s_dir / "base.sqlite") +

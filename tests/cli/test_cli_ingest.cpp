@@ -172,7 +172,7 @@ TEST(CliIngest, ArchiveFolderGivesEveryProfileWithTheValuesAtTheSite) {
                 return test::archive_value(f, site_lat, site_lon);
             };
             // 24-bit packing of a field spanning ~10 units over the grid: steps of ~1e-6.
-            EXPECT_NEAR(l["t_k"].get<double>(), at_site("t"), 1e-4);
+            EXPECT_NEAR(l["temperature_k"].get<double>(), at_site("t"), 1e-4);
             EXPECT_NEAR(l["u_m_s"].get<double>(), at_site("u"), 1e-4);
             EXPECT_NEAR(l["v_m_s"].get<double>(), at_site("v"), 1e-4);
             // h = R H / (R - H), H = z / g0, R = 6356766 m (DESIGN.md, US Standard Atmosphere 1976).
@@ -186,8 +186,49 @@ TEST(CliIngest, ArchiveFolderGivesEveryProfileWithTheValuesAtTheSite) {
     auto rows = lines(r.out);
     ASSERT_EQ(rows.size(), 1 + 3 * 5u);
     EXPECT_EQ(rows[0],
-              "kind,base_time,step_h,valid_time,number,level_type,level,pressure_pa,altitude_m,u_m_s,v_m_s,t_k");
-    EXPECT_EQ(rows[1].rfind("fc,2020-01-01T00:00:00Z,12,2020-01-01T12:00:00Z,0,isobaric,1,100000,", 0), 0u) << rows[1];
+              "kind,base_time,step_h,valid_time,number,level_type,level,level_unit,pressure_pa,altitude_m,u_m_s,v_m_s,"
+              "temperature_k");
+    // The level column is the GRIB level as the archive's messages give it (hPa), bottom-up.
+    for (std::size_t i = 0; i < test::archive_levels_hpa.size(); ++i)
+        EXPECT_EQ(rows[1 + i].rfind(fmt::format("fc,2020-01-01T00:00:00Z,12,2020-01-01T12:00:00Z,0,isobaric,{},hPa,{},",
+                                                test::archive_levels_hpa[i], test::archive_levels_hpa[i] * 100),
+                                    0),
+                  0u)
+            << rows[1 + i];
+    // What profiles writes, predict --profile reads, extended down to the launch at sea level as a
+    // forecast's profiles are: T linear in altitude from the two lowest levels (docs/model.md).
+    const auto profile_csv = dir / "fc12.csv";
+    std::ofstream(profile_csv) << r.out;
+    const auto traj = dir / "fc12-track.csv";
+    const auto p = run_bdisp("predict --profile " + q(profile_csv) + " --balloon " +
+                             q(fs::path(BDISP_SOURCE_DIR) / "samples" / "balloon-dtft1.json") +
+                             " --launch 2020-01-01T12:00Z --launch-lat-deg 40.5 --launch-lon-deg 9.5 "
+                             "--to-altitude-m 8000 --out " +
+                             q(traj));
+    ASSERT_EQ(p.exit_code, 0) << p.err;
+    const auto track = lines(bdisp::test::slurp(traj));
+    ASSERT_GT(track.size(), 10u);
+    auto cell = [](const std::string& line, std::size_t col) {
+        std::stringstream ss(line);
+        std::string c;
+        for (std::size_t i = 0; i <= col; ++i) std::getline(ss, c, ',');
+        return std::stod(c);
+    };
+    auto level_cell = [&](std::size_t row, const char* name) {
+        std::stringstream ss(rows[0]);
+        std::string c;
+        for (std::size_t i = 0; std::getline(ss, c, ','); ++i)
+            if (c == name) return cell(rows[row], i);
+        return std::nan("");
+    };
+    const double z1 = level_cell(1, "altitude_m"), z2 = level_cell(2, "altitude_m");
+    const double t1 = level_cell(1, "temperature_k"), t2 = level_cell(2, "temperature_k");
+    ASSERT_GT(z1, 0.0) << "the 1000 hPa level lies above the launch, so the profile must be extended";
+    EXPECT_EQ(cell(track[1], 1), 0.0) << track[1];  // altitude_m of the launch row
+    std::stringstream header(track[0]);
+    std::size_t t_col = 0;
+    for (std::string c; std::getline(header, c, ',') && c != "t_air_k";) ++t_col;
+    EXPECT_NEAR(cell(track[1], t_col), t1 + (t2 - t1) / (z2 - z1) * (0.0 - z1), 1e-6) << track[1];
     r = run_bdisp("profiles --db " + q(db) +
                   " --site arbatax --kind an --from 2020-01-02 --to 2020-01-02T12:00 --format csv");
     ASSERT_EQ(r.exit_code, 0) << r.err;
@@ -225,7 +266,8 @@ TEST(CliIngest, AChangedFileReplacesWhatItGave) {
     const auto j = nlohmann::json::parse(r.out);
     ASSERT_EQ(j.size(), 1u);
     ArchiveField f{"an", t0, 0, "t", 1000};
-    EXPECT_NEAR(j[0]["levels"][0]["t_k"].get<double>(), test::archive_value(f, site_lat, site_lon, 3.0), 1e-4);
+    EXPECT_NEAR(j[0]["levels"][0]["temperature_k"].get<double>(), test::archive_value(f, site_lat, site_lon, 3.0),
+                1e-4);
     db::Catalog cat(db, db::OpenMode::read_only);
     const auto site = cat.require_site("arbatax");
     EXPECT_EQ(cat.sources(site.id).size(), 8u);
@@ -534,7 +576,7 @@ TEST(CliIngest, RealFilesThatCannotBeUsedAreRecordedAndTheRunGoesOn) {
     EXPECT_EQ(src.at(good.string()).status, "ok");
 }
 
-// --- Hostile input (issue 14, 16.1-16.3): each file decoded in a supervised worker process. ---
+// --- Hostile input (docs/robustness.md): each file decoded in a supervised worker process. ---
 
 TEST(CliIngest, DevZeroEndsQuicklyWithNoGribMessageFound) {
     TempDir dir;
@@ -596,7 +638,7 @@ TEST(CliIngest, AWorkerKilledByASignalFailsItsFileNamingTheSignal) {
 }
 
 TEST(CliIngest, AFolderOfCorruptMutantsOfARealFileFailsEachWithItsSentenceAndStoresTheGoodFiles) {
-    // The crash kinds of issue 14 and 16.1-16.3, made here from the first message of a real NCEP
+    // The crash kinds of docs/robustness.md, made here from the first message of a real NCEP
     // file (and its first multi-field message), next to a good archive.
     const auto real = test::realdata("jswhit__pygrib__gfs.t12z.pgrbf120.2p5deg.grib2");
     if (!fs::exists(real)) GTEST_SKIP() << real << " is absent (../shared/realdata holds the real GRIB files)";
@@ -690,7 +732,7 @@ TEST(CliIngest, AFolderOfCorruptMutantsOfARealFileFailsEachWithItsSentenceAndSto
     }
 }
 
-// --- Bad input as a new user meets it (issue 14): a file that gives nothing says why. ---
+// --- Bad input as a new user meets it : a file that gives nothing says why (docs/ingest.md). ---
 
 // hpa_and_pa.grib: t at 1 hPa, 10 Pa and 1 Pa; the 1 Pa field has a bitmap with no value at all
 // (grib_ls: numberOfValues 0 of numberOfDataPoints 2664). Its message is named with the reason.

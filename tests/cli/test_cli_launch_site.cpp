@@ -20,7 +20,7 @@ TEST(CliLaunchSite, CommandLineSiteOverridesTheBalloonFileAndIsSaid) {
                              "--launch-lon -20.25 --launch-altitude-m 300 --out '" +
                              out.string() + "'");
     ASSERT_EQ(r.exit_code, 0) << r.err;
-    EXPECT_NE(r.err.find("--launch-lat 45.5 (the balloon file says 39.93)"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("--launch-lat-deg 45.5 (the balloon file says 39.93)"), std::string::npos) << r.err;
     std::ifstream in(out);
     std::string header, first;
     std::getline(in, header);
@@ -70,9 +70,9 @@ TEST(CliProgress, MonteCarloShowsRunsDoneOnlyWhenAsked) {
     const auto quiet = run_bdisp(base);
     ASSERT_EQ(quiet.exit_code, 0) << quiet.err;
     EXPECT_EQ(quiet.err.find("runs\r"), std::string::npos);
-    EXPECT_EQ(quiet.err.find("\rmontecarlo:"), std::string::npos) << quiet.err;
+    EXPECT_EQ(quiet.err.find("\rbdisp montecarlo:"), std::string::npos) << quiet.err;
     const auto shown = run_bdisp(base + " --progress");
     ASSERT_EQ(shown.exit_code, 0) << shown.err;
-    EXPECT_NE(shown.err.find("\rmontecarlo: 10/20 runs"), std::string::npos) << shown.err;
-    EXPECT_NE(shown.err.find("\rmontecarlo: 20/20 runs\n"), std::string::npos) << shown.err;
+    EXPECT_NE(shown.err.find("\rbdisp montecarlo: 10/20 runs"), std::string::npos) << shown.err;
+    EXPECT_NE(shown.err.find("\rbdisp montecarlo: 20/20 runs\n"), std::string::npos) << shown.err;
 }

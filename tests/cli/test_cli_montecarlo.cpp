@@ -98,7 +98,7 @@ TEST(CliPlotSensitivity, DrawsAnalyticAndNumericAlongTheSampleAscent) {
 
 namespace {
 
-// Acceptance (issue 10): Monte Carlo, 1000 runs, default flags (LinCov), sample balloon on the
+// Acceptance (docs/dispersion.md): Monte Carlo, 1000 runs, default flags (LinCov), sample balloon on the
 // standard atmosphere with the Arbatax wind profile: sample/LinCov sigma within 0.95-1.05 from
 // 5 km to the top, E-N correlation within 0.05, coverage of the P = 0.997 ellipse within 3
 // binomial standard errors, every run counted. Beside it, Eq. (10) with the paper's analytic
@@ -154,7 +154,7 @@ TEST(CliMonteCarloAcceptance, LinCovHoldsTheDispersedAscentsOfADaytimeLaunch) {
     check_lincov_against_monte_carlo("2007-02-24T10:00Z", "day");
 }
 
-// The night launch (issue 10, measured 2026-12-20; docs/dispersion.md, "The night launch"). LinCov's
+// The night launch (measured 2026-12-20; docs/dispersion.md, "The night launch"). LinCov's
 // Jacobians are right at night (LinCovJacobian.* on a night ascent), but the sample is not Gaussian:
 // the gas-mass error is 71% of the sigma_E variance at 20 km at night (55% by day: the gas colder
 // than the air, the ascent slower) and the drift is convex in it (less gas: a slower ascent, longer

@@ -28,7 +28,7 @@ constexpr double pi = 3.14159265358979323846;
 fs::path write_trajectory(const fs::path& dir) {
     const fs::path p = dir / "traj.csv";
     std::ofstream out(p);
-    out << "time_s,altitude_m,lat_deg,lon_deg,v_east_mps,v_north_mps,v_up_mps,t_air_k,p_air_pa,gas_mass_kg,dvz_dp,dvz_"
+    out << "time_s,altitude_m,lat_deg,lon_deg,v_east_m_s,v_north_m_s,v_up_m_s,t_air_k,p_air_pa,gas_mass_kg,dvz_dp,dvz_"
            "dt,dvz_dm\n";
     for (int i = 0; i <= 600; ++i)
         out << 10.0 * i << "," << 50.0 * i << "," << 39.93 + 0.0004 * i << "," << 9.70 + 0.0023 * i

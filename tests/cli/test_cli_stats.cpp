@@ -7,6 +7,7 @@
 #include "db/catalog.hpp"
 #include "db/statement.hpp"
 #include "tests/support/cli.hpp"
+#include "tests/support/shared_folder.hpp"
 
 #include <gtest/gtest.h>
 
@@ -25,6 +26,7 @@
 #include <thread>
 
 using bdisp::test::run_bdisp;
+using bdisp::test::shared_folder;
 using bdisp::test::temp_dir;
 namespace fs = std::filesystem;
 
@@ -65,15 +67,20 @@ long expected_pairs(int lead_h, int month, std::int64_t from = 0, std::int64_t t
 class CliStats : public ::testing::Test {
 protected:
     static void SetUpTestSuite() {
-        s_dir = new fs::path(temp_dir("cli-stats"));
+        // Made once for every test process of the build (tests/support/shared_folder.hpp); the tests
+        // copy the catalog before writing to it.
+        const std::string synth = " --days " + std::to_string(days) +
+                                  " --start 2007-01-01 --run-hours 0,12 --analysis-hours 0,6,12,18 "
+                                  "--bbox-deg 41/9/39/10.5 --steps-h 6,18";
+        const std::string ingest = " --site arbatax --lat-deg 39.93 --lon-deg 9.70 --no-progress ";
+        s_dir = new fs::path(shared_folder("cli-stats", synth + ingest, [&](const fs::path& dir) {
+            const auto r = run_bdisp("synth --out " + q(dir / "archive") + synth);
+            EXPECT_EQ(r.exit_code, 0) << r.err;
+            const auto i = run_bdisp("ingest --db " + q(dir / "base.sqlite") + ingest + q(dir / "archive"));
+            EXPECT_EQ(i.exit_code, 0) << i.err;
+            return r.exit_code == 0 && i.exit_code == 0;
+        }));
         const auto archive = *s_dir / "archive";
-        const auto r = run_bdisp("synth --out " + q(archive) + " --days " + std::to_string(days) +
-                                 " --start 2007-01-01 --runs 0,12 --analysis-hours 0,6,12,18 --area 41/9/39/10.5 "
-                                 "--steps 6,18");
-        ASSERT_EQ(r.exit_code, 0) << r.err;
-        const auto i = run_bdisp("ingest --db " + q(*s_dir / "base.sqlite") +
-                                 " --site arbatax --lat 39.93 --lon 9.70 --no-progress " + q(archive));
-        ASSERT_EQ(i.exit_code, 0) << i.err;
         const auto truth = nlohmann::json::parse(slurp(archive / "truth.json"));
         s_truth = new std::map<std::pair<double, std::string>, std::pair<double, double>>;
         for (const auto& m : truth["models"])
@@ -132,7 +139,7 @@ TEST_F(CliStats, FitsEveryLeadVariableAndEstimatorNearTheInjectedTruth) {
     EXPECT_EQ(t.out.find(" grid "), std::string::npos) << t.out;
 }
 
-// Issue 14: disperse with the catalog's models of Arbatax warns, naming the site and its position
+// disperse with the catalog's models of Arbatax warns, naming the site and its position
 // from the catalog, when the launch is more than 500 km away (34S 179.5W), and not near the site.
 TEST_F(CliStats, DisperseWarnsWhenTheLaunchIsFarFromTheSiteOfTheCatalogModels) {
     const auto db = catalog("far");
@@ -142,7 +149,7 @@ TEST_F(CliStats, DisperseWarnsWhenTheLaunchIsFarFromTheSiteOfTheCatalogModels) {
     auto trajectory = [&](const std::string& name, double lat, double lon) {
         const fs::path p = dir / name;
         std::ofstream out(p);
-        out << "time_s,altitude_m,lat_deg,lon_deg,v_east_mps,v_north_mps,v_up_mps,t_air_k,p_air_pa,gas_mass_kg,dvz_dp,"
+        out << "time_s,altitude_m,lat_deg,lon_deg,v_east_m_s,v_north_m_s,v_up_m_s,t_air_k,p_air_pa,gas_mass_kg,dvz_dp,"
                "dvz_dt,dvz_dm\n";
         for (int i = 0; i <= 200; ++i)
             out << 10.0 * i << "," << 50.0 * i << "," << lat << "," << lon << ",0,0,5,250,20000,792,-4e-5,0.01,0.002\n";
@@ -297,7 +304,7 @@ TEST_F(CliStats, BadInputIsOneClearMessageAndTheRestIsStored) {
     const auto z = run_bdisp("stats --db " + q(db) + " --site arbatax --leads 18 --max-lag 300 --bootstrap 0");
     EXPECT_EQ(z.exit_code, 1);
     EXPECT_NE(z.err.find("outside the lag range"), std::string::npos) << z.err;
-    // query exits 1 when nothing matches (issue 16), still printing the empty JSON array.
+    // query exits 1 when nothing matches, still printing the empty JSON array.
     const auto q18 = run_bdisp("query --db " + q(db) + " --format json --lead 18");
     rows = nlohmann::json::parse(q18.out);
     EXPECT_EQ(q18.exit_code, rows.empty() ? 1 : 0) << q18.err;

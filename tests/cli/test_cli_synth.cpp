@@ -26,8 +26,9 @@ TEST(CliMain, HelpListsCommandsAndExitCodes) {
 TEST(CliSynth, HelpExplainsEveryFlagWithUnits) {
     const auto r = run_bdisp("synth --help");
     EXPECT_EQ(r.exit_code, 0);
-    for (const char* flag : {"--out", "--lat", "--lon", "--days", "--edition", "--height-param", "--levels", "--grid",
-                             "--area", "--steps", "--layout", "--seed", "--force", "--truth-in"})
+    for (const char* flag :
+         {"--out", "--lat-deg", "--lon-deg", "--days", "--edition", "--height-param", "--levels", "--grid",
+          "--grid-step-deg", "--bbox-deg", "--steps-h", "--run-hours", "--layout", "--seed", "--force", "--truth-in"})
         EXPECT_NE(r.out.find(flag), std::string::npos) << flag;
     EXPECT_NE(r.out.find("degrees"), std::string::npos);
     EXPECT_NE(r.out.find("EXIT STATUS"), std::string::npos);
@@ -42,7 +43,8 @@ TEST(CliSynth, BadOptionValuesAreUsageErrorsNamingTheFlag) {
     for (const Case& c :
          {Case{"--days -3", "--days"}, Case{"--levels era6", "--levels"}, Case{"--lat 95", "--lat"},
           Case{"--edition 3", "--edition"}, Case{"--steps 6,x", "--steps"}, Case{"--start 2007-02-30", "--start"},
-          Case{"--area 41/9/42/10", "--area"}, Case{"--lat 20 --area 41/9/39/10.5", "outside"}}) {
+          Case{"--area 41/9/42/10", "--bbox-deg"}, Case{"--lat 20 --area 41/9/39/10.5", "outside"},
+          Case{"--runs 0", "--run-hours"}, Case{"--dz-m 5", "--dz-m"}}) {
         const auto r = run_bdisp("synth --out '" + (dir / "x").string() + "' " + c.args);
         EXPECT_EQ(r.exit_code, 2) << c.args << ": " << r.err;
         EXPECT_NE(r.err.find(c.expected), std::string::npos) << c.args << ": " << r.err;

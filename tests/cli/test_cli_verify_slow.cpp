@@ -1,4 +1,4 @@
-// Acceptance of issue 11 on a 182-day `bdisp synth` archive with time-correlated errors (the
+// The hindcast acceptance (docs/verification.md) on a 182-day `bdisp synth` archive with time-correlated errors (the
 // defaults: tau 36 h along a run, 48 h between runs at one valid time), shared by the tests through
 // the CTest fixture verify182 (the archive and catalog are built once, by VerifyArchive.Build).
 // Truth: truth.json (what synth injected) and the chi^2_2 law of d^2 under a calibrated Gaussian.
@@ -58,9 +58,10 @@ TEST(VerifyArchive, Build) {
     if (fs::exists(data_dir / "done")) GTEST_SKIP() << "the archive of " << data_dir << " is built";
     fs::remove_all(data_dir);
     fs::create_directories(data_dir);
-    const auto s = run_bdisp("synth --out " + q(data_dir / "archive") +
-                             " --days 182 --start 2007-01-01 --runs 0,12 --steps 6,12,18,24 --area 40.5/9.2/39.5/10.2 "
-                             "--grid-step 0.5");
+    const auto s =
+        run_bdisp("synth --out " + q(data_dir / "archive") +
+                  " --days 182 --start 2007-01-01 --run-hours 0,12 --steps 6,12,18,24 --area 40.5/9.2/39.5/10.2 "
+                  "--grid-step 0.5");
     ASSERT_EQ(s.exit_code, 0) << s.err;
     const auto i = run_bdisp("ingest --db " + q(catalog) + " --site arbatax --lat 39.93 --lon 9.70 --no-progress " +
                              q(data_dir / "archive"));
@@ -109,7 +110,7 @@ TEST(VerifyAcceptance, TheCovarianceEllipseHoldsItsProbabilityAt10To30Km) {
             EXPECT_LE(std::abs((*cov)["z"].get<double>()), 3.0)
                 << a["altitude_m"] << " m, P " << p << ": " << cov->dump();
         }
-        // Issue 11 asks for 10%. Measured 1.18 at 10 km (1.10 at 20 km, 1.09 at 30 km): the
+        // The aim is 10%. Measured 1.18 at 10 km (1.10 at 20 km, 1.09 at 30 km): the
         // acceptance is not met at 10 km (docs/verification.md); the test holds the measured state.
         const double tol = a["altitude_m"].get<double>() < 15000.0 ? 0.25 : 0.1;
         EXPECT_NEAR(c["mean_half_d2"].get<double>(), 1.0, tol) << a["altitude_m"];

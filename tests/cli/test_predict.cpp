@@ -146,7 +146,7 @@ TEST(CliPredict, BadInputIsOneClearSentenceAndTheRightExitCode) {
     EXPECT_EQ(r.code, 0) << r.output;
     r = run("predict --balloon " + sample("balloon-dtft1.json") + " --launch 2007-02-24T10:00Z --out " + out.string());
     EXPECT_EQ(r.code, 1) << r.output;
-    EXPECT_NE(r.output.find("--overwrite"), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find("--force"), std::string::npos) << r.output;
 }
 
 TEST(CliPredict, AProfileThatEndsTooLowWritesWhatExistsAndExitsOne) {
@@ -280,7 +280,8 @@ TEST(CliPredictRealData, ALaunchTheForecastDoesNotCoverIsAClearError) {
             " --launch 2018-11-15T12:00Z --base 2018-11-13T00:00Z --forecast " + grib.string() + " --out " +
             out.string());
     EXPECT_EQ(r.code, 1) << r.output;
-    EXPECT_NE(r.output.find("--base"), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find("the forecast run 2018-11-13T00:00:00Z asked for is not in the files"), std::string::npos)
+        << r.output;
 }
 
 TEST(CliPredictRealData, IfsFieldsInterpolatedHorizontallyStayCloseToTheSiteProfile) {
@@ -362,7 +363,7 @@ TEST(CliPredictRealData, ALaunchSiteOutsideTheForecastGridIsAClearError) {
 }
 
 // A forecast folder as users keep it, with a README and bdisp synth's truth.json beside the GRIB
-// files (issue 14): the other files are named on stderr and left out; a folder without any GRIB
+// files (hostile GRIB, docs/robustness.md): the other files are named on stderr and left out; a folder without any GRIB
 // file is one sentence naming it.
 TEST(CliPredictRealData, AForecastFolderWithOtherFilesNamesThemAndFliesOnItsGribFiles) {
     const auto grib = realdata("ecmwf__metview-python__forecast_ml.grib");
@@ -395,7 +396,7 @@ TEST(CliPredictRealData, AForecastFolderWithOtherFilesNamesThemAndFliesOnItsGrib
     std::filesystem::remove_all(dir);
 }
 
-// Issue 14: predict decodes each forecast file in a supervised worker process, as ingest does.
+// predict decodes each forecast file in a supervised worker process, as ingest does.
 // The track is the same bit for bit as decoding in the process (--no-isolation), on the lattice
 // (the default) and at the site; a file whose decoding hangs (a named pipe nobody writes to: the
 // worker's open blocks) stops after --decode-timeout with one sentence, and a worker killed by

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""A small hostile run against the bdisp binary (issue 16): mutants made from real inputs, run
+"""A small hostile run against the bdisp binary (hostile input, docs/hostile.md): mutants made from real inputs, run
 through the real commands, classified by outcome. Not part of ./run test (it takes minutes); the
 figures it prints are in docs/hostile.md.
 
@@ -199,7 +199,7 @@ def main():
             record("predict", kind, rc, err, hung, [out])
         # Catalog pages overwritten, through profiles and check.
         arch = os.path.join(work, "archive")
-        rc, err, _ = run([a.bdisp, "synth", "--out", arch, "--days", "2", "--steps", "6", "--runs", "0",
+        rc, err, _ = run([a.bdisp, "synth", "--out", arch, "--days", "2", "--steps", "6", "--run-hours", "0",
                           "--area", "41/9/39/10.5"], 600, env)
         base = os.path.join(work, "base.sqlite")
         rc, err, _ = run([a.bdisp, "ingest", "--db", base, "--site", "s", "--lat", "39.93", "--lon", "9.7",

@@ -1,5 +1,5 @@
 // The checks of a GRIB message on its bytes (ingest/grib_scan.hpp) and the multi-field split,
-// issues 14 and 16.1-16.3. Every input is generated here from ecCodes samples or the real files;
+// hostile GRIB (docs/robustness.md). Every input is generated here from ecCodes samples or the real files;
 // section offsets come from ecCodes' own keys (offsetSectionN, sectionNLength) of the clean message.
 
 #include "ingest/grib_decoder.hpp"
@@ -100,8 +100,8 @@ TEST(GribScan, RepeatedSectionsAreSplitIntoFieldsWithTheirOwnValues) {
 }
 
 TEST(GribScan, LengthMismatchIsACorruptMessageNotAMultiFieldOne) {
-    // Issue 16.1: a 7777 before the declared end (8 more bytes, the last four 7777 again) once
-    // switched ecCodes' multi-field mode on.
+    // Multi-field messages (docs/robustness.md): a 7777 before the declared end (8 more bytes, the last four 7777
+    // again) once switched ecCodes' multi-field mode on.
     auto h = t_message(500, 250.0);
     Bytes m = message_bytes(h.get());
     m.insert(m.end(), {0, 0, 0, 0, '7', '7', '7', '7'});
@@ -207,7 +207,7 @@ TEST(GribFile, DeclaredLengthBeyondTheFileIsTruncatedNotRead) {
 }
 
 TEST(SiteInterpolator, GaussianNumberBeyondWhatTheRowsAllowIsRefused) {
-    // Issue 16.2: N = 10^6 made ecCodes compute Gaussian latitudes for minutes.
+    // Gaussian N (docs/robustness.md): N = 10^6 made ecCodes compute Gaussian latitudes for minutes.
     auto h = test::make_message("regular_gg_pl_grib2",
                                 {{"dataType", std::string("an")}, {"shortName", std::string("t")}, {"level", 500L}});
     const long n = key(h.get(), "N");

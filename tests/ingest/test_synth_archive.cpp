@@ -50,7 +50,7 @@ struct Archive {
 Archive synth_and_decode(const test::TempDir& dir, const std::string& options) {
     const auto out = dir / "archive";
     test::run_command(std::string(BDISP_BINARY) + " synth --out " + out.string() +
-                      " --days 1 --levels opendata --steps 6,18 --runs 0 --dump-errors " + options + " 2>&1");
+                      " --days 1 --levels opendata --steps 6,18 --run-hours 0 --dump-errors " + options + " 2>&1");
     std::vector<std::filesystem::path> files;
     for (const auto& e : std::filesystem::recursive_directory_iterator(out))
         if (e.is_regular_file() && e.path().extension() == ".grib") files.push_back(e.path());

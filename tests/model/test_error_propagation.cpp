@@ -144,8 +144,8 @@ TEST(ErrorPropagation, RejectsNonPositiveAscentRate) {
 
 TEST(Ellipse, ScaleGivesTheProbabilityOfA2DGaussian) {
     EXPECT_NEAR(ellipse_scale_for_probability(1 - std::exp(-4.5)), 3.0, 1e-12);  // k = 3 <-> P = 0.98889
-    EXPECT_THROW(ellipse_scale_for_probability(1.0), UsageError);
-    EXPECT_THROW(ellipse_scale_for_probability(0.0), UsageError);
+    EXPECT_THROW(ellipse_scale_for_probability(1.0), DataError);
+    EXPECT_THROW(ellipse_scale_for_probability(0.0), DataError);
     // Coverage of correlated Gaussian samples by the covariance ellipse: P within 4 binomial sigmas.
     const double se = 3000, sn = 1500, rho = 0.6, p = 0.9;
     const Ellipse e = covariance_ellipse(se * se, sn * sn, rho * se * sn, ellipse_scale_for_probability(p));

@@ -1,4 +1,4 @@
-// Hostile input for the model stage (issue 16, items 4 and 5): values outside their physical
+// Hostile input for the model stage (hostile input, docs/hostile.md): values outside their physical
 // ranges are refused with the field named, the integrator ends a run whose step collapses or whose
 // step budget is spent, and no NaN leaves the simulator. Inputs are made at test time from the
 // sample balloon and profile files of the repository.

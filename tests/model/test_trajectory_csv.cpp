@@ -16,12 +16,12 @@ std::filesystem::path write(const std::string& name, const std::string& text) {
     std::ofstream(p) << text;
     return p;
 }
-const std::string header = "time_s,altitude_m,lat_deg,lon_deg,v_east_mps,v_north_mps,v_up_mps,t_air_k,p_air_pa";
+const std::string header = "time_s,altitude_m,lat_deg,lon_deg,v_east_m_s,v_north_m_s,v_up_m_s,t_air_k,p_air_pa";
 }  // namespace
 
 TEST(TrajectoryCsv, ReadsColumnsInAnyOrderWithExtraColumns) {
     const auto p = write("a.csv",
-                         "note,altitude_m,time_s,lat_deg,lon_deg,v_east_mps,v_north_mps,v_up_mps,t_air_k,p_air_pa\n"
+                         "note,altitude_m,time_s,lat_deg,lon_deg,v_east_m_s,v_north_m_s,v_up_m_s,t_air_k,p_air_pa\n"
                          "x,0,0,39.93,9.7,1,2,5,288,101325\nx,500,100,39.94,9.71,1.5,2.5,5.2,285,95000\n");
     const auto t = read_trajectory_csv(p);
     ASSERT_EQ(t.size(), 2u);
@@ -50,7 +50,7 @@ TEST(TrajectoryCsv, NamesTheMissingColumnAndTheBadCell) {
         read_trajectory_csv(p);
         FAIL();
     } catch (const DataError& e) {
-        EXPECT_NE(std::string(e.what()).find("v_east_mps"), std::string::npos) << e.what();
+        EXPECT_NE(std::string(e.what()).find("v_east_m_s"), std::string::npos) << e.what();
         EXPECT_NE(std::string(e.what()).find("d.csv"), std::string::npos) << e.what();
     }
     const auto bad = write("e.csv", header + "\n0,0,39.9,9.7,1,2,5,288,101325\n100,abc,39.9,9.7,1,2,5,285,95000\n");
@@ -70,4 +70,17 @@ TEST(TrajectoryCsv, AscendingPartSkipsTheLaunchFromRestAndStopsAtFloat) {
     const auto r = ascending_rows(read_trajectory_csv(p));
     EXPECT_EQ(r.first, 1u);
     EXPECT_EQ(r.last, 3u);
+}
+
+TEST(TrajectoryCsv, AFileWithTheOldMpsColumnNamesReadsTheSame) {
+    // Trajectories written before the columns took the unit suffix of the rest (v_east_mps).
+    const std::string rows = "0,0,39.93,9.7,1,2,5,288,101325\n100,500,39.94,9.71,1.5,2.5,5.2,285,95000\n";
+    const auto now = read_trajectory_csv(write("now.csv", header + "\n" + rows));
+    const auto old = read_trajectory_csv(write(
+        "old.csv", "time_s,altitude_m,lat_deg,lon_deg,v_east_mps,v_north_mps,v_up_mps,t_air_k,p_air_pa\n" + rows));
+    ASSERT_EQ(old.size(), 2u);
+    EXPECT_EQ(old.v_east_m_s, now.v_east_m_s);
+    EXPECT_EQ(old.v_north_m_s, now.v_north_m_s);
+    EXPECT_EQ(old.v_up_m_s, now.v_up_m_s);
+    EXPECT_EQ(old.v_up_m_s[1], 5.2);
 }

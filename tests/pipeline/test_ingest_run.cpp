@@ -110,5 +110,5 @@ TEST(IngestFiles, UnchangedFilesAreSkippedAndChangedOnesReingested) {
     EXPECT_EQ(s.n_ok, 5) << "other decode options re-ingest every file";
     EXPECT_THROW(
         ingest_files(cat, site, a.files, a.decoder(), test_assembler, {0, "x"}, std::nullopt, nullptr, nullptr),
-        UsageError);
+        DataError);
 }

@@ -63,7 +63,7 @@ TEST(Gnuplot, DrawsSvgWithLabelsAndMultiplot) {
 
 TEST(Gnuplot, RejectsUnknownExtensionAndEmptyFigure) {
     const auto dir = bdisp::test::temp_dir("plot-bad");
-    EXPECT_THROW(draw(sample_figure(), dir / "x.jpg"), bdisp::UsageError);
+    EXPECT_THROW(draw(sample_figure(), dir / "x.jpg"), bdisp::DataError);
     Figure empty;
     EXPECT_THROW(draw(empty, dir / "x.png"), bdisp::DataError);
 }

@@ -306,7 +306,7 @@ TEST(ErrorAccumulator, RefusesToMergeDifferentOptions) {
     ErrorAccumulator b(o);
     EXPECT_THROW(a.merge(b), DataError);
     o.dz_m = 0.0;
-    EXPECT_THROW(ErrorAccumulator{o}, UsageError);
+    EXPECT_THROW(ErrorAccumulator{o}, DataError);
 }
 
 TEST(ErrorModelFit, SaysHowManyPairsAreNeeded) {
@@ -333,7 +333,7 @@ TEST(ErrorAccumulator, AnEstimatorTurnedOffIsNotAccumulated) {
     EXPECT_THROW(acc.summary(Estimator::levels), DataError);
     EXPECT_EQ(acc.summary(Estimator::grid).n_pairs, 5);
     o.grid_estimator = false;
-    EXPECT_THROW(ErrorAccumulator{o}, UsageError);
+    EXPECT_THROW(ErrorAccumulator{o}, DataError);
 }
 
 // What the CLI stores for a lead: every model when there are enough pairs; with too few, nothing

@@ -1,6 +1,6 @@
 #pragma once
 // The Monte Carlo's expectation with the gas-mass error taken exactly and the atmospheric errors
-// linearly (LinCov given the gas mass), through the bdisp binary: what the issue 10 acceptance tests
+// linearly (LinCov given the gas mass), through the bdisp binary: what the LinCov acceptance tests
 // compare a 1000-run sample with where the gas-mass response is not linear (docs/dispersion.md,
 // "The night launch: the gas-mass error is not linear").
 

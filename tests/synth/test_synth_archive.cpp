@@ -137,7 +137,7 @@ TEST_P(SynthArchive, MessagesHaveTheKeysOfAMarsRetrieval) {
 TEST_P(SynthArchive, AnalysisIsHydrostaticAndGeostrophic) {
     const int edition = GetParam();
     const auto dir = temp_dir("synth-physics");
-    const auto r = run_bdisp("synth --out '" + dir.string() + "' --days 1 --steps 6 --runs 0 --edition " +
+    const auto r = run_bdisp("synth --out '" + dir.string() + "' --days 1 --steps 6 --run-hours 0 --edition " +
                              std::to_string(edition) + " --lat 40 --lon 9.75 --area 41/9/39/10.5");
     ASSERT_EQ(r.exit_code, 0) << r.err;
     const auto msgs = read_all(dir / "an" / "an_20070101_00.grib", true);
@@ -173,7 +173,7 @@ TEST_P(SynthArchive, RecoversTheInjectedPressureErrorAtFixedAltitude) {
     const int edition = GetParam();
     const auto dir = temp_dir("synth-dp");
     const auto r =
-        run_bdisp("synth --out '" + dir.string() + "' --days 2 --steps 18 --runs 12 --edition " +
+        run_bdisp("synth --out '" + dir.string() + "' --days 2 --steps 18 --run-hours 12 --edition " +
                   std::to_string(edition) + " --lat 40 --lon 9.75 --area 41/9/39/10.5 --dump-errors --bits 24");
     ASSERT_EQ(r.exit_code, 0) << r.err;
     // Forecast 2007-01-01 12 UTC + 18 h and the analysis valid 2007-01-02 06 UTC.
@@ -241,7 +241,7 @@ INSTANTIATE_TEST_SUITE_P(BothEditions, SynthArchive, ::testing::Values(1, 2));
 
 TEST(SynthArchiveOptions, GeopotentialHeightIsGeopotentialOverG0) {
     const auto a = temp_dir("synth-z"), b = temp_dir("synth-gh");
-    const std::string common = " --days 1 --steps 6 --runs 0 --analysis-hours 0 --area 41/9/39/10.5 --bits 24";
+    const std::string common = " --days 1 --steps 6 --run-hours 0 --analysis-hours 0 --area 41/9/39/10.5 --bits 24";
     ASSERT_EQ(run_bdisp("synth --out '" + a.string() + "'" + common).exit_code, 0);
     ASSERT_EQ(run_bdisp("synth --height-param gh --out '" + b.string() + "'" + common).exit_code, 0);
     const auto z = read_dir(a), gh = read_dir(b);
@@ -260,9 +260,10 @@ TEST(SynthArchiveOptions, GeopotentialHeightIsGeopotentialOverG0) {
 
 TEST(SynthArchiveOptions, OpenDataLevelsAndReducedGaussianGrid) {
     const auto dir = temp_dir("synth-gg");
-    const auto r = run_bdisp("synth --out '" + dir.string() +
-                             "' --days 1 --steps 6 --runs 0 --analysis-hours 0 --levels opendata --grid reduced_gg "
-                             "--gaussian-n 32 --edition 1");
+    const auto r =
+        run_bdisp("synth --out '" + dir.string() +
+                  "' --days 1 --steps 6 --run-hours 0 --analysis-hours 0 --levels opendata --grid reduced_gg "
+                  "--gaussian-n 32 --edition 1");
     ASSERT_EQ(r.exit_code, 0) << r.err;
     const auto msgs = read_dir(dir, true);
     ASSERT_EQ(msgs.size(), 2u * 13u * 4u);
@@ -293,7 +294,7 @@ TEST(SynthArchiveOptions, SameSeedGivesByteIdenticalFilesOnAnyThreadCount) {
 TEST(SynthArchiveOptions, PerParamLayoutSplitsEveryParameter) {
     const auto dir = temp_dir("synth-split");
     ASSERT_EQ(run_bdisp("synth --out '" + dir.string() +
-                        "' --days 1 --steps 6 --runs 0 --analysis-hours 0 "
+                        "' --days 1 --steps 6 --run-hours 0 --analysis-hours 0 "
                         "--area 41/9/39/10.5 --layout per-param")
                   .exit_code,
               0);

@@ -7,7 +7,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <map>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -22,21 +24,22 @@ const std::string nowhere = "/nonexistent-bdisp-test";
 const std::map<std::string, std::vector<std::string>>& minimal_arguments() {
     static const std::map<std::string, std::vector<std::string>> m{
         {"synth", {"--out", nowhere + "/archive"}},
-        {"ingest", {nowhere + "/a.grib", "--db", nowhere + "/c.db", "--site", "S", "--lat", "39.93", "--lon", "9.7"}},
+        {"ingest",
+         {nowhere + "/a.grib", "--db", nowhere + "/c.db", "--site", "S", "--lat-deg", "39.93", "--lon-deg", "9.7"}},
         {"profiles", {"--db", nowhere + "/c.db", "--site", "S"}},
         {"sources", {"--db", nowhere + "/c.db", "--site", "S"}},
         {"stats", {"--db", nowhere + "/c.db", "--site", "S"}},
         {"query", {"--db", nowhere + "/c.db"}},
-        {"plot", {"acf", "--out", nowhere + "/acf.png", "--db", nowhere + "/c.db", "--site", "S", "--lead", "12"}},
+        {"plot", {"acf", "--out", nowhere + "/acf.png", "--db", nowhere + "/c.db", "--site", "S", "--lead-h", "12"}},
         {"predict", {"--balloon", nowhere + "/b.json", "--launch", "2007-02-24T10:00Z", "--out", nowhere + "/t.csv"}},
         {"disperse",
-         {"--balloon", nowhere + "/b.json", "--launch", "2007-02-24T10:00Z", "--lead", "12", "--db", nowhere + "/c.db",
-          "--site", "S", "--out", nowhere + "/d"}},
+         {"--balloon", nowhere + "/b.json", "--launch", "2007-02-24T10:00Z", "--lead-h", "12", "--db",
+          nowhere + "/c.db", "--site", "S", "--out", nowhere + "/d"}},
         {"montecarlo",
-         {"--balloon", nowhere + "/b.json", "--launch", "2007-02-24T10:00Z", "--lead", "12", "--db", nowhere + "/c.db",
-          "--site", "S", "--out", nowhere + "/m"}},
+         {"--balloon", nowhere + "/b.json", "--launch", "2007-02-24T10:00Z", "--lead-h", "12", "--db",
+          nowhere + "/c.db", "--site", "S", "--out", nowhere + "/m"}},
         {"verify",
-         {"--db", nowhere + "/c.db", "--site", "S", "--lead", "12", "--balloon", nowhere + "/b.json", "--out",
+         {"--db", nowhere + "/c.db", "--site", "S", "--lead-h", "12", "--balloon", nowhere + "/b.json", "--out",
           nowhere + "/v"}},
         {"report", {"--disperse", nowhere + "/d", "--out", nowhere + "/r.html"}},
         {"window",
@@ -101,9 +104,9 @@ TEST(Commands, ANonNumberIsCalledSoAndAnOutOfRangeValueNamesItsRange) {
     for (const auto& c : make_commands()) {
         if (c->name() != "ingest") continue;
         std::vector<std::string> args = minimal_arguments().at("ingest");
-        args[6] = "abc";  // --lat abc
+        args[6] = "abc";  // --lat-deg abc
         std::string m = usage_error(*c, args);
-        EXPECT_NE(m.find("--lat"), std::string::npos) << m;
+        EXPECT_NE(m.find("--lat-deg"), std::string::npos) << m;
         EXPECT_NE(m.find("'abc' is not a number"), std::string::npos) << m;
     }
     for (const auto& c : make_commands()) {
@@ -139,4 +142,117 @@ TEST(Commands, EveryRequiredOptionMissingIsAUsageErrorNamingIt) {
                 }
         }
     }
+}
+
+namespace {
+
+// The options a user sets with a value (not --help, not flags, not positionals, not the unlisted
+// old names): what the help must explain.
+std::vector<const CLI::Option*> value_options(const Command& c) {
+    std::vector<const CLI::Option*> out;
+    for (const CLI::Option* o : c.app().get_options()) {
+        if (o->get_group().empty() || o->get_expected_max() == 0 || o->get_lnames().empty()) continue;
+        out.push_back(o);
+    }
+    return out;
+}
+
+}  // namespace
+
+TEST(Commands, HelpShowsTheDefaultOfEveryOptionThatHasOne) {
+    // An option that holds a value before parsing (its default) shows it in --help ("=60" after the
+    // type), or its description says what it is ("default: the latest before --launch").
+    for (const auto& c : make_commands())
+        for (const CLI::Option* o : value_options(*c)) {
+            if (o->get_required()) continue;
+            const bool shown = !o->get_default_str().empty();
+            const bool said = o->get_description().find("default") != std::string::npos;
+            // What the option holds before parsing, read the way CLI11 would show it.
+            auto* m = const_cast<CLI::Option*>(o);
+            const std::string before = m->get_default_str();
+            m->capture_default_str();
+            const std::string held = m->get_default_str();
+            m->default_str(before);
+            EXPECT_TRUE(shown || said || held.empty() || held == "[]")
+                << "bdisp " << c->name() << " " << o->get_name() << " holds '" << held
+                << "' before parsing, and --help shows no default";
+            if (shown) {
+                const std::string h = c->help();
+                EXPECT_NE(h.find("=" + o->get_default_str()), std::string::npos) << c->name() << " " << o->get_name();
+            }
+        }
+}
+
+TEST(Commands, ARenamedFlagKeepsItsOldNameUnlistedAndBothNamesCannotBeGivenTogether) {
+    int renamed = 0;
+    for (const auto& c : make_commands()) {
+        const auto it = minimal_arguments().find(c->name());
+        ASSERT_NE(it, minimal_arguments().end());
+        for (const CLI::Option* o : value_options(*c)) {
+            const auto& names = o->get_lnames();
+            if (names.size() < 2) continue;
+            ++renamed;
+            const std::string current = "--" + names[0], old = "--" + names[1];
+            const std::string h = c->help();
+            EXPECT_NE(h.find("  " + current), std::string::npos) << c->name() << " lists " << current;
+            EXPECT_EQ(h.find(old + " "), std::string::npos) << c->name() << " lists the old name " << old;
+            EXPECT_EQ(h.find(old + ","), std::string::npos) << c->name() << " lists the old name " << old;
+            // The old name given in place of the current one sets the same option. Values from the
+            // minimal command line where it has one; else the option's own default.
+            std::vector<std::string> args = it->second;
+            std::string value = o->get_default_str();
+            bool replaced = false;
+            for (auto& a : args)
+                if (a == current) {
+                    a = old;
+                    replaced = true;
+                }
+            if (!replaced) {
+                if (value.empty()) continue;
+                args.push_back(old);
+                args.push_back(value);
+            }
+            for (auto& f : make_commands()) {
+                if (f->name() != c->name()) continue;
+                try {
+                    EXPECT_TRUE(f->setup(args)) << c->name() << " " << old;
+                    EXPECT_EQ(f->app().get_option(current)->count(), 1U) << c->name() << " " << old;
+                } catch (const Error& e) {
+                    ADD_FAILURE() << "bdisp " << c->name() << " with " << old << ": " << e.what();
+                }
+            }
+            if (!replaced) {
+                args.push_back(current);
+                args.push_back(value);
+                for (auto& f : make_commands()) {
+                    if (f->name() == c->name()) {
+                        EXPECT_FALSE(usage_error(*f, args).empty()) << c->name() << ": " << old << " and " << current;
+                    }
+                }
+            }
+        }
+    }
+    EXPECT_GT(renamed, 10);
+}
+
+TEST(Commands, FlagsWithAUnitEndInIt) {
+    // The house rule (docs/cli.md): a value in metres, seconds, hours or degrees has its unit at the
+    // end of the flag. The words below name such quantities; a flag holding one must end in a unit.
+    const std::vector<std::string> quantity_words = {"altitude", "altitudes", "lead", "leads",   "step",
+                                                     "steps",    "lat",       "lon",  "timeout", "tolerance",
+                                                     "lag",      "zmin",      "zmax", "dz",      "layer"};
+    const std::vector<std::string> units = {"-m", "-s", "-h", "-deg", "-kg", "-hours", "-days"};
+    for (const auto& c : make_commands())
+        for (const CLI::Option* o : value_options(*c)) {
+            const std::string name = o->get_name();
+            bool quantity = false;
+            std::stringstream words(name.substr(2));
+            for (std::string w; std::getline(words, w, '-');)
+                if (std::find(quantity_words.begin(), quantity_words.end(), w) != quantity_words.end()) quantity = true;
+            if (!quantity) continue;
+            bool unit = false;
+            for (const auto& u : units)
+                if (name.size() > u.size() && name.compare(name.size() - u.size(), u.size(), u) == 0) unit = true;
+            EXPECT_TRUE(unit) << "bdisp " << c->name() << " " << name << " holds a quantity and names no unit";
+        }
 }

@@ -1,0 +1,68 @@
+// The house rules of the command line that the sources themselves must keep (docs/cli.md): the
+// libraries speak of data, never of flags; only tools/ knows flag names and turns a bad value into a
+// usage error (exit 2). Read from the source tree, so that a new message that breaks the rule fails
+// here rather than in a user's terminal.
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <string>
+#include <vector>
+
+namespace fs = std::filesystem;
+
+namespace {
+
+struct Hit {
+    std::string where;
+    std::string line;
+};
+
+// Every line of the libraries' sources outside comments that matches `pattern`.
+std::vector<Hit> library_lines_matching(const std::regex& pattern) {
+    std::vector<Hit> hits;
+    for (const char* folder : {"core", "ingest", "forecast", "db", "pipeline", "stats", "model", "synth", "report"}) {
+        const fs::path dir = fs::path(BDISP_SOURCE_DIR) / folder;
+        EXPECT_TRUE(fs::is_directory(dir)) << dir;
+        if (!fs::is_directory(dir)) continue;
+        for (const auto& entry : fs::recursive_directory_iterator(dir)) {
+            const std::string ext = entry.path().extension().string();
+            if (ext != ".cpp" && ext != ".hpp") continue;
+            if (entry.path().filename() == "error.hpp" && entry.path().parent_path().filename() == "core") continue;
+            std::ifstream in(entry.path());
+            std::string line;
+            for (int n = 1; std::getline(in, line); ++n) {
+                const auto first = line.find_first_not_of(" \t");
+                if (first == std::string::npos || line.compare(first, 2, "//") == 0 || line.compare(first, 1, "*") == 0)
+                    continue;
+                if (std::regex_search(line, pattern))
+                    hits.push_back(
+                        {fs::relative(entry.path(), BDISP_SOURCE_DIR).string() + ":" + std::to_string(n), line});
+            }
+        }
+    }
+    return hits;
+}
+
+}  // namespace
+
+TEST(HouseRules, NoLibraryThrowsAUsageError) {
+    for (const auto& h : library_lines_matching(std::regex(R"(UsageError\s*\()")))
+        ADD_FAILURE() << h.where << " throws a usage error outside tools/: " << h.line;
+}
+
+TEST(HouseRules, NoLibraryMessageNamesAFlag) {
+    // A string literal holding "--name": the library would be telling the user which flag to give.
+    for (const auto& h : library_lines_matching(std::regex(R"re("[^"]*--[a-z][a-z0-9-]*)re")))
+        ADD_FAILURE() << h.where << " names a flag outside tools/: " << h.line;
+}
+
+TEST(HouseRules, TheRulesFindWhatTheyLookFor) {
+    // The same patterns on lines that break the rules: a rule that cannot fail proves nothing.
+    EXPECT_TRUE(std::regex_search(R"(    throw UsageError("x");)", std::regex(R"(UsageError\s*\()")));
+    EXPECT_TRUE(std::regex_search(R"(  throw DataError("use --force to overwrite");)",
+                                  std::regex(R"re("[^"]*--[a-z][a-z0-9-]*)re")));
+    EXPECT_FALSE(std::regex_search(R"(  throw DataError("a - b --");)", std::regex(R"re("[^"]*--[a-z][a-z0-9-]*)re")));
+}
