@@ -8,6 +8,7 @@ add_library(bdisp_model
   dispersion.cpp
   monte_carlo.cpp
   lincov.cpp
+  gas_mass_mixture.cpp
   atmosphere_field.cpp
   balloon.cpp
   sun.cpp

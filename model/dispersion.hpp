@@ -8,6 +8,7 @@
 #include "model/trajectory_csv.hpp"
 
 #include <array>
+#include <cmath>
 #include <optional>
 #include <string>
 #include <vector>
@@ -40,12 +41,29 @@ struct DispersionRow {
     std::optional<std::array<double, 4>> sigma_band_m;
 };
 
+/// The position at one altitude as the gas-mass mixture (model/gas_mass_mixture.hpp): the gas-mass error
+/// taken exactly over Gauss-Hermite nodes, the atmospheric errors by LinCov given it.
+struct MixtureEllipse {
+    int n_nodes = 0;
+    double mean_east_m = 0, mean_north_m = 0;  ///< the mixture mean's offset from the nominal position
+    double var_east_m2 = 0, var_north_m2 = 0, cov_east_north_m2 = 0;  ///< about the mixture mean
+    double centre_lat_deg = 0, centre_lon_deg = 0;                    ///< the mixture mean
+    Ellipse ellipse;               ///< centred at the mean, the covariance's shape, k so that the mixture holds P
+    double probability = 0;        ///< what the ellipse holds of the mixture (P, to probability_error)
+    double probability_error = 0;  ///< bound on |computed - exact| of `probability` (quadrature, root, nodes left out)
+    double lincov_ellipse_probability = 0;  ///< what LinCov's single-Gaussian ellipse at P holds of the mixture
+    double sigma_east_m() const { return std::sqrt(var_east_m2); }
+    double sigma_north_m() const { return std::sqrt(var_north_m2); }
+    double correlation() const { return cov_east_north_m2 / std::sqrt(var_east_m2 * var_north_m2); }
+};
+
 struct EllipseAtAltitude {
     DispersionRow row;   ///< interpolated in altitude between the ascent's samples
     Ellipse ellipse;     ///< the kind asked for
     Ellipse covariance;  ///< always both, for comparison
     Ellipse paper;
-    Ellipse wind_only;  ///< the earlier method's: wind terms only, axis-aligned
+    Ellipse wind_only;                      ///< the earlier method's: wind terms only, axis-aligned
+    std::optional<MixtureEllipse> mixture;  ///< LinCov with the gas-mass mixture (model::add_gas_mass_mixture)
 };
 
 struct DispersionResult {
@@ -56,7 +74,8 @@ struct DispersionResult {
     std::string ellipse_kind;         ///< "covariance" or "paper"
     std::string method = "Eq. (10)";  ///< how the rows were computed, for titles: "LinCov" or "Eq. (10)"
     std::size_t n_rows_used = 0;
-    std::string note;  ///< e.g. where the ascent was cut at float
+    std::string note;          ///< e.g. where the ascent was cut at float
+    std::string mixture_note;  ///< how the gas-mass mixture was computed, and where it is missing
 };
 
 /// The ellipses at options.altitudes_m (interpolated linearly in altitude between rows; empty:

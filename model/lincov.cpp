@@ -3,6 +3,7 @@
 #include "core/error.hpp"
 #include "core/geodesy.hpp"
 #include "core/random.hpp"
+#include "model/gas_mass_mixture.hpp"
 #include "model/monte_carlo.hpp"
 
 #include <fmt/core.h>
@@ -545,9 +546,11 @@ SigmaBand lincov_sigma_band(const LinCovPlan& plan, const PropagationModels& mod
 
 DispersionResult compute_lincov_dispersion(const AscentSimulator& simulator, const AtmosphereField& forecast,
                                            double launch_time_s, const PropagationModels& models,
-                                           const DispersionOptions& options, const LinCovOptions& lincov) {
+                                           const DispersionOptions& options, const LinCovOptions& lincov,
+                                           const GasMassMixtureOptions& mixture) {
     LinCovResult l = lincov_dispersion(simulator, forecast, launch_time_s, models, lincov);
     DispersionResult r = dispersion_from_rows(std::move(l.rows), options, std::move(l.note));
+    add_gas_mass_mixture(r, simulator, forecast, launch_time_s, models, lincov, mixture);
     r.method = "LinCov";
     return r;
 }

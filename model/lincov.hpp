@@ -147,9 +147,18 @@ struct SigmaBand {
 SigmaBand lincov_sigma_band(const LinCovPlan& plan, const PropagationModels& models,
                             const ParameterUncertainty& uncertainty);
 
-/// lincov_dispersion with the ellipses: what `bdisp disperse` and `bdisp montecarlo` use by default.
+/// How the gas-mass mixture is computed (model/gas_mass_mixture.hpp, docs/dispersion.md "The gas-mass
+/// mixture"): Gauss-Hermite nodes over the gas-mass error (0: none, the LinCov ellipse only).
+struct GasMassMixtureOptions {
+    int nodes = 16;
+};
+
+/// lincov_dispersion with the ellipses and, beside each LinCov ellipse, the gas-mass mixture's
+/// (model::add_gas_mass_mixture; `mixture.nodes` = 0 for none): what `bdisp disperse` and
+/// `bdisp montecarlo` use by default.
 DispersionResult compute_lincov_dispersion(const AscentSimulator& simulator, const AtmosphereField& forecast,
                                            double launch_time_s, const PropagationModels& models,
-                                           const DispersionOptions& options, const LinCovOptions& lincov = {});
+                                           const DispersionOptions& options, const LinCovOptions& lincov = {},
+                                           const GasMassMixtureOptions& mixture = {});
 
 }  // namespace bdisp::model

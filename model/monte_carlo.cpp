@@ -151,8 +151,14 @@ MonteCarloResult run_monte_carlo(const AscentSimulator& simulator, const Atmosph
         const Ellipse cov3 = covariance_ellipse(el.row.terms.var_east_m2(), el.row.terms.var_north_m2(),
                                                 el.row.terms.cov_east_north_m2(), 3.0);
         const Ellipse paper3 = axis_aligned_ellipse(el.row.sigma_east_m(), el.row.sigma_north_m(), 3.0);
+        // The mixture ellipse's centre (the mixture mean) from this nominal position.
+        const double mixture_east = el.mixture ? std::remainder(el.mixture->centre_lon_deg - lon0, 360.0) *
+                                                     metres_per_degree_lon(lat0, c.altitude_m)
+                                               : 0.0;
+        const double mixture_north =
+            el.mixture ? (el.mixture->centre_lat_deg - lat0) * metres_per_degree_lat(lat0, c.altitude_m) : 0.0;
         double see = 0, snn = 0, sen = 0, se = 0, sn = 0;
-        int in = 0, in_paper = 0, in_wind = 0, in3 = 0, in_paper3 = 0;
+        int in = 0, in_paper = 0, in_wind = 0, in3 = 0, in_paper3 = 0, in_mixture = 0;
         // The rule: every run counts. One that stopped below the altitude is evaluated where it
         // stopped, against the ellipse of the altitude; one without a position counts outside.
         for (const auto& run : r.runs) {
@@ -178,6 +184,8 @@ MonteCarloResult run_monte_carlo(const AscentSimulator& simulator, const Atmosph
             in_wind += inside(el.wind_only, east, north) ? 1 : 0;
             in3 += inside(cov3, east, north) ? 1 : 0;
             in_paper3 += inside(paper3, east, north) ? 1 : 0;
+            if (el.mixture)
+                in_mixture += inside(el.mixture->ellipse, east - mixture_east, north - mixture_north) ? 1 : 0;
         }
         if (c.n_runs > 0) {
             const double n = c.n_runs;
@@ -186,6 +194,7 @@ MonteCarloResult run_monte_carlo(const AscentSimulator& simulator, const Atmosph
             c.inside_frac_wind_only = in_wind / n;
             c.inside_frac_3sigma = in3 / n;
             c.inside_frac_paper_3sigma = in_paper3 / n;
+            if (el.mixture) c.inside_frac_mixture = in_mixture / n;
         }
         if (c.n_runs - c.n_failed > 0) {
             const double n = c.n_runs - c.n_failed;

@@ -64,6 +64,8 @@ struct CoverageRow {
     double inside_frac_paper_3sigma = 0.0;  ///< inside the paper's axis-aligned ellipse at k = 3
     double inside_frac_paper = 0.0;         ///< inside the paper's axis-aligned ellipse
     double inside_frac_wind_only = 0.0;
+    /// inside the gas-mass mixture's ellipse at P (centred at the mixture mean), when the dispersion has one
+    std::optional<double> inside_frac_mixture;
     double sample_sigma_east_m = 0.0, sample_sigma_north_m = 0.0;  ///< RMS about the nominal position
     double sample_mean_east_m = 0.0, sample_mean_north_m = 0.0;
     double sample_correlation = 0.0;

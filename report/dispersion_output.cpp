@@ -63,6 +63,22 @@ nlohmann::ordered_json ellipse_json(const model::Ellipse& e) {
 }
 }  // namespace
 
+nlohmann::ordered_json mixture_json(const model::MixtureEllipse& m) {
+    return {{"n_nodes", m.n_nodes},
+            {"mean_east_m", m.mean_east_m},
+            {"mean_north_m", m.mean_north_m},
+            {"sigma_east_m", m.sigma_east_m()},
+            {"sigma_north_m", m.sigma_north_m()},
+            {"cov_east_north_m2", m.cov_east_north_m2},
+            {"correlation", m.correlation()},
+            {"centre_lat_deg", m.centre_lat_deg},
+            {"centre_lon_deg", m.centre_lon_deg},
+            {"ellipse", ellipse_json(m.ellipse)},
+            {"probability", m.probability},
+            {"probability_error", m.probability_error},
+            {"lincov_ellipse_probability", m.lincov_ellipse_probability}};
+}
+
 std::pair<double, double> east_north_m(double lat0, double lon0, double lat, double lon) {
     const double dlon = std::remainder(lon - lon0, 360.0);
     return {dlon * metres_per_degree_lon(lat0), (lat - lat0) * metres_per_degree_lat(lat0)};
@@ -100,6 +116,7 @@ nlohmann::ordered_json summary_json(const model::DispersionResult& r, const nloh
     j["k"] = r.k;
     j["probability"] = r.probability;
     if (!r.note.empty()) j["note"] = r.note;
+    if (!r.mixture_note.empty()) j["gas_mass_mixture_note"] = r.mixture_note;
     j["rows"] = nlohmann::ordered_json::array();
     for (const auto& e : r.ellipses) {
         const auto& t = e.row.terms;
@@ -126,7 +143,8 @@ nlohmann::ordered_json summary_json(const model::DispersionResult& r, const nloh
              {"ellipse", ellipse_json(e.ellipse)},
              {"ellipse_covariance", ellipse_json(e.covariance)},
              {"ellipse_paper", ellipse_json(e.paper)},
-             {"ellipse_wind_only", ellipse_json(e.wind_only)}});
+             {"ellipse_wind_only", ellipse_json(e.wind_only)},
+             {"gas_mass_mixture", e.mixture ? mixture_json(*e.mixture) : nlohmann::ordered_json()}});
     }
     return j;
 }
@@ -168,6 +186,24 @@ std::vector<GeoFeature> dispersion_features(const model::TrajectoryTable& t, con
                           {}};
         centre.properties = {{"altitude_m", e.row.altitude_m}, {"time_s", e.row.time_s}};
         f.push_back(centre);
+        if (e.mixture) {
+            // The gas-mass mixture's ellipse, centred at the mixture mean (docs/dispersion.md).
+            const model::MixtureEllipse& m = *e.mixture;
+            const double m_lat = metres_per_degree_lat(e.row.lat_deg, e.row.altitude_m),
+                         m_lon = metres_per_degree_lon(e.row.lat_deg, e.row.altitude_m);
+            GeoFeature mix{
+                GeoFeature::Kind::polygon,
+                fmt::format("gas-mass mixture ellipse at {:.0f} m (P = {:.4g})", e.row.altitude_m, m.probability),
+                {},
+                {}};
+            for (const auto& [east, north] : model::ellipse_outline(m.ellipse, 72))
+                mix.points.push_back({e.row.lat_deg + (m.mean_north_m + north) / m_lat,
+                                      e.row.lon_deg + (m.mean_east_m + east) / m_lon, e.row.altitude_m});
+            mix.properties = mixture_json(m);
+            mix.properties["altitude_m"] = e.row.altitude_m;
+            mix.properties["ellipse_kind"] = "gas-mass mixture";
+            f.push_back(mix);
+        }
     }
     return f;
 }

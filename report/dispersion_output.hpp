@@ -21,6 +21,11 @@ std::string sigma_csv(const model::DispersionResult& r);
 /// their ellipses (all kinds), and `context` merged in (site, lead, models, inputs).
 nlohmann::ordered_json summary_json(const model::DispersionResult& r, const nlohmann::ordered_json& context);
 
+/// The gas-mass mixture at one altitude as JSON (summary.json's and coverage.json's `gas_mass_mixture`):
+/// its mean offset from the nominal, sigma, correlation, centre, ellipse, the probability it holds and its
+/// numerical error, and what the LinCov ellipse holds of the mixture.
+nlohmann::ordered_json mixture_json(const model::MixtureEllipse& m);
+
 /// The ellipse as a lat/lon ring at its altitude (n points), from east/north offsets in metres.
 std::vector<GeoPoint> ellipse_ring(const model::EllipseAtAltitude& e, const model::Ellipse& shape, int n_points = 72);
 

@@ -4,6 +4,7 @@
 #include "core/files.hpp"
 #include "model/balloon.hpp"
 #include "model/dispersion.hpp"
+#include "model/gas_mass_mixture.hpp"
 #include "model/lincov.hpp"
 #include "model/sensitivity.hpp"
 #include "report/dispersion_output.hpp"
@@ -50,6 +51,7 @@ public:
         m_app.add_option("--lincov-step", m_lincov.step_s, "LinCov covariance step along the nominal ascent, s")
             ->check(number_range(0.1, 120.0))
             ->capture_default_str();
+        add_gas_mass_nodes_option(m_app, m_mixture.nodes);
         m_atmosphere.add_options(m_app);
         m_app
             .add_option("--thermal", m_thermal,
@@ -141,6 +143,8 @@ public:
             }
             r = model::dispersion_from_rows(std::move(l.rows), m_options, std::move(l.note));
             r.method = "LinCov";
+            model::add_gas_mass_mixture(r, simulator, *atmosphere, static_cast<double>(m_launch_s), models, m_lincov,
+                                        m_mixture);
         } else {
             traj = eq10_trajectory(models);
             if (traj.size() > 0) warn_if_far(traj.lat_deg.front(), traj.lon_deg.front());
@@ -182,6 +186,7 @@ private:
     int write_outputs(const model::TrajectoryTable& traj, const model::PropagationModels& models,
                       const model::DispersionResult& r) const {
         if (!r.note.empty()) fmt::print(stderr, "disperse: {}\n", r.note);
+        if (!r.mixture_note.empty()) fmt::print(stderr, "disperse: {}\n", r.mixture_note);
         if (!m_band_note.empty()) fmt::print(stderr, "disperse: {}\n", m_band_note);
 
         const fs::path out(m_out);
@@ -238,6 +243,16 @@ private:
                 "{:.0f} deg\n",
                 e.row.altitude_m, e.row.sigma_east_m(), e.row.sigma_north_m(), e.row.correlation(), r.ellipse_kind,
                 e.ellipse.semi_major_m, e.ellipse.semi_minor_m, e.ellipse.azimuth_deg);
+        for (const auto& e : r.ellipses)
+            if (e.mixture)
+                fmt::print(
+                    "{:>8.0f} m  gas-mass mixture: mean {:+.0f} m east {:+.0f} m north, sigma_E {:.0f} m sigma_N "
+                    "{:.0f} m corr {:+.2f}, ellipse {:.0f} x {:.0f} m at {:.0f} deg (k {:.3f}; LinCov's holds "
+                    "{:.4f})\n",
+                    e.row.altitude_m, e.mixture->mean_east_m, e.mixture->mean_north_m, e.mixture->sigma_east_m(),
+                    e.mixture->sigma_north_m(), e.mixture->correlation(), e.mixture->ellipse.semi_major_m,
+                    e.mixture->ellipse.semi_minor_m, e.mixture->ellipse.azimuth_deg, e.mixture->ellipse.k,
+                    e.mixture->lincov_ellipse_probability);
         return 0;
     }
 
@@ -286,6 +301,7 @@ private:
            m_gas_mass_kg = 0.0;
     std::optional<double> m_uv_correlation;
     model::LinCovOptions m_lincov;
+    model::GasMassMixtureOptions m_mixture;
     AtmosphereSource m_atmosphere;
     bool m_force = false, m_no_plots = false;
     model::DispersionOptions m_options;

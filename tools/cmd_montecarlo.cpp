@@ -67,6 +67,7 @@ public:
         m_app.add_option("--lincov-step", m_lincov.step_s, "LinCov covariance step along the nominal ascent, s")
             ->check(number_range(0.1, 120.0))
             ->capture_default_str();
+        add_gas_mass_nodes_option(m_app, m_mixture.nodes);
         m_app
             .add_option("--sensitivity", m_sensitivity,
                         "with --method eq10: sensitivities of Eq. 10, analytic or numeric")
@@ -110,7 +111,8 @@ public:
         dopt.altitudes_m = m_altitudes_m;
         model::DispersionResult analytic;
         if (m_method == "lincov") {
-            analytic = model::compute_lincov_dispersion(simulator, *atmosphere, launch_s, models, dopt, m_lincov);
+            analytic =
+                model::compute_lincov_dispersion(simulator, *atmosphere, launch_s, models, dopt, m_lincov, m_mixture);
         } else {
             const model::Trajectory nominal = simulator.run(*atmosphere, launch_s);
             std::vector<model::Sensitivity> sens;
@@ -126,6 +128,7 @@ public:
             analytic = model::compute_dispersion(model::to_table(nominal.points, sens), models, dopt);
         }
         if (!analytic.note.empty()) fmt::print(stderr, "montecarlo: {}\n", analytic.note);
+        if (!analytic.mixture_note.empty()) fmt::print(stderr, "montecarlo: {}\n", analytic.mixture_note);
 
         model::MonteCarloOptions mo;
         mo.runs = m_runs;
@@ -169,7 +172,13 @@ public:
         for (const auto& r : mc.runs) failed += r.failure.empty() ? 0 : 1;
         j["failed_runs"] = failed;
         j["rows"] = nlohmann::ordered_json::array();
-        for (const auto& r : mc.rows)
+        for (const auto& r : mc.rows) {
+            const auto& el = analytic.ellipses[static_cast<std::size_t>(&r - mc.rows.data())];
+            nlohmann::ordered_json mixture;  // null without a mixture
+            if (el.mixture && r.inside_frac_mixture) {
+                mixture = report::mixture_json(*el.mixture);
+                mixture["inside_frac"] = *r.inside_frac_mixture;
+            }
             j["rows"].push_back(
                 {{"altitude_m", r.altitude_m},
                  {"n_runs", r.n_runs},
@@ -192,7 +201,9 @@ public:
                  {"sample_correlation", r.sample_correlation},
                  {"analytic_correlation", r.analytic_correlation},
                  {"sample_mean_east_m", r.sample_mean_east_m},
-                 {"sample_mean_north_m", r.sample_mean_north_m}});
+                 {"sample_mean_north_m", r.sample_mean_north_m},
+                 {"gas_mass_mixture", mixture}});
+        }
         {
             std::ofstream f(out / "coverage.json", std::ios::trunc);
             f << j.dump(2) << "\n";
@@ -206,6 +217,10 @@ public:
                 r.altitude_m, 100 * r.inside_frac, analytic.probability, 100 * r.inside_frac_3sigma,
                 100 * r.inside_frac_paper, 100 * r.inside_frac_wind_only, m_method, r.sigma_ratio_east(),
                 r.sigma_ratio_north(), r.sample_correlation, m_method, r.analytic_correlation);
+        for (const auto& r : mc.rows)
+            if (r.inside_frac_mixture)
+                fmt::print("{:>7.0f} m: {:.1f}% inside the gas-mass mixture's ellipse at P = {:.4g}\n", r.altitude_m,
+                           100 * *r.inside_frac_mixture, analytic.probability);
         fmt::print(stderr, "montecarlo: {} runs in {:.1f} s ({} failed)\n", m_runs, seconds, failed);
         for (const auto& r : mc.rows)
             if (r.n_short > 0) {
@@ -238,6 +253,7 @@ private:
     std::string m_balloon, m_launch, m_altitudes = "30000", m_axis = "altitude", m_sensitivity = "analytic", m_out;
     std::string m_method = "lincov", m_thermal = "full";
     model::LinCovOptions m_lincov;
+    model::GasMassMixtureOptions m_mixture;
     UtcSeconds m_launch_s = 0;
     double m_lead_h = 0.0, m_probability = 0.997, m_gas_error_frac = 0.02;
     std::vector<double> m_altitudes_m;

@@ -23,6 +23,9 @@ std::vector<long> parse_integer_list(const std::string& text, const std::string&
 /// range): "'abc' is not a number", "95 is outside [-90, 90]"; NaN is outside every range.
 CLI::Validator number_range(double lo, double hi);
 
+/// --gas-mass-nodes (disperse, montecarlo): the Gauss-Hermite nodes of the gas-mass mixture, 0 to 64.
+CLI::Option* add_gas_mass_nodes_option(CLI::App& app, int& nodes);
+
 /// A time flag (ISO 8601 UTC, core/datetime.hpp): the instant, or UsageError naming `flag` and the
 /// text. The one place where a bad date on the command line becomes a usage error (exit 2).
 UtcSeconds parse_time_flag(const std::string& text, const std::string& flag);

@@ -136,6 +136,9 @@ void check_lincov_against_monte_carlo(const std::string& launch, const std::stri
             << label << " " << h << " m";
         const double se = std::sqrt(0.997 * 0.003 / 1000.0);
         EXPECT_NEAR(row["inside_frac"].get<double>(), 0.997, 3.0 * se) << label << " " << h << " m";
+        // The gas-mass mixture's ellipse (the default beside LinCov's) holds P too.
+        ASSERT_TRUE(row["gas_mass_mixture"].is_object()) << label << " " << h << " m";
+        EXPECT_NEAR(row["gas_mass_mixture"]["inside_frac"].get<double>(), 0.997, 3.0 * se) << label << " " << h << " m";
         const auto& e = eq10["rows"][k];
         std::printf(
             "%s %5.0f m: sample/LinCov E %.3f N %.3f corr %+.3f/%+.3f inside %.3f (3 sigma %.3f); "
@@ -154,17 +157,17 @@ TEST(CliMonteCarloAcceptance, LinCovHoldsTheDispersedAscentsOfADaytimeLaunch) {
     check_lincov_against_monte_carlo("2007-02-24T10:00Z", "day");
 }
 
-// The night launch (issue 10, measured 2026-12-20; docs/dispersion.md, "The night launch"). LinCov's
-// Jacobians are right at night (LinCovJacobian.* on a night ascent), but the sample is not Gaussian:
-// the gas-mass error is 71% of the sigma_E variance at 20 km at night (55% by day: the gas colder
-// than the air, the ascent slower) and the drift is convex in it (less gas: a slower ascent, longer
-// in the wind; at -3 sigma_M 25% further east at 20 km than linear). So the linear ellipse holds
-// 99.34-99.43% in expectation, not 99.7% (still within 3 binomial SE of 1000 runs: 0.9918), and the
-// sample sigma_E is 1.6-2.1% over LinCov's. A 1000-run sample scatters around that: seed 7 gives
-// 0.990 at 10 km and sigma_E 1.051 at 25 km (1.3 and 1.5 SE off the expectation); 8000 runs (seed 23)
-// give 0.9938-0.9946 and 1.008-1.021. So the test asserts what is true: the Monte Carlo against its
-// expectation with the gas mass exact, and the issue's criteria on that expectation.
-TEST(CliMonteCarloAcceptance, NightLaunchMatchesItsExpectationWithTheGasMassErrorExact) {
+// The night launch (issue 10; docs/dispersion.md, "The night launch" and "The gas-mass mixture"). LinCov's
+// Jacobians are right at night (LinCovJacobian.* on a night ascent), but the sample is not Gaussian: the
+// gas-mass error is 71% of the sigma_E variance at 20 km at night and the drift is convex in it (less gas:
+// a slower ascent, longer in the wind), so LinCov's single-Gaussian ellipse holds 99.3-99.4%, not 99.7%.
+// The library's gas-mass mixture (the default: the gas-mass error over Gauss-Hermite nodes, each a
+// re-flown ascent with LinCov of the atmospheric errors) gives the ellipse that holds P of the mixture;
+// the Monte Carlo is checked against it: coverage within 3 binomial SE of P, sigma about the mean within
+// 5%, correlation within 0.05. The test-side expectation (tests/support/gas_mass_expectation.hpp: bdisp
+// disperse re-flown on a xi grid, the trapezoid over xi, a polar quadrature of each Gaussian's
+// probability) is an independent check of what the mixture says of LinCov's ellipse and of its RMS.
+TEST(CliMonteCarloAcceptance, NightLaunchIsHeldByTheGasMassMixtureEllipse) {
     const auto dir = temp_dir("cli-mc-accept-night");
     const std::string src = BDISP_SOURCE_DIR;
     const std::string alts = "5000,10000,15000,20000,25000,30000";
@@ -174,8 +177,10 @@ TEST(CliMonteCarloAcceptance, NightLaunchMatchesItsExpectationWithTheGasMassErro
                              "/samples/balloon-dtft1.json'" + atm + " --runs 1000 --seed 7 --altitudes " + alts +
                              " --no-plots --out '" + (dir / "mc").string() + "'");
     ASSERT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_NE(r.err.find("gas-mass mixture: 16 Gauss-Hermite node(s)"), std::string::npos) << r.err;
     const auto j = nlohmann::json::parse(slurp(dir / "mc" / "coverage.json"));
     ASSERT_EQ(j["rows"].size(), 6u);
+    const double p = j["probability"].get<double>(), se = std::sqrt(p * (1.0 - p) / 1000.0);
     const GasMassExpectation e = expected_with_exact_gas_mass(dir, "--models '" + models + "' --lead 18" + atm,
                                                               src + "/samples/balloon-dtft1.json", alts, j);
     ASSERT_EQ(e.inside_frac.size(), 6u);
@@ -183,25 +188,40 @@ TEST(CliMonteCarloAcceptance, NightLaunchMatchesItsExpectationWithTheGasMassErro
         const auto& row = j["rows"][k];
         const double h = row["altitude_m"].get<double>();
         EXPECT_EQ(row["n_runs"], 1000) << h;
-        const double s_e = row["analytic_sigma_east_m"].get<double>(),
-                     s_n = row["analytic_sigma_north_m"].get<double>();
-        // The expectation: the issue's criteria hold for it, and it is measurably off the linear theory.
-        const double se_nominal = std::sqrt(0.997 * 0.003 / 1000.0);
-        EXPECT_NEAR(e.inside_frac[k], 0.997, 3.0 * se_nominal) << h << " m";
-        EXPECT_LT(e.inside_frac[k], 0.9955) << h << " m: the convex gas-mass response puts runs outside";
-        EXPECT_NEAR(e.rms_east_m[k] / s_e, 1.0, 0.05) << h << " m";
-        EXPECT_GT(e.rms_east_m[k] / s_e, 1.01) << h << " m";
-        EXPECT_NEAR(e.rms_north_m[k] / s_n, 1.0, 0.05) << h << " m";
-        EXPECT_NEAR(e.correlation[k], row["analytic_correlation"].get<double>(), 0.05) << h << " m";
-        // The Monte Carlo against its expectation: coverage within 3 binomial SE, sigma within 5%.
+        const auto& m = row["gas_mass_mixture"];
+        ASSERT_TRUE(m.is_object()) << h << " m: " << r.err;
+        EXPECT_LT(m["probability_error"].get<double>(), 1e-9) << h;
+        // The Monte Carlo against the mixture: coverage of its ellipse within 3 binomial SE of P; sigma
+        // about the mean within 5%; the correlation (about the nominal, as the sample's) within 0.05.
+        EXPECT_NEAR(m["inside_frac"].get<double>(), p, 3.0 * se) << h << " m";
+        const double mean_e = row["sample_mean_east_m"].get<double>(),
+                     mean_n = row["sample_mean_north_m"].get<double>();
+        const double sd_e = std::sqrt(std::pow(row["sample_sigma_east_m"].get<double>(), 2) - mean_e * mean_e);
+        const double sd_n = std::sqrt(std::pow(row["sample_sigma_north_m"].get<double>(), 2) - mean_n * mean_n);
+        const double ms_e = m["sigma_east_m"].get<double>(), ms_n = m["sigma_north_m"].get<double>();
+        EXPECT_NEAR(sd_e / ms_e, 1.0, 0.05) << h << " m";
+        EXPECT_NEAR(sd_n / ms_n, 1.0, 0.05) << h << " m";
+        const double me = m["mean_east_m"].get<double>(), mn = m["mean_north_m"].get<double>();
+        const double rms_e = std::hypot(ms_e, me), rms_n = std::hypot(ms_n, mn);
+        const double corr_nominal = (m["cov_east_north_m2"].get<double>() + me * mn) / (rms_e * rms_n);
+        EXPECT_NEAR(row["sample_correlation"].get<double>(), corr_nominal, 0.05) << h << " m";
+        // The mixture is measurably off the linear theory: LinCov's ellipse holds less than P, and the
+        // Monte Carlo's count in it agrees within 3 binomial SE.
+        const double lin = m["lincov_ellipse_probability"].get<double>();
+        EXPECT_LT(lin, 0.9955) << h << " m: the convex gas-mass response puts runs outside LinCov's ellipse";
+        EXPECT_NEAR(row["inside_frac"].get<double>(), lin, 3.0 * std::sqrt(lin * (1.0 - lin) / 1000.0)) << h << " m";
+        // The independent check: the test-side expectation of LinCov's coverage and of the RMS about the nominal.
+        EXPECT_NEAR(lin, e.inside_frac[k], 3e-4) << h << " m";
+        EXPECT_NEAR(rms_e / e.rms_east_m[k], 1.0, 0.003) << h << " m";
+        EXPECT_NEAR(rms_n / e.rms_north_m[k], 1.0, 0.003) << h << " m";
         expect_sample_matches_expectation(row, e, k, 1000);
-        const double p = e.inside_frac[k];
-        EXPECT_NEAR(row["sample_correlation"].get<double>(), e.correlation[k], 0.05) << h << " m";
         std::printf(
-            "night %5.0f m: inside %.3f, expected %.4f (LinCov's P 0.997); sample/LinCov sigma E %.3f N %.3f, "
-            "expected %.3f %.3f; corr %+.3f, expected %+.3f (LinCov %+.3f)\n",
-            h, row["inside_frac"].get<double>(), p, row["sigma_ratio_east"].get<double>(),
-            row["sigma_ratio_north"].get<double>(), e.rms_east_m[k] / s_e, e.rms_north_m[k] / s_n,
-            row["sample_correlation"].get<double>(), e.correlation[k], row["analytic_correlation"].get<double>());
+            "night %5.0f m: inside the mixture's ellipse %.3f (P %.3f), LinCov's %.3f (mixture %.4f, test-side %.4f); "
+            "k %.3f (LinCov %.3f); sample/mixture sigma E %.3f N %.3f; corr %+.3f / %+.3f; mean E %+.0f m (sample "
+            "%+.0f m); mixture/test-side RMS E %.4f N %.4f\n",
+            h, m["inside_frac"].get<double>(), p, row["inside_frac"].get<double>(), lin, e.inside_frac[k],
+            m["ellipse"]["k"].get<double>(), j["k"].get<double>(), sd_e / ms_e, sd_n / ms_n,
+            row["sample_correlation"].get<double>(), corr_nominal, me, mean_e, rms_e / e.rms_east_m[k],
+            rms_n / e.rms_north_m[k]);
     }
 }

@@ -7,6 +7,7 @@
 #include "model/lincov.hpp"
 #include "model/monte_carlo.hpp"
 #include "model/sensitivity.hpp"
+#include "tests/support/synth_models.hpp"
 
 #include <gtest/gtest.h>
 
@@ -251,17 +252,8 @@ TEST(LinCovJacobian, StepTransitionsMatchFiniteDifferencesOfTheFullSimulator) {
 
 namespace {
 
-PropagationModels synth_models() {
-    // The default statistics of bdisp synth at lead 18 h (docs/synth.md).
-    const double l = 18, w = 1.3 + 0.085 * l, t = 0.5 + 0.012 * l, p = 8 + 0.25 * l;
-    PropagationModels m;
-    m.u = {w * w / 2, 1500 + 10 * l};
-    m.v = {w * w / 2, 1500 + 10 * l};
-    m.t = {t * t, 1200 + 8 * l};
-    m.p = {p * p, 3000 + 20 * l};
-    m.sigma_gas_mass_kg = 792.0 * 0.02 / 3.0;
-    return m;
-}
+// The synth lead-18 h statistics, sigma_M the paper's 2% (3 sigma) of 792 kg.
+PropagationModels synth_models() { return bdisp::test::synth_lead18_models(792.0 * 0.02 / 3.0); }
 
 // Linear interpolation of a row's variances in altitude.
 PositionErrorTerms terms_at(const std::vector<DispersionRow>& rows, double h) {

@@ -1,0 +1,241 @@
+// The gas-mass mixture (model/gas_mass_mixture.hpp): the Gauss-Hermite rule, the mixture's moments
+// against the closed form of a quadratic response in xi, the ellipse probability against the
+// Marcum Q function and a seeded sample, the solved k, and the node count on a night ascent.
+
+#include "core/error.hpp"
+#include "model/balloon.hpp"
+#include "model/gas_mass_mixture.hpp"
+#include "model/lincov.hpp"
+#include "tests/support/synth_models.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <random>
+
+using namespace bdisp::model;
+
+namespace {
+
+// (2m - 1)!! = E xi^(2m) for xi ~ N(0, 1).
+double double_factorial_odd(int m) {
+    double r = 1.0;
+    for (int i = 2 * m - 1; i > 1; i -= 2) r *= i;
+    return r;
+}
+
+// Marcum Q_1(a, b) = exp(-(a^2 + b^2)/2) sum_{n>=0} (a/b)^n I_n(ab) for a < b: P(|x| > b) for x ~ N(m, I)
+// in the plane with |m| = a.
+double marcum_q1(double a, double b) {
+    double s = 0.0;
+    for (int n = 0; n < 200; ++n) s += std::pow(a / b, n) * std::cyl_bessel_i(static_cast<double>(n), a * b);
+    return std::exp(-0.5 * (a * a + b * b)) * s;
+}
+
+}  // namespace
+
+TEST(GaussHermiteRule, IntegratesTheNormalMomentsExactlyUpToDegree2nMinus1) {
+    for (int n = 1; n <= 40; ++n) {
+        const GaussHermiteRule r = gauss_hermite_rule(n);
+        ASSERT_EQ(r.nodes.size(), static_cast<std::size_t>(n));
+        for (int d = 0; d <= std::min(2 * n - 1, 24); ++d) {
+            double s = 0.0, scale = 0.0;  // scale: sum of |terms|, what rounding is relative to
+            for (std::size_t i = 0; i < r.nodes.size(); ++i) {
+                s += r.weights[i] * std::pow(r.nodes[i], d);
+                scale += r.weights[i] * std::pow(std::abs(r.nodes[i]), d);
+            }
+            const double want = d % 2 ? 0.0 : double_factorial_odd(d / 2);
+            EXPECT_NEAR(s, want, 1e-10 * scale) << "n " << n << " degree " << d;
+        }
+    }
+    // Degree 2n is not exact: n = 2 gives E xi^4 = 1, not 3.
+    const GaussHermiteRule two = gauss_hermite_rule(2);
+    EXPECT_NEAR(two.nodes[1], 1.0, 1e-15);
+    EXPECT_THROW(gauss_hermite_rule(0), bdisp::UsageError);
+}
+
+TEST(GasMassMixture, MomentsOfAQuadraticResponseEqualTheClosedForm) {
+    // g(xi) = (a xi + b xi^2, c xi + d xi^2), C(xi) = C0 (1 + e xi^2): E g = (b, d), and with E xi^2 = 1,
+    // E xi^3 = 0, E xi^4 = 3: var_E = a^2 + 2 b^2 + (1 + e) C0_EE, cov = a c + 2 b d + (1 + e) C0_EN,
+    // var_N = c^2 + 2 d^2 + (1 + e) C0_NN. Degree 4 in xi: exact from 3 nodes on.
+    const double a = -9690.0, b = 670.0, c = 2100.0, d = -150.0, e = 0.2;
+    Eigen::Matrix2d c0;
+    c0 << 4.0e7, 1.0e6, 1.0e6, 2.5e7;
+    for (const int n : {3, 4, 7, 16, 31}) {
+        const GaussHermiteRule r = gauss_hermite_rule(n);
+        std::vector<PlaneGaussian> mix;
+        for (std::size_t i = 0; i < r.nodes.size(); ++i) {
+            const double x = r.nodes[i];
+            mix.push_back({r.weights[i], {a * x + b * x * x, c * x + d * x * x}, c0 * (1.0 + e * x * x)});
+        }
+        const PlaneMoments m = mixture_moments(mix);
+        EXPECT_NEAR(m.mean_m(0), b, 1e-9 * std::abs(a)) << n;
+        EXPECT_NEAR(m.mean_m(1), d, 1e-9 * std::abs(a)) << n;
+        const double vee = a * a + 2 * b * b + (1 + e) * c0(0, 0), ven = a * c + 2 * b * d + (1 + e) * c0(0, 1),
+                     vnn = c * c + 2 * d * d + (1 + e) * c0(1, 1);
+        EXPECT_NEAR(m.cov_m2(0, 0), vee, 1e-12 * vee) << n;
+        EXPECT_NEAR(m.cov_m2(0, 1), ven, 1e-12 * vee) << n;
+        EXPECT_NEAR(m.cov_m2(1, 1), vnn, 1e-12 * vnn) << n;
+    }
+}
+
+TEST(GasMassMixture, EllipseProbabilityEqualsTheMarcumQOfAnOffsetIsotropicGaussian) {
+    // x ~ N(m, s^2 I), the disc |x - c| <= k sigma (shape sigma^2 I): P = 1 - Q_1(|m - c|/s, k sigma/s).
+    const double sigma = 2000.0;
+    const Eigen::Matrix2d shape = sigma * sigma * Eigen::Matrix2d::Identity();
+    for (const double s : {0.3 * sigma, sigma, 2.5 * sigma})
+        for (const double off : {0.0, 0.5 * sigma, 3.0 * sigma})
+            for (const double k : {1.0, 3.409, 5.0}) {
+                const Eigen::Vector2d m(0.6 * off, -0.8 * off), centre(100.0, 50.0);
+                const std::vector<PlaneGaussian> one{{1.0, m + centre, s * s * Eigen::Matrix2d::Identity()}};
+                const ProbabilityEstimate p = mixture_ellipse_probability(one, centre, shape, k);
+                const double want = off == 0.0 ? 1.0 - std::exp(-0.5 * k * k * sigma * sigma / (s * s))
+                                               : 1.0 - marcum_q1(off / s, k * sigma / s);
+                EXPECT_NEAR(p.probability, want, 1e-12) << "s " << s << " offset " << off << " k " << k;
+                EXPECT_LT(p.error, 1e-12);
+            }
+}
+
+TEST(GasMassMixture, EllipseProbabilityOfAnAnisotropicMixtureMatchesASeededSample) {
+    // Two correlated, offset components against 4e6 draws (the binomial SE of P ~ 0.9 is 1.5e-4).
+    Eigen::Matrix2d c1, c2, shape;
+    c1 << 9.0, 2.0, 2.0, 1.5;
+    c2 << 2.0, -0.7, -0.7, 4.0;
+    shape << 6.0, 1.0, 1.0, 3.0;
+    const std::vector<PlaneGaussian> mix{{0.7, {1.0, -0.5}, c1}, {0.3, {-2.0, 1.0}, c2}};
+    const Eigen::Vector2d centre(0.2, 0.1);
+    const double k = 2.0;
+    const double p = mixture_ellipse_probability(mix, centre, shape, k).probability;
+    std::mt19937_64 rng(20261220);
+    std::normal_distribution<double> z;
+    std::uniform_real_distribution<double> u;
+    const Eigen::Matrix2d inv = shape.inverse(), l1 = c1.llt().matrixL(), l2 = c2.llt().matrixL();
+    const int n = 4000000;
+    int in = 0;
+    for (int i = 0; i < n; ++i) {
+        const bool first = u(rng) < 0.7;
+        const Eigen::Vector2d w(z(rng), z(rng));
+        const Eigen::Vector2d x =
+            first ? Eigen::Vector2d(mix[0].mean_m + l1 * w) : Eigen::Vector2d(mix[1].mean_m + l2 * w);
+        const Eigen::Vector2d y = x - centre;
+        in += y.dot(inv * y) <= k * k ? 1 : 0;
+    }
+    const double f = static_cast<double>(in) / n, se = std::sqrt(p * (1 - p) / n);
+    EXPECT_NEAR(f, p, 4.0 * se) << "P " << p;
+    EXPECT_GT(p, 0.5);
+    EXPECT_LT(p, 0.95);
+}
+
+TEST(GasMassMixture, SolvedScaleHoldsTheProbabilityAndIsTheGaussiansForOneComponent) {
+    Eigen::Matrix2d c;
+    c << 4.0e6, 1.2e6, 1.2e6, 2.0e6;
+    const std::vector<PlaneGaussian> gauss{{1.0, {0.0, 0.0}, c}};
+    for (const double p : {0.5, 0.9, 0.997, 0.9999}) {
+        const MixtureScale s = mixture_scale_for_probability(gauss, Eigen::Vector2d::Zero(), c, p);
+        EXPECT_NEAR(s.k, std::sqrt(-2.0 * std::log(1.0 - p)), 1e-9) << p;
+        EXPECT_LT(s.held.error, 1e-10) << p;
+        EXPECT_NEAR(s.held.probability, p, 1e-10) << p;
+    }
+    // The night's response at 20 km (docs/dispersion.md: east offset a xi + b xi^2 + c xi^3, a = -9.69 km,
+    // b = +670 m, c = -45 m; the atmospheric errors 29% of the variance): the mixture holds P at its k,
+    // which exceeds the Gaussian's (the convex tail), and centred at the mean the ellipse that holds P is
+    // smaller than centred at the nominal with the second moments about the nominal.
+    std::vector<PlaneGaussian> night;
+    const GaussHermiteRule r = gauss_hermite_rule(16);
+    Eigen::Matrix2d atm;
+    atm << 0.29 * 9690.0 * 9690.0 / 0.71, 0.0, 0.0, 6.0e7;
+    for (std::size_t i = 0; i < r.nodes.size(); ++i) {
+        const double x = r.nodes[i];
+        night.push_back({r.weights[i], {-9690.0 * x + 670.0 * x * x - 45.0 * x * x * x, 1500.0 * x}, atm});
+    }
+    const PlaneMoments m = mixture_moments(night);
+    const MixtureScale at_mean = mixture_scale_for_probability(night, m.mean_m, m.cov_m2, 0.997);
+    EXPECT_NEAR(mixture_ellipse_probability(night, m.mean_m, m.cov_m2, at_mean.k).probability, 0.997, 1e-10);
+    EXPECT_GT(at_mean.k, std::sqrt(-2.0 * std::log(0.003)));
+    const Eigen::Matrix2d about_nominal = m.cov_m2 + m.mean_m * m.mean_m.transpose();
+    const MixtureScale at_nominal = mixture_scale_for_probability(night, Eigen::Vector2d::Zero(), about_nominal, 0.997);
+    const double area_mean = at_mean.k * at_mean.k * std::sqrt(m.cov_m2.determinant()),
+                 area_nominal = at_nominal.k * at_nominal.k * std::sqrt(about_nominal.determinant());
+    std::printf("night-like toy: k %.4f at the mean, %.4f at the nominal; area ratio mean/nominal %.4f\n", at_mean.k,
+                at_nominal.k, area_mean / area_nominal);
+    EXPECT_LT(area_mean, area_nominal);
+    EXPECT_THROW(mixture_scale_for_probability(gauss, Eigen::Vector2d::Zero(), c, 1.0), bdisp::UsageError);
+}
+
+namespace {
+
+Balloon sample_balloon() {
+    return load_balloon(std::filesystem::path(BDISP_SOURCE_DIR) / "samples/balloon-dtft1.json");
+}
+
+const double night_launch_s = 1172354400.0;  // 2007-02-24T22:00Z
+
+}  // namespace
+
+TEST(GasMassMixture, ConvergesInTheNodeCountOnANightAscent) {
+    const Balloon b = sample_balloon();
+    const StandardAtmosphereField atm(WindProfile({{0.0, 3.0, -1.0}, {12000.0, 25.0, 8.0}, {30000.0, -5.0, 2.0}}));
+    const AscentSimulator sim(b, SimulationOptions{});
+    const PropagationModels models = bdisp::test::synth_lead18_models(b.gas_mass_kg * 0.02 / 3.0);
+    DispersionOptions o;
+    o.altitudes_m = {10000.0, 20000.0, 28000.0};
+    const DispersionResult lin =
+        compute_lincov_dispersion(sim, atm, night_launch_s, models, o, LinCovOptions{}, GasMassMixtureOptions{0});
+    ASSERT_FALSE(lin.ellipses[0].mixture);
+    std::vector<DispersionResult> by_nodes;
+    const std::vector<int> counts{6, 10, 16, 24, 40};
+    for (const int n : counts) {
+        DispersionResult r = lin;
+        add_gas_mass_mixture(r, sim, atm, night_launch_s, models, LinCovOptions{}, GasMassMixtureOptions{n});
+        by_nodes.push_back(r);
+    }
+    const DispersionResult& ref = by_nodes.back();
+    for (std::size_t a = 0; a < o.altitudes_m.size(); ++a) {
+        ASSERT_TRUE(ref.ellipses[a].mixture) << ref.mixture_note;
+        const MixtureEllipse& x = *ref.ellipses[a].mixture;
+        for (std::size_t i = 0; i < counts.size(); ++i) {
+            const MixtureEllipse& m = *by_nodes[i].ellipses[a].mixture;
+            std::printf(
+                "%5.0f m, %2d nodes: k %.5f (Gaussian %.5f), sigma_E %.1f N %.1f m (LinCov %.1f %.1f), mean E %+.1f m, "
+                "LinCov ellipse holds %.5f, error %.1e\n",
+                o.altitudes_m[a], counts[i], m.ellipse.k, lin.k, m.sigma_east_m(), m.sigma_north_m(),
+                lin.ellipses[a].row.sigma_east_m(), lin.ellipses[a].row.sigma_north_m(), m.mean_east_m,
+                m.lincov_ellipse_probability, m.probability_error);
+            if (counts[i] >= 16) {
+                EXPECT_NEAR(m.ellipse.k, x.ellipse.k, 1e-3 * x.ellipse.k) << counts[i];
+                EXPECT_NEAR(m.sigma_east_m(), x.sigma_east_m(), 1e-4 * x.sigma_east_m()) << counts[i];
+                EXPECT_NEAR(m.lincov_ellipse_probability, x.lincov_ellipse_probability, 1e-4) << counts[i];
+            }
+            EXPECT_NEAR(m.probability, lin.probability, 1e-9);
+            EXPECT_LT(m.probability_error, 1e-9);
+        }
+        // At night the drift is convex in the gas mass: the mixture is wider east than LinCov, its mean
+        // east of the nominal (less gas: slower, longer in the eastward wind), and LinCov's ellipse
+        // holds less than P.
+        EXPECT_GT(x.sigma_east_m(), lin.ellipses[a].row.sigma_east_m());
+        EXPECT_GT(x.mean_east_m, 0.0);
+        EXPECT_LT(x.lincov_ellipse_probability, lin.probability - 0.001);
+        EXPECT_GT(x.ellipse.semi_major_m, lin.ellipses[a].covariance.semi_major_m);
+    }
+}
+
+TEST(GasMassMixture, WithoutAGasMassErrorIsTheLinCovEllipse) {
+    const Balloon b = sample_balloon();
+    const StandardAtmosphereField atm(WindProfile::constant(15.0, 5.0));
+    const AscentSimulator sim(b, SimulationOptions{});
+    const PropagationModels models = bdisp::test::synth_lead18_models(0.0);
+    DispersionOptions o;
+    o.altitudes_m = {15000.0};
+    const DispersionResult r = compute_lincov_dispersion(sim, atm, night_launch_s, models, o);  // the default
+    ASSERT_TRUE(r.ellipses[0].mixture) << r.mixture_note;
+    const MixtureEllipse& m = *r.ellipses[0].mixture;
+    const EllipseAtAltitude& e = r.ellipses[0];
+    EXPECT_EQ(m.n_nodes, 1);
+    EXPECT_NEAR(m.ellipse.k, r.k, 1e-9);
+    EXPECT_NEAR(m.sigma_east_m(), e.row.sigma_east_m(), 1e-9 * e.row.sigma_east_m());
+    EXPECT_NEAR(m.ellipse.semi_major_m, e.covariance.semi_major_m, 1e-6 * e.covariance.semi_major_m);
+    EXPECT_NEAR(m.mean_east_m, 0.0, 1e-9);
+    EXPECT_NEAR(m.lincov_ellipse_probability, r.probability, 1e-9);
+}
