@@ -52,6 +52,10 @@ struct MixtureEllipse {
     double probability = 0;        ///< what the ellipse holds of the mixture (P, to probability_error)
     double probability_error = 0;  ///< bound on |computed - exact| of `probability` (quadrature, root, nodes left out)
     double lincov_ellipse_probability = 0;  ///< what LinCov's single-Gaussian ellipse at P holds of the mixture
+    /// > 0 when some nodes reach their design volume below the altitude: the longest altitude span (m) over
+    /// which a node's atmospheric covariance is held at its last linearised value (the venting phase is not
+    /// linearised); their positions are their own ascents'.
+    double covariance_held_m = 0;
     double sigma_east_m() const { return std::sqrt(var_east_m2); }
     double sigma_north_m() const { return std::sqrt(var_north_m2); }
     double correlation() const { return cov_east_north_m2 / std::sqrt(var_east_m2 * var_north_m2); }

@@ -184,6 +184,20 @@ struct RowAt {
     Eigen::Matrix2d cov_m2;
 };
 
+// Where the ascent `points` first reaches altitude h while rising (lat, lon; linear in altitude).
+std::optional<std::pair<double, double>> ascent_position_at(const std::vector<TrajectoryPoint>& points, double h) {
+    for (std::size_t i = 1; i < points.size(); ++i) {
+        const TrajectoryPoint& a = points[i - 1];
+        const TrajectoryPoint& b = points[i];
+        if (a.altitude_m <= h && b.altitude_m >= h && b.altitude_m > a.altitude_m) {
+            const double f = (h - a.altitude_m) / (b.altitude_m - a.altitude_m);
+            return std::pair<double, double>{a.lat_deg + f * (b.lat_deg - a.lat_deg),
+                                             a.lon_deg + f * (b.lon_deg - a.lon_deg)};
+        }
+    }
+    return std::nullopt;
+}
+
 std::optional<RowAt> row_at(const std::vector<DispersionRow>& rows, double h) {
     if (rows.size() < 2 || h < rows.front().altitude_m || h > rows.back().altitude_m) return std::nullopt;
     std::size_t i = 1;
@@ -226,18 +240,22 @@ void add_gas_mass_mixture(DispersionResult& r, const AscentSimulator& simulator,
     }
     PropagationModels atmospheric = models;
     atmospheric.sigma_gas_mass_kg = 0.0;
-    // Per node: its LinCov rows (atmospheric errors alone), or why it has none.
+    // Per node: its LinCov rows (atmospheric errors alone) and its whole ascent, or why it has none.
     std::vector<std::vector<DispersionRow>> node_rows;
+    std::vector<std::vector<TrajectoryPoint>> node_points;
     std::vector<std::string> node_failure;
     for (const double xi : rule.nodes) {
         Balloon b = simulator.balloon();
         b.gas_mass_kg += sigma_m * xi;
         try {
             const AscentSimulator s(b, simulator.options());
-            node_rows.push_back(LinCovPlan(s, forecast, launch_time_s, lincov).propagate(atmospheric).rows);
+            LinCovResult l = LinCovPlan(s, forecast, launch_time_s, lincov).propagate(atmospheric);
+            node_rows.push_back(std::move(l.rows));
+            node_points.push_back(std::move(l.nominal.points));
             node_failure.emplace_back();
         } catch (const DataError& e) {
             node_rows.emplace_back();
+            node_points.emplace_back();
             node_failure.push_back(
                 fmt::format("the node xi = {:+.2f} (gas mass {:.2f} kg) cannot fly: {}", xi, b.gas_mass_kg, e.what()));
         }
@@ -255,15 +273,27 @@ void add_gas_mass_mixture(DispersionResult& r, const AscentSimulator& simulator,
         const double m_lon = metres_per_degree_lon(lat0, h), m_lat = metres_per_degree_lat(lat0, h);
         std::vector<PlaneGaussian> mixture;
         std::string missing;
+        double held_m = 0.0;  // the longest altitude span over which a node's covariance is held
         for (std::size_t i = 0; i < rule.nodes.size() && missing.empty(); ++i) {
             if (!node_failure[i].empty()) {
                 missing = node_failure[i];
                 break;
             }
-            const std::optional<RowAt> at = row_at(node_rows[i], h);
+            std::optional<RowAt> at = row_at(node_rows[i], h);
+            if (!at && h > node_rows[i].back().altitude_m) {
+                // The node reaches its design volume below h and vents (not linearised): its position at h from
+                // its own ascent, its covariance held at the top of its linearised part.
+                if (const std::optional<RowAt> top = row_at(node_rows[i], node_rows[i].back().altitude_m))
+                    if (const std::optional<std::pair<double, double>> pos = ascent_position_at(node_points[i], h)) {
+                        at = RowAt{pos->first, pos->second, top->cov_m2};
+                        held_m = std::max(held_m, h - node_rows[i].back().altitude_m);
+                    }
+            }
             if (!at) {
-                missing = fmt::format("the node xi = {:+.2f} is linearised from {:.0f} to {:.0f} m only", rule.nodes[i],
-                                      node_rows[i].front().altitude_m, node_rows[i].back().altitude_m);
+                missing = fmt::format(
+                    "the node xi = {:+.2f} is linearised from {:.0f} to {:.0f} m and its ascent does "
+                    "not reach {:.0f} m",
+                    rule.nodes[i], node_rows[i].front().altitude_m, node_rows[i].back().altitude_m, h);
                 break;
             }
             PlaneGaussian c;
@@ -296,6 +326,12 @@ void add_gas_mass_mixture(DispersionResult& r, const AscentSimulator& simulator,
             e.row.terms.var_north_m2();
         const ProbabilityEstimate held = mixture_ellipse_probability(mixture, Eigen::Vector2d::Zero(), lin, r.k);
         m.lincov_ellipse_probability = held.probability;
+        m.covariance_held_m = held_m;
+        if (held_m > 0.0)
+            r.mixture_note += fmt::format(
+                "; at {:.0f} m some nodes vent below it (the venting phase is not linearised): their position is their "
+                "own ascent's, their atmospheric covariance held over up to {:.0f} m",
+                h, held_m);
         e.mixture = m;
     }
 }

@@ -76,7 +76,8 @@ nlohmann::ordered_json mixture_json(const model::MixtureEllipse& m) {
             {"ellipse", ellipse_json(m.ellipse)},
             {"probability", m.probability},
             {"probability_error", m.probability_error},
-            {"lincov_ellipse_probability", m.lincov_ellipse_probability}};
+            {"lincov_ellipse_probability", m.lincov_ellipse_probability},
+            {"covariance_held_m", m.covariance_held_m}};
 }
 
 std::pair<double, double> east_north_m(double lat0, double lon0, double lat, double lon) {
