@@ -82,6 +82,12 @@ add_subdirectory(report)
 add_subdirectory(tools)
 add_subdirectory(samples)
 
+# The shared test helpers (tests/support, tests/db/temp_dir.hpp, ...): "tests/..." includes, and
+# nothing else of the repository. Defined here, not in tests/, because the benchmarks use them too
+# (bench/: bdisp_bench_support) and `./run bench` may build them with -DBDISP_BUILD_TESTS=OFF.
+add_library(bdisp_test_support INTERFACE)
+bdisp_folder_headers(bdisp_test_support tests)
+
 if(BDISP_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)

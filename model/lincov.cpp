@@ -13,6 +13,7 @@
 #include <cmath>
 #include <limits>
 #include <optional>
+#include <type_traits>
 
 namespace bdisp::model {
 namespace lincov {
@@ -59,6 +60,116 @@ Eigen::MatrixXd matrix_exponential(const Eigen::MatrixXd& m) { return pade_expon
 
 namespace {
 
+// The augmented state's structure (docs/dispersion.md, "The discrete propagation"): x, the 7 physical
+// states, then a, the 6 error states (4 Gauss-Markov, 2 constant at the launch site), whose rows of A
+// are zero but for the Gauss-Markov decay on the diagonal: A = [[A_xx, A_xa], [0, diag(l)]]. Sums and
+// products of such matrices, the Pade approximant's solve and exp(A) keep that form, so a product costs
+// 7 x 7 x (7 + 6) multiplications instead of 13^3, and Phi P Phi^T of a symmetric P three blocks.
+constexpr int n_x = static_cast<int>(physical::count), n_a = static_cast<int>(count) - n_x;
+struct Triangular {
+    Eigen::Matrix<double, n_x, n_x> xx;
+    Eigen::Matrix<double, n_x, n_a> xa;
+    Eigen::Matrix<double, n_a, 1> d;
+
+    static Triangular identity() {
+        return {Eigen::Matrix<double, n_x, n_x>::Identity(), Eigen::Matrix<double, n_x, n_a>::Zero(),
+                Eigen::Matrix<double, n_a, 1>::Ones()};
+    }
+    // The structure of m, or nullopt when m has a non-zero below the diagonal of its error block.
+    static std::optional<Triangular> of(const Matrix& m) {
+        const auto low = m.bottomRows<n_a>();
+        for (int i = 0; i < n_a; ++i)
+            for (int j = 0; j < static_cast<int>(count); ++j)
+                if (j != n_x + i && low(i, j) != 0.0) return std::nullopt;
+        return Triangular{m.topLeftCorner<n_x, n_x>(), m.topRightCorner<n_x, n_a>(),
+                          m.bottomRightCorner<n_a, n_a>().diagonal()};
+    }
+    Matrix full() const {
+        Matrix m = Matrix::Zero();
+        m.topLeftCorner<n_x, n_x>() = xx;
+        m.topRightCorner<n_x, n_a>() = xa;
+        m.bottomRightCorner<n_a, n_a>().diagonal() = d;
+        return m;
+    }
+    Triangular operator*(const Triangular& b) const {
+        return {xx.lazyProduct(b.xx), xx.lazyProduct(b.xa) + xa * b.d.asDiagonal(), d.cwiseProduct(b.d)};
+    }
+    Triangular operator+(const Triangular& b) const { return {xx + b.xx, xa + b.xa, d + b.d}; }
+    Triangular operator-(const Triangular& b) const { return {xx - b.xx, xa - b.xa, d - b.d}; }
+    Triangular operator*(double c) const { return {c * xx, c * xa, c * d}; }
+    double norm1() const {  // the largest column sum of |m|
+        double n = xx.cwiseAbs().colwise().sum().maxCoeff();
+        for (int j = 0; j < n_a; ++j) n = std::max(n, xa.col(j).cwiseAbs().sum() + std::abs(d(j)));
+        return n;
+    }
+    // this^-1 b: the error block is diagonal, the physical one by LU with partial pivoting (the
+    // substitutions written out: Eigen's blocked triangular solve packs its operands, which for 7 x 7
+    // costs more than the arithmetic).
+    Triangular solve(const Triangular& b) const {
+        Triangular r;
+        r.d = b.d.cwiseQuotient(d);
+        const Eigen::PartialPivLU<Eigen::Matrix<double, n_x, n_x>> lu(xx);
+        r.xx = substitute(lu, b.xx);
+        r.xa = substitute(lu, Eigen::Matrix<double, n_x, n_a>(b.xa - xa * r.d.asDiagonal()));
+        return r;
+    }
+    template <int C>
+    static Eigen::Matrix<double, n_x, C> substitute(const Eigen::PartialPivLU<Eigen::Matrix<double, n_x, n_x>>& lu,
+                                                    const Eigen::Matrix<double, n_x, C>& b) {
+        Eigen::Matrix<double, n_x, C> x = lu.permutationP() * b;
+        const auto& f = lu.matrixLU();
+        for (int i = 1; i < n_x; ++i)  // L, unit lower
+            for (int j = 0; j < i; ++j) x.row(i) -= f(i, j) * x.row(j);
+        for (int i = n_x - 1; i >= 0; --i) {  // U
+            for (int j = i + 1; j < n_x; ++j) x.row(i) -= f(i, j) * x.row(j);
+            x.row(i) /= f(i, i);
+        }
+        return x;
+    }
+    // this p this^T for a symmetric p.
+    Matrix congruence(const Matrix& p) const {
+        const auto pxx = p.topLeftCorner<n_x, n_x>();
+        const auto pxa = p.topRightCorner<n_x, n_a>();
+        const auto paa = p.bottomRightCorner<n_a, n_a>();
+        const Eigen::Matrix<double, n_x, n_x> m1 = xx.lazyProduct(pxx) + xa.lazyProduct(pxa.transpose());
+        const Eigen::Matrix<double, n_x, n_a> m2 = xx.lazyProduct(pxa) + xa.lazyProduct(paa);
+        Matrix out;
+        out.topLeftCorner<n_x, n_x>() = m1.lazyProduct(xx.transpose()) + m2.lazyProduct(xa.transpose());
+        out.topRightCorner<n_x, n_a>() = m2 * d.asDiagonal();
+        out.bottomLeftCorner<n_a, n_x>() = out.topRightCorner<n_x, n_a>().transpose();
+        out.bottomRightCorner<n_a, n_a>() = d.asDiagonal() * paa * d.asDiagonal();
+        return out;
+    }
+    Eigen::Matrix<double, count, 1> apply(const Eigen::Matrix<double, count, 1>& v) const {
+        Eigen::Matrix<double, count, 1> r;
+        r.head<n_x>() = xx * v.head<n_x>() + xa * v.tail<n_a>();
+        r.tail<n_a>() = d.cwiseProduct(v.tail<n_a>());
+        return r;
+    }
+};
+
+// exp(m) of the structured matrix by the same [7/7] Pade approximant and scaling as pade_exponential.
+Triangular pade_exponential(const Triangular& m) {
+    constexpr int q = 7;
+    constexpr double theta = 0.95;
+    const double norm = m.norm1();
+    int squarings = 0;
+    if (norm > theta) squarings = static_cast<int>(std::ceil(std::log2(norm / theta)));
+    const Triangular x = m * (1.0 / std::ldexp(1.0, squarings));
+    std::array<double, q + 1> c{};
+    c[0] = 1.0;
+    for (int k = 1; k <= q; ++k)
+        c[static_cast<std::size_t>(k)] = c[static_cast<std::size_t>(k - 1)] * static_cast<double>(q - k + 1) /
+                                         static_cast<double>(k * (2 * q - k + 1));
+    const Triangular id = Triangular::identity();
+    const Triangular x2 = x * x, x4 = x2 * x2, x6 = x4 * x2;
+    const Triangular u = x * (x6 * c[7] + x4 * c[5] + x2 * c[3] + id * c[1]);
+    const Triangular v = x6 * c[6] + x4 * c[4] + x2 * c[2] + id * c[0];
+    Triangular r = (v - u).solve(v + u);
+    for (int i = 0; i < squarings; ++i) r = r * r;
+    return r;
+}
+
 // One step's transition: Phi = E^2 with E = exp(A dt/2); the noise of any stationary covariance
 // S of the Gauss-Markov states from the same E (Q_d is linear in W). M: the matrix type (13 x 13
 // fixed in LinCovPlan, dynamic in discrete_step), G: the number of Gauss-Markov states (or Dynamic).
@@ -82,12 +193,24 @@ public:
             a.row(static_cast<Eigen::Index>(gm[i])).setZero();
             a(static_cast<Eigen::Index>(gm[i]), static_cast<Eigen::Index>(gm[i])) = -rate;
         }
-        const M half = pade_exponential(M(a * (0.5 * dt_s)));
-        m_phi = mul(half, half);
-        for (std::size_t i = 0; i < gm.size(); ++i) {
-            const auto g = static_cast<Eigen::Index>(gm[i]);
-            m_phi.row(g).setZero();
-            m_phi(g, g) = m_phi_gm[i];
+        M half;
+        if constexpr (std::is_same_v<M, Matrix>) m_triangular = Triangular::of(a);
+        if (m_triangular) {
+            // The same algebra on the structure (Triangular); the Gauss-Markov block of Phi exact.
+            const Triangular e = pade_exponential(*m_triangular * (0.5 * dt_s));
+            *m_triangular = e * e;
+            for (std::size_t i = 0; i < gm.size(); ++i)
+                m_triangular->d(static_cast<Eigen::Index>(gm[i]) - n_x) = m_phi_gm[i];
+            half = e.full();
+            m_phi = m_triangular->full();
+        } else {
+            half = pade_exponential(M(a * (0.5 * dt_s)));
+            m_phi = mul(half, half);
+            for (std::size_t i = 0; i < gm.size(); ++i) {
+                const auto g = static_cast<Eigen::Index>(gm[i]);
+                m_phi.row(g).setZero();
+                m_phi(g, g) = m_phi_gm[i];
+            }
         }
         // Only the Gauss-Markov columns of E and Phi meet W.
         const auto n = m_phi.rows();
@@ -101,6 +224,21 @@ public:
     }
 
     const M& phi() const noexcept { return m_phi; }
+
+    // Phi v, on the structure when A has it.
+    template <class V>
+    V apply(const V& v) const {
+        if constexpr (std::is_same_v<M, Matrix>)
+            if (m_triangular) return m_triangular->apply(v);
+        return m_phi * v;
+    }
+
+    // Phi p Phi^T (p symmetric), on the structure when A has it.
+    M congruence(const M& p) const {
+        if constexpr (std::is_same_v<M, Matrix>)
+            if (m_triangular) return m_triangular->congruence(p);
+        return mul(mul(m_phi, p), m_phi.transpose());
+    }
 
     // Q_d = int_0^dt Phi(r) W Phi(r)^T dr, W_ij = S_ij (a_i + a_j) (the white noise that keeps the
     // coupled Gauss-Markov states stationary with lag-0 covariance S: d S/dt = -(a_i + a_j) S_ij + W_ij = 0).
@@ -119,7 +257,23 @@ public:
             for (std::size_t j = 0; j < m; ++j)
                 qd(static_cast<Eigen::Index>(m_gm[i]), static_cast<Eigen::Index>(m_gm[j])) +=
                     w(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(j));
-        qd += 4.0 * mul(mul(m_e_cols, w), m_e_cols.transpose()) + mul(mul(m_p_cols, w), m_p_cols.transpose());
+        // Only the Gauss-Markov states that the source drives (rows of S not zero) meet W: the products on those
+        // columns alone (one for the T or p source, two for the wind), the same sums without the zero terms.
+        std::array<Eigen::Index, 16> active{};
+        Eigen::Index k = 0;
+        for (Eigen::Index i = 0; i < static_cast<Eigen::Index>(m) && k < 16; ++i)
+            if (!w.row(i).isZero()) active[static_cast<std::size_t>(k++)] = i;
+        if (k == static_cast<Eigen::Index>(m) || k == 16) {
+            qd += 4.0 * mul(mul(m_e_cols, w), m_e_cols.transpose()) + mul(mul(m_p_cols, w), m_p_cols.transpose());
+        } else if (k > 0) {
+            const auto idx = Eigen::Map<const Eigen::Array<Eigen::Index, Eigen::Dynamic, 1>>(active.data(), k);
+            const Eigen::Matrix<double, M::RowsAtCompileTime, Eigen::Dynamic, 0, M::MaxRowsAtCompileTime, G> e =
+                m_e_cols(Eigen::all, idx);
+            const Eigen::Matrix<double, M::RowsAtCompileTime, Eigen::Dynamic, 0, M::MaxRowsAtCompileTime, G> p =
+                m_p_cols(Eigen::all, idx);
+            const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, G, G> wk = w(idx, idx);
+            qd += 4.0 * mul(mul(e, wk), e.transpose()) + mul(mul(p, wk), p.transpose());
+        }
         qd *= m_dt_s / 6.0;
         for (std::size_t i = 0; i < m; ++i)
             for (std::size_t j = 0; j < m; ++j)
@@ -133,6 +287,7 @@ private:
     std::vector<double> m_rate, m_phi_gm;
     double m_dt_s;
     M m_phi;
+    std::optional<Triangular> m_triangular;  // Phi on the structure (LinCovPlan's fixed-size matrices)
     Columns m_e_cols, m_p_cols;
 };
 
@@ -445,7 +600,7 @@ LinCovResult LinCovPlan::propagate(const PropagationModels& models) const {
         std::array<Eigen::Matrix2d, 5> c;
         const Eigen::Matrix<double, 2, lincov::count> j = position_map(p);
         for (std::size_t s = 0; s < sources.size(); ++s)
-            if (s != gas) c[s] = j * cov[s] * j.transpose();
+            if (s != gas) c[s] = lincov::mul(lincov::mul(j, cov[s]), j.transpose());
         const Eigen::Vector2d jv = j * gas_column;
         c[gas] = jv * jv.transpose();
         if (sources.size() == 5) {
@@ -467,13 +622,12 @@ LinCovResult LinCovPlan::propagate(const PropagationModels& models) const {
     for (std::size_t k = 0; k + 1 < m_last; ++k) {
         const lincov::StepTransition<Matrix, static_cast<int>(lincov::n_gm)> step(
             m_a_mid[k], gm, lengths, pts[k + 1].altitude_m - pts[k].altitude_m, pts[k + 1].time_s - pts[k].time_s);
-        const Matrix& phi = step.phi();
         for (std::size_t s = 0; s < sources.size(); ++s) {
             if (s == gas) continue;
-            cov[s] = lincov::mul(lincov::mul(phi, cov[s]), phi.transpose());
+            cov[s] = step.congruence(cov[s]);
             if (!sources[s].stationary.isZero()) cov[s] += step.noise(sources[s].stationary);
         }
-        gas_column = phi * gas_column;
+        gas_column = step.apply(gas_column);
         add_row(k + 1);
     }
     return out;

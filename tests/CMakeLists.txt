@@ -1,9 +1,7 @@
 include(GoogleTest)
 
-# The shared test helpers (tests/support, tests/db/temp_dir.hpp, ...): "tests/..." includes, and
-# nothing else of the repository.
-add_library(bdisp_test_support INTERFACE)
-bdisp_folder_headers(bdisp_test_support tests)
+# The shared test helpers (bdisp_test_support: "tests/..." includes) are defined in the top-level
+# CMakeLists.txt, since the benchmarks use them without the tests.
 
 # bdisp_add_test(NAME SOURCES source... LIBS lib... [LABELS label...]); label `slow`: left out of the
 # sanitizer pass (./run sanitize runs ctest -LE slow).: one GoogleTest executable, its tests discovered by ctest.
