@@ -22,6 +22,15 @@ add_library(bdisp_options INTERFACE)
 target_compile_options(bdisp_options INTERFACE -Wall -Wextra -Wpedantic)
 if(BDISP_WERROR)
   target_compile_options(bdisp_options INTERFACE -Werror)
+  # GCC 12 at -O3 (the Release build of `./run bench`) reports -Wrestrict and -Wstringop-overflow
+  # inside libstdc++'s inlined std::string and std::vector copies (ingest/grib_scan.cpp building a
+  # byte vector, db/catalog_check.cpp concatenating strings) on paths that cannot run, e.g. GCC bug
+  # 105329 (bogus -Wrestrict in std::string since GCC 12). They stay warnings in that build (printed,
+  # not fatal), errors in every other.
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+    target_compile_options(bdisp_options INTERFACE
+      $<$<CONFIG:Release>:-Wno-error=restrict> $<$<CONFIG:Release>:-Wno-error=stringop-overflow>)
+  endif()
 endif()
 if(BDISP_SANITIZE)
   target_compile_options(bdisp_options INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
