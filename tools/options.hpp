@@ -32,20 +32,12 @@ CLI::Validator number_range(double lo, double hi);
 /// The same for an open interval (lo, hi): a probability in (0, 1).
 CLI::Validator open_number_range(double lo, double hi);
 
-/// Runs a library's parse of a flag's text (`parse(text)`) and turns its DataError into a UsageError
-/// naming the flag: "--thermal: thermal mode 'x' is not one of full, adiabatic, off".
-template <typename Parse>
-auto parse_flag(const std::string& text, const std::string& flag, Parse&& parse) {
-    try {
-        return parse(text);
-    } catch (const DataError& e) {
-        throw UsageError(flag + ": " + e.what());
-    }
-}
-
 /// The statistics options as stats and verify take them: UsageError naming the flag of the first
 /// option out of range (stats::StatsOptions::problem()).
 void check_stats_flags(const stats::StatsOptions& options);
+
+/// --gas-mass-nodes (disperse, montecarlo): the Gauss-Hermite nodes of the gas-mass mixture, 0 to 64.
+CLI::Option* add_gas_mass_nodes_option(CLI::App& app, int& nodes);
 
 /// A time flag (ISO 8601 UTC, core/datetime.hpp): the instant, or UsageError naming `flag` and the
 /// text. The one place where a bad date on the command line becomes a usage error (exit 2).
