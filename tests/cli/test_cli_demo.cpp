@@ -176,6 +176,13 @@ TEST_F(CliDemo, LinCovMeetsTheIssueAcceptanceOnTheDemoScenario) {
         EXPECT_NEAR(x.correlation[k], row["analytic_correlation"].get<double>(), 0.05) << h << " m";
         // The Monte Carlo against that expectation.
         bdisp::test::expect_sample_matches_expectation(row, x, k, 1000);
+        // The library's gas-mass mixture (the default beside LinCov): its ellipse holds P of the sample, and
+        // it agrees with the test-side expectation.
+        const bdisp::test::MixtureCheck c = bdisp::test::expect_sample_held_by_mixture(row, 0.997, x, k, 1000);
+        std::printf(
+            "demo %5.0f m: inside the mixture's ellipse %.3f (k %.3f); sample/mixture sigma E %.3f N %.3f; "
+            "LinCov's holds %.4f of the mixture\n",
+            h, c.inside_frac, c.k, c.sd_ratio_east, c.sd_ratio_north, c.lincov_probability);
         const double pe = x.inside_frac[k];
         const auto& e = eq10["rows"][k];
         std::printf(

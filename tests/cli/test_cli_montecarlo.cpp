@@ -180,7 +180,7 @@ TEST(CliMonteCarloAcceptance, NightLaunchIsHeldByTheGasMassMixtureEllipse) {
     EXPECT_NE(r.err.find("gas-mass mixture: 16 Gauss-Hermite node(s)"), std::string::npos) << r.err;
     const auto j = nlohmann::json::parse(slurp(dir / "mc" / "coverage.json"));
     ASSERT_EQ(j["rows"].size(), 6u);
-    const double p = j["probability"].get<double>(), se = std::sqrt(p * (1.0 - p) / 1000.0);
+    const double p = j["probability"].get<double>();
     const GasMassExpectation e = expected_with_exact_gas_mass(dir, "--models '" + models + "' --lead 18" + atm,
                                                               src + "/samples/balloon-dtft1.json", alts, j);
     ASSERT_EQ(e.inside_frac.size(), 6u);
@@ -188,40 +188,18 @@ TEST(CliMonteCarloAcceptance, NightLaunchIsHeldByTheGasMassMixtureEllipse) {
         const auto& row = j["rows"][k];
         const double h = row["altitude_m"].get<double>();
         EXPECT_EQ(row["n_runs"], 1000) << h;
-        const auto& m = row["gas_mass_mixture"];
-        ASSERT_TRUE(m.is_object()) << h << " m: " << r.err;
-        EXPECT_LT(m["probability_error"].get<double>(), 1e-9) << h;
-        // The Monte Carlo against the mixture: coverage of its ellipse within 3 binomial SE of P; sigma
-        // about the mean within 5%; the correlation (about the nominal, as the sample's) within 0.05.
-        EXPECT_NEAR(m["inside_frac"].get<double>(), p, 3.0 * se) << h << " m";
-        const double mean_e = row["sample_mean_east_m"].get<double>(),
-                     mean_n = row["sample_mean_north_m"].get<double>();
-        const double sd_e = std::sqrt(std::pow(row["sample_sigma_east_m"].get<double>(), 2) - mean_e * mean_e);
-        const double sd_n = std::sqrt(std::pow(row["sample_sigma_north_m"].get<double>(), 2) - mean_n * mean_n);
-        const double ms_e = m["sigma_east_m"].get<double>(), ms_n = m["sigma_north_m"].get<double>();
-        EXPECT_NEAR(sd_e / ms_e, 1.0, 0.05) << h << " m";
-        EXPECT_NEAR(sd_n / ms_n, 1.0, 0.05) << h << " m";
-        const double me = m["mean_east_m"].get<double>(), mn = m["mean_north_m"].get<double>();
-        const double rms_e = std::hypot(ms_e, me), rms_n = std::hypot(ms_n, mn);
-        const double corr_nominal = (m["cov_east_north_m2"].get<double>() + me * mn) / (rms_e * rms_n);
-        EXPECT_NEAR(row["sample_correlation"].get<double>(), corr_nominal, 0.05) << h << " m";
+        // The Monte Carlo against the library's mixture, and the mixture against the test-side expectation.
+        const bdisp::test::MixtureCheck c = bdisp::test::expect_sample_held_by_mixture(row, p, e, k, 1000);
         // The mixture is measurably off the linear theory: LinCov's ellipse holds less than P, and the
         // Monte Carlo's count in it agrees within 3 binomial SE.
-        const double lin = m["lincov_ellipse_probability"].get<double>();
+        const double lin = c.lincov_probability;
         EXPECT_LT(lin, 0.9955) << h << " m: the convex gas-mass response puts runs outside LinCov's ellipse";
         EXPECT_NEAR(row["inside_frac"].get<double>(), lin, 3.0 * std::sqrt(lin * (1.0 - lin) / 1000.0)) << h << " m";
-        // The independent check: the test-side expectation of LinCov's coverage and of the RMS about the nominal.
-        EXPECT_NEAR(lin, e.inside_frac[k], 3e-4) << h << " m";
-        EXPECT_NEAR(rms_e / e.rms_east_m[k], 1.0, 0.003) << h << " m";
-        EXPECT_NEAR(rms_n / e.rms_north_m[k], 1.0, 0.003) << h << " m";
         expect_sample_matches_expectation(row, e, k, 1000);
         std::printf(
             "night %5.0f m: inside the mixture's ellipse %.3f (P %.3f), LinCov's %.3f (mixture %.4f, test-side %.4f); "
-            "k %.3f (LinCov %.3f); sample/mixture sigma E %.3f N %.3f; corr %+.3f / %+.3f; mean E %+.0f m (sample "
-            "%+.0f m); mixture/test-side RMS E %.4f N %.4f\n",
-            h, m["inside_frac"].get<double>(), p, row["inside_frac"].get<double>(), lin, e.inside_frac[k],
-            m["ellipse"]["k"].get<double>(), j["k"].get<double>(), sd_e / ms_e, sd_n / ms_n,
-            row["sample_correlation"].get<double>(), corr_nominal, me, mean_e, rms_e / e.rms_east_m[k],
-            rms_n / e.rms_north_m[k]);
+            "k %.3f (LinCov %.3f); sample/mixture sigma E %.3f N %.3f\n",
+            h, c.inside_frac, p, row["inside_frac"].get<double>(), lin, e.inside_frac[k], c.k, j["k"].get<double>(),
+            c.sd_ratio_east, c.sd_ratio_north);
     }
 }

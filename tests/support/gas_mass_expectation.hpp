@@ -130,4 +130,39 @@ inline void expect_sample_matches_expectation(const nlohmann::json& row, const G
     EXPECT_NEAR(row["sample_sigma_north_m"].get<double>() / e.rms_north_m[k], 1.0, 0.05) << h << " m";
 }
 
+// The Monte Carlo's row of coverage.json at altitude index k against the library's gas-mass mixture
+// (its `gas_mass_mixture`, model/gas_mass_mixture.hpp): the mixture's ellipse holds P within 3 binomial
+// SE of n_runs draws, the sample's sigma about its mean within 5% of the mixture's and its correlation
+// (about the nominal) within 0.05; and the independent check against the test-side expectation `e`:
+// what LinCov's ellipse holds of the mixture within 3e-4, the RMS about the nominal within 0.3%.
+struct MixtureCheck {
+    double inside_frac = 0, sd_ratio_east = 0, sd_ratio_north = 0, lincov_probability = 0, k = 0;
+};
+inline MixtureCheck expect_sample_held_by_mixture(const nlohmann::json& row, double p, const GasMassExpectation& e,
+                                                  std::size_t k, int n_runs) {
+    const double h = row["altitude_m"].get<double>();
+    const auto& m = row["gas_mass_mixture"];
+    if (!m.is_object()) {
+        ADD_FAILURE() << h << " m: no gas-mass mixture in coverage.json";
+        return {};
+    }
+    EXPECT_LT(m["probability_error"].get<double>(), 1e-9) << h << " m";
+    EXPECT_NEAR(m["inside_frac"].get<double>(), p, 3.0 * std::sqrt(p * (1.0 - p) / n_runs)) << h << " m";
+    const double mean_e = row["sample_mean_east_m"].get<double>(), mean_n = row["sample_mean_north_m"].get<double>();
+    const double sd_e = std::sqrt(std::pow(row["sample_sigma_east_m"].get<double>(), 2) - mean_e * mean_e);
+    const double sd_n = std::sqrt(std::pow(row["sample_sigma_north_m"].get<double>(), 2) - mean_n * mean_n);
+    const double ms_e = m["sigma_east_m"].get<double>(), ms_n = m["sigma_north_m"].get<double>();
+    EXPECT_NEAR(sd_e / ms_e, 1.0, 0.05) << h << " m";
+    EXPECT_NEAR(sd_n / ms_n, 1.0, 0.05) << h << " m";
+    const double me = m["mean_east_m"].get<double>(), mn = m["mean_north_m"].get<double>();
+    const double rms_e = std::hypot(ms_e, me), rms_n = std::hypot(ms_n, mn);
+    const double corr_nominal = (m["cov_east_north_m2"].get<double>() + me * mn) / (rms_e * rms_n);
+    EXPECT_NEAR(row["sample_correlation"].get<double>(), corr_nominal, 0.05) << h << " m";
+    const double lin = m["lincov_ellipse_probability"].get<double>();
+    EXPECT_NEAR(lin, e.inside_frac[k], 3e-4) << h << " m";
+    EXPECT_NEAR(rms_e / e.rms_east_m[k], 1.0, 0.003) << h << " m";
+    EXPECT_NEAR(rms_n / e.rms_north_m[k], 1.0, 0.003) << h << " m";
+    return {m["inside_frac"].get<double>(), sd_e / ms_e, sd_n / ms_n, lin, m["ellipse"]["k"].get<double>()};
+}
+
 }  // namespace bdisp::test
