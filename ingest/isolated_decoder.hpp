@@ -36,7 +36,7 @@ public:
 
     /// Runs the request `kind` (a handler of run_decode_worker) on `payload`, about the file
     /// `file`, in a worker, and returns the handler's result. Throws what the handler threw
-    /// (DataError, GribError, UsageError, with the same sentence), and DataError "ecCodes crashed on
+    /// (DataError or GribError, with the same sentence), and DataError "ecCodes crashed on
     /// message N of FILE (signal S)" when the worker dies by a signal, "decoding FILE stopped after
     /// T s (at message N)" on the timeout.
     std::string call(char kind, const std::string& payload, const std::string& file) const;

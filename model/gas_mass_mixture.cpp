@@ -17,7 +17,7 @@
 namespace bdisp::model {
 
 GaussHermiteRule gauss_hermite_rule(int n) {
-    if (n < 1 || n > 200) throw UsageError(fmt::format("the Gauss-Hermite rule needs 1 to 200 nodes, not {}", n));
+    if (n < 1 || n > 200) throw DataError(fmt::format("the Gauss-Hermite rule needs 1 to 200 nodes, not {}", n));
     // Three-term recurrence He_{k+1} = xi He_k - k He_{k-1}: the symmetric Jacobi matrix has zero
     // diagonal and sqrt(k) off it.
     Eigen::MatrixXd j = Eigen::MatrixXd::Zero(n, n);
@@ -156,7 +156,7 @@ ProbabilityEstimate mixture_ellipse_probability(const std::vector<PlaneGaussian>
 MixtureScale mixture_scale_for_probability(const std::vector<PlaneGaussian>& mixture, const Eigen::Vector2d& centre_m,
                                            const Eigen::Matrix2d& shape_m2, double probability) {
     if (!(probability > 0.0 && probability < 1.0))
-        throw UsageError(fmt::format("the probability of an ellipse must lie in (0, 1), not {}", probability));
+        throw DataError(fmt::format("the probability of an ellipse must lie in (0, 1), not {}", probability));
     auto residual = [&](double k) {
         return mixture_ellipse_probability(mixture, centre_m, shape_m2, k).probability - probability;
     };
@@ -219,7 +219,7 @@ void add_gas_mass_mixture(DispersionResult& r, const AscentSimulator& simulator,
                           double launch_time_s, const PropagationModels& models, const LinCovOptions& lincov,
                           const GasMassMixtureOptions& options) {
     if (options.nodes < 0)
-        throw UsageError(fmt::format("the gas-mass mixture needs >= 0 nodes, not {}", options.nodes));
+        throw DataError(fmt::format("the gas-mass mixture needs >= 0 nodes, not {}", options.nodes));
     if (options.nodes == 0 || r.ellipses.empty()) return;
     const double sigma_m = models.sigma_gas_mass_kg;
     GaussHermiteRule rule = gauss_hermite_rule(sigma_m > 0.0 ? options.nodes : 1);

@@ -21,7 +21,7 @@ namespace bdisp::model {
 /// exp(-xi^2/2)/sqrt(2 pi) (Golub-Welsch: the nodes are the eigenvalues of the Jacobi matrix of the
 /// probabilists' Hermite polynomials, off-diagonal sqrt(k); the weights the squared first components
 /// of its unit eigenvectors). Exact for polynomials of degree <= 2n - 1; the weights sum to 1.
-/// Nodes increasing, symmetric about 0. 1 <= n <= 200 (else UsageError).
+/// Nodes increasing, symmetric about 0. 1 <= n <= 200 (else DataError).
 struct GaussHermiteRule {
     std::vector<double> nodes, weights;
 };

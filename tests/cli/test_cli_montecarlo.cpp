@@ -45,10 +45,10 @@ TEST(CliMonteCarlo, AnalyticEllipseHoldsTheDispersedAscents) {
     const auto dir = temp_dir("cli-mc");
     const std::string src = BDISP_SOURCE_DIR;
     const auto r =
-        run_bdisp("montecarlo --models '" + write_models(dir).string() + "' --lead 18 --balloon '" + src +
+        run_bdisp("montecarlo --models '" + write_models(dir).string() + "' --lead-h 18 --balloon '" + src +
                   "/samples/balloon-dtft1.json' --launch 2007-02-24T10:00Z --wind-profile '" + src +
                   "/samples/wind-profile-arbatax.csv' --runs 1000 --seed 7 --method eq10 --sensitivity numeric "
-                  "--altitudes 20000,30000 --out '" +
+                  "--altitudes-m 20000,30000 --out '" +
                   (dir / "out").string() + "'");
     ASSERT_EQ(r.exit_code, 0) << r.err;
     const auto j = nlohmann::json::parse(slurp(dir / "out" / "coverage.json"));
@@ -72,10 +72,10 @@ TEST(CliMonteCarlo, AnalyticEllipseHoldsTheDispersedAscents) {
 TEST(CliMonteCarlo, BadUsageIsExitTwo) {
     const auto dir = temp_dir("cli-mc-bad");
     const std::string src = BDISP_SOURCE_DIR;
-    const std::string base = "montecarlo --models '" + write_models(dir).string() + "' --lead 18 --balloon '" + src +
+    const std::string base = "montecarlo --models '" + write_models(dir).string() + "' --lead-h 18 --balloon '" + src +
                              "/samples/balloon-dtft1.json' --out '" + (dir / "o").string() + "'";
     EXPECT_EQ(run_bdisp(base + " --launch 2007-02-24T25:00").exit_code, 2);
-    EXPECT_EQ(run_bdisp(base + " --launch 2007-02-24T10:00 --altitudes 30000,20000").exit_code, 2);
+    EXPECT_EQ(run_bdisp(base + " --launch 2007-02-24T10:00 --altitudes-m 30000,20000").exit_code, 2);
     EXPECT_EQ(run_bdisp(base + " --launch 2007-02-24T10:00 --probability 0").exit_code, 2);
     EXPECT_EQ(run_bdisp("montecarlo --help").exit_code, 0);
 }
@@ -107,10 +107,10 @@ void check_lincov_against_monte_carlo(const std::string& launch, const std::stri
     const auto dir = temp_dir("cli-mc-accept-" + label);
     const std::string src = BDISP_SOURCE_DIR;
     const std::string alts = "5000,10000,15000,20000,25000,30000";
-    const std::string common = " --lead 18 --balloon '" + src + "/samples/balloon-dtft1.json' --launch " + launch +
+    const std::string common = " --lead-h 18 --balloon '" + src + "/samples/balloon-dtft1.json' --launch " + launch +
                                " --wind-profile '" + src + "/samples/wind-profile-arbatax.csv'";
     const auto models = write_models(dir).string();
-    const auto r = run_bdisp("montecarlo --models '" + models + "'" + common + " --runs 1000 --seed 7 --altitudes " +
+    const auto r = run_bdisp("montecarlo --models '" + models + "'" + common + " --runs 1000 --seed 7 --altitudes-m " +
                              alts + " --no-plots --out '" + (dir / "mc").string() + "'");
     ASSERT_EQ(r.exit_code, 0) << r.err;
     const auto j = nlohmann::json::parse(slurp(dir / "mc" / "coverage.json"));
@@ -121,8 +121,8 @@ void check_lincov_against_monte_carlo(const std::string& launch, const std::stri
                              " --wind-profile '" + src +
                              "/samples/wind-profile-arbatax.csv' --sensitivity analytic --out '" + traj + "'");
     ASSERT_EQ(p.exit_code, 0) << p.err;
-    const auto d = run_bdisp("disperse --method eq10 --models '" + models + "' --lead 18 --trajectory '" + traj +
-                             "' --altitudes " + alts + " --no-plots --out '" + (dir / "eq10").string() + "'");
+    const auto d = run_bdisp("disperse --method eq10 --models '" + models + "' --lead-h 18 --trajectory '" + traj +
+                             "' --altitudes-m " + alts + " --no-plots --out '" + (dir / "eq10").string() + "'");
     ASSERT_EQ(d.exit_code, 0) << d.err;
     const auto eq10 = nlohmann::json::parse(slurp(dir / "eq10" / "summary.json"));
     ASSERT_EQ(j["rows"].size(), 6u);
@@ -157,7 +157,7 @@ TEST(CliMonteCarloAcceptance, LinCovHoldsTheDispersedAscentsOfADaytimeLaunch) {
     check_lincov_against_monte_carlo("2007-02-24T10:00Z", "day");
 }
 
-// The night launch (issue 10; docs/dispersion.md, "The night launch" and "The gas-mass mixture"). LinCov's
+// The night launch (docs/dispersion.md, "The night launch" and "The gas-mass mixture"). LinCov's
 // Jacobians are right at night (LinCovJacobian.* on a night ascent), but the sample is not Gaussian: the
 // gas-mass error is 71% of the sigma_E variance at 20 km at night and the drift is convex in it (less gas:
 // a slower ascent, longer in the wind), so LinCov's single-Gaussian ellipse holds 99.3-99.4%, not 99.7%.
@@ -173,15 +173,15 @@ TEST(CliMonteCarloAcceptance, NightLaunchIsHeldByTheGasMassMixtureEllipse) {
     const std::string alts = "5000,10000,15000,20000,25000,30000";
     const std::string atm = " --launch 2007-02-24T22:00Z --wind-profile '" + src + "/samples/wind-profile-arbatax.csv'";
     const auto models = write_models(dir).string();
-    const auto r = run_bdisp("montecarlo --models '" + models + "' --lead 18 --balloon '" + src +
-                             "/samples/balloon-dtft1.json'" + atm + " --runs 1000 --seed 7 --altitudes " + alts +
+    const auto r = run_bdisp("montecarlo --models '" + models + "' --lead-h 18 --balloon '" + src +
+                             "/samples/balloon-dtft1.json'" + atm + " --runs 1000 --seed 7 --altitudes-m " + alts +
                              " --no-plots --out '" + (dir / "mc").string() + "'");
     ASSERT_EQ(r.exit_code, 0) << r.err;
     EXPECT_NE(r.err.find("gas-mass mixture: 16 Gauss-Hermite node(s)"), std::string::npos) << r.err;
     const auto j = nlohmann::json::parse(slurp(dir / "mc" / "coverage.json"));
     ASSERT_EQ(j["rows"].size(), 6u);
     const double p = j["probability"].get<double>();
-    const GasMassExpectation e = expected_with_exact_gas_mass(dir, "--models '" + models + "' --lead 18" + atm,
+    const GasMassExpectation e = expected_with_exact_gas_mass(dir, "--models '" + models + "' --lead-h 18" + atm,
                                                               src + "/samples/balloon-dtft1.json", alts, j);
     ASSERT_EQ(e.inside_frac.size(), 6u);
     for (std::size_t k = 0; k < 6; ++k) {

@@ -53,7 +53,7 @@ TEST(GaussHermiteRule, IntegratesTheNormalMomentsExactlyUpToDegree2nMinus1) {
     // Degree 2n is not exact: n = 2 gives E xi^4 = 1, not 3.
     const GaussHermiteRule two = gauss_hermite_rule(2);
     EXPECT_NEAR(two.nodes[1], 1.0, 1e-15);
-    EXPECT_THROW(gauss_hermite_rule(0), bdisp::UsageError);
+    EXPECT_THROW(gauss_hermite_rule(0), bdisp::DataError);
 }
 
 TEST(GasMassMixture, MomentsOfAQuadraticResponseEqualTheClosedForm) {
@@ -161,7 +161,7 @@ TEST(GasMassMixture, SolvedScaleHoldsTheProbabilityAndIsTheGaussiansForOneCompon
     std::printf("night-like toy: k %.4f at the mean, %.4f at the nominal; area ratio mean/nominal %.4f\n", at_mean.k,
                 at_nominal.k, area_mean / area_nominal);
     EXPECT_LT(area_mean, area_nominal);
-    EXPECT_THROW(mixture_scale_for_probability(gauss, Eigen::Vector2d::Zero(), c, 1.0), bdisp::UsageError);
+    EXPECT_THROW(mixture_scale_for_probability(gauss, Eigen::Vector2d::Zero(), c, 1.0), bdisp::DataError);
 }
 
 namespace {
