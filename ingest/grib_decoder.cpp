@@ -41,6 +41,8 @@ std::uint64_t read_bits(const unsigned char* data, std::uint64_t bit, unsigned n
 // Y = (R + X 2^E) 10^-D (WMO FM 92 GRIB2 regulation 92.9.4; GRIB1 the same), from the message
 // bytes. ecCodes 2.28's codes_get_double_elements decodes the whole field, which on a global
 // 0.25-degree grid costs ten times the reading of the message. False when not applicable.
+// The packing is read from ecCodes' keys: for a field of a multi-field message, whose bytes bdisp
+// rebuilt (GribMessage::simple is read from the bytes of single-field messages, with no key).
 bool simple_packing_elements(codes_handle* h, const SiteWeights& w, double* out) {
     long edition = 0, drt = -1, bpv = 0, offset = 0, e = 0, d = 0, n_values = 0, n_points = 0, bitmap = 0;
     if (codes_get_long(h, "edition", &edition) != CODES_SUCCESS) return false;
@@ -69,15 +71,16 @@ bool simple_packing_elements(codes_handle* h, const SiteWeights& w, double* out)
     const auto* bytes = static_cast<const unsigned char*>(msg);
     const std::uint64_t data_bits = static_cast<std::uint64_t>(n_values) * static_cast<std::uint64_t>(bpv);
     if (static_cast<std::uint64_t>(offset) + (data_bits + 7) / 8 > size) return false;
-    const double s = std::ldexp(1.0, static_cast<int>(e));
-    const double dd = std::pow(10.0, -static_cast<double>(d));
+    SimplePacking p;
+    p.reference = r;
+    p.binary_scale = static_cast<int>(e);
+    p.decimal_scale = static_cast<int>(d);
     for (std::size_t k = 0; k < w.index.size(); ++k) {
         const auto i = static_cast<std::uint64_t>(w.index[k]);
         if (w.index[k] < 0 || static_cast<long>(i) >= n_values) return false;
-        const double x = bpv == 0 ? 0.0
-                                  : static_cast<double>(read_bits(bytes + offset, i * static_cast<std::uint64_t>(bpv),
-                                                                  static_cast<unsigned>(bpv)));
-        out[k] = (x * s + r) * dd;
+        const std::uint64_t x =
+            bpv == 0 ? 0 : read_bits(bytes + offset, i * static_cast<std::uint64_t>(bpv), static_cast<unsigned>(bpv));
+        out[k] = p.value(x);
     }
     return true;
 }
@@ -98,13 +101,20 @@ bool decode_simple_elements(codes_handle* h, const std::vector<int>& index, std:
 namespace {
 
 // nullopt when the field is missing (bitmap) at every point around the site.
-std::optional<double> site_value(codes_handle* h, const SiteWeights& w, const std::string& file, long index) {
+std::optional<double> site_value(const GribFile& grib, const GribMessage& msg, const SiteWeights& w) {
+    codes_handle* h = msg.get();
+    const std::string& file = grib.path();
+    const long index = msg.index;
     constexpr std::size_t max_points = 8;
     std::array<double, max_points> vals{};
     const std::size_t n = w.index.size();
     if (n == 0 || n > max_points)
         throw DataError(fmt::format("{}, message {}: bad interpolation stencil", file, index));
-    if (simple_packing_elements(h, w, vals.data())) {
+    const bool simple = grib.simple_values(msg, w.index.data(), n, vals.data());
+    if (msg.headers_only && !simple)  // a partial handle has no values for ecCodes to decode
+        throw DataError(fmt::format("{}, message {}: a stencil point is outside its {} values", file, index,
+                                    msg.simple ? msg.simple->n_values : 0));
+    if (simple || simple_packing_elements(h, w, vals.data())) {
         double sum = 0.0;
         for (std::size_t k = 0; k < n; ++k) sum += w.weight[k] * vals[k];
         return sum;
@@ -128,14 +138,17 @@ std::optional<double> site_value(codes_handle* h, const SiteWeights& w, const st
 
 }  // namespace
 
+// Simple-packed fields are read up to their packed values only, and then the stencil's values
+// alone (issue 13). Not for the nearest point of a regular grid: ecCodes' nearest search, which
+// chooses it, reads the field's values.
 FileDecodeResult SiteDecoder::decode_file(const std::filesystem::path& path,
                                           const std::function<void(long)>& on_message) const {
-    GribFile file(path);
+    GribFile file(path, m_options.headers_only && m_options.interp == InterpMethod::bilinear);
     return decode(file, on_message);
 }
 
 FileDecodeResult SiteDecoder::decode_bytes(const unsigned char* data, std::size_t size, const std::string& name) const {
-    GribFile file(data, size, name);
+    GribFile file(data, size, name, m_options.headers_only && m_options.interp == InterpMethod::bilinear);
     return decode(file, {});
 }
 
@@ -156,7 +169,7 @@ FileDecodeResult SiteDecoder::decode(GribFile& file, const std::function<void(lo
             continue;
         }
         const auto weights = m_cache->weights(h, msg->grid_key, out.path, msg->index);
-        const std::optional<double> value = site_value(h, *weights, out.path, msg->index);
+        const std::optional<double> value = site_value(file, *msg, *weights);
         if (!value) {
             ++out.n_skipped;
             ++out.skip_reasons["missing at the site (bitmap)"];

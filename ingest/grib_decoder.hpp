@@ -20,6 +20,11 @@ struct DecodeOptions {
     InterpMethod interp = InterpMethod::bilinear;
     /// Forecasts at step 0 stand in for analyses (see SelectOptions).
     bool analysis_from_step0 = false;
+    /// With bilinear weights, a field of simple packing without a bitmap is read up to its packed
+    /// values only, and then the bits of the stencil's values alone (GribFile headers_only; issue
+    /// 13's byte floor). false reads every message whole (the same values: tests and benchmarks
+    /// compare the two). The decode worker always uses the default.
+    bool headers_only = true;
 };
 
 /// What one file gave.

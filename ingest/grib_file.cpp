@@ -12,9 +12,12 @@
 #include <cstring>
 #include <fstream>
 
+#include <unistd.h>
+
 namespace bdisp::ingest {
 
-GribFile::GribFile(const std::filesystem::path& path) : m_path(path.string()) {
+GribFile::GribFile(const std::filesystem::path& path, bool headers_only)
+    : m_path(path.string()), m_headers_only(headers_only) {
     install_eccodes_log();
     clear_eccodes_log();  // what ecCodes said about the previous file is not about this one
     std::error_code ec;
@@ -24,7 +27,8 @@ GribFile::GribFile(const std::filesystem::path& path) : m_path(path.string()) {
     if (!m_file) throw DataError("cannot open GRIB file " + m_path + ": " + std::strerror(errno));
 }
 
-GribFile::GribFile(const unsigned char* data, std::size_t size, std::string name) : m_path(std::move(name)) {
+GribFile::GribFile(const unsigned char* data, std::size_t size, std::string name, bool headers_only)
+    : m_path(std::move(name)), m_headers_only(headers_only), m_data(data), m_size(size) {
     // fmemopen refuses 0 bytes; the sentence is next()'s for an empty file.
     if (size == 0) throw DataError(m_path + " is not a GRIB file: no GRIB message found in it");
     m_file.reset(::fmemopen(const_cast<unsigned char*>(data), size, "rb"));
@@ -37,7 +41,7 @@ void GribFile::read_next_message() {
     const long index = m_count + 1;
     RawMessage raw;
     try {
-        raw = read_raw_message(m_file.get(), max_gap_bytes);
+        raw = read_raw_message(m_file.get(), max_gap_bytes, m_headers_only, m_size);
     } catch (const DataError& e) {
         const std::string what = e.what();
         throw GribError(fmt::format("{}, message {}: {}", m_path, index, what), 0, m_path, index, {});
@@ -56,7 +60,10 @@ void GribFile::read_next_message() {
                         0, m_path, index, {});
     }
     try {
-        for (auto& f : check_and_split_message(std::move(raw.bytes))) m_pending.push_back(std::move(f));
+        std::vector<GribFieldBytes> fields = check_raw_message(raw, m_file.get(), m_size);
+        m_pending_offset = raw.offset;
+        m_pending_headers_only = raw.headers_only;
+        for (auto& f : fields) m_pending.push_back(std::move(f));
     } catch (const DataError& e) {
         const std::string what = e.what();
         throw GribError(fmt::format("{}, message {} (at byte {}) is corrupt: {}", m_path, index, raw.offset + 1, what),
@@ -74,14 +81,60 @@ std::optional<GribMessage> GribFile::next() {
     msg.bytes = std::move(field.bytes);
     msg.grid_key = std::move(field.grid_key);
     msg.index = index;
+    msg.simple = field.simple;
+    msg.offset = m_pending_offset;
+    msg.headers_only = m_pending_headers_only;
     // The handle reads the bytes the message owns (declared before it, so they outlive it) and
     // never frees them: one owner for each allocation.
-    msg.handle.reset(codes_handle_new_from_message(nullptr, msg.bytes.data(), msg.bytes.size()));
+    // A message read headers only: GRIB2 through ecCodes' partial handle of its bytes, GRIB1 through
+    // a message of its header sections (grib1_header_message: GRIB1 partial handles have no gridType).
+    if (msg.headers_only && msg.bytes[7] == 1) msg.bytes = grib1_header_message(msg.bytes);
+    msg.handle.reset(msg.headers_only && msg.bytes[7] == 2
+                         ? codes_handle_new_from_partial_message(nullptr, msg.bytes.data(), msg.bytes.size())
+                         : codes_handle_new_from_message(nullptr, msg.bytes.data(), msg.bytes.size()));
     if (!msg.handle)
         throw GribError(fmt::format("{}, message {}: ecCodes cannot read it", m_path, index), CODES_INVALID_MESSAGE,
                         m_path, index, {});
     m_count = index;
     return msg;
+}
+
+bool GribFile::simple_values(const GribMessage& msg, const int* index, std::size_t n, double* out) const {
+    if (!msg.simple) return false;
+    const SimplePacking& p = *msg.simple;
+    const unsigned bpv = p.bits_per_value;
+    if (bpv > 32) return false;
+    for (std::size_t k = 0; k < n; ++k) {
+        if (index[k] < 0 || static_cast<std::uint64_t>(index[k]) >= p.n_values) return false;
+        if (bpv == 0) {  // a constant field (D = 0): R
+            out[k] = p.value(0);
+            continue;
+        }
+        // X, the bpv-bit big-endian unsigned integer at bit index * bpv of the packed values.
+        const std::uint64_t bit = static_cast<std::uint64_t>(index[k]) * bpv;
+        const auto skip = static_cast<unsigned>(bit & 7U);
+        const unsigned n_bytes = (skip + bpv + 7) / 8;  // at most 5
+        unsigned char buf[8];
+        const std::uint64_t at = p.data_offset + (bit >> 3);  // from the start of the message
+        if (!msg.headers_only) {
+            if (at + n_bytes > msg.bytes.size()) return false;
+            std::memcpy(buf, msg.bytes.data() + at, n_bytes);
+        } else if (m_data != nullptr) {
+            if (msg.offset + at + n_bytes > *m_size) return false;
+            std::memcpy(buf, m_data + msg.offset + at, n_bytes);
+        } else {
+            const ssize_t got = ::pread(::fileno(m_file.get()), buf, n_bytes, static_cast<off_t>(msg.offset + at));
+            if (got != static_cast<ssize_t>(n_bytes))
+                throw DataError(fmt::format("{}, message {}: cannot read its value {} at byte {}{}", m_path, msg.index,
+                                            index[k], msg.offset + at + 1,
+                                            got < 0 ? std::string(": ") + std::strerror(errno) : std::string()));
+        }
+        std::uint64_t acc = 0;
+        for (unsigned i = 0; i < n_bytes; ++i) acc = (acc << 8) | buf[i];
+        const std::uint64_t x = (acc >> (n_bytes * 8 - skip - bpv)) & ((std::uint64_t{1} << bpv) - 1);
+        out[k] = p.value(x);
+    }
+    return true;
 }
 
 bool looks_like_grib(const std::filesystem::path& path) {

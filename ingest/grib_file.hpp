@@ -17,10 +17,16 @@ namespace bdisp::ingest {
 /// One GRIB message (one field), checked on its bytes before ecCodes saw it (grib_scan.hpp),
 /// its ecCodes handle (values are decoded lazily) and its 1-based index in its file.
 struct GribMessage {
-    std::vector<unsigned char> bytes;  ///< the message; the handle reads them (declared first: outlives it)
+    /// The message; the handle reads them (declared first: outlives it). With headers_only, its
+    /// bytes up to its first packed value only, and the handle is ecCodes' partial handle of them:
+    /// header keys only, no values (read them with GribFile::simple_values).
+    std::vector<unsigned char> bytes;
     CodesHandle handle;
     std::string grid_key;  ///< the bytes of its grid definition: equal keys, equal grids
     long index = 0;
+    std::optional<SimplePacking> simple;  ///< simple packing without a bitmap: values by GribFile::simple_values
+    std::uint64_t offset = 0;             ///< byte offset of the message in its file
+    bool headers_only = false;
     codes_handle* get() const noexcept { return handle.get(); }
 };
 
@@ -33,11 +39,15 @@ struct GribMessage {
 /// Several GribFiles may be read on different threads at once.
 class GribFile {
 public:
-    /// Opens the file. Throws DataError naming the file when it cannot be opened.
-    explicit GribFile(const std::filesystem::path& path);
+    /// Opens the file. Throws DataError naming the file when it cannot be opened. With
+    /// `headers_only`, a single-field message of simple packing without a bitmap is read only up
+    /// to its packed values (and its last four bytes; read_raw_message): its handle knows the
+    /// header keys and not the values, which simple_values reads, only those asked for (issue 13:
+    /// a global field's 2 MB are never read for the 4 values around a site).
+    explicit GribFile(const std::filesystem::path& path, bool headers_only = false);
     /// Reads `size` bytes in memory (not copied: they must outlive the GribFile) as if they were
     /// the file `name` (messages name it), through fmemopen: the fuzz target reads its input so.
-    GribFile(const unsigned char* data, std::size_t size, std::string name);
+    GribFile(const unsigned char* data, std::size_t size, std::string name, bool headers_only = false);
     ~GribFile();
     GribFile(GribFile&&) noexcept = default;
     GribFile& operator=(GribFile&&) noexcept = default;
@@ -52,6 +62,13 @@ public:
     /// between messages (1 MiB): /dev/zero or a sparse file ends quickly.
     static constexpr std::uint64_t max_gap_bytes = std::uint64_t{1} << 20;
 
+    /// The values at `index[0..n)` (0-based) of a message of this file with simple packing
+    /// (msg.simple), decoded from their bits alone: from the message's bytes, or, for a message
+    /// read headers_only, read from the file at their offsets (a few bytes each). False (out
+    /// unspecified) when the message is not simple-packed or an index is outside its values.
+    /// Throws DataError naming the file and message when the file cannot be read there.
+    bool simple_values(const GribMessage& msg, const int* index, std::size_t n, double* out) const;
+
     /// Number of messages returned so far.
     long messages_read() const noexcept { return m_count; }
     const std::string& path() const noexcept { return m_path; }
@@ -65,7 +82,12 @@ private:
 
     std::unique_ptr<std::FILE, FileClose> m_file;
     long m_count = 0;
-    std::deque<GribFieldBytes> m_pending;  ///< fields of the current message not returned yet
+    bool m_headers_only = false;
+    const unsigned char* m_data = nullptr;  ///< the bytes of a GribFile in memory
+    std::optional<std::uint64_t> m_size;    ///< their number
+    std::deque<GribFieldBytes> m_pending;   ///< fields of the current message not returned yet
+    std::uint64_t m_pending_offset = 0;     ///< the byte offset of their message
+    bool m_pending_headers_only = false;    ///< they were read headers_only
 };
 
 /// True when the file starts with the four bytes "GRIB" (cheap test for files without a GRIB

@@ -7,6 +7,7 @@
 #include <sys/stat.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <optional>
 
@@ -23,6 +24,41 @@ std::uint64_t be(const unsigned char* p, int n) {
 }
 
 [[noreturn]] void bad(const std::string& what) { throw DataError(what); }
+
+// A 16-bit sign-and-magnitude integer (GRIB's signed numbers: the first bit is the sign).
+int signed16(const unsigned char* p) {
+    const auto v = static_cast<int>(be(p, 2));
+    return (v & 0x8000) != 0 ? -(v & 0x7FFF) : v;
+}
+
+// The bytes [at, at + n) must be among the `present` bytes read (a message read without its
+// packed values holds its sections up to them).
+void need(std::size_t at, std::size_t n, std::size_t present) {
+    if (at + n > present) bad(fmt::format("its bytes {}..{} were not read", at + 1, at + n));
+}
+
+// R of GRIB2 simple packing: an IEEE 754 single (big-endian), as ecCodes' grib_long_to_ieee reads
+// it; nullopt for a subnormal, infinite or NaN R (left to ecCodes).
+std::optional<double> ieee_single(const unsigned char* p) {
+    const std::uint64_t x = be(p, 4);
+    const auto c = static_cast<int>((x >> 23) & 0xFF);
+    const std::uint64_t m = x & 0x7FFFFF;
+    if (c == 0 && m == 0) return 0.0;
+    if (c == 0 || c == 255) return std::nullopt;
+    const double v = std::ldexp(static_cast<double>(m | 0x800000), c - 150);
+    return (x & 0x80000000U) != 0 ? -v : v;
+}
+
+// R of GRIB1: an IBM single (sign, 7-bit base-16 exponent excess 64, 24-bit fraction), as
+// ecCodes' grib_long_to_ibm reads it: m 16^(c - 70), and 0 for c = 0 and m <= 1.
+double ibm_single(const unsigned char* p) {
+    const std::uint64_t x = be(p, 4);
+    const auto c = static_cast<int>((x >> 24) & 0x7F);
+    const std::uint64_t m = x & 0xFFFFFF;
+    if (c == 0 && m <= 1) return 0.0;
+    const double v = std::ldexp(static_cast<double>(m), 4 * (c - 70));
+    return (x & 0x80000000U) != 0 ? -v : v;
+}
 
 constexpr std::uint32_t missing32 = 0xFFFFFFFFU;
 constexpr unsigned max_bits_per_value = 64;
@@ -171,8 +207,10 @@ Bytes build_grib2_field(const Bytes& m, const Grib2Sections& f, const Range& s1,
     return out;
 }
 
-std::vector<GribFieldBytes> check_grib2(Bytes m) {
-    const std::size_t total = m.size();
+// `m` holds the whole message, or (headers only) its bytes up to its packed values, of a message of
+// `total` bytes whose last four bytes are "7777" when `tail_7777` (read when m is whole).
+std::vector<GribFieldBytes> check_grib2(Bytes m, std::size_t total, bool tail_7777) {
+    const std::size_t present = m.size();
     if (total < 16 + 21 + 4)
         bad(fmt::format("its declared length of {} bytes is too short for a GRIB2 message", total));
     const unsigned char* d = m.data();
@@ -181,6 +219,7 @@ std::vector<GribFieldBytes> check_grib2(Bytes m) {
     auto section_at = [&](std::size_t at, unsigned& number) -> std::size_t {
         if (at + 5 > end)
             bad(fmt::format("its section at byte {} runs past the end section at byte {}", at + 1, end + 1));
+        need(at, 5, present);
         const std::uint64_t len = be(d + at, 4);
         number = d[at + 4];
         if (len < 5) bad(fmt::format("its section {} at byte {} declares a length of {} bytes", number, at + 1, len));
@@ -202,13 +241,14 @@ std::vector<GribFieldBytes> check_grib2(Bytes m) {
     std::optional<Grib2Packing> packing;
     std::optional<Range> defined_bitmap;  // the last section 6 with indicator 0
     std::vector<Range> bitmap_of_field;
+    std::optional<SimplePacking> simple;  // of the last field
     unsigned last = 1;
     for (;;) {
         if (pos == end) {
-            if (std::memcmp(d + end, "7777", 4) != 0) bad("it does not end with the end section 7777");
+            if (!tail_7777) bad("it does not end with the end section 7777");
             break;
         }
-        if (pos + 4 <= end && std::memcmp(d + pos, "7777", 4) == 0)
+        if (pos + 4 <= end && pos + 4 <= present && std::memcmp(d + pos, "7777", 4) == 0)
             bad(fmt::format("its end section 7777 is at byte {} but it declares a length of {} bytes", pos + 1, total));
         const std::size_t len = section_at(pos, num);
         // Allowed successors (regulation 92.1.3): 1 -> 2|3, 2 -> 3, 3 -> 4, 4 -> 5, 5 -> 6, 6 -> 7,
@@ -219,6 +259,7 @@ std::vector<GribFieldBytes> check_grib2(Bytes m) {
         if (!ok) bad(fmt::format("its section {} at byte {} follows section {}", num, pos + 1, last));
         const Range r{pos, len};
         const unsigned char* s = d + pos;
+        if (num != 7) need(pos, len, present);  // only the data section's values may be unread
         switch (num) {
             case 2:
                 cur.s2 = r;
@@ -235,6 +276,15 @@ std::vector<GribFieldBytes> check_grib2(Bytes m) {
             case 5:
                 packing = check_grib2_section5(s, len, grid->points);
                 cur.s5 = r;
+                simple.reset();
+                // Template 5.0: octets 12-15 R, 16-17 E, 18-19 D, 20 bits per value.
+                // 0 bits per value (a constant field) only with D = 0, where every reading gives R.
+                if (packing->templ == 0 && packing->bpv && *packing->bpv <= 32 &&
+                    (*packing->bpv > 0 || signed16(s + 17) == 0))
+                    if (const auto ref = ieee_single(s + 11)) {
+                        simple = SimplePacking{*ref,          signed16(s + 15),  signed16(s + 17),
+                                               *packing->bpv, packing->n_values, 0};
+                    }
                 break;
             case 6: {
                 if (len < 6) bad(fmt::format("its section 6 is {} bytes long, shorter than the 6 it needs", len));
@@ -255,6 +305,7 @@ std::vector<GribFieldBytes> check_grib2(Bytes m) {
                                         packing->n_values, grid->points));
                     cur.s6 = r;
                 }
+                if (indicator != 255) simple.reset();
                 break;
             }
             case 7:
@@ -267,6 +318,7 @@ std::vector<GribFieldBytes> check_grib2(Bytes m) {
                 cur.s7 = r;
                 fields.push_back(cur);
                 bitmap_of_field.push_back(*cur.s6);
+                if (simple) simple->data_offset = pos + 5;
                 break;
             default:
                 bad(fmt::format("its section at byte {} has the number {}", pos + 1, num));
@@ -287,11 +339,13 @@ std::vector<GribFieldBytes> check_grib2(Bytes m) {
         fields.size() == 1 && bitmap_of_field[0].begin == fields[0].s6->begin && d[fields[0].s6->begin + 5] != 254;
     if (single) {
         std::string key = grid_key(fields[0]);
-        out.push_back({std::move(m), std::move(key)});
+        out.push_back({std::move(m), std::move(key), simple});
         return out;
     }
+    // A message read without its values has one field (read_raw_message reads the others whole).
+    if (present < total) bad("its fields were not all read");
     for (std::size_t i = 0; i < fields.size(); ++i)
-        out.push_back({build_grib2_field(m, fields[i], s1, bitmap_of_field[i]), grid_key(fields[i])});
+        out.push_back({build_grib2_field(m, fields[i], s1, bitmap_of_field[i]), grid_key(fields[i]), std::nullopt});
     return out;
 }
 
@@ -303,13 +357,15 @@ std::vector<GribFieldBytes> check_grib2(Bytes m) {
 // bits (low 4), 11 bits per value. ECMWF's large messages (>= 8 MiB) set 0x800000 in the total
 // length: total = (L & 0x7FFFFF) * 120 - (BDS length) + 4 when the BDS length is below 120.
 
-std::vector<GribFieldBytes> check_grib1(Bytes m) {
-    const std::size_t total = m.size();
+// As check_grib2: `m` may hold only the bytes up to the packed values (then the BDS's first 11).
+std::vector<GribFieldBytes> check_grib1(Bytes m, std::size_t total, bool tail_7777) {
+    const std::size_t present = m.size();
     const unsigned char* d = m.data();
     const std::size_t end = total - 4;
     std::size_t pos = 8;
     auto section = [&](const char* name, std::size_t min_len) -> std::size_t {
         if (pos + 3 > end) bad(fmt::format("its {} at byte {} runs past the end of the message", name, pos + 1));
+        need(pos, 3, present);
         const std::size_t len = static_cast<std::size_t>(be(d + pos, 3));
         if (len < min_len)
             bad(fmt::format("its {} at byte {} declares {} bytes, fewer than the {} it needs", name, pos + 1, len,
@@ -320,6 +376,7 @@ std::vector<GribFieldBytes> check_grib1(Bytes m) {
         return len;
     };
     const std::size_t pds_len = section("section 1 (PDS)", 28);
+    need(pos, pds_len, present);
     const unsigned char* pds = d + pos;
     const bool has_gds = (pds[7] & 0x80) != 0, has_bms = (pds[7] & 0x40) != 0;
     pos += pds_len;
@@ -327,6 +384,7 @@ std::vector<GribFieldBytes> check_grib1(Bytes m) {
     std::optional<std::uint64_t> points;
     if (has_gds) {
         const std::size_t len = section("section 2 (GDS)", 32);
+        need(pos, len, present);
         const unsigned char* g = d + pos;
         key.append(reinterpret_cast<const char*>(g), len);
         const unsigned type = g[5];
@@ -352,6 +410,7 @@ std::vector<GribFieldBytes> check_grib1(Bytes m) {
     std::optional<std::uint64_t> bitmap_bits;
     if (has_bms) {
         const std::size_t len = section("section 3 (BMS)", 6);
+        need(pos, len, present);
         const unsigned char* b = d + pos;
         if (be(b + 4, 2) == 0) bitmap_bits = static_cast<std::uint64_t>(len - 6) * 8 - b[3];
         pos += len;
@@ -361,6 +420,7 @@ std::vector<GribFieldBytes> check_grib1(Bytes m) {
     if (large && pos + 11 > end)
         bad(fmt::format("its section 4 (BDS) at byte {} runs past the end of the message", pos + 1));
     const std::size_t len4 = large ? end - pos : section("section 4 (BDS)", 11);
+    need(pos, 11, present);
     const unsigned char* bds = d + pos;
     if (pos + len4 != end)
         bad(fmt::format("its sections end at byte {} but it declares a length of {} bytes", pos + len4 + 4, total));
@@ -376,9 +436,15 @@ std::vector<GribFieldBytes> check_grib1(Bytes m) {
             bad(fmt::format("its data section holds {} bytes but {} values of {} bits need {}", len4 - 11, *points, bpv,
                             (*points * bpv + 7) / 8));
     }
-    if (std::memcmp(d + end, "7777", 4) != 0) bad("it does not end with the end section 7777");
+    if (!tail_7777) bad("it does not end with the end section 7777");
+    // Simple packing without bitmap on a grid of known points: BDS flags 0 (grid point, simple,
+    // floating-point values, no additional flags), octets 5-6 E, 7-10 R (IBM), 11 bits per value;
+    // D at PDS octets 27-28.
+    std::optional<SimplePacking> simple;
+    if (points && !has_bms && (bds[3] & 0xF0) == 0 && bpv <= 32 && (bpv > 0 || signed16(pds + 26) == 0))
+        simple = SimplePacking{ibm_single(bds + 6), signed16(bds + 4), signed16(pds + 26), bpv, *points, pos + 11};
     std::vector<GribFieldBytes> out;
-    out.push_back({std::move(m), std::move(key)});
+    out.push_back({std::move(m), std::move(key), simple});
     return out;
 }
 
@@ -416,15 +482,79 @@ bool read_exact(std::FILE* f, unsigned char* p, std::size_t n) { return std::fre
     bad(fmt::format("truncated GRIB message (it declares {} bytes, the file ends after {})", declared, present));
 }
 
+// The sections of the message at `start` (of `declared` bytes; its first `have` bytes, the
+// indicator, are in `b`) up to its first packed value, and its last four bytes, when it is one
+// field of simple packing without a bitmap whose sections lead plainly there: GRIB2 sections 1,
+// (2), 3, 4, 5 (template 5.0), 6 (indicator 255), 7 ending at the 7777; GRIB1 PDS (no BMS),
+// (GDS), a BDS of grid-point simple packing ending at the 7777. False for anything else (the
+// caller reads the message whole, and check_and_split_message says what is wrong with it).
+bool read_headers(std::FILE* f, std::uint64_t start, std::uint64_t declared, Bytes& b, bool& tail_7777) {
+    constexpr std::uint64_t max_header_section = std::uint64_t{64} << 20;  // a bitmap of 2^28 points is 32 MiB
+    const std::uint64_t end = declared - 4;
+    std::uint64_t pos = b.size();
+    auto take = [&](std::uint64_t n) {
+        const std::size_t at = b.size();
+        b.resize(at + static_cast<std::size_t>(n));
+        return read_exact(f, b.data() + at, static_cast<std::size_t>(n));
+    };
+    if (b[7] == 2) {
+        unsigned last = 0;
+        for (;;) {
+            if (pos + 5 > end || !take(5)) return false;
+            const unsigned char* h = b.data() + pos;
+            const std::uint64_t len = be(h, 4);
+            const unsigned num = h[4];
+            if (len < 5 || pos + len > end || len > max_header_section) return false;
+            const bool next = (last == 0 && num == 1) || (last == 1 && (num == 2 || num == 3)) ||
+                              (last == 2 && num == 3) || (last == 3 && num == 4) || (last == 4 && num == 5) ||
+                              (last == 5 && num == 6) || (last == 6 && num == 7);
+            if (!next) return false;
+            if (num == 7) {
+                if (pos + len != end) return false;
+                break;
+            }
+            if (!take(len - 5)) return false;
+            const unsigned char* sec = b.data() + pos;
+            if (num == 5 && (len < 11 || be(sec + 9, 2) != 0)) return false;
+            if (num == 6 && (len < 6 || sec[5] != 255)) return false;
+            pos += len;
+            last = num;
+        }
+    } else {
+        if ((be(b.data() + 4, 3) & 0x800000) != 0) return false;
+        if (pos + 3 > end || !take(3)) return false;
+        const std::uint64_t pds_len = be(b.data() + pos, 3);
+        if (pds_len < 28 || pos + pds_len > end || !take(pds_len - 3)) return false;
+        const unsigned flags = b[static_cast<std::size_t>(pos) + 7];
+        if ((flags & 0x40) != 0) return false;
+        pos += pds_len;
+        if ((flags & 0x80) != 0) {
+            if (pos + 3 > end || !take(3)) return false;
+            const std::uint64_t len = be(b.data() + pos, 3);
+            if (len < 32 || pos + len > end || len > max_header_section || !take(len - 3)) return false;
+            pos += len;
+        }
+        if (pos + 11 > end || !take(11)) return false;
+        const unsigned char* bds = b.data() + pos;
+        if (be(bds, 3) < 11 || pos + be(bds, 3) != end || (bds[3] & 0xF0) != 0) return false;
+    }
+    unsigned char tail[4];
+    if (::fseeko(f, static_cast<off_t>(start + end), SEEK_SET) != 0 || !read_exact(f, tail, 4)) return false;
+    tail_7777 = std::memcmp(tail, "7777", 4) == 0;
+    return true;
+}
+
 }  // namespace
 
-RawMessage read_raw_message(std::FILE* f, std::uint64_t max_gap_bytes) {
+RawMessage read_raw_message(std::FILE* f, std::uint64_t max_gap_bytes, bool headers_only,
+                            std::optional<std::uint64_t> stream_size) {
     RawMessage out;
     const off_t here = ::ftello(f);
     std::uint64_t pos = here < 0 ? 0 : static_cast<std::uint64_t>(here);
-    std::optional<std::uint64_t> file_size;
+    std::optional<std::uint64_t> file_size = stream_size;
     struct stat st {};
-    if (::fstat(::fileno(f), &st) == 0 && S_ISREG(st.st_mode)) file_size = static_cast<std::uint64_t>(st.st_size);
+    if (!file_size && ::fstat(::fileno(f), &st) == 0 && S_ISREG(st.st_mode))
+        file_size = static_cast<std::uint64_t>(st.st_size);
 
     // A sliding window of the last four bytes read, looking for "GRIB".
     const std::uint64_t gap_start = pos;
@@ -465,6 +595,19 @@ RawMessage read_raw_message(std::FILE* f, std::uint64_t max_gap_bytes) {
                 const bool large1 = edition == 1 && (be(head + 4, 3) & 0x800000) != 0;
                 if (file_size && start + declared > *file_size && !large1) truncated(declared, *file_size - start);
                 out.bytes.assign(head, head + have);
+                if (headers_only && file_size && !large1) {
+                    if (read_headers(f, start, declared, out.bytes, out.ends_with_7777)) {
+                        out.status = RawMessage::Status::message;
+                        out.offset = start;
+                        out.headers_only = true;
+                        out.total = declared;
+                        return out;
+                    }
+                    // Read it whole from after its indicator, as without headers_only.
+                    out.bytes.assign(head, head + have);
+                    if (::fseeko(f, static_cast<off_t>(start + have), SEEK_SET) != 0)
+                        bad("cannot seek back to the start of a GRIB message");
+                }
                 // Read in steps so that a stream of unknown size cannot make us allocate a huge length at once.
                 constexpr std::size_t step = std::size_t{16} << 20;
                 while (out.bytes.size() < declared) {
@@ -513,15 +656,68 @@ std::vector<GribFieldBytes> check_and_split_message(std::vector<unsigned char> m
         const std::uint64_t declared = be(message.data() + 8, 8);
         if (declared != message.size())
             bad(fmt::format("it declares {} bytes but {} were given", declared, message.size()));
-        return check_grib2(std::move(message));
+        const bool tail = std::memcmp(message.data() + message.size() - 4, "7777", 4) == 0;
+        return check_grib2(std::move(message), static_cast<std::size_t>(declared), tail);
     }
     if (edition == 1) {
         const std::uint64_t declared = grib1_total_length(message.data(), message.size());
         if (declared != message.size())
             bad(fmt::format("it declares {} bytes but {} were given", declared, message.size()));
-        return check_grib1(std::move(message));
+        const bool tail = message.size() >= 12 && std::memcmp(message.data() + message.size() - 4, "7777", 4) == 0;
+        return check_grib1(std::move(message), static_cast<std::size_t>(declared), tail);
     }
     bad(fmt::format("its edition number is {}, not 1 or 2", edition));
+}
+
+std::vector<GribFieldBytes> check_message_headers(std::vector<unsigned char> head, std::uint64_t total,
+                                                  bool ends_with_7777) {
+    if (head.size() < 8 || std::memcmp(head.data(), "GRIB", 4) != 0) bad("it does not start with GRIB");
+    if (total > max_message_bytes || total < head.size()) bad(fmt::format("it declares a length of {} bytes", total));
+    const auto n = static_cast<std::size_t>(total);
+    if (head[7] == 2) return check_grib2(std::move(head), n, ends_with_7777);
+    if (head[7] == 1) return check_grib1(std::move(head), n, ends_with_7777);
+    bad(fmt::format("its edition number is {}, not 1 or 2", head[7]));
+}
+
+std::vector<GribFieldBytes> check_raw_message(RawMessage& raw, std::FILE* f, std::optional<std::uint64_t> stream_size) {
+    if (!raw.headers_only) return check_and_split_message(std::move(raw.bytes));
+    std::vector<GribFieldBytes> fields = check_message_headers(std::move(raw.bytes), raw.total, raw.ends_with_7777);
+    if (fields.front().simple) return fields;
+    if (::fseeko(f, static_cast<off_t>(raw.offset), SEEK_SET) != 0) bad("cannot seek back to the start of the message");
+    raw = read_raw_message(f, 4, false, stream_size);  // "GRIB" is at the position
+    if (raw.status != RawMessage::Status::message) bad("it cannot be read again");
+    return check_and_split_message(std::move(raw.bytes));
+}
+
+std::vector<unsigned char> grib1_header_message(const std::vector<unsigned char>& head) {
+    if (head.size() < 8 + 28 + 11 || head[7] != 1) bad("it is not the header of a GRIB1 message");
+    std::vector<unsigned char> m(head);
+    const std::size_t bds = m.size() - 11;
+    m.push_back(0);  // the BDS is 12 bytes long: its 11 and one byte of no value
+    m[bds] = 0;      // octets 1-3: length 12
+    m[bds + 1] = 0;
+    m[bds + 2] = 12;
+    m[bds + 3] = m[bds + 3] & 0xF0;  // flags kept (grid point, simple), 0 unused bits
+    m[bds + 10] = 0;                 // 0 bits per value
+    m.insert(m.end(), {'7', '7', '7', '7'});
+    const std::size_t total = m.size();
+    m[4] = static_cast<unsigned char>((total >> 16) & 0xFF);
+    m[5] = static_cast<unsigned char>((total >> 8) & 0xFF);
+    m[6] = static_cast<unsigned char>(total & 0xFF);
+    return m;
+}
+
+double SimplePacking::value(std::uint64_t x) const {
+    // ecCodes' grib_power: 2^E and 10^-D by repeated multiplication or division (so that the
+    // values equal ecCodes' to the bit), then (X 2^E + R) 10^-D as grib_decode_double_array has it.
+    auto power = [](long s, double n) {
+        double v = 1.0;
+        for (; s < 0; ++s) v /= n;
+        for (; s > 0; --s) v *= n;
+        return v;
+    };
+    const double s = power(binary_scale, 2.0), d = power(-decimal_scale, 10.0);
+    return (static_cast<double>(x) * s + reference) * d;
 }
 
 }  // namespace bdisp::ingest

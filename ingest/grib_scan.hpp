@@ -8,16 +8,35 @@
 #include <cstddef>
 #include <cstdint>
 #include <cstdio>
+#include <optional>
 #include <string>
 #include <vector>
 
 namespace bdisp::ingest {
 
-/// One field of a GRIB message: a complete single-field GRIB message, and the bytes of its grid
-/// definition (GRIB2 section 3, GRIB1 GDS; edition first) that identify its geometry.
+/// A field packed by simple packing without a bitmap (GRIB2 data representation template 5.0 with
+/// bitmap indicator 255; GRIB1 grid-point simple packing without BMS): value k is
+/// Y = (R + X_k 2^E) 10^-D (WMO FM 92 regulation 92.9.4), X_k the unsigned integer of
+/// bits_per_value bits at bit k * bits_per_value after data_offset. Read from the message's bytes
+/// (GRIB2 section 5 octets 12-20; GRIB1 BDS octets 5-11 and PDS octets 27-28): no ecCodes.
+struct SimplePacking {
+    double reference = 0.0;  ///< R: GRIB2 an IEEE 754 single, GRIB1 an IBM single, exactly as a double
+    int binary_scale = 0;    ///< E
+    int decimal_scale = 0;   ///< D
+    unsigned bits_per_value = 0;
+    std::uint64_t n_values = 0;
+    std::uint64_t data_offset = 0;  ///< byte of the first packed value, from the start of the message
+    /// Value k from its packed integer X_k, as ecCodes computes it: (X_k 2^E + R) 10^-D.
+    double value(std::uint64_t x) const;
+};
+
+/// One field of a GRIB message: a complete single-field GRIB message (or, read with headers_only,
+/// its bytes up to its packed values: see RawMessage), and the bytes of its grid definition (GRIB2
+/// section 3, GRIB1 GDS; edition first) that identify its geometry.
 struct GribFieldBytes {
     std::vector<unsigned char> bytes;
     std::string grid_key;
+    std::optional<SimplePacking> simple;  ///< set for simple packing without a bitmap
 };
 
 /// The largest message bdisp reads (bytes) and the most data points a field may declare.
@@ -39,17 +58,48 @@ std::vector<GribFieldBytes> check_and_split_message(std::vector<unsigned char> m
 /// the n bytes). Throws DataError when they are not.
 std::uint64_t grib1_total_length(const unsigned char* d, std::size_t n);
 
+/// The same checks on a message read without its packed values (RawMessage::headers_only):
+/// `head` holds its bytes up to the first packed value, `total` is its declared length and
+/// `ends_with_7777` says whether its last four bytes are "7777". Only single-field messages of
+/// simple packing without a bitmap are read so; the result has one field, whose bytes are `head`.
+std::vector<GribFieldBytes> check_message_headers(std::vector<unsigned char> head, std::uint64_t total,
+                                                  bool ends_with_7777);
+
+/// A GRIB1 message for ecCodes to read the header keys of a message read headers only (`head`: its
+/// bytes up to its first packed value, its BDS's first 11 bytes last). ecCodes' partial handles
+/// skip GRIB1's sections 3-5, where gridType is defined, so the message is completed with a BDS of
+/// 0 bits per value (a constant field) and 7777: every key of sections 0-2 is the message's, and
+/// the values, which this BDS does not hold, are read by bdisp (GribFile::simple_values).
+std::vector<unsigned char> grib1_header_message(const std::vector<unsigned char>& head);
+
 /// What read_raw_message found.
 struct RawMessage {
     enum class Status { message, end, no_indicator } status = Status::end;
-    std::vector<unsigned char> bytes;  ///< status message: the whole message, "GRIB" to "7777"
-    std::uint64_t offset = 0;          ///< its byte offset in the stream
+    /// Status message: the whole message, "GRIB" to "7777"; or, when headers_only, its bytes up to
+    /// the first packed value (the data section's values are not read).
+    std::vector<unsigned char> bytes;
+    std::uint64_t offset = 0;  ///< its byte offset in the stream
+    bool headers_only = false;
+    std::uint64_t total = 0;      ///< headers_only: the declared length
+    bool ends_with_7777 = false;  ///< headers_only: its last four bytes are "7777"
 };
 
 /// Reads the next GRIB message from the stream: looks for "GRIB" (followed by edition 1 or 2)
 /// within the next `max_gap_bytes` bytes (no_indicator when none is found there, end at the end of
 /// the stream) and reads its declared length whole. Throws DataError with one sentence for a
 /// message the stream ends inside ("truncated ...") or a declared length beyond max_message_bytes.
-RawMessage read_raw_message(std::FILE* f, std::uint64_t max_gap_bytes);
+/// With `headers_only` and a stream of known size (`stream_size`, or a regular file), a
+/// single-field message of simple packing without a bitmap is read only up to its packed values,
+/// and its last four bytes; the stream is left after the message. Any other message, or one whose
+/// sections do not lead plainly there, is read whole, as without the flag.
+RawMessage read_raw_message(std::FILE* f, std::uint64_t max_gap_bytes, bool headers_only = false,
+                            std::optional<std::uint64_t> stream_size = std::nullopt);
+
+/// The fields of a message that read_raw_message returned from `f` (`stream_size` as given to it),
+/// checked: a message read headers only by check_message_headers, and read again whole (into
+/// `raw`) when bdisp does not decode its packing itself after all (an R that is not a normal
+/// float, more than 32 bits per value, 0 bits with D != 0); a whole one by check_and_split_message.
+/// Throws DataError with the check's sentence.
+std::vector<GribFieldBytes> check_raw_message(RawMessage& raw, std::FILE* f, std::optional<std::uint64_t> stream_size);
 
 }  // namespace bdisp::ingest
