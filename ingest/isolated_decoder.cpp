@@ -268,8 +268,9 @@ std::string WorkerPool::call(char kind, const std::string& payload, const std::s
             std::lock_guard lock(m_mutex);
             ++m_started;
         }
-        // The worker says 'W' once ecCodes has loaded its definitions: the file's timeout counts
-        // decoding only, not the start of a process on a loaded machine.
+        // The worker says 'W' once started: the file's timeout does not count the start of a
+        // process on a loaded machine (its first file's does count ecCodes loading the definitions
+        // that file needs, about 0.1 s).
         const auto ready_by = std::chrono::steady_clock::now() + std::chrono::seconds(120);
         char type = 0;
         std::string reply;
@@ -390,15 +391,10 @@ WorkerHandler site_decode_handler() {
 }  // namespace
 
 int run_decode_worker(int fd, const std::map<char, WorkerHandler>& handlers) {
-    // Load ecCodes' definitions (tables, concepts of both editions) before saying ready.
-    for (const char* sample : {"regular_ll_pl_grib2", "regular_ll_pl_grib1"}) {
-        CodesHandle h(codes_grib_handle_new_from_samples(nullptr, sample));
-        char text[64];
-        for (const char* key : {"shortName", "typeOfLevel", "gridType"}) {
-            size_t len = sizeof text;
-            if (h) (void)codes_get_string(h.get(), key, text, &len);
-        }
-    }
+    // ecCodes' definitions are loaded as the files need them, as in the ingest process. Loading both
+    // editions' concepts before the first file (as this did) put their files first in ecCodes' list
+    // of parsed definition files, which it searches linearly for every template of every message:
+    // +0.28 s of grib_find_action_file in an ingest of 21,312 GRIB1 messages (perf; docs/benchmarks.md).
     std::map<char, WorkerHandler> all = handlers;
     all[site_decode_request] = site_decode_handler();
     if (!write_all(fd, frame('W', {}))) return 0;
