@@ -215,11 +215,38 @@ Site Catalog::ensure_site(const std::string& name, double lat_deg, double lon_de
     return site;
 }
 
+namespace {
+
+// The notes column: the sentences one per line (a sentence holds no line break), NULL for none.
+std::optional<std::string> join_notes(const std::vector<std::string>& notes) {
+    if (notes.empty()) return std::nullopt;
+    std::string out;
+    for (const auto& n : notes) {
+        if (n.find('\n') != std::string::npos) throw DataError("a note of a source holds a line break: " + n);
+        out += (out.empty() ? "" : "\n") + n;
+    }
+    return out;
+}
+
+}  // namespace
+
+std::vector<std::string> split_notes(const std::string& column) {
+    std::vector<std::string> out;
+    std::size_t at = 0;
+    while (at < column.size()) {
+        const std::size_t nl = std::min(column.find('\n', at), column.size());
+        out.push_back(column.substr(at, nl - at));
+        at = nl + 1;
+    }
+    return out;
+}
+
 std::map<std::string, SourceRecord> Catalog::sources(std::int64_t site_id) {
     std::map<std::string, SourceRecord> out;
     Statement st(m_db,
                  "SELECT source_id, path, size_bytes, mtime, content_hash, decode_options, status, n_messages, "
-                 "n_used, n_skipped, coalesce(error_text, ''), ingested_at FROM sources WHERE site_id = ?1");
+                 "n_used, n_skipped, coalesce(error_text, ''), ingested_at, coalesce(notes, '') FROM sources "
+                 "WHERE site_id = ?1");
     st.bind(1, site_id);
     while (st.step()) {
         SourceRecord r;
@@ -231,6 +258,7 @@ std::map<std::string, SourceRecord> Catalog::sources(std::int64_t site_id) {
         r.n_skipped = static_cast<long>(st.column_int64(9));
         r.error_text = st.column_text(10);
         r.ingested_at = st.column_int64(11);
+        r.notes = split_notes(st.column_text(12));
         out.emplace(r.file.path, std::move(r));
     }
     return out;
@@ -268,20 +296,22 @@ std::int64_t write_source_row(Database& db, const Site& site, const SourceFile& 
         Statement upd(db,
                       "UPDATE sources SET size_bytes = ?2, mtime = ?3, content_hash = ?4, decode_options = ?5, "
                       "status = 'ok', n_messages = ?6, n_used = ?7, n_skipped = ?8, error_text = NULL, "
-                      "ingested_at = ?9, run_id = ?10 WHERE source_id = ?1");
+                      "ingested_at = ?9, run_id = ?10, notes = ?11 WHERE source_id = ?1");
         upd.bind(1, source_id).bind(2, file.size_bytes).bind(3, static_cast<std::int64_t>(file.mtime));
         upd.bind(4, file.content_hash).bind(5, file.decode_options).bind(6, decoded.n_messages).bind(7, n_used);
         upd.bind(8, decoded.n_skipped).bind(9, static_cast<std::int64_t>(now_utc())).bind(10, run_id);
+        upd.bind(11, join_notes(decoded.notes));
         upd.run();
         return source_id;
     }
     Statement ins(db,
                   "INSERT INTO sources (site_id, path, size_bytes, mtime, content_hash, decode_options, status, "
-                  "n_messages, n_used, n_skipped, error_text, ingested_at, run_id) "
-                  "VALUES (?1, ?2, ?3, ?4, ?5, ?6, 'ok', ?7, ?8, ?9, NULL, ?10, ?11)");
+                  "n_messages, n_used, n_skipped, error_text, ingested_at, run_id, notes) "
+                  "VALUES (?1, ?2, ?3, ?4, ?5, ?6, 'ok', ?7, ?8, ?9, NULL, ?10, ?11, ?12)");
     ins.bind(1, site.id).bind(2, file.path).bind(3, file.size_bytes).bind(4, static_cast<std::int64_t>(file.mtime));
     ins.bind(5, file.content_hash).bind(6, file.decode_options).bind(7, decoded.n_messages).bind(8, n_used);
     ins.bind(9, decoded.n_skipped).bind(10, static_cast<std::int64_t>(now_utc())).bind(11, run_id);
+    ins.bind(12, join_notes(decoded.notes));
     ins.run();
     return db.last_insert_rowid();
 }
@@ -505,7 +535,8 @@ void Catalog::record_failed(const Site& site, const SourceFile& file, long n_mes
                  "ON CONFLICT (site_id, path) DO UPDATE SET size_bytes = excluded.size_bytes, "
                  "mtime = excluded.mtime, content_hash = excluded.content_hash, "
                  "decode_options = excluded.decode_options, status = 'failed', n_messages = excluded.n_messages, "
-                 "error_text = excluded.error_text, ingested_at = excluded.ingested_at, run_id = excluded.run_id");
+                 "error_text = excluded.error_text, ingested_at = excluded.ingested_at, run_id = excluded.run_id, "
+                 "notes = NULL");
     st.bind(1, site.id).bind(2, file.path).bind(3, file.size_bytes).bind(4, static_cast<std::int64_t>(file.mtime));
     st.bind(5, file.content_hash).bind(6, file.decode_options).bind(7, n_messages).bind(8, error_text);
     st.bind(9, static_cast<std::int64_t>(now_utc())).bind(10, run_id);

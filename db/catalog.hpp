@@ -43,6 +43,9 @@ struct SourceRecord {
     long n_skipped = 0;
     std::string error_text;
     UtcSeconds ingested_at = 0;
+    /// What the file holds that is not stored, one sentence each (DecodedFile::notes); empty for a
+    /// failed file.
+    std::vector<std::string> notes;
 };
 
 /// What the decoder made of one file.
@@ -50,6 +53,10 @@ struct DecodedFile {
     std::vector<FieldValue> values;
     long n_messages = 0;  ///< messages in the file
     long n_skipped = 0;   ///< messages that are not used
+    /// What the file holds that is not stored, one sentence each without a line break (e.g. "F,
+    /// message 3, t at 1 Pa, is not stored: its bitmap marks every grid point around the site
+    /// missing"); kept in the sources row (schema v4).
+    std::vector<std::string> notes;
 };
 
 /// The assembler's answer for one key: a complete profile, or what is missing.
@@ -160,6 +167,9 @@ public:
 private:
     Database m_db;
 };
+
+/// The sentences of a sources row's notes column (one per line; empty: none).
+std::vector<std::string> split_notes(const std::string& column);
 
 /// Serialized levels (5 little-endian doubles per level) and back.
 std::vector<std::byte> encode_levels(const std::vector<ProfileLevel>& levels);

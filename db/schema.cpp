@@ -237,6 +237,14 @@ CREATE TABLE temporal_acf (
 );
 )sql";
 
+// Schema v4 (issue 14): what a file holds that is not stored, kept with its sources row: one
+// sentence per line (a wanted field whose bitmap masks the site, a file of fields bdisp does not
+// use), NULL when there is none. ALTER TABLE ... ADD COLUMN changes the table in place: every row
+// is kept, with notes NULL.
+const char* const schema_v4 = R"sql(
+ALTER TABLE sources ADD COLUMN notes TEXT;
+)sql";
+
 }  // namespace
 
 const std::vector<Migration>& migrations() {
@@ -244,6 +252,7 @@ const std::vector<Migration>& migrations() {
         {1, std::string(schema_v1) + fmt::format("PRAGMA application_id = {};\n", catalog_application_id)},
         {2, schema_v2},
         {3, schema_v3},
+        {4, schema_v4},
     };
     return steps;
 }

@@ -2,6 +2,7 @@
 // The catalog's schema as a list of forward migrations. Step N takes a catalog from
 // user_version N-1 to N inside one transaction, so a killed migration leaves the old version.
 // v2 (issue 4): error_models, acf, covariances, error_summaries, error_profiles (docs/stats.md).
+// v3 (issue 11): temporal_models, temporal_acf. v4 (issue 14): sources.notes.
 
 #include <cstdint>
 #include <string>

@@ -118,11 +118,17 @@ public:
             std::vector<std::string> notes;
             for (const auto& n : r.notes) notes.push_back(fmt::format("{}, {}", r.path, n));
             if (std::string none = ingest::nothing_used_text(r); !none.empty()) notes.push_back(std::move(none));
+            const bool used = r.n_used > 0;
+            const std::string file = r.path;
+            // The notes are kept with the file's sources row (bdisp sources shows them) and said
+            // after the run.
+            db::DecodedFile d = decode(std::move(r));
+            d.notes = notes;
             std::lock_guard lock(notes_mutex);
             ++n_decoded;
-            if (r.n_used > 0) ++n_decoded_used;
-            if (!notes.empty()) file_notes[r.path] = std::move(notes);
-            return r;
+            if (used) ++n_decoded_used;
+            if (!notes.empty()) file_notes[file] = std::move(notes);
+            return d;
         };
 
         pipeline::IngestOptions iopt;
@@ -165,7 +171,7 @@ public:
         pipeline::IngestSummary sum;
         try {
             sum = pipeline::ingest_files(
-                catalog, site, files, [&](const fs::path& path) { return decode(decode_one(path)); },
+                catalog, site, files, [&](const fs::path& path) { return decode_one(path); },
                 [](const ProfileKey& key, const std::vector<FieldValue>& values) {
                     ingest::AssemblyResult r = ingest::assemble_profile(key, values);
                     return db::AssembledProfile{std::move(r.profile), r.missing_text()};

@@ -1,4 +1,5 @@
-// bdisp sources: the files ingested for a site, with their status and, for failed ones, the error.
+// bdisp sources: the files ingested for a site, with their status and, for failed ones, the error;
+// for the others, the notes on what they hold that is not stored.
 
 #include "tools/cmd_sources.hpp"
 
@@ -7,6 +8,7 @@
 #include "db/catalog.hpp"
 
 #include <fmt/core.h>
+#include <fmt/ranges.h>
 #include <nlohmann/json.hpp>
 
 #include <cstdio>
@@ -26,7 +28,9 @@ public:
     SourcesCommand() : Command("sources", "the files ingested for a site: status, messages, error") {
         m_app.description(
             "Lists the sources rows of a catalog for one site: path, status (ok or failed), size, messages\n"
-            "(in the file, used, skipped), the ingest time and, for a failed file, the error that ingest stored.\n"
+            "(in the file, used, skipped), the ingest time and, for a failed file, the error that ingest stored;\n"
+            "for a file ingested, the notes on what it holds that is not stored (a wanted field whose bitmap masks\n"
+            "the site, a file of fields bdisp does not use), one sentence each.\n"
             "Exit status 0 even when some files failed (this command only reports).");
         m_app.add_option("--db", m_db, "catalog file (SQLite)")->required();
         m_app.add_option("--site", m_site, "launch site name")->required();
@@ -43,7 +47,7 @@ public:
         nlohmann::ordered_json rows = nlohmann::ordered_json::array();
         long n_ok = 0, n_failed = 0;
         if (m_format == "csv")
-            std::fputs("path,status,size_bytes,n_messages,n_used,n_skipped,ingested_at,error\n", stdout);
+            std::fputs("path,status,size_bytes,n_messages,n_used,n_skipped,ingested_at,error,notes\n", stdout);
         for (const auto& [path, s] : sources) {
             (s.status == "ok" ? n_ok : n_failed) += 1;
             if (!m_status.empty() && s.status != m_status) continue;
@@ -55,13 +59,17 @@ public:
                                 {"n_used", s.n_used},
                                 {"n_skipped", s.n_skipped},
                                 {"ingested_at", format_iso8601(s.ingested_at)},
-                                {"error", s.error_text}});
+                                {"error", s.error_text},
+                                {"notes", s.notes}});
             else if (m_format == "csv")
-                fmt::print("{},{},{},{},{},{},{},{}\n", csv_cell(path), s.status, s.file.size_bytes, s.n_messages,
-                           s.n_used, s.n_skipped, format_iso8601(s.ingested_at), csv_cell(s.error_text));
-            else
+                fmt::print("{},{},{},{},{},{},{},{},{}\n", csv_cell(path), s.status, s.file.size_bytes, s.n_messages,
+                           s.n_used, s.n_skipped, format_iso8601(s.ingested_at), csv_cell(s.error_text),
+                           csv_cell(fmt::format("{}", fmt::join(s.notes, " | "))));
+            else {
                 fmt::print("{:<6} {:>6} msgs {:>6} used  {}{}\n", s.status, s.n_messages, s.n_used, path,
                            s.error_text.empty() ? "" : "\n       error: " + s.error_text);
+                for (const auto& n : s.notes) fmt::print("       note: {}\n", n);
+            }
         }
         if (m_format == "json") fmt::print("{}\n", rows.dump(2));
         fmt::print(stderr, "bdisp sources: {} file(s) for site '{}': {} ok, {} failed\n", sources.size(), m_site, n_ok,

@@ -716,6 +716,68 @@ TEST(CliIngest, AMessageMissingAtTheSiteIsNamedWithItsReason) {
         << in_process.err;
 }
 
+// The notes of a run (issue 14) stay with each file's sources row: the sqlite3 shell reads them from
+// the catalog, and bdisp sources shows them in its table, CSV and JSON; an unchanged file skipped
+// by the next run keeps them.
+TEST(CliIngest, TheNotesOfAFileAreKeptInTheCatalogAndShownBySources) {
+    const fs::path hpa = fs::absolute(test::realdata("ecmwf__cfgrib__hpa_and_pa.grib")).lexically_normal();
+    const fs::path r_pl =
+        fs::absolute(test::realdata("ecmwf__earthkit-data__r_2020-09-22T12-00-00_0.grib")).lexically_normal();
+    for (const auto& f : {hpa, r_pl})
+        if (!fs::exists(f)) GTEST_SKIP() << f << " is absent (../shared/realdata holds the real GRIB files)";
+    TempDir dir;
+    const fs::path db = dir / "cat.sqlite";
+    const auto r =
+        run_bdisp("ingest --db " + q(db) + " --site arbatax --lat 39.93 --lon 9.70 " + q(hpa) + " " + q(r_pl));
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    const std::string bitmap_note = hpa.string() +
+                                    ", message 3, t at 1 Pa, is not stored: its bitmap marks every grid point "
+                                    "around the site missing (0 of the field's 2664 points have a value)";
+    const std::string r_note = r_pl.string() +
+                               ": none of its 6 messages is a field bdisp uses (found: shortName r (6 "
+                               "messages)); bdisp needs u, v, t and z or gh on pressure levels";
+    EXPECT_NE(r.err.find(bitmap_note), std::string::npos) << r.err;
+
+    // The sqlite3 shell, not bdisp, reads the column.
+    auto sqlite = [&](const std::string& sql) {
+        std::string out;
+        FILE* p = ::popen(("sqlite3 -readonly " + q(db) + " \"" + sql + "\" 2>&1").c_str(), "r");
+        if (!p) return out;
+        char buf[4096];
+        std::size_t n = 0;
+        while ((n = std::fread(buf, 1, sizeof buf, p)) > 0) out.append(buf, n);
+        EXPECT_EQ(::pclose(p), 0) << out;
+        return out;
+    };
+    EXPECT_EQ(sqlite("PRAGMA user_version"), "4\n");
+    EXPECT_EQ(sqlite("SELECT notes FROM sources WHERE path = '" + hpa.string() + "'"), bitmap_note + "\n");
+    EXPECT_EQ(sqlite("SELECT notes FROM sources WHERE path = '" + r_pl.string() + "'").rfind(r_note, 0), 0u);
+
+    const auto table = run_bdisp("sources --db " + q(db) + " --site arbatax");
+    EXPECT_EQ(table.exit_code, 0) << table.err;
+    EXPECT_NE(table.out.find("       note: " + bitmap_note + "\n"), std::string::npos) << table.out;
+    EXPECT_NE(table.out.find("       note: " + r_note), std::string::npos) << table.out;
+    const auto json = run_bdisp("sources --db " + q(db) + " --site arbatax --format json");
+    ASSERT_EQ(json.exit_code, 0) << json.err;
+    const auto rows = nlohmann::json::parse(json.out);
+    ASSERT_EQ(rows.size(), 2u);
+    for (const auto& row : rows) {
+        ASSERT_EQ(row["notes"].size(), 1u) << row.dump();
+        const std::string note = row["notes"][0];
+        EXPECT_EQ(note.rfind(row["path"] == hpa.string() ? bitmap_note : r_note, 0), 0u) << note;
+    }
+    const auto csv = run_bdisp("sources --db " + q(db) + " --site arbatax --format csv");
+    EXPECT_EQ(csv.out.rfind("path,status,size_bytes,n_messages,n_used,n_skipped,ingested_at,error,notes\n", 0), 0u)
+        << csv.out;
+    EXPECT_NE(csv.out.find(",\"" + bitmap_note + "\"\n"), std::string::npos) << csv.out;
+
+    // A second run skips both files (unchanged) and says nothing new; the notes stay in the catalog.
+    const auto again =
+        run_bdisp("ingest --db " + q(db) + " --site arbatax --lat 39.93 --lon 9.70 " + q(hpa) + " " + q(r_pl));
+    EXPECT_NE(again.err.find("2 skipped (unchanged)"), std::string::npos) << again.err;
+    EXPECT_EQ(sqlite("SELECT count(*) FROM sources WHERE notes IS NOT NULL"), "2\n");
+}
+
 // Files of fields bdisp does not read (relative humidity, vertical velocity, 10 m wind) decode
 // fine and give no value: each is named with what it holds and what bdisp needs; a run where
 // that is every file stored nothing and exits 1; beside a usable file the run is ok.

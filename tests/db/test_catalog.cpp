@@ -5,7 +5,10 @@
 #include "core/constants.hpp"
 #include "core/error.hpp"
 #include "db/catalog.hpp"
+#include "db/database.hpp"
+#include "db/schema.hpp"
 #include "db/statement.hpp"
+#include "db/transaction.hpp"
 #include "tests/db/catalog_dump.hpp"
 #include "tests/db/catalog_test_data.hpp"
 #include "tests/db/temp_dir.hpp"
@@ -215,6 +218,78 @@ TEST_F(CatalogIngest, AFailedFileIsRecordedWithItsErrorAndNothingElse) {
     st.bind(1, run);
     ASSERT_TRUE(st.step());
     EXPECT_EQ(st.column_int64(0), t0 + 10);
+}
+
+TEST_F(CatalogIngest, TheNotesOfAFileAreKeptWithItsSourcesRowAndGoWhenItFails) {
+    DecodedFile d = decoded(values_for(an_key(t0), {"t", "u", "v", "z"}));
+    d.notes = {
+        "/a.grib, message 3, t at 1 Pa, is not stored: its bitmap marks every grid point around the site missing",
+        "a second sentence"};
+    cat.ingest_file(site, file_named("/a.grib"), d, test_assembler, std::nullopt);
+    EXPECT_EQ(cat.sources(site.id).at("/a.grib").notes, d.notes);
+    {
+        // In the column as one sentence per line.
+        Statement st(cat.database(), "SELECT notes FROM sources WHERE path = '/a.grib'");
+        ASSERT_TRUE(st.step());
+        EXPECT_EQ(st.column_text(0), d.notes[0] + "\n" + d.notes[1]);
+    }
+    // A new version of the file without notes clears them; a failed one has none.
+    cat.ingest_file(site, file_named("/a.grib", "2"), decoded(values_for(an_key(t0), {"t", "u", "v", "z"})),
+                    test_assembler, std::nullopt);
+    EXPECT_TRUE(cat.sources(site.id).at("/a.grib").notes.empty());
+    cat.ingest_file(site, file_named("/a.grib", "3"), d, test_assembler, std::nullopt);
+    cat.record_failed(site, file_named("/a.grib", "4"), 0, "truncated", std::nullopt);
+    EXPECT_TRUE(cat.sources(site.id).at("/a.grib").notes.empty());
+    // A note is one sentence: a line break in it is refused, and nothing of the file is stored.
+    DecodedFile bad = decoded(values_for(an_key(t0 + 3600), {"t", "u", "v", "z"}));
+    bad.notes = {"two\nlines"};
+    EXPECT_THROW(cat.ingest_file(site, file_named("/b.grib"), bad, test_assembler, std::nullopt), DataError);
+    EXPECT_EQ(cat.sources(site.id).count("/b.grib"), 0u);
+}
+
+TEST(SchemaV4, AV3CatalogMigratesInPlaceKeepingItsSourcesAndValuesAndTakesNotes) {
+    TempDir dir;
+    const auto path = dir / "v3.sqlite";
+    {
+        // A catalog as a build of schema v3 left it (its three steps' SQL), holding one source and
+        // its value.
+        Database db(path, OpenMode::create);
+        Transaction tx(db);
+        for (int i = 0; i < 3; ++i) db.exec(migrations()[static_cast<std::size_t>(i)].sql);
+        db.exec("PRAGMA user_version = 3");
+        db.exec("INSERT INTO sites (name, lat_deg, lon_deg, created_at) VALUES ('arbatax', 39.93, 9.7, 0)");
+        db.exec(
+            "INSERT INTO sources (site_id, path, size_bytes, mtime, content_hash, decode_options, status, n_messages, "
+            "n_used, n_skipped, error_text, ingested_at, run_id) VALUES (1, '/old.grib', 10, 1, 'abc', "
+            "'interp=bilinear', 'ok', 3, 1, 2, NULL, 7, NULL)");
+        db.exec(
+            "INSERT INTO site_values (source_id, site_id, kind, base_time, step_h, ensemble_number, level_type, "
+            "level, variable, value, message_index, pv_id) VALUES (1, 1, 'an', 0, 0, 0, 'isobaric', 50000, 't', "
+            "250.125, 1, NULL)");
+        tx.commit();
+    }
+    Catalog cat(path, OpenMode::read_write);
+    EXPECT_EQ(cat.schema_version(), 4);
+    EXPECT_EQ(latest_schema_version(), 4);
+    const Site site = cat.require_site("arbatax");
+    const auto src = cat.sources(site.id);
+    ASSERT_EQ(src.size(), 1u);
+    const SourceRecord& old = src.at("/old.grib");
+    EXPECT_EQ(old.status, "ok");
+    EXPECT_EQ(old.n_messages, 3);
+    EXPECT_EQ(old.file.content_hash, "abc");
+    EXPECT_EQ(old.ingested_at, 7);
+    EXPECT_TRUE(old.notes.empty());
+    {
+        Statement st(cat.database(), "SELECT value, notes IS NULL FROM site_values JOIN sources USING (source_id)");
+        ASSERT_TRUE(st.step());
+        EXPECT_EQ(st.column_double(0), 250.125);
+        EXPECT_EQ(st.column_int64(1), 1);
+    }
+    DecodedFile d = decoded(values_for(an_key(t0), {"t", "u", "v", "z"}));
+    d.notes = {"a note"};
+    cat.ingest_file(site, file_named("/new.grib"), d, test_assembler, std::nullopt);
+    EXPECT_EQ(cat.sources(site.id).at("/new.grib").notes, d.notes);
 }
 
 TEST_F(CatalogIngest, HybridPvArraysReachTheAssemblerIntact) {

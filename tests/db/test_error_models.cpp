@@ -83,7 +83,7 @@ TEST(SchemaV2, MigratingAV1CatalogWithProfilesKeepsThemAndAddsTheErrorTables) {
     }
     Catalog cat(path, OpenMode::read_write);
     EXPECT_EQ(cat.schema_version(), latest_schema_version());
-    EXPECT_EQ(latest_schema_version(), 3);
+    EXPECT_GE(latest_schema_version(), 3);
     ProfileQuery q;
     q.site = "arbatax";
     const auto profiles = cat.profiles(q);
@@ -140,7 +140,7 @@ TEST(SchemaV3, AV2CatalogMigratesKeepingItsModelsAndStoresTemporalOnes) {
         tx.commit();
     }
     Catalog cat(path, OpenMode::read_write);
-    EXPECT_EQ(cat.schema_version(), 3);
+    EXPECT_EQ(cat.schema_version(), latest_schema_version());
     const auto old = current_error_models(cat, "arbatax", 6);
     ASSERT_EQ(old.size(), 1u);
     EXPECT_EQ(old[0].r0, 2.5);
