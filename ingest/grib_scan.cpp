@@ -594,6 +594,9 @@ RawMessage read_raw_message(std::FILE* f, std::uint64_t max_gap_bytes, bool head
                 if (declared < have) bad(fmt::format("it declares a length of {} bytes", declared));
                 const bool large1 = edition == 1 && (be(head + 4, 3) & 0x800000) != 0;
                 if (file_size && start + declared > *file_size && !large1) truncated(declared, *file_size - start);
+                // A large GRIB1 message's bound (up to 1 GB) is cut to the bytes the file holds:
+                // no 16 MiB read (and allocation) for a few bytes of a corrupt length.
+                if (large1 && file_size && start + declared > *file_size) declared = *file_size - start;
                 out.bytes.assign(head, head + have);
                 if (headers_only && file_size && !large1) {
                     if (read_headers(f, start, declared, out.bytes, out.ends_with_7777)) {
