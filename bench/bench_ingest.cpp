@@ -6,14 +6,27 @@
 //   bench_ingest [--days N] [--dir DIR] [--threads T]
 // Prints messages per second of the floor and of ingest (T threads and 1 thread), and the ratios;
 // and ingest --no-isolation (decoding in the ingest process), the cost of the worker processes.
+//
+//   bench_ingest --packings [--ni 1440] [--nj 721] [--messages 24] [--dir DIR]
+// What each packing costs on global fields (issue 13; docs/ingest.md): for each of GRIB2 simple,
+// GRIB1 simple, GRIB2 simple with a bitmap, GRIB2 complex, GRIB2 CCSDS and GRIB2 JPEG 2000 (all 16
+// bits, ni x nj points, 0.25 degrees by default), a file of t fields written with ecCodes, then in
+// the same run, the best of three: the full ecCodes decode loop (the baseline), ecCodes element
+// access of the 4 stencil points, and bdisp's site decode (SiteDecoder::decode_file, one thread,
+// bilinear) with the byte floor and reading every message whole; messages per second and the
+// ratios to the baseline.
 
 #include "bench/grib_floor.hpp"
+#include "ingest/grib_decoder.hpp"
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -42,20 +55,164 @@ double ingest_run(const fs::path& dir, int threads, const std::string& extra = "
     return seconds_since(t0);
 }
 
+// A file of n t fields on pressure levels, global, ni x nj points, 16 bits, in `packing` (an ecCodes
+// packingType) of `edition`, with a bitmap (one point in 97 missing) when asked. False when this
+// ecCodes cannot write that packing.
+bool write_packed_file(const fs::path& path, int edition, const char* packing, bool bitmap, long n, long ni, long nj) {
+    using bdisp::ingest::check;
+    std::FILE* out = std::fopen(path.c_str(), "wb");
+    if (out == nullptr) return false;
+    const double step = 360.0 / static_cast<double>(ni);
+    std::vector<double> v(static_cast<std::size_t>(ni * nj));
+    bool ok = true;
+    for (long k = 0; k < n && ok; ++k) {
+        bdisp::ingest::CodesHandle h(
+            codes_grib_handle_new_from_samples(nullptr, edition == 2 ? "regular_ll_pl_grib2" : "regular_ll_pl_grib1"));
+        auto set_long = [&](const char* key, long x) { check(codes_set_long(h.get(), key, x), "set", "", 0, key); };
+        auto set_double = [&](const char* key, double x) {
+            check(codes_set_double(h.get(), key, x), "set", "", 0, key);
+        };
+        if (edition == 2) set_long("typeOfProcessedData", 0);  // an analysis (the sample's 2, "af", is skipped)
+        set_long("paramId", 130);
+        set_long("level", 1000 - 25 * k);
+        set_long("dataDate", 20240101);
+        set_long("Ni", ni);
+        set_long("Nj", nj);
+        set_double("latitudeOfFirstGridPointInDegrees", 90.0);
+        set_double("latitudeOfLastGridPointInDegrees", -90.0);
+        set_double("longitudeOfFirstGridPointInDegrees", 0.0);
+        set_double("longitudeOfLastGridPointInDegrees", 360.0 - step);
+        set_double("iDirectionIncrementInDegrees", step);
+        set_double("jDirectionIncrementInDegrees", 180.0 / static_cast<double>(nj - 1));
+        set_long("bitsPerValue", 16);
+        for (std::size_t i = 0; i < v.size(); ++i)
+            v[i] = 220.0 + 0.1 * static_cast<double>(k) + 30.0 * std::sin(0.001 * static_cast<double>(i)) +
+                   5.0 * std::cos(0.37 * static_cast<double>(i % 1440));
+        if (bitmap) {
+            set_long("bitmapPresent", 1);
+            for (std::size_t i = 0; i < v.size(); i += 97) v[i] = 9999.0;
+        }
+        size_t len = std::strlen(packing);
+        if (codes_set_string(h.get(), "packingType", packing, &len) != CODES_SUCCESS) ok = false;
+        if (ok && codes_set_double_array(h.get(), "values", v.data(), v.size()) != CODES_SUCCESS) ok = false;
+        const void* buf = nullptr;
+        size_t size = 0;
+        if (ok && codes_get_message(h.get(), &buf, &size) == CODES_SUCCESS)
+            std::fwrite(buf, 1, size, out);
+        else
+            ok = false;
+    }
+    std::fclose(out);
+    return ok;
+}
+
+// Seconds of `fn` over the file, best of 3 after a warm-up run.
+double best_of_3(const std::function<long()>& fn, long& n) {
+    n = fn();
+    double best = 1e300;
+    for (int rep = 0; rep < 3; ++rep) {
+        const auto t0 = std::chrono::steady_clock::now();
+        n = fn();
+        best = std::min(best, seconds_since(t0));
+    }
+    return best;
+}
+
+int packings(const fs::path& dir, long ni, long nj, long n_messages) {
+    fs::create_directories(dir);
+    struct Case {
+        const char* name;
+        int edition;
+        const char* packing;
+        bool bitmap;
+    };
+    const Case cases[] = {
+        {"GRIB2 simple", 2, "grid_simple", false},         {"GRIB1 simple", 1, "grid_simple", false},
+        {"GRIB2 simple + bitmap", 2, "grid_simple", true}, {"GRIB2 complex", 2, "grid_complex", false},
+        {"GRIB2 CCSDS", 2, "grid_ccsds", false},           {"GRIB2 JPEG 2000", 2, "grid_jpeg", false}};
+    const int idx[4] = {static_cast<int>(ni * (nj / 4) + ni / 40), static_cast<int>(ni * (nj / 4) + ni / 40 + 1),
+                        static_cast<int>(ni * (nj / 4 + 1) + ni / 40),
+                        static_cast<int>(ni * (nj / 4 + 1) + ni / 40 + 1)};
+    std::printf(
+        "global fields, %ld x %ld points, 16 bits, %ld messages a file; messages/s (best of 3) and the ratio "
+        "to the full decode of the same file in this run\n",
+        ni, nj, n_messages);
+    std::printf("%-22s %9s | %9s %6s | %9s %6s | %9s %6s | %9s %6s\n", "packing", "full", "elements", "ratio", "floor",
+                "ratio", "whole", "ratio", "MB/msg", "");
+    for (const Case& c : cases) {
+        const fs::path file = dir / (std::string("packing_") + c.packing + (c.bitmap ? "_bitmap" : "") + "_" +
+                                     std::to_string(c.edition) + ".grib");
+        if (!write_packed_file(file, c.edition, c.packing, c.bitmap, n_messages, ni, nj)) {
+            std::printf("%-22s this ecCodes cannot write it\n", c.name);
+            continue;
+        }
+        const std::vector<fs::path> files{file};
+        long n = 0;
+        const double t_full = best_of_3(
+            [&] {
+                long m = 0;
+                (void)bdisp::bench::floor_loop(files, m);
+                return m;
+            },
+            n);
+        const double t_elem = best_of_3(
+            [&] {
+                long m = 0;
+                std::FILE* in = std::fopen(file.c_str(), "rb");
+                int rc = 0;
+                double v[4];
+                while (codes_handle* h = codes_handle_new_from_file(nullptr, in, PRODUCT_GRIB, &rc)) {
+                    bdisp::ingest::CodesHandle owned(h);
+                    bdisp::ingest::check(codes_get_double_elements(h, "values", idx, 4, v), "elements");
+                    ++m;
+                }
+                std::fclose(in);
+                return m;
+            },
+            n);
+        bdisp::ingest::DecodeOptions whole;
+        whole.headers_only = false;
+        const bdisp::ingest::SiteDecoder floor_decoder(45.0, 9.0), whole_decoder(45.0, 9.0, whole);
+        const double t_floor = best_of_3([&] { return floor_decoder.decode_file(file).n_messages; }, n);
+        const double t_whole = best_of_3([&] { return whole_decoder.decode_file(file).n_messages; }, n);
+        const double rate = static_cast<double>(n);
+        std::printf("%-22s %9.0f | %9.0f %5.1fx | %9.0f %5.1fx | %9.0f %5.1fx | %9.2f\n", c.name, rate / t_full,
+                    rate / t_elem, t_full / t_elem, rate / t_floor, t_full / t_floor, rate / t_whole, t_full / t_whole,
+                    static_cast<double>(fs::file_size(file)) / rate / 1e6);
+        if (!std::getenv("BDISP_BENCH_KEEP")) fs::remove(file);
+    }
+    return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
     int days = 9, threads = 2;
+    long ni = 1440, nj = 721, n_messages = 24;
+    bool by_packing = false;
     fs::path dir = fs::temp_directory_path() / "bdisp_bench_ingest";
+    for (int i = 1; i < argc; ++i)
+        if (std::string(argv[i]) == "--packings") by_packing = true;
     for (int i = 1; i + 1 < argc; i += 2) {
         const std::string a = argv[i];
-        if (a == "--days")
+        if (a == "--packings") {
+            --i;  // a flag without a value
+            continue;
+        }
+        if (a == "--ni")
+            ni = std::atol(argv[i + 1]);
+        else if (a == "--nj")
+            nj = std::atol(argv[i + 1]);
+        else if (a == "--messages")
+            n_messages = std::atol(argv[i + 1]);
+        else if (a == "--days")
             days = std::atoi(argv[i + 1]);
         else if (a == "--dir")
             dir = argv[i + 1];
         else if (a == "--threads")
             threads = std::atoi(argv[i + 1]);
     }
+    if (by_packing) return packings(dir, ni, nj, n_messages);
     fs::create_directories(dir);
     fs::remove_all(dir / "archive");  // an archive of more days would stay around with --force
     run_or_die("'" BDISP_BINARY "' synth --seed 1 --days " + std::to_string(days) + " --out '" +
