@@ -101,7 +101,9 @@ bool decode_simple_elements(codes_handle* h, const std::vector<int>& index, std:
 namespace {
 
 // nullopt when the field is missing (bitmap) at every point around the site.
-std::optional<double> site_value(const GribFile& grib, const GribMessage& msg, const SiteWeights& w) {
+// `field`: a buffer for a whole field's values, reused from message to message.
+std::optional<double> site_value(const GribFile& grib, const GribMessage& msg, const SiteWeights& w,
+                                 std::vector<double>& field) {
     codes_handle* h = msg.get();
     const std::string& file = grib.path();
     const long index = msg.index;
@@ -119,11 +121,33 @@ std::optional<double> site_value(const GribFile& grib, const GribMessage& msg, c
         for (std::size_t k = 0; k < n; ++k) sum += w.weight[k] * vals[k];
         return sum;
     }
-    check(codes_get_double_elements(h, "values", w.index.data(), static_cast<long>(n), vals.data()),
-          "cannot decode the values", file, index, "values");
     long bitmap = 0;
     double missing = 0.0;
     const bool has_bitmap = codes_get_long(h, "bitmapPresent", &bitmap) == CODES_SUCCESS && bitmap != 0;
+    // ecCodes 2.28 decodes the whole field for element access too. With a bitmap or complex packing
+    // its element access cost twice its whole decode (bench_ingest --packings: 41-51 against 91-102
+    // messages/s on a global 0.25-degree field), so there the field is decoded once and the stencil's
+    // values taken from it; CCSDS and JPEG 2000 cost the same either way and keep element access.
+    char packing[64] = {};
+    size_t packing_len = sizeof packing;
+    const bool complex = codes_get_string(h, "packingType", packing, &packing_len) == CODES_SUCCESS &&
+                         std::strncmp(packing, "grid_complex", 12) == 0;
+    if (has_bitmap || complex) {
+        size_t size = 0;
+        check(codes_get_size(h, "values", &size), "cannot read the number of values", file, index, "values");
+        field.resize(size);
+        check(codes_get_double_array(h, "values", field.data(), &size), "cannot decode the values", file, index,
+              "values");
+        for (std::size_t k = 0; k < n; ++k) {
+            if (w.index[k] < 0 || static_cast<std::size_t>(w.index[k]) >= size)
+                throw DataError(
+                    fmt::format("{}, message {}: a stencil point is outside its {} values", file, index, size));
+            vals[k] = field[static_cast<std::size_t>(w.index[k])];
+        }
+    } else {
+        check(codes_get_double_elements(h, "values", w.index.data(), static_cast<long>(n), vals.data()),
+              "cannot decode the values", file, index, "values");
+    }
     if (has_bitmap)
         check(codes_get_double(h, "missingValue", &missing), "cannot read key", file, index, "missingValue");
     double sum = 0.0, wsum = 0.0;
@@ -157,6 +181,7 @@ FileDecodeResult SiteDecoder::decode(GribFile& file, const std::function<void(lo
     out.path = file.path();
     const SelectOptions select{m_options.analysis_from_step0};
     std::shared_ptr<const std::vector<double>> last_pv;
+    std::vector<double> field;  // a whole field decoded by ecCodes (site_value), reused
     if (on_message) on_message(1);
     while (auto msg = file.next()) {
         codes_handle* h = msg->get();
@@ -169,7 +194,7 @@ FileDecodeResult SiteDecoder::decode(GribFile& file, const std::function<void(lo
             continue;
         }
         const auto weights = m_cache->weights(h, msg->grid_key, out.path, msg->index);
-        const std::optional<double> value = site_value(file, *msg, *weights);
+        const std::optional<double> value = site_value(file, *msg, *weights, field);
         if (!value) {
             ++out.n_skipped;
             ++out.skip_reasons["missing at the site (bitmap)"];
