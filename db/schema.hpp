@@ -2,6 +2,7 @@
 // The catalog's schema as a list of forward migrations. Step N takes a catalog from
 // user_version N-1 to N inside one transaction, so a killed migration leaves the old version.
 // v2: error_models, acf, covariances, error_summaries, error_profiles (docs/stats.md).
+// v3: temporal_models, temporal_acf (docs/stats.md). v4: sources.notes, what was not stored and why.
 
 #include <cstdint>
 #include <string>

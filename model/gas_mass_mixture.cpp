@@ -218,8 +218,7 @@ std::optional<RowAt> row_at(const std::vector<DispersionRow>& rows, double h) {
 void add_gas_mass_mixture(DispersionResult& r, const AscentSimulator& simulator, const AtmosphereField& forecast,
                           double launch_time_s, const PropagationModels& models, const LinCovOptions& lincov,
                           const GasMassMixtureOptions& options) {
-    if (options.nodes < 0)
-        throw DataError(fmt::format("the gas-mass mixture needs >= 0 nodes, not {}", options.nodes));
+    if (options.nodes < 0) throw DataError(fmt::format("the gas-mass mixture needs >= 0 nodes, not {}", options.nodes));
     if (options.nodes == 0 || r.ellipses.empty()) return;
     const double sigma_m = models.sigma_gas_mass_kg;
     GaussHermiteRule rule = gauss_hermite_rule(sigma_m > 0.0 ? options.nodes : 1);

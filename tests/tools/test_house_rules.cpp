@@ -66,3 +66,31 @@ TEST(HouseRules, TheRulesFindWhatTheyLookFor) {
                                   std::regex(R"re("[^"]*--[a-z][a-z0-9-]*)re")));
     EXPECT_FALSE(std::regex_search(R"(  throw DataError("a - b --");)", std::regex(R"re("[^"]*--[a-z][a-z0-9-]*)re")));
 }
+
+TEST(HouseRules, NoSourceOrDocumentPointsAtATrackerIssueByNumber) {
+    // The tracker is outside the repository: a comment or a page says what it means instead
+    // ("docs/ingest.md, The byte floor"), so that a reader of the repository alone can follow it.
+    const std::regex issue(R"([Ii]ssues? #?[0-9]+)");
+    const fs::path root = BDISP_SOURCE_DIR;
+    std::vector<fs::path> files = {root / "README.md"};
+    for (const char* folder : {"core", "ingest", "forecast", "db", "pipeline", "stats", "model", "synth", "report",
+                               "tools", "tests", "bench", "samples", "docs"})
+        for (const auto& entry : fs::recursive_directory_iterator(root / folder)) {
+            const std::string ext = entry.path().extension().string();
+            if (ext == ".cpp" || ext == ".hpp" || ext == ".md" || ext == ".py" || ext == ".sh" ||
+                entry.path().filename() == "CMakeLists.txt")
+                files.push_back(entry.path());
+        }
+    int read = 0;
+    for (const auto& f : files) {
+        if (f.filename() == "test_house_rules.cpp") continue;  // holds the pattern itself
+        std::ifstream in(f);
+        std::string line;
+        for (int n = 1; std::getline(in, line); ++n)
+            if (std::regex_search(line, issue))
+                ADD_FAILURE() << fs::relative(f, root).string() << ":" << n << " points at a tracker issue: " << line;
+        ++read;
+    }
+    EXPECT_GT(read, 200);
+    EXPECT_TRUE(std::regex_search("see issue 14", issue));
+}
