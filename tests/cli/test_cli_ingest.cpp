@@ -758,9 +758,9 @@ TEST(CliIngest, AMessageMissingAtTheSiteIsNamedWithItsReason) {
         << in_process.err;
 }
 
-// The notes of a run (hostile GRIB, docs/robustness.md) stay with each file's sources row: the sqlite3 shell reads them from
-// the catalog, and bdisp sources shows them in its table, CSV and JSON; an unchanged file skipped
-// by the next run keeps them.
+// The notes of a run (hostile GRIB, docs/robustness.md) stay with each file's sources row: the sqlite3 shell reads them
+// from the catalog, and bdisp sources shows them in its table, CSV and JSON; an unchanged file skipped by the next run
+// keeps them.
 TEST(CliIngest, TheNotesOfAFileAreKeptInTheCatalogAndShownBySources) {
     const fs::path hpa = fs::absolute(test::realdata("ecmwf__cfgrib__hpa_and_pa.grib")).lexically_normal();
     const fs::path r_pl =
