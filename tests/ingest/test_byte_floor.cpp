@@ -145,7 +145,7 @@ long compare_site_decodes(const fs::path& dir, double lat, double lon) {
 fs::path synth(const test::TempDir& dir, const std::string& name, const std::string& options) {
     const fs::path out = dir / name;
     test::run_command(std::string(BDISP_BINARY) + " synth --out " + out.string() +
-                      " --days 1 --levels opendata --steps 6 --runs 0 --analysis-hours 0 --seed 3 " + options +
+                      " --days 1 --levels opendata --steps 6 --run-hours 0 --analysis-hours 0 --seed 3 " + options +
                       " 2>&1");
     return out;
 }
