@@ -588,6 +588,7 @@ LinCovResult LinCovPlan::propagate(const PropagationModels& models) const {
     // of matrices). The others as covariances.
     constexpr std::size_t gas = 3;
     std::vector<Matrix> cov;
+    cov.reserve(sources.size());
     for (const Source& s : sources) cov.push_back(initial_covariance(s, m_thermal));
     Eigen::Matrix<double, lincov::count, 1> gas_column = Eigen::Matrix<double, lincov::count, 1>::Zero();
     gas_column(physical::gas_mass) = std::sqrt(sources[gas].var_gas_mass_kg2);

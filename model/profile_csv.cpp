@@ -135,6 +135,7 @@ std::vector<SiteProfile> read_site_profiles_csv(const std::filesystem::path& pat
             throw DataError(fmt::format("{}:{}: {}", t.file, t.rows[i].first, problem));
     }
     std::vector<SiteProfile> out;
+    out.reserve(by_time.size());
     for (auto& [time, p] : by_time) out.push_back(std::move(p));
     return out;
 }

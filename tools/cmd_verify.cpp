@@ -217,6 +217,7 @@ public:
 
         // Training: one accumulator per fold, each pair in every fold but the one of its week.
         std::vector<std::unique_ptr<stats::ErrorAccumulator>> acc;
+        acc.reserve(static_cast<std::size_t>(n_folds));
         for (int k = 0; k < n_folds; ++k) acc.push_back(std::make_unique<stats::ErrorAccumulator>(m_stats));
         db::for_each_forecast_pair(catalog, m_site, m_lead_h, std::nullopt, std::nullopt, {},
                                    [&](const db::ForecastPair& p) {
