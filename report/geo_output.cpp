@@ -13,7 +13,17 @@ nlohmann::ordered_json position(const GeoPoint& p) {
     return nlohmann::ordered_json::array({p.lon_deg, p.lat_deg, p.altitude_m});
 }
 
-std::string xml_escape(const std::string& s) {
+std::string kml_coordinates(const std::vector<GeoPoint>& pts, bool close) {
+    std::string s;
+    for (const auto& p : pts) s += fmt::format("{:.7f},{:.7f},{:.1f} ", p.lon_deg, p.lat_deg, p.altitude_m);
+    if (close && !pts.empty())
+        s += fmt::format("{:.7f},{:.7f},{:.1f}", pts[0].lon_deg, pts[0].lat_deg, pts[0].altitude_m);
+    return s;
+}
+
+}  // namespace
+
+std::string markup_escape(std::string_view s) {
     std::string out;
     for (char c : s) {
         switch (c) {
@@ -35,16 +45,6 @@ std::string xml_escape(const std::string& s) {
     }
     return out;
 }
-
-std::string kml_coordinates(const std::vector<GeoPoint>& pts, bool close) {
-    std::string s;
-    for (const auto& p : pts) s += fmt::format("{:.7f},{:.7f},{:.1f} ", p.lon_deg, p.lat_deg, p.altitude_m);
-    if (close && !pts.empty())
-        s += fmt::format("{:.7f},{:.7f},{:.1f}", pts[0].lon_deg, pts[0].lat_deg, pts[0].altitude_m);
-    return s;
-}
-
-}  // namespace
 
 std::string to_geojson(const std::vector<GeoFeature>& features) {
     nlohmann::ordered_json fc;
@@ -88,22 +88,22 @@ std::string to_geojson(const std::vector<GeoFeature>& features) {
 std::string to_kml(const std::vector<GeoFeature>& features, const std::string& document_name) {
     std::string s =
         "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<kml xmlns=\"http://www.opengis.net/kml/2.2\">\n<Document>\n";
-    s += "<name>" + xml_escape(document_name) + "</name>\n";
+    s += "<name>" + markup_escape(document_name) + "</name>\n";
     s += "<Style id=\"track\"><LineStyle><color>ff0000ff</color><width>2</width></LineStyle></Style>\n";
     s += "<Style id=\"ellipse\"><LineStyle><color>ff00ffff</color><width>2</width></LineStyle>"
          "<PolyStyle><color>4000ffff</color></PolyStyle></Style>\n";
     for (const auto& f : features) {
-        s += "<Placemark>\n<name>" + xml_escape(f.name) + "</name>\n";
+        s += "<Placemark>\n<name>" + markup_escape(f.name) + "</name>\n";
         const auto description = f.properties.find("description");
         const bool has_description = description != f.properties.end() && description->is_string();
-        if (has_description) s += "<description>" + xml_escape(description->get<std::string>()) + "</description>\n";
+        if (has_description) s += "<description>" + markup_escape(description->get<std::string>()) + "</description>\n";
         s += f.kind == GeoFeature::Kind::polygon ? "<styleUrl>#ellipse</styleUrl>\n" : "<styleUrl>#track</styleUrl>\n";
         if (f.properties.size() > (has_description ? 1u : 0u)) {
             s += "<ExtendedData>\n";
             for (const auto& [k, v] : f.properties.items())
                 if (!(has_description && k == "description"))
-                    s += "<Data name=\"" + xml_escape(k) + "\"><value>" +
-                         xml_escape(v.is_string() ? v.get<std::string>() : v.dump()) + "</value></Data>\n";
+                    s += "<Data name=\"" + markup_escape(k) + "\"><value>" +
+                         markup_escape(v.is_string() ? v.get<std::string>() : v.dump()) + "</value></Data>\n";
             s += "</ExtendedData>\n";
         }
         if (f.kind == GeoFeature::Kind::point) {

@@ -6,9 +6,14 @@
 #include <nlohmann/json.hpp>
 
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace bdisp::report {
+
+/// Text for XML (KML) and HTML, in content and in quoted attributes: & < > " escaped. The one escape
+/// of the report library (GeoJSON/KML here, the HTML page in html_report.cpp).
+std::string markup_escape(std::string_view text);
 
 /// A position; the cut at the antimeridian is core's (core/antimeridian.hpp), shared with the
 /// track writer of `bdisp predict`.

@@ -1,5 +1,7 @@
 #include "report/html_report.hpp"
 
+#include "report/geo_output.hpp"
+
 #include "core/error.hpp"
 #include "core/geodesy.hpp"
 #include "model/ellipse.hpp"
@@ -61,29 +63,6 @@ std::vector<std::vector<double>> read_columns(const fs::path& path, const std::v
 }
 
 // ---- HTML pieces -------------------------------------------------------------------------------
-
-std::string html_escape(std::string_view s) {
-    std::string out;
-    for (char c : s) {
-        switch (c) {
-            case '&':
-                out += "&amp;";
-                break;
-            case '<':
-                out += "&lt;";
-                break;
-            case '>':
-                out += "&gt;";
-                break;
-            case '"':
-                out += "&quot;";
-                break;
-            default:
-                out += c;
-        }
-    }
-    return out;
-}
 
 std::string base64(std::string_view bytes) {
     static constexpr char table[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
@@ -221,7 +200,7 @@ std::string models_table(const json& summary) {
         for (const auto& m : *used) {
             const std::string var = m.value("variable", "?");
             s += fmt::format("<tr><td>{}</td><td>{:.4g} {}</td><td>{}</td><td>{:.3g}</td><td>{}</td><td>{}</td></tr>",
-                             html_escape(var), get_or(m, "r0", NAN), r0_unit(var),
+                             markup_escape(var), get_or(m, "r0", NAN), r0_unit(var),
                              fmt_interval(m, "r0_ci_lo", "r0_ci_hi", 1.0, "{:.4g}"), get_or(m, "z_m", NAN) / 1000.0,
                              fmt_interval(m, "z_ci_lo_m", "z_ci_hi_m", 1e-3, "{:.3g}"),
                              m.contains("n_pairs") ? std::to_string(m["n_pairs"].get<long>()) : "&ndash;");
@@ -237,15 +216,15 @@ std::string models_table(const json& summary) {
     }
     s += "</table>";
     if (summary.contains("models"))
-        s += fmt::format("<p>gas-mass error &sigma; {:.3g} kg; u&ndash;v error correlation {:.2g}. Source: {}.</p>",
-                         get_or(summary["models"], "sigma_gas_mass_kg", NAN),
-                         get_or(summary["models"], "uv_correlation", 0.0),
-                         summary.contains("source")
-                             ? html_escape(summary["source"].value("source", "?") == "catalog"
-                                               ? fmt::format("catalog {}, site {}", summary["source"].value("db", "?"),
-                                                             summary["source"].value("site", "?"))
-                                               : summary["source"].value("models_file", "a models file"))
-                             : "?");
+        s += fmt::format(
+            "<p>gas-mass error &sigma; {:.3g} kg; u&ndash;v error correlation {:.2g}. Source: {}.</p>",
+            get_or(summary["models"], "sigma_gas_mass_kg", NAN), get_or(summary["models"], "uv_correlation", 0.0),
+            summary.contains("source")
+                ? markup_escape(summary["source"].value("source", "?") == "catalog"
+                                    ? fmt::format("catalog {}, site {}", summary["source"].value("db", "?"),
+                                                  summary["source"].value("site", "?"))
+                                    : summary["source"].value("models_file", "a models file"))
+                : "?");
     return s;
 }
 
@@ -254,7 +233,7 @@ std::string ellipse_table(const json& summary) {
         "<table><tr><th>altitude (km)</th><th>&sigma;<sub>E</sub> (km)</th><th>&sigma;<sub>N</sub> "
         "(km)</th><th>correlation</th>"
         "<th>{} ellipse (km)</th><th>azimuth (&deg;)</th><th>position</th></tr>",
-        html_escape(summary.value("ellipse_kind", "covariance")));
+        markup_escape(summary.value("ellipse_kind", "covariance")));
     for (const auto& r : summary["rows"]) {
         const auto& e = r["ellipse"];
         s += fmt::format(
@@ -425,7 +404,7 @@ std::string html_report(const ReportInput& in) {
         e["label_at"] = lat_lon(east_most.first, east_most.second);
         e["popup"] = fmt::format(
             "{} ellipse at {:g} km, P = {:.4g}: {:.1f} &times; {:.1f} km at {:.0f}&deg;",
-            html_escape(in.summary.value("ellipse_kind", "covariance")), round_to(alt_km, 0.1),
+            markup_escape(in.summary.value("ellipse_kind", "covariance")), round_to(alt_km, 0.1),
             get_or(in.summary, "probability", NAN), 2 * get_or(row["ellipse"], "semi_major_m", NAN) / 1000.0,
             2 * get_or(row["ellipse"], "semi_minor_m", NAN) / 1000.0, get_or(row["ellipse"], "azimuth_deg", NAN));
         d["ellipses"].push_back(e);
@@ -451,18 +430,18 @@ std::string html_report(const ReportInput& in) {
 
     std::string h;
     h += "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">\n";
-    h += fmt::format("<title>{}</title>\n", html_escape(in.title));
+    h += fmt::format("<title>{}</title>\n", markup_escape(in.title));
     h += fmt::format("<!-- Leaflet {} (BSD-2-Clause, Volodymyr Agafonkin), inlined -->\n<style>\n{}</style>\n",
                      BDISP_LEAFLET_VERSION, leaflet_css());
     h += fmt::format("<style>{}</style>\n<script>\n{}\n</script>\n</head>\n<body>\n", page_css, leaflet_js());
-    h += fmt::format("<header><h1>{}</h1></header>\n<div id=\"map\"></div>\n<main>\n", html_escape(in.title));
+    h += fmt::format("<header><h1>{}</h1></header>\n<div id=\"map\"></div>\n<main>\n", markup_escape(in.title));
     h += fmt::format(
         "<p class=\"note\">Track <span style=\"color:#e6007e\">&#9632;</span> predicted ascent, "
         "<span style=\"color:#1a9641\">&#9679;</span> launch, <span style=\"color:#2c7bb6\">&#9679;</span> target, "
         "<span style=\"color:#d62728\">&#9711;</span> {} ellipses (P = {:.4g}). Coastlines: {}. "
         "Map tiles &copy; OpenStreetMap contributors when online.</p>\n",
-        html_escape(in.summary.value("ellipse_kind", "covariance")), get_or(in.summary, "probability", NAN),
-        html_escape(in.coastline_note));
+        markup_escape(in.summary.value("ellipse_kind", "covariance")), get_or(in.summary, "probability", NAN),
+        markup_escape(in.coastline_note));
     if (!rows.empty()) h += "<h2>Dispersion at the asked altitudes</h2>\n" + ellipse_table(in.summary) + "\n";
     if (!in.sigma.empty()) h += "<h2>&sigma;(h): position error along the ascent</h2>\n" + sigma_svg(in.sigma) + "\n";
     h += fmt::format("<h2>Error models (lead {:g} h)</h2>\n", get_or(in.summary, "lead_h", NAN)) +
@@ -470,7 +449,7 @@ std::string html_report(const ReportInput& in) {
     if (in.coverage) h += "<h2>Monte Carlo check</h2>\n" + coverage_table(*in.coverage) + "\n";
     for (const auto& img : in.images)
         h += fmt::format("<h2>{}</h2>\n<img class=\"figure\" alt=\"{}\" src=\"data:image/png;base64,{}\">\n",
-                         html_escape(img.caption), html_escape(img.caption), base64(img.png));
+                         markup_escape(img.caption), markup_escape(img.caption), base64(img.png));
     h += "</main>\n<script>\nconst BDISP = " + script_json(d) + ";\n" + page_js + "</script>\n</body></html>\n";
     return h;
 }

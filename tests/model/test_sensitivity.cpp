@@ -59,24 +59,22 @@ TEST(Eq11, EqualsTheForceBalanceWithDragOnKVolTwoThirds) {
     EXPECT_TRUE(std::isnan(eq11_ascent_rate_m_s(heavy)));
 }
 
+// Eq. (11)'s ascent rate as a function of one of its inputs, the others as in `in`: what a central
+// difference of a sensitivity is taken of.
+static auto vz_of(const SteadyAscentInputs& in, double SteadyAscentInputs::*input) {
+    return [in, input](double value) {
+        auto x = in;
+        x.*input = value;
+        return eq11_ascent_rate_m_s(x);
+    };
+}
+
 TEST(Eq12to14, EqualFiniteDifferencesOfEq11) {
     const SteadyAscentInputs in = state();
     const Sensitivity s = eq12_14(in);
-    auto vz_p = [&](double p) {
-        auto x = in;
-        x.pressure_pa = p;
-        return eq11_ascent_rate_m_s(x);
-    };
-    auto vz_t = [&](double t) {
-        auto x = in;
-        x.t_air_k = t;
-        return eq11_ascent_rate_m_s(x);
-    };
-    auto vz_m = [&](double m) {
-        auto x = in;
-        x.gas_mass_kg = m;
-        return eq11_ascent_rate_m_s(x);
-    };
+    const auto vz_p = vz_of(in, &SteadyAscentInputs::pressure_pa);
+    const auto vz_t = vz_of(in, &SteadyAscentInputs::t_air_k);
+    const auto vz_m = vz_of(in, &SteadyAscentInputs::gas_mass_kg);
     expect_rel(s.dvz_dp, central(vz_p, in.pressure_pa, 1e-3 * in.pressure_pa), 1e-6);
     expect_rel(s.dvz_dt, central(vz_t, in.t_air_k, 1e-3), 1e-6);
     expect_rel(s.dvz_dm, central(vz_m, in.gas_mass_kg, 1e-3), 1e-6);
@@ -90,16 +88,8 @@ TEST(Eq12to14, HoldAtTroposphericAndNearFloatStates) {
         in.t_air_k = 250.0;
         in.t_gas_k = 243.0;
         const Sensitivity s = eq12_14(in);
-        auto vz_t = [&](double t) {
-            auto x = in;
-            x.t_air_k = t;
-            return eq11_ascent_rate_m_s(x);
-        };
-        auto vz_m = [&](double m) {
-            auto x = in;
-            x.gas_mass_kg = m;
-            return eq11_ascent_rate_m_s(x);
-        };
+        const auto vz_t = vz_of(in, &SteadyAscentInputs::t_air_k);
+        const auto vz_m = vz_of(in, &SteadyAscentInputs::gas_mass_kg);
         expect_rel(s.dvz_dt, central(vz_t, in.t_air_k, 1e-3), 1e-6);
         expect_rel(s.dvz_dm, central(vz_m, in.gas_mass_kg, 1e-3), 1e-6);
     }

@@ -154,3 +154,10 @@ TEST(Antimeridian, AnEllipseAcrossItIsAValidMultiPolygonThatHoldsTheSamePoints) 
     for (auto at = k.find("<Polygon>"); at != std::string::npos; at = k.find("<Polygon>", at + 1)) ++n;
     EXPECT_EQ(n, 2u);
 }
+
+TEST(MarkupEscape, EscapesTheCharactersThatBreakXmlOrHtmlTextAndQuotedAttributes) {
+    // The one escape of KML and of the HTML report: & first (so that "&lt;" is not escaped twice).
+    EXPECT_EQ(bdisp::report::markup_escape(R"(a<b>&"c" 30°N)"), "a&lt;b&gt;&amp;&quot;c&quot; 30°N");
+    EXPECT_EQ(bdisp::report::markup_escape("&lt;"), "&amp;lt;");
+    EXPECT_EQ(bdisp::report::markup_escape(""), "");
+}
