@@ -271,9 +271,19 @@ struct RunFilter {
     std::optional<UtcSeconds> base_time;
     UtcSeconds first_launch = 0, last_launch = 0;
     std::optional<UtcSeconds> floor_run;
+    // A message whose reference time (read from its bytes, ingest::reference_time_s) no run the window
+    // can use has is passed over without an ecCodes handle: with a base time every other one; else those
+    // after the last launch and those before `pass_below` (decode_forecast_lattices checks afterwards
+    // that the floor run was not below it).
+    bool pass_over = false;
+    std::optional<UtcSeconds> pass_below;
     bool wanted(UtcSeconds run) const {
         if (base_time) return run == *base_time;
         return run <= last_launch && (!floor_run || run >= *floor_run);
+    }
+    bool may_want(UtcSeconds reference) const {
+        if (base_time) return reference == *base_time;
+        return reference <= last_launch && (!pass_below || reference >= *pass_below);
     }
 };
 
@@ -284,6 +294,8 @@ struct FileLattice {
     std::optional<UtcSeconds> floor_run;   // the filter's, after this file
     std::vector<char> outside;             // per lattice point: outside a grid of this file's messages
     long n_messages = 0;
+    long n_decoded = 0;                   // the messages given an ecCodes handle
+    std::vector<UtcSeconds> passed_over;  // the reference times of the messages passed over (RunFilter)
 };
 
 // Decodes one file on the lattice `shape`; `grids` keeps the stencils of each grid geometry
@@ -300,10 +312,18 @@ FileLattice decode_lattice_file(const fs::path& f, const ForecastLattice& shape,
     ingest::GribFile file(f);
     const std::string path = f.string();
     std::shared_ptr<const std::vector<double>> last_pv;
+    std::set<UtcSeconds> passed_over;
+    const auto may_want = [&](const ingest::GribFieldBytes& field) {
+        if (!filter.pass_over) return true;
+        const std::optional<UtcSeconds> reference = ingest::reference_time_s(field.bytes);
+        if (!reference || filter.may_want(*reference)) return true;
+        passed_over.insert(*reference);
+        return false;
+    };
     if (on_message) on_message(1);
-    while (auto msg = file.next()) {
+    while (auto msg = file.next(may_want)) {
         codes_handle* h = msg->get();
-        ++out.n_messages;
+        ++out.n_decoded;
         auto next = [&] {
             if (on_message) on_message(msg->index + 1);
         };
@@ -345,6 +365,8 @@ FileLattice decode_lattice_file(const fs::path& f, const ForecastLattice& shape,
         next();
     }
     out.floor_run = filter.floor_run;
+    out.n_messages = file.messages_read();
+    out.passed_over.assign(passed_over.begin(), passed_over.end());
     return out;
 }
 
@@ -360,17 +382,23 @@ std::string lattice_request(const fs::path& f, const ForecastLattice& shape, con
     w.raw<UtcSeconds>(filter.last_launch);
     w.u8(filter.floor_run ? 1 : 0);
     w.raw<UtcSeconds>(filter.floor_run.value_or(0));
+    w.u8(filter.pass_over ? 1 : 0);
+    w.u8(filter.pass_below ? 1 : 0);
+    w.raw<UtcSeconds>(filter.pass_below.value_or(0));
     return w.take();
 }
 
 std::string put_file_lattice(const FileLattice& r) {
     ingest::wire::Writer w;
     w.raw<long>(r.n_messages);
+    w.raw<long>(r.n_decoded);
     w.raw<std::uint64_t>(r.runs.size());
     for (auto run : r.runs) w.raw<UtcSeconds>(run);
     w.u8(r.floor_run ? 1 : 0);
     w.raw<UtcSeconds>(r.floor_run.value_or(0));
     w.str(std::string(r.outside.begin(), r.outside.end()));
+    w.raw<std::uint64_t>(r.passed_over.size());
+    for (auto t : r.passed_over) w.raw<UtcSeconds>(t);
     w.raw<std::uint64_t>(r.messages.size());
     const std::vector<double>* last_pv = nullptr;  // the file's messages share their PV arrays
     for (const auto& m : r.messages) {
@@ -402,6 +430,7 @@ FileLattice get_file_lattice(const std::string& bytes) {
     ingest::wire::Reader in(bytes);
     FileLattice r;
     r.n_messages = in.raw<long>();
+    r.n_decoded = in.raw<long>();
     const auto n_runs = in.raw<std::uint64_t>();
     for (std::uint64_t i = 0; i < n_runs; ++i) r.runs.push_back(in.raw<UtcSeconds>());
     const bool has_floor = in.u8() == 1;
@@ -409,6 +438,8 @@ FileLattice get_file_lattice(const std::string& bytes) {
     if (has_floor) r.floor_run = floor;
     const std::string outside = in.str();
     r.outside.assign(outside.begin(), outside.end());
+    const auto n_passed = in.raw<std::uint64_t>();
+    for (std::uint64_t i = 0; i < n_passed; ++i) r.passed_over.push_back(in.raw<UtcSeconds>());
     const auto n = in.raw<std::uint64_t>();
     std::shared_ptr<const std::vector<double>> pv;
     for (std::uint64_t i = 0; i < n; ++i) {
@@ -461,6 +492,10 @@ ingest::WorkerHandler lattice_decode_handler() {
         const bool has_floor = in.u8() == 1;
         const auto floor = in.raw<UtcSeconds>();
         if (has_floor) filter.floor_run = floor;
+        filter.pass_over = in.u8() == 1;
+        const bool has_pass_below = in.u8() == 1;
+        const auto pass_below = in.raw<UtcSeconds>();
+        if (has_pass_below) filter.pass_below = pass_below;
         if (shape.lats_deg != state->lats_deg || shape.lons_deg != state->lons_deg) {
             state->grids.clear();
             state->lats_deg = shape.lats_deg;
@@ -488,31 +523,79 @@ ForecastLatticeSet decode_forecast_lattices(const std::vector<fs::path>& paths, 
     const std::size_t n_sites = shape.lats_deg.size() * shape.lons_deg.size();
     const std::vector<fs::path> files = forecast_files(paths);
     std::vector<std::string> file_names;
-    std::vector<bool> outside(n_sites, false);
+    std::vector<bool> outside;
     std::set<UtcSeconds> seen;                                  // every forecast run in the files
+    std::set<UtcSeconds> passed_over;                           // reference times of messages not decoded
     std::map<UtcSeconds, std::vector<LatticeMessage>> decoded;  // the runs the window may use
     std::optional<UtcSeconds> floor_run;                        // latest run at or before first_launch seen so far
     std::unordered_map<std::string, GridStencils> grids;        // by GribMessage::grid_key, across files
     ingest::ConceptCache concepts;
-    long n_messages = 0;
-    for (const auto& f : files) {
-        const RunFilter filter{base_time, first_launch, last_launch, floor_run};
-        FileLattice r = decoding.workers ? decode_lattice_in_worker(*decoding.workers, f, shape, filter)
-                                         : decode_lattice_file(f, shape, filter, grids, concepts, {});
-        file_names.push_back(f.string());
-        n_messages += r.n_messages;
-        seen.insert(r.runs.begin(), r.runs.end());
-        floor_run = r.floor_run;
-        // Earlier runs are no longer the latest before any launch of the window.
-        if (floor_run) decoded.erase(decoded.begin(), decoded.lower_bound(*floor_run));
-        for (std::size_t s = 0; s < n_sites; ++s) outside[s] = outside[s] || r.outside[s] != 0;
-        for (auto& m : r.messages) {
-            const UtcSeconds run = m.slot.key.base_time;
-            if (floor_run && run < *floor_run) continue;
-            m.file_id = file_names.size() - 1;
-            decoded[run].push_back(std::move(m));
+    long n_messages = 0, n_decoded = 0;
+    const auto decode_files = [&](bool pass_over, std::optional<UtcSeconds> pass_below) {
+        file_names.clear();
+        outside.assign(n_sites, false);
+        seen.clear();
+        passed_over.clear();
+        decoded.clear();
+        floor_run.reset();
+        n_messages = n_decoded = 0;
+        for (const auto& f : files) {
+            const RunFilter filter{base_time, first_launch, last_launch, floor_run, pass_over, pass_below};
+            FileLattice r = decoding.workers ? decode_lattice_in_worker(*decoding.workers, f, shape, filter)
+                                             : decode_lattice_file(f, shape, filter, grids, concepts, {});
+            file_names.push_back(f.string());
+            n_messages += r.n_messages;
+            n_decoded += r.n_decoded;
+            seen.insert(r.runs.begin(), r.runs.end());
+            passed_over.insert(r.passed_over.begin(), r.passed_over.end());
+            floor_run = r.floor_run;
+            // Earlier runs are no longer the latest before any launch of the window.
+            if (floor_run) decoded.erase(decoded.begin(), decoded.lower_bound(*floor_run));
+            for (std::size_t s = 0; s < n_sites; ++s) outside[s] = outside[s] || r.outside[s] != 0;
+            for (auto& m : r.messages) {
+                const UtcSeconds run = m.slot.key.base_time;
+                if (floor_run && run < *floor_run) continue;
+                m.file_id = file_names.size() - 1;
+                decoded[run].push_back(std::move(m));
+            }
+        }
+    };
+    // Only the messages of the runs the window can use get an ecCodes handle (most of the cost of a small
+    // message): a first pass reads the reference time of every message from its bytes, and the latest one at
+    // or before the first launch bounds the runs from below. Where that time turns out to be no forecast's
+    // (an analysis beside the forecasts), or no run or not the asked one is found (the error lists the runs),
+    // every message is decoded, as without the pass.
+    std::optional<UtcSeconds> pass_below;
+    bool pass_over = true;
+    if (!base_time) {
+        try {
+            for (const auto& f : files) {
+                // Only regular files: a pipe or a device is read once, by the decode (in its worker, which a
+                // timeout supervises).
+                std::error_code ec;
+                if (!fs::is_regular_file(f, ec)) {
+                    pass_over = false;
+                    break;
+                }
+                ingest::GribFile file(f, true);
+                while (file.next([&](const ingest::GribFieldBytes& field) {
+                    const std::optional<UtcSeconds> t = ingest::reference_time_s(field.bytes);
+                    if (!t)
+                        pass_over = false;
+                    else if (*t <= first_launch && (!pass_below || *t > *pass_below))
+                        pass_below = t;
+                    return false;
+                })) {
+                }
+            }
+        } catch (const DataError&) {
+            pass_over = false;  // the decode names what is wrong with the file
         }
     }
+    decode_files(pass_over, pass_below);
+    if (pass_over && (seen.empty() ||
+                      (base_time ? !seen.count(*base_time) : (pass_below && (!floor_run || *floor_run < *pass_below)))))
+        decode_files(false, std::nullopt);
     if (outside[centre])
         throw DataError(
             fmt::format("the forecast grids do not cover the launch site {:.4f}N {:.4f}E", lat_deg, lon_deg));
@@ -530,10 +613,13 @@ ForecastLatticeSet decode_forecast_lattices(const std::vector<fs::path>& paths, 
         l.lats_deg = shape.lats_deg;
         l.lons_deg = shape.lons_deg;
         l.base_time = run;
-        for (auto other : seen)
-            if (other != run) l.other_runs.push_back(other);
+        std::set<UtcSeconds> others = passed_over;
+        others.insert(seen.begin(), seen.end());
+        others.erase(run);
+        l.other_runs.assign(others.begin(), others.end());
         l.n_files = static_cast<long>(files.size());
         l.n_messages = n_messages;
+        l.n_messages_decoded = n_decoded;
         l.sites.resize(n_sites);
         std::vector<std::string> missing;
         for (std::size_t s = 0; s < n_sites; ++s) {

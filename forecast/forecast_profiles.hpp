@@ -77,7 +77,8 @@ struct ForecastLattice {
     std::vector<std::vector<SiteProfile>> sites;
     std::vector<UtcSeconds> other_runs;
     long n_files = 0;
-    long n_messages = 0;
+    long n_messages = 0;          ///< in the files
+    long n_messages_decoded = 0;  ///< given an ecCodes handle: those of the runs the decode could use
     long n_sites_missing = 0;
 };
 
@@ -106,8 +107,9 @@ ForecastLatticeSet decode_forecast_lattices(const std::vector<std::filesystem::p
 
 /// The forecast runs used by the launches of a window, decoded once on one lattice (the one of
 /// load_forecast_lattice) so that a sweep of launch times shares the decode: `bdisp predict` is the
-/// window of one launch. Each message is read once; only messages of runs that some launch of the
-/// window can use (see decode_forecast_lattices) have their values read, and only at the grid
+/// window of one launch. A first pass reads the reference time of every message from its bytes
+/// (ingest::reference_time_s); only messages of runs that some launch of the window can use (see
+/// decode_forecast_lattices) get an ecCodes handle and have their values read, and only at the grid
 /// points the lattice's stencils need; each run keeps one double per lattice point per message.
 class ForecastLatticeSet {
 public:

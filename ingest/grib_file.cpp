@@ -71,11 +71,18 @@ void GribFile::read_next_message() {
     }
 }
 
-std::optional<GribMessage> GribFile::next() {
-    if (m_pending.empty()) read_next_message();
-    if (m_pending.empty()) return std::nullopt;
-    GribFieldBytes field = std::move(m_pending.front());
-    m_pending.pop_front();
+std::optional<GribMessage> GribFile::next() { return next({}); }
+
+std::optional<GribMessage> GribFile::next(const std::function<bool(const GribFieldBytes&)>& wanted) {
+    GribFieldBytes field;
+    for (;;) {
+        if (m_pending.empty()) read_next_message();
+        if (m_pending.empty()) return std::nullopt;
+        field = std::move(m_pending.front());
+        m_pending.pop_front();
+        if (!wanted || wanted(field)) break;
+        ++m_count;
+    }
     const long index = m_count + 1;
     GribMessage msg;
     msg.bytes = std::move(field.bytes);

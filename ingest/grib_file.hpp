@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <deque>
 #include <filesystem>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -57,6 +58,11 @@ public:
     /// GRIB message found"), GribError naming the file and the message number for a truncated or
     /// corrupt message (with what is wrong with it).
     std::optional<GribMessage> next();
+
+    /// Like next(), but a field for which `wanted(field)` is false is passed over without an ecCodes
+    /// handle (building one is most of the cost of a small message): it counts in messages_read()
+    /// and is not returned. The fields are checked on their bytes as next() checks them.
+    std::optional<GribMessage> next(const std::function<bool(const GribFieldBytes&)>& wanted);
 
     /// The longest run of bytes searched for the "GRIB" indicator, at the start of the file and
     /// between messages (1 MiB): /dev/zero or a sparse file ends quickly.

@@ -1,5 +1,6 @@
 #include "ingest/grib_scan.hpp"
 
+#include "core/datetime.hpp"
 #include "core/error.hpp"
 
 #include <fmt/format.h>
@@ -721,6 +722,33 @@ double SimplePacking::value(std::uint64_t x) const {
     };
     const double s = power(binary_scale, 2.0), d = power(-decimal_scale, 10.0);
     return (static_cast<double>(x) * s + reference) * d;
+}
+
+std::optional<std::int64_t> reference_time_s(const std::vector<unsigned char>& bytes) {
+    if (bytes.size() < 8) return std::nullopt;
+    int year = 0, month = 0, day = 0, hour = 0, minute = 0;
+    if (bytes[7] == 2) {
+        constexpr std::size_t s1 = 16;  // section 1 follows the 16-byte indicator
+        if (bytes.size() < s1 + 18 || bytes[s1 + 4] != 1) return std::nullopt;
+        year = bytes[s1 + 12] << 8 | bytes[s1 + 13];
+        month = bytes[s1 + 14];
+        day = bytes[s1 + 15];
+        hour = bytes[s1 + 16];
+        minute = bytes[s1 + 17];
+    } else if (bytes[7] == 1) {
+        constexpr std::size_t s1 = 8;  // section 1 follows the 8-byte indicator
+        if (bytes.size() < s1 + 25) return std::nullopt;
+        const int century = bytes[s1 + 24], year_of_century = bytes[s1 + 12];
+        year = 100 * (century - 1) + year_of_century;
+        month = bytes[s1 + 13];
+        day = bytes[s1 + 14];
+        hour = bytes[s1 + 15];
+        minute = bytes[s1 + 16];
+    } else {
+        return std::nullopt;
+    }
+    if (!is_valid_date(year, month, day) || hour > 23 || minute > 59) return std::nullopt;
+    return days_from_civil(year, month, day) * seconds_per_day + hour * 3600 + minute * 60;
 }
 
 }  // namespace bdisp::ingest

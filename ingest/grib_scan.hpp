@@ -72,6 +72,13 @@ std::vector<GribFieldBytes> check_message_headers(std::vector<unsigned char> hea
 /// the values, which this BDS does not hold, are read by bdisp (GribFile::simple_values).
 std::vector<unsigned char> grib1_header_message(const std::vector<unsigned char>& head);
 
+/// The reference time of a GRIB message in seconds since 1970-01-01 UTC, from its bytes (`bytes`: the message from
+/// its start, at least sections 0 and 1): GRIB2 section 1 octets 13-18 (year, month, day, hour, minute), GRIB1
+/// section 1 octets 13-17 (year of century, month, day, hour, minute) and 25 (century: the year is
+/// 100 (century - 1) + year of century). It is what ecCodes reads as dataDate and dataTime (seconds dropped): the base
+/// time of a forecast, the valid time of an analysis. nullopt when the bytes are too few or the date is not valid.
+std::optional<std::int64_t> reference_time_s(const std::vector<unsigned char>& bytes);
+
 /// What read_raw_message found.
 struct RawMessage {
     enum class Status { message, end, no_indicator } status = Status::end;

@@ -8,7 +8,9 @@
 
 #include <charconv>
 #include <fstream>
+#include <initializer_list>
 #include <map>
+#include <optional>
 #include <sstream>
 #include <string>
 
@@ -41,6 +43,12 @@ struct Table {
         for (const auto& h : header)
             if (h == name) return true;
         return false;
+    }
+    // The column of the first of `names` the header has: the current name, then the names older files use.
+    std::optional<std::size_t> find(std::initializer_list<const char*> names) const {
+        for (const char* name : names)
+            if (has(name)) return column(name);
+        return std::nullopt;
     }
     double number(std::size_t row, std::size_t col) const {
         const auto& [line, cells] = rows[row];
@@ -98,13 +106,15 @@ std::vector<SiteProfile> read_site_profiles_csv(const std::filesystem::path& pat
     const Table t = read_table(path);
     const std::size_t cz = t.column("altitude_m"), cp = t.column("pressure_pa"), ct = t.column("temperature_k"),
                       cu = t.column("u_m_s"), cv = t.column("v_m_s");
-    const bool timed = t.has("valid_time");
-    const std::size_t ctime = timed ? t.column("valid_time") : 0;
+    // valid_utc (`bdisp profiles` wrote valid_time before every UTC time column ended in _utc).
+    const std::optional<std::size_t> time_column = t.find({"valid_utc", "valid_time"});
+    const bool timed = time_column.has_value();
+    const std::size_t ctime = time_column.value_or(0);
     // A listing of `bdisp profiles --format csv` names the run of every row: one run per valid time,
     // or the levels of two runs would be mixed into one profile.
     std::vector<std::size_t> run_columns;
-    for (const char* c : {"kind", "base_time", "number"})
-        if (t.has(c)) run_columns.push_back(t.column(c));
+    for (const auto& names : {std::initializer_list<const char*>{"kind"}, {"base_utc", "base_time"}, {"number"}})
+        if (const auto c = t.find(names)) run_columns.push_back(*c);
     std::map<UtcSeconds, std::string> run_of_time;
     std::map<UtcSeconds, SiteProfile> by_time;
     for (std::size_t i = 0; i < t.rows.size(); ++i) {
@@ -112,8 +122,8 @@ std::vector<SiteProfile> read_site_profiles_csv(const std::filesystem::path& pat
         if (timed) {
             const auto& [line, cells] = t.rows[i];
             if (ctime >= cells.size())
-                throw DataError(fmt::format("{}:{}: the column 'valid_time' is empty", t.file, line));
-            valid = parse_iso8601(cells[ctime], fmt::format("{}:{} valid_time", t.file, line));
+                throw DataError(fmt::format("{}:{}: the column '{}' is empty", t.file, line, t.header[ctime]));
+            valid = parse_iso8601(cells[ctime], fmt::format("{}:{} {}", t.file, line, t.header[ctime]));
         }
         if (!run_columns.empty()) {
             const auto& [line, cells] = t.rows[i];

@@ -14,8 +14,8 @@ namespace bdisp::model {
 WindProfile read_wind_profile_csv(const std::filesystem::path& path);
 
 /// Site profiles from a CSV with columns altitude_m,pressure_pa,temperature_k,u_m_s,v_m_s and an
-/// optional valid_time (ISO 8601, UTC): one profile per distinct valid time (all rows one profile
-/// when the column is absent). Throws DataError naming the file, line and column.
+/// optional valid_utc (ISO 8601, UTC; valid_time in older files): one profile per distinct valid time (all rows one
+/// profile when the column is absent). Throws DataError naming the file, line and column.
 std::vector<SiteProfile> read_site_profiles_csv(const std::filesystem::path& path);
 
 }  // namespace bdisp::model

@@ -42,7 +42,7 @@ void AtmosphereSource::add_options(CLI::App& app) {
     app.add_option("--wind-profile", m_wind_profile,
                    "wind on the standard atmosphere: CSV with altitude_m,u_m_s,v_m_s (default calm)");
     app.add_option("--profile", m_profile,
-                   "site profile(s): CSV with altitude_m,pressure_pa,temperature_k,u_m_s,v_m_s[,valid_time] (what "
+                   "site profile(s): CSV with altitude_m,pressure_pa,temperature_k,u_m_s,v_m_s[,valid_utc] (what "
                    "bdisp profiles --format csv writes, for one run)");
     app.add_option("--forecast", m_forecast,
                    "forecast GRIB files or directories (u, v, t and z/gh on pressure or model levels)")
@@ -109,10 +109,10 @@ std::unique_ptr<model::AtmosphereField> AtmosphereSource::build(const model::Bal
                                             balloon.launch_altitude_m, base, m_area, 3.0 * 3600.0, decoding);
         fmt::print(stderr,
                    "bdisp {}: forecast run {} on {} x {} points {:.2f}..{:.2f}N {:.2f}..{:.2f}E ({} without a complete "
-                   "profile; {} message(s) in {} file(s)){}\n",
+                   "profile; {} of the {} message(s) in {} file(s) decoded){}\n",
                    command, format_iso8601(fc.base_time), fc.lats_deg.size(), fc.lons_deg.size(), fc.lats_deg.front(),
-                   fc.lats_deg.back(), fc.lons_deg.front(), fc.lons_deg.back(), fc.n_sites_missing, fc.n_messages,
-                   fc.n_files, others(fc.other_runs));
+                   fc.lats_deg.back(), fc.lons_deg.front(), fc.lons_deg.back(), fc.n_sites_missing,
+                   fc.n_messages_decoded, fc.n_messages, fc.n_files, others(fc.other_runs));
         m_description = "forecast run " + format_iso8601(fc.base_time) + ", interpolated horizontally";
         return std::make_unique<forecast::AreaAtmosphereField>(std::move(fc));
     }

@@ -220,7 +220,7 @@ private:
         }
         if (m_method == "lincov") {
             context["balloon"] = m_balloon;
-            context["launch"] = m_launch;
+            context["launch_utc"] = format_iso8601(m_launch_s);
             context["atmosphere"] = m_atmosphere.description();
             context["lincov_step_s"] = m_lincov.step_s;
             context["thermal"] = m_thermal;

@@ -51,8 +51,7 @@ public:
         long n = 0;
         if (m_format == "csv") {
             std::fputs(
-                "kind,base_time,step_h,valid_time,number,level_type,level,level_unit,pressure_pa,altitude_m,u_m_s,v_m_"
-                "s,"
+                "kind,base_utc,step_h,valid_utc,number,level_type,level,level_unit,pressure_pa,altitude_m,u_m_s,v_m_s,"
                 "temperature_k\n",
                 stdout);
             const std::int64_t site_id = catalog.require_site(m_site).id;
@@ -70,7 +69,12 @@ public:
                     std::string level, unit;
                     if (p.level_type == "hybrid") {
                         unit = "model_level";
-                        if (model_levels.size() == p.levels.size()) level = fmt::format("{}", model_levels[i]);
+                        // A hybrid profile holds every model level from the last of its PV
+                        // coefficients (the lowest, the largest number) up to the highest one present,
+                        // without a gap (ingest/profile_assembler), bottom-up: row i is the lowest
+                        // level's number minus i.
+                        if (!model_levels.empty() && model_levels.front() >= static_cast<double>(p.levels.size()))
+                            level = fmt::format("{}", model_levels.front() - static_cast<double>(i));
                     } else if (l.pressure_pa >= 100.0) {
                         level = fmt::format("{}", l.pressure_pa / 100.0), unit = "hPa";
                     } else {
@@ -92,8 +96,8 @@ public:
                                       {"v_m_s", l.v_m_s},
                                       {"temperature_k", l.temperature_k}});
                 const nlohmann::json j = {
-                    {"kind", to_string(p.key.kind)},   {"base_time", format_iso8601(p.key.base_time)},
-                    {"step_h", p.key.step_h},          {"valid_time", format_iso8601(p.key.valid_time())},
+                    {"kind", to_string(p.key.kind)},   {"base_utc", format_iso8601(p.key.base_time)},
+                    {"step_h", p.key.step_h},          {"valid_utc", format_iso8601(p.key.valid_time())},
                     {"number", p.key.ensemble_number}, {"level_type", p.level_type},
                     {"n_levels", p.levels.size()},     {"levels", levels}};
                 fmt::print("{}\n{}", n++ == 0 ? "" : ",", j.dump());
@@ -108,7 +112,7 @@ private:
     int list_incomplete(db::Catalog& catalog) {
         const db::Site site = catalog.require_site(m_site);
         nlohmann::json rows = nlohmann::json::array();
-        if (m_format == "csv") std::fputs("kind,base_time,step_h,valid_time,number,missing\n", stdout);
+        if (m_format == "csv") std::fputs("kind,base_utc,step_h,valid_utc,number,missing\n", stdout);
         for (const auto& inc : catalog.incomplete_profiles(site.id)) {
             const auto& k = inc.key;
             if (m_query.kind && k.kind != *m_query.kind) continue;
@@ -121,9 +125,9 @@ private:
                            format_iso8601(k.valid_time()), k.ensemble_number, inc.missing);
             } else {
                 rows.push_back({{"kind", to_string(k.kind)},
-                                {"base_time", format_iso8601(k.base_time)},
+                                {"base_utc", format_iso8601(k.base_time)},
                                 {"step_h", k.step_h},
-                                {"valid_time", format_iso8601(k.valid_time())},
+                                {"valid_utc", format_iso8601(k.valid_time())},
                                 {"number", k.ensemble_number},
                                 {"missing", inc.missing}});
             }

@@ -114,8 +114,8 @@ private:
                                 {"r0_ci", {nullable(m.r0_ci_lo), nullable(m.r0_ci_hi)}},
                                 {"z_ci", {nullable(m.z_ci_lo_m), nullable(m.z_ci_hi_m)}},
                                 {"pairs", m.n_pairs},
-                                {"from", format_iso8601(m.from)},
-                                {"to", format_iso8601(m.to)},
+                                {"from_utc", format_iso8601(m.from)},
+                                {"to_utc", format_iso8601(m.to)},
                                 {"fit_rmse", m.fit_rmse},
                                 {"n_bootstrap", m.n_bootstrap},
                                 {"n_bootstrap_failed", m.n_bootstrap_failed},
@@ -142,7 +142,8 @@ private:
 
     void print_csv(const std::vector<db::StoredErrorModel>& models) const {
         std::string head =
-            "site,lead_h,variable,estimator,r0,z_m,r0_ci_lo,r0_ci_hi,z_ci_lo_m,z_ci_hi_m,pairs,from,to,fit_rmse,run,"
+            "site,lead_h,variable,estimator,r0,z_m,r0_ci_lo,r0_ci_hi,z_ci_lo_m,z_ci_hi_m,pairs,from_utc,to_utc,fit_"
+            "rmse,run,"
             "current,option_key";
         if (m_acf) head += ",lag_m,r,n_products,r_fit";
         fmt::print("{}\n", head);
@@ -203,8 +204,8 @@ private:
                                 {"tau_h", m.tau_h},
                                 {"tau_ci_h", {nullable(m.tau_ci_lo_h), nullable(m.tau_ci_hi_h)}},
                                 {"runs", m.n_runs},
-                                {"from", format_iso8601(m.from)},
-                                {"to", format_iso8601(m.to)},
+                                {"from_utc", format_iso8601(m.from)},
+                                {"to_utc", format_iso8601(m.to)},
                                 {"fit_rmse", m.fit_rmse},
                                 {"n_bootstrap", m.n_bootstrap},
                                 {"n_bootstrap_failed", m.n_bootstrap_failed},
@@ -230,7 +231,7 @@ private:
 
     void print_temporal_csv(const std::vector<db::StoredTemporalModel>& models) const {
         std::string head =
-            "site,lead_h,variable,tau_h,tau_ci_lo_h,tau_ci_hi_h,runs,from,to,fit_rmse,run,current,option_key";
+            "site,lead_h,variable,tau_h,tau_ci_lo_h,tau_ci_hi_h,runs,from_utc,to_utc,fit_rmse,run,current,option_key";
         if (m_acf) head += ",lag_h,rho,n_pairs,rho_fit";
         fmt::print("{}\n", head);
         for (const auto& m : models) {

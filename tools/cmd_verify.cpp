@@ -358,7 +358,7 @@ public:
 private:
     void write_csv(const fs::path& path, const std::vector<CaseRow>& rows) const {
         std::string csv =
-            "launch_time,base_time,fold,altitude_m,east_m,north_m,time_forecast_s,time_truth_s,var_east_m2,var_north_"
+            "launch_utc,base_utc,fold,altitude_m,east_m,north_m,time_forecast_s,time_truth_s,var_east_m2,var_north_"
             "m2,"
             "cov_east_north_m2,wind_var_east_m2,wind_var_north_m2,d2,d2_paper,d2_wind_only,pit\n";
         for (const auto& r : rows)

@@ -396,12 +396,12 @@ private:
         for (const auto& r : results)
             for (const auto& w : r.rows) {
                 nlohmann::ordered_json e;
-                e["launch"] = format_iso8601(w.launch);
-                e["base"] = format_iso8601(w.base);
+                e["launch_utc"] = format_iso8601(w.launch);
+                e["base_utc"] = format_iso8601(w.base);
                 e["lead_h"] = w.lead_h;
                 e["models_lead_h"] = w.models_lead_h;
                 e["event"] = w.event;
-                e["time"] = format_iso8601(w.launch + static_cast<UtcSeconds>(std::llround(w.time_since_launch_s)));
+                e["time_utc"] = format_iso8601(w.launch + static_cast<UtcSeconds>(std::llround(w.time_since_launch_s)));
                 e["lat_deg"] = w.lat_deg;
                 e["lon_deg"] = w.lon_deg;
                 e["altitude_m"] = w.altitude_m;
@@ -441,14 +441,14 @@ private:
             report::GeoFeature track;
             track.name = "track " + when;
             for (const auto& p : r.track) track.points.push_back({p.lat_deg, p.lon_deg, p.altitude_m});
-            track.properties["launch"] = when;
+            track.properties["launch_utc"] = when;
             f.push_back(std::move(track));
             for (const auto& w : r.rows) {
                 report::GeoFeature pt;
                 pt.kind = report::GeoFeature::Kind::point;
                 pt.name = fmt::format("{} {}", w.event, when);
                 pt.points.push_back({w.lat_deg, w.lon_deg, w.altitude_m});
-                pt.properties["launch"] = when;
+                pt.properties["launch_utc"] = when;
                 pt.properties["event"] = w.event;
                 if (w.p_target) pt.properties["p_target"] = w.p_target->probability;
                 f.push_back(pt);

@@ -161,9 +161,9 @@ TEST(CliIngest, ArchiveFolderGivesEveryProfileWithTheValuesAtTheSite) {
     for (const auto& p : j) {
         ArchiveField f;
         f.kind = p["kind"];
-        f.base_time = parse_iso8601(p["base_time"].get<std::string>(), "base_time");
+        f.base_time = parse_iso8601(p["base_utc"].get<std::string>(), "base_utc");
         f.step_h = static_cast<long>(p["step_h"].get<double>());
-        EXPECT_EQ(parse_iso8601(p["valid_time"].get<std::string>(), "valid_time"), f.base_time + f.step_h * 3600);
+        EXPECT_EQ(parse_iso8601(p["valid_utc"].get<std::string>(), "valid_utc"), f.base_time + f.step_h * 3600);
         ASSERT_EQ(p["levels"].size(), test::archive_levels_hpa.size());
         for (const auto& l : p["levels"]) {
             f.level_hpa = std::lround(l["pressure_pa"].get<double>() / 100.0);
@@ -186,7 +186,7 @@ TEST(CliIngest, ArchiveFolderGivesEveryProfileWithTheValuesAtTheSite) {
     auto rows = lines(r.out);
     ASSERT_EQ(rows.size(), 1 + 3 * 5u);
     EXPECT_EQ(rows[0],
-              "kind,base_time,step_h,valid_time,number,level_type,level,level_unit,pressure_pa,altitude_m,u_m_s,v_m_s,"
+              "kind,base_utc,step_h,valid_utc,number,level_type,level,level_unit,pressure_pa,altitude_m,u_m_s,v_m_s,"
               "temperature_k");
     // The level column is the GRIB level as the archive's messages give it (hPa), bottom-up.
     for (std::size_t i = 0; i < test::archive_levels_hpa.size(); ++i)
@@ -289,12 +289,12 @@ TEST(CliIngest, ASplitArchiveCompletesAProfileOnlyWithBothFilesInEitherOrder) {
     EXPECT_EQ(r.exit_code, 0) << r.err;
     const auto inc = nlohmann::json::parse(r.out);
     ASSERT_EQ(inc.size(), 1u);
-    EXPECT_EQ(inc[0]["base_time"], "2020-01-01T00:00:00Z");
+    EXPECT_EQ(inc[0]["base_utc"], "2020-01-01T00:00:00Z");
     EXPECT_EQ(inc[0]["missing"].get<std::string>().rfind("z or gh at 1000 hPa", 0), 0u) << inc[0]["missing"];
     r = run_bdisp(ingest_args(db1, q(z)));
     EXPECT_NE(r.err.find("1 profiles stored, 0 incomplete"), std::string::npos) << r.err;
     r = run_bdisp("profiles --db " + q(db1) + " --site arbatax --incomplete --format csv");
-    EXPECT_EQ(r.out, "kind,base_time,step_h,valid_time,number,missing\n");
+    EXPECT_EQ(r.out, "kind,base_utc,step_h,valid_utc,number,missing\n");
 
     ASSERT_EQ(run_bdisp(ingest_args(db2, q(z))).exit_code, 0);
     ASSERT_EQ(run_bdisp(ingest_args(db2, q(tuv))).exit_code, 0);

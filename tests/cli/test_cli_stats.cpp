@@ -119,12 +119,12 @@ TEST_F(CliStats, FitsEveryLeadVariableAndEstimatorNearTheInjectedTruth) {
     const auto rows = query_json(db, "--site arbatax");
     ASSERT_EQ(rows.size(), 2u * 4u * 2u);  // leads x variables x estimators
     for (const auto& m : rows) {
-        for (const char* k : {"site", "lead_h", "variable", "estimator", "r0", "z_m", "r0_ci", "z_ci", "pairs", "from",
-                              "to", "fit_rmse", "run"})
+        for (const char* k : {"site", "lead_h", "variable", "estimator", "r0", "z_m", "r0_ci", "z_ci", "pairs",
+                              "from_utc", "to_utc", "fit_rmse", "run"})
             EXPECT_TRUE(m.contains(k)) << k;
         const double lead = m["lead_h"];
         EXPECT_EQ(m["pairs"].get<long>(), expected_pairs(static_cast<int>(lead), 0)) << m.dump();
-        EXPECT_EQ(m["from"], "2007-01-01T00:00:00Z");
+        EXPECT_EQ(m["from_utc"], "2007-01-01T00:00:00Z");
         if (m["estimator"] != "levels") continue;  // grid: biased on pressure levels (docs/stats.md 7)
         const auto [r0, z] = s_truth->at({lead, m["variable"].get<std::string>()});
         EXPECT_NEAR(m["r0"].get<double>() / r0, 1.0, 0.30) << m.dump();
@@ -218,7 +218,8 @@ TEST_F(CliStats, MonthsUsesOnlyThosePairs) {
     for (const auto& m : rows) {
         const int lead = static_cast<int>(m["lead_h"].get<double>());
         EXPECT_EQ(m["pairs"].get<long>(), expected_pairs(lead, 2)) << m.dump();
-        EXPECT_GE(m["from"].get<std::string>(), std::string("2007-01-31"));  // lead 18 of Jan 31 12 UTC is valid in Feb
+        EXPECT_GE(m["from_utc"].get<std::string>(),
+                  std::string("2007-01-31"));  // lead 18 of Jan 31 12 UTC is valid in Feb
         EXPECT_NE(m["option_key"].get<std::string>().find("months=2"), std::string::npos);
     }
     EXPECT_EQ(expected_pairs(6, 2), 18);  // Feb 1..9, two runs a day

@@ -82,7 +82,7 @@ TEST_F(CliVerify, WritesTheCaseTableTheSummaryAndBothFigures) {
     // One CSV row per case and altitude.
     const std::string csv = slurp(out / "verify.csv");
     EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 1 + 27 * 3);
-    EXPECT_EQ(csv.rfind("launch_time,base_time,fold,altitude_m,east_m,north_m", 0), 0u);
+    EXPECT_EQ(csv.rfind("launch_utc,base_utc,fold,altitude_m,east_m,north_m", 0), 0u);
     for (const char* png : {"reliability.png", "pit.png"}) {
         const std::string bytes = slurp(out / png);
         ASSERT_GT(bytes.size(), 8u) << png;

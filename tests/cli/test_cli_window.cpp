@@ -63,7 +63,7 @@ TEST(CliWindow, EachLaunchEqualsDisperseByHandWithTheLeadOfItsRun) {
         {"2007-02-21T00:00:00Z", 6.0}, {"2007-02-21T00:00:00Z", 12.0}, {"2007-02-21T12:00:00Z", 6.0}};
     for (std::size_t i = 0; i < 3; ++i) {
         const auto& l = j["launches"][i];
-        EXPECT_EQ(l["base"], expect[i].first) << i;
+        EXPECT_EQ(l["base_utc"], expect[i].first) << i;
         EXPECT_DOUBLE_EQ(l["lead_h"].get<double>(), expect[i].second) << i;
         EXPECT_DOUBLE_EQ(l["models_lead_h"].get<double>(), expect[i].second) << i;  // 6 and 12 are stored
     }

@@ -213,6 +213,58 @@ void expect_drift_is_the_integral_of_the_winds(const Track& k) {
 
 }  // namespace
 
+// The chain on a real model-level forecast: `bdisp profiles --format csv` names each row's model level as
+// the file's messages do (ecCodes' grib_get is the truth), and `predict --profile` flies that CSV as
+// `predict --forecast --profile-only` flies the file at the same site.
+TEST(CliPredictRealData, ModelLevelProfilesCsvNamesTheGribLevelsAndPredictReadsIt) {
+    const auto grib = realdata("ecmwf__metview-python__forecast_ml.grib");
+    if (!std::filesystem::exists(grib)) GTEST_SKIP() << grib << " is absent (set BDISP_REALDATA)";
+    const auto db = temp("ml.sqlite"), csv = temp("ml-profile.csv");
+    Result r = run("ingest --db " + db.string() + " --site sardinia --lat-deg 39.93 --lon-deg 9.7 " + grib.string());
+    ASSERT_EQ(r.code, 0) << r.output;
+    r = run("profiles --db " + db.string() + " --site sardinia --format csv");
+    ASSERT_EQ(r.code, 0) << r.output;
+    std::ofstream(csv) << r.output;
+    std::string header;
+    const auto rows = read_csv(csv, header);
+    const auto column = [&](const char* name) {
+        std::stringstream ss(header);
+        std::size_t i = 0;
+        for (std::string c; std::getline(ss, c, ','); ++i)
+            if (c == name) return i;
+        ADD_FAILURE() << name << " not in " << header;
+        return i;
+    };
+    const std::size_t level = column("level"), unit = column("level_unit");
+    // The model levels of t in the file, from ecCodes' own tool, lowest (largest number) first.
+    std::vector<long> levels;
+    FILE* p = ::popen(("grib_get -w shortName=t -p level '" + grib.string() + "'").c_str(), "r");
+    ASSERT_NE(p, nullptr);
+    for (long l = 0; std::fscanf(p, "%ld", &l) == 1;) levels.push_back(l);
+    ASSERT_EQ(::pclose(p), 0);
+    std::sort(levels.rbegin(), levels.rend());
+    ASSERT_EQ(rows.size(), levels.size());
+    for (std::size_t i = 0; i < rows.size(); ++i) {
+        EXPECT_EQ(rows[i][unit], "model_level");
+        EXPECT_EQ(std::stol(rows[i][level]), levels[i]) << "row " << i;
+    }
+    const auto from_csv = temp("ml-from-csv.csv"), from_grib = temp("ml-from-grib.csv");
+    r = run("predict --balloon " + sample("balloon-dtft1.json") + " --launch 2018-11-15T12:00Z --profile " +
+            csv.string() + " --out " + from_csv.string());
+    ASSERT_EQ(r.code, 0) << r.output;
+    r = run("predict --balloon " + sample("balloon-dtft1.json") +
+            " --launch 2018-11-15T12:00Z --profile-only --forecast " + grib.string() + " --out " + from_grib.string());
+    ASSERT_EQ(r.code, 0) << r.output;
+    const Track a = read_track(from_csv), b = read_track(from_grib);
+    ASSERT_EQ(a.z.size(), b.z.size());
+    // The CSV carries the profile to 16 significant digits: the same flight to well under a metre.
+    for (std::size_t i = 0; i < a.z.size(); i += 25) {
+        EXPECT_NEAR(a.z[i], b.z[i], 1e-3) << i;
+        EXPECT_NEAR(a.lat[i], b.lat[i], 1e-8) << i;
+        EXPECT_NEAR(a.lon[i], b.lon[i], 1e-8) << i;
+    }
+}
+
 TEST(CliPredictRealData, IfsModelLevelForecastOverSardinia) {
     const auto grib = realdata("ecmwf__metview-python__forecast_ml.grib");
     if (!std::filesystem::exists(grib)) GTEST_SKIP() << grib << " is absent (set BDISP_REALDATA)";

@@ -62,6 +62,10 @@ TEST(ForecastLatticeSet, OneLaunchDecodesOnlyTheLatestRunBeforeIt) {
     EXPECT_EQ(set.run_for(launch), day1 + 12 * hour);
     const ForecastLattice& l = set.lattice(day1 + 12 * hour);
     EXPECT_EQ(l.other_runs, (std::vector<UtcSeconds>{day1, day1 + 24 * hour}));
+    // Only the run's own file (a third of the messages) was given ecCodes handles; the other runs were
+    // passed over on their reference times.
+    EXPECT_EQ(l.n_messages % 3, 0);
+    EXPECT_EQ(l.n_messages_decoded, l.n_messages / 3);
     ASSERT_EQ(l.sites.size(), l.lats_deg.size() * l.lons_deg.size());
     EXPECT_EQ(l.n_sites_missing, 0);
     // Every lattice point, every step: the linear field at that point (16-bit packing: ~2e-3 m/s).
@@ -96,6 +100,25 @@ TEST(ForecastLatticeSet, AWindowDecodesEachRunItsLaunchesUseOnceAndSharesTheFiel
         decode_forecast_lattices({archive()}, lat, lon, day1 + 25 * hour, day1 + 26 * hour, 0.0);
     EXPECT_EQ(late.runs(), std::vector<UtcSeconds>{day1 + 24 * hour});
     EXPECT_THROW(late.lattice(day1), DataError);
+}
+
+// An analysis beside the forecasts, later than the run before the launch: its reference time is no
+// forecast run's, so the pass over reference times cannot bound the runs by it; the decode falls back
+// to every message and finds the same run and field as from the forecasts alone.
+TEST(ForecastLatticeSet, AnAnalysisLaterThanTheRunBeforeTheLaunchDoesNotHideTheRun) {
+    const fs::path dir = fs::temp_directory_path() / ("bdisp-lattice-an-" + std::to_string(::getpid()));
+    fs::remove_all(dir);
+    fs::create_directories(dir);
+    for (const auto& f : fs::directory_iterator(archive())) fs::copy_file(f.path(), dir / f.path().filename());
+    test::write_archive_file(dir / "an.grib2", test::profile_fields("an", day1 + 14 * hour, 0));
+    const UtcSeconds launch = day1 + 15 * hour;
+    const ForecastLattice with_analysis = load_forecast_lattice({dir}, lat, lon, launch, 0.0);
+    const ForecastLattice forecasts_only = load_forecast_lattice({archive()}, lat, lon, launch, 0.0);
+    EXPECT_EQ(with_analysis.base_time, day1 + 12 * hour);
+    EXPECT_EQ(with_analysis.n_messages_decoded, with_analysis.n_messages);
+    EXPECT_EQ(forecasts_only.n_messages_decoded, forecasts_only.n_messages / 3);
+    EXPECT_EQ(u_at_500(with_analysis, 40, 2), u_at_500(forecasts_only, 40, 2));
+    fs::remove_all(dir);
 }
 
 TEST(ForecastLatticeSet, BaseRunAndUncoveredLaunchesAreClearErrors) {

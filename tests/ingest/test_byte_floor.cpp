@@ -3,6 +3,7 @@
 // decode of the whole message (codes_get_double_array), to the bit, on synth archives of both
 // editions on regular and reduced grids, and on every real file of ../shared/realdata.
 
+#include "core/datetime.hpp"
 #include "core/error.hpp"
 #include "ingest/grib_decoder.hpp"
 #include "ingest/grib_file.hpp"
@@ -57,6 +58,12 @@ Compared compare_readings(const fs::path& path) {
                                 "longitudeOfLastGridPointInDegrees", "jScansPositively"})
             EXPECT_EQ(key_text(h->get(), key), key_text(m->get(), key))
                 << path << " message " << m->index << " " << key;
+        // The reference time read from the bytes is ecCodes' dataDate and dataTime, whole and headers only.
+        long date = 0, time = 0;
+        EXPECT_EQ(codes_get_long(m->get(), "dataDate", &date), CODES_SUCCESS);
+        EXPECT_EQ(codes_get_long(m->get(), "dataTime", &time), CODES_SUCCESS);
+        EXPECT_EQ(reference_time_s(m->bytes), from_grib_date_time(date, time)) << path << " message " << m->index;
+        EXPECT_EQ(reference_time_s(h->bytes), from_grib_date_time(date, time)) << path << " message " << m->index;
         for (const char* array : {"pl", "pv"}) {
             size_t nh = 0, nm = 0;
             EXPECT_EQ(codes_get_size(h->get(), array, &nh), codes_get_size(m->get(), array, &nm));
