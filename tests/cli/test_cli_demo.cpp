@@ -4,6 +4,7 @@
 
 #include "tests/support/cli.hpp"
 #include "tests/support/gas_mass_expectation.hpp"
+#include "tests/support/shared_folder.hpp"
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -26,12 +27,22 @@ nlohmann::json read_json(const fs::path& p) {
 }
 }  // namespace
 
-// The demo runs once (synth, ingest, stats: most of the time); both tests read its folder.
+// The demo runs once for every test process of the build (tests/support/shared_folder.hpp; ctest runs
+// each test in a process of its own); both tests read its folder and write into their own.
 class CliDemo : public ::testing::Test {
 protected:
     static void SetUpTestSuite() {
-        s_dir = new fs::path(temp_dir("cli-demo") / "out");
-        s_run = new bdisp::test::CliResult(run_bdisp("demo --out '" + s_dir->string() + "' --runs 1000"));
+        const std::string args = "demo --runs 1000";
+        const fs::path shared = bdisp::test::shared_folder("cli-demo", args, [&](const fs::path& d) {
+            const auto r = run_bdisp(args + " --out '" + (d / "out").string() + "'");
+            std::ofstream(d / "stdout.txt") << r.out;
+            std::ofstream(d / "stderr.txt") << r.err;
+            EXPECT_EQ(r.exit_code, 0) << r.err;
+            return r.exit_code == 0;
+        });
+        s_dir = new fs::path(shared / "out");
+        s_run = new bdisp::test::CliResult{0, bdisp::test::slurp(shared / "stdout.txt"),
+                                           bdisp::test::slurp(shared / "stderr.txt")};
     }
     static void TearDownTestSuite() {
         delete s_dir;
@@ -40,11 +51,12 @@ protected:
     static fs::path* s_dir;
     static bdisp::test::CliResult* s_run;
 };
-fs::path* CliDemo::s_dir = nullptr;
+fs::path* CliDemo::s_dir = nullptr;  // the demo's folder: read only
 bdisp::test::CliResult* CliDemo::s_run = nullptr;
 
 TEST_F(CliDemo, MonteCarloOnTheDemoScenarioConfirmsTheAnalyticEllipse) {
     const fs::path& dir = *s_dir;
+    const fs::path work = temp_dir("cli-demo-eq10");
     const auto& r = *s_run;
     ASSERT_EQ(r.exit_code, 0) << r.err;
     EXPECT_NE(r.out.find("inside the covariance ellipse"), std::string::npos) << r.out;
@@ -73,9 +85,9 @@ TEST_F(CliDemo, MonteCarloOnTheDemoScenarioConfirmsTheAnalyticEllipse) {
     const auto eq10 = run_bdisp("disperse --db '" + (dir / "catalog.sqlite").string() +
                                 "' --site arbatax --lead 18 --method eq10 --cross-correlation 0 --trajectory '" +
                                 (dir / "trajectory.csv").string() + "' --altitudes 29500 --no-plots --out '" +
-                                (dir / "eq10").string() + "'");
+                                (work / "eq10").string() + "'");
     ASSERT_EQ(eq10.exit_code, 0) << eq10.err;
-    const auto eq10_30 = read_json(dir / "eq10" / "summary.json")["rows"][0];
+    const auto eq10_30 = read_json(work / "eq10" / "summary.json")["rows"][0];
 
     // The catalog's empirical covariance C(z1, z2) through Eq. (10)'s general quadrature (the
     // working path of --covariance empirical): the same data as the exponential fit, so sigma at
@@ -83,10 +95,10 @@ TEST_F(CliDemo, MonteCarloOnTheDemoScenarioConfirmsTheAnalyticEllipse) {
     const auto emp = run_bdisp("disperse --db '" + (dir / "catalog.sqlite").string() +
                                "' --site arbatax --lead 18 --method eq10 --covariance empirical --trajectory '" +
                                (dir / "trajectory.csv").string() + "' --altitudes 29500 --no-plots --out '" +
-                               (dir / "empirical").string() + "'");
+                               (work / "empirical").string() + "'");
     ASSERT_EQ(emp.exit_code, 0) << emp.err;
     const auto fit = read_json(dir / "disperse" / "summary.json");
-    const auto em = read_json(dir / "empirical" / "summary.json");
+    const auto em = read_json(work / "empirical" / "summary.json");
     ASSERT_EQ(fit["rows"][2]["altitude_m"], 29500.0);
     const auto& fit30 = eq10_30;
     EXPECT_NEAR(em["rows"][0]["sigma_east_m"].get<double>() / fit30["sigma_east_m"].get<double>(), 1.0, 0.3);
@@ -109,7 +121,7 @@ TEST_F(CliDemo, MonteCarloOnTheDemoScenarioConfirmsTheAnalyticEllipse) {
     // A lead the catalog lacks: a clear error naming the leads it has.
     const auto lead = run_bdisp("disperse --db '" + (dir / "catalog.sqlite").string() + "' --site arbatax --lead 42 " +
                                 "--method eq10 --trajectory '" + (dir / "trajectory.csv").string() + "' --out '" +
-                                (dir / "x").string() + "'");
+                                (work / "x").string() + "'");
     EXPECT_EQ(lead.exit_code, 1);
     EXPECT_NE(lead.err.find("18"), std::string::npos) << lead.err;
 }
@@ -131,6 +143,7 @@ TEST_F(CliDemo, MonteCarloOnTheDemoScenarioConfirmsTheAnalyticEllipse) {
 TEST_F(CliDemo, LinCovMeetsTheIssueAcceptanceOnTheDemoScenario) {
     ASSERT_EQ(s_run->exit_code, 0) << s_run->err;
     const fs::path& dir = *s_dir;
+    const fs::path work = temp_dir("cli-demo-lincov");
     const std::string src = BDISP_SOURCE_DIR;
     const std::string alts = "5000,10000,15000,20000,25000,29500";
     const std::string balloon = src + "/samples/balloon-dtft1.json";
@@ -139,24 +152,24 @@ TEST_F(CliDemo, LinCovMeetsTheIssueAcceptanceOnTheDemoScenario) {
                                  (dir / "archive" / "fc").string() + "' --base 2007-02-23T12:00Z";
     const auto mc =
         run_bdisp("montecarlo" + scenario + " --balloon '" + balloon + "' --runs 1000 --seed 1 --altitudes " + alts +
-                  " --no-plots --no-progress --out '" + (dir / "acceptance").string() + "'");
+                  " --no-plots --no-progress --out '" + (work / "acceptance").string() + "'");
     ASSERT_EQ(mc.exit_code, 0) << mc.err;
-    const auto j = read_json(dir / "acceptance" / "coverage.json");
+    const auto j = read_json(work / "acceptance" / "coverage.json");
     EXPECT_EQ(j["method"], "lincov");
     ASSERT_EQ(j["rows"].size(), 6u);
     const bdisp::test::GasMassExpectation x =
-        bdisp::test::expected_with_exact_gas_mass(dir / "expectation", scenario, balloon, alts, j);
+        bdisp::test::expected_with_exact_gas_mass(work / "expectation", scenario, balloon, alts, j);
     ASSERT_EQ(x.inside_frac.size(), 6u);
-    const auto traj = (dir / "trajectory-analytic.csv").string();
+    const auto traj = (work / "trajectory-analytic.csv").string();
     const auto p = run_bdisp("predict --balloon '" + balloon + "' --launch 2007-02-24T06:00Z --forecast '" +
                              (dir / "archive" / "fc").string() +
                              "' --base 2007-02-23T12:00Z --sensitivity analytic --out '" + traj + "'");
     ASSERT_EQ(p.exit_code, 0) << p.err;
     const auto d = run_bdisp("disperse --method eq10 --db '" + (dir / "catalog.sqlite").string() +
                              "' --site arbatax --lead 18 --trajectory '" + traj + "' --altitudes " + alts +
-                             " --no-plots --out '" + (dir / "eq10-analytic").string() + "'");
+                             " --no-plots --out '" + (work / "eq10-analytic").string() + "'");
     ASSERT_EQ(d.exit_code, 0) << d.err;
-    const auto eq10 = read_json(dir / "eq10-analytic" / "summary.json");
+    const auto eq10 = read_json(work / "eq10-analytic" / "summary.json");
     const double se_nominal = std::sqrt(0.997 * 0.003 / 1000.0);
     for (std::size_t k = 0; k < 6; ++k) {
         const auto& row = j["rows"][k];

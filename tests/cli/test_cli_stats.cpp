@@ -18,6 +18,7 @@
 #include <chrono>
 #include <cmath>
 #include <csignal>
+#include <cstdio>
 #include <ctime>
 #include <filesystem>
 #include <fstream>
@@ -355,33 +356,46 @@ TEST_F(CliStats, PlotAcfWritesARealImage) {
     EXPECT_EQ(run_bdisp("plot sensitivity --db " + q(db) + " --site arbatax --lead 6 --out " + q(png)).exit_code, 2);
 }
 
-// The end-to-end requirement: on a 180-day `bdisp synth` archive (6 leads, 6-66 h), every
-// lead and variable has R0 within 15% and Z within 25% of truth.json (levels estimator, the
-// default for pressure levels). synth + ingest of 1080 files take about 3 minutes on the busy 2-core
-// build machine (stats itself 4 s): built into test_cli_stats_slow only, labelled `slow` (the
-// sanitizer pass leaves it out).
+// End to end on a 180-day `bdisp synth` archive (6 leads, 6-66 h, 37 ERA5 levels, GRIB1, 0.25 degree grid
+// around Arbatax, run 00 UTC, analyses every 6 h): every lead and variable has R0 within 15% and Z within 25%
+// of truth.json (levels estimator, the default for pressure levels), and every lead pairs nearly every day.
+// The errors are drawn independently (--independent-errors): the tolerances are sampling errors of N
+// independent profiles; synth's default, time-correlated errors are the verify182 tests' archive. synth +
+// ingest take about 2 minutes on the 2-core machine (stats itself a few seconds): built into
+// test_cli_stats_slow only, labelled `slow` (the sanitizer pass leaves it out).
 #ifdef BDISP_SLOW_TESTS
 TEST(CliStatsEndToEnd, A180DayArchiveRecoversEveryLeadAndVariable) {
+    constexpr int days = 180;
     const auto dir = temp_dir("cli-stats-180");
     const auto archive = dir / "archive";
-    ASSERT_EQ(run_bdisp("synth --out " + q(archive) + " --days 180 --area 41/9/39/10.5").exit_code, 0);
+    const auto s = run_bdisp("synth --out " + q(archive) + " --days " + std::to_string(days) +
+                             " --run-hours 0 --bbox-deg 40.5/9.25/39.5/10.25 --independent-errors");
+    ASSERT_EQ(s.exit_code, 0) << s.err;
     const auto db = dir / "cat.sqlite";
-    ASSERT_EQ(run_bdisp("ingest --db " + q(db) + " --site arbatax --lat 39.93 --lon 9.70 --no-progress " + q(archive))
-                  .exit_code,
-              0);
+    const auto i = run_bdisp("ingest --db " + q(db) + " --site arbatax --lat-deg 39.93 --lon-deg 9.70 --no-progress " +
+                             q(archive));
+    ASSERT_EQ(i.exit_code, 0) << i.err;
     const auto r = run_bdisp("stats --db " + q(db) + " --site arbatax");
     ASSERT_EQ(r.exit_code, 0) << r.err;
     const auto truth = nlohmann::json::parse(slurp(archive / "truth.json"));
-    const auto rows = nlohmann::json::parse(run_bdisp("query --db " + q(db) + " --estimator levels --format json").out);
-    ASSERT_EQ(rows.size(), 6u * 4u);
+    const auto rows = nlohmann::json::parse(run_bdisp("query --db " + q(db) + " --format json").out);
+    ASSERT_EQ(rows.size(), 6u * 4u * 2u);  // leads x variables x estimators
     std::size_t n_checked = 0;
     for (const auto& t : truth["models"])
-        for (const auto& m : rows)
-            if (m["lead_h"] == t["lead_h"] && m["variable"] == t["variable"]) {
-                ++n_checked;
-                EXPECT_NEAR(m["r0"].get<double>() / t["r0"].get<double>(), 1.0, 0.15) << m.dump();
-                EXPECT_NEAR(m["z_m"].get<double>() / t["z_m"].get<double>(), 1.0, 0.25) << m.dump();
-            }
+        for (const auto& m : rows) {
+            if (m["lead_h"] != t["lead_h"] || m["variable"] != t["variable"]) continue;
+            const double r0 = m["r0"].get<double>() / t["r0"].get<double>() - 1.0,
+                         z = m["z_m"].get<double>() / t["z_m"].get<double>() - 1.0;
+            std::printf("lead %2.0f h %-6s %s: R0 %+6.1f%%  Z %+6.1f%% of truth\n", m["lead_h"].get<double>(),
+                        m["estimator"].get<std::string>().c_str(), m["variable"].get<std::string>().c_str(), 100 * r0,
+                        100 * z);
+            // The last forecasts may outrun the analyses.
+            EXPECT_GE(m["pairs"].get<long>(), days - 3) << m.dump();
+            if (m["estimator"] != "levels") continue;  // grid: biased on pressure levels (docs/stats.md 7)
+            ++n_checked;
+            EXPECT_NEAR(r0, 0.0, 0.15) << m.dump();
+            EXPECT_NEAR(z, 0.0, 0.25) << m.dump();
+        }
     EXPECT_EQ(n_checked, 24u);
 }
 #endif  // BDISP_SLOW_TESTS
