@@ -25,4 +25,14 @@ double wrap_longitude_deg(double lon_deg);
 /// when nothing crosses.
 std::vector<std::vector<GeoPoint>> split_at_antimeridian(const std::vector<GeoPoint>& points, bool ring);
 
+/// A line cut as split_at_antimeridian(points, false) cuts it, with one value carried along each
+/// point (the UTC instant of a track's point): `values` empty or one per point; `values` of the
+/// result, when given, has the shape of `parts`, a cut point's value linear in longitude between
+/// its two neighbours as its latitude and altitude are.
+struct LineParts {
+    std::vector<std::vector<GeoPoint>> parts;
+    std::vector<std::vector<double>> values;
+};
+LineParts split_line_at_antimeridian(const std::vector<GeoPoint>& points, const std::vector<double>& values);
+
 }  // namespace bdisp

@@ -5,6 +5,7 @@
 #include <fmt/core.h>
 
 #include <charconv>
+#include <cmath>
 
 namespace bdisp {
 
@@ -101,6 +102,16 @@ std::string format_iso8601(UtcSeconds t) {
     const CivilDate c = civil_from_days(days);
     return fmt::format("{:04d}-{:02d}-{:02d}T{:02d}:{:02d}:{:02d}Z", c.year, c.month, c.day, s / 3600, s % 3600 / 60,
                        s % 60);
+}
+
+std::string format_iso8601_ms(double t_s) {
+    // Whole milliseconds first, so that 59.9996 s becomes the next minute rather than "60.000".
+    const auto ms = static_cast<std::int64_t>(std::llround(t_s * 1000.0));
+    const std::int64_t whole_s = floor_div(ms, 1000);
+    const std::int64_t frac_ms = ms - whole_s * 1000;
+    std::string text = format_iso8601(whole_s);
+    if (frac_ms != 0) text.insert(text.size() - 1, fmt::format(".{:03d}", frac_ms));
+    return text;
 }
 
 std::string format_date(UtcSeconds t) {

@@ -37,6 +37,10 @@ long grib_time(UtcSeconds t) noexcept;
 UtcSeconds parse_iso8601(std::string_view text, std::string_view what);
 /// "YYYY-MM-DDTHH:MM:SSZ".
 std::string format_iso8601(UtcSeconds t);
+/// An instant with a fraction of a second (seconds since the epoch, UTC), rounded to the
+/// millisecond: "YYYY-MM-DDTHH:MM:SSZ" when that is a whole second, else "YYYY-MM-DDTHH:MM:SS.sssZ"
+/// (RFC 3339, as Tawhiri and KML's <when> write it). The time points of a trajectory (launch + time_s).
+std::string format_iso8601_ms(double t_s);
 /// "YYYY-MM-DD".
 std::string format_date(UtcSeconds t);
 

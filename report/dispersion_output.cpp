@@ -161,7 +161,7 @@ std::vector<GeoPoint> ellipse_ring(const model::EllipseAtAltitude& e, const mode
 
 std::vector<GeoFeature> dispersion_features(const model::TrajectoryTable& t, const model::DispersionResult& r) {
     std::vector<GeoFeature> f;
-    GeoFeature track{GeoFeature::Kind::line, "predicted ascent", {}, {}};
+    GeoFeature track{GeoFeature::Kind::line, "predicted ascent", {}, {}, {}};
     for (std::size_t i = 0; i < t.size(); ++i) track.points.push_back({t.lat_deg[i], t.lon_deg[i], t.altitude_m[i]});
     f.push_back(track);
     for (const auto& e : r.ellipses) {
@@ -169,6 +169,7 @@ std::vector<GeoFeature> dispersion_features(const model::TrajectoryTable& t, con
             GeoFeature::Kind::polygon,
             fmt::format("{} ellipse at {:.0f} m (P = {:.4g})", r.ellipse_kind, e.row.altitude_m, r.probability),
             ellipse_ring(e, e.ellipse),
+            {},
             {}};
         poly.properties = {{"altitude_m", e.row.altitude_m},
                            {"probability", r.probability},
@@ -184,6 +185,7 @@ std::vector<GeoFeature> dispersion_features(const model::TrajectoryTable& t, con
         GeoFeature centre{GeoFeature::Kind::point,
                           fmt::format("predicted position at {:.0f} m", e.row.altitude_m),
                           {{e.row.lat_deg, e.row.lon_deg, e.row.altitude_m}},
+                          {},
                           {}};
         centre.properties = {{"altitude_m", e.row.altitude_m}, {"time_s", e.row.time_s}};
         f.push_back(centre);
@@ -195,6 +197,7 @@ std::vector<GeoFeature> dispersion_features(const model::TrajectoryTable& t, con
             GeoFeature mix{
                 GeoFeature::Kind::polygon,
                 fmt::format("gas-mass mixture ellipse at {:.0f} m (P = {:.4g})", e.row.altitude_m, m.probability),
+                {},
                 {},
                 {}};
             for (const auto& [east, north] : model::ellipse_outline(m.ellipse, 72))

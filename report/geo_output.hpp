@@ -29,6 +29,10 @@ struct GeoFeature {
     /// GeoJSON properties; in KML the ExtendedData, except a string "description", which is the
     /// Placemark's <description>.
     nlohmann::ordered_json properties = nlohmann::ordered_json::object();
+    /// A line's time: the UTC instant of each point, seconds since 1970 (fractional), or empty.
+    /// GeoJSON: the property "times" (RFC 3339 strings, the shape of the coordinates); KML: a
+    /// gx:Track beside the LineString (docs/cli.md, Time on every point). Ignored for points and polygons.
+    std::vector<double> times_utc_s;
 };
 
 /// A GeoJSON FeatureCollection; positions are [lon, lat, altitude_m], longitudes in [-180, 180]:
@@ -38,7 +42,9 @@ std::string to_geojson(const std::vector<GeoFeature>& features);
 
 /// A KML document; geometries with altitudeMode absolute (metres above mean sea level), the
 /// properties as ExtendedData; longitudes as in to_geojson, a crossing geometry as a
-/// MultiGeometry of its parts.
+/// MultiGeometry of its parts. A line with times_utc_s is also written as a second Placemark
+/// "NAME (time track)" holding a gx:Track (a gx:MultiTrack of the parts when it crosses the
+/// antimeridian) with one <when> per <gx:coord>, which Google Earth plays back.
 std::string to_kml(const std::vector<GeoFeature>& features, const std::string& document_name);
 
 }  // namespace bdisp::report

@@ -109,6 +109,7 @@ public:
         m_app.add_option("--out", m_out, "output directory")->required();
         m_app.add_flag("--force", m_force, "overwrite the outputs in --out");
         m_app.add_flag("--no-plots", m_no_plots, "skip sigma.png and dispersion.png");
+        add_summary_format_option(m_app, m_format, "summary.json");
     }
 
     int run() override {
@@ -214,7 +215,7 @@ private:
         if (m_method == "lincov") {
             // The nominal ascent LinCov flew, as bdisp predict writes it (bdisp report reads it).
             std::ostringstream csv;
-            report::write_trajectory_csv(csv, m_nominal_points, {});
+            report::write_trajectory_csv(csv, m_nominal_points, {}, m_launch_s);
             write_text(out / "trajectory.csv", csv.str());
             context["trajectory"] = (out / "trajectory.csv").string();
         }
@@ -234,7 +235,8 @@ private:
                              {"tp_correlation", models.tp_correlation}};
         context["source"] = m_source.provenance();
         if (!m_band_note.empty()) context["parameter_band"] = m_band_note;
-        write_text(out / "summary.json", report::summary_json(r, context).dump(2) + "\n");
+        const nlohmann::ordered_json summary = report::summary_json(r, context);
+        write_text(out / "summary.json", summary.dump(2) + "\n");
         const auto features = report::dispersion_features(traj, r);
         write_text(out / "dispersion.geojson", report::to_geojson(features));
         write_text(out / "dispersion.kml",
@@ -244,6 +246,10 @@ private:
             report::draw_dispersion_map(traj, r, {},
                                         fmt::format("dispersion at lead {} h (P = {:.4g})", m_lead_h, r.probability),
                                         out / "dispersion.png");
+        }
+        if (m_format == "json") {
+            fmt::print("{}\n", summary.dump(2));
+            return 0;
         }
         for (const auto& e : r.ellipses)
             fmt::print(
@@ -312,6 +318,7 @@ private:
     model::GasMassMixtureOptions m_mixture;
     AtmosphereSource m_atmosphere;
     bool m_force = false, m_no_plots = false;
+    std::string m_format = "table";
     model::DispersionOptions m_options;
     ErrorModelSource m_source;
 };

@@ -58,6 +58,7 @@ public:
         auto* on = m_app.add_flag("--progress", m_progress_on, "show progress on stderr (default: when a terminal)");
         auto* off = m_app.add_flag("--no-progress", m_progress_off, "never show progress");
         on->excludes(off);
+        add_summary_format_option(m_app, m_format, "the run summary stored in the catalog, with run and site");
         m_app
             .add_option("PATH", m_paths,
                         "GRIB files, or folders walked recursively for .grib .grib1 .grib2 .grb files and files "
@@ -223,6 +224,13 @@ public:
                                         {"seconds", sum.seconds},         {"writer_seconds", sum.writer_seconds},
                                         {"empty_folders", empty_dirs}};
         catalog.end_run(run_id, now(), exit_code, summary.dump());
+        if (m_format == "json") {
+            // The run's summary as the catalog stores it (runs.summary), with the run's number and site.
+            nlohmann::json j = summary;
+            j["run"] = run_id;
+            j["site"] = m_site;
+            fmt::print("{}\n", j.dump(2));
+        }
         return exit_code;
     }
 
@@ -246,6 +254,7 @@ private:
     bool m_no_isolation = false;
     bool m_progress_on = false;
     bool m_progress_off = false;
+    std::string m_format = "table";
     std::vector<std::string> m_paths;
 };
 

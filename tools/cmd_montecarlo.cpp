@@ -86,6 +86,7 @@ public:
         m_app.add_option("--out", m_out, "output directory")->required();
         m_app.add_flag("--force", m_force, "overwrite the outputs in --out");
         m_app.add_flag("--no-plots", m_no_plots, "skip montecarlo.png");
+        add_summary_format_option(m_app, m_format, "coverage.json");
         auto* on = m_app.add_flag("--progress", m_progress_on, "show progress on stderr (default: when a terminal)");
         m_app.add_flag("--no-progress", m_progress_off, "never show progress")->excludes(on);
     }
@@ -216,15 +217,18 @@ public:
             if (!f) throw DataError(fmt::format("cannot write {}", (out / "coverage.json").string()));
         }
         if (!m_no_plots) report::draw_monte_carlo(mc, analytic, out / "montecarlo.png");
+        if (m_format == "json") fmt::print("{}\n", j.dump(2));
         for (const auto& r : mc.rows)
-            fmt::print(
-                "{:>7.0f} m: {:.1f}% inside the covariance ellipse at P = {:.4g}, {:.1f}% at 3 sigma; {:.1f}% the "
-                "paper's, {:.1f}% the wind-only; sample/{} sigma E {:.3f} N {:.3f}; correlation {:+.2f} ({} {:+.2f})\n",
-                r.altitude_m, 100 * r.inside_frac, analytic.probability, 100 * r.inside_frac_3sigma,
-                100 * r.inside_frac_paper, 100 * r.inside_frac_wind_only, m_method, r.sigma_ratio_east(),
-                r.sigma_ratio_north(), r.sample_correlation, m_method, r.analytic_correlation);
+            if (m_format == "table")
+                fmt::print(
+                    "{:>7.0f} m: {:.1f}% inside the covariance ellipse at P = {:.4g}, {:.1f}% at 3 sigma; {:.1f}% the "
+                    "paper's, {:.1f}% the wind-only; sample/{} sigma E {:.3f} N {:.3f}; correlation {:+.2f} ({} "
+                    "{:+.2f})\n",
+                    r.altitude_m, 100 * r.inside_frac, analytic.probability, 100 * r.inside_frac_3sigma,
+                    100 * r.inside_frac_paper, 100 * r.inside_frac_wind_only, m_method, r.sigma_ratio_east(),
+                    r.sigma_ratio_north(), r.sample_correlation, m_method, r.analytic_correlation);
         for (const auto& r : mc.rows)
-            if (r.inside_frac_mixture)
+            if (r.inside_frac_mixture && m_format == "table")
                 fmt::print("{:>7.0f} m: {:.1f}% inside the gas-mass mixture's ellipse at P = {:.4g}\n", r.altitude_m,
                            100 * *r.inside_frac_mixture, analytic.probability);
         say("{} runs in {:.1f} s ({} failed)", m_runs, seconds, failed);
@@ -266,6 +270,7 @@ private:
     int m_runs = 1000, m_threads = 2;
     std::uint64_t m_seed = 1;
     bool m_force = false, m_no_plots = false, m_progress_on = false, m_progress_off = false;
+    std::string m_format = "table";
     AtmosphereSource m_atmosphere;
     LaunchSite m_launch_site;
     ErrorModelSource m_source;

@@ -16,10 +16,14 @@
 
 #include <fmt/core.h>
 
+#include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <optional>
+#include <set>
+#include <sstream>
 
 namespace bdisp::tools {
 namespace {
@@ -54,23 +58,35 @@ public:
         m_app.add_option("--dz-m", m_dz_m, "output every this many metres of altitude instead of every --dt-s")
             ->check(number_range(1.0, 10000.0))
             ->excludes(dt);
-        m_app.add_option("--out", m_out, "output file")->required();
-        m_app.add_option("--format", m_format, "output format: csv, geojson or kml")
-            ->check(CLI::IsMember({"csv", "geojson", "kml"}))
-            ->capture_default_str();
-        m_app.add_flag("--force,--overwrite", m_force, "replace --out if it exists");
+        m_app
+            .add_option("--out", m_out,
+                        "output file; repeat it for several files from the one simulation. The extension "
+                        "gives the format: .csv, .geojson, .kml, .json (Tawhiri's prediction response)")
+            ->required()
+            ->expected(1)
+            ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
+        m_app
+            .add_option("--format", m_format,
+                        "output format, whatever the extension of a single --out: csv, geojson, kml or tawhiri "
+                        "(default: from the extension of --out)")
+            ->check(CLI::IsMember({"csv", "geojson", "kml", "tawhiri"}));
+        m_app.add_flag("--force,--overwrite", m_force, "replace an --out file that exists");
     }
 
 protected:
     void validate() override {
         m_launch_s = parse_time_flag(m_launch, "--launch");
         m_atmosphere.validate();
+        m_outputs = output_formats(m_out, m_format);
     }
 
 public:
     int run() override {
-        if (std::filesystem::exists(m_out) && !m_force)
-            throw DataError(fmt::format("the output file '{}' exists; use --force to replace it", m_out));
+        // Every output is checked before the simulation, so that a refusal writes nothing.
+        for (const auto& o : m_outputs) check_output_file(o.path, m_force);
+        for (const auto& o : m_outputs)
+            if (!m_format.empty() && format_of_extension(o.path) != o.format)
+                say("{} is written as {}, as --format asks", o.path, o.format);
         model::Balloon balloon = model::load_balloon(m_balloon);
         if (const std::string note = m_launch_site.apply(balloon); !note.empty())
             say("launch site from the command line: {}", note);
@@ -103,28 +119,41 @@ public:
             sensitivities = model::numeric_sensitivities(simulator, *atmosphere, launch_s, trajectory.points, steps);
         }
 
-        {
-            std::ofstream out(m_out, std::ios::binary | std::ios::trunc);
-            if (!out) throw DataError(fmt::format("cannot write the output file '{}'", m_out));
-            const std::string name = balloon.name.empty() ? std::string("balloon ascent") : balloon.name;
-            const std::string description =
-                fmt::format("launch {} from {:.4f}N {:.4f}E; {}", format_iso8601(m_launch_s), balloon.launch_lat_deg,
-                            balloon.launch_lon_deg, trajectory.stop_reason);
-            if (m_format == "csv")
-                report::write_trajectory_csv(out, trajectory.points, sensitivities);
-            else if (m_format == "geojson")
-                report::write_trajectory_geojson(out, trajectory.points, name, description);
-            else
-                report::write_trajectory_kml(out, trajectory.points, name, description);
-            if (!out) throw DataError(fmt::format("writing the output file '{}' failed", m_out));
+        const std::string name = balloon.name.empty() ? std::string("balloon ascent") : balloon.name;
+        const std::string description =
+            fmt::format("launch {} from {:.4f}N {:.4f}E; {}", format_iso8601(m_launch_s), balloon.launch_lat_deg,
+                        balloon.launch_lon_deg, trajectory.stop_reason);
+        std::vector<std::string> texts;
+        for (const auto& o : m_outputs) {
+            std::ostringstream out;
+            if (o.format == "csv") {
+                report::write_trajectory_csv(out, trajectory.points, sensitivities, m_launch_s);
+            } else if (o.format == "geojson") {
+                report::write_trajectory_geojson(out, trajectory.points, m_launch_s, name, description);
+            } else if (o.format == "kml") {
+                report::write_trajectory_kml(out, trajectory.points, m_launch_s, name, description);
+            } else {
+                report::TawhiriContext context;
+                context.launch_lat_deg = balloon.launch_lat_deg;
+                context.launch_lon_deg = balloon.launch_lon_deg;
+                context.launch_altitude_m = balloon.launch_altitude_m;
+                context.reached_float = trajectory.reached_float;
+                context.complete = trajectory.complete;
+                context.stop_reason = trajectory.stop_reason;
+                context.balloon = name;
+                context.atmosphere = m_atmosphere.description();
+                out << report::trajectory_tawhiri(trajectory.points, m_launch_s, context).dump(1) << '\n';
+            }
+            texts.push_back(out.str());
         }
+        write_all(texts);
 
         const auto& first = trajectory.points.front();
         const auto& last = trajectory.points.back();
         say("{}; {} points to {}; {:.0f} m in {:.0f} s ({:.2f} m/s mean), drift to {:.4f}N "
             "{:.4f}E{}",
-            trajectory.stop_reason, trajectory.points.size(), m_out, last.altitude_m - first.altitude_m, last.time_s,
-            (last.altitude_m - first.altitude_m) / std::max(last.time_s, 1.0), last.lat_deg, last.lon_deg,
+            trajectory.stop_reason, trajectory.points.size(), out_list(), last.altitude_m - first.altitude_m,
+            last.time_s, (last.altitude_m - first.altitude_m) / std::max(last.time_s, 1.0), last.lat_deg, last.lon_deg,
             std::isnan(tropopause_m) ? std::string{} : fmt::format("; WMO tropopause {:.0f} m", tropopause_m));
         if (!trajectory.complete) {
             say("the trajectory is incomplete; what was computed has been written");
@@ -134,6 +163,97 @@ public:
     }
 
 private:
+    struct Output {
+        std::string path;
+        std::string format;  ///< csv, geojson, kml or tawhiri
+    };
+
+    /// The format an extension names, or "" (docs/cli.md, Outputs).
+    static std::string format_of_extension(const std::string& path) {
+        std::string ext = std::filesystem::path(path).extension().string();
+        std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+        if (ext == ".csv") return "csv";
+        if (ext == ".geojson") return "geojson";
+        if (ext == ".kml") return "kml";
+        if (ext == ".json") return "tawhiri";
+        return {};
+    }
+
+    /// Each --out with its format; UsageError for an extension that names none (without --format),
+    /// --format with several --out, or one file named twice.
+    static std::vector<Output> output_formats(const std::vector<std::string>& outs, const std::string& format) {
+        if (!format.empty() && outs.size() > 1)
+            throw UsageError(
+                "--format sets the format of a single --out; with several --out each file's format comes from its "
+                "extension (.csv, .geojson, .kml, .json)");
+        std::vector<Output> result;
+        std::set<std::filesystem::path> seen;
+        for (const auto& path : outs) {
+            if (path.empty()) throw UsageError("--out: the file name is empty");
+            if (!seen.insert(std::filesystem::absolute(path).lexically_normal()).second)
+                throw UsageError(fmt::format("--out: {} is given twice", path));
+            std::string f = format.empty() ? format_of_extension(path) : format;
+            if (f.empty())
+                throw UsageError(fmt::format(
+                    "--out {}: the extension '{}' names no format; use .csv, .geojson, .kml or .json (Tawhiri), "
+                    "or give --format",
+                    path, std::filesystem::path(path).extension().string()));
+            result.push_back({path, f});
+        }
+        return result;
+    }
+
+    /// The refusals every output gets before anything is computed or written.
+    static void check_output_file(const std::string& path, bool force) {
+        namespace fs = std::filesystem;
+        std::error_code ec;
+        if (fs::is_directory(path, ec)) throw DataError(fmt::format("the output file {} is a folder", path));
+        if (fs::exists(fs::symlink_status(path, ec)) && !force)
+            throw DataError(fmt::format("the output file {} exists; use --force to replace it", path));
+        const fs::path parent = fs::path(path).parent_path();
+        if (!parent.empty() && !fs::is_directory(parent, ec))
+            throw DataError(
+                fmt::format("cannot write the output file {}: the folder {} does not exist", path, parent.string()));
+    }
+
+    /// Each text to its --out: all written to temporary files beside their targets first, then
+    /// renamed, so that a failure (a full disk) leaves no output half-written or missing among the others.
+    void write_all(const std::vector<std::string>& texts) const {
+        namespace fs = std::filesystem;
+        std::vector<fs::path> temporaries;
+        auto discard = [&temporaries] {
+            std::error_code ec;
+            for (const auto& t : temporaries) fs::remove(t, ec);
+        };
+        for (std::size_t i = 0; i < m_outputs.size(); ++i) {
+            const fs::path target(m_outputs[i].path);
+            fs::path tmp = target;
+            tmp += ".part";
+            temporaries.push_back(tmp);
+            std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+            out << texts[i];
+            out.close();
+            if (!out) {
+                discard();
+                throw DataError(fmt::format("writing the output file {} failed", m_outputs[i].path));
+            }
+        }
+        for (std::size_t i = 0; i < m_outputs.size(); ++i) {
+            std::error_code ec;
+            fs::rename(temporaries[i], m_outputs[i].path, ec);
+            if (ec) {
+                discard();
+                throw DataError(fmt::format("cannot write the output file {}: {}", m_outputs[i].path, ec.message()));
+            }
+        }
+    }
+
+    std::string out_list() const {
+        std::string s;
+        for (const auto& o : m_outputs) s += (s.empty() ? "" : ", ") + o.path;
+        return s;
+    }
+
     std::string m_balloon;
     std::string m_launch;
     UtcSeconds m_launch_s = 0;
@@ -143,8 +263,9 @@ private:
     double m_dt_s = 10.0;
     double m_numeric_layer_m = 600.0;
     std::optional<double> m_dz_m;
-    std::string m_out;
-    std::string m_format = "csv";
+    std::vector<std::string> m_out;
+    std::string m_format;  ///< empty: from each --out's extension
+    std::vector<Output> m_outputs;
     bool m_force = false;
     AtmosphereSource m_atmosphere;
     LaunchSite m_launch_site;

@@ -89,6 +89,7 @@ public:
             ->check(number_range(3L, 1000000L))
             ->capture_default_str();
         m_app.add_option("--seed", m_o.seed, "bootstrap seed (same seed, same intervals)")->capture_default_str();
+        add_summary_format_option(m_app, m_format, "the run summary stored in the catalog, with run and site");
     }
 
 protected:
@@ -136,8 +137,10 @@ public:
         res.leads_h = m_leads_h;
         long n_left_out = 0;
         nlohmann::json lead_summaries = nlohmann::json::array();
-        fmt::print("{:>6} {:>3} {:>7} {:>12} {:>25} {:>9} {:>21} {:>6} {:>10}\n", "lead_h", "var", "estim", "r0",
-                   "r0_ci", "z_m", "z_ci", "pairs", "fit_rmse");
+        const bool table = m_format == "table";
+        if (table)
+            fmt::print("{:>6} {:>3} {:>7} {:>12} {:>25} {:>9} {:>21} {:>6} {:>10}\n", "lead_h", "var", "estim", "r0",
+                       "r0_ci", "z_m", "z_ci", "pairs", "fit_rmse");
         stats::TemporalAccumulator temporal(m_o);
         for (double lead : m_leads_h) {
             stats::ErrorAccumulator acc(m_o);
@@ -203,10 +206,11 @@ public:
             }
             for (const stats::ErrorModel& m : ls.models) {
                 res.models.push_back(to_stored(m, lead));
-                fmt::print("{:>6g} {:>3} {:>7} {:>12.5g} {:>25} {:>9.1f} {:>21} {:>6} {:>10.3g}\n", lead,
-                           to_string(m.variable), to_string(m.estimator), m.r0,
-                           format_ci(m.r0_ci[0], m.r0_ci[1], "{:.5g}"), m.z_m,
-                           format_ci(m.z_ci_m[0], m.z_ci_m[1], "{:.0f}"), m.n_pairs, m.fit_rmse);
+                if (table)
+                    fmt::print("{:>6g} {:>3} {:>7} {:>12.5g} {:>25} {:>9.1f} {:>21} {:>6} {:>10.3g}\n", lead,
+                               to_string(m.variable), to_string(m.estimator), m.r0,
+                               format_ci(m.r0_ci[0], m.r0_ci[1], "{:.5g}"), m.z_m,
+                               format_ci(m.z_ci_m[0], m.z_ci_m[1], "{:.0f}"), m.n_pairs, m.fit_rmse);
                 // The covariance of a variable is stored with its grid model (nothing for a left-out one).
                 const Eigen::MatrixXd& c = ls.covariance[index_of(m.variable)];
                 if (m.estimator != stats::Estimator::grid || c.size() == 0) continue;
@@ -233,15 +237,17 @@ public:
         for (double lead : m_leads_h)
             for (const stats::TemporalModel& t : temporal.fit(lead, m_o.min_pairs)) {
                 if (!temporal_header) {
-                    fmt::print("\n{:>6} {:>3} {:>9} {:>21} {:>6} {:>9}  rho at lags (h)\n", "lead_h", "var", "tau_h",
-                               "tau_ci_h", "runs", "fit_rmse");
+                    if (table)
+                        fmt::print("\n{:>6} {:>3} {:>9} {:>21} {:>6} {:>9}  rho at lags (h)\n", "lead_h", "var",
+                                   "tau_h", "tau_ci_h", "runs", "fit_rmse");
                     temporal_header = true;
                 }
                 std::string rho;
                 for (std::size_t i = 0; i < t.lag_h.size(); ++i)
                     rho += fmt::format("{}{:g}:{:.3f}", i ? " " : "", t.lag_h[i], t.rho[i]);
-                fmt::print("{:>6g} {:>3} {:>9.1f} {:>21} {:>6} {:>9.3g}  {}\n", lead, to_string(t.variable), t.tau_h,
-                           format_ci(t.tau_ci_h[0], t.tau_ci_h[1], "{:.1f}"), t.n_runs, t.fit_rmse, rho);
+                if (table)
+                    fmt::print("{:>6g} {:>3} {:>9.1f} {:>21} {:>6} {:>9.3g}  {}\n", lead, to_string(t.variable),
+                               t.tau_h, format_ci(t.tau_ci_h[0], t.tau_ci_h[1], "{:.1f}"), t.n_runs, t.fit_rmse, rho);
                 db::StoredTemporalModel st;
                 st.lead_h = lead;
                 st.variable = to_string(t.variable);
@@ -265,13 +271,20 @@ public:
         res.exit_code = n_left_out > 0 ? 1 : 0;
         res.run = {BDISP_VERSION, "stats", options_json().dump(), nlohmann::json::array({m_db}).dump(), started};
         res.ended_at = now();
-        res.summary_json = nlohmann::json({{"models_stored", res.models.size()},
-                                           {"left_out", n_left_out},
-                                           {"temporal_models_stored", res.temporal_models.size()},
-                                           {"option_key", res.option_key},
-                                           {"leads", lead_summaries}})
-                               .dump();
+        const nlohmann::json summary = {{"models_stored", res.models.size()},
+                                        {"left_out", n_left_out},
+                                        {"temporal_models_stored", res.temporal_models.size()},
+                                        {"option_key", res.option_key},
+                                        {"leads", lead_summaries}};
+        res.summary_json = summary.dump();
         const std::int64_t run_id = db::store_stats_run(catalog, res);
+        if (!table) {
+            // The run's summary as the catalog stores it (runs.summary), with the run's number and site.
+            nlohmann::json j = summary;
+            j["run"] = run_id;
+            j["site"] = m_site;
+            fmt::print("{}\n", j.dump(2));
+        }
         say("run {}: {} model(s) stored for site '{}' (options: {}){}", run_id, res.models.size(), m_site,
             res.option_key,
             n_left_out > 0 ? fmt::format("; {} lead/variable/estimator fit(s) left out", n_left_out) : "");
@@ -332,6 +345,7 @@ private:
     std::string m_leads = "6,18,30,42,54,66";
     std::string m_from, m_to, m_months;
     std::string m_estimator = "both";
+    std::string m_format = "table";
     stats::StatsOptions m_o = [] {
         stats::StatsOptions o;
         o.coverage_tolerance_m = 500.0;

@@ -104,4 +104,11 @@ CLI::Option* add_gas_mass_nodes_option(CLI::App& app, int& nodes) {
         ->capture_default_str();
 }
 
+CLI::Option* add_summary_format_option(CLI::App& app, std::string& format, const std::string& file) {
+    return app
+        .add_option("--format", format, "summary on stdout: table, or json (one object with the keys of " + file + ")")
+        ->check(CLI::IsMember({"table", "json"}))
+        ->capture_default_str();
+}
+
 }  // namespace bdisp::tools

@@ -39,6 +39,11 @@ void check_stats_flags(const stats::StatsOptions& options);
 /// --gas-mass-nodes (disperse, montecarlo): the Gauss-Hermite nodes of the gas-mass mixture, 0 to 64.
 CLI::Option* add_gas_mass_nodes_option(CLI::App& app, int& nodes);
 
+/// --format table|json of a command whose summary scripts read (ingest, stats, disperse, montecarlo):
+/// the table or lines it prints (the default), or one JSON object on stdout with the keys of what it
+/// writes (`file`: "summary.json", "coverage.json", "the run summary stored in the catalog").
+CLI::Option* add_summary_format_option(CLI::App& app, std::string& format, const std::string& file);
+
 /// A time flag (ISO 8601 UTC, core/datetime.hpp): the instant, or UsageError naming `flag` and the
 /// text. The one place where a bad date on the command line becomes a usage error (exit 2).
 UtcSeconds parse_time_flag(const std::string& text, const std::string& flag);

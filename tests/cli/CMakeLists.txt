@@ -1,11 +1,15 @@
 bdisp_add_test(test_cli SOURCES test_cli_synth.cpp test_cli_disperse.cpp test_cli_montecarlo.cpp LIBS bdisp::core nlohmann_json::nlohmann_json)
 add_dependencies(test_cli bdisp)
-bdisp_add_test(test_cli_predict SOURCES test_predict.cpp LIBS bdisp::report bdisp::ingest)
+# The KML that predict writes is read back with libxml2.
+find_package(LibXml2 REQUIRED)
+bdisp_add_test(test_cli_predict SOURCES test_predict.cpp LIBS bdisp::report bdisp::ingest LibXml2::LibXml2)
 add_dependencies(test_cli_predict bdisp)
 bdisp_add_test(test_cli_ingest
   SOURCES test_cli_ingest.cpp archive.cpp ${PROJECT_SOURCE_DIR}/tests/ingest/fixtures.cpp
   LIBS bdisp::db bdisp::ingest nlohmann_json::nlohmann_json)
 add_dependencies(test_cli_ingest bdisp)
+bdisp_add_test(test_cli_json SOURCES test_cli_json_summaries.cpp LIBS bdisp::db nlohmann_json::nlohmann_json)
+add_dependencies(test_cli_json bdisp)
 bdisp_add_test(test_cli_stats SOURCES test_cli_stats.cpp LIBS bdisp::db nlohmann_json::nlohmann_json)
 add_dependencies(test_cli_stats bdisp)
 # The 180-day end-to-end test alone, labelled slow.

@@ -4,8 +4,11 @@
 #include "ingest/grib_decoder.hpp"
 #include "ingest/profile_assembler.hpp"
 #include "report/trajectory_writer.hpp"
+#include "tests/support/cli.hpp"
 
 #include <gtest/gtest.h>
+#include <libxml/parser.h>
+#include <libxml/tree.h>
 #include <nlohmann/json.hpp>
 
 #include <sys/stat.h>
@@ -16,8 +19,10 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 #include <filesystem>
 #include <fstream>
+#include <memory>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -90,7 +95,7 @@ TEST(CliPredict, SampleBalloonOnTheStandardAtmosphereWithWindsFloatsAbove30Km) {
     EXPECT_EQ(header, bdisp::report::trajectory_csv_header);
     ASSERT_GT(rows.size(), 100u);
     const auto& last = rows.back();
-    ASSERT_EQ(last.size(), 16u);
+    ASSERT_EQ(last.size(), 17u);
     const double z = std::stod(last[1]), lon = std::stod(last[3]), t = std::stod(last[0]);
     EXPECT_GT(z, 30000.0);
     EXPECT_LT(z, 31000.0);
@@ -332,7 +337,7 @@ TEST(CliPredict, NumericSensitivitiesOnAnAltitudeGrid) {
     ASSERT_EQ(rows.size(), 32u);  // 0, 1000, ..., 30000 m and the float point
     for (std::size_t i = 1; i + 1 < rows.size(); ++i) {
         EXPECT_DOUBLE_EQ(std::stod(rows[i][1]), 1000.0 * static_cast<double>(i));
-        ASSERT_EQ(rows[i].size(), 16u);
+        ASSERT_EQ(rows[i].size(), 17u);
         EXPECT_LT(std::stod(rows[i][13]), 0.0) << i;  // dvz_dp
         EXPECT_LT(std::stod(rows[i][14]), 0.0) << i;  // dvz_dt
         EXPECT_GT(std::stod(rows[i][15]), 0.0) << i;  // dvz_dm
@@ -509,4 +514,216 @@ TEST(CliPredict, ATrackAcrossTheAntimeridianIsCutInItsGeoJsonAndKml) {
     const auto rows = read_csv(csv, header);
     ASSERT_GT(rows.size(), 10u);
     EXPECT_LT(std::stod(rows.back()[3]), -180.0) << "continuous longitude in the CSV";
+}
+
+namespace {
+
+// An RFC 3339 UTC instant ("YYYY-MM-DDTHH:MM:SS[.fff]Z") as seconds since 1970, read with the C
+// library (timegm), not with bdisp's own datetime code. NaN when it is not one.
+double utc_seconds(const std::string& text) {
+    std::tm tm{};
+    double seconds = 0.0;
+    char zone = 0;
+    int n = 0;
+    if (std::sscanf(text.c_str(), "%4d-%2d-%2dT%2d:%2d:%lf%c%n", &tm.tm_year, &tm.tm_mon, &tm.tm_mday, &tm.tm_hour,
+                    &tm.tm_min, &seconds, &zone, &n) != 7 ||
+        zone != 'Z' || static_cast<std::size_t>(n) != text.size())
+        return NAN;
+    tm.tm_year -= 1900;
+    tm.tm_mon -= 1;
+    return static_cast<double>(timegm(&tm)) + seconds;
+}
+
+// 2007-02-24T10:00:00Z, the launch of the tests below (timegm of the civil date, not bdisp's).
+double launch_2007() {
+    std::tm tm{};
+    tm.tm_year = 107;
+    tm.tm_mon = 1;
+    tm.tm_mday = 24;
+    tm.tm_hour = 10;
+    return static_cast<double>(timegm(&tm));
+}
+
+struct XmlDocFree {
+    void operator()(xmlDoc* d) const noexcept { xmlFreeDoc(d); }
+};
+
+// The text of every element `local_name` in namespace `ns` under `node`, in document order.
+void collect(xmlNode* node, const char* ns, const char* local_name, std::vector<std::string>& out) {
+    for (xmlNode* n = node; n != nullptr; n = n->next) {
+        if (n->type == XML_ELEMENT_NODE && n->ns != nullptr &&
+            std::string(reinterpret_cast<const char*>(n->ns->href)) == ns &&
+            std::string(reinterpret_cast<const char*>(n->name)) == local_name) {
+            xmlChar* text = xmlNodeGetContent(n);
+            out.emplace_back(text != nullptr ? reinterpret_cast<const char*>(text) : "");
+            xmlFree(text);
+        }
+        collect(n->children, ns, local_name, out);
+    }
+}
+
+constexpr const char* kml_ns = "http://www.opengis.net/kml/2.2";
+constexpr const char* gx_ns = "http://www.google.com/kml/ext/2.2";
+
+std::vector<std::string> kml_elements(const std::filesystem::path& p, const char* ns, const char* name) {
+    const std::unique_ptr<xmlDoc, XmlDocFree> doc(xmlReadFile(p.c_str(), nullptr, XML_PARSE_NONET));
+    std::vector<std::string> out;
+    if (doc) collect(xmlDocGetRootElement(doc.get()), ns, name, out);
+    return out;
+}
+
+nlohmann::json read_json(const std::filesystem::path& p) {
+    std::ifstream in(p);
+    return nlohmann::json::parse(in);
+}
+
+}  // namespace
+
+// One simulation, four files, the format of each from its extension; every file carries the UTC
+// instant of every point, launch + time_s, read back with an XML parser, a JSON parser and timegm.
+TEST(CliPredict, SeveralOutputsFromOneRunEachInTheFormatOfItsExtensionWithTheTimeOfEveryPoint) {
+    const auto dir = bdisp::test::temp_dir("predict-outputs-dir");
+    const Result r = run("predict --balloon " + sample("balloon-dtft1.json") +
+                         " --launch 2007-02-24T10:00Z --to-altitude-m 5000 --out " + (dir / "t.csv").string() +
+                         " --out " + (dir / "t.KML").string() + " --out " + (dir / "t.geojson").string() + " --out " +
+                         (dir / "t.json").string());
+    ASSERT_EQ(r.code, 0) << r.output;
+    EXPECT_EQ(std::distance(std::filesystem::directory_iterator(dir), std::filesystem::directory_iterator{}), 4)
+        << "no temporary file is left";
+
+    // CSV: time_utc, the last column, is launch + time_s.
+    std::string header;
+    const auto rows = read_csv(dir / "t.csv", header);
+    EXPECT_EQ(header, bdisp::report::trajectory_csv_header);
+    ASSERT_EQ(header.substr(header.rfind(',') + 1), "time_utc");
+    ASSERT_GT(rows.size(), 20u);
+    std::vector<double> time_s;
+    for (const auto& row : rows) {
+        ASSERT_EQ(row.size(), 17u);
+        time_s.push_back(std::stod(row[0]));
+        EXPECT_NEAR(utc_seconds(row[16]), launch_2007() + time_s.back(), 5e-4) << row[16];
+    }
+    EXPECT_EQ(rows.front()[16], "2007-02-24T10:00:00Z");
+
+    // KML: a gx:Track with one <when> per <gx:coord>, strictly increasing, the CSV's instants and positions.
+    const auto when = kml_elements(dir / "t.KML", kml_ns, "when");
+    const auto coord = kml_elements(dir / "t.KML", gx_ns, "coord");
+    ASSERT_EQ(kml_elements(dir / "t.KML", gx_ns, "Track").size(), 1u);
+    ASSERT_EQ(when.size(), rows.size());
+    ASSERT_EQ(coord.size(), rows.size());
+    for (std::size_t i = 0; i < when.size(); ++i) {
+        const double t = utc_seconds(when[i]);
+        EXPECT_NEAR(t, launch_2007() + time_s[i], 5e-4) << when[i];
+        if (i > 0) {
+            EXPECT_GT(t, utc_seconds(when[i - 1])) << i;
+        }
+        double lon = NAN, lat = NAN, alt = NAN;
+        ASSERT_EQ(std::sscanf(coord[i].c_str(), "%lf %lf %lf", &lon, &lat, &alt), 3) << coord[i];
+        EXPECT_NEAR(lon, std::stod(rows[i][3]), 1e-7);
+        EXPECT_NEAR(lat, std::stod(rows[i][2]), 1e-7);
+        EXPECT_NEAR(alt, std::stod(rows[i][1]), 0.05);
+    }
+    // The plain LineString stays, for viewers without the gx extension.
+    EXPECT_EQ(kml_elements(dir / "t.KML", kml_ns, "LineString").size(), 1u);
+
+    // GeoJSON: "times" on the LineString, one per position.
+    const auto g = read_json(dir / "t.geojson");
+    const auto& track = g["features"][0];
+    ASSERT_EQ(track["geometry"]["type"], "LineString");
+    ASSERT_EQ(track["properties"]["times"].size(), track["geometry"]["coordinates"].size());
+    ASSERT_EQ(track["properties"]["times"].size(), rows.size());
+    for (std::size_t i = 0; i < rows.size(); ++i)
+        EXPECT_NEAR(utc_seconds(track["properties"]["times"][i].get<std::string>()), launch_2007() + time_s[i], 5e-4);
+    EXPECT_NEAR(utc_seconds(g["features"][1]["properties"]["time_utc"].get<std::string>()),
+                launch_2007() + time_s.back(), 5e-4);
+
+    // Tawhiri: one ascent stage (no float: the run stops at 5000 m), the same points.
+    const auto t = read_json(dir / "t.json");
+    ASSERT_EQ(t["prediction"].size(), 1u);
+    EXPECT_EQ(t["prediction"][0]["stage"], "ascent");
+    const auto& trajectory = t["prediction"][0]["trajectory"];
+    ASSERT_EQ(trajectory.size(), rows.size());
+    for (std::size_t i = 0; i < rows.size(); ++i) {
+        EXPECT_NEAR(utc_seconds(trajectory[i]["datetime"].get<std::string>()), launch_2007() + time_s[i], 5e-4);
+        EXPECT_NEAR(trajectory[i]["latitude"].get<double>(), std::stod(rows[i][2]), 1e-9);
+        EXPECT_NEAR(trajectory[i]["longitude"].get<double>(), std::stod(rows[i][3]), 1e-9);  // 9.7E: the same in 0..360
+        EXPECT_NEAR(trajectory[i]["altitude"].get<double>(), std::stod(rows[i][1]), 1e-6);
+    }
+    EXPECT_EQ(t["request"]["launch_datetime"], "2007-02-24T10:00:00Z");
+    EXPECT_EQ(t["request"]["version"], 1);
+    EXPECT_EQ(t["request"]["profile"], "bdisp_ascent");
+}
+
+TEST(CliPredict, AnUnknownExtensionOrFormatWithSeveralOutputsIsAUsageErrorAndWritesNothing) {
+    const auto dir = bdisp::test::temp_dir("predict-outputs-bad");
+    const std::string common =
+        "predict --balloon " + sample("balloon-dtft1.json") + " --launch 2007-02-24T10:00Z --to-altitude-m 2000";
+    Result r = run(common + " --out " + (dir / "track.png").string());
+    EXPECT_EQ(r.code, 2) << r.output;
+    EXPECT_NE(r.output.find("--out"), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find("'.png'"), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find(".csv, .geojson, .kml or .json"), std::string::npos) << r.output;
+    r = run(common + " --out " + (dir / "track").string());
+    EXPECT_EQ(r.code, 2) << r.output;
+    r = run(common + " --format kml --out " + (dir / "a.kml").string() + " --out " + (dir / "b.kml").string());
+    EXPECT_EQ(r.code, 2) << r.output;
+    EXPECT_NE(r.output.find("--format"), std::string::npos) << r.output;
+    r = run(common + " --out " + (dir / "a.kml").string() + " --out " + (dir / "." / "a.kml").string());
+    EXPECT_EQ(r.code, 2) << r.output;
+    EXPECT_NE(r.output.find("given twice"), std::string::npos) << r.output;
+    EXPECT_TRUE(std::filesystem::is_empty(dir));
+    // --format wins over the extension, and says so.
+    r = run(common + " --format kml --out " + (dir / "k.csv").string());
+    ASSERT_EQ(r.code, 0) << r.output;
+    EXPECT_NE(r.output.find("is written as kml, as --format asks"), std::string::npos) << r.output;
+    EXPECT_EQ(kml_elements(dir / "k.csv", gx_ns, "Track").size(), 1u);
+}
+
+TEST(CliPredict, OneOutputThatExistsRefusesTheRunAndNoOtherFileIsWritten) {
+    const auto dir = bdisp::test::temp_dir("predict-outputs-exists");
+    std::ofstream(dir / "b.kml") << "keep me";
+    const std::string common = "predict --balloon " + sample("balloon-dtft1.json") +
+                               " --launch 2007-02-24T10:00Z --to-altitude-m 2000 --out " + (dir / "a.csv").string() +
+                               " --out " + (dir / "b.kml").string();
+    Result r = run(common);
+    EXPECT_EQ(r.code, 1) << r.output;
+    EXPECT_NE(r.output.find((dir / "b.kml").string() + " exists; use --force"), std::string::npos) << r.output;
+    EXPECT_FALSE(std::filesystem::exists(dir / "a.csv"));
+    std::ifstream in(dir / "b.kml");
+    std::string kept;
+    std::getline(in, kept);
+    EXPECT_EQ(kept, "keep me");
+    r = run(common + " --force --out " + (dir / "missing" / "c.geojson").string());
+    EXPECT_EQ(r.code, 1) << r.output;
+    EXPECT_NE(r.output.find("does not exist"), std::string::npos) << r.output;
+    EXPECT_FALSE(std::filesystem::exists(dir / "a.csv"));
+    r = run(common + " --force");
+    ASSERT_EQ(r.code, 0) << r.output;
+    EXPECT_EQ(kml_elements(dir / "b.kml", gx_ns, "Track").size(), 1u);
+    EXPECT_TRUE(std::filesystem::exists(dir / "a.csv"));
+}
+
+// The float point is Tawhiri's float stage: the ascent's last point, its boundary shared as
+// Tawhiri's stages share theirs.
+TEST(CliPredict, TawhiriJsonOfAFloatingRunHasAnAscentAndAFloatStage) {
+    const auto out = temp("float-tawhiri.json");
+    const Result r =
+        run("predict --balloon " + sample("balloon-dtft1.json") +
+            " --launch 2007-02-24T10:00Z --standard-atmosphere --format tawhiri --dt-s 60 --out " + out.string());
+    ASSERT_EQ(r.code, 0) << r.output;
+    const auto t = read_json(out);
+    ASSERT_EQ(t["prediction"].size(), 2u);
+    EXPECT_EQ(t["prediction"][0]["stage"], "ascent");
+    EXPECT_EQ(t["prediction"][1]["stage"], "float");
+    const auto& ascent = t["prediction"][0]["trajectory"];
+    const auto& flt = t["prediction"][1]["trajectory"];
+    ASSERT_EQ(flt.size(), 1u);
+    EXPECT_EQ(flt[0], ascent.back());
+    EXPECT_GT(flt[0]["altitude"].get<double>(), 30000.0);
+    EXPECT_EQ(t["request"]["profile"], "float_profile");
+    EXPECT_DOUBLE_EQ(t["request"]["float_altitude"].get<double>(), flt[0]["altitude"].get<double>());
+    EXPECT_TRUE(t["metadata"]["complete"].get<bool>());
+    for (std::size_t i = 1; i < ascent.size(); ++i)
+        EXPECT_GT(utc_seconds(ascent[i]["datetime"].get<std::string>()),
+                  utc_seconds(ascent[i - 1]["datetime"].get<std::string>()));
 }

@@ -31,6 +31,17 @@ TEST(Datetime, ParsesIso8601Forms) {
     EXPECT_EQ(format_iso8601(parse_iso8601("2016-02-29T23:59:59Z", "x")), "2016-02-29T23:59:59Z");
 }
 
+TEST(Datetime, FractionalInstantsAreWrittenToTheMillisecond) {
+    // 2007-02-24T10:00:00Z is 13568 days and 10 hours after the epoch.
+    const double launch = 13568.0 * 86400 + 10 * 3600;
+    EXPECT_EQ(format_iso8601_ms(launch), "2007-02-24T10:00:00Z");
+    EXPECT_EQ(format_iso8601_ms(launch + 10.5), "2007-02-24T10:00:10.500Z");
+    EXPECT_EQ(format_iso8601_ms(launch + 3599.0004), "2007-02-24T10:59:59Z");
+    EXPECT_EQ(format_iso8601_ms(launch + 59.9996), "2007-02-24T10:01:00Z");  // rounds up into the next minute
+    EXPECT_EQ(format_iso8601_ms(launch + 86400.042), "2007-02-25T10:00:00.042Z");
+    EXPECT_EQ(format_iso8601_ms(-0.25), "1969-12-31T23:59:59.750Z");
+}
+
 TEST(Datetime, RejectsMalformedTextNamingTheFlag) {
     for (const char* bad : {"2007-2-24", "2007-02-30", "24/02/2007", "2007-02-24T25:00", "2007-02-24T08", ""}) {
         try {

@@ -1,3 +1,4 @@
+#include "core/error.hpp"
 #include "report/geo_output.hpp"
 #include "report/trajectory_writer.hpp"
 
@@ -13,12 +14,16 @@ using namespace bdisp::report;
 
 namespace {
 std::vector<GeoFeature> sample() {
-    GeoFeature track{
-        GeoFeature::Kind::line, "predicted ascent", {{39.93, 9.70, 0}, {40.0, 10.2, 15000}, {40.05, 10.9, 30000}}, {}};
+    GeoFeature track{GeoFeature::Kind::line,
+                     "predicted ascent",
+                     {{39.93, 9.70, 0}, {40.0, 10.2, 15000}, {40.05, 10.9, 30000}},
+                     {},
+                     {}};
     track.properties["lead_h"] = 18;
     GeoFeature ellipse{GeoFeature::Kind::polygon,
                        "ellipse 30000 m",
                        {{40.0, 10.8, 30000}, {40.1, 10.9, 30000}, {40.0, 11.0, 30000}},
+                       {},
                        {}};
     ellipse.properties["probability"] = 0.997;
     return {track, ellipse};
@@ -41,7 +46,7 @@ TEST(GeoJson, PositionsAreLonLatAltitudeAndRingsAreClosed) {
 
 TEST(Kml, HasAbsoluteAltitudesAndClosedRings) {
     const std::string k = to_kml(sample(), "DTFT <test> & co");
-    EXPECT_NE(k.find("<kml xmlns=\"http://www.opengis.net/kml/2.2\">"), std::string::npos);
+    EXPECT_NE(k.find("<kml xmlns=\"http://www.opengis.net/kml/2.2\" "), std::string::npos);
     EXPECT_NE(k.find("<altitudeMode>absolute</altitudeMode>"), std::string::npos);
     EXPECT_NE(k.find("9.7000000,39.9300000,0.0"), std::string::npos);
     EXPECT_NE(k.find("DTFT &lt;test&gt; &amp; co"), std::string::npos);
@@ -54,7 +59,7 @@ TEST(Kml, HasAbsoluteAltitudesAndClosedRings) {
 }
 
 TEST(Kml, ADescriptionPropertyIsThePlacemarksDescriptionNotExtendedData) {
-    GeoFeature f{GeoFeature::Kind::line, "track", {{40.0, 9.7, 0}, {40.1, 9.9, 1000}}, {}};
+    GeoFeature f{GeoFeature::Kind::line, "track", {{40.0, 9.7, 0}, {40.1, 9.9, 1000}}, {}, {}};
     f.properties["description"] = "lead 18 h <run 00Z>";
     const std::string k = to_kml({f}, "doc");
     EXPECT_NE(k.find("<description>lead 18 h &lt;run 00Z&gt;</description>"), std::string::npos) << k;
@@ -74,7 +79,7 @@ TEST(TrajectoryWriter, GeoJsonAndKmlCarryEveryPointAndTheLastPoint) {
         pts[i].altitude_m = 300.0 * i;
     }
     std::ostringstream gj;
-    write_trajectory_geojson(gj, pts, "DTFT1", "a test & more");
+    write_trajectory_geojson(gj, pts, 0, "DTFT1", "a test & more");
     const auto j = nlohmann::json::parse(gj.str());
     ASSERT_EQ(j["features"].size(), 2u);
     EXPECT_EQ(j["features"][0]["geometry"]["coordinates"].size(), 3u);
@@ -83,7 +88,7 @@ TEST(TrajectoryWriter, GeoJsonAndKmlCarryEveryPointAndTheLastPoint) {
     EXPECT_EQ(j["features"][1]["geometry"]["type"], "Point");
     EXPECT_DOUBLE_EQ(j["features"][1]["properties"]["time_s"].get<double>(), 120.0);
     std::ostringstream kml;
-    write_trajectory_kml(kml, pts, "DTFT1", "a test & more");
+    write_trajectory_kml(kml, pts, 0, "DTFT1", "a test & more");
     const std::string k = kml.str();
     EXPECT_NE(k.find("<description>a test &amp; more</description>"), std::string::npos);
     EXPECT_NE(k.find("9.7400000,39.9500000,600.0"), std::string::npos);
@@ -125,7 +130,7 @@ TEST(Antimeridian, AnEllipseAcrossItIsAValidMultiPolygonThatHoldsTheSamePoints) 
         const double a = 2.0 * M_PI * i / 72;
         ring.push_back({-34.0 + 0.3 * std::sin(a), -180.1 + 0.3 * std::cos(a), 30000.0});
     }
-    GeoFeature f{GeoFeature::Kind::polygon, "ellipse", ring, {}};
+    GeoFeature f{GeoFeature::Kind::polygon, "ellipse", ring, {}, {}};
     const auto j = nlohmann::json::parse(to_geojson({f}));
     const auto& g = j["features"][0]["geometry"];
     ASSERT_EQ(g["type"], "MultiPolygon");
@@ -160,4 +165,33 @@ TEST(MarkupEscape, EscapesTheCharactersThatBreakXmlOrHtmlTextAndQuotedAttributes
     EXPECT_EQ(bdisp::report::markup_escape(R"(a<b>&"c" 30°N)"), "a&lt;b&gt;&amp;&quot;c&quot; 30°N");
     EXPECT_EQ(bdisp::report::markup_escape("&lt;"), "&amp;lt;");
     EXPECT_EQ(bdisp::report::markup_escape(""), "");
+}
+
+// The time of a track goes with its positions through the cut at the antimeridian: the cut point's
+// instant is linear in longitude, like its latitude, and "times" has the shape of the coordinates.
+TEST(Antimeridian, ATimedLineKeepsOneTimePerPositionAcrossTheCut) {
+    const std::vector<GeoPoint> track{{-34.0, -179.5, 0.0}, {-34.2, -179.9, 10000.0}, {-34.4, -180.3, 20000.0}};
+    const auto cut = bdisp::split_line_at_antimeridian(track, {1000.0, 1100.0, 1200.0});
+    ASSERT_EQ(cut.parts.size(), 2u);
+    ASSERT_EQ(cut.values.size(), 2u);
+    ASSERT_EQ(cut.values[0].size(), cut.parts[0].size());
+    ASSERT_EQ(cut.values[1].size(), cut.parts[1].size());
+    EXPECT_NEAR(cut.values[0].back(), 1125.0, 1e-9);  // a quarter of the way from -179.9 to -180.3
+    EXPECT_DOUBLE_EQ(cut.values[1].front(), cut.values[0].back());
+    EXPECT_DOUBLE_EQ(cut.values[1].back(), 1200.0);
+    EXPECT_THROW(bdisp::split_line_at_antimeridian(track, {1.0, 2.0}), bdisp::DataError);
+
+    GeoFeature f{GeoFeature::Kind::line, "drift", track, {}, {1000.0, 1100.0, 1200.0}};
+    const auto j = nlohmann::json::parse(to_geojson({f}));
+    const auto& g = j["features"][0];
+    ASSERT_EQ(g["geometry"]["type"], "MultiLineString");
+    ASSERT_EQ(g["properties"]["times"].size(), 2u);
+    for (std::size_t k = 0; k < 2; ++k)
+        EXPECT_EQ(g["properties"]["times"][k].size(), g["geometry"]["coordinates"][k].size());
+    EXPECT_EQ(g["properties"]["times"][0][0], "1970-01-01T00:16:40Z");
+    EXPECT_EQ(g["properties"]["times"][0][2], "1970-01-01T00:18:45Z");
+    const std::string k = to_kml({f}, "drift");
+    EXPECT_NE(k.find("<gx:MultiTrack>"), std::string::npos) << k;
+    EXPECT_NE(k.find("xmlns:gx=\"http://www.google.com/kml/ext/2.2\""), std::string::npos);
+    EXPECT_NE(k.find("<when>1970-01-01T00:18:45Z</when>"), std::string::npos) << k;
 }
