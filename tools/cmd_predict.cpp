@@ -193,6 +193,8 @@ private:
             if (!seen.insert(std::filesystem::absolute(path).lexically_normal()).second)
                 throw UsageError(fmt::format("--out: {} is given twice", path));
             std::string f = format.empty() ? format_of_extension(path) : format;
+            // A device (/dev/null, /dev/stdout) has no extension: CSV, the format a pipe reads.
+            if (f.empty() && path.rfind("/dev/", 0) == 0) f = "csv";
             if (f.empty())
                 throw UsageError(fmt::format(
                     "--out {}: the extension '{}' names no format; use .csv, .geojson, .kml or .json (Tawhiri), "
@@ -208,7 +210,8 @@ private:
         namespace fs = std::filesystem;
         std::error_code ec;
         if (fs::is_directory(path, ec)) throw DataError(fmt::format("the output file {} is a folder", path));
-        if (fs::exists(fs::symlink_status(path, ec)) && !force)
+        // A file is replaced only with --force; a device or FIFO (/dev/null, /dev/stdout) is written to.
+        if (fs::is_regular_file(path, ec) && !force)
             throw DataError(fmt::format("the output file {} exists; use --force to replace it", path));
         const fs::path parent = fs::path(path).parent_path();
         if (!parent.empty() && !fs::is_directory(parent, ec))
@@ -216,34 +219,52 @@ private:
                 fmt::format("cannot write the output file {}: the folder {} does not exist", path, parent.string()));
     }
 
-    /// Each text to its --out: all written to temporary files beside their targets first, then
-    /// renamed, so that a failure (a full disk) leaves no output half-written or missing among the others.
+    /// A target that is written in place rather than replaced: a device or FIFO (/dev/null,
+    /// /dev/stdout) or a symbolic link, as before several outputs were possible.
+    static bool written_in_place(const std::filesystem::path& target) {
+        std::error_code ec;
+        const auto st = std::filesystem::symlink_status(target, ec);
+        return std::filesystem::exists(st) && !std::filesystem::is_regular_file(st);
+    }
+
+    /// Each text to its --out: the files written to temporary files beside their targets first,
+    /// then renamed, so that a failure (a full disk) leaves no output half-written; devices and
+    /// links written in place after the temporaries succeeded.
     void write_all(const std::vector<std::string>& texts) const {
         namespace fs = std::filesystem;
-        std::vector<fs::path> temporaries;
-        auto discard = [&temporaries] {
+        std::vector<std::pair<fs::path, fs::path>> renames;  // temporary, target
+        auto discard = [&renames] {
             std::error_code ec;
-            for (const auto& t : temporaries) fs::remove(t, ec);
+            for (const auto& r : renames) fs::remove(r.first, ec);
+        };
+        auto write = [](const fs::path& path, const std::string& text) {
+            std::ofstream out(path, std::ios::binary | std::ios::trunc);
+            out << text;
+            out.close();
+            return static_cast<bool>(out);
         };
         for (std::size_t i = 0; i < m_outputs.size(); ++i) {
             const fs::path target(m_outputs[i].path);
+            if (written_in_place(target)) continue;
             fs::path tmp = target;
             tmp += ".part";
-            temporaries.push_back(tmp);
-            std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-            out << texts[i];
-            out.close();
-            if (!out) {
+            renames.emplace_back(tmp, target);
+            if (!write(tmp, texts[i])) {
                 discard();
                 throw DataError(fmt::format("writing the output file {} failed", m_outputs[i].path));
             }
         }
-        for (std::size_t i = 0; i < m_outputs.size(); ++i) {
+        for (std::size_t i = 0; i < m_outputs.size(); ++i)
+            if (written_in_place(m_outputs[i].path) && !write(m_outputs[i].path, texts[i])) {
+                discard();
+                throw DataError(fmt::format("writing the output file {} failed", m_outputs[i].path));
+            }
+        for (const auto& [tmp, target] : renames) {
             std::error_code ec;
-            fs::rename(temporaries[i], m_outputs[i].path, ec);
+            fs::rename(tmp, target, ec);
             if (ec) {
                 discard();
-                throw DataError(fmt::format("cannot write the output file {}: {}", m_outputs[i].path, ec.message()));
+                throw DataError(fmt::format("cannot write the output file {}: {}", target.string(), ec.message()));
             }
         }
     }

@@ -84,8 +84,7 @@ TEST(CliJsonSummaries, IngestAndStatsPrintTheRunSummaryTheCatalogStores) {
     stats_without.erase("site");
     EXPECT_EQ(stats_without, stored_summary(db, sj["run"].get<std::int64_t>()));
     // As many models as bdisp query lists for the run.
-    const auto models = nlohmann::json::parse(
-        run_bdisp("query --db " + q(db) + " --site arbatax --format json").out);
+    const auto models = nlohmann::json::parse(run_bdisp("query --db " + q(db) + " --site arbatax --format json").out);
     EXPECT_EQ(sj["models_stored"].get<std::size_t>(), models.size());
     const auto table = run_bdisp("stats --db " + q(db) + " --site arbatax --leads-h 6 --bootstrap 20");
     EXPECT_NE(table.out.find("lead_h"), std::string::npos) << table.out;

@@ -727,3 +727,15 @@ TEST(CliPredict, TawhiriJsonOfAFloatingRunHasAnAscentAndAFloatStage) {
         EXPECT_GT(utc_seconds(ascent[i]["datetime"].get<std::string>()),
                   utc_seconds(ascent[i - 1]["datetime"].get<std::string>()));
 }
+
+// A device is written in place (never renamed over) and needs no extension: CSV to /dev/stdout.
+TEST(CliPredict, ADeviceOutputIsWrittenInPlaceAsCsv) {
+    const Result r = run("predict --balloon " + sample("balloon-dtft1.json") +
+                         " --launch 2007-02-24T10:00Z --to-altitude-m 1000 --out /dev/stdout --out /dev/null");
+    ASSERT_EQ(r.code, 0) << r.output;
+    // stdout and stderr together: the header on a line of its own.
+    EXPECT_NE(r.output.find(std::string("\n") + bdisp::report::trajectory_csv_header + "\n"), std::string::npos)
+        << r.output.substr(0, 300);
+    EXPECT_FALSE(std::filesystem::exists("/dev/null.part"));
+    EXPECT_FALSE(std::filesystem::is_regular_file("/dev/null"));
+}
