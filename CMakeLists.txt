@@ -78,6 +78,14 @@ find_package(CLI11 REQUIRED)
 find_package(nlohmann_json REQUIRED)
 find_package(fmt REQUIRED)
 find_package(Threads REQUIRED)
+# MPI for `mpirun -np N bdisp ingest|stats` (docs/cluster.md): on when found (Debian: libopenmpi-dev);
+# OFF builds the serial bdisp, which works as it always did.
+find_package(MPI QUIET COMPONENTS CXX)
+option(BDISP_MPI "Build bdisp with MPI (mpirun -np N bdisp ingest/stats)" ${MPI_CXX_FOUND})
+if(BDISP_MPI AND NOT MPI_CXX_FOUND)
+  message(FATAL_ERROR "BDISP_MPI=ON but no MPI was found (Debian: apt-get install libopenmpi-dev openmpi-bin)")
+endif()
+message(STATUS "bdisp: MPI ${BDISP_MPI}")
 
 add_subdirectory(core)
 add_subdirectory(model)

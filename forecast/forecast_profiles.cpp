@@ -3,13 +3,13 @@
 
 #include "core/constants.hpp"
 #include "core/error.hpp"
+#include "core/wire.hpp"
 #include "ingest/grib_decoder.hpp"
 #include "ingest/grib_file.hpp"
 #include "ingest/isolated_decoder.hpp"
 #include "ingest/message_info.hpp"
 #include "ingest/profile_assembler.hpp"
 #include "ingest/site_interpolator.hpp"
-#include "ingest/wire.hpp"
 
 #include <fmt/core.h>
 #include <fmt/format.h>
@@ -350,7 +350,7 @@ FileLattice decode_lattice_file(const fs::path& f, const ForecastLattice& shape,
 
 // The request of decode_lattice_in_worker: the file, the lattice, the filter.
 std::string lattice_request(const fs::path& f, const ForecastLattice& shape, const RunFilter& filter) {
-    ingest::wire::Writer w;
+    wire::Writer w;
     w.str(f.string());
     w.doubles(shape.lats_deg);
     w.doubles(shape.lons_deg);
@@ -364,7 +364,7 @@ std::string lattice_request(const fs::path& f, const ForecastLattice& shape, con
 }
 
 std::string put_file_lattice(const FileLattice& r) {
-    ingest::wire::Writer w;
+    wire::Writer w;
     w.raw<long>(r.n_messages);
     w.raw<std::uint64_t>(r.runs.size());
     for (auto run : r.runs) w.raw<UtcSeconds>(run);
@@ -399,7 +399,7 @@ std::string put_file_lattice(const FileLattice& r) {
 }
 
 FileLattice get_file_lattice(const std::string& bytes) {
-    ingest::wire::Reader in(bytes);
+    wire::Reader in(bytes);
     FileLattice r;
     r.n_messages = in.raw<long>();
     const auto n_runs = in.raw<std::uint64_t>();
@@ -447,7 +447,7 @@ ingest::WorkerHandler lattice_decode_handler() {
     };
     auto state = std::make_shared<State>();
     return [state](const std::string& payload, const std::function<void(long)>& on_message) {
-        ingest::wire::Reader in(payload);
+        wire::Reader in(payload);
         const fs::path f = in.str();
         ForecastLattice shape;
         shape.lats_deg = in.doubles();

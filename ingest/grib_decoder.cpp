@@ -13,13 +13,18 @@
 namespace bdisp::ingest {
 
 SiteDecoder::SiteDecoder(double site_lat_deg, double site_lon_deg, DecodeOptions options)
-    : m_options(options),
-      m_cache(std::make_shared<SiteWeightCache>(site_lat_deg, site_lon_deg, options.interp)),
-      m_concepts(std::make_shared<ConceptCache>()) {
-    if (!(site_lat_deg >= -90.0 && site_lat_deg <= 90.0))
-        throw DataError(fmt::format("site latitude {} is outside -90..90 degrees", site_lat_deg));
-    if (!(site_lon_deg >= -360.0 && site_lon_deg <= 360.0))
-        throw DataError(fmt::format("site longitude {} is outside -360..360 degrees", site_lon_deg));
+    : SiteDecoder(std::vector<SitePosition>{{site_lat_deg, site_lon_deg}}, options) {}
+
+SiteDecoder::SiteDecoder(const std::vector<SitePosition>& sites, DecodeOptions options)
+    : m_options(options), m_concepts(std::make_shared<ConceptCache>()) {
+    if (sites.empty()) throw DataError("a site decoder needs at least one site");
+    for (const SitePosition& s : sites) {
+        if (!(s.lat_deg >= -90.0 && s.lat_deg <= 90.0))
+            throw DataError(fmt::format("site latitude {} is outside -90..90 degrees", s.lat_deg));
+        if (!(s.lon_deg >= -360.0 && s.lon_deg <= 360.0))
+            throw DataError(fmt::format("site longitude {} is outside -360..360 degrees", s.lon_deg));
+        m_caches.push_back(std::make_shared<SiteWeightCache>(s.lat_deg, s.lon_deg, options.interp));
+    }
 }
 
 namespace {
@@ -168,70 +173,97 @@ std::optional<double> site_value(const GribFile& grib, const GribMessage& msg, c
 FileDecodeResult SiteDecoder::decode_file(const std::filesystem::path& path,
                                           const std::function<void(long)>& on_message) const {
     GribFile file(path, m_options.headers_only && m_options.interp == InterpMethod::bilinear);
-    return decode(file, on_message);
+    return std::move(decode(file, on_message, true).sites.front());
+}
+
+SitesDecodeResult SiteDecoder::decode_sites(const std::filesystem::path& path,
+                                            const std::function<void(long)>& on_message) const {
+    GribFile file(path, m_options.headers_only && m_options.interp == InterpMethod::bilinear);
+    return decode(file, on_message, m_caches.size() == 1);
 }
 
 FileDecodeResult SiteDecoder::decode_bytes(const unsigned char* data, std::size_t size, const std::string& name) const {
     GribFile file(data, size, name, m_options.headers_only && m_options.interp == InterpMethod::bilinear);
-    return decode(file, {});
+    return std::move(decode(file, {}, true).sites.front());
 }
 
-FileDecodeResult SiteDecoder::decode(GribFile& file, const std::function<void(long)>& on_message) const {
-    FileDecodeResult out;
-    out.path = file.path();
+SitesDecodeResult SiteDecoder::decode(GribFile& file, const std::function<void(long)>& on_message,
+                                      bool each_site_throws) const {
+    const std::size_t n_sites = m_caches.size();
+    SitesDecodeResult all;
+    all.sites.resize(n_sites);
+    all.errors.resize(n_sites);
+    for (auto& out : all.sites) out.path = file.path();
+    const std::string& path = file.path();
     const SelectOptions select{m_options.analysis_from_step0};
     std::shared_ptr<const std::vector<double>> last_pv;
     std::vector<double> field;  // a whole field decoded by ecCodes (site_value), reused
     if (on_message) on_message(1);
     while (auto msg = file.next()) {
         codes_handle* h = msg->get();
-        ++out.n_messages;
-        Classification c = classify_message(h, select, out.path, msg->index, m_concepts.get());
+        for (auto& out : all.sites) ++out.n_messages;
+        Classification c = classify_message(h, select, path, msg->index, m_concepts.get());
         if (!c.slot) {
-            ++out.n_skipped;
-            ++out.skip_reasons[c.skip_reason];
+            for (auto& out : all.sites) {
+                ++out.n_skipped;
+                ++out.skip_reasons[c.skip_reason];
+            }
             if (on_message) on_message(msg->index + 1);
             continue;
         }
-        const auto weights = m_cache->weights(h, msg->grid_key, out.path, msg->index);
-        const std::optional<double> value = site_value(file, *msg, *weights, field);
-        if (!value) {
-            ++out.n_skipped;
-            ++out.skip_reasons["missing at the site (bitmap)"];
-            long n_values = -1, n_points = -1;
-            const bool counted = codes_get_long(h, "numberOfValues", &n_values) == CODES_SUCCESS &&
-                                 codes_get_long(h, "numberOfDataPoints", &n_points) == CODES_SUCCESS;
-            out.notes.push_back(fmt::format(
-                "message {}, {} at {}, is not stored: its bitmap marks every grid point around the site missing{}",
-                msg->index, c.slot->variable, level_text(c.slot->level_type, c.slot->level),
-                counted ? fmt::format(" ({} of the field's {} points have a value)", n_values, n_points)
-                        : std::string()));
-            if (on_message) on_message(msg->index + 1);
-            continue;
-        }
-        FieldValue fv;
-        fv.key = c.slot->key;
-        fv.level_type = c.slot->level_type;
-        fv.level = c.slot->level;
-        fv.variable = std::move(c.slot->variable);
-        fv.message_index = msg->index;
-        fv.file = out.path;
-        fv.value = *value;
-        if (fv.level_type == LevelType::hybrid) {
+        std::shared_ptr<const std::vector<double>> pv;
+        if (c.slot->level_type == LevelType::hybrid) {
             size_t n_pv = 0;
             if (codes_get_size(h, "pv", &n_pv) == CODES_SUCCESS && n_pv > 0) {
-                std::vector<double> pv(n_pv);
-                check(codes_get_double_array(h, "pv", pv.data(), &n_pv), "cannot read the PV array", out.path,
-                      msg->index, "pv");
-                if (!last_pv || *last_pv != pv) last_pv = std::make_shared<const std::vector<double>>(std::move(pv));
-                fv.pv = last_pv;
+                std::vector<double> a(n_pv);
+                check(codes_get_double_array(h, "pv", a.data(), &n_pv), "cannot read the PV array", path, msg->index,
+                      "pv");
+                if (!last_pv || *last_pv != a) last_pv = std::make_shared<const std::vector<double>>(std::move(a));
+                pv = last_pv;
             }
         }
-        out.values.push_back(std::move(fv));
-        ++out.n_used;
+        for (std::size_t s = 0; s < n_sites; ++s) {
+            if (!all.errors[s].empty()) continue;  // this site failed on an earlier message
+            FileDecodeResult& out = all.sites[s];
+            std::optional<double> value;
+            try {
+                const auto weights = m_caches[s]->weights(h, msg->grid_key, path, msg->index);
+                value = site_value(file, *msg, *weights, field);
+            } catch (const Error& e) {
+                if (each_site_throws) throw;
+                all.errors[s] = e.what();
+                out = FileDecodeResult{};
+                out.path = path;
+                continue;
+            }
+            if (!value) {
+                ++out.n_skipped;
+                ++out.skip_reasons["missing at the site (bitmap)"];
+                long n_values = -1, n_points = -1;
+                const bool counted = codes_get_long(h, "numberOfValues", &n_values) == CODES_SUCCESS &&
+                                     codes_get_long(h, "numberOfDataPoints", &n_points) == CODES_SUCCESS;
+                out.notes.push_back(fmt::format(
+                    "message {}, {} at {}, is not stored: its bitmap marks every grid point around the site missing{}",
+                    msg->index, c.slot->variable, level_text(c.slot->level_type, c.slot->level),
+                    counted ? fmt::format(" ({} of the field's {} points have a value)", n_values, n_points)
+                            : std::string()));
+                continue;
+            }
+            FieldValue fv;
+            fv.key = c.slot->key;
+            fv.level_type = c.slot->level_type;
+            fv.level = c.slot->level;
+            fv.variable = c.slot->variable;
+            fv.message_index = msg->index;
+            fv.file = path;
+            fv.value = *value;
+            fv.pv = pv;
+            out.values.push_back(std::move(fv));
+            ++out.n_used;
+        }
         if (on_message) on_message(msg->index + 1);
     }
-    return out;
+    return all;
 }
 
 std::string nothing_used_text(const FileDecodeResult& r) {

@@ -46,12 +46,30 @@ struct FileDecodeResult {
 /// the file has none.
 std::string nothing_used_text(const FileDecodeResult& r);
 
-/// Decodes files for one site. Reuses interpolation weights across messages and files of the same
-/// grid geometry. Thread-safe: several threads may call decode_file on one decoder.
+/// A site's position, degrees: latitude in [-90, 90], longitude in either convention.
+struct SitePosition {
+    double lat_deg = 0.0;
+    double lon_deg = 0.0;
+};
+
+/// What one file gave for each site of a decoder of several sites.
+struct SitesDecodeResult {
+    std::vector<FileDecodeResult> sites;  ///< one per site, in the decoder's order
+    /// One per site: empty, or the sentence the decode of that site alone would have thrown (the
+    /// site outside the grid, a stencil point outside the values); that site's result is then empty.
+    std::vector<std::string> errors;
+};
+
+/// Decodes files for one site, or for several from one read of each message (each message is
+/// classified once and its values read at every site's stencil). Reuses interpolation weights
+/// across messages and files of the same grid geometry. Thread-safe: several threads may call
+/// decode_file on one decoder.
 class SiteDecoder {
 public:
     /// site_lat_deg in [-90, 90]; site_lon_deg in either convention (-180..180 or 0..360).
     SiteDecoder(double site_lat_deg, double site_lon_deg, DecodeOptions options = {});
+    /// Several sites, at least one; each as the one-site constructor checks it.
+    explicit SiteDecoder(const std::vector<SitePosition>& sites, DecodeOptions options = {});
 
     /// Streams the messages of the file, classifies each (classify_message) and reads the values
     /// of wanted messages only at the few grid points the site needs. Throws DataError/GribError
@@ -59,21 +77,30 @@ public:
     /// a spectral field, a site outside the grid; nothing is returned for a file that fails.
     /// on_message (optional) is called with each message's number before it is decoded (the
     /// supervisor of an isolated decode names the message a crash happened in).
+    /// Of a decoder of several sites: the first site's result.
     FileDecodeResult decode_file(const std::filesystem::path& path,
                                  const std::function<void(long)>& on_message = {}) const;
+
+    /// Every site's result from one read of the file. Throws, as decode_file, for what fails for the
+    /// file whatever the site (not GRIB, truncated, ...); what fails for one site only is that
+    /// site's entry of SitesDecodeResult::errors, and the other sites go on.
+    SitesDecodeResult decode_sites(const std::filesystem::path& path,
+                                   const std::function<void(long)>& on_message = {}) const;
 
     /// The same for a file's bytes in memory, read as the file `name` (the fuzz target: no file
     /// written per input).
     FileDecodeResult decode_bytes(const unsigned char* data, std::size_t size, const std::string& name) const;
 
     const DecodeOptions& options() const noexcept { return m_options; }
+    std::size_t n_sites() const noexcept { return m_caches.size(); }
     /// Number of distinct grid geometries seen so far.
-    std::size_t n_grids() const { return m_cache->size(); }
+    std::size_t n_grids() const { return m_caches.front()->size(); }
 
 private:
-    FileDecodeResult decode(GribFile& file, const std::function<void(long)>& on_message) const;
+    // each_site_throws: a site's error is thrown (one site); else kept in the result's errors.
+    SitesDecodeResult decode(GribFile& file, const std::function<void(long)>& on_message, bool each_site_throws) const;
     DecodeOptions m_options;
-    std::shared_ptr<SiteWeightCache> m_cache;
+    std::vector<std::shared_ptr<SiteWeightCache>> m_caches;  // one per site
     std::shared_ptr<ConceptCache> m_concepts;
 };
 

@@ -1,7 +1,7 @@
 #include "ingest/isolated_decoder.hpp"
 
 #include "core/error.hpp"
-#include "ingest/wire.hpp"
+#include "core/wire.hpp"
 
 #include <fmt/format.h>
 
@@ -107,35 +107,7 @@ void put_result(wire::Writer& o, const FileDecodeResult& r) {
     }
     o.raw<std::uint64_t>(r.notes.size());
     for (const auto& n : r.notes) o.str(n);
-    // The PV arrays a file's values share are sent once each.
-    std::vector<const std::vector<double>*> pvs;
-    o.raw<std::uint64_t>(r.values.size());
-    for (const auto& v : r.values) {
-        o.raw<int>(static_cast<int>(v.key.kind));
-        o.raw(v.key.base_time);
-        o.raw(v.key.step_h);
-        o.raw(v.key.ensemble_number);
-        o.raw<int>(static_cast<int>(v.level_type));
-        o.raw(v.level);
-        o.str(v.variable);
-        o.raw(v.value);
-        o.raw(v.message_index);
-        o.str(v.file);
-        long pv_index = -1;
-        if (v.pv) {
-            for (std::size_t k = 0; k < pvs.size(); ++k)
-                if (pvs[k] == v.pv.get()) pv_index = static_cast<long>(k);
-            if (pv_index < 0) {
-                pv_index = static_cast<long>(pvs.size());
-                pvs.push_back(v.pv.get());
-                o.raw<long>(-2);  // a new PV array follows
-                o.raw<std::uint64_t>(v.pv->size());
-                for (double x : *v.pv) o.raw(x);
-                continue;
-            }
-        }
-        o.raw<long>(pv_index);
-    }
+    wire::put_field_values(o, r.values);
 }
 
 FileDecodeResult get_result(wire::Reader& in) {
@@ -151,32 +123,7 @@ FileDecodeResult get_result(wire::Reader& in) {
     }
     const auto n_notes = in.raw<std::uint64_t>();
     for (std::uint64_t i = 0; i < n_notes; ++i) r.notes.push_back(in.str());
-    std::vector<std::shared_ptr<const std::vector<double>>> pvs;
-    const auto n_values = in.raw<std::uint64_t>();
-    r.values.reserve(n_values);
-    for (std::uint64_t i = 0; i < n_values; ++i) {
-        FieldValue v;
-        v.key.kind = static_cast<ProfileKind>(in.raw<int>());
-        v.key.base_time = in.raw<decltype(v.key.base_time)>();
-        v.key.step_h = in.raw<double>();
-        v.key.ensemble_number = in.raw<long>();
-        v.level_type = static_cast<LevelType>(in.raw<int>());
-        v.level = in.raw<double>();
-        v.variable = in.str();
-        v.value = in.raw<double>();
-        v.message_index = in.raw<long>();
-        v.file = in.str();
-        const long pv = in.raw<long>();
-        if (pv == -2) {
-            auto a = std::make_shared<std::vector<double>>(in.raw<std::uint64_t>());
-            for (double& x : *a) x = in.raw<double>();
-            pvs.push_back(std::move(a));
-            v.pv = pvs.back();
-        } else if (pv >= 0 && static_cast<std::size_t>(pv) < pvs.size()) {
-            v.pv = pvs[static_cast<std::size_t>(pv)];
-        }
-        r.values.push_back(std::move(v));
-    }
+    r.values = wire::get_field_values(in);
     return r;
 }
 
@@ -345,44 +292,84 @@ IsolatedDecoder::IsolatedDecoder(double site_lat_deg, double site_lon_deg, Decod
 
 IsolatedDecoder::IsolatedDecoder(double site_lat_deg, double site_lon_deg, DecodeOptions options,
                                  std::shared_ptr<const WorkerPool> workers)
-    : m_lat(site_lat_deg), m_lon(site_lon_deg), m_options(options), m_workers(std::move(workers)) {
-    (void)SiteDecoder(site_lat_deg, site_lon_deg, options);  // the same checks of the site, here
+    : m_sites{{site_lat_deg, site_lon_deg}}, m_options(options), m_workers(std::move(workers)) {
+    (void)SiteDecoder(m_sites, options);  // the same checks of the site, here
+}
+
+IsolatedDecoder::IsolatedDecoder(std::vector<SitePosition> sites, DecodeOptions options, IsolationOptions isolation)
+    : m_sites(std::move(sites)),
+      m_options(options),
+      m_workers(std::make_shared<const WorkerPool>(std::move(isolation))) {
+    (void)SiteDecoder(m_sites, options);
 }
 
 FileDecodeResult IsolatedDecoder::decode_file(const std::filesystem::path& path) const {
+    SitesDecodeResult r = decode_sites(path);
+    if (!r.errors.front().empty()) throw DataError(r.errors.front());
+    return std::move(r.sites.front());
+}
+
+SitesDecodeResult IsolatedDecoder::decode_sites(const std::filesystem::path& path) const {
     wire::Writer q;
-    q.raw(m_lat);
-    q.raw(m_lon);
+    q.raw<std::uint64_t>(m_sites.size());
+    for (const SitePosition& s : m_sites) {
+        q.raw(s.lat_deg);
+        q.raw(s.lon_deg);
+    }
     q.u8(m_options.interp == InterpMethod::nearest ? 1 : 0);
     q.u8(m_options.analysis_from_step0 ? 1 : 0);
     q.str(path.string());
     const std::string result = m_workers->call(site_decode_request, q.bytes(), path.string());
     wire::Reader in(result);
-    return get_result(in);
+    SitesDecodeResult r;
+    const auto n = in.raw<std::uint64_t>();
+    if (n != m_sites.size())
+        throw DataError(
+            fmt::format("the decoding worker of {} sent {} sites' results for {}", path.string(), n, m_sites.size()));
+    for (std::uint64_t i = 0; i < n; ++i) {
+        r.sites.push_back(get_result(in));
+        r.errors.push_back(in.str());
+    }
+    return r;
 }
 
 namespace {
 
 // The site decode in the worker; the decoder (and its weight and concept caches) is kept while the
-// site and options stay the same.
+// sites and options stay the same.
 WorkerHandler site_decode_handler() {
     auto decoder = std::make_shared<std::optional<SiteDecoder>>();
-    auto last = std::make_shared<std::tuple<double, double, DecodeOptions>>();
+    auto last = std::make_shared<std::tuple<std::vector<double>, DecodeOptions>>();
     return [decoder, last](const std::string& payload, const std::function<void(long)>& on_message) {
         wire::Reader in(payload);
-        const double lat = in.raw<double>(), lon = in.raw<double>();
+        const auto n_sites = in.raw<std::uint64_t>();
+        if (n_sites == 0 || n_sites > (payload.size() / (2 * sizeof(double))))
+            throw DataError(fmt::format("the decoding worker got a request for {} sites", n_sites));
+        std::vector<SitePosition> sites(n_sites);
+        std::vector<double> positions;
+        for (auto& s : sites) {
+            s.lat_deg = in.raw<double>();
+            s.lon_deg = in.raw<double>();
+            positions.push_back(s.lat_deg);
+            positions.push_back(s.lon_deg);
+        }
         DecodeOptions options;
         options.interp = in.u8() == 1 ? InterpMethod::nearest : InterpMethod::bilinear;
         options.analysis_from_step0 = in.u8() == 1;
         const std::string path = in.str();
-        auto& [llat, llon, lopt] = *last;
-        if (!*decoder || lat != llat || lon != llon || options.interp != lopt.interp ||
+        auto& [lpos, lopt] = *last;
+        if (!*decoder || positions != lpos || options.interp != lopt.interp ||
             options.analysis_from_step0 != lopt.analysis_from_step0) {
-            decoder->emplace(lat, lon, options);
-            *last = {lat, lon, options};
+            decoder->emplace(sites, options);
+            *last = {positions, options};
         }
+        const SitesDecodeResult r = (*decoder)->decode_sites(path, on_message);
         wire::Writer o;
-        put_result(o, (*decoder)->decode_file(path, on_message));
+        o.raw<std::uint64_t>(r.sites.size());
+        for (std::size_t i = 0; i < r.sites.size(); ++i) {
+            put_result(o, r.sites[i]);
+            o.str(r.errors[i]);
+        }
         return o.take();
     };
 }

@@ -54,25 +54,30 @@ private:
     mutable long m_started = 0;
 };
 
-/// The same results as SiteDecoder::decode_file (bit for bit: the worker runs that function and
-/// sends its doubles as bytes), each file decoded in a worker process of a WorkerPool.
-/// Thread-safe.
+/// The same results as SiteDecoder::decode_file and decode_sites (bit for bit: the worker runs
+/// those functions and sends its doubles as bytes), each file decoded in a worker process of a
+/// WorkerPool. Thread-safe.
 class IsolatedDecoder {
 public:
     IsolatedDecoder(double site_lat_deg, double site_lon_deg, DecodeOptions options, IsolationOptions isolation = {});
     /// Decodes in the workers of `workers` (shared with other decoders).
     IsolatedDecoder(double site_lat_deg, double site_lon_deg, DecodeOptions options,
                     std::shared_ptr<const WorkerPool> workers);
+    /// Several sites, decoded from one read of each file (SiteDecoder::decode_sites).
+    IsolatedDecoder(std::vector<SitePosition> sites, DecodeOptions options, IsolationOptions isolation = {});
 
-    /// Decodes the file in a worker. Throws what decode_file throws (DataError, GribError with the
-    /// same sentence), and what WorkerPool::call throws for a crash or a timeout.
+    /// Decodes the file in a worker (of a decoder of several sites: the first site's result).
+    /// Throws what decode_file throws (DataError, GribError with the same sentence), and what
+    /// WorkerPool::call throws for a crash or a timeout.
     FileDecodeResult decode_file(const std::filesystem::path& path) const;
+    /// Every site's result (SiteDecoder::decode_sites); throws as decode_file.
+    SitesDecodeResult decode_sites(const std::filesystem::path& path) const;
 
     /// Worker processes started so far (for tests and benchmarks).
     long n_workers_started() const { return m_workers->n_workers_started(); }
 
 private:
-    double m_lat, m_lon;
+    std::vector<SitePosition> m_sites;
     DecodeOptions m_options;
     std::shared_ptr<const WorkerPool> m_workers;
 };
@@ -83,7 +88,7 @@ private:
 using WorkerHandler =
     std::function<std::string(const std::string& payload, const std::function<void(long)>& on_message)>;
 
-/// The request kind of IsolatedDecoder (SiteDecoder::decode_file), built into every worker.
+/// The request kind of IsolatedDecoder (SiteDecoder::decode_sites), built into every worker.
 inline constexpr char site_decode_request = 'S';
 
 /// The worker's side: reads requests from fd, runs each with the handler of its kind (the site

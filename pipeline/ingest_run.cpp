@@ -1,15 +1,18 @@
 #include "pipeline/ingest_run.hpp"
 
 #include "core/error.hpp"
+#include "core/wire.hpp"
 #include "db/content_hash.hpp"
+
+#include <fmt/format.h>
 
 #include <sys/stat.h>
 
 #include <algorithm>
-#include <atomic>
 #include <chrono>
 #include <condition_variable>
 #include <cstring>
+#include <map>
 #include <mutex>
 #include <set>
 #include <thread>
@@ -17,14 +20,22 @@
 namespace bdisp::pipeline {
 namespace {
 
-enum class Outcome { pending, skipped, decoded, failed };
+enum class Outcome : unsigned { pending, skipped, decoded, failed };
 
-struct Slot {
+struct SiteSlot {
     Outcome outcome = Outcome::pending;
-    db::SourceFile file;
     db::DecodedFile decoded;
     std::string error;
 };
+
+struct Slot {
+    bool ready = false;
+    db::SourceFile file;
+    std::vector<SiteSlot> sites;
+};
+
+// The ok sources of each site: path -> (content hash, decode options).
+using Known = std::vector<std::map<std::string, std::pair<std::string, std::string>>>;
 
 db::SourceFile describe_file(const std::filesystem::path& path, const std::string& decode_options) {
     struct stat st {};
@@ -40,137 +51,324 @@ db::SourceFile describe_file(const std::filesystem::path& path, const std::strin
     return f;
 }
 
+// Stats and hashes the file, skips the sites whose ok source matches, decodes it for the others.
+Slot make_slot(const std::filesystem::path& path, const Known& known, const SitesFileDecoder& decode,
+               const std::string& decode_options) {
+    Slot s;
+    s.sites.resize(known.size());
+    try {
+        s.file = describe_file(path, decode_options);
+        bool any = false;
+        for (std::size_t k = 0; k < known.size(); ++k) {
+            const auto it = known[k].find(s.file.path);
+            if (it != known[k].end() && it->second.first == s.file.content_hash &&
+                it->second.second == s.file.decode_options)
+                s.sites[k].outcome = Outcome::skipped;
+            else
+                any = true;
+        }
+        if (any) {
+            std::vector<SiteDecoded> d = decode(path);
+            if (d.size() != known.size())
+                throw DataError(fmt::format("the decoder of {} gave {} sites' values for {}", path.string(), d.size(),
+                                            known.size()));
+            for (std::size_t k = 0; k < known.size(); ++k) {
+                if (s.sites[k].outcome == Outcome::skipped) continue;
+                s.sites[k].outcome = d[k].error.empty() ? Outcome::decoded : Outcome::failed;
+                s.sites[k].error = std::move(d[k].error);
+                s.sites[k].decoded = std::move(d[k].decoded);
+            }
+        }
+    } catch (const std::exception& e) {
+        for (auto& site : s.sites) {
+            if (site.outcome == Outcome::skipped) continue;
+            site = SiteSlot{Outcome::failed, {}, e.what()};
+        }
+        if (s.file.path.empty()) s.file.path = path.string();
+    }
+    s.ready = true;
+    return s;
+}
+
+// Decodes the files `share` (indexes into `files`, increasing) on worker threads, at most a window
+// of them ahead of the consumer, which takes them in that order.
+class DecodeQueue {
+public:
+    DecodeQueue(const std::vector<std::filesystem::path>& files, std::vector<std::size_t> share, const Known& known,
+                const SitesFileDecoder& decode, const IngestOptions& options)
+        : m_files(files),
+          m_share(std::move(share)),
+          m_known(known),
+          m_decode(decode),
+          m_options(options),
+          m_slots(m_share.size()),
+          m_window(static_cast<std::size_t>(options.n_threads) * 4) {
+        const std::size_t n_threads = std::min<std::size_t>(static_cast<std::size_t>(options.n_threads),
+                                                            std::max<std::size_t>(m_share.size(), 1));
+        for (std::size_t t = 0; t < n_threads; ++t) m_threads.emplace_back([this] { work(); });
+    }
+    // Stops and joins the workers on every way out, exceptions included.
+    ~DecodeQueue() {
+        {
+            std::lock_guard lock(m_mutex);
+            m_stop = true;
+        }
+        m_window_moved.notify_all();
+        m_threads.clear();  // joins
+    }
+    DecodeQueue(const DecodeQueue&) = delete;
+    DecodeQueue& operator=(const DecodeQueue&) = delete;
+
+    // The next file of the share, when decoded.
+    Slot take() {
+        Slot s;
+        {
+            std::unique_lock lock(m_mutex);
+            const std::size_t k = m_next_to_take;
+            m_slot_ready.wait(lock, [&] { return m_slots[k].ready; });
+            s = std::move(m_slots[k]);
+            m_slots[k] = Slot{};
+            m_next_to_take = k + 1;
+        }
+        m_window_moved.notify_all();
+        return s;
+    }
+
+private:
+    void work() {
+        for (;;) {
+            std::size_t k;
+            {
+                std::unique_lock lock(m_mutex);
+                m_window_moved.wait(lock, [&] { return m_stop || m_next_to_claim < m_next_to_take + m_window; });
+                if (m_stop || m_next_to_claim >= m_share.size()) return;
+                k = m_next_to_claim++;
+            }
+            Slot s = make_slot(m_files[m_share[k]], m_known, m_decode, m_options.decode_options);
+            {
+                std::lock_guard lock(m_mutex);
+                m_slots[k] = std::move(s);
+            }
+            m_slot_ready.notify_all();
+        }
+    }
+
+    const std::vector<std::filesystem::path>& m_files;
+    const std::vector<std::size_t> m_share;
+    const Known& m_known;
+    const SitesFileDecoder& m_decode;
+    const IngestOptions& m_options;
+    std::vector<Slot> m_slots;
+    const std::size_t m_window;  // decoded files wait in memory for their turn; this bounds how many
+    std::mutex m_mutex;
+    std::condition_variable m_slot_ready;    // a worker finished a slot
+    std::condition_variable m_window_moved;  // the consumer took a slot
+    std::size_t m_next_to_claim = 0;
+    std::size_t m_next_to_take = 0;
+    bool m_stop = false;
+    std::vector<std::jthread> m_threads;
+};
+
+std::string encode_known(const Known& known) {
+    wire::Writer o;
+    o.raw<std::uint64_t>(known.size());
+    for (const auto& site : known) {
+        o.raw<std::uint64_t>(site.size());
+        for (const auto& [path, id] : site) {
+            o.str(path);
+            o.str(id.first);
+            o.str(id.second);
+        }
+    }
+    return o.take();
+}
+
+Known decode_known(const std::string& bytes) {
+    wire::Reader in(bytes);
+    Known known(in.raw<std::uint64_t>());
+    for (auto& site : known) {
+        const auto n = in.raw<std::uint64_t>();
+        for (std::uint64_t i = 0; i < n; ++i) {
+            std::string path = in.str();
+            std::string hash = in.str();
+            site[path] = {std::move(hash), in.str()};
+        }
+    }
+    return known;
+}
+
+std::string encode_slot(std::size_t index, const Slot& s) {
+    wire::Writer o;
+    o.raw<std::uint64_t>(index);
+    o.str(s.file.path);
+    o.raw(s.file.size_bytes);
+    o.raw(s.file.mtime);
+    o.str(s.file.content_hash);
+    o.str(s.file.decode_options);
+    o.raw<std::uint64_t>(s.sites.size());
+    for (const SiteSlot& site : s.sites) {
+        o.u8(static_cast<unsigned>(site.outcome));
+        o.str(site.error);
+        o.raw(site.decoded.n_messages);
+        o.raw(site.decoded.n_skipped);
+        o.raw<std::uint64_t>(site.decoded.notes.size());
+        for (const auto& n : site.decoded.notes) o.str(n);
+        wire::put_field_values(o, site.decoded.values);
+    }
+    return o.take();
+}
+
+Slot decode_slot(const std::string& bytes, std::size_t expected_index, std::size_t n_sites, int from) {
+    wire::Reader in(bytes);
+    const auto index = in.raw<std::uint64_t>();
+    Slot s;
+    s.file.path = in.str();
+    s.file.size_bytes = in.raw<std::int64_t>();
+    s.file.mtime = in.raw<UtcSeconds>();
+    s.file.content_hash = in.str();
+    s.file.decode_options = in.str();
+    s.sites.resize(in.raw<std::uint64_t>());
+    if (index != expected_index || s.sites.size() != n_sites)
+        throw DataError(fmt::format("rank {} sent file {} for {} sites where rank 0 waited for file {} for {} sites",
+                                    from, index, s.sites.size(), expected_index, n_sites));
+    for (SiteSlot& site : s.sites) {
+        site.outcome = static_cast<Outcome>(in.u8());
+        site.error = in.str();
+        site.decoded.n_messages = in.raw<long>();
+        site.decoded.n_skipped = in.raw<long>();
+        const auto n_notes = in.raw<std::uint64_t>();
+        for (std::uint64_t i = 0; i < n_notes; ++i) site.decoded.notes.push_back(in.str());
+        site.decoded.values = wire::get_field_values(in);
+    }
+    s.ready = true;
+    return s;
+}
+
+void sort_unique(std::vector<std::filesystem::path>& files) {
+    std::sort(files.begin(), files.end());
+    files.erase(std::unique(files.begin(), files.end()), files.end());
+}
+
+void check_threads(const IngestOptions& options) {
+    if (options.n_threads < 1 || options.n_threads > 64)
+        throw DataError("the number of decoding threads must be in 1..64, not " + std::to_string(options.n_threads));
+}
+
+std::vector<std::size_t> share_of(int rank, int n_ranks, std::size_t n_files) {
+    std::vector<std::size_t> share;
+    for (std::size_t i = 0; i < n_files; ++i)
+        if (owner_rank(i, n_ranks) == rank) share.push_back(i);
+    return share;
+}
+
+// Texts said once for every site that has them, else prefixed with the site.
+void add_site_texts(const std::vector<std::pair<std::string, std::vector<std::string>>>& by_site, std::size_t n_sites,
+                    std::vector<std::string>& out) {
+    std::map<std::string, std::size_t> count;
+    for (const auto& [site, texts] : by_site)
+        for (const auto& t : std::set<std::string>(texts.begin(), texts.end())) ++count[t];
+    std::set<std::string> said;
+    for (const auto& [site, texts] : by_site)
+        for (const auto& t : texts) {
+            if (n_sites == 1 || (count[t] == n_sites && by_site.size() == n_sites)) {
+                if (said.insert(t).second) out.push_back(t);
+            } else {
+                out.push_back(fmt::format("site '{}': {}", site, t));
+            }
+        }
+}
+
 }  // namespace
 
-IngestSummary ingest_files(db::Catalog& catalog, const db::Site& site, std::vector<std::filesystem::path> files,
-                           const FileDecoder& decode, const db::ProfileAssembler& assemble,
-                           const IngestOptions& options, std::optional<std::int64_t> run_id,
+IngestSummary ingest_sites(db::Catalog& catalog, const std::vector<db::Site>& sites,
+                           std::vector<std::filesystem::path> files, const SitesFileDecoder& decode,
+                           const db::ProfileAssembler& assemble, const IngestOptions& options,
+                           std::optional<std::int64_t> run_id,
                            const std::function<void(const IngestProgress&)>& on_progress,
                            const std::function<void(const std::string&)>& on_file_error) {
     const auto start = std::chrono::steady_clock::now();
     auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(); };
-    if (options.n_threads < 1 || options.n_threads > 64)
-        throw DataError("the number of decoding threads must be in 1..64, not " + std::to_string(options.n_threads));
-
-    std::sort(files.begin(), files.end());
-    files.erase(std::unique(files.begin(), files.end()), files.end());
+    check_threads(options);
+    if (sites.empty()) throw DataError("an ingest needs at least one site");
+    sort_unique(files);
     const std::size_t n = files.size();
+    const std::size_t n_sites = sites.size();
+    const int n_ranks = options.peers ? options.peers->size() : 1;
 
     // What is already in: read once by the writer before the workers start, then only read.
-    const std::map<std::string, db::SourceRecord> known = catalog.sources(site.id);
-
-    std::vector<Slot> slots(n);
-    std::mutex mutex;
-    std::condition_variable slot_ready;    // a worker finished a slot
-    std::condition_variable window_moved;  // the writer consumed a slot
-    std::size_t next_to_claim = 0;
-    std::size_t next_to_write = 0;
-    bool stop = false;
-    // Decoded files wait in memory for their turn; the window bounds how far decoding runs ahead.
-    const std::size_t window = static_cast<std::size_t>(options.n_threads) * 4;
-
-    auto worker = [&] {
-        for (;;) {
-            std::size_t i;
-            {
-                std::unique_lock lock(mutex);
-                window_moved.wait(lock, [&] { return stop || next_to_claim < next_to_write + window; });
-                if (stop || next_to_claim >= n) return;
-                i = next_to_claim++;
-            }
-            Slot s;
-            try {
-                s.file = describe_file(files[i], options.decode_options);
-                const auto it = known.find(s.file.path);
-                if (it != known.end() && it->second.status == "ok" &&
-                    it->second.file.content_hash == s.file.content_hash &&
-                    it->second.file.decode_options == s.file.decode_options) {
-                    s.outcome = Outcome::skipped;
-                } else {
-                    s.decoded = decode(files[i]);
-                    s.outcome = Outcome::decoded;
-                }
-            } catch (const std::exception& e) {
-                s.outcome = Outcome::failed;
-                s.error = e.what();
-                if (s.file.path.empty()) s.file.path = files[i].string();
-            }
-            {
-                std::lock_guard lock(mutex);
-                slots[i] = std::move(s);
-            }
-            slot_ready.notify_all();
-        }
-    };
+    Known known(n_sites);
+    for (std::size_t k = 0; k < n_sites; ++k)
+        for (const auto& [path, rec] : catalog.sources(sites[k].id))
+            if (rec.status == "ok") known[k][path] = {rec.file.content_hash, rec.file.decode_options};
+    if (n_ranks > 1) (void)options.peers->broadcast(encode_known(known));
 
     IngestSummary sum;
-    std::set<ProfileKey> incomplete_touched;
-    std::set<ProfileKey> stored_keys;  // complete after the last file of this run that touched them
     sum.n_files = static_cast<long>(n);
+    sum.n_sites = static_cast<long>(n_sites);
+    std::vector<std::set<ProfileKey>> incomplete_touched(n_sites);
+    std::vector<std::set<ProfileKey>> stored_keys(
+        n_sites);  // complete after the last file of this run that touched them
+    auto n_stored = [&] {
+        long total = 0;
+        for (const auto& s : stored_keys) total += static_cast<long>(s.size());
+        return total;
+    };
     IngestProgress progress;
     progress.n_files_total = static_cast<long>(n);
 
-    std::vector<std::jthread> threads;
-    // Stops and joins the workers on every way out of this function, exceptions included.
-    struct Stopper {
-        std::mutex& m;
-        bool& stop;
-        std::condition_variable& cv;
-        std::vector<std::jthread>& threads;
-        ~Stopper() {
-            {
-                std::lock_guard lock(m);
-                stop = true;
-            }
-            cv.notify_all();
-            threads.clear();  // joins
-        }
-    } stopper{mutex, stop, window_moved, threads};
-    const std::size_t n_threads =
-        std::min<std::size_t>(static_cast<std::size_t>(options.n_threads), std::max<std::size_t>(n, 1));
-    for (std::size_t t = 0; t < n_threads; ++t) threads.emplace_back(worker);
-
+    DecodeQueue queue(files, share_of(0, n_ranks, n), known, decode, options);
     for (std::size_t i = 0; i < n; ++i) {
-        Slot s;
-        {
-            std::unique_lock lock(mutex);
-            slot_ready.wait(lock, [&] { return slots[i].outcome != Outcome::pending; });
-            s = std::move(slots[i]);
-            slots[i] = Slot{};
-            slots[i].outcome = Outcome::skipped;  // consumed
-            next_to_write = i + 1;
-        }
-        window_moved.notify_all();
+        const int owner = owner_rank(i, n_ranks);
+        Slot s = owner == 0 ? queue.take() : decode_slot(options.peers->receive(owner), i, n_sites, owner);
 
         const auto write_start = std::chrono::steady_clock::now();
-        if (s.outcome == Outcome::decoded) {
-            sum.n_messages += s.decoded.n_messages;
-            try {
-                const db::FileIngestResult r = catalog.ingest_file(site, s.file, s.decoded, assemble, run_id);
-                ++sum.n_ok;
-                if (r.replaced) ++sum.n_replaced;
-                sum.n_values += r.n_values;
-                for (const auto& k : r.complete_keys) stored_keys.insert(k);
-                for (const auto& k : r.removed_keys) stored_keys.erase(k);
-                for (const auto& inc : r.incomplete) {
-                    incomplete_touched.insert(inc.key);
-                    stored_keys.erase(inc.key);
+        bool file_decoded = false, file_used = false;
+        long file_messages = 0;
+        std::vector<std::pair<std::string, std::vector<std::string>>> notes, errors;
+        for (std::size_t k = 0; k < n_sites; ++k) {
+            SiteSlot& site = s.sites[k];
+            if (site.outcome == Outcome::decoded) {
+                file_decoded = true;
+                file_messages = site.decoded.n_messages;
+                if (!site.decoded.values.empty()) file_used = true;
+                notes.emplace_back(sites[k].name, site.decoded.notes);
+                try {
+                    const db::FileIngestResult r =
+                        catalog.ingest_file(sites[k], s.file, site.decoded, assemble, run_id);
+                    ++sum.n_ok;
+                    if (r.replaced) ++sum.n_replaced;
+                    sum.n_values += r.n_values;
+                    for (const auto& key : r.complete_keys) stored_keys[k].insert(key);
+                    for (const auto& key : r.removed_keys) stored_keys[k].erase(key);
+                    for (const auto& inc : r.incomplete) {
+                        incomplete_touched[k].insert(inc.key);
+                        stored_keys[k].erase(inc.key);
+                    }
+                } catch (const DbError&) {
+                    throw;  // the catalog itself is in trouble: stop
+                } catch (const Error& e) {
+                    site.outcome = Outcome::failed;
+                    site.error = e.what();
                 }
-                sum.n_profiles_stored = static_cast<long>(stored_keys.size());
-            } catch (const DbError&) {
-                throw;  // the catalog itself is in trouble: stop
-            } catch (const Error& e) {
-                s.outcome = Outcome::failed;
-                s.error = e.what();
+            } else if (site.outcome == Outcome::skipped) {
+                ++sum.n_skipped;
             }
-        } else if (s.outcome == Outcome::skipped) {
-            ++sum.n_skipped;
+            if (site.outcome == Outcome::failed) {
+                ++sum.n_failed;
+                catalog.record_failed(sites[k], s.file, site.decoded.n_messages, site.error, run_id);
+                errors.emplace_back(sites[k].name, std::vector<std::string>{site.error});
+            }
         }
-        if (s.outcome == Outcome::failed) {
-            ++sum.n_failed;
-            catalog.record_failed(site, s.file, s.decoded.n_messages, s.error, run_id);
-            if (on_file_error) on_file_error(s.error);
+        sum.n_messages += file_messages;
+        if (file_decoded) ++sum.n_files_decoded;
+        if (file_used) ++sum.n_files_decoded_used;
+        add_site_texts(notes, n_sites, sum.notes);
+        if (on_file_error) {
+            std::vector<std::string> said;
+            add_site_texts(errors, n_sites, said);
+            for (const auto& e : said) on_file_error(e);
         }
+        sum.n_profiles_stored = n_stored();
         sum.writer_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - write_start).count();
         progress.n_files_done = static_cast<long>(i + 1);
         progress.n_messages = sum.n_messages;
@@ -178,13 +376,44 @@ IngestSummary ingest_files(db::Catalog& catalog, const db::Site& site, std::vect
         progress.seconds = elapsed();
         if (on_progress) on_progress(progress);
     }
-    const auto all_incomplete = catalog.incomplete_profiles(site.id);
-    sum.n_incomplete_site = static_cast<long>(all_incomplete.size());
-    for (const auto& inc : all_incomplete)
-        if (incomplete_touched.count(inc.key)) sum.incomplete.push_back(inc);
+    for (std::size_t k = 0; k < n_sites; ++k) {
+        const auto all_incomplete = catalog.incomplete_profiles(sites[k].id);
+        sum.n_incomplete_site += static_cast<long>(all_incomplete.size());
+        for (const auto& inc : all_incomplete)
+            if (incomplete_touched[k].count(inc.key)) {
+                sum.incomplete.push_back(inc);
+                sum.incomplete_site.push_back(sites[k].name);
+            }
+    }
     sum.n_incomplete = static_cast<long>(sum.incomplete.size());
     sum.seconds = elapsed();
     return sum;
+}
+
+IngestSummary ingest_files(db::Catalog& catalog, const db::Site& site, std::vector<std::filesystem::path> files,
+                           const FileDecoder& decode, const db::ProfileAssembler& assemble,
+                           const IngestOptions& options, std::optional<std::int64_t> run_id,
+                           const std::function<void(const IngestProgress&)>& on_progress,
+                           const std::function<void(const std::string&)>& on_file_error) {
+    const SitesFileDecoder one = [&decode](const std::filesystem::path& path) {
+        return std::vector<SiteDecoded>{{decode(path), {}}};
+    };
+    return ingest_sites(catalog, {site}, std::move(files), one, assemble, options, run_id, on_progress, on_file_error);
+}
+
+void serve_decodes(std::vector<std::filesystem::path> files, std::size_t n_sites, const SitesFileDecoder& decode,
+                   const IngestOptions& options) {
+    check_threads(options);
+    if (!options.peers || options.peers->rank() == 0)
+        throw DataError("serve_decodes runs on the ranks other than 0 of a distributed ingest");
+    sort_unique(files);
+    const Known known = decode_known(options.peers->broadcast({}));
+    if (known.size() != n_sites)
+        throw DataError(
+            fmt::format("rank 0 ingests {} sites, rank {} {}", known.size(), options.peers->rank(), n_sites));
+    const std::vector<std::size_t> share = share_of(options.peers->rank(), options.peers->size(), files.size());
+    DecodeQueue queue(files, share, known, decode, options);
+    for (const std::size_t i : share) options.peers->send(0, encode_slot(i, queue.take()));
 }
 
 }  // namespace bdisp::pipeline

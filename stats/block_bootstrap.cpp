@@ -133,4 +133,59 @@ void BlockBootstrap::merge(const BlockBootstrap& other) {
     }
 }
 
+void BlockBootstrap::put(wire::Writer& out) const {
+    out.raw(m_n_replicates);
+    out.raw<std::uint64_t>(m_width);
+    out.raw(m_seed);
+    out.raw<std::uint64_t>(m_n_allocated);
+    for (std::size_t i = 0; i < m_sums.size(); ++i) {
+        if (m_sums[i].empty()) continue;
+        out.raw<std::uint64_t>(i);
+        out.doubles(m_sums[i]);
+    }
+    std::uint64_t n_used = 0;
+    for (const auto& s : m_slots) n_used += s.used ? 1 : 0;
+    out.raw(n_used);
+    for (const auto& s : m_slots) {
+        if (!s.used) continue;
+        out.raw(s.block);
+        out.raw<std::uint64_t>(s.touched.size());
+        for (auto i : s.touched) {
+            out.raw<std::uint64_t>(i);
+            out.raw(s.values[i]);
+        }
+    }
+}
+
+BlockBootstrap BlockBootstrap::get(wire::Reader& in) {
+    const int n_replicates = in.raw<int>();
+    const auto width = static_cast<std::size_t>(in.raw<std::uint64_t>());
+    const auto seed = in.raw<std::uint64_t>();
+    BlockBootstrap b = width == 0 && n_replicates == 0 ? BlockBootstrap() : BlockBootstrap(n_replicates, width, seed);
+    b.m_seed = seed;
+    const auto n_allocated = in.raw<std::uint64_t>();
+    auto index = [&] {
+        const auto i = static_cast<std::size_t>(in.raw<std::uint64_t>());
+        if (i >= width) throw DataError("a bootstrap accumulator sent by another process is corrupt");
+        return i;
+    };
+    for (std::uint64_t k = 0; k < n_allocated; ++k) {
+        const std::size_t i = index();
+        b.m_sums[i] = in.doubles();
+        if (b.m_sums[i].size() != static_cast<std::size_t>(n_replicates))
+            throw DataError("a bootstrap accumulator sent by another process is corrupt");
+        ++b.m_n_allocated;
+    }
+    const auto n_used = in.raw<std::uint64_t>();
+    for (std::uint64_t k = 0; k < n_used; ++k) {
+        b.begin(in.raw<std::int64_t>());
+        const auto n_touched = in.raw<std::uint64_t>();
+        for (std::uint64_t t = 0; t < n_touched; ++t) {
+            const std::size_t i = index();
+            b.add(i, in.raw<double>());
+        }
+    }
+    return b;
+}
+
 }  // namespace bdisp::stats::detail

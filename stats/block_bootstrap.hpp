@@ -8,6 +8,8 @@
 // rows cost less). A multinomial bootstrap would fix the total weight; Poisson weights give the
 // same first-order variance for the ratio estimators used here.
 
+#include "core/wire.hpp"
+
 #include <algorithm>
 #include <cstdint>
 #include <vector>
@@ -42,6 +44,11 @@ public:
 
     /// Adds other's replicate sums (and buffered blocks) to this one. Same width, seed, replicates.
     void merge(const BlockBootstrap& other);
+
+    /// The replicate sums and buffered blocks as bytes (core/wire.hpp), for another process.
+    void put(wire::Writer& out) const;
+    /// What put() wrote: an accumulator that merges as the one put() was called on.
+    static BlockBootstrap get(wire::Reader& in);
 
     /// Bytes held: at most width x (n_replicates + n_slots + 1) doubles, whatever the number of
     /// profiles.

@@ -1,6 +1,7 @@
 #include "stats/error_accumulator.hpp"
 
 #include "core/error.hpp"
+#include "core/wire.hpp"
 
 #include <fmt/core.h>
 
@@ -304,6 +305,109 @@ void ErrorAccumulator::merge(const ErrorAccumulator& other) {
     m_n_invalid += other.m_n_invalid;
     m_first_base = std::min(m_first_base, other.m_first_base);
     m_last_base = std::max(m_last_base, other.m_last_base);
+}
+
+std::string ErrorAccumulator::to_bytes() const {
+    wire::Writer o;
+    o.raw(m_n_grid);
+    o.raw(m_n_lags);
+    o.raw(m_options.n_bootstrap);
+    o.raw(m_n_used);
+    o.raw(m_n_not_covering);
+    o.raw(m_n_level_set_differs);
+    o.raw(m_n_invalid);
+    o.raw(m_first_base);
+    o.raw(m_last_base);
+    const auto& a = m_levels;
+    o.str(a.level_type);
+    o.array(a.level_keys);
+    o.raw(a.n_classes);
+    o.array(a.n);
+    o.array(a.altitude_sum);
+    for (std::size_t v = 0; v < n_variables; ++v) {
+        o.array(a.sum[v]);
+        o.array(a.sumsq[v]);
+        o.array(a.s[v]);
+        o.array(a.a[v]);
+    }
+    o.array(a.cross_uv);
+    o.array(a.cross_tp);
+    o.array(a.lag_sum_m);
+    o.array(a.pairs);
+    o.array(a.joint);
+    a.boot.put(o);
+    const auto& g = m_grid;
+    for (std::size_t v = 0; v < n_variables; ++v) {
+        o.array(g.sum[v]);
+        o.array(g.sumsq[v]);
+        o.array(g.s[v]);
+        const Eigen::MatrixXd p = with_covariance() ? flushed_products(g, v) : Eigen::MatrixXd();
+        o.array(std::vector<double>(p.data(), p.data() + p.size()));
+    }
+    o.array(g.cross_uv);
+    o.array(g.cross_tp);
+    g.boot.put(o);
+    return o.take();
+}
+
+void ErrorAccumulator::merge_bytes(const std::string& bytes) {
+    ErrorAccumulator other(m_options);
+    try {
+        wire::Reader in(bytes);
+        if (in.raw<int>() != m_n_grid || in.raw<int>() != m_n_lags || in.raw<int>() != m_options.n_bootstrap)
+            throw DataError("cannot merge error accumulators built with different options (grid, lags, bootstrap)");
+        other.m_n_used = in.raw<long>();
+        other.m_n_not_covering = in.raw<long>();
+        other.m_n_level_set_differs = in.raw<long>();
+        other.m_n_invalid = in.raw<long>();
+        other.m_first_base = in.raw<UtcSeconds>();
+        other.m_last_base = in.raw<UtcSeconds>();
+        auto& a = other.m_levels;
+        a.level_type = in.str();
+        a.level_keys = in.array<long>();
+        a.n_classes = in.raw<int>();
+        a.n = in.array<long>();
+        a.altitude_sum = in.array<double>();
+        for (std::size_t v = 0; v < n_variables; ++v) {
+            a.sum[v] = in.array<double>();
+            a.sumsq[v] = in.array<double>();
+            a.s[v] = in.array<double>();
+            a.a[v] = in.array<double>();
+        }
+        a.cross_uv = in.array<double>();
+        a.cross_tp = in.array<double>();
+        a.lag_sum_m = in.array<double>();
+        a.pairs = in.array<long>();
+        a.joint = in.array<long>();
+        a.boot = detail::BlockBootstrap::get(in);
+        auto& g = other.m_grid;
+        auto same_size = [](const auto& x, const auto& y) {
+            if (x.size() != y.size()) throw DataError("the grid sums sent by another process are of another size");
+        };
+        for (std::size_t v = 0; v < n_variables; ++v) {
+            auto sum = in.array<double>(), sumsq = in.array<double>(), s = in.array<double>();
+            same_size(sum, g.sum[v]);
+            same_size(sumsq, g.sumsq[v]);
+            same_size(s, g.s[v]);
+            g.sum[v] = std::move(sum);
+            g.sumsq[v] = std::move(sumsq);
+            g.s[v] = std::move(s);
+            const auto p = in.array<double>();
+            if (static_cast<Eigen::Index>(p.size()) != g.products[v].size())
+                throw DataError("the grid covariance sent by another process is of another size");
+            if (!p.empty()) g.products[v] = Eigen::Map<const Eigen::MatrixXd>(p.data(), m_n_grid, m_n_grid);
+        }
+        auto uv = in.array<double>(), tp = in.array<double>();
+        same_size(uv, g.cross_uv);
+        same_size(tp, g.cross_tp);
+        g.cross_uv = std::move(uv);
+        g.cross_tp = std::move(tp);
+        g.boot = detail::BlockBootstrap::get(in);
+    } catch (const std::runtime_error& e) {
+        if (dynamic_cast<const Error*>(&e)) throw;
+        throw DataError(std::string("an error accumulator sent by another process is corrupt: ") + e.what());
+    }
+    merge(other);
 }
 
 namespace {

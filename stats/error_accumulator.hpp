@@ -67,6 +67,13 @@ public:
     /// pairs, to rounding. Throws DataError when the options or level sets differ.
     void merge(const ErrorAccumulator& other);
 
+    /// The sums as bytes (core/wire.hpp), for merge_bytes in another process of the same binary
+    /// (the ranks of `mpirun bdisp stats`).
+    std::string to_bytes() const;
+    /// merge() of the accumulator whose to_bytes() gave `bytes` (built with the same options).
+    /// Throws DataError when they differ or the bytes are not an accumulator's.
+    void merge_bytes(const std::string& bytes);
+
     const StatsOptions& options() const noexcept { return m_options; }
     long n_used() const noexcept { return m_n_used; }
     long n_not_covering() const noexcept { return m_n_not_covering; }

@@ -108,6 +108,30 @@ ExponentialFit fit_exponential(const AcfCurve& curve, double max_lag_m, std::opt
         throw FitError(
             FitError::Reason::no_convergence,
             fmt::format("the exponential fit did not converge in {} iterations (last R0 = {}, Z = {} m)", it, r0, z));
+    // Polish: Gauss-Newton steps to the zero of the gradient J'W r. LM stops when the cost is flat
+    // to 1e-15, which leaves the parameters only to about sqrt(1e-15) ~ 3e-8 (the cost is quadratic
+    // about its minimum), so two curves equal to rounding (the same sums added in another order: the
+    // ranks of `mpirun bdisp stats`) would give fits apart by 1e-8. The gradient is exact to
+    // rounding: these steps take the fit to the minimum to within its conditioning times 1e-16.
+    for (int polish = 0; polish < 20 && z <= 1e3 * max_lag_m; ++polish) {
+        Eigen::Matrix2d a = Eigen::Matrix2d::Zero();
+        Eigen::Vector2d g = Eigen::Vector2d::Zero();
+        for (std::size_t i = 0; i < n; ++i) {
+            const auto j = exponential_acf_jacobian(x[i], r0, z);
+            const Eigen::Vector2d jv(j[0], j[1]);
+            a += w[i] * jv * jv.transpose();
+            g += w[i] * (y[i] - exponential_acf(x[i], r0, z)) * jv;
+        }
+        const Eigen::Vector2d delta = a.ldlt().solve(g);
+        const double r0n = r0 + delta[0], zn = z + delta[1];
+        if (!(r0n > 0.0) || !(zn > 0.0) || !std::isfinite(r0n) || !std::isfinite(zn)) break;
+        const double cn = cost_of(r0n, zn);
+        if (!(cn <= cost * (1.0 + 1e-12))) break;  // not near the minimum after all: keep LM's answer
+        r0 = r0n;
+        z = zn;
+        cost = cn;
+        if (std::abs(delta[0]) <= 1e-15 * std::abs(r0) && std::abs(delta[1]) <= 1e-15 * z) break;
+    }
     if (z < min_pos_lag || z > max_lag_m)
         throw FitError(FitError::Reason::length_out_of_range,
                        fmt::format("the fitted correlation length Z = {:.1f} m is outside the lag range {} to {} m", z,

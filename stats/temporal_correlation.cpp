@@ -1,6 +1,7 @@
 #include "stats/temporal_correlation.hpp"
 
 #include "core/error.hpp"
+#include "core/wire.hpp"
 #include "stats/block_bootstrap.hpp"
 #include "stats/exponential_fit.hpp"
 
@@ -218,6 +219,44 @@ std::vector<TemporalModel> TemporalAccumulator::fit(double lead_h, long min_runs
         out.push_back(std::move(m));
     }
     return out;
+}
+
+std::string TemporalAccumulator::to_bytes() const {
+    wire::Writer o;
+    o.array(m_altitudes_m);
+    o.raw<std::uint64_t>(m_runs.size());
+    for (const auto& [run, steps] : m_runs) {
+        o.raw(run.first);
+        o.raw(run.second);
+        o.raw<std::uint64_t>(steps.size());
+        for (const auto& [step_h, errors] : steps) {
+            o.raw(step_h);
+            o.array(errors);
+        }
+    }
+    return o.take();
+}
+
+void TemporalAccumulator::merge_bytes(const std::string& bytes) {
+    try {
+        wire::Reader in(bytes);
+        if (in.array<double>() != m_altitudes_m)
+            throw DataError("cannot merge temporal accumulators over different altitudes");
+        const auto n_runs = in.raw<std::uint64_t>();
+        for (std::uint64_t r = 0; r < n_runs; ++r) {
+            const auto base = in.raw<UtcSeconds>();
+            const auto member = in.raw<long>();
+            auto& steps = m_runs[{base, member}];
+            const auto n_steps = in.raw<std::uint64_t>();
+            for (std::uint64_t k = 0; k < n_steps; ++k) {
+                const double step_h = in.raw<double>();
+                steps[step_h] = in.array<VariableValues>();
+            }
+        }
+    } catch (const std::runtime_error& e) {
+        if (dynamic_cast<const Error*>(&e)) throw;
+        throw DataError(std::string("a temporal accumulator sent by another process is corrupt: ") + e.what());
+    }
 }
 
 }  // namespace bdisp::stats

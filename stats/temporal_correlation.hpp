@@ -58,6 +58,14 @@ public:
 
     const std::vector<double>& altitudes_m() const noexcept { return m_altitudes_m; }
 
+    /// The kept errors as bytes (core/wire.hpp), for merge_bytes in another process of the same
+    /// binary (the ranks of `mpirun bdisp stats`).
+    std::string to_bytes() const;
+    /// Adds the errors of an accumulator over other pairs (built with the same options) whose
+    /// to_bytes() gave `bytes`: the result equals one accumulator over all pairs. Throws DataError
+    /// when the altitudes differ.
+    void merge_bytes(const std::string& bytes);
+
 private:
     using Errors = std::vector<VariableValues>;  // [altitude]
     StatsOptions m_options;

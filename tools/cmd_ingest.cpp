@@ -4,6 +4,7 @@
 #include "tools/cmd_ingest.hpp"
 #include "tools/atmosphere_source.hpp"
 #include "tools/options.hpp"
+#include "tools/site_list.hpp"
 
 #include "core/error.hpp"
 #include "db/catalog.hpp"
@@ -23,8 +24,6 @@
 #include <chrono>
 #include <ctime>
 #include <fstream>
-#include <map>
-#include <mutex>
 
 namespace bdisp::tools {
 namespace {
@@ -37,13 +36,20 @@ class IngestCommand : public Command {
 public:
     IngestCommand() : Command("ingest", "decode GRIB forecasts and analyses into site profiles in the catalog") {
         m_app.add_option("--db", m_db, "catalog file (SQLite), created when absent")->required();
-        m_app.add_option("--site", m_site, "launch site name; created on first use")->required();
-        m_app.add_option("--lat-deg,--lat", m_lat, "site latitude, degrees north (-90..90)")
-            ->required()
-            ->check(number_range(-90.0, 90.0));
-        m_app.add_option("--lon-deg,--lon", m_lon, "site longitude, degrees east (-180..360, either convention)")
-            ->required()
-            ->check(number_range(-180.0, 360.0));
+        auto* site = m_app.add_option("--site", m_site, "launch site name; created on first use");
+        auto* lat = m_app.add_option("--lat-deg,--lat", m_lat, "site latitude, degrees north (-90..90)")
+                        ->check(number_range(-90.0, 90.0));
+        auto* lon =
+            m_app.add_option("--lon-deg,--lon", m_lon, "site longitude, degrees east (-180..360, either convention)")
+                ->check(number_range(-180.0, 360.0));
+        m_app
+            .add_option("--sites", m_sites_file,
+                        "CSV of sites (header name,lat_deg,lon_deg; lat,lon accepted), in place of --site, "
+                        "--lat-deg and --lon-deg: each file is read once for all of them, each site's profiles "
+                        "stored as --site would")
+            ->excludes(site)
+            ->excludes(lat)
+            ->excludes(lon);
         m_app
             .add_option("--interp", m_interp,
                         "horizontal interpolation: bilinear (regular grids; inverse-distance over the 4 nearest "
@@ -65,6 +71,15 @@ public:
             ->required();
     }
 
+protected:
+    void validate() override {
+        if (!m_sites_file.empty()) return;
+        for (const char* flag : {"--site", "--lat-deg", "--lon-deg"})
+            if (m_app.count(flag) == 0)
+                throw UsageError(fmt::format("{} is required (or --sites with a CSV of sites)", flag));
+    }
+
+public:
     int run() override {
         // Inputs first: a typo in a path fails before the catalog is touched.
         std::vector<fs::path> files;
@@ -95,8 +110,13 @@ public:
             say("0 files: nothing to ingest; the catalog {} was not touched", m_db);
             return 1;
         }
-        db::Catalog catalog(m_db, db::OpenMode::create);
-        const db::Site site = catalog.ensure_site(m_site, m_lat, m_lon);
+        std::vector<SiteRow> rows;
+        if (m_sites_file.empty())
+            rows.push_back({m_site, m_lat, m_lon});
+        else
+            rows = read_site_list(m_sites_file);
+        std::vector<ingest::SitePosition> positions;
+        for (const SiteRow& r : rows) positions.push_back({r.lat_deg, r.lon_deg});
 
         ingest::DecodeOptions dopt;
         dopt.interp = m_interp == "nearest" ? ingest::InterpMethod::nearest : ingest::InterpMethod::bilinear;
@@ -105,39 +125,59 @@ public:
         // that file, never the run (hostile GRIB, docs/robustness.md).
         ingest::IsolationOptions isolation;
         isolation.timeout_s = m_decode_timeout_s;
-        const ingest::IsolatedDecoder isolated(m_lat, m_lon, dopt, isolation);
-        const ingest::SiteDecoder in_process(m_lat, m_lon, dopt);
-        // What a decoded file holds that is not stored, said after the run in path order (the
-        // decodes finish in any order on the worker threads).
-        std::mutex notes_mutex;
-        std::map<std::string, std::vector<std::string>> file_notes;
-        long n_decoded = 0, n_decoded_used = 0;
+        const ingest::IsolatedDecoder isolated(positions, dopt, isolation);
+        const ingest::SiteDecoder in_process(positions, dopt);
+        // One decode of the file for every site; the notes are kept with each site's sources row
+        // (bdisp sources shows them) and said after the run (pipeline::IngestSummary::notes).
         auto decode_one = [&](const fs::path& path) {
-            ingest::FileDecodeResult r = m_no_isolation ? in_process.decode_file(path) : isolated.decode_file(path);
-            std::vector<std::string> notes;
-            for (const auto& n : r.notes) notes.push_back(fmt::format("{}, {}", r.path, n));
-            if (std::string none = ingest::nothing_used_text(r); !none.empty()) notes.push_back(std::move(none));
-            const bool used = r.n_used > 0;
-            const std::string file = r.path;
-            // The notes are kept with the file's sources row (bdisp sources shows them) and said
-            // after the run.
-            db::DecodedFile d = decode(std::move(r));
-            d.notes = notes;
-            std::lock_guard lock(notes_mutex);
-            ++n_decoded;
-            if (used) ++n_decoded_used;
-            if (!notes.empty()) file_notes[file] = std::move(notes);
-            return d;
+            ingest::SitesDecodeResult all =
+                m_no_isolation ? in_process.decode_sites(path) : isolated.decode_sites(path);
+            std::vector<pipeline::SiteDecoded> out(all.sites.size());
+            for (std::size_t k = 0; k < all.sites.size(); ++k) {
+                if (!all.errors[k].empty()) {
+                    out[k].error = std::move(all.errors[k]);
+                    continue;
+                }
+                ingest::FileDecodeResult& r = all.sites[k];
+                std::vector<std::string> notes;
+                for (const auto& n : r.notes) notes.push_back(fmt::format("{}, {}", r.path, n));
+                if (std::string none = ingest::nothing_used_text(r); !none.empty()) notes.push_back(std::move(none));
+                out[k].decoded = decode(std::move(r));
+                out[k].decoded.notes = std::move(notes);
+            }
+            return out;
         };
 
         pipeline::IngestOptions iopt;
         iopt.n_threads = m_threads;
         iopt.decode_options = fmt::format("interp={} analysis_from_step0={}", m_interp, m_analysis_from_step0 ? 1 : 0);
+        iopt.peers = peers();
+        // A rank other than 0 of an MPI run decodes its share and sends it to rank 0, which alone
+        // opens the catalog (docs/cluster.md).
+        if (iopt.peers && iopt.peers->rank() != 0) {
+            pipeline::serve_decodes(files, rows.size(), decode_one, iopt);
+            return 0;
+        }
+        db::Catalog catalog(m_db, db::OpenMode::create);
+        std::vector<db::Site> sites;
+        for (const SiteRow& r : rows) sites.push_back(catalog.ensure_site(r.name, r.lat_deg, r.lon_deg));
 
-        const nlohmann::json options = {{"db", m_db},          {"site", m_site},
-                                        {"lat_deg", m_lat},    {"lon_deg", m_lon},
-                                        {"interp", m_interp},  {"analysis_from_step0", m_analysis_from_step0},
-                                        {"threads", m_threads}};
+        nlohmann::json options = {{"db", m_db},
+                                  {"interp", m_interp},
+                                  {"analysis_from_step0", m_analysis_from_step0},
+                                  {"threads", m_threads},
+                                  {"ranks", iopt.peers ? iopt.peers->size() : 1}};
+        if (m_sites_file.empty()) {
+            options["site"] = m_site;
+            options["lat_deg"] = m_lat;
+            options["lon_deg"] = m_lon;
+        } else {
+            options["sites"] = m_sites_file;
+            nlohmann::json list = nlohmann::json::array();
+            for (const SiteRow& r : rows)
+                list.push_back({{"name", r.name}, {"lat_deg", r.lat_deg}, {"lon_deg", r.lon_deg}});
+            options["site_list"] = list;
+        }
         const auto now = [] { return static_cast<UtcSeconds>(std::time(nullptr)); };
         const std::int64_t run_id =
             catalog.begin_run({BDISP_VERSION, "ingest", options.dump(), nlohmann::json(m_paths).dump(), now()});
@@ -169,8 +209,8 @@ public:
 
         pipeline::IngestSummary sum;
         try {
-            sum = pipeline::ingest_files(
-                catalog, site, files, [&](const fs::path& path) { return decode_one(path); },
+            sum = pipeline::ingest_sites(
+                catalog, sites, files, decode_one,
                 [](const ProfileKey& key, const std::vector<FieldValue>& values) {
                     ingest::AssemblyResult r = ingest::assemble_profile(key, values);
                     return db::AssembledProfile{std::move(r.profile), r.missing_text()};
@@ -186,13 +226,14 @@ public:
         }
         clear_progress();
 
-        for (const auto& [path, notes] : file_notes)
-            for (const auto& n : notes) say(n);
+        for (const auto& n : sum.notes) say(n);
         constexpr std::size_t max_listed = 10;
         for (std::size_t i = 0; i < sum.incomplete.size() && i < max_listed; ++i) {
             const auto& k = sum.incomplete[i].key;
-            say("incomplete profile {} {} +{} h{}: missing {}", to_string(k.kind), format_iso8601(k.base_time),
-                k.step_h, k.ensemble_number != 0 ? fmt::format(" member {}", k.ensemble_number) : std::string(),
+            say("{}incomplete profile {} {} +{} h{}: missing {}",
+                rows.size() > 1 ? fmt::format("site '{}': ", sum.incomplete_site[i]) : std::string(), to_string(k.kind),
+                format_iso8601(k.base_time), k.step_h,
+                k.ensemble_number != 0 ? fmt::format(" member {}", k.ensemble_number) : std::string(),
                 sum.incomplete[i].missing);
         }
         if (sum.incomplete.size() > max_listed)
@@ -201,16 +242,19 @@ public:
 
         // Files that decode but hold no field bdisp uses give no profile: when that is every file
         // decoded, the run has stored nothing and says so.
-        const bool nothing_used = n_decoded > 0 && n_decoded_used == 0;
+        const long n_decoded = sum.n_files_decoded;
+        const bool nothing_used = n_decoded > 0 && sum.n_files_decoded_used == 0;
         if (nothing_used)
             fmt::print(
                 stderr,
                 "bdisp ingest: nothing was stored: no message of the {} file{} decoded gave a value bdisp uses\n",
                 n_decoded, n_decoded == 1 ? "" : "s");
         const int exit_code = (sum.n_failed > 0 || !empty_dirs.empty() || nothing_used) ? 1 : 0;
-        say("{} files: {} ok, {} failed, {} skipped (unchanged); {} messages; {} profiles "
+        say("{} files{}: {} ok, {} failed, {} skipped (unchanged); {} messages; {} profiles "
             "stored, {} incomplete{}; {:.2f} s",
-            sum.n_files, sum.n_ok, sum.n_failed, sum.n_skipped, sum.n_messages, sum.n_profiles_stored, sum.n_incomplete,
+            sum.n_files,
+            sum.n_sites > 1 ? fmt::format(" for {} sites (counts of file-site pairs)", sum.n_sites) : std::string(),
+            sum.n_ok, sum.n_failed, sum.n_skipped, sum.n_messages, sum.n_profiles_stored, sum.n_incomplete,
             sum.n_incomplete_site != sum.n_incomplete
                 ? fmt::format(" ({} in the catalog for the site)", sum.n_incomplete_site)
                 : std::string(),
@@ -237,6 +281,7 @@ private:
 
     std::string m_db;
     std::string m_site;
+    std::string m_sites_file;
     double m_lat = 0.0;
     double m_lon = 0.0;
     std::string m_interp = "bilinear";

@@ -7,6 +7,7 @@
 #include "core/error.hpp"
 #include "db/catalog.hpp"
 #include "db/error_models.hpp"
+#include "pipeline/ingest_run.hpp"
 #include "stats/error_accumulator.hpp"
 #include "stats/exponential_fit.hpp"
 #include "stats/lead_statistics.hpp"
@@ -18,6 +19,7 @@
 
 #include <cmath>
 #include <ctime>
+#include <optional>
 
 namespace bdisp::tools {
 namespace {
@@ -116,11 +118,21 @@ public:
     int run() override {
         const auto now = [] { return static_cast<UtcSeconds>(std::time(nullptr)); };
         const UtcSeconds started = now();
-        db::Catalog catalog(m_db, db::OpenMode::read_write);
-        const db::Site site = catalog.require_site(m_site);
-        if (catalog.count_profiles(site.id) == 0)
-            throw DataError(
-                fmt::format("the catalog {} holds no profiles of site '{}': run bdisp ingest first", m_db, m_site));
+        // Under mpirun every rank reads every pair and accumulates its share (pair i of a lead to
+        // rank i mod N); rank 0 merges the accumulators, fits and alone writes (docs/cluster.md).
+        pipeline::Peers* const peers = this->peers();
+        const int rank = peers ? peers->rank() : 0, n_ranks = peers ? peers->size() : 1;
+        std::optional<db::Catalog> opened;
+        if (rank == 0) {
+            opened.emplace(m_db, db::OpenMode::read_write);
+            const db::Site site = opened->require_site(m_site);
+            if (opened->count_profiles(site.id) == 0)
+                throw DataError(
+                    fmt::format("the catalog {} holds no profiles of site '{}': run bdisp ingest first", m_db, m_site));
+        }
+        if (n_ranks > 1) (void)peers->broadcast({});  // the others open the catalog once rank 0 has checked it
+        if (rank != 0) opened.emplace(m_db, db::OpenMode::read_only);
+        db::Catalog& catalog = *opened;
 
         std::vector<stats::Estimator> estimators;
         if (m_o.levels_estimator) estimators.push_back(stats::Estimator::levels);
@@ -141,17 +153,25 @@ public:
         stats::TemporalAccumulator temporal(m_o);
         for (double lead : m_leads_h) {
             stats::ErrorAccumulator acc(m_o);
-            long n_forecasts = 0, n_without = 0;
-            db::for_each_forecast_pair(catalog, m_site, lead, m_set.from, m_set.to, m_set.months,
-                                       [&](const db::ForecastPair& p) {
-                                           ++n_forecasts;
-                                           if (!p.analysis) {
-                                               ++n_without;
-                                               return;
-                                           }
-                                           if (acc.add(p.forecast, *p.analysis) == stats::PairStatus::used)
-                                               temporal.add(p.forecast, *p.analysis);
-                                       });
+            long n_forecasts = 0, n_without = 0, n_pairs = 0;
+            db::for_each_forecast_pair(
+                catalog, m_site, lead, m_set.from, m_set.to, m_set.months, [&](const db::ForecastPair& p) {
+                    ++n_forecasts;
+                    if (!p.analysis) {
+                        ++n_without;
+                        return;
+                    }
+                    if (pipeline::owner_rank(static_cast<std::size_t>(n_pairs++), n_ranks) != rank) return;
+                    if (acc.add(p.forecast, *p.analysis) == stats::PairStatus::used)
+                        temporal.add(p.forecast, *p.analysis);
+                });
+            if (n_ranks > 1) {
+                if (rank != 0) {
+                    peers->send(0, acc.to_bytes());
+                    continue;
+                }
+                for (int r = 1; r < n_ranks; ++r) acc.merge_bytes(peers->receive(r));
+            }
             const std::string counts = fmt::format(
                 "{} forecast(s) of step {:g} h, {} without an analysis at their valid time, {} not covering "
                 "{:g}..{:g} m (tolerance {:g} m), {} with another level set, {} invalid",
@@ -227,6 +247,13 @@ public:
                 ++n_left_out;
                 say("{}; nothing stored for it", problem);
             }
+        }
+        if (n_ranks > 1) {
+            if (rank != 0) {
+                peers->send(0, temporal.to_bytes());
+                return 0;
+            }
+            for (int r = 1; r < n_ranks; ++r) temporal.merge_bytes(peers->receive(r));
         }
         // The correlation of a run's errors between its steps (needs the pairs of every lead).
         bool temporal_header = false;
@@ -325,7 +352,8 @@ private:
                 {"block_days", m_o.block_days},
                 {"coverage_tolerance_m", m_o.coverage_tolerance_m},
                 {"min_pairs", m_o.min_pairs},
-                {"seed", m_o.seed}};
+                {"seed", m_o.seed},
+                {"ranks", peers() ? peers()->size() : 1}};
     }
 
     std::string m_db, m_site;

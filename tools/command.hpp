@@ -10,6 +10,10 @@
 #include <string>
 #include <vector>
 
+namespace bdisp::pipeline {
+class Peers;
+}
+
 namespace bdisp::tools {
 
 class Command {
@@ -32,6 +36,10 @@ public:
     /// Does the work: 0 success, 1 when something was left out or failed. Throws bdisp::Error.
     virtual int run() = 0;
 
+    /// The processes of an MPI run (bdisp started by mpirun: tools/mpi_peers.hpp), set by main
+    /// before run(); null for a run of one process.
+    void set_peers(pipeline::Peers* peers) noexcept { m_peers = peers; }
+
     /// The parsed options (for tests that check every command's --help, e.g. that it shows every default).
     const CLI::App& app() const noexcept { return m_app; }
 
@@ -47,9 +55,13 @@ protected:
         say(fmt::format(format, std::forward<Args>(args)...));
     }
 
+    /// See set_peers.
+    pipeline::Peers* peers() const noexcept { return m_peers; }
+
     CLI::App m_app;
 
 private:
+    pipeline::Peers* m_peers = nullptr;
     std::string m_name;
     std::string m_synopsis;
 };

@@ -1,18 +1,26 @@
 // bdisp: one executable, many subcommands. The only place that catches errors and maps them to
-// exit codes: 0 success, 1 runtime/data error, 2 bad usage.
+// exit codes: 0 success, 1 runtime/data error, 2 bad usage. Under mpirun (tools/mpi_session.hpp)
+// only rank 0 prints; an error on any rank ends every rank with the exit code and its sentence.
 
 #include "core/allocator.hpp"
 #include "core/error.hpp"
 #include "forecast/forecast_profiles.hpp"
 #include "ingest/isolated_decoder.hpp"
 #include "tools/command.hpp"
+#include "tools/mpi_session.hpp"
 
 #include <fmt/core.h>
 
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <chrono>
 #include <csignal>
 #include <cstdio>
 #include <exception>
+#include <optional>
 #include <string>
+#include <thread>
 #include <vector>
 
 namespace {
@@ -68,20 +76,48 @@ int main(int argc, char** argv) {
         fmt::print(stderr, "bdisp: '{}' is not a command. Try 'bdisp help'.\n", name);
         return 2;
     }
+    std::optional<bdisp::tools::MpiSession> mpi;
+    try {
+        mpi.emplace(argc, argv);
+    } catch (const bdisp::Error& e) {
+        fmt::print(stderr, "bdisp {}: {}\n", name, e.what());
+        return 1;
+    }
+    // Ranks other than 0 say nothing but their fatal error (on a copy of stderr).
+    std::FILE* err = stderr;
+    if (mpi->rank() != 0) {
+        const int saved = ::dup(STDERR_FILENO);
+        if (std::FILE* f = saved >= 0 ? ::fdopen(saved, "w") : nullptr) err = f;
+        const int null = ::open("/dev/null", O_WRONLY);
+        if (null >= 0) {
+            ::dup2(null, STDOUT_FILENO);
+            ::dup2(null, STDERR_FILENO);
+            ::close(null);
+        }
+    }
+    command->set_peers(mpi->peers());
+    auto fail = [&](int code, const std::string& text) {
+        if (mpi->size() > 1 && mpi->rank() != 0) {
+            // The same error on rank 0 (most are: every rank reads the same inputs) is said by it,
+            // which ends this rank before it speaks.
+            std::this_thread::sleep_for(std::chrono::milliseconds(500));
+        }
+        fmt::print(err, "{}", text);
+        std::fflush(err);
+        if (mpi->size() > 1) mpi->abort(code);
+        return code;
+    };
     try {
         if (!command->setup(std::vector<std::string>(argv + 2, argv + argc))) {
-            fmt::print("{}", command->help());
+            if (mpi->rank() == 0) fmt::print("{}", command->help());
             return 0;
         }
         return command->run();
     } catch (const bdisp::UsageError& e) {
-        fmt::print(stderr, "bdisp {}: {}\nTry 'bdisp {} --help'.\n", name, e.what(), name);
-        return 2;
+        return fail(2, fmt::format("bdisp {}: {}\nTry 'bdisp {} --help'.\n", name, e.what(), name));
     } catch (const bdisp::Error& e) {
-        fmt::print(stderr, "bdisp {}: {}\n", name, e.what());
-        return 1;
+        return fail(1, fmt::format("bdisp {}: {}\n", name, e.what()));
     } catch (const std::exception& e) {
-        fmt::print(stderr, "bdisp {}: internal error: {}\n", name, e.what());
-        return 1;
+        return fail(1, fmt::format("bdisp {}: internal error: {}\n", name, e.what()));
     }
 }

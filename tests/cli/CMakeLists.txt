@@ -3,7 +3,7 @@ add_dependencies(test_cli bdisp)
 bdisp_add_test(test_cli_predict SOURCES test_predict.cpp LIBS bdisp::report bdisp::ingest)
 add_dependencies(test_cli_predict bdisp)
 bdisp_add_test(test_cli_ingest
-  SOURCES test_cli_ingest.cpp archive.cpp ${PROJECT_SOURCE_DIR}/tests/ingest/fixtures.cpp
+  SOURCES test_cli_ingest.cpp test_cli_sites.cpp archive.cpp ${PROJECT_SOURCE_DIR}/tests/ingest/fixtures.cpp
   LIBS bdisp::db bdisp::ingest nlohmann_json::nlohmann_json)
 add_dependencies(test_cli_ingest bdisp)
 bdisp_add_test(test_cli_stats SOURCES test_cli_stats.cpp LIBS bdisp::db nlohmann_json::nlohmann_json)
@@ -41,3 +41,8 @@ bdisp_add_test(test_cli_report SOURCES test_cli_report.cpp test_cli_launch_site.
 add_dependencies(test_cli_report bdisp)
 bdisp_add_test(test_cli_window SOURCES test_cli_window.cpp LIBS bdisp::core nlohmann_json::nlohmann_json)
 add_dependencies(test_cli_window bdisp)
+# bdisp under mpirun (label mpi): skipped where mpirun is absent; ./run installs openmpi-bin.
+bdisp_add_test(test_cli_mpi SOURCES test_cli_mpi.cpp archive.cpp ${PROJECT_SOURCE_DIR}/tests/ingest/fixtures.cpp
+  LIBS bdisp::db bdisp::ingest LABELS mpi)
+target_compile_definitions(test_cli_mpi PRIVATE BDISP_MPI_BUILT=$<BOOL:${BDISP_MPI}>)
+add_dependencies(test_cli_mpi bdisp)

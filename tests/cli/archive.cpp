@@ -42,4 +42,25 @@ void write_archive_file(const std::filesystem::path& path, const std::vector<Arc
     }
 }
 
+std::vector<std::filesystem::path> write_day_archive(const std::filesystem::path& dir, int days, UtcSeconds t0) {
+    std::vector<std::filesystem::path> files;
+    for (int d = 0; d < days; ++d) {
+        const UtcSeconds base = t0 + d * 86400;
+        const std::filesystem::path day = dir / ("day" + std::to_string(d));
+        std::filesystem::create_directories(day);
+        struct Spec {
+            std::string kind;
+            UtcSeconds base;
+            long step;
+            std::string name;
+        };
+        for (const Spec& s : {Spec{"an", base, 0, "an00.grib2"}, Spec{"an", base + 43200, 0, "an12.grib2"},
+                              Spec{"fc", base, 6, "fc06.grib"}, Spec{"fc", base, 12, "fc12.grb"}}) {
+            files.push_back(day / s.name);
+            write_archive_file(files.back(), profile_fields(s.kind, s.base, s.step));
+        }
+    }
+    return files;
+}
+
 }  // namespace bdisp::test

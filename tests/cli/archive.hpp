@@ -33,4 +33,9 @@ std::vector<ArchiveField> profile_fields(const std::string& kind, UtcSeconds bas
 void write_archive_file(const std::filesystem::path& path, const std::vector<ArchiveField>& fields,
                         double offset = 0.0);
 
+/// A few days from `t0` of analyses (00, 12 UTC) and forecasts (+6, +12 h of 00 UTC), one file per
+/// (kind, base, step) in sub-folders by day, as a MARS retrieval by date might be laid out; the
+/// files written, in that order.
+std::vector<std::filesystem::path> write_day_archive(const std::filesystem::path& dir, int days, UtcSeconds t0);
+
 }  // namespace bdisp::test

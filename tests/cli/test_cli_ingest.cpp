@@ -48,28 +48,7 @@ std::string ingest_args(const fs::path& db, const std::string& paths, const std:
     return "ingest --db " + q(db) + " --site arbatax --lat 40.5 --lon 9.5 " + extra + " " + paths;
 }
 
-/// A few days of analyses (00, 12 UTC) and forecasts (+6, +12 h of 00 UTC), one file per
-/// (kind, base, step) in sub-folders by day, as a MARS retrieval by date might be laid out.
-std::vector<fs::path> write_archive(const fs::path& dir, int days) {
-    std::vector<fs::path> files;
-    for (int d = 0; d < days; ++d) {
-        const UtcSeconds base = t0 + d * 86400;
-        const fs::path day = dir / ("day" + std::to_string(d));
-        fs::create_directories(day);
-        struct Spec {
-            std::string kind;
-            UtcSeconds base;
-            long step;
-            std::string name;
-        };
-        for (const Spec& s : {Spec{"an", base, 0, "an00.grib2"}, Spec{"an", base + 43200, 0, "an12.grib2"},
-                              Spec{"fc", base, 6, "fc06.grib"}, Spec{"fc", base, 12, "fc12.grb"}}) {
-            files.push_back(day / s.name);
-            test::write_archive_file(files.back(), test::profile_fields(s.kind, s.base, s.step));
-        }
-    }
-    return files;
-}
+std::vector<fs::path> write_archive(const fs::path& dir, int days) { return test::write_day_archive(dir, days, t0); }
 
 std::string content(const fs::path& db) {
     db::Catalog cat(db, db::OpenMode::read_only);

@@ -190,6 +190,47 @@ TEST(ErrorAccumulator, MergeOfPartsEqualsOnePass) {
               1e-9 * all.covariance(Variable::p).cwiseAbs().maxCoeff());
 }
 
+// What another process sends (to_bytes) merges as the accumulator itself would: the merged
+// summaries, bootstrap replicates and covariance are those of merge() to the bit.
+TEST(ErrorAccumulator, MergeOfBytesEqualsMergeOfTheAccumulator) {
+    const auto o = small_options();
+    const auto pairs = make_pairs(90, 13, 200.0);
+    std::vector<ErrorAccumulator> parts(2, ErrorAccumulator(o));
+    for (std::size_t i = 0; i < pairs.size(); ++i) parts[i % 2].add(pairs[i].forecast, pairs[i].analysis);
+    ErrorAccumulator direct = parts[0], via_bytes = parts[0];
+    direct.merge(parts[1]);
+    via_bytes.merge_bytes(parts[1].to_bytes());
+    EXPECT_EQ(via_bytes.n_used(), direct.n_used());
+    EXPECT_EQ(via_bytes.n_not_covering(), direct.n_not_covering());
+    EXPECT_EQ(via_bytes.first_base_time(), direct.first_base_time());
+    for (auto est : {Estimator::levels, Estimator::grid}) {
+        const auto a = direct.summary(est), b = via_bytes.summary(est);
+        for (std::size_t v = 0; v < n_variables; ++v) {
+            EXPECT_EQ(b.acf[v].r.size(), a.acf[v].r.size());
+            for (std::size_t l = 0; l < a.acf[v].r.size(); ++l)
+                if (!std::isnan(a.acf[v].r[l])) {
+                    EXPECT_EQ(b.acf[v].r[l], a.acf[v].r[l]);
+                }
+            EXPECT_EQ(b.by_altitude[v].n, a.by_altitude[v].n);
+            EXPECT_EQ(via_bytes.bootstrap_acf(est, all_variables[v]).size(), 30u);
+            const auto ra = direct.bootstrap_acf(est, all_variables[v]),
+                       rb = via_bytes.bootstrap_acf(est, all_variables[v]);
+            for (std::size_t r = 0; r < ra.size(); ++r)
+                for (std::size_t l = 0; l < ra[r].size(); ++l)
+                    if (!std::isnan(ra[r][l])) {
+                        EXPECT_EQ(rb[r][l], ra[r][l]);
+                    }
+        }
+    }
+    EXPECT_EQ(via_bytes.covariance(Variable::p), direct.covariance(Variable::p));
+    // An empty accumulator (a rank with no pair) merges as nothing; bytes cut short are one error.
+    ErrorAccumulator empty(o);
+    via_bytes.merge_bytes(empty.to_bytes());
+    EXPECT_EQ(via_bytes.n_used(), direct.n_used());
+    const std::string bytes = parts[1].to_bytes();
+    EXPECT_THROW(via_bytes.merge_bytes(bytes.substr(0, bytes.size() / 2)), DataError);
+}
+
 // Memory is fixed by the options and the level set: it does not grow with the pairs added.
 TEST(ErrorAccumulator, MemoryDoesNotGrowWithThePairs) {
     const auto o = small_options();

@@ -94,3 +94,36 @@ TEST(TemporalAccumulator, RecoversTheInjectedTauWithAnIntervalThatHoldsIt) {
     // A step no run holds gives no model.
     EXPECT_TRUE(acc.fit(42.0).empty());
 }
+
+// Two accumulators over disjoint pairs, one merged into the other from bytes (what a rank of
+// `mpirun bdisp stats` sends), fit what one accumulator over all pairs fits, to the bit.
+TEST(TemporalAccumulator, MergeOfBytesEqualsOneAccumulatorOverAllPairs) {
+    StatsOptions o;
+    o.n_bootstrap = 20;
+    TemporalAccumulator all(o), even(o), odd(o);
+    Rng rng(7);
+    long i = 0;
+    for (int day = 0; day < 40; ++day) {
+        const UtcSeconds base = 1167609600 + day * seconds_per_day;
+        const auto an = column(base, 0.0, ProfileKind::analysis);
+        for (double step : {6.0, 12.0, 18.0}) {
+            auto fc = column(base, step, ProfileKind::forecast);
+            for (auto& l : fc.levels) l.u_m_s += rng.normal();
+            all.add(fc, an);
+            (i++ % 2 == 0 ? even : odd).add(fc, an);
+        }
+    }
+    even.merge_bytes(odd.to_bytes());
+    const auto a = all.fit(6.0, 10), b = even.fit(6.0, 10);
+    ASSERT_EQ(a.size(), b.size());
+    ASSERT_FALSE(a.empty());
+    for (std::size_t k = 0; k < a.size(); ++k) {
+        EXPECT_EQ(b[k].tau_h, a[k].tau_h);
+        EXPECT_EQ(b[k].n_runs, a[k].n_runs);
+        for (std::size_t j = 0; j < 2; ++j)
+            if (!std::isnan(a[k].tau_ci_h[j])) {
+                EXPECT_EQ(b[k].tau_ci_h[j], a[k].tau_ci_h[j]);
+            }
+    }
+    EXPECT_THROW(even.merge_bytes("short"), DataError);
+}
