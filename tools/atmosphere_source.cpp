@@ -8,6 +8,7 @@
 
 #include <fmt/core.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <optional>
 
@@ -114,6 +115,9 @@ std::unique_ptr<model::AtmosphereField> AtmosphereSource::build(const model::Bal
                    fc.lats_deg.back(), fc.lons_deg.front(), fc.lons_deg.back(), fc.n_sites_missing, fc.n_messages,
                    fc.n_files, others(fc.other_runs));
         m_description = "forecast run " + format_iso8601(fc.base_time) + ", interpolated horizontally";
+        const double dlat = fc.lats_deg.size() > 1 ? fc.lats_deg[1] - fc.lats_deg[0] : 0.0;
+        const double dlon = fc.lons_deg.size() > 1 ? fc.lons_deg[1] - fc.lons_deg[0] : 0.0;
+        m_decoded = {fc.lats_deg.front(), fc.lats_deg.back(), fc.lons_deg.front(), fc.lons_deg.back(), dlat, dlon};
         return std::make_unique<forecast::AreaAtmosphereField>(std::move(fc));
     }
     if (!m_profile.empty()) {
@@ -136,6 +140,26 @@ std::unique_ptr<model::AtmosphereField> AtmosphereSource::build(const model::Bal
         fmt::print(stderr, "bdisp {}: --standard-atmosphere without --wind-profile: calm air (no wind)\n", command);
     return std::make_unique<model::StandardAtmosphereField>(
         m_wind_profile.empty() ? model::WindProfile{} : model::read_wind_profile_csv(m_wind_profile));
+}
+
+std::string AtmosphereSource::widen_area_hint(double lat_deg, double lon_deg) const {
+    if (!m_decoded) return {};
+    const auto& [lat_lo, lat_hi, lon_lo, lon_hi, dlat, dlon] = *m_decoded;
+    const bool at_edge =
+        lat_deg <= lat_lo + dlat || lat_deg >= lat_hi - dlat || lon_deg <= lon_lo + dlon || lon_deg >= lon_hi - dlon;
+    if (!at_edge) return {};
+    // Twice the half-width, within the flag's range: a flight that reached the edge of A degrees
+    // needs more than A; 2A is one step that usually holds it without decoding the globe.
+    const double wider = std::min(30.0, 2.0 * m_area.half_width_deg);
+    if (wider <= m_area.half_width_deg)
+        return fmt::format(
+            "the flight reached the edge of the decoded area ({:.2f}..{:.2f}N, {:.2f}..{:.2f}E, "
+            "--area-deg {:g}, the widest): use --profile-only, the site's profile everywhere",
+            lat_lo, lat_hi, lon_lo, lon_hi, m_area.half_width_deg);
+    return fmt::format(
+        "the flight reached the edge of the decoded area ({:.2f}..{:.2f}N, {:.2f}..{:.2f}E, "
+        "--area-deg {:g} around the site): widen it, e.g. --area-deg {:g}",
+        lat_lo, lat_hi, lon_lo, lon_hi, m_area.half_width_deg, wider);
 }
 
 }  // namespace bdisp::tools

@@ -9,7 +9,9 @@
 
 #include <CLI/CLI.hpp>
 
+#include <array>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -36,6 +38,10 @@ public:
                                                   const std::string& command) const;
     /// A short description for outputs ("forecast run 2007-02-23T12:00:00Z", "standard atmosphere").
     const std::string& description() const noexcept { return m_description; }
+    /// After build() on an interpolated forecast: when a flight stopped at (lat, lon) within one
+    /// lattice spacing of the decoded area's edge (or outside it), the sentence that says how to
+    /// widen it with --area-deg; else "". The lattice spans --area-deg around the launch site.
+    std::string widen_area_hint(double lat_deg, double lon_deg) const;
 
 private:
     std::vector<std::string> m_forecast;
@@ -49,6 +55,9 @@ private:
     double m_decode_timeout_s = 60.0;
     bool m_no_isolation = false;
     mutable std::string m_description;
+    /// The decoded lattice's extent (lat_lo, lat_hi, lon_lo, lon_hi, degrees) and spacing (degrees
+    /// of latitude, of longitude) once an interpolated forecast is built.
+    mutable std::optional<std::array<double, 6>> m_decoded;
 };
 
 }  // namespace bdisp::tools

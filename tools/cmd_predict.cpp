@@ -156,6 +156,8 @@ public:
             last.time_s, (last.altitude_m - first.altitude_m) / std::max(last.time_s, 1.0), last.lat_deg, last.lon_deg,
             std::isnan(tropopause_m) ? std::string{} : fmt::format("; WMO tropopause {:.0f} m", tropopause_m));
         if (!trajectory.complete) {
+            if (const std::string hint = m_atmosphere.widen_area_hint(last.lat_deg, last.lon_deg); !hint.empty())
+                say(hint);
             say("the trajectory is incomplete; what was computed has been written");
             return 1;
         }

@@ -321,6 +321,9 @@ TEST(CliPredictRealData, ATrajectoryLeavingTheForecastAreaStopsThereAndExitsOne)
             grib.string() + " --area-deg 0.1 --area-spacing-deg 0.05 --out " + out.string());
     EXPECT_EQ(r.code, 1) << r.output;
     EXPECT_NE(r.output.find("leaves the forecast area"), std::string::npos) << r.output;
+    // ... and says how to widen it.
+    EXPECT_NE(r.output.find("--area-deg 0.1 around the site): widen it, e.g. --area-deg 0.2"), std::string::npos)
+        << r.output;
     const Track k = read_track(out);
     ASSERT_GT(k.t.size(), 10u);
     EXPECT_LT(k.z.back(), 29000.0);
