@@ -7,6 +7,7 @@
 #include "core/error.hpp"
 #include "db/catalog.hpp"
 #include "db/error_models.hpp"
+#include "pipeline/ingest_run.hpp"
 #include "stats/error_accumulator.hpp"
 #include "stats/exponential_fit.hpp"
 #include "stats/lead_statistics.hpp"
@@ -18,6 +19,7 @@
 
 #include <cmath>
 #include <ctime>
+#include <optional>
 
 namespace bdisp::tools {
 namespace {
@@ -89,6 +91,7 @@ public:
             ->check(number_range(3L, 1000000L))
             ->capture_default_str();
         m_app.add_option("--seed", m_o.seed, "bootstrap seed (same seed, same intervals)")->capture_default_str();
+        add_summary_format_option(m_app, m_format, "the run summary stored in the catalog, with run and site");
     }
 
 protected:
@@ -116,11 +119,21 @@ public:
     int run() override {
         const auto now = [] { return static_cast<UtcSeconds>(std::time(nullptr)); };
         const UtcSeconds started = now();
-        db::Catalog catalog(m_db, db::OpenMode::read_write);
-        const db::Site site = catalog.require_site(m_site);
-        if (catalog.count_profiles(site.id) == 0)
-            throw DataError(
-                fmt::format("the catalog {} holds no profiles of site '{}': run bdisp ingest first", m_db, m_site));
+        // Under mpirun every rank reads every pair and accumulates its share (pair i of a lead to
+        // rank i mod N); rank 0 merges the accumulators, fits and alone writes (docs/cluster.md).
+        pipeline::Peers* const peers = this->peers();
+        const int rank = peers ? peers->rank() : 0, n_ranks = peers ? peers->size() : 1;
+        std::optional<db::Catalog> opened;
+        if (rank == 0) {
+            opened.emplace(m_db, db::OpenMode::read_write);
+            const db::Site site = opened->require_site(m_site);
+            if (opened->count_profiles(site.id) == 0)
+                throw DataError(
+                    fmt::format("the catalog {} holds no profiles of site '{}': run bdisp ingest first", m_db, m_site));
+        }
+        if (n_ranks > 1) (void)peers->broadcast({});  // the others open the catalog once rank 0 has checked it
+        if (rank != 0) opened.emplace(m_db, db::OpenMode::read_only);
+        db::Catalog& catalog = *opened;
 
         std::vector<stats::Estimator> estimators;
         if (m_o.levels_estimator) estimators.push_back(stats::Estimator::levels);
@@ -136,22 +149,32 @@ public:
         res.leads_h = m_leads_h;
         long n_left_out = 0;
         nlohmann::json lead_summaries = nlohmann::json::array();
-        fmt::print("{:>6} {:>3} {:>7} {:>12} {:>25} {:>9} {:>21} {:>6} {:>10}\n", "lead_h", "var", "estim", "r0",
-                   "r0_ci", "z_m", "z_ci", "pairs", "fit_rmse");
+        const bool table = m_format == "table";
+        if (table && rank == 0)  // the other ranks of an mpirun only accumulate
+            fmt::print("{:>6} {:>3} {:>7} {:>12} {:>25} {:>9} {:>21} {:>6} {:>10}\n", "lead_h", "var", "estim", "r0",
+                       "r0_ci", "z_m", "z_ci", "pairs", "fit_rmse");
         stats::TemporalAccumulator temporal(m_o);
         for (double lead : m_leads_h) {
             stats::ErrorAccumulator acc(m_o);
-            long n_forecasts = 0, n_without = 0;
-            db::for_each_forecast_pair(catalog, m_site, lead, m_set.from, m_set.to, m_set.months,
-                                       [&](const db::ForecastPair& p) {
-                                           ++n_forecasts;
-                                           if (!p.analysis) {
-                                               ++n_without;
-                                               return;
-                                           }
-                                           if (acc.add(p.forecast, *p.analysis) == stats::PairStatus::used)
-                                               temporal.add(p.forecast, *p.analysis);
-                                       });
+            long n_forecasts = 0, n_without = 0, n_pairs = 0;
+            db::for_each_forecast_pair(
+                catalog, m_site, lead, m_set.from, m_set.to, m_set.months, [&](const db::ForecastPair& p) {
+                    ++n_forecasts;
+                    if (!p.analysis) {
+                        ++n_without;
+                        return;
+                    }
+                    if (pipeline::owner_rank(static_cast<std::size_t>(n_pairs++), n_ranks) != rank) return;
+                    if (acc.add(p.forecast, *p.analysis) == stats::PairStatus::used)
+                        temporal.add(p.forecast, *p.analysis);
+                });
+            if (n_ranks > 1) {
+                if (rank != 0) {
+                    peers->send(0, acc.to_bytes());
+                    continue;
+                }
+                for (int r = 1; r < n_ranks; ++r) acc.merge_bytes(peers->receive(r));
+            }
             const std::string counts = fmt::format(
                 "{} forecast(s) of step {:g} h, {} without an analysis at their valid time, {} not covering "
                 "{:g}..{:g} m (tolerance {:g} m), {} with another level set, {} invalid",
@@ -203,10 +226,11 @@ public:
             }
             for (const stats::ErrorModel& m : ls.models) {
                 res.models.push_back(to_stored(m, lead));
-                fmt::print("{:>6g} {:>3} {:>7} {:>12.5g} {:>25} {:>9.1f} {:>21} {:>6} {:>10.3g}\n", lead,
-                           to_string(m.variable), to_string(m.estimator), m.r0,
-                           format_ci(m.r0_ci[0], m.r0_ci[1], "{:.5g}"), m.z_m,
-                           format_ci(m.z_ci_m[0], m.z_ci_m[1], "{:.0f}"), m.n_pairs, m.fit_rmse);
+                if (table)
+                    fmt::print("{:>6g} {:>3} {:>7} {:>12.5g} {:>25} {:>9.1f} {:>21} {:>6} {:>10.3g}\n", lead,
+                               to_string(m.variable), to_string(m.estimator), m.r0,
+                               format_ci(m.r0_ci[0], m.r0_ci[1], "{:.5g}"), m.z_m,
+                               format_ci(m.z_ci_m[0], m.z_ci_m[1], "{:.0f}"), m.n_pairs, m.fit_rmse);
                 // The covariance of a variable is stored with its grid model (nothing for a left-out one).
                 const Eigen::MatrixXd& c = ls.covariance[index_of(m.variable)];
                 if (m.estimator != stats::Estimator::grid || c.size() == 0) continue;
@@ -228,20 +252,29 @@ public:
                 say("{}; nothing stored for it", problem);
             }
         }
+        if (n_ranks > 1) {
+            if (rank != 0) {
+                peers->send(0, temporal.to_bytes());
+                return 0;
+            }
+            for (int r = 1; r < n_ranks; ++r) temporal.merge_bytes(peers->receive(r));
+        }
         // The correlation of a run's errors between its steps (needs the pairs of every lead).
         bool temporal_header = false;
         for (double lead : m_leads_h)
             for (const stats::TemporalModel& t : temporal.fit(lead, m_o.min_pairs)) {
                 if (!temporal_header) {
-                    fmt::print("\n{:>6} {:>3} {:>9} {:>21} {:>6} {:>9}  rho at lags (h)\n", "lead_h", "var", "tau_h",
-                               "tau_ci_h", "runs", "fit_rmse");
+                    if (table)
+                        fmt::print("\n{:>6} {:>3} {:>9} {:>21} {:>6} {:>9}  rho at lags (h)\n", "lead_h", "var",
+                                   "tau_h", "tau_ci_h", "runs", "fit_rmse");
                     temporal_header = true;
                 }
                 std::string rho;
                 for (std::size_t i = 0; i < t.lag_h.size(); ++i)
                     rho += fmt::format("{}{:g}:{:.3f}", i ? " " : "", t.lag_h[i], t.rho[i]);
-                fmt::print("{:>6g} {:>3} {:>9.1f} {:>21} {:>6} {:>9.3g}  {}\n", lead, to_string(t.variable), t.tau_h,
-                           format_ci(t.tau_ci_h[0], t.tau_ci_h[1], "{:.1f}"), t.n_runs, t.fit_rmse, rho);
+                if (table)
+                    fmt::print("{:>6g} {:>3} {:>9.1f} {:>21} {:>6} {:>9.3g}  {}\n", lead, to_string(t.variable),
+                               t.tau_h, format_ci(t.tau_ci_h[0], t.tau_ci_h[1], "{:.1f}"), t.n_runs, t.fit_rmse, rho);
                 db::StoredTemporalModel st;
                 st.lead_h = lead;
                 st.variable = to_string(t.variable);
@@ -265,13 +298,20 @@ public:
         res.exit_code = n_left_out > 0 ? 1 : 0;
         res.run = {BDISP_VERSION, "stats", options_json().dump(), nlohmann::json::array({m_db}).dump(), started};
         res.ended_at = now();
-        res.summary_json = nlohmann::json({{"models_stored", res.models.size()},
-                                           {"left_out", n_left_out},
-                                           {"temporal_models_stored", res.temporal_models.size()},
-                                           {"option_key", res.option_key},
-                                           {"leads", lead_summaries}})
-                               .dump();
+        const nlohmann::json summary = {{"models_stored", res.models.size()},
+                                        {"left_out", n_left_out},
+                                        {"temporal_models_stored", res.temporal_models.size()},
+                                        {"option_key", res.option_key},
+                                        {"leads", lead_summaries}};
+        res.summary_json = summary.dump();
         const std::int64_t run_id = db::store_stats_run(catalog, res);
+        if (!table) {
+            // The run's summary as the catalog stores it (runs.summary), with the run's number and site.
+            nlohmann::json j = summary;
+            j["run"] = run_id;
+            j["site"] = m_site;
+            fmt::print("{}\n", j.dump(2));
+        }
         say("run {}: {} model(s) stored for site '{}' (options: {}){}", run_id, res.models.size(), m_site,
             res.option_key,
             n_left_out > 0 ? fmt::format("; {} lead/variable/estimator fit(s) left out", n_left_out) : "");
@@ -325,13 +365,15 @@ private:
                 {"block_days", m_o.block_days},
                 {"coverage_tolerance_m", m_o.coverage_tolerance_m},
                 {"min_pairs", m_o.min_pairs},
-                {"seed", m_o.seed}};
+                {"seed", m_o.seed},
+                {"ranks", peers() ? peers()->size() : 1}};
     }
 
     std::string m_db, m_site;
     std::string m_leads = "6,18,30,42,54,66";
     std::string m_from, m_to, m_months;
     std::string m_estimator = "both";
+    std::string m_format = "table";
     stats::StatsOptions m_o = [] {
         stats::StatsOptions o;
         o.coverage_tolerance_m = 500.0;
