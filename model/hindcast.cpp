@@ -5,6 +5,7 @@
 #include "model/ascent_simulator.hpp"
 #include "model/atmosphere_field.hpp"
 #include "model/dispersion.hpp"
+#include "model/lincov.hpp"
 #include "model/profile_extension.hpp"
 #include "model/sensitivity.hpp"
 
@@ -47,14 +48,16 @@ double ascent_top_m(const Trajectory& t) {
 
 HindcastResult fly_hindcast(const Balloon& balloon, std::vector<SiteProfile> forecast, std::vector<SiteProfile> truth,
                             UtcSeconds launch_time, PropagationModels models, const std::vector<double>& altitudes_m,
-                            HindcastSensitivity sensitivity) {
+                            HindcastMethod method) {
     if (forecast.empty() || truth.empty()) throw DataError("a hindcast needs forecast and analysis profiles");
     for (auto& p : forecast) extend_profile_down(p, balloon.launch_altitude_m);
     for (auto& p : truth) extend_profile_down(p, balloon.launch_altitude_m);
     const ProfileAtmosphereField fc(std::move(forecast));
     const ProfileAtmosphereField an(std::move(truth));
-    SimulationOptions so;   // to float
-    so.output_dt_s = 60.0;  // ~300 m of ascent: the quadrature of Eq. (10) against Z >= 1 km, to ~0.3%
+    SimulationOptions so;  // to float
+    // Every 10 s (~60 m of ascent): the positions at each altitude, and the quadrature of the paper's Eq. (10),
+    // whose kernel has a cusp at z1 = z2: at 60 s samples it held 6% less variance at 10 km (docs/verification.md).
+    so.output_dt_s = 10.0;
     const AscentSimulator sim(balloon, so);
     const double t0 = static_cast<double>(launch_time);
     const Trajectory tf = sim.run(fc, t0);
@@ -81,33 +84,69 @@ HindcastResult fly_hindcast(const Balloon& balloon, std::vector<SiteProfile> for
     }
     if (wanted.empty()) return out;
 
-    // The predicted covariance from the forecast flight, as `bdisp montecarlo` computes it.
-    std::vector<Sensitivity> sens;
-    if (sensitivity == HindcastSensitivity::numeric) {
-        sens = numeric_sensitivities(sim, fc, t0, tf.points);
-    } else {
-        const double tropopause = wmo_tropopause_m(fc, balloon.launch_lat_deg, balloon.launch_lon_deg, t0,
-                                                   balloon.launch_altitude_m, 40000.0);
-        sens = analytic_sensitivities(balloon, tf.points, std::isnan(tropopause) ? INFINITY : tropopause);
-    }
+    // The predicted covariance from the forecast flight, as `bdisp disperse` computes it (no gas-mass term).
     models.sigma_gas_mass_kg = 0.0;
-    const TrajectoryTable table = to_table(tf.points, sens);
-    // compute_dispersion takes altitudes inside the ascending rows (up to the deceleration into float).
-    const RowRange rows = ascending_rows(table);
-    const double top_m = rows.size() > 1 ? table.altitude_m[rows.last - 1] : 0.0;
-    std::vector<double> inside;
-    for (double z : wanted)
-        if (z < top_m)
-            inside.push_back(z);
-        else
-            out.note +=
-                fmt::format("{}altitude {:g} m is above the end of the forecast ascent's rising part ({:.0f} m)",
-                            out.note.empty() ? "" : "; ", z, top_m);
-    wanted = inside;
+    // Eq. (10) on the forecast flight with the sensitivities given.
+    const auto eq10_rows = [&](bool analytic, std::vector<double>& at) -> std::vector<DispersionRow> {
+        std::vector<Sensitivity> sens;
+        if (analytic) {
+            const double tropopause = wmo_tropopause_m(fc, balloon.launch_lat_deg, balloon.launch_lon_deg, t0,
+                                                       balloon.launch_altitude_m, 40000.0);
+            sens = analytic_sensitivities(balloon, tf.points, std::isnan(tropopause) ? INFINITY : tropopause);
+        } else {
+            sens = numeric_sensitivities(sim, fc, t0, tf.points);
+        }
+        const TrajectoryTable table = to_table(tf.points, sens);
+        // compute_dispersion takes altitudes inside the ascending rows (up to the deceleration into float).
+        const RowRange rows = ascending_rows(table);
+        const double top_m = rows.size() > 1 ? table.altitude_m[rows.last - 1] : 0.0;
+        std::vector<double> inside;
+        for (double z : at)
+            if (z < top_m)
+                inside.push_back(z);
+            else
+                out.note +=
+                    fmt::format("{}altitude {:g} m is above the end of the forecast ascent's rising part ({:.0f} m)",
+                                out.note.empty() ? "" : "; ", z, top_m);
+        at = inside;
+        if (at.empty()) return {};
+        DispersionOptions dopt;
+        dopt.altitudes_m = at;
+        std::vector<DispersionRow> r;
+        for (const auto& e : compute_dispersion(table, models, dopt).ellipses) r.push_back(e.row);
+        return r;
+    };
+    // The paper's ellipse first (Eq. 10, its analytic sensitivities): every kind of ellipse is then
+    // evaluated on the same altitudes.
+    std::vector<double> paper_at = wanted;
+    const std::vector<DispersionRow> paper_rows = eq10_rows(true, paper_at);
+    wanted = paper_at;
     if (wanted.empty()) return out;
-    DispersionOptions dopt;
-    dopt.altitudes_m = wanted;
-    const DispersionResult d = compute_dispersion(table, models, dopt);
+    std::vector<DispersionRow> rows;
+    if (method == HindcastMethod::lincov) {
+        const LinCovPlan plan(sim, fc, t0);
+        LinCovResult l = plan.propagate(models);
+        // LinCov's rows end where its linearisation does (float, or the envelope at its design volume).
+        const double top_m = l.rows.empty() ? 0.0 : l.rows.back().altitude_m;
+        std::vector<double> inside;
+        for (double z : wanted)
+            if (z <= top_m)
+                inside.push_back(z);
+            else
+                out.note += fmt::format("{}altitude {:g} m is above the end of LinCov's ascent ({:.0f} m)",
+                                        out.note.empty() ? "" : "; ", z, top_m);
+        wanted = inside;
+        if (wanted.empty()) return out;
+        DispersionOptions dopt;
+        dopt.altitudes_m = wanted;
+        for (const auto& e : dispersion_from_rows(std::move(l.rows), dopt, std::move(l.note)).ellipses)
+            rows.push_back(e.row);
+    } else if (method == HindcastMethod::eq10_analytic) {
+        rows = paper_rows;
+    } else {
+        rows = eq10_rows(false, wanted);
+        if (wanted.empty()) return out;
+    }
 
     for (std::size_t i = 0; i < wanted.size(); ++i) {
         Position pf{}, pa{};
@@ -119,10 +158,12 @@ HindcastResult fly_hindcast(const Balloon& balloon, std::vector<SiteProfile> for
         // Degrees to metres with the radii of the simulator's Eq. (1) at the forecast point and altitude.
         r.east_m = (pa.lon_deg - pf.lon_deg) * metres_per_degree_lon(pf.lat_deg, wanted[i]);
         r.north_m = (pa.lat_deg - pf.lat_deg) * metres_per_degree_lat(pf.lat_deg, wanted[i]);
-        const PositionErrorTerms& t = d.ellipses[i].row.terms;
+        const PositionErrorTerms& t = rows[i].terms;
         r.covariance = {t.var_east_m2(), t.var_north_m2(), t.cov_east_north_m2()};
-        r.paper = {t.var_east_m2(), t.var_north_m2(), 0.0};
         r.wind_only = {t.east_wind, t.north_wind, 0.0};
+        for (std::size_t k = 0; k < paper_at.size(); ++k)
+            if (paper_at[k] == wanted[i])
+                r.paper = {paper_rows[k].terms.var_east_m2(), paper_rows[k].terms.var_north_m2(), 0.0};
         out.rows.push_back(r);
     }
     return out;

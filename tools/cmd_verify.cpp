@@ -62,8 +62,9 @@ public:
             "issued --lead-h hours before launch (interpolated in time between its steps) and through the analyses\n"
             "valid during the flight (interpolated in time), with the same gas; D(h) = truth - forecast position.\n"
             "The covariance S(h) comes from statistics fitted without the test dates (--folds K: blocks of whole\n"
-            "weeks; or --train-from/--train-to/--test-from/--test-to) and the --sensitivity (numeric) of the forecast\n"
-            "flight; the gas-mass term is left out (both flights carry the same gas). Per altitude: coverage at\n"
+            "weeks; or --train-from/--train-to/--test-from/--test-to) by --method (LinCov along the forecast\n"
+            "flight, or Eq. 10); the gas-mass term is left out (both flights carry the same gas). Per altitude: "
+            "coverage at\n"
             "--probabilities with exact binomial intervals, the PIT histogram of 1 - exp(-d2/2) with a chi2 test,\n"
             "mean d2/2 (1 when calibrated); the same for the paper's and the wind-only ellipses.\n"
             "Writes DIR/verify.csv, verify.json, reliability.png, pit.png; a table on stdout. docs/verification.md.");
@@ -108,8 +109,14 @@ public:
             ->check(number_range(0.0, 5000.0))
             ->capture_default_str();
         m_app
+            .add_option("--method", m_method,
+                        "the predicted covariance: lincov (the simulator's linear response along the forecast "
+                        "flight) or eq10 (the paper's Eq. 10, with --sensitivity)")
+            ->check(CLI::IsMember({"lincov", "eq10"}))
+            ->capture_default_str();
+        m_app
             .add_option("--sensitivity", m_sensitivity,
-                        "dVz/dp, dVz/dT of the predicted covariance: numeric (simulator differences) or analytic "
+                        "with --method eq10: dVz/dp, dVz/dT numeric (simulator differences) or analytic "
                         "(the paper's Eqs. 12-18)")
             ->check(CLI::IsMember({"numeric", "analytic"}))
             ->capture_default_str();
@@ -131,6 +138,8 @@ public:
 
 protected:
     void validate() override {
+        if (m_method == "lincov" && m_app.count("--sensitivity") > 0)
+            throw UsageError("--sensitivity chooses the sensitivities of --method eq10; LinCov needs none");
         for (long h : parse_integer_list(m_launch_hours, "--launch-hours", 0, 23, "an hour of the day"))
             m_launch_hours_h.push_back(h);
         m_probs = parse_number_list(m_probabilities, "--probabilities", 1e-9, 1.0 - 1e-9, "a probability in (0, 1)");
@@ -308,8 +317,7 @@ public:
                 model::HindcastResult h;
                 try {
                     h = model::fly_hindcast(balloon, fc, an, t0, models[static_cast<std::size_t>(fold)], m_altitudes_m,
-                                            m_sensitivity == "analytic" ? model::HindcastSensitivity::analytic
-                                                                        : model::HindcastSensitivity::numeric);
+                                            method());
                 } catch (const DataError& e) {
                     ++n_failed;
                     notes.insert(fmt::format("{}: {}", format_iso8601(t0), e.what()));
@@ -416,7 +424,9 @@ private:
                                                           {"train_to", format_iso8601(m_train.second)}}
                                  : nlohmann::ordered_json{{"folds", m_folds}, {"blocks", "whole weeks, Monday 00 UTC"}};
         j["models"] = folds;
-        j["sensitivity"] = m_sensitivity;
+        j["method"] = m_method;
+        if (m_method == "eq10") j["sensitivity"] = m_sensitivity;
+        j["paper"] = "Eq. (10) with the paper's analytic sensitivities, east and north variances, no covariance";
         j["r0_scale"] = m_r0_scale;
         j["z_scale"] = m_z_scale;
         j["cases"] = n_cases;
@@ -522,6 +532,11 @@ private:
     double m_window_h = 6.0;
     double m_r0_scale = 1.0, m_z_scale = 1.0;
     std::string m_sensitivity = "numeric";
+    std::string m_method = "lincov";
+    model::HindcastMethod method() const {
+        if (m_method == "lincov") return model::HindcastMethod::lincov;
+        return m_sensitivity == "analytic" ? model::HindcastMethod::eq10_analytic : model::HindcastMethod::eq10_numeric;
+    }
     stats::StatsOptions m_stats = [] {
         stats::StatsOptions o;
         o.coverage_tolerance_m = 500.0;  // as bdisp stats

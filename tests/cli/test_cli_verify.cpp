@@ -79,6 +79,8 @@ TEST_F(CliVerify, WritesTheCaseTableTheSummaryAndBothFigures) {
         // The wind-only ellipse leaves terms out: never larger than the full one in mean d2.
         EXPECT_GE(a["wind_only"]["mean_half_d2"].get<double>(), 0.0);
     }
+    EXPECT_EQ(j["method"], "lincov");
+    EXPECT_FALSE(j.contains("sensitivity"));
     // One CSV row per case and altitude.
     const std::string csv = slurp(out / "verify.csv");
     EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 1 + 27 * 3);
@@ -126,6 +128,10 @@ TEST_F(CliVerify, UsageErrorsNameTheFlag) {
     r = run_bdisp(base_args() + " --out " + q(out) + " --probabilities 0.9,1.5");
     EXPECT_EQ(r.exit_code, 2);
     EXPECT_NE(r.err.find("--probabilities"), std::string::npos) << r.err;
+    // LinCov (the default) takes no sensitivities: --sensitivity belongs to --method eq10.
+    r = run_bdisp(base_args() + " --out " + q(out) + " --sensitivity analytic");
+    EXPECT_EQ(r.exit_code, 2);
+    EXPECT_NE(r.err.find("--method eq10"), std::string::npos) << r.err;
     r = run_bdisp("verify --help");
     EXPECT_EQ(r.exit_code, 0);
     for (const char* flag : {"--folds", "--train-from", "--altitudes", "--r0-scale", "--launch-hours"})

@@ -110,10 +110,8 @@ TEST(VerifyAcceptance, TheCovarianceEllipseHoldsItsProbabilityAt10To30Km) {
             EXPECT_LE(std::abs((*cov)["z"].get<double>()), 3.0)
                 << a["altitude_m"] << " m, P " << p << ": " << cov->dump();
         }
-        // The aim is 10%. Measured 1.18 at 10 km (1.10 at 20 km, 1.09 at 30 km): the
-        // acceptance is not met at 10 km (docs/verification.md); the test holds the measured state.
-        const double tol = a["altitude_m"].get<double>() < 15000.0 ? 0.25 : 0.1;
-        EXPECT_NEAR(c["mean_half_d2"].get<double>(), 1.0, tol) << a["altitude_m"];
+        // Measured with LinCov (the default): 1.09 at 10 km, 1.07 at 20 and 30 km (docs/verification.md).
+        EXPECT_NEAR(c["mean_half_d2"].get<double>(), 1.0, 0.1) << a["altitude_m"];
         EXPECT_TRUE(c["pit_chi2"].is_number());
         EXPECT_TRUE(c["pit_p_value"].is_number());
     }
