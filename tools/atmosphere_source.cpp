@@ -103,6 +103,7 @@ std::unique_ptr<model::AtmosphereField> AtmosphereSource::build(const model::Bal
                        command, format_iso8601(fc.base_time), fc.profiles.size(), fc.n_messages, fc.n_files,
                        others(fc.other_runs));
             m_description = "forecast run " + format_iso8601(fc.base_time) + ", site profile";
+            m_base_used = fc.base_time;
             return std::make_unique<model::ProfileAtmosphereField>(std::move(fc.profiles));
         }
         forecast::ForecastLattice fc =
@@ -115,6 +116,7 @@ std::unique_ptr<model::AtmosphereField> AtmosphereSource::build(const model::Bal
                    fc.lats_deg.back(), fc.lons_deg.front(), fc.lons_deg.back(), fc.n_sites_missing,
                    fc.n_messages_decoded, fc.n_messages, fc.n_files, others(fc.other_runs));
         m_description = "forecast run " + format_iso8601(fc.base_time) + ", interpolated horizontally";
+        m_base_used = fc.base_time;
         const double dlat = fc.lats_deg.size() > 1 ? fc.lats_deg[1] - fc.lats_deg[0] : 0.0;
         const double dlon = fc.lons_deg.size() > 1 ? fc.lons_deg[1] - fc.lons_deg[0] : 0.0;
         m_decoded = {fc.lats_deg.front(), fc.lats_deg.back(), fc.lons_deg.front(), fc.lons_deg.back(), dlat, dlon};

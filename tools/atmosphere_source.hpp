@@ -38,6 +38,10 @@ public:
                                                   const std::string& command) const;
     /// A short description for outputs ("forecast run 2007-02-23T12:00:00Z", "standard atmosphere").
     const std::string& description() const noexcept { return m_description; }
+    /// Whether --forecast was given (the run, hence the lead of a launch, is then known after build()).
+    bool has_forecast() const noexcept { return !m_forecast.empty(); }
+    /// After build() on --forecast: the base time of the run used (--base, or the latest before the launch).
+    std::optional<UtcSeconds> base_time_used() const noexcept { return m_base_used; }
     /// After build() on an interpolated forecast: when a flight stopped at (lat, lon) within one
     /// lattice spacing of the decoded area's edge (or outside it), the sentence that says how to
     /// widen it with --area-deg; else "". The lattice spans --area-deg around the launch site.
@@ -55,6 +59,7 @@ private:
     double m_decode_timeout_s = 60.0;
     bool m_no_isolation = false;
     mutable std::string m_description;
+    mutable std::optional<UtcSeconds> m_base_used;
     /// The decoded lattice's extent (lat_lo, lat_hi, lon_lo, lon_hi, degrees) and spacing (degrees
     /// of latitude, of longitude) once an interpolated forecast is built.
     mutable std::optional<std::array<double, 6>> m_decoded;

@@ -72,8 +72,10 @@ public:
             "--balloon", m_balloon,
             "balloon description (JSON): the balloon LinCov flies; with --method eq10 it gives the analytic "
             "sensitivities (Eqs. 11-14) when the trajectory has no dvz_dp, dvz_dt, dvz_dm columns, and the gas mass");
-        m_app.add_option("--lead-h,--lead", m_lead_h, "forecast lead time, hours")
-            ->required()
+        m_app
+            .add_option("--lead-h,--lead", m_lead_opt,
+                        "forecast lead time whose error models are used, hours (default with --method lincov: --launch "
+                        "minus the base time of the --forecast run flown, or the nearest stored lead)")
             ->check(number_range(0.0, max_lead_h));
         m_app.add_option("--probability", m_probability, "probability the ellipse holds, in (0, 1)")
             ->check(open_number_range(0.0, 1.0))
@@ -114,14 +116,21 @@ public:
 
     int run() override {
         check_output_folder(m_out);
-        model::PropagationModels models = m_source.load(m_lead_h);
-        if (m_uv_correlation) models.uv_correlation = *m_uv_correlation;
+        model::PropagationModels models;
+        const auto load_models = [&](std::optional<UtcSeconds> base) {
+            std::string note;
+            m_lead_h = launch_models_lead(m_source, m_lead_opt, base, m_launch_s, note);
+            if (!note.empty()) say("{}", note);
+            models = m_source.load(m_lead_h);
+            if (m_uv_correlation) models.uv_correlation = *m_uv_correlation;
+        };
         model::TrajectoryTable traj;
         model::DispersionResult r;
         if (m_method == "lincov") {
             const model::Balloon balloon = model::load_balloon(m_balloon);
-            warn_if_far(balloon.launch_lat_deg, balloon.launch_lon_deg);
             const auto atmosphere = m_atmosphere.build(balloon, m_launch_s, "disperse");
+            load_models(m_atmosphere.base_time_used());
+            warn_if_far(balloon.launch_lat_deg, balloon.launch_lon_deg);
             models.sigma_gas_mass_kg =
                 (m_gas_mass_kg > 0.0 ? m_gas_mass_kg : balloon.gas_mass_kg) * m_gas_error_frac / 3.0;
             model::Balloon flown = balloon;
@@ -154,6 +163,7 @@ public:
             model::add_gas_mass_mixture(r, simulator, *atmosphere, static_cast<double>(m_launch_s), models, m_lincov,
                                         m_mixture);
         } else {
+            load_models(std::nullopt);
             traj = eq10_trajectory(models);
             if (traj.size() > 0) warn_if_far(traj.lat_deg.front(), traj.lon_deg.front());
             r = model::compute_dispersion(traj, models, m_options);  // kernels -> O(N^2)
@@ -288,8 +298,14 @@ protected:
                     "--covariance empirical is not Gauss-Markov: it goes with --method eq10 (general "
                     "quadrature of C(z1, z2))");
             m_launch_s = parse_time_flag(m_launch, "--launch");
+            if (!m_lead_opt && !m_atmosphere.has_forecast())
+                throw UsageError(
+                    "--lead-h is needed unless --forecast gives the run the launch flies on (the lead is then "
+                    "--launch minus its base time)");
         } else if (m_trajectory.empty()) {
             throw UsageError("--method eq10 needs --trajectory");
+        } else if (!m_lead_opt) {
+            throw UsageError("--method eq10 needs --lead-h (the lead of the forecast the trajectory was flown on)");
         }
         if (m_sigma_multiplier > 0.0)
             m_options.sigma_multiplier = m_sigma_multiplier;
@@ -311,6 +327,7 @@ private:
     mutable std::string m_band_note;
     std::vector<model::TrajectoryPoint> m_nominal_points;
     UtcSeconds m_launch_s = 0;
+    std::optional<double> m_lead_opt;
     double m_lead_h = 0.0, m_probability = 0.997, m_sigma_multiplier = 0.0, m_gas_error_frac = 0.02,
            m_gas_mass_kg = 0.0;
     std::optional<double> m_uv_correlation;

@@ -39,8 +39,10 @@ public:
             "evaluated where it floats). Deterministic for a --seed on any number of --threads. See\n"
             "docs/dispersion.md.");
         m_source.add_options(m_app, false);
-        m_app.add_option("--lead-h,--lead", m_lead_h, "forecast lead time, hours")
-            ->required()
+        m_app
+            .add_option("--lead-h,--lead", m_lead_opt,
+                        "forecast lead time whose error models are used, hours (default: --launch minus the base "
+                        "time of the --forecast run flown, or the nearest stored lead)")
             ->check(number_range(0.0, max_lead_h));
         m_app.add_option("--balloon", m_balloon, "balloon description (JSON, see samples/balloon-dtft1.json)")
             ->required();
@@ -97,6 +99,9 @@ public:
         if (const std::string note = m_launch_site.apply(balloon); !note.empty())
             say("launch site from the command line: {}", note);
         const auto atmosphere = m_atmosphere.build(balloon, m_launch_s, "montecarlo");
+        std::string lead_note;
+        m_lead_h = launch_models_lead(m_source, m_lead_opt, m_atmosphere.base_time_used(), m_launch_s, lead_note);
+        if (!lead_note.empty()) say("{}", lead_note);
         model::PropagationModels models = m_source.load(m_lead_h);
         if (const std::string w = m_source.far_site_warning(balloon.launch_lat_deg, balloon.launch_lon_deg); !w.empty())
             say("warning: {}", w);
@@ -257,6 +262,10 @@ protected:
             throw UsageError("--altitudes-m must increase");
         m_atmosphere.validate();
         m_source.validate();
+        if (!m_lead_opt && !m_atmosphere.has_forecast())
+            throw UsageError(
+                "--lead-h is needed unless --forecast gives the run the launch flies on (the lead is then --launch "
+                "minus its base time)");
     }
 
 private:
@@ -265,6 +274,7 @@ private:
     model::LinCovOptions m_lincov;
     model::GasMassMixtureOptions m_mixture;
     UtcSeconds m_launch_s = 0;
+    std::optional<double> m_lead_opt;
     double m_lead_h = 0.0, m_probability = 0.997, m_gas_error_frac = 0.02;
     std::vector<double> m_altitudes_m;
     int m_runs = 1000, m_threads = 2;

@@ -7,6 +7,7 @@
 #include "synth/error_truth.hpp"
 
 #include <fmt/core.h>
+#include <fmt/format.h>
 
 #include <algorithm>
 #include <cmath>
@@ -187,6 +188,23 @@ std::vector<double> ErrorModelSource::stored_leads() const {
         throw DataError(fmt::format("{} holds no error models{} (run bdisp stats)", m_models.empty() ? m_db : m_models,
                                     m_models.empty() ? fmt::format(" of site '{}'", m_site) : std::string{}));
     return {leads.begin(), leads.end()};
+}
+
+double launch_models_lead(const ErrorModelSource& source, std::optional<double> lead_h, std::optional<UtcSeconds> base,
+                          UtcSeconds launch, std::string& note) {
+    note.clear();
+    if (lead_h) return *lead_h;
+    if (!base) throw DataError("the lead of the launch is not known: no forecast run was flown on");
+    const double derived = static_cast<double>(launch - *base) / 3600.0;
+    const std::vector<double> stored = source.stored_leads();
+    const double used = nearest_lead(stored, derived);
+    note = used == derived ? fmt::format("lead {:g} h (launch {} - run {}): its error models", derived,
+                                         format_iso8601(launch), format_iso8601(*base))
+                           : fmt::format(
+                                 "lead {:g} h (launch {} - run {}): the error models of the nearest "
+                                 "stored lead, {:g} h (stored: {})",
+                                 derived, format_iso8601(launch), format_iso8601(*base), used, fmt::join(stored, ", "));
+    return used;
 }
 
 double nearest_lead(const std::vector<double>& leads, double lead_h) {

@@ -3,6 +3,7 @@
 // catalog's current fits (--db CAT --site NAME [--estimator] [--covariance fit|empirical]) or a
 // file in truth.json format (--models FILE).
 
+#include "core/datetime.hpp"
 #include "model/error_propagation.hpp"
 #include "model/lincov.hpp"
 
@@ -56,5 +57,12 @@ private:
 /// The lead of `leads_h` nearest to `lead_h` (of two equally near, the longer: its errors are the
 /// larger), for a launch whose lead falls between stored ones. `leads_h` not empty.
 double nearest_lead(const std::vector<double>& leads_h, double lead_h);
+
+/// The lead whose error models a launch at `launch` uses: `lead_h` when given; else the lead of the
+/// forecast run it flies on (launch - `base`, hours), or the nearest of the source's stored leads
+/// (nearest_lead) when that one has none. `note` gets the sentence that says which was derived and
+/// used (empty when `lead_h` was given). Throws DataError when neither is known.
+double launch_models_lead(const ErrorModelSource& source, std::optional<double> lead_h, std::optional<UtcSeconds> base,
+                          UtcSeconds launch, std::string& note);
 
 }  // namespace bdisp::tools

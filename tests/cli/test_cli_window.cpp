@@ -87,6 +87,42 @@ TEST(CliWindow, EachLaunchEqualsDisperseByHandWithTheLeadOfItsRun) {
     EXPECT_NEAR(l["lon_deg"].get<double>(), row["lon_deg"].get<double>(), 1e-9);
 }
 
+// disperse and montecarlo derive the lead from the run a launch flies on (--launch minus its base time) when
+// --lead-h is not given, with the models of the nearest stored lead when that lead has none, and say so.
+TEST(CliDisperse, TheLeadIsTheLaunchMinusTheBaseOfTheRunFlown) {
+    const auto dir = temp_dir("cli-disperse-lead");
+    const std::string at18 =
+        " --base 2007-02-21T12:00Z --launch 2007-02-21T18:00Z --altitudes 25000 --gas-mass-nodes 0 --no-plots";
+    const auto by_hand = run_bdisp("disperse " + common() + at18 + " --lead 6 --out '" + (dir / "a").string() + "'");
+    ASSERT_EQ(by_hand.exit_code, 0) << by_hand.err;
+    const auto derived = run_bdisp("disperse " + common() + at18 + " --out '" + (dir / "b").string() + "'");
+    ASSERT_EQ(derived.exit_code, 0) << derived.err;
+    EXPECT_NE(derived.err.find("lead 6 h (launch 2007-02-21T18:00:00Z - run 2007-02-21T12:00:00Z)"), std::string::npos)
+        << derived.err;
+    const auto a = nlohmann::json::parse(slurp(dir / "a" / "summary.json"))["rows"][0];
+    const auto b = nlohmann::json::parse(slurp(dir / "b" / "summary.json"))["rows"][0];
+    EXPECT_EQ(a["sigma_east_m"], b["sigma_east_m"]);
+    EXPECT_EQ(a["sigma_north_m"], b["sigma_north_m"]);
+    // 21Z flies the 12Z run (the latest before it): lead 9 h, which truth.json does not hold; of 6 and 12 h,
+    // equally near, the longer.
+    const auto between = run_bdisp("disperse " + common() +
+                                   " --launch 2007-02-21T21:00Z --altitudes 25000 --gas-mass-nodes 0 --no-plots " +
+                                   "--out '" + (dir / "c").string() + "'");
+    ASSERT_EQ(between.exit_code, 0) << between.err;
+    EXPECT_NE(between.err.find("lead 9 h"), std::string::npos) << between.err;
+    EXPECT_NE(between.err.find("the nearest stored lead, 12 h"), std::string::npos) << between.err;
+    EXPECT_EQ(nlohmann::json::parse(slurp(dir / "c" / "summary.json"))["lead_h"], 12.0);
+    // Without a forecast the lead is not known: a usage error naming --lead-h.
+    for (const char* command : {"disperse", "montecarlo"}) {
+        const auto r =
+            run_bdisp(std::string(command) + " --models '" + (archive() / "truth.json").string() + "' --balloon '" +
+                      src + "/samples/balloon-dtft1.json' --launch 2007-02-21T18:00Z --standard-atmosphere --out '" +
+                      (dir / command).string() + "'");
+        EXPECT_EQ(r.exit_code, 2) << command << ": " << r.err;
+        EXPECT_NE(r.err.find("--lead-h is needed"), std::string::npos) << command << ": " << r.err;
+    }
+}
+
 TEST(CliWindow, TargetProbabilityIsNearZeroFarAwayAndNearOneAroundTheFiveSigmaEllipse) {
     const auto dir = temp_dir("cli-window-target");
     const auto first = run_bdisp("window " + common() +

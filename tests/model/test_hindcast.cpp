@@ -35,8 +35,8 @@ SiteProfile profile(UtcSeconds valid, double du_m_s) {
     for (double z = 0.0; z <= 40000.0; z += 250.0) {
         const AtmosphereState s = ussa1976(z);
         const double speed = 5.0 + 20.0 * std::exp(-std::pow((z - 11000.0) / 4000.0, 2));
-        p.levels.push_back({s.pressure_pa, z, speed * std::cos(z / 9000.0) + du_m_s, speed * std::sin(z / 9000.0),
-                            s.temperature_k});
+        p.levels.push_back(
+            {s.pressure_pa, z, speed * std::cos(z / 9000.0) + du_m_s, speed * std::sin(z / 9000.0), s.temperature_k});
     }
     return p;
 }
@@ -94,7 +94,8 @@ TEST(Hindcast, LinCovsWindTermIsEq10sIntegralOfTheWindError) {
         const auto &l = lincov.rows[i], &e = eq10.rows[i], &a = analytic.rows[i];
         // Within Eq. (10)'s quadrature on the 60 s samples (measured: 0.3-2.0%).
         std::printf("%5.0f m: wind variance LinCov / Eq. (10): east %.4f north %.4f\n", altitudes[i],
-                    l.wind_only.var_east_m2 / e.wind_only.var_east_m2, l.wind_only.var_north_m2 / e.wind_only.var_north_m2);
+                    l.wind_only.var_east_m2 / e.wind_only.var_east_m2,
+                    l.wind_only.var_north_m2 / e.wind_only.var_north_m2);
         EXPECT_NEAR(l.wind_only.var_east_m2 / e.wind_only.var_east_m2, 1.0, 0.03) << altitudes[i];
         EXPECT_NEAR(l.wind_only.var_north_m2 / e.wind_only.var_north_m2, 1.0, 0.03) << altitudes[i];
         // The paper's ellipse is the same in every method: Eq. (10) with the analytic sensitivities.
