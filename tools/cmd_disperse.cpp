@@ -237,7 +237,9 @@ private:
         if (!m_band_note.empty()) context["parameter_band"] = m_band_note;
         const nlohmann::ordered_json summary = report::summary_json(r, context);
         write_text(out / "summary.json", summary.dump(2) + "\n");
-        const auto features = report::dispersion_features(traj, r);
+        // The LinCov track is flown from --launch: its points carry their UTC time (KML gx:Track, GeoJSON times).
+        const auto features = report::dispersion_features(
+            traj, r, m_method == "lincov" ? std::optional<UtcSeconds>(m_launch_s) : std::nullopt);
         write_text(out / "dispersion.geojson", report::to_geojson(features));
         write_text(out / "dispersion.kml",
                    report::to_kml(features, fmt::format("bdisp dispersion, lead {} h", m_lead_h)));

@@ -114,6 +114,16 @@ TEST(CliJsonSummaries, DisperseAndMonteCarloPrintTheirSummaryFile) {
     ASSERT_EQ(d.exit_code, 0) << d.err;
     const auto dj = nlohmann::json::parse(d.out);
     EXPECT_EQ(dj, nlohmann::json::parse(slurp(dir / "d" / "summary.json")));
+    // The LinCov track is flown from --launch: its GeoJSON carries the time of every position, its
+    // KML a gx:Track with as many <when>.
+    const auto geo = nlohmann::json::parse(slurp(dir / "d" / "dispersion.geojson"));
+    const auto& track = geo["features"][0];
+    ASSERT_EQ(track["properties"]["times"].size(), track["geometry"]["coordinates"].size());
+    EXPECT_EQ(track["properties"]["times"][0], "2007-02-24T10:00:00Z");
+    const std::string kml = slurp(dir / "d" / "dispersion.kml");
+    std::size_t n_when = 0;
+    for (auto at = kml.find("<when>"); at != std::string::npos; at = kml.find("<when>", at + 1)) ++n_when;
+    EXPECT_EQ(n_when, track["geometry"]["coordinates"].size());
     const auto table = run_bdisp("disperse" + common + " --out " + q(dir / "d2"));
     ASSERT_EQ(table.exit_code, 0) << table.err;
     EXPECT_NE(table.out.find("sigma_E"), std::string::npos) << table.out;
