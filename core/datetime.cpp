@@ -4,6 +4,7 @@
 
 #include <fmt/core.h>
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 
@@ -94,6 +95,24 @@ UtcSeconds parse_iso8601(std::string_view text, std::string_view what) {
     }
     if (!is_valid_date(y, mo, d) || h > 23 || mi > 59 || se > 59) return fail();
     return days_from_civil(y, mo, d) * seconds_per_day + h * 3600 + mi * 60 + se;
+}
+
+double parse_iso8601_fractional(std::string_view text, std::string_view what) {
+    // "YYYY-MM-DDTHH:MM:SS.fff[Z]": the whole seconds as parse_iso8601 reads them, then the fraction.
+    std::string_view s = text;
+    const bool zone = !s.empty() && (s.back() == 'Z' || s.back() == 'z');
+    if (zone) s.remove_suffix(1);
+    const std::size_t dot = s.find('.');
+    if (dot == std::string_view::npos) return static_cast<double>(parse_iso8601(text, what));
+    const std::string_view fraction = s.substr(dot + 1);
+    const bool digits = !fraction.empty() && fraction.size() <= 9 &&
+                        std::all_of(fraction.begin(), fraction.end(), [](char c) { return c >= '0' && c <= '9'; });
+    if (dot != 19 || !digits)
+        throw DataError(
+            fmt::format("{}: '{}' is not a UTC date and time of the form YYYY-MM-DDTHH:MM:SS[.fff][Z]", what, text));
+    double f = 0.0;
+    std::from_chars(fraction.data(), fraction.data() + fraction.size(), f);
+    return static_cast<double>(parse_iso8601(s.substr(0, dot), what)) + f / std::pow(10.0, fraction.size());
 }
 
 std::string format_iso8601(UtcSeconds t) {

@@ -35,6 +35,9 @@ long grib_time(UtcSeconds t) noexcept;
 /// Parses "YYYY-MM-DD", "YYYY-MM-DDTHH:MM", "YYYY-MM-DDTHH:MM:SS" with an optional trailing "Z".
 /// Throws DataError naming `what` (a flag or field) and the text when it cannot.
 UtcSeconds parse_iso8601(std::string_view text, std::string_view what);
+/// The same forms with a fraction of a second after the seconds ("2007-02-24T10:18:38.698Z", up to
+/// nine digits), as format_iso8601_ms writes them: seconds since the epoch. Throws DataError naming `what`.
+double parse_iso8601_fractional(std::string_view text, std::string_view what);
 /// "YYYY-MM-DDTHH:MM:SSZ".
 std::string format_iso8601(UtcSeconds t);
 /// An instant with a fraction of a second (seconds since the epoch, UTC), rounded to the

@@ -1,5 +1,6 @@
 #include "model/trajectory_csv.hpp"
 
+#include "core/datetime.hpp"
 #include "core/error.hpp"
 #include "model/ascent_simulator.hpp"
 #include "model/balloon.hpp"
@@ -82,6 +83,18 @@ TrajectoryTable read_trajectory_csv(const std::filesystem::path& path) {
             for (const auto& [name, vec] : optional) vec->push_back(value(name, true));
         if (col.count("gas_mass_kg")) t.gas_mass_kg.push_back(value("gas_mass_kg", false));
         if (col.count("t_gas_k")) t.t_gas_k.push_back(value("t_gas_k", false));
+        if (const auto c = col.find("time_utc"); c != col.end()) {
+            const std::string cell = c->second < cells.size() ? cells[c->second] : "";
+            const double launch =
+                parse_iso8601_fractional(cell, fmt::format("{}: row {}, column time_utc", path.string(), row)) -
+                t.time_s.back();
+            // One launch for every row, to the millisecond the column is written with.
+            if (t.launch_utc_s && std::abs(launch - *t.launch_utc_s) > 1.5e-3)
+                throw DataError(fmt::format("{}: row {}: time_utc {} is not the launch ({}) plus time_s {}",
+                                            path.string(), row, cell, format_iso8601_ms(*t.launch_utc_s),
+                                            t.time_s.back()));
+            if (!t.launch_utc_s) t.launch_utc_s = launch;
+        }
     }
     if (t.size() < 2) throw DataError(fmt::format("{} has fewer than two trajectory rows", path.string()));
     return t;

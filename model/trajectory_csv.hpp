@@ -2,6 +2,7 @@
 // Reads a trajectory CSV: the output of `bdisp predict` or of a user's own predictor.
 
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -10,12 +11,15 @@ namespace bdisp::model {
 /// Columns by name (any order, extra columns ignored). Required: time_s, altitude_m, lat_deg,
 /// lon_deg, v_east_m_s, v_north_m_s, v_up_m_s, t_air_k, p_air_pa. Optional: dvz_dp, dvz_dt,
 /// dvz_dm (all three or none; empty when absent; an empty cell reads as NaN, as `bdisp predict`
-/// leaves them at float), gas_mass_kg.
+/// leaves them at float), gas_mass_kg, time_utc (RFC 3339; launch + time_s on every row).
 struct TrajectoryTable {
     std::vector<double> time_s, altitude_m, lat_deg, lon_deg, v_east_m_s, v_north_m_s, v_up_m_s, t_air_k, p_air_pa;
     std::vector<double> dvz_dp, dvz_dt, dvz_dm;
     std::vector<double> gas_mass_kg;  ///< optional column gas_mass_kg (empty when absent)
     std::vector<double> t_gas_k;      ///< optional column t_gas_k (empty when absent)
+    /// The UTC instant of time_s = 0 (seconds since 1970), from the optional column time_utc
+    /// (`bdisp predict` writes it); unset when absent.
+    std::optional<double> launch_utc_s;
     bool has_sensitivities() const noexcept { return !dvz_dp.empty(); }
     std::size_t size() const noexcept { return altitude_m.size(); }
 };

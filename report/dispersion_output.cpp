@@ -1,5 +1,6 @@
 #include "report/dispersion_output.hpp"
 
+#include "core/datetime.hpp"
 #include "core/error.hpp"
 #include "core/geodesy.hpp"
 #include "report/coastline.hpp"
@@ -160,12 +161,12 @@ std::vector<GeoPoint> ellipse_ring(const model::EllipseAtAltitude& e, const mode
 }
 
 std::vector<GeoFeature> dispersion_features(const model::TrajectoryTable& t, const model::DispersionResult& r,
-                                            std::optional<UtcSeconds> launch) {
+                                            std::optional<double> launch_utc_s) {
     std::vector<GeoFeature> f;
     GeoFeature track{GeoFeature::Kind::line, "predicted ascent", {}, {}, {}};
     for (std::size_t i = 0; i < t.size(); ++i) {
         track.points.push_back({t.lat_deg[i], t.lon_deg[i], t.altitude_m[i]});
-        if (launch) track.times_utc_s.push_back(static_cast<double>(*launch) + t.time_s[i]);
+        if (launch_utc_s) track.times_utc_s.push_back(*launch_utc_s + t.time_s[i]);
     }
     f.push_back(track);
     for (const auto& e : r.ellipses) {
@@ -192,7 +193,7 @@ std::vector<GeoFeature> dispersion_features(const model::TrajectoryTable& t, con
                           {},
                           {}};
         centre.properties = {{"altitude_m", e.row.altitude_m}, {"time_s", e.row.time_s}};
-        if (launch) centre.properties["time_utc"] = format_iso8601_ms(static_cast<double>(*launch) + e.row.time_s);
+        if (launch_utc_s) centre.properties["time_utc"] = format_iso8601_ms(*launch_utc_s + e.row.time_s);
         f.push_back(centre);
         if (e.mixture) {
             // The gas-mass mixture's ellipse, centred at the mixture mean (docs/dispersion.md).

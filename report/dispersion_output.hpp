@@ -2,7 +2,6 @@
 // The files `bdisp disperse` and `bdisp montecarlo` write: sigma.csv, summary.json,
 // dispersion.geojson, dispersion.kml, sigma.png, dispersion.png.
 
-#include "core/datetime.hpp"
 #include "model/dispersion.hpp"
 #include "report/geo_output.hpp"
 
@@ -31,11 +30,11 @@ nlohmann::ordered_json mixture_json(const model::MixtureEllipse& m);
 /// The ellipse as a lat/lon ring at its altitude (n points), from east/north offsets in metres.
 std::vector<GeoPoint> ellipse_ring(const model::EllipseAtAltitude& e, const model::Ellipse& shape, int n_points = 72);
 
-/// The track and the ellipses at the asked altitudes as features (GeoJSON/KML). With `launch` (the
-/// UTC instant of time_s = 0) the track carries the time of each point (GeoFeature::times_utc_s)
-/// and each predicted position its time_utc.
+/// The track and the ellipses at the asked altitudes as features (GeoJSON/KML). With
+/// `launch_utc_s` (the UTC instant of time_s = 0, seconds since 1970) the track carries the time
+/// of each point (GeoFeature::times_utc_s) and each predicted position its time_utc.
 std::vector<GeoFeature> dispersion_features(const model::TrajectoryTable& trajectory, const model::DispersionResult& r,
-                                            std::optional<UtcSeconds> launch = std::nullopt);
+                                            std::optional<double> launch_utc_s = std::nullopt);
 
 /// sigma.png/.svg: σ_E and σ_N against altitude with the wind, p, T and gas-mass contributions.
 void draw_sigma_figure(const model::DispersionResult& r, const std::filesystem::path& out);

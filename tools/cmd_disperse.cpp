@@ -237,9 +237,10 @@ private:
         if (!m_band_note.empty()) context["parameter_band"] = m_band_note;
         const nlohmann::ordered_json summary = report::summary_json(r, context);
         write_text(out / "summary.json", summary.dump(2) + "\n");
-        // The LinCov track is flown from --launch: its points carry their UTC time (KML gx:Track, GeoJSON times).
+        // The track's points carry their UTC time (KML gx:Track, GeoJSON times): LinCov flies from
+        // --launch; a trajectory CSV says its launch in its time_utc column, when it has one.
         const auto features = report::dispersion_features(
-            traj, r, m_method == "lincov" ? std::optional<UtcSeconds>(m_launch_s) : std::nullopt);
+            traj, r, m_method == "lincov" ? std::optional<double>(static_cast<double>(m_launch_s)) : traj.launch_utc_s);
         write_text(out / "dispersion.geojson", report::to_geojson(features));
         write_text(out / "dispersion.kml",
                    report::to_kml(features, fmt::format("bdisp dispersion, lead {} h", m_lead_h)));

@@ -124,6 +124,18 @@ TEST(CliJsonSummaries, DisperseAndMonteCarloPrintTheirSummaryFile) {
     std::size_t n_when = 0;
     for (auto at = kml.find("<when>"); at != std::string::npos; at = kml.find("<when>", at + 1)) ++n_when;
     EXPECT_EQ(n_when, track["geometry"]["coordinates"].size());
+    // Eq. (10) on predict's CSV: the launch comes from its time_utc column.
+    const auto traj = dir / "t.csv";
+    ASSERT_EQ(run_bdisp("predict --balloon '" + src + "/samples/balloon-dtft1.json' --launch 2007-02-24T10:00Z " +
+                        "--wind-profile '" + src + "/samples/wind-profile-arbatax.csv' --out " + q(traj))
+                  .exit_code,
+              0);
+    const auto e = run_bdisp("disperse --method eq10 --trajectory " + q(traj) + " --models " + q(dir / "models.json") +
+                             " --lead-h 18 --altitudes-m 10000,20000 --no-plots --out " + q(dir / "e"));
+    ASSERT_EQ(e.exit_code, 0) << e.err;
+    const auto egeo = nlohmann::json::parse(slurp(dir / "e" / "dispersion.geojson"));
+    ASSERT_EQ(egeo["features"][0]["properties"]["times"].size(), egeo["features"][0]["geometry"]["coordinates"].size());
+    EXPECT_EQ(egeo["features"][0]["properties"]["times"][0], "2007-02-24T10:00:00Z");
     const auto table = run_bdisp("disperse" + common + " --out " + q(dir / "d2"));
     ASSERT_EQ(table.exit_code, 0) << table.err;
     EXPECT_NE(table.out.find("sigma_E"), std::string::npos) << table.out;

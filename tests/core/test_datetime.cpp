@@ -40,6 +40,11 @@ TEST(Datetime, FractionalInstantsAreWrittenToTheMillisecond) {
     EXPECT_EQ(format_iso8601_ms(launch + 59.9996), "2007-02-24T10:01:00Z");  // rounds up into the next minute
     EXPECT_EQ(format_iso8601_ms(launch + 86400.042), "2007-02-25T10:00:00.042Z");
     EXPECT_EQ(format_iso8601_ms(-0.25), "1969-12-31T23:59:59.750Z");
+    EXPECT_DOUBLE_EQ(parse_iso8601_fractional("2007-02-24T10:00:10.500Z", "x"), launch + 10.5);
+    EXPECT_DOUBLE_EQ(parse_iso8601_fractional("2007-02-24T10:00:10Z", "x"), launch + 10.0);
+    EXPECT_NEAR(parse_iso8601_fractional("2007-02-25T10:00:00.042Z", "x"), launch + 86400.042, 1e-6);
+    for (const char* bad : {"2007-02-24T10:00.5Z", "2007-02-24T10:00:10.Z", "2007-02-24T10:00:10.5x", "2007-02-24.5"})
+        EXPECT_THROW(parse_iso8601_fractional(bad, "time_utc"), DataError) << bad;
 }
 
 TEST(Datetime, RejectsMalformedTextNamingTheFlag) {

@@ -84,3 +84,25 @@ TEST(TrajectoryCsv, AFileWithTheOldMpsColumnNamesReadsTheSame) {
     EXPECT_EQ(old.v_up_m_s, now.v_up_m_s);
     EXPECT_EQ(old.v_up_m_s[1], 5.2);
 }
+
+TEST(TrajectoryCsv, TimeUtcGivesTheLaunchAndAFileWithoutItReadsAsBefore) {
+    const std::string rows = "0,0,39.93,9.7,1,2,5,288,101325\n100.25,500,39.94,9.71,1.5,2.5,5.2,285,95000\n";
+    const auto without = read_trajectory_csv(write("no-utc.csv", header + "\n" + rows));
+    EXPECT_FALSE(without.launch_utc_s.has_value());
+    ASSERT_EQ(without.size(), 2u);
+    // 2007-02-24T10:00:00Z = 1172311200 s.
+    const auto with = read_trajectory_csv(
+        write("utc.csv", header + ",time_utc\n0,0,39.93,9.7,1,2,5,288,101325,2007-02-24T10:00:00Z\n"
+                                  "100.25,500,39.94,9.71,1.5,2.5,5.2,285,95000,2007-02-24T10:01:40.250Z\n"));
+    ASSERT_TRUE(with.launch_utc_s.has_value());
+    EXPECT_NEAR(*with.launch_utc_s, 1172311200.0, 1e-6);
+    EXPECT_EQ(with.altitude_m, without.altitude_m);
+    try {
+        read_trajectory_csv(
+            write("utc-bad.csv", header + ",time_utc\n0,0,39.93,9.7,1,2,5,288,101325,2007-02-24T10:00:00Z\n"
+                                          "100,500,39.94,9.71,1.5,2.5,5.2,285,95000,2007-02-24T11:00:00Z\n"));
+        ADD_FAILURE() << "a time_utc that is not launch + time_s is refused";
+    } catch (const bdisp::DataError& e) {
+        EXPECT_NE(std::string(e.what()).find("row 3: time_utc 2007-02-24T11:00:00Z"), std::string::npos) << e.what();
+    }
+}
