@@ -8,10 +8,13 @@
 #include <mpi.h>
 #endif
 
+#include <algorithm>
+#include <chrono>
 #include <climits>
 #include <cstdint>
 #include <cstdlib>
 #include <string>
+#include <thread>
 
 namespace bdisp::tools {
 namespace {
@@ -33,6 +36,21 @@ void check_mpi(int rc, const char* what) {
     throw Error(fmt::format("MPI failed to {}: {}", what, std::string(text, static_cast<std::size_t>(len))));
 }
 
+// Waits for a request without spinning: OpenMPI's blocking calls poll the network at full speed,
+// which on a machine with as many busy threads as cores takes a core from the decoding threads
+// (measured: 2 ranks at 0.75 of one on 2 loaded cores, docs/benchmarks.md). A file takes tens of
+// milliseconds or more to decode, so polling every 0.05..2 ms costs nothing in latency.
+void wait_for(MPI_Request& request, const char* what) {
+    auto pause = std::chrono::microseconds(50);
+    for (;;) {
+        int done = 0;
+        check_mpi(MPI_Test(&request, &done, MPI_STATUS_IGNORE), what);
+        if (done) return;
+        std::this_thread::sleep_for(pause);
+        pause = std::min(pause * 2, std::chrono::microseconds(2000));
+    }
+}
+
 // Point-to-point messages on MPI_COMM_WORLD, tag 0: MPI keeps the order of the messages between two
 // ranks on one communicator and tag, which the pipeline relies on.
 class MpiPeers final : public pipeline::Peers {
@@ -44,12 +62,21 @@ public:
         if (bytes.size() > static_cast<std::size_t>(INT_MAX))
             throw DataError(fmt::format("rank {} has {} bytes to send to rank {}, more than one MPI message holds",
                                         m_rank, bytes.size(), to));
-        check_mpi(MPI_Send(bytes.data(), static_cast<int>(bytes.size()), MPI_BYTE, to, 0, MPI_COMM_WORLD),
+        MPI_Request request;
+        check_mpi(MPI_Isend(bytes.data(), static_cast<int>(bytes.size()), MPI_BYTE, to, 0, MPI_COMM_WORLD, &request),
                   "send to a rank");
+        wait_for(request, "send to a rank");
     }
     std::string receive(int from) override {
         MPI_Status status;
-        check_mpi(MPI_Probe(from, 0, MPI_COMM_WORLD, &status), "wait for a rank");
+        auto pause = std::chrono::microseconds(50);
+        for (;;) {
+            int arrived = 0;
+            check_mpi(MPI_Iprobe(from, 0, MPI_COMM_WORLD, &arrived, &status), "wait for a rank");
+            if (arrived) break;
+            std::this_thread::sleep_for(pause);
+            pause = std::min(pause * 2, std::chrono::microseconds(2000));
+        }
         int n = 0;
         check_mpi(MPI_Get_count(&status, MPI_BYTE, &n), "size a message");
         std::string bytes(static_cast<std::size_t>(n), '\0');
@@ -59,11 +86,14 @@ public:
     }
     std::string broadcast(const std::string& bytes) override {
         std::uint64_t n = bytes.size();
-        check_mpi(MPI_Bcast(&n, 1, MPI_UINT64_T, 0, MPI_COMM_WORLD), "broadcast");
+        MPI_Request request;
+        check_mpi(MPI_Ibcast(&n, 1, MPI_UINT64_T, 0, MPI_COMM_WORLD, &request), "broadcast");
+        wait_for(request, "broadcast");
         if (n > static_cast<std::uint64_t>(INT_MAX))
             throw DataError(fmt::format("rank 0 has {} bytes to broadcast, more than one MPI message holds", n));
         std::string out = m_rank == 0 ? bytes : std::string(n, '\0');
-        check_mpi(MPI_Bcast(out.data(), static_cast<int>(n), MPI_BYTE, 0, MPI_COMM_WORLD), "broadcast");
+        check_mpi(MPI_Ibcast(out.data(), static_cast<int>(n), MPI_BYTE, 0, MPI_COMM_WORLD, &request), "broadcast");
+        wait_for(request, "broadcast");
         return out;
     }
 
@@ -95,7 +125,16 @@ MpiSession::MpiSession([[maybe_unused]] int& argc, [[maybe_unused]] char**& argv
 
 MpiSession::~MpiSession() {
 #if BDISP_WITH_MPI
-    if (m_started) MPI_Finalize();
+    if (!m_started) return;
+    // A rank done before the others waits here without spinning (MPI_Finalize would poll).
+    MPI_Request request;
+    if (m_size > 1 && MPI_Ibarrier(MPI_COMM_WORLD, &request) == MPI_SUCCESS) {
+        try {
+            wait_for(request, "wait for the other ranks");
+        } catch (const Error&) {
+        }
+    }
+    MPI_Finalize();
 #endif
 }
 

@@ -13,8 +13,11 @@
 #include <fmt/core.h>
 
 #include <chrono>
+#include <condition_variable>
+#include <deque>
 #include <fstream>
 #include <map>
+#include <mutex>
 #include <set>
 #include <thread>
 
@@ -53,6 +56,14 @@ struct FakeArchive {
     }
 };
 
+// Paths differ per temporary folder: keep the file names only.
+std::string content_without_folder(Catalog& cat, const FakeArchive& a) {
+    std::string content = dump(cat);
+    for (std::size_t pos; (pos = content.find(a.dir.path().string())) != std::string::npos;)
+        content.erase(pos, a.dir.path().string().size());
+    return content;
+}
+
 std::string ingest_fake(const FakeArchive& a, int n_threads, IngestSummary* out = nullptr) {
     TempDir dir;
     Catalog cat(dir / "cat.sqlite", OpenMode::create);
@@ -63,11 +74,7 @@ std::string ingest_fake(const FakeArchive& a, int n_threads, IngestSummary* out 
                                            std::nullopt, nullptr, [&](const std::string& e) { errors.push_back(e); });
     EXPECT_EQ(static_cast<long>(errors.size()), sum.n_failed);
     if (out) *out = sum;
-    std::string content = dump(cat);
-    // Paths differ per temporary folder: keep the file names only.
-    for (std::size_t pos; (pos = content.find(a.dir.path().string())) != std::string::npos;)
-        content.erase(pos, a.dir.path().string().size());
-    return content;
+    return content_without_folder(cat, a);
 }
 
 }  // namespace
@@ -111,4 +118,91 @@ TEST(IngestFiles, UnchangedFilesAreSkippedAndChangedOnesReingested) {
     EXPECT_THROW(
         ingest_files(cat, site, a.files, a.decoder(), test_assembler, {0, "x"}, std::nullopt, nullptr, nullptr),
         DataError);
+}
+
+namespace {
+
+// The ranks of a distributed ingest as threads of this process: a mailbox per (from, to) and one
+// per rank for the broadcast, which is what pipeline::Peers asks of MPI.
+class ThreadPeers {
+public:
+    explicit ThreadPeers(int size) : m_size(size) {}
+    class Rank final : public Peers {
+    public:
+        Rank(ThreadPeers& all, int rank) : m_all(all), m_rank(rank) {}
+        int rank() const override { return m_rank; }
+        int size() const override { return m_all.m_size; }
+        void send(int to, const std::string& bytes) override { m_all.put({m_rank, to}, bytes); }
+        std::string receive(int from) override { return m_all.take({from, m_rank}); }
+        std::string broadcast(const std::string& bytes) override {
+            if (m_rank != 0) return m_all.take({-1, m_rank});
+            for (int r = 1; r < m_all.m_size; ++r) m_all.put({-1, r}, bytes);
+            return bytes;
+        }
+
+    private:
+        ThreadPeers& m_all;
+        int m_rank;
+    };
+
+private:
+    void put(std::pair<int, int> box, const std::string& bytes) {
+        {
+            std::lock_guard lock(m_mutex);
+            m_boxes[box].push_back(bytes);
+        }
+        m_cv.notify_all();
+    }
+    std::string take(std::pair<int, int> box) {
+        std::unique_lock lock(m_mutex);
+        m_cv.wait(lock, [&] { return !m_boxes[box].empty(); });
+        std::string b = std::move(m_boxes[box].front());
+        m_boxes[box].pop_front();
+        return b;
+    }
+    int m_size;
+    std::mutex m_mutex;
+    std::condition_variable m_cv;
+    std::map<std::pair<int, int>, std::deque<std::string>> m_boxes;
+};
+
+std::string ingest_on_ranks(const FakeArchive& a, int n_ranks, IngestSummary& sum, Catalog& cat) {
+    const Site site = cat.ensure_site("arbatax", 39.9, 9.7);
+    ThreadPeers peers(n_ranks);
+    std::vector<std::unique_ptr<ThreadPeers::Rank>> ranks;
+    for (int r = 0; r < n_ranks; ++r) ranks.push_back(std::make_unique<ThreadPeers::Rank>(peers, r));
+    const FileDecoder one = a.decoder();
+    const SitesFileDecoder decode = [&](const std::filesystem::path& p) {
+        return std::vector<SiteDecoded>{{one(p), {}}};
+    };
+    std::vector<std::jthread> others;
+    for (int r = 1; r < n_ranks; ++r)
+        others.emplace_back([&, r] {
+            IngestOptions o{2, "interp=test", ranks[static_cast<std::size_t>(r)].get()};
+            serve_decodes(a.files, 1, decode, o);
+        });
+    std::vector<std::string> errors;
+    sum = ingest_sites(cat, {site}, a.files, decode, test_assembler, {2, "interp=test", ranks[0].get()}, std::nullopt,
+                       nullptr, [&](const std::string& e) { errors.push_back(e); });
+    others.clear();
+    EXPECT_EQ(static_cast<long>(errors.size()), sum.n_failed);
+    return content_without_folder(cat, a);
+}
+
+}  // namespace
+
+// Files decoded on other ranks and written by rank 0 give the catalog of one process, failures
+// included; a second run skips on every rank what is unchanged.
+TEST(IngestFiles, RanksThatDecodeSharesGiveTheContentOfOneProcess) {
+    FakeArchive a(23);
+    const std::string one = ingest_fake(a, 2);
+    for (int n_ranks : {2, 3}) {
+        TempDir dir;
+        Catalog cat(dir / "cat.sqlite", OpenMode::create);
+        IngestSummary sum;
+        EXPECT_EQ(ingest_on_ranks(a, n_ranks, sum, cat), one) << n_ranks << " ranks";
+        EXPECT_EQ(sum.n_failed, 3);  // files 3, 10, 17
+        EXPECT_EQ(ingest_on_ranks(a, n_ranks, sum, cat), one);
+        EXPECT_EQ(sum.n_skipped, 20) << n_ranks << " ranks";
+    }
 }
