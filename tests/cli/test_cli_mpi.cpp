@@ -22,10 +22,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-const UtcSeconds t0 = 1577836800;  // 2020-01-01T00:00:00Z
-
-std::string q(const fs::path& p) { return "'" + p.string() + "'"; }
-
 bool have_mpirun() { return std::system("command -v mpirun >/dev/null 2>&1") == 0; }
 
 // As root (CI containers) OpenMPI needs --allow-run-as-root, and --oversubscribe to start more
@@ -35,6 +31,19 @@ test::CliResult mpirun(int n_ranks, const std::string& args) {
     return test::run_bdisp(args, "OMPI_MCA_btl_vader_single_copy_mechanism=none mpirun -q -np " +
                                      std::to_string(n_ranks) + " --allow-run-as-root --oversubscribe ");
 }
+
+#define REQUIRE_MPIRUN() \
+    if (!have_mpirun()) GTEST_SKIP() << "mpirun is not installed (./run installs openmpi-bin)"
+
+}  // namespace
+
+#if BDISP_MPI_BUILT
+
+namespace {
+
+const UtcSeconds t0 = 1577836800;  // 2020-01-01T00:00:00Z
+
+std::string q(const fs::path& p) { return "'" + p.string() + "'"; }
 
 long count(const std::string& text, const std::string& what) {
     long n = 0;
@@ -50,12 +59,7 @@ struct Inputs {
     }
 };
 
-#define REQUIRE_MPIRUN() \
-    if (!have_mpirun()) GTEST_SKIP() << "mpirun is not installed (./run installs openmpi-bin)"
-
 }  // namespace
-
-#if BDISP_MPI_BUILT
 
 TEST(CliIngestMpi, TwoRanksGiveTheCatalogOfTheSerialRunByContent) {
     REQUIRE_MPIRUN();
