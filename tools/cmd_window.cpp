@@ -440,7 +440,10 @@ private:
             const std::string when = format_iso8601(r.launch);
             report::GeoFeature track;
             track.name = "track " + when;
-            for (const auto& p : r.track) track.points.push_back({p.lat_deg, p.lon_deg, p.altitude_m});
+            for (const auto& p : r.track) {
+                track.points.push_back({p.lat_deg, p.lon_deg, p.altitude_m});
+                track.times_utc_s.push_back(static_cast<double>(r.launch) + p.time_s);  // GeoJSON times, KML gx:Track
+            }
             track.properties["launch"] = when;
             f.push_back(std::move(track));
             for (const auto& w : r.rows) {

@@ -70,6 +70,16 @@ TEST(CliWindow, EachLaunchEqualsDisperseByHandWithTheLeadOfItsRun) {
     EXPECT_TRUE(fs::exists(dir / "w" / "window.csv"));
     EXPECT_TRUE(fs::exists(dir / "w" / "window.png"));
     EXPECT_NE(slurp(dir / "w" / "window.kml").find("<kml"), std::string::npos);
+    // Each launch's track carries its UTC times, starting at its launch.
+    const auto geo = nlohmann::json::parse(slurp(dir / "w" / "window.geojson"));
+    std::vector<std::string> first_times;
+    for (const auto& f : geo["features"])
+        if (f["geometry"]["type"] == "LineString") {
+            ASSERT_EQ(f["properties"]["times"].size(), f["geometry"]["coordinates"].size());
+            first_times.push_back(f["properties"]["times"][0].get<std::string>());
+        }
+    EXPECT_EQ(first_times,
+              (std::vector<std::string>{"2007-02-21T06:00:00Z", "2007-02-21T12:00:00Z", "2007-02-21T18:00:00Z"}));
     // The 18Z launch by hand: disperse (LinCov) on the same run, launch and lead.
     const auto d = run_bdisp("disperse " + common() +
                              " --base 2007-02-21T12:00Z --launch 2007-02-21T18:00Z --lead 6 "
