@@ -37,10 +37,14 @@ public:
     IngestCommand() : Command("ingest", "decode GRIB forecasts and analyses into site profiles in the catalog") {
         m_app.add_option("--db", m_db, "catalog file (SQLite), created when absent")->required();
         auto* site = m_app.add_option("--site", m_site, "launch site name; created on first use");
-        auto* lat = m_app.add_option("--lat-deg,--lat", m_lat, "site latitude, degrees north (-90..90)")
-                        ->check(number_range(-90.0, 90.0));
+        auto* lat =
+            m_app
+                .add_option("--lat-deg,--lat", m_lat, "site latitude, degrees north (-90..90); no default: with --site")
+                ->check(number_range(-90.0, 90.0));
         auto* lon =
-            m_app.add_option("--lon-deg,--lon", m_lon, "site longitude, degrees east (-180..360, either convention)")
+            m_app
+                .add_option("--lon-deg,--lon", m_lon,
+                            "site longitude, degrees east (-180..360, either convention); no default: with --site")
                 ->check(number_range(-180.0, 360.0));
         m_app
             .add_option("--sites", m_sites_file,
