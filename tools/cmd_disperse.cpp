@@ -131,6 +131,11 @@ public:
             const model::AscentSimulator simulator(flown, so);
             const model::LinCovPlan plan(simulator, *atmosphere, static_cast<double>(m_launch_s), m_lincov);
             model::LinCovResult l = plan.propagate(models);
+            if (!l.nominal.complete && !l.nominal.points.empty())
+                if (const std::string hint =
+                        m_atmosphere.widen_area_hint(l.nominal.points.back().lat_deg, l.nominal.points.back().lon_deg);
+                    !hint.empty())
+                    say(hint);
             traj = model::to_table(l.nominal.points, {});
             m_nominal_points = l.nominal.points;
             model::ParameterUncertainty pu = m_source.uncertainty();

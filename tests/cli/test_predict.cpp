@@ -328,6 +328,19 @@ TEST(CliPredictRealData, ATrajectoryLeavingTheForecastAreaStopsThereAndExitsOne)
     ASSERT_GT(k.t.size(), 10u);
     EXPECT_LT(k.z.back(), 29000.0);
     EXPECT_LT(k.lon.back(), 9.70 + 0.1 / std::cos(39.93 * bdisp::constants::deg_to_rad) + 1e-9);
+    // disperse's LinCov flies the same nominal ascent and says the same.
+    const auto models = temp("wind-models.json");
+    std::ofstream(models) << R"({"models": [{"lead_h": 18, "variable": "u", "r0": 4.0, "z_m": 1700},
+        {"lead_h": 18, "variable": "v", "r0": 4.0, "z_m": 1700}, {"lead_h": 18, "variable": "t", "r0": 0.5, "z_m": 1300},
+        {"lead_h": 18, "variable": "p", "r0": 150, "z_m": 3400}]})";
+    const auto disp = bdisp::test::temp_dir("predict-small-area-disperse");
+    const Result d = run("disperse --models " + models.string() + " --lead-h 18 --balloon " +
+                         sample("balloon-dtft1.json") + " --launch 2018-11-15T12:00Z --forecast " + grib.string() +
+                         " --area-deg 0.1 --area-spacing-deg 0.05 --altitudes-m 5000 --no-plots --gas-mass-nodes 0 "
+                         "--out " +
+                         (disp / "d").string());
+    EXPECT_NE(d.output.find("bdisp disperse: the flight reached the edge of the decoded area"), std::string::npos)
+        << d.output;
 }
 
 TEST(CliPredict, NumericSensitivitiesOnAnAltitudeGrid) {
