@@ -140,6 +140,11 @@ public:
             const model::AscentSimulator simulator(flown, so);
             const model::LinCovPlan plan(simulator, *atmosphere, static_cast<double>(m_launch_s), m_lincov);
             model::LinCovResult l = plan.propagate(models);
+            if (!l.nominal.complete && !l.nominal.points.empty())
+                if (const std::string hint =
+                        m_atmosphere.widen_area_hint(l.nominal.points.back().lat_deg, l.nominal.points.back().lon_deg);
+                    !hint.empty())
+                    say(hint);
             traj = model::to_table(l.nominal.points, {});
             m_nominal_points = l.nominal.points;
             model::ParameterUncertainty pu = m_source.uncertainty();
@@ -247,7 +252,10 @@ private:
         if (!m_band_note.empty()) context["parameter_band"] = m_band_note;
         const nlohmann::ordered_json summary = report::summary_json(r, context);
         write_text(out / "summary.json", summary.dump(2) + "\n");
-        const auto features = report::dispersion_features(traj, r);
+        // The track's points carry their UTC time (KML gx:Track, GeoJSON times): LinCov flies from
+        // --launch; a trajectory CSV says its launch in its time_utc column, when it has one.
+        const auto features = report::dispersion_features(
+            traj, r, m_method == "lincov" ? std::optional<double>(static_cast<double>(m_launch_s)) : traj.launch_utc_s);
         write_text(out / "dispersion.geojson", report::to_geojson(features));
         write_text(out / "dispersion.kml",
                    report::to_kml(features, fmt::format("bdisp dispersion, lead {} h", m_lead_h)));
