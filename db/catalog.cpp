@@ -245,13 +245,14 @@ std::map<std::string, SourceRecord> Catalog::sources(std::int64_t site_id) {
     std::map<std::string, SourceRecord> out;
     Statement st(m_db,
                  "SELECT source_id, path, size_bytes, mtime, content_hash, decode_options, status, n_messages, "
-                 "n_used, n_skipped, coalesce(error_text, ''), ingested_at, coalesce(notes, '') FROM sources "
-                 "WHERE site_id = ?1");
+                 "n_used, n_skipped, coalesce(error_text, ''), ingested_at, coalesce(notes, ''), "
+                 "coalesce(quick_hash, '') FROM sources WHERE site_id = ?1");
     st.bind(1, site_id);
     while (st.step()) {
         SourceRecord r;
         r.id = st.column_int64(0);
-        r.file = {st.column_text(1), st.column_int64(2), st.column_int64(3), st.column_text(4), st.column_text(5)};
+        r.file = {st.column_text(1), st.column_int64(2), st.column_int64(3),
+                  st.column_text(4), st.column_text(5),  st.column_text(13)};
         r.status = st.column_text(6);
         r.n_messages = static_cast<long>(st.column_int64(7));
         r.n_used = static_cast<long>(st.column_int64(8));
@@ -265,6 +266,11 @@ std::map<std::string, SourceRecord> Catalog::sources(std::int64_t site_id) {
 }
 
 namespace {
+
+std::optional<std::string> quick_hash_or_null(const SourceFile& file) {
+    if (file.quick_hash.empty()) return std::nullopt;
+    return file.quick_hash;
+}
 
 // The four steps of Catalog::ingest_file, each inside the caller's transaction.
 
@@ -296,22 +302,22 @@ std::int64_t write_source_row(Database& db, const Site& site, const SourceFile& 
         Statement upd(db,
                       "UPDATE sources SET size_bytes = ?2, mtime = ?3, content_hash = ?4, decode_options = ?5, "
                       "status = 'ok', n_messages = ?6, n_used = ?7, n_skipped = ?8, error_text = NULL, "
-                      "ingested_at = ?9, run_id = ?10, notes = ?11 WHERE source_id = ?1");
+                      "ingested_at = ?9, run_id = ?10, notes = ?11, quick_hash = ?12 WHERE source_id = ?1");
         upd.bind(1, source_id).bind(2, file.size_bytes).bind(3, static_cast<std::int64_t>(file.mtime));
         upd.bind(4, file.content_hash).bind(5, file.decode_options).bind(6, decoded.n_messages).bind(7, n_used);
         upd.bind(8, decoded.n_skipped).bind(9, static_cast<std::int64_t>(now_utc())).bind(10, run_id);
-        upd.bind(11, join_notes(decoded.notes));
+        upd.bind(11, join_notes(decoded.notes)).bind(12, quick_hash_or_null(file));
         upd.run();
         return source_id;
     }
     Statement ins(db,
                   "INSERT INTO sources (site_id, path, size_bytes, mtime, content_hash, decode_options, status, "
-                  "n_messages, n_used, n_skipped, error_text, ingested_at, run_id, notes) "
-                  "VALUES (?1, ?2, ?3, ?4, ?5, ?6, 'ok', ?7, ?8, ?9, NULL, ?10, ?11, ?12)");
+                  "n_messages, n_used, n_skipped, error_text, ingested_at, run_id, notes, quick_hash) "
+                  "VALUES (?1, ?2, ?3, ?4, ?5, ?6, 'ok', ?7, ?8, ?9, NULL, ?10, ?11, ?12, ?13)");
     ins.bind(1, site.id).bind(2, file.path).bind(3, file.size_bytes).bind(4, static_cast<std::int64_t>(file.mtime));
     ins.bind(5, file.content_hash).bind(6, file.decode_options).bind(7, decoded.n_messages).bind(8, n_used);
     ins.bind(9, decoded.n_skipped).bind(10, static_cast<std::int64_t>(now_utc())).bind(11, run_id);
-    ins.bind(12, join_notes(decoded.notes));
+    ins.bind(12, join_notes(decoded.notes)).bind(13, quick_hash_or_null(file));
     ins.run();
     return db.last_insert_rowid();
 }
@@ -525,21 +531,30 @@ FileIngestResult Catalog::ingest_file(const Site& site, const SourceFile& file, 
     return result;
 }
 
+void Catalog::refresh_source_identity(const Site& site, const SourceFile& file) {
+    Transaction tx(m_db);
+    Statement st(m_db, "UPDATE sources SET mtime = ?3, quick_hash = ?4 WHERE site_id = ?1 AND path = ?2");
+    st.bind(1, site.id).bind(2, file.path).bind(3, static_cast<std::int64_t>(file.mtime));
+    st.bind(4, quick_hash_or_null(file));
+    st.run();
+    tx.commit();
+}
+
 void Catalog::record_failed(const Site& site, const SourceFile& file, long n_messages, const std::string& error_text,
                             std::optional<std::int64_t> run_id) {
     Transaction tx(m_db);
     Statement st(m_db,
                  "INSERT INTO sources (site_id, path, size_bytes, mtime, content_hash, decode_options, status, "
-                 "n_messages, n_used, n_skipped, error_text, ingested_at, run_id) "
-                 "VALUES (?1, ?2, ?3, ?4, ?5, ?6, 'failed', ?7, 0, 0, ?8, ?9, ?10) "
+                 "n_messages, n_used, n_skipped, error_text, ingested_at, run_id, quick_hash) "
+                 "VALUES (?1, ?2, ?3, ?4, ?5, ?6, 'failed', ?7, 0, 0, ?8, ?9, ?10, ?11) "
                  "ON CONFLICT (site_id, path) DO UPDATE SET size_bytes = excluded.size_bytes, "
                  "mtime = excluded.mtime, content_hash = excluded.content_hash, "
                  "decode_options = excluded.decode_options, status = 'failed', n_messages = excluded.n_messages, "
                  "error_text = excluded.error_text, ingested_at = excluded.ingested_at, run_id = excluded.run_id, "
-                 "notes = NULL");
+                 "notes = NULL, quick_hash = excluded.quick_hash");
     st.bind(1, site.id).bind(2, file.path).bind(3, file.size_bytes).bind(4, static_cast<std::int64_t>(file.mtime));
     st.bind(5, file.content_hash).bind(6, file.decode_options).bind(7, n_messages).bind(8, error_text);
-    st.bind(9, static_cast<std::int64_t>(now_utc())).bind(10, run_id);
+    st.bind(9, static_cast<std::int64_t>(now_utc())).bind(10, run_id).bind(11, quick_hash_or_null(file));
     st.run();
     tx.commit();
 }

@@ -31,6 +31,7 @@ struct SourceFile {
     UtcSeconds mtime = 0;
     std::string content_hash;    ///< file_content_hash()
     std::string decode_options;  ///< e.g. "interp=bilinear analysis_from_step0=0"
+    std::string quick_hash;      ///< file_quick_hash() (schema v5); empty: not known (rows of older runs)
 };
 
 /// A sources row.
@@ -146,6 +147,11 @@ public:
     /// until the file ingests successfully.
     void record_failed(const Site& site, const SourceFile& file, long n_messages, const std::string& error_text,
                        std::optional<std::int64_t> run_id);
+
+    /// Stores the modification time and quick identity of a file found unchanged by its content
+    /// hash (touched, or copied with its bytes), so that the next run knows it without reading it
+    /// whole; nothing else changes. One transaction.
+    void refresh_source_identity(const Site& site, const SourceFile& file);
 
     /// A runs row; returns its id.
     std::int64_t begin_run(const RunInfo& run);

@@ -136,4 +136,33 @@ std::string file_content_hash(const std::filesystem::path& path) {
     return fmt::format("{:016x}", h.digest());
 }
 
+std::string file_quick_hash(const std::filesystem::path& path, std::int64_t size_bytes, std::int64_t mtime_ns) {
+    struct FileClose {
+        void operator()(std::FILE* f) const noexcept { std::fclose(f); }
+    };
+    std::unique_ptr<std::FILE, FileClose> f(std::fopen(path.c_str(), "rb"));
+    if (!f) throw DataError("cannot read " + path.string() + ": " + std::strerror(errno));
+    Xxh64 h;
+    const std::int64_t head[2] = {size_bytes, mtime_ns};
+    h.update(std::as_bytes(std::span<const std::int64_t>(head)));
+    std::vector<std::byte> buf;
+    auto hash_range = [&](std::int64_t offset, std::int64_t n) {
+        buf.resize(static_cast<std::size_t>(n));
+        if (std::fseek(f.get(), static_cast<long>(offset), SEEK_SET) != 0 ||
+            std::fread(buf.data(), 1, buf.size(), f.get()) != buf.size())
+            throw DataError("cannot read " + path.string() + ": it is shorter than its size or unreadable");
+        h.update(buf);
+    };
+    if (size_bytes <= quick_hash_whole_bytes) {
+        hash_range(0, size_bytes);
+    } else {
+        constexpr std::int64_t end_bytes = 64 * 1024, block = 4096, n_blocks = 16;
+        hash_range(0, end_bytes);
+        for (std::int64_t k = 1; k <= n_blocks; ++k)
+            hash_range(end_bytes + k * (size_bytes - 2 * end_bytes - block) / (n_blocks + 1), block);
+        hash_range(size_bytes - end_bytes, end_bytes);
+    }
+    return fmt::format("q{:016x}", h.digest());
+}
+
 }  // namespace bdisp::db

@@ -35,4 +35,14 @@ std::uint64_t xxh64(std::span<const std::byte> data) noexcept;
 /// cannot be read.
 std::string file_content_hash(const std::filesystem::path& path);
 
+/// The quick identity of a file, "q" and 16 hex digits: XXH64 of its size, its modification time
+/// (nanoseconds) and its bytes when it has at most quick_hash_whole_bytes, else of its first and
+/// last 64 KiB and of 16 blocks of 4 KiB spread evenly between (docs/catalog.md, "Unchanged
+/// files"). It reads at most 192 KiB of a file of any size. Throws DataError naming the file
+/// when it cannot be read.
+std::string file_quick_hash(const std::filesystem::path& path, std::int64_t size_bytes, std::int64_t mtime_ns);
+
+/// Files up to this size are read whole by file_quick_hash.
+inline constexpr std::int64_t quick_hash_whole_bytes = std::int64_t{1} << 20;
+
 }  // namespace bdisp::db

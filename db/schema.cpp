@@ -245,6 +245,13 @@ const char* const schema_v4 = R"sql(
 ALTER TABLE sources ADD COLUMN notes TEXT;
 )sql";
 
+// Schema v5: the quick identity of each source (db/content_hash.hpp file_quick_hash: size, mtime in
+// nanoseconds, and a sample of the bytes), with which a re-run skips an unchanged file without
+// reading it whole (docs/catalog.md, "Unchanged files"). NULL for the rows of older runs.
+const char* const schema_v5 = R"sql(
+ALTER TABLE sources ADD COLUMN quick_hash TEXT;
+)sql";
+
 }  // namespace
 
 const std::vector<Migration>& migrations() {
@@ -253,6 +260,7 @@ const std::vector<Migration>& migrations() {
         {2, schema_v2},
         {3, schema_v3},
         {4, schema_v4},
+        {5, schema_v5},
     };
     return steps;
 }

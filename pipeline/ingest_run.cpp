@@ -26,6 +26,7 @@ struct SiteSlot {
     Outcome outcome = Outcome::pending;
     db::DecodedFile decoded;
     std::string error;
+    bool refresh_identity = false;  // skipped by its content hash: store its new quick identity
 };
 
 struct Slot {
@@ -34,8 +35,12 @@ struct Slot {
     std::vector<SiteSlot> sites;
 };
 
-// The ok sources of each site: path -> (content hash, decode options).
-using Known = std::vector<std::map<std::string, std::pair<std::string, std::string>>>;
+// What identifies an ok source of a site.
+struct KnownSource {
+    std::string content_hash, decode_options, quick_hash;
+};
+// The ok sources of each site by path.
+using Known = std::vector<std::map<std::string, KnownSource>>;
 
 db::SourceFile describe_file(const std::filesystem::path& path, const std::string& decode_options) {
     struct stat st {};
@@ -46,8 +51,11 @@ db::SourceFile describe_file(const std::filesystem::path& path, const std::strin
     f.mtime = static_cast<UtcSeconds>(st.st_mtime);
     f.decode_options = decode_options;
     // A device or pipe (/dev/zero) is not hashed (its reading may never end); its decoding says
-    // what it holds.
-    if (S_ISREG(st.st_mode)) f.content_hash = db::file_content_hash(path);
+    // what it holds. The whole-file hash is left to the caller: an unchanged file needs only the
+    // quick one (docs/catalog.md, "Unchanged files").
+    if (S_ISREG(st.st_mode))
+        f.quick_hash = db::file_quick_hash(
+            path, f.size_bytes, static_cast<std::int64_t>(st.st_mtim.tv_sec) * 1000000000 + st.st_mtim.tv_nsec);
     return f;
 }
 
@@ -58,14 +66,26 @@ Slot make_slot(const std::filesystem::path& path, const Known& known, const Site
     s.sites.resize(known.size());
     try {
         s.file = describe_file(path, decode_options);
-        bool any = false;
-        for (std::size_t k = 0; k < known.size(); ++k) {
-            const auto it = known[k].find(s.file.path);
-            if (it != known[k].end() && it->second.first == s.file.content_hash &&
-                it->second.second == s.file.decode_options)
-                s.sites[k].outcome = Outcome::skipped;
-            else
-                any = true;
+        const bool regular = !s.file.quick_hash.empty();
+        // Skipped: the same decode options and the same quick identity, or else the same content.
+        auto skip_when = [&](auto same, bool refresh) {
+            bool any = false;
+            for (std::size_t k = 0; k < known.size(); ++k) {
+                if (s.sites[k].outcome == Outcome::skipped) continue;
+                const auto it = known[k].find(s.file.path);
+                if (it != known[k].end() && it->second.decode_options == s.file.decode_options && same(it->second)) {
+                    s.sites[k].outcome = Outcome::skipped;
+                    s.sites[k].refresh_identity = refresh;
+                } else {
+                    any = true;
+                }
+            }
+            return any;
+        };
+        bool any = skip_when([&](const KnownSource& k) { return regular && k.quick_hash == s.file.quick_hash; }, false);
+        if (any && regular) {
+            s.file.content_hash = db::file_content_hash(path);
+            any = skip_when([&](const KnownSource& k) { return k.content_hash == s.file.content_hash; }, true);
         }
         if (any) {
             std::vector<SiteDecoded> d = decode(path);
@@ -176,8 +196,9 @@ std::string encode_known(const Known& known) {
         o.raw<std::uint64_t>(site.size());
         for (const auto& [path, id] : site) {
             o.str(path);
-            o.str(id.first);
-            o.str(id.second);
+            o.str(id.content_hash);
+            o.str(id.decode_options);
+            o.str(id.quick_hash);
         }
     }
     return o.take();
@@ -190,8 +211,10 @@ Known decode_known(const std::string& bytes) {
         const auto n = in.raw<std::uint64_t>();
         for (std::uint64_t i = 0; i < n; ++i) {
             std::string path = in.str();
-            std::string hash = in.str();
-            site[path] = {std::move(hash), in.str()};
+            KnownSource& k = site[path];
+            k.content_hash = in.str();
+            k.decode_options = in.str();
+            k.quick_hash = in.str();
         }
     }
     return known;
@@ -205,9 +228,11 @@ std::string encode_slot(std::size_t index, const Slot& s) {
     o.raw(s.file.mtime);
     o.str(s.file.content_hash);
     o.str(s.file.decode_options);
+    o.str(s.file.quick_hash);
     o.raw<std::uint64_t>(s.sites.size());
     for (const SiteSlot& site : s.sites) {
         o.u8(static_cast<unsigned>(site.outcome));
+        o.u8(site.refresh_identity ? 1 : 0);
         o.str(site.error);
         o.raw(site.decoded.n_messages);
         o.raw(site.decoded.n_skipped);
@@ -227,12 +252,14 @@ Slot decode_slot(const std::string& bytes, std::size_t expected_index, std::size
     s.file.mtime = in.raw<UtcSeconds>();
     s.file.content_hash = in.str();
     s.file.decode_options = in.str();
+    s.file.quick_hash = in.str();
     s.sites.resize(in.raw<std::uint64_t>());
     if (index != expected_index || s.sites.size() != n_sites)
         throw DataError(fmt::format("rank {} sent file {} for {} sites where rank 0 waited for file {} for {} sites",
                                     from, index, s.sites.size(), expected_index, n_sites));
     for (SiteSlot& site : s.sites) {
         site.outcome = static_cast<Outcome>(in.u8());
+        site.refresh_identity = in.u8() == 1;
         site.error = in.str();
         site.decoded.n_messages = in.raw<long>();
         site.decoded.n_skipped = in.raw<long>();
@@ -299,7 +326,8 @@ IngestSummary ingest_sites(db::Catalog& catalog, const std::vector<db::Site>& si
     Known known(n_sites);
     for (std::size_t k = 0; k < n_sites; ++k)
         for (const auto& [path, rec] : catalog.sources(sites[k].id))
-            if (rec.status == "ok") known[k][path] = {rec.file.content_hash, rec.file.decode_options};
+            if (rec.status == "ok")
+                known[k][path] = {rec.file.content_hash, rec.file.decode_options, rec.file.quick_hash};
     if (n_ranks > 1) (void)options.peers->broadcast(encode_known(known));
 
     IngestSummary sum;
@@ -352,6 +380,7 @@ IngestSummary ingest_sites(db::Catalog& catalog, const std::vector<db::Site>& si
                 }
             } else if (site.outcome == Outcome::skipped) {
                 ++sum.n_skipped;
+                if (site.refresh_identity) catalog.refresh_source_identity(sites[k], s.file);
             }
             if (site.outcome == Outcome::failed) {
                 ++sum.n_failed;

@@ -28,9 +28,10 @@ inline std::vector<std::string> site_content_lines(const std::filesystem::path& 
         }
     };
     rows("site", 3, "SELECT name, lat_deg, lon_deg FROM sites");
-    rows("source", 11,
+    rows("source", 12,
          "SELECT t.name, path, size_bytes, content_hash, decode_options, status, n_messages, n_used, n_skipped, "
-         "coalesce(error_text, ''), coalesce(notes, '') FROM sources JOIN sites t USING (site_id)");
+         "coalesce(error_text, ''), coalesce(notes, ''), coalesce(quick_hash, '') FROM sources JOIN sites t USING "
+         "(site_id)");
     rows("value", 12,
          "SELECT t.name, s.path, v.kind, v.base_time, v.step_h, v.ensemble_number, v.level_type, v.level, "
          "v.variable, printf('%!.17g', v.value), v.message_index, coalesce(hex(p.pv), '') "

@@ -5,6 +5,7 @@
 #include "core/constants.hpp"
 #include "core/random.hpp"
 #include "db/catalog.hpp"
+#include "db/schema.hpp"
 #include "ingest/grib_file.hpp"
 #include "ingest/grib_scan.hpp"
 #include "tests/cli/archive.hpp"
@@ -770,7 +771,7 @@ TEST(CliIngest, TheNotesOfAFileAreKeptInTheCatalogAndShownBySources) {
         EXPECT_EQ(::pclose(p), 0) << out;
         return out;
     };
-    EXPECT_EQ(sqlite("PRAGMA user_version"), "4\n");
+    EXPECT_EQ(sqlite("PRAGMA user_version"), std::to_string(db::latest_schema_version()) + "\n");  // v4 or later
     EXPECT_EQ(sqlite("SELECT notes FROM sources WHERE path = '" + hpa.string() + "'"), bitmap_note + "\n");
     EXPECT_EQ(sqlite("SELECT notes FROM sources WHERE path = '" + r_pl.string() + "'").rfind(r_note, 0), 0u);
 

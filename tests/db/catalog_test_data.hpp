@@ -73,7 +73,7 @@ inline AssembledProfile test_assembler(const ProfileKey& key, const std::vector<
 }
 
 inline SourceFile file_named(const std::string& path, const std::string& hash = "0000000000000001") {
-    return SourceFile{path, 1234, 1700000000, hash, "interp=bilinear"};
+    return SourceFile{path, 1234, 1700000000, hash, "interp=bilinear", {}};
 }
 
 inline DecodedFile decoded(std::vector<FieldValue> v) {

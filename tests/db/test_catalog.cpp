@@ -269,8 +269,8 @@ TEST(SchemaV4, AV3CatalogMigratesInPlaceKeepingItsSourcesAndValuesAndTakesNotes)
         tx.commit();
     }
     Catalog cat(path, OpenMode::read_write);
-    EXPECT_EQ(cat.schema_version(), 4);
-    EXPECT_EQ(latest_schema_version(), 4);
+    EXPECT_EQ(cat.schema_version(), latest_schema_version());  // v4, and v5 (quick_hash) after it
+    EXPECT_GE(latest_schema_version(), 5);
     const Site site = cat.require_site("arbatax");
     const auto src = cat.sources(site.id);
     ASSERT_EQ(src.size(), 1u);
@@ -278,6 +278,7 @@ TEST(SchemaV4, AV3CatalogMigratesInPlaceKeepingItsSourcesAndValuesAndTakesNotes)
     EXPECT_EQ(old.status, "ok");
     EXPECT_EQ(old.n_messages, 3);
     EXPECT_EQ(old.file.content_hash, "abc");
+    EXPECT_EQ(old.file.quick_hash, "") << "rows of older runs have no quick identity";
     EXPECT_EQ(old.ingested_at, 7);
     EXPECT_TRUE(old.notes.empty());
     {

@@ -12,6 +12,9 @@
 
 #include <fmt/core.h>
 
+#include <fcntl.h>
+#include <sys/stat.h>
+
 #include <chrono>
 #include <condition_variable>
 #include <deque>
@@ -205,4 +208,73 @@ TEST(IngestFiles, RanksThatDecodeSharesGiveTheContentOfOneProcess) {
         EXPECT_EQ(ingest_on_ranks(a, n_ranks, sum, cat), one);
         EXPECT_EQ(sum.n_skipped, 20) << n_ranks << " ranks";
     }
+}
+
+// A re-run knows an unchanged file by its quick identity (size, mtime in ns, 192 KiB of its
+// bytes): it does not read it whole. So a change of a byte outside the sample that keeps the size
+// and restores the mtime escapes (docs/catalog.md, "Unchanged files"), a change with a new mtime
+// does not, and a new mtime over the same bytes is skipped after hashing the whole file.
+TEST(IngestFiles, AnUnchangedFileIsKnownWithoutReadingItWhole) {
+    TempDir dir;
+    const auto path = dir / "big.grib";
+    const std::int64_t size = 3 << 20;
+    std::string bytes(static_cast<std::size_t>(size), 'x');
+    std::ofstream(path, std::ios::binary) << bytes;
+    Catalog cat(dir / "cat.sqlite", OpenMode::create);
+    const Site site = cat.ensure_site("arbatax", 39.9, 9.7);
+    long n_decodes = 0;
+    const FileDecoder decode = [&](const std::filesystem::path&) {
+        ++n_decodes;
+        return decoded(values_for(an_key(t0), {"t", "u", "v", "z"}));
+    };
+    auto run = [&] {
+        return ingest_files(cat, site, {path}, decode, test_assembler, {1, "interp=test"}, std::nullopt, nullptr,
+                            nullptr);
+    };
+    EXPECT_EQ(run().n_ok, 1);
+    const auto first = cat.sources(site.id).at(path.string()).file;
+    EXPECT_EQ(first.quick_hash.size(), 17u);
+    EXPECT_EQ(first.quick_hash[0], 'q');
+    EXPECT_EQ(run().n_skipped, 1);
+
+    struct stat st {};
+    ASSERT_EQ(::stat(path.c_str(), &st), 0);
+    auto write_byte = [&](std::int64_t offset, char c, bool keep_mtime) {
+        {
+            std::fstream f(path, std::ios::in | std::ios::out | std::ios::binary);
+            f.seekp(offset);
+            f.put(c);
+        }
+        if (keep_mtime) {
+            const timespec times[2] = {st.st_atim, st.st_mtim};
+            ASSERT_EQ(::utimensat(AT_FDCWD, path.c_str(), times, 0), 0);
+        }
+    };
+    // Halfway between the first 64 KiB and the first sampled block: not in the sample.
+    const std::int64_t unsampled = 65536 + (size - 2 * 65536 - 4096) / 17 / 2;
+    write_byte(unsampled, 'y', true);
+    EXPECT_EQ(run().n_skipped, 1) << "escapes: same size, same mtime, outside the sample";
+    EXPECT_EQ(n_decodes, 1);
+    write_byte(unsampled, 'z', false);
+    // A new mtime (the nanoseconds of this write) with new bytes: re-ingested.
+    const auto again = run();
+    EXPECT_EQ(again.n_ok, 1);
+    EXPECT_EQ(again.n_replaced, 1);
+    EXPECT_EQ(n_decodes, 2);
+    EXPECT_NE(cat.sources(site.id).at(path.string()).file.content_hash, first.content_hash);
+    // The same bytes under a new mtime: the whole file is hashed, and it is the same.
+    timespec later[2] = {st.st_atim, st.st_mtim};
+    later[1].tv_sec += 100;
+    ASSERT_EQ(::utimensat(AT_FDCWD, path.c_str(), later, 0), 0);
+    EXPECT_EQ(run().n_skipped, 1);
+    EXPECT_EQ(n_decodes, 2);
+    // ... and its new quick identity stored: the next run knows it without reading it whole, so a
+    // change outside the sample under the restored mtime escapes again.
+    const auto refreshed = cat.sources(site.id).at(path.string()).file;
+    EXPECT_EQ(refreshed.mtime, later[1].tv_sec);
+    EXPECT_NE(refreshed.quick_hash, first.quick_hash);
+    st.st_mtim = later[1];
+    write_byte(unsampled, 'w', true);
+    EXPECT_EQ(run().n_skipped, 1);
+    EXPECT_EQ(n_decodes, 2);
 }
