@@ -3,6 +3,8 @@
 #include "core/constants.hpp"
 #include "core/error.hpp"
 #include "core/geodesy.hpp"
+#include "model/target_area.hpp"
+#include "model/verification.hpp"
 
 #include <fmt/core.h>
 
@@ -207,6 +209,33 @@ MonteCarloResult run_monte_carlo(const AscentSimulator& simulator, const Atmosph
         r.rows.push_back(c);
     }
     return r;
+}
+
+std::vector<TargetCoverage> target_coverage(const MonteCarloResult& mc, const DispersionResult& nominal,
+                                            const TargetArea& area) {
+    if (nominal.ellipses.size() != mc.rows.size())
+        throw DataError(fmt::format("the Monte Carlo has {} altitudes, the dispersion {}", mc.rows.size(),
+                                    nominal.ellipses.size()));
+    std::vector<TargetCoverage> out;
+    for (std::size_t k = 0; k < nominal.ellipses.size(); ++k) {
+        const DispersionRow& row = nominal.ellipses[k].row;
+        TargetCoverage c;
+        c.altitude_m = mc.rows[k].altitude_m;
+        c.n_runs = static_cast<long>(mc.runs.size());
+        for (const auto& run : mc.runs)
+            if (k < run.lat_lon_deg.size() && run.lat_lon_deg[k] &&
+                contains(area, run.lat_lon_deg[k]->first, run.lat_lon_deg[k]->second))
+                ++c.n_inside;
+        c.inside_frac = c.n_runs > 0 ? static_cast<double>(c.n_inside) / static_cast<double>(c.n_runs) : 0.0;
+        c.interval_95 = c.n_runs > 0 ? binomial_interval(c.n_inside, c.n_runs, 0.95) : std::array<double, 2>{0.0, 1.0};
+        const ProbabilityEstimate p =
+            probability_inside(area, row.lat_deg, row.lon_deg, row.altitude_m, row.terms.var_east_m2(),
+                               row.terms.var_north_m2(), row.terms.cov_east_north_m2());
+        c.probability = p.probability;
+        c.probability_error = p.error_bound;
+        out.push_back(c);
+    }
+    return out;
 }
 
 }  // namespace bdisp::model

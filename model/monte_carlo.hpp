@@ -8,6 +8,7 @@
 #include "model/dispersion.hpp"
 #include "model/error_draw.hpp"
 
+#include <array>
 #include <cstdint>
 #include <functional>
 #include <optional>
@@ -87,5 +88,25 @@ struct MonteCarloResult {
 MonteCarloResult run_monte_carlo(const AscentSimulator& simulator, const AtmosphereField& forecast,
                                  double launch_time_s, const PropagationModels& models, const DispersionResult& nominal,
                                  const MonteCarloOptions& options);
+
+/// The runs inside a target area at one altitude, beside the analytic probability.
+struct TargetCoverage {
+    double altitude_m = 0.0;
+    long n_inside = 0;  ///< runs whose position (as the coverage counts it) is inside the area
+    long n_runs = 0;    ///< all runs; a run without any position counts outside
+    double inside_frac = 0.0;
+    std::array<double, 2> interval_95{};  ///< exact (Clopper-Pearson) 95% interval of inside_frac
+    /// P(inside) for the analytic (LinCov or Eq. 10) Gaussian centred at the nominal position, and the
+    /// bound on its numerical error (model::probability_inside).
+    double probability = 0.0, probability_error = 0.0;
+};
+
+struct TargetArea;  // model/target_area.hpp
+
+/// Per altitude of `nominal.ellipses` (the altitudes the Monte Carlo was run at, same order), the
+/// fraction of ALL runs inside `area` (a run that stopped below an altitude is taken where it
+/// stopped, as the coverage does), and the analytic probability of the ellipse's Gaussian.
+std::vector<TargetCoverage> target_coverage(const MonteCarloResult& mc, const DispersionResult& nominal,
+                                            const TargetArea& area);
 
 }  // namespace bdisp::model

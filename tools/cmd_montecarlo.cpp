@@ -5,6 +5,7 @@
 #include "model/lincov.hpp"
 #include "model/monte_carlo.hpp"
 #include "model/sensitivity.hpp"
+#include "model/target_area.hpp"
 #include "report/dispersion_output.hpp"
 #include "tools/atmosphere_source.hpp"
 #include "tools/error_model_source.hpp"
@@ -19,6 +20,8 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <optional>
+#include <vector>
 
 namespace bdisp::tools {
 
@@ -36,8 +39,9 @@ public:
             "re-simulates it --runs times with u, v, T, p errors drawn along altitude (exact AR(1)) or time\n"
             "(the paper's first-order filter) and a gas-mass error, and counts the positions inside the\n"
             "covariance, paper and wind-only ellipses over ALL runs (a run that floats below an altitude is\n"
-            "evaluated where it floats). Deterministic for a --seed on any number of --threads. See\n"
-            "docs/dispersion.md.");
+            "evaluated where it floats). With --target, the fraction of all runs inside the area beside\n"
+            "the analytic probability of the covariance ellipse's Gaussian. Deterministic for a --seed on\n"
+            "any number of --threads. See docs/dispersion.md.");
         m_source.add_options(m_app, false);
         m_app.add_option("--lead-h,--lead", m_lead_h, "forecast lead time, hours")
             ->required()
@@ -83,6 +87,9 @@ public:
             ->check(CLI::IsMember({"full", "adiabatic", "off"}))
             ->capture_default_str();
         m_app.add_option("--threads", m_threads, "worker threads")->check(number_range(1, 64))->capture_default_str();
+        m_app.add_option("--target", m_target,
+                         "target area (GeoJSON Polygon or MultiPolygon, holes allowed): the fraction of runs inside "
+                         "beside the analytic probability");
         m_app.add_option("--out", m_out, "output directory")->required();
         m_app.add_flag("--force", m_force, "overwrite the outputs in --out");
         m_app.add_flag("--no-plots", m_no_plots, "skip montecarlo.png");
@@ -93,6 +100,14 @@ public:
 
     int run() override {
         check_output_folder(m_out);
+        std::optional<model::TargetArea> target;
+        if (!m_target.empty()) {
+            try {
+                target = model::read_target_area(m_target);
+            } catch (const DataError& e) {
+                throw DataError(fmt::format("--target: {}", e.what()));
+            }
+        }
         model::Balloon balloon = model::load_balloon(m_balloon);
         if (const std::string note = m_launch_site.apply(balloon); !note.empty())
             say("launch site from the command line: {}", note);
@@ -151,6 +166,8 @@ public:
         const model::MonteCarloResult mc =
             model::run_monte_carlo(simulator, *atmosphere, launch_s, models, analytic, mo);
         const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        std::vector<model::TargetCoverage> in_target;
+        if (target) in_target = model::target_coverage(mc, analytic, *target);
 
         create_output_folder(out);
         {
@@ -172,6 +189,13 @@ public:
         j["coverage_rule"] =
             "every run counts: a run that stops below an altitude is evaluated where it stopped, against the "
             "ellipse of that altitude; a run without any position counts outside";
+        if (target) {
+            j["target"] = m_target;
+            j["target_rule"] =
+                "target_inside_frac: the runs inside the area over all runs (positions as the coverage takes them); "
+                "target_probability: the analytic Gaussian (the covariance ellipse's, centred at the nominal "
+                "position) integrated over the area, target_probability_error its numerical error bound";
+        }
         j["atmosphere"] = m_atmosphere.description();
         j["sigma_gas_mass_kg"] = models.sigma_gas_mass_kg;
         j["models"] = m_source.provenance();
@@ -188,6 +212,8 @@ public:
             }
             j["rows"].push_back(
                 {{"altitude_m", r.altitude_m},
+                 {"nominal_lat_deg", el.row.lat_deg},
+                 {"nominal_lon_deg", el.row.lon_deg},
                  {"n_runs", r.n_runs},
                  {"n_reached", r.n_reached},
                  {"n_short", r.n_short},
@@ -210,6 +236,15 @@ public:
                  {"sample_mean_east_m", r.sample_mean_east_m},
                  {"sample_mean_north_m", r.sample_mean_north_m},
                  {"gas_mass_mixture", mixture}});
+            if (target) {
+                const model::TargetCoverage& t = in_target[static_cast<std::size_t>(&r - mc.rows.data())];
+                auto& row = j["rows"].back();
+                row["target_n_inside"] = t.n_inside;
+                row["target_inside_frac"] = t.inside_frac;
+                row["target_inside_interval_95"] = {t.interval_95[0], t.interval_95[1]};
+                row["target_probability"] = t.probability;
+                row["target_probability_error"] = t.probability_error;
+            }
         }
         {
             std::ofstream f(out / "coverage.json", std::ios::trunc);
@@ -231,6 +266,13 @@ public:
             if (r.inside_frac_mixture && m_format == "table")
                 fmt::print("{:>7.0f} m: {:.1f}% inside the gas-mass mixture's ellipse at P = {:.4g}\n", r.altitude_m,
                            100 * *r.inside_frac_mixture, analytic.probability);
+        for (const auto& t : in_target)
+            if (m_format == "table")
+                fmt::print(
+                    "{:>7.0f} m: {}/{} runs inside the target ({:.1f}%, 95% interval {:.1f}-{:.1f}%); {} "
+                    "P(target) = {:.4f} (+-{:.1g})\n",
+                    t.altitude_m, t.n_inside, t.n_runs, 100 * t.inside_frac, 100 * t.interval_95[0],
+                    100 * t.interval_95[1], m_method, t.probability, t.probability_error);
         say("{} runs in {:.1f} s ({} failed)", m_runs, seconds, failed);
         for (const auto& r : mc.rows)
             if (r.n_short > 0) {
@@ -261,7 +303,7 @@ protected:
 
 private:
     std::string m_balloon, m_launch, m_altitudes = "30000", m_axis = "altitude", m_sensitivity = "analytic", m_out;
-    std::string m_method = "lincov", m_thermal = "full";
+    std::string m_method = "lincov", m_thermal = "full", m_target;
     model::LinCovOptions m_lincov;
     model::GasMassMixtureOptions m_mixture;
     UtcSeconds m_launch_s = 0;

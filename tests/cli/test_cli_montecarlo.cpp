@@ -3,6 +3,7 @@
 
 #include "tests/support/cli.hpp"
 #include "tests/support/gas_mass_expectation.hpp"
+#include "tests/support/target_square.hpp"
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -21,6 +22,7 @@ using bdisp::test::GasMassExpectation;
 using bdisp::test::run_bdisp;
 using bdisp::test::slurp;
 using bdisp::test::temp_dir;
+using bdisp::test::write_target_square;
 namespace fs = std::filesystem;
 
 namespace {
@@ -202,4 +204,62 @@ TEST(CliMonteCarloAcceptance, NightLaunchIsHeldByTheGasMassMixtureEllipse) {
             h, c.inside_frac, p, row["inside_frac"].get<double>(), lin, e.inside_frac[k], c.k, j["k"].get<double>(),
             c.sd_ratio_east, c.sd_ratio_north);
     }
+}
+
+// montecarlo --target: the fraction of all runs inside a target area beside the analytic probability of
+// LinCov's Gaussian (docs/dispersion.md, "Target area"). A square around the nominal point whose half-side
+// is twice the larger 1-sigma semi-axis (it holds the 2-sigma ellipse; P about 0.9-0.98): the Monte Carlo
+// fraction within 3 binomial SE of P, and P inside the exact 95% interval's neighbourhood. A square 3
+// degrees away: no run inside and P < 1e-3.
+TEST(CliMonteCarlo, TargetFractionAgreesWithTheAnalyticProbability) {
+    const auto dir = temp_dir("cli-mc-target");
+    const std::string src = BDISP_SOURCE_DIR;
+    const std::string common = "montecarlo --models '" + write_models(dir).string() + "' --lead-h 18 --balloon '" +
+                               src + "/samples/balloon-dtft1.json' --launch 2007-02-24T10:00Z --wind-profile '" + src +
+                               "/samples/wind-profile-arbatax.csv' --seed 3 --threads 2 --altitudes-m 25000 --no-plots";
+    // The nominal point and the LinCov covariance at 25 km, from one run.
+    const auto first = run_bdisp(common + " --runs 1 --out '" + (dir / "one").string() + "'");
+    ASSERT_EQ(first.exit_code, 0) << first.err;
+    const auto row0 = nlohmann::json::parse(slurp(dir / "one" / "coverage.json"))["rows"][0];
+    const double lat = row0["nominal_lat_deg"], lon = row0["nominal_lon_deg"];
+    const double se = row0["analytic_sigma_east_m"], sn = row0["analytic_sigma_north_m"];
+    const double c = row0["analytic_correlation"].get<double>() * se * sn;
+    const double lambda_max =
+        0.5 * (se * se + sn * sn) + std::sqrt(0.25 * (se * se - sn * sn) * (se * se - sn * sn) + c * c);
+    const double half_m = 2.0 * std::sqrt(lambda_max);
+    const double half_lat = half_m / 111132.0, half_lon = half_m / (111320.0 * std::cos(lat * std::numbers::pi / 180));
+    const fs::path near = write_target_square(dir, "near.geojson", lat, lon, half_lat, half_lon);
+    const fs::path far = write_target_square(dir, "far.geojson", lat + 3.0, lon + 3.0, 0.2, 0.2);
+
+    const int runs = 300;
+    const auto r = run_bdisp(common + " --runs " + std::to_string(runs) + " --target '" + near.string() + "' --out '" +
+                             (dir / "near").string() + "'");
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const auto j = nlohmann::json::parse(slurp(dir / "near" / "coverage.json"));
+    const auto& row = j["rows"][0];
+    const double p = row["target_probability"], frac = row["target_inside_frac"];
+    EXPECT_GT(p, 0.85);
+    EXPECT_LT(p, 0.995);
+    EXPECT_LT(row["target_probability_error"].get<double>(), 1e-6);
+    EXPECT_NEAR(frac, p, 3.0 * std::sqrt(p * (1.0 - p) / runs));
+    EXPECT_DOUBLE_EQ(frac, row["target_n_inside"].get<double>() / runs);
+    const auto ci = row["target_inside_interval_95"];
+    EXPECT_LE(ci[0].get<double>(), frac);
+    EXPECT_GE(ci[1].get<double>(), frac);
+    EXPECT_NE(r.out.find("inside the target"), std::string::npos) << r.out;
+    std::printf("near target at 25 km: %d/%d runs inside (%.4f, 95%% %.4f-%.4f), LinCov P %.4f\n",
+                row["target_n_inside"].get<int>(), runs, frac, ci[0].get<double>(), ci[1].get<double>(), p);
+
+    const auto f =
+        run_bdisp(common + " --runs 50 --target '" + far.string() + "' --out '" + (dir / "far").string() + "'");
+    ASSERT_EQ(f.exit_code, 0) << f.err;
+    const auto fr = nlohmann::json::parse(slurp(dir / "far" / "coverage.json"))["rows"][0];
+    EXPECT_EQ(fr["target_inside_frac"].get<double>(), 0.0);
+    EXPECT_LT(fr["target_probability"].get<double>(), 1e-3);
+
+    // A target that cannot be read: one sentence naming --target, exit 1.
+    const auto bad = run_bdisp(common + " --runs 1 --target '" + (dir / "missing.geojson").string() + "' --out '" +
+                               (dir / "bad").string() + "'");
+    EXPECT_EQ(bad.exit_code, 1);
+    EXPECT_NE(bad.err.find("--target"), std::string::npos) << bad.err;
 }

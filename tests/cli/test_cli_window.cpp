@@ -3,6 +3,7 @@
 // probability is ~0 far away and ~1 around the whole 5-sigma ellipse, and the float phase grows.
 
 #include "tests/support/cli.hpp"
+#include "tests/support/target_square.hpp"
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -14,6 +15,7 @@
 using bdisp::test::run_bdisp;
 using bdisp::test::slurp;
 using bdisp::test::temp_dir;
+using bdisp::test::write_target_square;
 namespace fs = std::filesystem;
 
 namespace {
@@ -35,16 +37,6 @@ const fs::path& archive() {
 std::string common() {
     return "--forecast '" + (archive() / "fc").string() + "' --balloon '" + src +
            "/samples/balloon-dtft1.json' --models '" + (archive() / "truth.json").string() + "'";
-}
-
-fs::path square(const fs::path& dir, const std::string& name, double lat0, double lon0, double half_lat,
-                double half_lon) {
-    const fs::path f = dir / name;
-    std::ofstream(f) << "{\"type\":\"Polygon\",\"coordinates\":[[[" << lon0 - half_lon << "," << lat0 - half_lat
-                     << "],[" << lon0 + half_lon << "," << lat0 - half_lat << "],[" << lon0 + half_lon << ","
-                     << lat0 + half_lat << "],[" << lon0 - half_lon << "," << lat0 + half_lat << "],["
-                     << lon0 - half_lon << "," << lat0 - half_lat << "]]]}";
-    return f;
 }
 
 }  // namespace
@@ -110,8 +102,8 @@ TEST(CliWindow, TargetProbabilityIsNearZeroFarAwayAndNearOneAroundTheFiveSigmaEl
     const double k997 = std::sqrt(-2.0 * std::log(1.0 - 0.997));
     const double half_m = 5.0 * l["ellipse"]["semi_major_m"].get<double>() / k997;
     const double half_lat = half_m / 111000.0, half_lon = half_m / (111000.0 * std::cos(lat * M_PI / 180.0));
-    const fs::path around = square(dir, "around.geojson", lat, lon, half_lat, half_lon);
-    const fs::path far = square(dir, "far.geojson", lat + 3.0, lon + 3.0, 0.2, 0.2);
+    const fs::path around = write_target_square(dir, "around.geojson", lat, lon, half_lat, half_lon);
+    const fs::path far = write_target_square(dir, "far.geojson", lat + 3.0, lon + 3.0, 0.2, 0.2);
     for (const auto& [target, in] : {std::pair{around, true}, std::pair{far, false}}) {
         const fs::path out = dir / target.stem();
         const auto r = run_bdisp("window " + common() +
