@@ -45,6 +45,11 @@ bdisp_add_test(test_cli_report SOURCES test_cli_report.cpp test_cli_launch_site.
 add_dependencies(test_cli_report bdisp)
 bdisp_add_test(test_cli_window SOURCES test_cli_window.cpp LIBS bdisp::core nlohmann_json::nlohmann_json)
 add_dependencies(test_cli_window bdisp)
+# Window's P(target) against montecarlo --target, 3 launches of 1000 runs (docs/planning.md), labelled slow.
+bdisp_add_test(test_cli_window_slow SOURCES test_cli_window.cpp LIBS bdisp::core nlohmann_json::nlohmann_json
+  LABELS slow FILTER "CliWindowAcceptance.*")
+target_compile_definitions(test_cli_window_slow PRIVATE BDISP_SLOW_TESTS=1)
+add_dependencies(test_cli_window_slow bdisp)
 # bdisp under mpirun (label mpi): skipped where mpirun is absent; ./run installs openmpi-bin.
 bdisp_add_test(test_cli_mpi SOURCES test_cli_mpi.cpp archive.cpp ${PROJECT_SOURCE_DIR}/tests/ingest/fixtures.cpp
   LIBS bdisp::db bdisp::ingest LABELS mpi)

@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 
@@ -152,3 +153,74 @@ TEST(CliWindow, BadUsageSaysWhichFlag) {
     EXPECT_EQ(c.exit_code, 2);
     EXPECT_NE(c.err.find("--float-tau-h"), std::string::npos) << c.err;
 }
+
+#ifdef BDISP_SLOW_TESTS
+namespace {
+
+// A field of a launch of window.json under its name with the _utc suffix of the UTC time rule, or the older name.
+std::string utc_field(const nlohmann::json& launch, const std::string& name) {
+    return launch.contains(name + "_utc") ? launch[name + "_utc"].get<std::string>() : launch[name].get<std::string>();
+}
+
+}  // namespace
+
+// Acceptance (docs/planning.md, "Window against the Monte Carlo"): for the three launches 06, 12 and
+// 18 UTC of the test archive, window's P(target) at the 25 km drop agrees with the fraction of 1000
+// Monte Carlo ascents (bdisp montecarlo --target on the same run, launch and models' lead) inside the
+// target within 3 binomial standard errors. Each target is a square of half-side 1.5 sigma_max, its
+// centre 1 sigma_max east of the launch's drop point (P about 0.6: a test of the centre and of the
+// spread, not only of the tails).
+TEST(CliWindowAcceptance, ThreeLaunchesAgreeWithTheMonteCarloWithinThreeBinomialSE) {
+    const auto dir = temp_dir("cli-window-accept");
+    const auto w = run_bdisp("window " + common() +
+                             " --from 2007-02-21T06:00Z --to 2007-02-21T18:00Z --every 6h "
+                             "--drop-altitude-m 25000 --no-plots --out '" +
+                             (dir / "w").string() + "'");
+    ASSERT_EQ(w.exit_code, 0) << w.err;
+    const auto launches = nlohmann::json::parse(slurp(dir / "w" / "window.json"))["launches"];
+    ASSERT_EQ(launches.size(), 3u);
+    const int runs = 1000;
+    for (std::size_t i = 0; i < 3; ++i) {
+        const auto& l = launches[i];
+        const std::string launch = utc_field(l, "launch"), base = utc_field(l, "base");
+        const double lat = l["lat_deg"], lon = l["lon_deg"];
+        const double se = l["sigma_east_m"], sn = l["sigma_north_m"], c = l["correlation"].get<double>() * se * sn;
+        const double sigma_max_m =
+            std::sqrt(0.5 * (se * se + sn * sn) + std::sqrt(0.25 * (se * se - sn * sn) * (se * se - sn * sn) + c * c));
+        const double m_lat = 111132.0, m_lon = 111320.0 * std::cos(lat * M_PI / 180.0);
+        const fs::path target =
+            write_target_square(dir, "target" + std::to_string(i) + ".geojson", lat, lon + sigma_max_m / m_lon,
+                                1.5 * sigma_max_m / m_lat, 1.5 * sigma_max_m / m_lon);
+        const fs::path wout = dir / ("w" + std::to_string(i));
+        // The whole window again with this target (a window of the 12 UTC launch alone takes the 12 UTC run,
+        // which does not cover it; the 06-18 window takes the 00 UTC run for it, as above).
+        const auto wt = run_bdisp("window " + common() +
+                                  " --from 2007-02-21T06:00Z --to 2007-02-21T18:00Z --every 6h "
+                                  "--drop-altitude-m 25000 --no-plots --target '" +
+                                  target.string() + "' --out '" + wout.string() + "'");
+        ASSERT_EQ(wt.exit_code, 0) << wt.err;
+        const auto lw = nlohmann::json::parse(slurp(wout / "window.json"))["launches"][i];
+        ASSERT_EQ(utc_field(lw, "launch"), launch);
+        const double p = lw["p_target"];
+        const fs::path mout = dir / ("mc" + std::to_string(i));
+        const auto mc = run_bdisp("montecarlo --forecast '" + (archive() / "fc").string() + "' --balloon '" + src +
+                                  "/samples/balloon-dtft1.json' --models '" + (archive() / "truth.json").string() +
+                                  "' --base " + base + " --launch " + launch + " --lead-h " +
+                                  std::to_string(l["models_lead_h"].get<double>()) + " --runs " + std::to_string(runs) +
+                                  " --seed 11 --threads 2 --altitudes-m 25000 --no-plots --target '" + target.string() +
+                                  "' --out '" + mout.string() + "'");
+        ASSERT_EQ(mc.exit_code, 0) << mc.err;
+        const auto row = nlohmann::json::parse(slurp(mout / "coverage.json"))["rows"][0];
+        const double frac = row["target_inside_frac"];
+        // The same Gaussian on the same ascent: montecarlo's analytic P is window's.
+        EXPECT_NEAR(row["target_probability"].get<double>(), p, 1e-6) << launch;
+        const double binomial_se = std::sqrt(p * (1.0 - p) / runs);
+        EXPECT_NEAR(frac, p, 3.0 * binomial_se) << launch;
+        std::printf(
+            "%s (base %s, lead %.0f h): window P(target) %.4f, Monte Carlo %d/%d = %.4f (%+.2f SE); sigma "
+            "max %.0f m\n",
+            launch.c_str(), base.c_str(), l["lead_h"].get<double>(), p, row["target_n_inside"].get<int>(), runs, frac,
+            (frac - p) / binomial_se, sigma_max_m);
+    }
+}
+#endif  // BDISP_SLOW_TESTS
