@@ -223,10 +223,7 @@ TEST(CliMonteCarlo, TargetFractionAgreesWithTheAnalyticProbability) {
     const auto row0 = nlohmann::json::parse(slurp(dir / "one" / "coverage.json"))["rows"][0];
     const double lat = row0["nominal_lat_deg"], lon = row0["nominal_lon_deg"];
     const double se = row0["analytic_sigma_east_m"], sn = row0["analytic_sigma_north_m"];
-    const double c = row0["analytic_correlation"].get<double>() * se * sn;
-    const double lambda_max =
-        0.5 * (se * se + sn * sn) + std::sqrt(0.25 * (se * se - sn * sn) * (se * se - sn * sn) + c * c);
-    const double half_m = 2.0 * std::sqrt(lambda_max);
+    const double half_m = 2.0 * bdisp::test::larger_semi_axis_m(se, sn, row0["analytic_correlation"]);
     const double half_lat = half_m / 111132.0, half_lon = half_m / (111320.0 * std::cos(lat * std::numbers::pi / 180));
     const fs::path near = write_target_square(dir, "near.geojson", lat, lon, half_lat, half_lon);
     const fs::path far = write_target_square(dir, "far.geojson", lat + 3.0, lon + 3.0, 0.2, 0.2);

@@ -40,14 +40,18 @@ std::string common() {
            "/samples/balloon-dtft1.json' --models '" + (archive() / "truth.json").string() + "'";
 }
 
+// The window of the launches 06, 12 and 18 UTC of 2007-02-21 dropping at 25 km, written to `out`.
+std::string three_launch_window(const fs::path& out, const std::string& extra) {
+    return "window " + common() +
+           " --from 2007-02-21T06:00Z --to 2007-02-21T18:00Z --every 6h --drop-altitude-m 25000 " + extra + " --out '" +
+           out.string() + "'";
+}
+
 }  // namespace
 
 TEST(CliWindow, EachLaunchEqualsDisperseByHandWithTheLeadOfItsRun) {
     const auto dir = temp_dir("cli-window");
-    const auto w = run_bdisp("window " + common() +
-                             " --from 2007-02-21T06:00Z --to 2007-02-21T18:00Z --every 6h "
-                             "--drop-altitude-m 25000 --format json --out '" +
-                             (dir / "w").string() + "'");
+    const auto w = run_bdisp(three_launch_window(dir / "w", "--format json"));
     ASSERT_EQ(w.exit_code, 0) << w.err;
     const auto j = nlohmann::json::parse(slurp(dir / "w" / "window.json"));
     ASSERT_EQ(j["launches"].size(), 3u);
@@ -172,10 +176,7 @@ std::string utc_field(const nlohmann::json& launch, const std::string& name) {
 // spread, not only of the tails).
 TEST(CliWindowAcceptance, ThreeLaunchesAgreeWithTheMonteCarloWithinThreeBinomialSE) {
     const auto dir = temp_dir("cli-window-accept");
-    const auto w = run_bdisp("window " + common() +
-                             " --from 2007-02-21T06:00Z --to 2007-02-21T18:00Z --every 6h "
-                             "--drop-altitude-m 25000 --no-plots --out '" +
-                             (dir / "w").string() + "'");
+    const auto w = run_bdisp(three_launch_window(dir / "w", "--no-plots"));
     ASSERT_EQ(w.exit_code, 0) << w.err;
     const auto launches = nlohmann::json::parse(slurp(dir / "w" / "window.json"))["launches"];
     ASSERT_EQ(launches.size(), 3u);
@@ -184,9 +185,8 @@ TEST(CliWindowAcceptance, ThreeLaunchesAgreeWithTheMonteCarloWithinThreeBinomial
         const auto& l = launches[i];
         const std::string launch = utc_field(l, "launch"), base = utc_field(l, "base");
         const double lat = l["lat_deg"], lon = l["lon_deg"];
-        const double se = l["sigma_east_m"], sn = l["sigma_north_m"], c = l["correlation"].get<double>() * se * sn;
-        const double sigma_max_m =
-            std::sqrt(0.5 * (se * se + sn * sn) + std::sqrt(0.25 * (se * se - sn * sn) * (se * se - sn * sn) + c * c));
+        const double se = l["sigma_east_m"], sn = l["sigma_north_m"];
+        const double sigma_max_m = bdisp::test::larger_semi_axis_m(se, sn, l["correlation"]);
         const double m_lat = 111132.0, m_lon = 111320.0 * std::cos(lat * M_PI / 180.0);
         const fs::path target =
             write_target_square(dir, "target" + std::to_string(i) + ".geojson", lat, lon + sigma_max_m / m_lon,
@@ -194,10 +194,7 @@ TEST(CliWindowAcceptance, ThreeLaunchesAgreeWithTheMonteCarloWithinThreeBinomial
         const fs::path wout = dir / ("w" + std::to_string(i));
         // The whole window again with this target (a window of the 12 UTC launch alone takes the 12 UTC run,
         // which does not cover it; the 06-18 window takes the 00 UTC run for it, as above).
-        const auto wt = run_bdisp("window " + common() +
-                                  " --from 2007-02-21T06:00Z --to 2007-02-21T18:00Z --every 6h "
-                                  "--drop-altitude-m 25000 --no-plots --target '" +
-                                  target.string() + "' --out '" + wout.string() + "'");
+        const auto wt = run_bdisp(three_launch_window(wout, "--no-plots --target '" + target.string() + "'"));
         ASSERT_EQ(wt.exit_code, 0) << wt.err;
         const auto lw = nlohmann::json::parse(slurp(wout / "window.json"))["launches"][i];
         ASSERT_EQ(utc_field(lw, "launch"), launch);
@@ -218,9 +215,11 @@ TEST(CliWindowAcceptance, ThreeLaunchesAgreeWithTheMonteCarloWithinThreeBinomial
         EXPECT_NEAR(frac, p, 3.0 * binomial_se) << launch;
         std::printf(
             "%s (base %s, lead %.0f h): window P(target) %.4f, Monte Carlo %d/%d = %.4f (%+.2f SE); sigma "
-            "max %.0f m\n",
+            "max %.0f m; sample mean E %+.0f m N %+.0f m, sample/LinCov sigma E %.3f N %.3f\n",
             launch.c_str(), base.c_str(), l["lead_h"].get<double>(), p, row["target_n_inside"].get<int>(), runs, frac,
-            (frac - p) / binomial_se, sigma_max_m);
+            (frac - p) / binomial_se, sigma_max_m, row["sample_mean_east_m"].get<double>(),
+            row["sample_mean_north_m"].get<double>(), row["sigma_ratio_east"].get<double>(),
+            row["sigma_ratio_north"].get<double>());
     }
 }
 #endif  // BDISP_SLOW_TESTS
