@@ -3,17 +3,20 @@
 // probability is ~0 far away and ~1 around the whole 5-sigma ellipse, and the float phase grows.
 
 #include "tests/support/cli.hpp"
+#include "tests/support/target_square.hpp"
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 
 using bdisp::test::run_bdisp;
 using bdisp::test::slurp;
 using bdisp::test::temp_dir;
+using bdisp::test::write_target_square;
 namespace fs = std::filesystem;
 
 namespace {
@@ -37,24 +40,18 @@ std::string common() {
            "/samples/balloon-dtft1.json' --models '" + (archive() / "truth.json").string() + "'";
 }
 
-fs::path square(const fs::path& dir, const std::string& name, double lat0, double lon0, double half_lat,
-                double half_lon) {
-    const fs::path f = dir / name;
-    std::ofstream(f) << "{\"type\":\"Polygon\",\"coordinates\":[[[" << lon0 - half_lon << "," << lat0 - half_lat
-                     << "],[" << lon0 + half_lon << "," << lat0 - half_lat << "],[" << lon0 + half_lon << ","
-                     << lat0 + half_lat << "],[" << lon0 - half_lon << "," << lat0 + half_lat << "],["
-                     << lon0 - half_lon << "," << lat0 - half_lat << "]]]}";
-    return f;
+// The window of the launches 06, 12 and 18 UTC of 2007-02-21 dropping at 25 km, written to `out`.
+std::string three_launch_window(const fs::path& out, const std::string& extra) {
+    return "window " + common() +
+           " --from 2007-02-21T06:00Z --to 2007-02-21T18:00Z --every 6h --drop-altitude-m 25000 " + extra + " --out '" +
+           out.string() + "'";
 }
 
 }  // namespace
 
 TEST(CliWindow, EachLaunchEqualsDisperseByHandWithTheLeadOfItsRun) {
     const auto dir = temp_dir("cli-window");
-    const auto w = run_bdisp("window " + common() +
-                             " --from 2007-02-21T06:00Z --to 2007-02-21T18:00Z --every 6h "
-                             "--drop-altitude-m 25000 --format json --out '" +
-                             (dir / "w").string() + "'");
+    const auto w = run_bdisp(three_launch_window(dir / "w", "--format json"));
     ASSERT_EQ(w.exit_code, 0) << w.err;
     const auto j = nlohmann::json::parse(slurp(dir / "w" / "window.json"));
     ASSERT_EQ(j["launches"].size(), 3u);
@@ -146,8 +143,8 @@ TEST(CliWindow, TargetProbabilityIsNearZeroFarAwayAndNearOneAroundTheFiveSigmaEl
     const double k997 = std::sqrt(-2.0 * std::log(1.0 - 0.997));
     const double half_m = 5.0 * l["ellipse"]["semi_major_m"].get<double>() / k997;
     const double half_lat = half_m / 111000.0, half_lon = half_m / (111000.0 * std::cos(lat * M_PI / 180.0));
-    const fs::path around = square(dir, "around.geojson", lat, lon, half_lat, half_lon);
-    const fs::path far = square(dir, "far.geojson", lat + 3.0, lon + 3.0, 0.2, 0.2);
+    const fs::path around = write_target_square(dir, "around.geojson", lat, lon, half_lat, half_lon);
+    const fs::path far = write_target_square(dir, "far.geojson", lat + 3.0, lon + 3.0, 0.2, 0.2);
     for (const auto& [target, in] : {std::pair{around, true}, std::pair{far, false}}) {
         const fs::path out = dir / target.stem();
         const auto r = run_bdisp("window " + common() +
@@ -196,3 +193,69 @@ TEST(CliWindow, BadUsageSaysWhichFlag) {
     EXPECT_EQ(c.exit_code, 2);
     EXPECT_NE(c.err.find("--float-tau-h"), std::string::npos) << c.err;
 }
+
+#ifdef BDISP_SLOW_TESTS
+namespace {
+
+// A field of a launch of window.json under its name with the _utc suffix of the UTC time rule, or the older name.
+std::string utc_field(const nlohmann::json& launch, const std::string& name) {
+    return launch.contains(name + "_utc") ? launch[name + "_utc"].get<std::string>() : launch[name].get<std::string>();
+}
+
+}  // namespace
+
+// Acceptance (docs/planning.md, "Window against the Monte Carlo"): for the three launches 06, 12 and
+// 18 UTC of the test archive, window's P(target) at the 25 km drop agrees with the fraction of 1000
+// Monte Carlo ascents (bdisp montecarlo --target on the same run, launch and models' lead) inside the
+// target within 3 binomial standard errors. Each target is a square of half-side 1.5 sigma_max, its
+// centre 1 sigma_max east of the launch's drop point (P about 0.6: a test of the centre and of the
+// spread, not only of the tails).
+TEST(CliWindowAcceptance, ThreeLaunchesAgreeWithTheMonteCarloWithinThreeBinomialSE) {
+    const auto dir = temp_dir("cli-window-accept");
+    const auto w = run_bdisp(three_launch_window(dir / "w", "--no-plots"));
+    ASSERT_EQ(w.exit_code, 0) << w.err;
+    const auto launches = nlohmann::json::parse(slurp(dir / "w" / "window.json"))["launches"];
+    ASSERT_EQ(launches.size(), 3u);
+    const int runs = 1000;
+    for (std::size_t i = 0; i < 3; ++i) {
+        const auto& l = launches[i];
+        const std::string launch = utc_field(l, "launch"), base = utc_field(l, "base");
+        const double lat = l["lat_deg"], lon = l["lon_deg"];
+        const double se = l["sigma_east_m"], sn = l["sigma_north_m"];
+        const double sigma_max_m = bdisp::test::larger_semi_axis_m(se, sn, l["correlation"]);
+        const double m_lat = 111132.0, m_lon = 111320.0 * std::cos(lat * M_PI / 180.0);
+        const fs::path target =
+            write_target_square(dir, "target" + std::to_string(i) + ".geojson", lat, lon + sigma_max_m / m_lon,
+                                1.5 * sigma_max_m / m_lat, 1.5 * sigma_max_m / m_lon);
+        const fs::path wout = dir / ("w" + std::to_string(i));
+        // The whole window again with this target (a window of the 12 UTC launch alone takes the 12 UTC run,
+        // which does not cover it; the 06-18 window takes the 00 UTC run for it, as above).
+        const auto wt = run_bdisp(three_launch_window(wout, "--no-plots --target '" + target.string() + "'"));
+        ASSERT_EQ(wt.exit_code, 0) << wt.err;
+        const auto lw = nlohmann::json::parse(slurp(wout / "window.json"))["launches"][i];
+        ASSERT_EQ(utc_field(lw, "launch"), launch);
+        const double p = lw["p_target"];
+        const fs::path mout = dir / ("mc" + std::to_string(i));
+        const auto mc = run_bdisp("montecarlo --forecast '" + (archive() / "fc").string() + "' --balloon '" + src +
+                                  "/samples/balloon-dtft1.json' --models '" + (archive() / "truth.json").string() +
+                                  "' --base " + base + " --launch " + launch + " --lead-h " +
+                                  std::to_string(l["models_lead_h"].get<double>()) + " --runs " + std::to_string(runs) +
+                                  " --seed 11 --threads 2 --altitudes-m 25000 --no-plots --target '" + target.string() +
+                                  "' --out '" + mout.string() + "'");
+        ASSERT_EQ(mc.exit_code, 0) << mc.err;
+        const auto row = nlohmann::json::parse(slurp(mout / "coverage.json"))["rows"][0];
+        const double frac = row["target_inside_frac"];
+        // The same Gaussian on the same ascent: montecarlo's analytic P is window's.
+        EXPECT_NEAR(row["target_probability"].get<double>(), p, 1e-6) << launch;
+        const double binomial_se = std::sqrt(p * (1.0 - p) / runs);
+        EXPECT_NEAR(frac, p, 3.0 * binomial_se) << launch;
+        std::printf(
+            "%s (base %s, lead %.0f h): window P(target) %.4f, Monte Carlo %d/%d = %.4f (%+.2f SE); sigma "
+            "max %.0f m; sample mean E %+.0f m N %+.0f m, sample/LinCov sigma E %.3f N %.3f\n",
+            launch.c_str(), base.c_str(), l["lead_h"].get<double>(), p, row["target_n_inside"].get<int>(), runs, frac,
+            (frac - p) / binomial_se, sigma_max_m, row["sample_mean_east_m"].get<double>(),
+            row["sample_mean_north_m"].get<double>(), row["sigma_ratio_east"].get<double>(),
+            row["sigma_ratio_north"].get<double>());
+    }
+}
+#endif  // BDISP_SLOW_TESTS
