@@ -145,11 +145,11 @@ ProbabilityEstimate mixture_ellipse_probability(const std::vector<PlaneGaussian>
         const ProbabilityEstimate p =
             disc_probability(l_inv * (c.mean_m - centre_m), l_inv * c.cov_m2 * l_inv.transpose(), k);
         total.probability += c.weight * p.probability;
-        total.error += c.weight * p.error;
+        total.error_bound += c.weight * p.error_bound;
         w_sum += c.weight;
     }
     total.probability /= w_sum;
-    total.error /= w_sum;
+    total.error_bound /= w_sum;
     return total;
 }
 
@@ -171,7 +171,7 @@ MixtureScale mixture_scale_for_probability(const std::vector<PlaneGaussian>& mix
     MixtureScale s;
     s.k = 0.5 * (a + b);
     s.held = mixture_ellipse_probability(mixture, centre_m, shape_m2, s.k);
-    s.held.error += std::abs(s.held.probability - probability);
+    s.held.error_bound += std::abs(s.held.probability - probability);
     return s;
 }
 
@@ -318,7 +318,7 @@ void add_gas_mass_mixture(DispersionResult& r, const AscentSimulator& simulator,
         m.centre_lon_deg = lon0 + m.mean_east_m / m_lon;
         m.ellipse = covariance_ellipse(m.var_east_m2, m.var_north_m2, m.cov_east_north_m2, scale.k);
         m.probability = scale.held.probability;
-        m.probability_error = scale.held.error + dropped;
+        m.probability_error = scale.held.error_bound + dropped;
         // The single-Gaussian LinCov ellipse (centred at the nominal) under the mixture.
         Eigen::Matrix2d lin;
         lin << e.row.terms.var_east_m2(), e.row.terms.cov_east_north_m2(), e.row.terms.cov_east_north_m2(),

@@ -9,6 +9,7 @@
 #include "model/ascent_simulator.hpp"
 #include "model/atmosphere_field.hpp"
 #include "model/dispersion.hpp"
+#include "model/gaussian_polygon.hpp"  // ProbabilityEstimate: a probability and a bound on its numerical error
 #include "model/lincov.hpp"
 
 #include <Eigen/Dense>
@@ -41,12 +42,6 @@ struct PlaneMoments {
     Eigen::Matrix2d cov_m2 = Eigen::Matrix2d::Zero();
 };
 PlaneMoments mixture_moments(const std::vector<PlaneGaussian>& mixture);
-
-/// A probability and a bound on its numerical error.
-struct ProbabilityEstimate {
-    double probability = 0.0;
-    double error = 0.0;  ///< bound on |computed - exact| (the quadrature's error estimate)
-};
 
 /// P((x - c)^T S^-1 (x - c) <= k^2) for x from `mixture` (sum of the weighted Gaussian probabilities).
 /// Each Gaussian's is one integral: whitened by S and rotated to its principal axes the disc of radius k

@@ -201,7 +201,7 @@ public:
         }
         if (progress) fmt::print(stderr, "\n");
         for (const auto& f : failed) say("launch {}", f);
-        if (results.empty()) throw DataError("bdisp window: no launch of the window could be evaluated");
+        if (results.empty()) throw DataError("no launch of the window could be evaluated");
 
         fs::create_directories(out);
         write_text(out / "window.csv", csv(results));

@@ -357,7 +357,8 @@ TEST_F(CliStats, PlotAcfWritesARealImage) {
 }
 
 // End to end on a 180-day `bdisp synth` archive (6 leads, 6-66 h, 37 ERA5 levels, GRIB1, 0.25 degree grid
-// around Arbatax, run 00 UTC, analyses every 6 h): every lead and variable has R0 within 15% and Z within 25%
+// around Arbatax, run 00 UTC; analyses at 06 and 18 UTC, the valid hours of its leads: synth's values do not
+// depend on which others it writes): every lead and variable has R0 within 15% and Z within 25%
 // of truth.json (levels estimator, the default for pressure levels), and every lead pairs nearly every day.
 // The errors are drawn independently (--independent-errors): the tolerances are sampling errors of N
 // independent profiles; synth's default, time-correlated errors are the verify182 tests' archive. synth +
@@ -368,8 +369,9 @@ TEST(CliStatsEndToEnd, A180DayArchiveRecoversEveryLeadAndVariable) {
     constexpr int days = 180;
     const auto dir = temp_dir("cli-stats-180");
     const auto archive = dir / "archive";
-    const auto s = run_bdisp("synth --out " + q(archive) + " --days " + std::to_string(days) +
-                             " --run-hours 0 --bbox-deg 40.5/9.25/39.5/10.25 --independent-errors");
+    const auto s =
+        run_bdisp("synth --out " + q(archive) + " --days " + std::to_string(days) +
+                  " --run-hours 0 --analysis-hours 6,18 --bbox-deg 40.5/9.25/39.5/10.25 --independent-errors");
     ASSERT_EQ(s.exit_code, 0) << s.err;
     const auto db = dir / "cat.sqlite";
     const auto i = run_bdisp("ingest --db " + q(db) + " --site arbatax --lat-deg 39.93 --lon-deg 9.70 --no-progress " +

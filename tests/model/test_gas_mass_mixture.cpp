@@ -94,7 +94,7 @@ TEST(GasMassMixture, EllipseProbabilityEqualsTheMarcumQOfAnOffsetIsotropicGaussi
                 const double want = off == 0.0 ? 1.0 - std::exp(-0.5 * k * k * sigma * sigma / (s * s))
                                                : 1.0 - marcum_q1(off / s, k * sigma / s);
                 EXPECT_NEAR(p.probability, want, 1e-12) << "s " << s << " offset " << off << " k " << k;
-                EXPECT_LT(p.error, 1e-12);
+                EXPECT_LT(p.error_bound, 1e-12);
             }
 }
 
@@ -135,7 +135,7 @@ TEST(GasMassMixture, SolvedScaleHoldsTheProbabilityAndIsTheGaussiansForOneCompon
     for (const double p : {0.5, 0.9, 0.997, 0.9999}) {
         const MixtureScale s = mixture_scale_for_probability(gauss, Eigen::Vector2d::Zero(), c, p);
         EXPECT_NEAR(s.k, std::sqrt(-2.0 * std::log(1.0 - p)), 1e-9) << p;
-        EXPECT_LT(s.held.error, 1e-10) << p;
+        EXPECT_LT(s.held.error_bound, 1e-10) << p;
         EXPECT_NEAR(s.held.probability, p, 1e-10) << p;
     }
     // The night's response at 20 km (docs/dispersion.md: east offset a xi + b xi^2 + c xi^3, a = -9.69 km,

@@ -7,6 +7,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <regex>
 #include <string>
 #include <vector>
@@ -93,4 +94,45 @@ TEST(HouseRules, NoSourceOrDocumentPointsAtATrackerIssueByNumber) {
     }
     EXPECT_GT(read, 200);
     EXPECT_TRUE(std::regex_search("see issue 14", issue));
+}
+
+TEST(HouseRules, AnErrorOfACommandDoesNotRepeatItsPrefix) {
+    // main() prefixes every error with "bdisp COMMAND: "; a message that starts so itself is said twice.
+    const std::regex prefixed(R"re(Error\(\s*"bdisp [a-z]+:)re");
+    EXPECT_TRUE(std::regex_search(R"(throw DataError("bdisp window: no launch");)", prefixed));
+    for (const auto& entry : fs::recursive_directory_iterator(fs::path(BDISP_SOURCE_DIR) / "tools")) {
+        if (entry.path().extension() != ".cpp" && entry.path().extension() != ".hpp") continue;
+        std::ifstream in(entry.path());
+        std::string line;
+        for (int n = 1; std::getline(in, line); ++n)
+            if (std::regex_search(line, prefixed))
+                ADD_FAILURE() << fs::relative(entry.path(), BDISP_SOURCE_DIR).string() << ":" << n << ": " << line;
+    }
+}
+
+TEST(HouseRules, NoTwoHeadersDefineTheSameTypeInOneNamespace) {
+    // Two different definitions of one class in a program break the one-definition rule even where no
+    // file includes both; the second is a type of its own with its own name, or the first one reused.
+    const std::regex ns(R"(^namespace ([A-Za-z_:]+) \{)"), type(R"(^(struct|class|enum class) ([A-Za-z_]\w*)[^;]*$)");
+    EXPECT_TRUE(std::regex_search("struct ProbabilityEstimate {", type));
+    EXPECT_FALSE(std::regex_search("struct TargetArea;  // model/target_area.hpp", type));
+    std::map<std::string, std::string> defined;  // namespace::name -> header
+    for (const char* folder :
+         {"core", "ingest", "forecast", "db", "pipeline", "stats", "model", "synth", "report", "tools"})
+        for (const auto& entry : fs::recursive_directory_iterator(fs::path(BDISP_SOURCE_DIR) / folder)) {
+            if (entry.path().extension() != ".hpp") continue;
+            std::ifstream in(entry.path());
+            std::string line, current;
+            std::smatch m;
+            while (std::getline(in, line)) {
+                if (std::regex_search(line, m, ns)) current = m[1];
+                if (!std::regex_search(line, m, type)) continue;
+                const std::string key = current + "::" + m[2].str();
+                const std::string where = fs::relative(entry.path(), BDISP_SOURCE_DIR).string();
+                const auto [it, fresh] = defined.emplace(key, where);
+                if (!fresh && it->second != where)
+                    ADD_FAILURE() << key << " is defined in " << it->second << " and " << where;
+            }
+        }
+    EXPECT_GT(defined.size(), 50u);
 }
