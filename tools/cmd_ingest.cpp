@@ -121,6 +121,7 @@ public:
         else
             rows = read_site_list(m_sites_file);
         std::vector<ingest::SitePosition> positions;
+        positions.reserve(rows.size());
         for (const SiteRow& r : rows) positions.push_back({r.lat_deg, r.lon_deg});
 
         ingest::DecodeOptions dopt;
@@ -165,6 +166,7 @@ public:
         }
         db::Catalog catalog(m_db, db::OpenMode::create);
         std::vector<db::Site> sites;
+        sites.reserve(rows.size());
         for (const SiteRow& r : rows) sites.push_back(catalog.ensure_site(r.name, r.lat_deg, r.lon_deg));
 
         nlohmann::json options = {{"db", m_db},
