@@ -39,10 +39,21 @@ const Scenario& scenario() {
     return s;
 }
 
-void BM_LinCov(benchmark::State& state) {
-    const Scenario& s = scenario();
+// range(0): the step, s; range(1): 0 the analytic Jacobian (the default), 1 the previous central
+// differences of the right-hand side (LinCovJacobian::central_differences); range(2), where given: 0 the
+// block propagation (the default), 1 the previous dense one on the 13 states (LinCovPropagation::dense),
+// measured in the same run.
+LinCovOptions options_of(const benchmark::State& state) {
     LinCovOptions o;
     o.step_s = static_cast<double>(state.range(0));
+    o.jacobian = state.range(1) == 0 ? LinCovJacobian::analytic : LinCovJacobian::central_differences;
+    if (state.range(2) != 0) o.propagation = LinCovPropagation::dense;
+    return o;
+}
+
+void BM_LinCov(benchmark::State& state) {
+    const Scenario& s = scenario();
+    const LinCovOptions o = options_of(state);
     for (auto _ : state) benchmark::DoNotOptimize(lincov_dispersion(s.simulator, s.atmosphere, launch_s, s.models, o));
 }
 
@@ -50,8 +61,7 @@ void BM_LinCov(benchmark::State& state) {
 // steps for one set of error models (what the parameter band repeats per draw).
 void BM_LinCovPlan(benchmark::State& state) {
     const Scenario& s = scenario();
-    LinCovOptions o;
-    o.step_s = static_cast<double>(state.range(0));
+    const LinCovOptions o = options_of(state);
     for (auto _ : state) benchmark::DoNotOptimize(LinCovPlan(s.simulator, s.atmosphere, launch_s, o));
 }
 
@@ -59,8 +69,22 @@ void BM_LinCovPropagate(benchmark::State& state) {
     const Scenario& s = scenario();
     LinCovOptions o;
     o.step_s = static_cast<double>(state.range(0));
+    if (state.range(1) != 0) o.propagation = LinCovPropagation::dense;
     const LinCovPlan plan(s.simulator, s.atmosphere, launch_s, o);
     for (auto _ : state) benchmark::DoNotOptimize(plan.propagate(s.models));
+}
+
+// What a launch of the window's sweep pays for the dispersion (tools/cmd_window.cpp, disperse, montecarlo):
+// LinCov and the gas-mass mixture's 16 re-flown LinCov nodes (compute_lincov_dispersion), the ellipse at
+// 25 km; range(0) as range(2) above, 0 blocks, 1 dense.
+void BM_LinCovWithMixture(benchmark::State& state) {
+    const Scenario& s = scenario();
+    LinCovOptions o;
+    if (state.range(0) != 0) o.propagation = LinCovPropagation::dense;
+    DispersionOptions d;
+    d.altitudes_m = {25000.0};
+    for (auto _ : state)
+        benchmark::DoNotOptimize(compute_lincov_dispersion(s.simulator, s.atmosphere, launch_s, s.models, d, o));
 }
 
 void BM_Eq10Recursion(benchmark::State& state) {
@@ -78,9 +102,15 @@ void BM_OneSimulatedAscent(benchmark::State& state) {
 
 }  // namespace
 
-BENCHMARK(BM_LinCov)->Arg(10)->Arg(30)->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_LinCovPlan)->Arg(10)->Arg(30)->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_LinCovPropagate)->Arg(10)->Arg(30)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_LinCov)
+    ->Args({10, 0, 0})
+    ->Args({10, 0, 1})
+    ->Args({10, 1, 1})
+    ->Args({30, 0, 0})
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_LinCovPlan)->Args({10, 0, 0})->Args({10, 1, 0})->Args({30, 0, 0})->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_LinCovPropagate)->Args({10, 0})->Args({10, 1})->Args({30, 0})->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_LinCovWithMixture)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Eq10Recursion)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_OneSimulatedAscent)->Unit(benchmark::kMillisecond);
 

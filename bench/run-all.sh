@@ -10,4 +10,10 @@ for b in "$dir"/bin/bench_*; do
     echo "== $(basename "$b")" >&2
     "$b" "$@" || status=1
 done
+# The global-field table of docs/ingest.md and the end-to-end comparison with grib_get and cdo
+# (bench_ingest's second mode; its first ran above).
+if [ -x "$dir/bin/bench_ingest" ]; then
+    echo "== bench_ingest --packings" >&2
+    "$dir/bin/bench_ingest" --packings || status=1
+fi
 exit $status

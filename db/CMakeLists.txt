@@ -8,6 +8,7 @@ add_library(bdisp_db
   content_hash.cpp
   catalog.cpp
   catalog_check.cpp
+  value_sets.cpp
   error_models.cpp
 )
 add_library(bdisp::db ALIAS bdisp_db)

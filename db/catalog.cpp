@@ -7,15 +7,19 @@
 #include "db/schema.hpp"
 #include "db/statement.hpp"
 #include "db/transaction.hpp"
+#include "db/value_sets.hpp"
 
 #include <fmt/core.h>
 #include <sqlite3.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstring>
 #include <ctime>
+#include <map>
 #include <set>
+#include <thread>
 #include <unordered_map>
 
 namespace bdisp::db {
@@ -27,33 +31,6 @@ ProfileKind parse_kind(const std::string& s) {
     if (s == "an") return ProfileKind::analysis;
     if (s == "fc") return ProfileKind::forecast;
     throw DataError("the catalog holds an unknown profile kind '" + s + "'");
-}
-
-LevelType level_type_of(const std::string& s) {
-    if (auto t = parse_level_type(s)) return *t;
-    throw DataError("the catalog holds an unknown level type '" + s + "'");
-}
-
-std::string describe_key(const ProfileKey& k) {
-    std::string s = fmt::format("{} {} +{} h", to_string(k.kind), format_iso8601(k.base_time), k.step_h);
-    if (k.ensemble_number != 0) s += fmt::format(" member {}", k.ensemble_number);
-    return s;
-}
-
-std::string describe_field(LevelType lt, double level, const std::string& variable) {
-    switch (lt) {
-        case LevelType::isobaric:
-            return fmt::format("{} at {} Pa", variable, level);
-        case LevelType::hybrid:
-            return fmt::format("{} at model level {}", variable, level);
-        case LevelType::surface:
-            return fmt::format("{} at the surface", variable);
-    }
-    return variable;
-}
-
-bool values_agree(double a, double b) {
-    return std::fabs(a - b) <= value_tolerance_frac * std::max({std::fabs(a), std::fabs(b), 1.0});
 }
 
 // Binds kind, base_time, step_h, ensemble_number at indices first..first+3.
@@ -109,6 +86,26 @@ std::vector<ProfileLevel> decode_levels(const std::vector<std::byte>& blob) {
     }
     return levels;
 }
+
+namespace {
+
+// Switching a catalog to WAL takes an exclusive lock, and SQLite does not wait for it through the
+// busy handler: two processes opening one new catalog at the same moment saw "database is locked".
+// Retried every 20 ms for up to 10 s, the busy timeout of every other statement.
+void use_wal(Database& db) {
+    const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+    for (;;) {
+        try {
+            db.exec("PRAGMA journal_mode = WAL");
+            return;
+        } catch (const DbError& e) {
+            if ((e.extended_rc() & 0xff) != SQLITE_BUSY || std::chrono::steady_clock::now() > until) throw;
+        }
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+}
+
+}  // namespace
 
 Catalog::Catalog(const std::filesystem::path& path, OpenMode mode) : m_db(open_database(path, mode)) {
     const std::string name = path.string();
@@ -166,7 +163,7 @@ Catalog::Catalog(const std::filesystem::path& path, OpenMode mode) : m_db(open_d
                           0, {});
         return;
     }
-    m_db.exec("PRAGMA journal_mode = WAL");
+    use_wal(m_db);
     m_db.exec("PRAGMA synchronous = NORMAL");
     migrate(m_db);
 }
@@ -265,6 +262,72 @@ std::map<std::string, SourceRecord> Catalog::sources(std::int64_t site_id) {
     return out;
 }
 
+// What Catalog::ingest_file does, inside the caller's transaction or savepoint, with statements
+// prepared once per catalog.
+struct Catalog::Writer {
+    explicit Writer(Database& db)
+        : find_source(db, "SELECT source_id FROM sources WHERE site_id = ?1 AND path = ?2"),
+          old_keys(db, "SELECT kind, base_time, step_h, ensemble_number FROM site_value_sets WHERE source_id = ?1"),
+          del_sets(db, "DELETE FROM site_value_sets WHERE source_id = ?1"),
+          upd_source(db,
+                     "UPDATE sources SET size_bytes = ?2, mtime = ?3, content_hash = ?4, decode_options = ?5, "
+                     "status = 'ok', n_messages = ?6, n_used = ?7, n_skipped = ?8, error_text = NULL, "
+                     "ingested_at = ?9, run_id = ?10, notes = ?11, quick_hash = ?12 WHERE source_id = ?1"),
+          ins_source(db,
+                     "INSERT INTO sources (site_id, path, size_bytes, mtime, content_hash, decode_options, status, "
+                     "n_messages, n_used, n_skipped, error_text, ingested_at, run_id, notes, quick_hash) "
+                     "VALUES (?1, ?2, ?3, ?4, ?5, ?6, 'ok', ?7, ?8, ?9, NULL, ?10, ?11, ?12, ?13)"),
+          find_pv(db, "SELECT pv_id FROM pv_arrays WHERE pv_hash = ?1"),
+          ins_pv(db, "INSERT INTO pv_arrays (pv_hash, n_pv, pv) VALUES (?1, ?2, ?3)"),
+          read_pv(db, "SELECT pv FROM pv_arrays WHERE pv_id = ?1"),
+          ins_set(db,
+                  "INSERT INTO site_value_sets (source_id, site_id, kind, base_time, step_h, ensemble_number, "
+                  "n_values, value_list) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8)"),
+          n_other_sets(db,
+                       "SELECT count(*) FROM site_value_sets WHERE site_id = ?1 AND kind = ?2 AND base_time = ?3 "
+                       "AND step_h = ?4 AND ensemble_number = ?5 AND source_id != ?6"),
+          gather(db,
+                 "SELECT v.value_list, s.path FROM site_value_sets v JOIN sources s ON s.source_id = v.source_id "
+                 "WHERE v.site_id = ?1 AND v.kind = ?2 AND v.base_time = ?3 AND v.step_h = ?4 "
+                 "AND v.ensemble_number = ?5"),
+          upsert_profile(db,
+                         "INSERT INTO profiles (site_id, kind, base_time, step_h, ensemble_number, valid_time, "
+                         "level_type, n_levels, levels) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9) "
+                         "ON CONFLICT (site_id, kind, base_time, step_h, ensemble_number) DO UPDATE SET "
+                         "valid_time = excluded.valid_time, level_type = excluded.level_type, "
+                         "n_levels = excluded.n_levels, levels = excluded.levels"),
+          del_profile(db,
+                      "DELETE FROM profiles WHERE site_id = ?1 AND kind = ?2 AND base_time = ?3 AND step_h = ?4 "
+                      "AND ensemble_number = ?5"),
+          del_incomplete(db,
+                         "DELETE FROM incomplete_profiles WHERE site_id = ?1 AND kind = ?2 AND base_time = ?3 "
+                         "AND step_h = ?4 AND ensemble_number = ?5"),
+          upsert_incomplete(db,
+                            "INSERT INTO incomplete_profiles (site_id, kind, base_time, step_h, ensemble_number, "
+                            "valid_time, missing) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7) "
+                            "ON CONFLICT (site_id, kind, base_time, step_h, ensemble_number) DO UPDATE SET "
+                            "valid_time = excluded.valid_time, missing = excluded.missing"),
+          failed_source(db,
+                        "INSERT INTO sources (site_id, path, size_bytes, mtime, content_hash, decode_options, "
+                        "status, n_messages, n_used, n_skipped, error_text, ingested_at, run_id, quick_hash) "
+                        "VALUES (?1, ?2, ?3, ?4, ?5, ?6, 'failed', ?7, 0, 0, ?8, ?9, ?10, ?11) "
+                        "ON CONFLICT (site_id, path) DO UPDATE SET size_bytes = excluded.size_bytes, "
+                        "mtime = excluded.mtime, content_hash = excluded.content_hash, "
+                        "decode_options = excluded.decode_options, status = 'failed', "
+                        "n_messages = excluded.n_messages, error_text = excluded.error_text, "
+                        "ingested_at = excluded.ingested_at, run_id = excluded.run_id, notes = NULL, "
+                        "quick_hash = excluded.quick_hash"),
+          refresh_identity(db, "UPDATE sources SET mtime = ?3, quick_hash = ?4 WHERE site_id = ?1 AND path = ?2") {}
+
+    Statement find_source, old_keys, del_sets, upd_source, ins_source;
+    Statement find_pv, ins_pv, read_pv;
+    Statement ins_set, n_other_sets, gather;
+    Statement upsert_profile, del_profile, del_incomplete, upsert_incomplete;
+    Statement failed_source, refresh_identity;
+    // PV arrays read back by id; cleared for every file (a rolled-back file's ids may be reused).
+    std::unordered_map<std::int64_t, std::shared_ptr<const std::vector<double>>> pv_cache;
+};
+
 namespace {
 
 std::optional<std::string> quick_hash_or_null(const SourceFile& file) {
@@ -272,37 +335,59 @@ std::optional<std::string> quick_hash_or_null(const SourceFile& file) {
     return file.quick_hash;
 }
 
-// The four steps of Catalog::ingest_file, each inside the caller's transaction.
+// Binds site_id at 1 and the key at 2..5, runs the statement.
+void run_for_key(Statement& st, std::int64_t site_id, const ProfileKey& key) {
+    st.bind(1, site_id);
+    bind_key(st, 2, key);
+    st.run();
+}
+
+// One file's writes: a transaction of its own, or a savepoint inside the catalog's open batch.
+class WriteScope {
+public:
+    WriteScope(Database& db, bool in_batch) {
+        if (in_batch)
+            m_savepoint.emplace(db);
+        else
+            m_transaction.emplace(db);
+    }
+    void commit() {
+        if (m_savepoint)
+            m_savepoint->release();
+        else
+            m_transaction->commit();
+    }
+
+private:
+    std::optional<Transaction> m_transaction;
+    std::optional<Savepoint> m_savepoint;
+};
 
 // 1. The sources row of `file` (inserted, or updated when the path was ingested before, whose
 // values are then deleted). Returns its id; the keys the old version gave go into `touched`.
-std::int64_t write_source_row(Database& db, const Site& site, const SourceFile& file, const DecodedFile& decoded,
-                              std::optional<std::int64_t> run_id, std::set<ProfileKey>& touched, bool& replaced) {
+std::int64_t write_source_row(Catalog::Writer& w, Database& db, const Site& site, const SourceFile& file,
+                              const DecodedFile& decoded, std::optional<std::int64_t> run_id,
+                              std::set<ProfileKey>& touched, bool& replaced) {
     long n_used = 0;
     {
-        std::set<long> messages;
-        for (const auto& fv : decoded.values) messages.insert(fv.message_index);
-        n_used = static_cast<long>(messages.size());
+        std::vector<long> messages;
+        messages.reserve(decoded.values.size());
+        for (const auto& fv : decoded.values) messages.push_back(fv.message_index);
+        std::sort(messages.begin(), messages.end());
+        n_used = static_cast<long>(std::unique(messages.begin(), messages.end()) - messages.begin());
     }
     std::int64_t source_id = 0;
-    {
-        Statement find(db, "SELECT source_id FROM sources WHERE site_id = ?1 AND path = ?2");
-        find.bind(1, site.id).bind(2, file.path);
-        if (find.step()) source_id = find.column_int64(0);
-    }
+    w.find_source.bind(1, site.id).bind(2, file.path);
+    if (w.find_source.step()) source_id = w.find_source.column_int64(0);
+    w.find_source.reset();
     replaced = source_id != 0;
     if (source_id != 0) {
-        Statement keys(
-            db, "SELECT DISTINCT kind, base_time, step_h, ensemble_number FROM site_values WHERE source_id = ?1");
-        keys.bind(1, source_id);
-        while (keys.step()) touched.insert(read_key(keys, 0));
-        Statement del(db, "DELETE FROM site_values WHERE source_id = ?1");
-        del.bind(1, source_id);
-        del.run();
-        Statement upd(db,
-                      "UPDATE sources SET size_bytes = ?2, mtime = ?3, content_hash = ?4, decode_options = ?5, "
-                      "status = 'ok', n_messages = ?6, n_used = ?7, n_skipped = ?8, error_text = NULL, "
-                      "ingested_at = ?9, run_id = ?10, notes = ?11, quick_hash = ?12 WHERE source_id = ?1");
+        w.old_keys.bind(1, source_id);
+        while (w.old_keys.step()) touched.insert(read_key(w.old_keys, 0));
+        w.old_keys.reset();
+        w.del_sets.bind(1, source_id);
+        w.del_sets.run();
+        Statement& upd = w.upd_source;
         upd.bind(1, source_id).bind(2, file.size_bytes).bind(3, static_cast<std::int64_t>(file.mtime));
         upd.bind(4, file.content_hash).bind(5, file.decode_options).bind(6, decoded.n_messages).bind(7, n_used);
         upd.bind(8, decoded.n_skipped).bind(9, static_cast<std::int64_t>(now_utc())).bind(10, run_id);
@@ -310,10 +395,7 @@ std::int64_t write_source_row(Database& db, const Site& site, const SourceFile& 
         upd.run();
         return source_id;
     }
-    Statement ins(db,
-                  "INSERT INTO sources (site_id, path, size_bytes, mtime, content_hash, decode_options, status, "
-                  "n_messages, n_used, n_skipped, error_text, ingested_at, run_id, notes, quick_hash) "
-                  "VALUES (?1, ?2, ?3, ?4, ?5, ?6, 'ok', ?7, ?8, ?9, NULL, ?10, ?11, ?12, ?13)");
+    Statement& ins = w.ins_source;
     ins.bind(1, site.id).bind(2, file.path).bind(3, file.size_bytes).bind(4, static_cast<std::int64_t>(file.mtime));
     ins.bind(5, file.content_hash).bind(6, file.decode_options).bind(7, decoded.n_messages).bind(8, n_used);
     ins.bind(9, decoded.n_skipped).bind(10, static_cast<std::int64_t>(now_utc())).bind(11, run_id);
@@ -322,241 +404,221 @@ std::int64_t write_source_row(Database& db, const Site& site, const SourceFile& 
     return db.last_insert_rowid();
 }
 
-// 2. The file's values (PV arrays stored once, by content hash); their keys go into `touched`.
-// Returns the number of values stored. A value that is not finite fails the file.
-long insert_values(Database& db, const Site& site, std::int64_t source_id, const SourceFile& file,
-                   const DecodedFile& decoded, std::set<ProfileKey>& touched) {
-    std::unordered_map<const std::vector<double>*, std::int64_t> pv_ids;
-    Statement find_pv(db, "SELECT pv_id FROM pv_arrays WHERE pv_hash = ?1");
-    Statement ins_pv(db, "INSERT INTO pv_arrays (pv_hash, n_pv, pv) VALUES (?1, ?2, ?3)");
-    Statement ins(db,
-                  "INSERT INTO site_values (source_id, site_id, kind, base_time, step_h, ensemble_number, "
-                  "level_type, level, variable, value, message_index, pv_id) "
-                  "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12)");
-    long n_values = 0;
-    for (const FieldValue& fv : decoded.values) {
-        std::optional<std::int64_t> pv_id;
-        if (fv.pv) {
-            auto it = pv_ids.find(fv.pv.get());
-            if (it == pv_ids.end()) {
-                const auto bytes = std::as_bytes(std::span<const double>(*fv.pv));
-                const std::string hash = fmt::format("{:016x}-{}", xxh64(bytes), fv.pv->size());
-                find_pv.bind(1, hash);
-                std::int64_t id = 0;
-                if (find_pv.step()) {
-                    id = find_pv.column_int64(0);
-                } else {
-                    ins_pv.bind(1, hash).bind(2, static_cast<std::int64_t>(fv.pv->size())).bind_blob(3, bytes);
-                    ins_pv.run();
-                    id = db.last_insert_rowid();
-                }
-                find_pv.reset();
-                it = pv_ids.emplace(fv.pv.get(), id).first;
+// The pv_arrays id of each value of `set` (0: none), PV arrays stored once by content hash.
+std::vector<std::int64_t> pv_ids_of(Catalog::Writer& w, Database& db, const KeyValueSet& set,
+                                    std::unordered_map<const std::vector<double>*, std::int64_t>& known) {
+    std::vector<std::int64_t> ids(set.values.size(), 0);
+    for (std::size_t i = 0; i < set.values.size(); ++i) {
+        const FieldValue& fv = set.values[i];
+        if (!fv.pv) continue;
+        auto it = known.find(fv.pv.get());
+        if (it == known.end()) {
+            const auto bytes = std::as_bytes(std::span<const double>(*fv.pv));
+            const std::string hash = fmt::format("{:016x}-{}", xxh64(bytes), fv.pv->size());
+            w.find_pv.bind(1, hash);
+            std::int64_t id = 0;
+            if (w.find_pv.step()) {
+                id = w.find_pv.column_int64(0);
+            } else {
+                w.ins_pv.bind(1, hash).bind(2, static_cast<std::int64_t>(fv.pv->size())).bind_blob(3, bytes);
+                w.ins_pv.run();
+                id = db.last_insert_rowid();
             }
-            pv_id = it->second;
+            w.find_pv.reset();
+            it = known.emplace(fv.pv.get(), id).first;
         }
-        if (!std::isfinite(fv.value))
-            throw DataError(fmt::format("{} message {}: {} of {} is not a finite number", file.path, fv.message_index,
-                                        describe_field(fv.level_type, fv.level, fv.variable), describe_key(fv.key)));
-        ins.bind(1, source_id).bind(2, site.id);
-        bind_key(ins, 3, fv.key);
-        ins.bind(7, to_string(fv.level_type)).bind(8, fv.level).bind(9, fv.variable).bind(10, fv.value);
-        ins.bind(11, fv.message_index).bind(12, pv_id);
-        ins.run();
-        touched.insert(fv.key);
-        ++n_values;
+        ids[i] = it->second;
+    }
+    return ids;
+}
+
+// 2. The file's value sets, one row per key; their keys go into `touched`. Returns the number of
+// values stored. A value that is not finite fails the file.
+long insert_sets(Catalog::Writer& w, Database& db, const Site& site, std::int64_t source_id, const SourceFile& file,
+                 const std::vector<KeyValueSet>& sets, std::set<ProfileKey>& touched) {
+    std::unordered_map<const std::vector<double>*, std::int64_t> pv_ids;
+    long n_values = 0;
+    for (const KeyValueSet& set : sets) {
+        for (const FieldValue& fv : set.values)
+            if (!std::isfinite(fv.value))
+                throw DataError(fmt::format(
+                    "{} message {}: {} of {} is not a finite number", file.path, fv.message_index,
+                    detail::describe_field(fv.level_type, fv.level, fv.variable), detail::describe_key(fv.key)));
+        if (set.values.empty()) continue;
+        const std::string list =
+            set.value_list.empty() ? encode_value_list(set.values, pv_ids_of(w, db, set, pv_ids)) : std::string();
+        w.ins_set.bind(1, source_id).bind(2, site.id);
+        bind_key(w.ins_set, 3, set.key);
+        w.ins_set.bind(7, static_cast<std::int64_t>(set.values.size()));
+        w.ins_set.bind(8, set.value_list.empty() ? list : set.value_list);
+        w.ins_set.run();
+        touched.insert(set.key);
+        n_values += static_cast<long>(set.values.size());
     }
     return n_values;
 }
 
-// 3. Every value the catalog holds for one key, from all sources: one per (level type, level,
-// variable), the first by path and message (the same one whatever order the files came in); a
-// later value of the same field that disagrees with it fails the file.
-class ValueGatherer {
-public:
-    ValueGatherer(Database& db, const Site& site)
-        : m_site(site),
-          m_gather(db,
-                   "SELECT v.level_type, v.level, v.variable, v.value, v.message_index, v.pv_id, s.path "
-                   "FROM site_values v JOIN sources s ON s.source_id = v.source_id "
-                   "WHERE v.site_id = ?1 AND v.kind = ?2 AND v.base_time = ?3 AND v.step_h = ?4 "
-                   "AND v.ensemble_number = ?5 "
-                   "ORDER BY v.level_type, v.level, v.variable, s.path, v.message_index"),
-          m_read_pv(db, "SELECT pv FROM pv_arrays WHERE pv_id = ?1") {}
+std::shared_ptr<const std::vector<double>> stored_pv(Catalog::Writer& w, std::int64_t pv_id) {
+    auto it = w.pv_cache.find(pv_id);
+    if (it != w.pv_cache.end()) return it->second;
+    w.read_pv.bind(1, pv_id);
+    std::vector<double> pv;
+    if (w.read_pv.step()) {
+        const auto blob = w.read_pv.column_blob(0);
+        pv.resize(blob.size() / sizeof(double));
+        if (!pv.empty()) std::memcpy(pv.data(), blob.data(), pv.size() * sizeof(double));
+    }
+    w.read_pv.reset();
+    return w.pv_cache.emplace(pv_id, std::make_shared<const std::vector<double>>(std::move(pv))).first->second;
+}
 
-    std::vector<FieldValue> values(const ProfileKey& key) {
-        std::vector<FieldValue> values;
-        std::string prev_path;
-        long prev_message = 0;
-        m_gather.bind(1, m_site.id);
-        bind_key(m_gather, 2, key);
-        while (m_gather.step()) {
-            FieldValue fv;
-            fv.key = key;
-            fv.level_type = level_type_of(m_gather.column_text(0));
-            fv.level = m_gather.column_double(1);
-            fv.variable = m_gather.column_text(2);
-            fv.value = m_gather.column_double(3);
-            fv.message_index = static_cast<long>(m_gather.column_int64(4));
-            const std::string path = m_gather.column_text(6);
-            fv.file = path;
-            if (!m_gather.column_is_null(5)) fv.pv = pv(m_gather.column_int64(5));
-            if (!values.empty() && values.back().level_type == fv.level_type && values.back().level == fv.level &&
-                values.back().variable == fv.variable) {
-                if (!values_agree(values.back().value, fv.value)) {
-                    m_gather.reset();
-                    throw DataError(
-                        fmt::format("two messages disagree on {} of {}: {} in {} message {}, {} in {} message {}",
-                                    describe_field(fv.level_type, fv.level, fv.variable), describe_key(key),
-                                    values.back().value, prev_path, prev_message, fv.value, path, fv.message_index));
-                }
-                continue;
+// 3. Every value the catalog holds for one key, from all sources, in canonical_values' order (a
+// later value of a field that disagrees with the first fails the file).
+std::vector<FieldValue> gather_values(Catalog::Writer& w, const Site& site, const ProfileKey& key) {
+    std::vector<FieldValue> values;
+    w.gather.bind(1, site.id);
+    bind_key(w.gather, 2, key);
+    try {
+        while (w.gather.step()) {
+            const std::string path = w.gather.column_text(1);
+            for (StoredValue& v :
+                 decode_value_list(w.gather.column_text(0), path + " at " + detail::describe_key(key))) {
+                FieldValue fv;
+                fv.key = key;
+                fv.level_type = v.level_type;
+                fv.level = v.level;
+                fv.variable = std::move(v.variable);
+                fv.value = v.value;
+                fv.message_index = v.message_index;
+                fv.file = path;
+                if (v.pv_id != 0) fv.pv = stored_pv(w, v.pv_id);
+                values.push_back(std::move(fv));
             }
-            prev_path = path;
-            prev_message = fv.message_index;
-            values.push_back(std::move(fv));
         }
-        m_gather.reset();
-        return values;
+    } catch (...) {
+        w.gather.reset();
+        throw;
     }
-
-private:
-    std::shared_ptr<const std::vector<double>> pv(std::int64_t pv_id) {
-        auto it = m_pv_cache.find(pv_id);
-        if (it != m_pv_cache.end()) return it->second;
-        m_read_pv.bind(1, pv_id);
-        std::vector<double> pv;
-        if (m_read_pv.step()) {
-            const auto blob = m_read_pv.column_blob(0);
-            pv.resize(blob.size() / sizeof(double));
-            if (!pv.empty()) std::memcpy(pv.data(), blob.data(), pv.size() * sizeof(double));
-        }
-        m_read_pv.reset();
-        return m_pv_cache.emplace(pv_id, std::make_shared<const std::vector<double>>(std::move(pv))).first->second;
-    }
-
-    const Site& m_site;
-    Statement m_gather;
-    Statement m_read_pv;
-    std::unordered_map<std::int64_t, std::shared_ptr<const std::vector<double>>> m_pv_cache;
-};
+    w.gather.reset();
+    return canonical_values(key, std::move(values));
+}
 
 // 4. What the assembler made of one key's values, stored: a complete profile (and no incomplete
-// record), an incomplete record with what is missing (and no profile), or, without values, neither.
-class ProfileWriter {
-public:
-    ProfileWriter(Database& db, const Site& site)
-        : m_site(site),
-          m_upsert(db,
-                   "INSERT INTO profiles (site_id, kind, base_time, step_h, ensemble_number, valid_time, "
-                   "level_type, n_levels, levels) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9) "
-                   "ON CONFLICT (site_id, kind, base_time, step_h, ensemble_number) DO UPDATE SET "
-                   "valid_time = excluded.valid_time, level_type = excluded.level_type, "
-                   "n_levels = excluded.n_levels, levels = excluded.levels"),
-          m_del_profile(db,
-                        "DELETE FROM profiles WHERE site_id = ?1 AND kind = ?2 AND base_time = ?3 AND step_h = ?4 "
-                        "AND ensemble_number = ?5"),
-          m_del_incomplete(db,
-                           "DELETE FROM incomplete_profiles WHERE site_id = ?1 AND kind = ?2 AND base_time = ?3 "
-                           "AND step_h = ?4 AND ensemble_number = ?5"),
-          m_upsert_incomplete(db,
-                              "INSERT INTO incomplete_profiles (site_id, kind, base_time, step_h, ensemble_number, "
-                              "valid_time, missing) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7) "
-                              "ON CONFLICT (site_id, kind, base_time, step_h, ensemble_number) DO UPDATE SET "
-                              "valid_time = excluded.valid_time, missing = excluded.missing") {}
-
-    void remove(const ProfileKey& key, FileIngestResult& result) {
-        run_for_key(m_del_profile, key);
-        run_for_key(m_del_incomplete, key);
-        ++result.n_removed;
-        result.removed_keys.push_back(key);
+// record), an incomplete record with what is missing (and no profile).
+void store_profile(Catalog::Writer& w, const Site& site, const ProfileKey& key, AssembledProfile assembled,
+                   FileIngestResult& result) {
+    if (assembled.profile && !assembled.profile->levels.empty()) {
+        const auto blob = encode_levels(assembled.profile->levels);
+        w.upsert_profile.bind(1, site.id);
+        bind_key(w.upsert_profile, 2, key);
+        w.upsert_profile.bind(6, static_cast<std::int64_t>(key.valid_time())).bind(7, assembled.profile->level_type);
+        w.upsert_profile.bind(8, static_cast<std::int64_t>(assembled.profile->levels.size())).bind_blob(9, blob);
+        w.upsert_profile.run();
+        run_for_key(w.del_incomplete, site.id, key);
+        ++result.n_complete;
+        result.complete_keys.push_back(key);
+        return;
     }
+    if (assembled.missing.empty()) assembled.missing = "no levels";
+    run_for_key(w.del_profile, site.id, key);
+    w.upsert_incomplete.bind(1, site.id);
+    bind_key(w.upsert_incomplete, 2, key);
+    w.upsert_incomplete.bind(6, static_cast<std::int64_t>(key.valid_time())).bind(7, assembled.missing);
+    w.upsert_incomplete.run();
+    result.incomplete.push_back({key, assembled.missing});
+}
 
-    void store(const ProfileKey& key, AssembledProfile assembled, FileIngestResult& result) {
-        if (assembled.profile && !assembled.profile->levels.empty()) {
-            const auto blob = encode_levels(assembled.profile->levels);
-            m_upsert.bind(1, m_site.id);
-            bind_key(m_upsert, 2, key);
-            m_upsert.bind(6, static_cast<std::int64_t>(key.valid_time())).bind(7, assembled.profile->level_type);
-            m_upsert.bind(8, static_cast<std::int64_t>(assembled.profile->levels.size())).bind_blob(9, blob);
-            m_upsert.run();
-            run_for_key(m_del_incomplete, key);
-            ++result.n_complete;
-            result.complete_keys.push_back(key);
-            return;
-        }
-        if (assembled.missing.empty()) assembled.missing = "no levels";
-        run_for_key(m_del_profile, key);
-        m_upsert_incomplete.bind(1, m_site.id);
-        bind_key(m_upsert_incomplete, 2, key);
-        m_upsert_incomplete.bind(6, static_cast<std::int64_t>(key.valid_time())).bind(7, assembled.missing);
-        m_upsert_incomplete.run();
-        result.incomplete.push_back({key, assembled.missing});
-    }
+// A key with no values left loses its profile and its incomplete record.
+void remove_profile(Catalog::Writer& w, const Site& site, const ProfileKey& key, FileIngestResult& result) {
+    run_for_key(w.del_profile, site.id, key);
+    run_for_key(w.del_incomplete, site.id, key);
+    ++result.n_removed;
+    result.removed_keys.push_back(key);
+}
 
-private:
-    void run_for_key(Statement& st, const ProfileKey& key) {
-        st.bind(1, m_site.id);
-        bind_key(st, 2, key);
-        st.run();
-    }
-
-    const Site& m_site;
-    Statement m_upsert;
-    Statement m_del_profile;
-    Statement m_del_incomplete;
-    Statement m_upsert_incomplete;
-};
+// Whether another source than `source_id` holds values of `key`.
+bool other_sets(Catalog::Writer& w, const Site& site, const ProfileKey& key, std::int64_t source_id) {
+    w.n_other_sets.bind(1, site.id);
+    bind_key(w.n_other_sets, 2, key);
+    w.n_other_sets.bind(6, source_id);
+    const bool any = w.n_other_sets.step() && w.n_other_sets.column_int64(0) > 0;
+    w.n_other_sets.reset();
+    return any;
+}
 
 }  // namespace
 
+Catalog::~Catalog() = default;
+
+Catalog::Writer& Catalog::writer() {
+    if (!m_writer) m_writer = std::make_unique<Writer>(m_db);
+    return *m_writer;
+}
+
+void Catalog::begin_batch() {
+    if (!m_batch) m_batch = std::make_unique<Transaction>(m_db);
+}
+
+void Catalog::commit_batch() {
+    if (!m_batch) return;
+    std::unique_ptr<Transaction> batch = std::move(m_batch);
+    batch->commit();
+}
+
 FileIngestResult Catalog::ingest_file(const Site& site, const SourceFile& file, const DecodedFile& decoded,
                                       const ProfileAssembler& assemble, std::optional<std::int64_t> run_id) {
+    return ingest_file(site, file, decoded, prepare_value_sets(file.path, decoded, nullptr), assemble, run_id);
+}
+
+FileIngestResult Catalog::ingest_file(const Site& site, const SourceFile& file, const DecodedFile& decoded,
+                                      const std::vector<KeyValueSet>& sets, const ProfileAssembler& assemble,
+                                      std::optional<std::int64_t> run_id) {
     FileIngestResult result;
-    Transaction tx(m_db);
+    Writer& w = writer();
+    w.pv_cache.clear();
+    WriteScope scope(m_db, m_batch != nullptr);
     std::set<ProfileKey> touched;  // this file's keys and its old version's
-    const std::int64_t source_id = write_source_row(m_db, site, file, decoded, run_id, touched, result.replaced);
-    result.n_values = insert_values(m_db, site, source_id, file, decoded, touched);
-    ValueGatherer gather(m_db, site);
-    ProfileWriter writer(m_db, site);
+    const std::int64_t source_id = write_source_row(w, m_db, site, file, decoded, run_id, touched, result.replaced);
+    result.n_values = insert_sets(w, m_db, site, source_id, file, sets, touched);
+    std::map<ProfileKey, const KeyValueSet*> own;
+    for (const KeyValueSet& set : sets) own.emplace(set.key, &set);
     for (const ProfileKey& key : touched) {
         ++result.n_keys;
-        const std::vector<FieldValue> values = gather.values(key);
+        // A key only this file holds: the profile its values make alone, assembled off the writer.
+        const auto it = own.find(key);
+        if (it != own.end() && it->second->alone && !other_sets(w, site, key, source_id)) {
+            store_profile(w, site, key, *it->second->alone, result);
+            continue;
+        }
+        const std::vector<FieldValue> values = gather_values(w, site, key);
         if (values.empty())
-            writer.remove(key, result);
+            remove_profile(w, site, key, result);
         else
-            writer.store(key, assemble(key, values), result);
+            store_profile(w, site, key, assemble(key, values), result);
     }
-    tx.commit();
+    scope.commit();
     return result;
 }
 
 void Catalog::refresh_source_identity(const Site& site, const SourceFile& file) {
-    Transaction tx(m_db);
-    Statement st(m_db, "UPDATE sources SET mtime = ?3, quick_hash = ?4 WHERE site_id = ?1 AND path = ?2");
-    st.bind(1, site.id).bind(2, file.path).bind(3, static_cast<std::int64_t>(file.mtime));
-    st.bind(4, quick_hash_or_null(file));
-    st.run();
-    tx.commit();
+    Writer& w = writer();
+    WriteScope scope(m_db, m_batch != nullptr);
+    w.refresh_identity.bind(1, site.id).bind(2, file.path).bind(3, static_cast<std::int64_t>(file.mtime));
+    w.refresh_identity.bind(4, quick_hash_or_null(file));
+    w.refresh_identity.run();
+    scope.commit();
 }
 
 void Catalog::record_failed(const Site& site, const SourceFile& file, long n_messages, const std::string& error_text,
                             std::optional<std::int64_t> run_id) {
-    Transaction tx(m_db);
-    Statement st(m_db,
-                 "INSERT INTO sources (site_id, path, size_bytes, mtime, content_hash, decode_options, status, "
-                 "n_messages, n_used, n_skipped, error_text, ingested_at, run_id, quick_hash) "
-                 "VALUES (?1, ?2, ?3, ?4, ?5, ?6, 'failed', ?7, 0, 0, ?8, ?9, ?10, ?11) "
-                 "ON CONFLICT (site_id, path) DO UPDATE SET size_bytes = excluded.size_bytes, "
-                 "mtime = excluded.mtime, content_hash = excluded.content_hash, "
-                 "decode_options = excluded.decode_options, status = 'failed', n_messages = excluded.n_messages, "
-                 "error_text = excluded.error_text, ingested_at = excluded.ingested_at, run_id = excluded.run_id, "
-                 "notes = NULL, quick_hash = excluded.quick_hash");
+    Writer& w = writer();
+    WriteScope scope(m_db, m_batch != nullptr);
+    Statement& st = w.failed_source;
     st.bind(1, site.id).bind(2, file.path).bind(3, file.size_bytes).bind(4, static_cast<std::int64_t>(file.mtime));
     st.bind(5, file.content_hash).bind(6, file.decode_options).bind(7, n_messages).bind(8, error_text);
     st.bind(9, static_cast<std::int64_t>(now_utc())).bind(10, run_id).bind(11, quick_hash_or_null(file));
     st.run();
-    tx.commit();
+    scope.commit();
 }
 
 std::int64_t Catalog::begin_run(const RunInfo& run) {

@@ -11,11 +11,15 @@
 #include <filesystem>
 #include <functional>
 #include <map>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
 
 namespace bdisp::db {
+
+class Transaction;
+struct KeyValueSet;  // db/value_sets.hpp
 
 struct Site {
     std::int64_t id = 0;
@@ -118,6 +122,9 @@ public:
     /// (not SQLite, or another application's database), is of a newer schema, or is read-only
     /// while a writable mode was asked for.
     Catalog(const std::filesystem::path& path, OpenMode mode);
+    ~Catalog();
+    Catalog(const Catalog&) = delete;
+    Catalog& operator=(const Catalog&) = delete;
 
     /// The schema version of the file (PRAGMA user_version).
     int schema_version();
@@ -141,6 +148,21 @@ public:
     /// thrown: record it with record_failed().
     FileIngestResult ingest_file(const Site& site, const SourceFile& file, const DecodedFile& decoded,
                                  const ProfileAssembler& assemble, std::optional<std::int64_t> run_id);
+    /// The same with the file's values already grouped by key (db::prepare_value_sets of the same
+    /// path and `decoded`, made off the writer's thread): a key no other file holds takes the
+    /// profile prepared with it, without reading its values back.
+    FileIngestResult ingest_file(const Site& site, const SourceFile& file, const DecodedFile& decoded,
+                                 const std::vector<KeyValueSet>& sets, const ProfileAssembler& assemble,
+                                 std::optional<std::int64_t> run_id);
+
+    /// Opens a batch: until commit_batch(), ingest_file, record_failed and refresh_source_identity
+    /// each write inside one transaction (BEGIN IMMEDIATE now), every file in a savepoint of its own,
+    /// so a file that fails leaves the others of the batch and a killed process leaves every file of
+    /// the batch out. No-op when a batch is open.
+    void begin_batch();
+    /// Commits the open batch (no-op without one). Throws DbError; the batch is then rolled back.
+    void commit_batch();
+    bool in_batch() const noexcept { return m_batch != nullptr; }
 
     /// Records a file that failed: its sources row gets status failed and the error text. What an
     /// earlier, successful version of the path gave stays (nothing already in the catalog is lost)
@@ -175,8 +197,14 @@ public:
 
     Database& database() noexcept { return m_db; }
 
+    struct Writer;  ///< the writes' prepared statements (db/catalog.cpp)
+
 private:
+    Writer& writer();
+
     Database m_db;
+    std::unique_ptr<Writer> m_writer;      // made on the first write; finalized before m_db closes
+    std::unique_ptr<Transaction> m_batch;  // begin_batch(); rolled back first when destroyed
 };
 
 /// The sentences of a sources row's notes column (one per line; empty: none).

@@ -15,7 +15,7 @@ namespace bdisp::db {
 namespace {
 
 // The tables that grow with the archive; every other table stays small.
-constexpr const char* bulk_tables[] = {"site_values", "profiles", "incomplete_profiles"};
+constexpr const char* bulk_tables[] = {"site_value_sets", "profiles", "incomplete_profiles"};
 
 }  // namespace
 

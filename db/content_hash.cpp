@@ -123,12 +123,16 @@ std::string file_content_hash(const std::filesystem::path& path) {
     };
     std::unique_ptr<std::FILE, FileClose> f(std::fopen(path.c_str(), "rb"));
     if (!f) throw DataError("cannot read " + path.string() + ": " + std::strerror(errno));
-    std::vector<std::byte> buf(1 << 20);
+    // One buffer per thread, made once and not zero-filled (every byte hashed is one fread wrote): a
+    // fresh 1 MiB buffer per file cost its zeroing and page faults, as much as hashing a small file.
+    // 256 KiB stays in the core's cache between the kernel's copy and the hash.
+    constexpr std::size_t buf_size = 256 * 1024;
+    thread_local const auto buf = std::make_unique_for_overwrite<std::byte[]>(buf_size);
     Xxh64 h;
     for (;;) {
-        const std::size_t n = std::fread(buf.data(), 1, buf.size(), f.get());
-        if (n > 0) h.update(std::span<const std::byte>(buf.data(), n));
-        if (n < buf.size()) {
+        const std::size_t n = std::fread(buf.get(), 1, buf_size, f.get());
+        if (n > 0) h.update(std::span<const std::byte>(buf.get(), n));
+        if (n < buf_size) {
             if (std::ferror(f.get())) throw DataError("cannot read " + path.string() + ": read error");
             break;
         }

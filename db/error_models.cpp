@@ -7,6 +7,7 @@
 #include <fmt/core.h>
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <cstring>
 #include <set>
@@ -31,6 +32,32 @@ std::vector<double> decode_doubles(const std::vector<std::byte>& blob) {
     return v;
 }
 
+// The lower triangle of a row-major n x n matrix, row by row (C(z_i, z_0..z_i)), when the matrix is
+// symmetric to the bit (as bdisp stats makes its covariances): what schema v7 stores, half the bytes.
+std::optional<std::vector<double>> lower_triangle(const std::vector<double>& m, int n) {
+    const auto un = static_cast<std::size_t>(n);
+    std::vector<double> out;
+    out.reserve(un * (un + 1) / 2);
+    for (std::size_t i = 0; i < un; ++i)
+        for (std::size_t j = 0; j <= i; ++j) {
+            const double a = m[i * un + j], b = m[j * un + i];
+            if (std::bit_cast<std::uint64_t>(a) != std::bit_cast<std::uint64_t>(b)) return std::nullopt;  // NaN, -0 too
+            out.push_back(a);
+        }
+    return out;
+}
+
+// The row-major n x n matrix of a stored one: 'full' as it is, 'lower' mirrored.
+std::vector<double> full_matrix(const std::vector<double>& stored, const std::string& layout, int n) {
+    if (layout == "full") return stored;
+    const auto un = static_cast<std::size_t>(n);
+    std::vector<double> m(un * un);
+    std::size_t k = 0;
+    for (std::size_t i = 0; i < un; ++i)
+        for (std::size_t j = 0; j <= i; ++j, ++k) m[i * un + j] = m[j * un + i] = stored[k];
+    return m;
+}
+
 std::optional<double> column_optional(const Statement& st, int col) {
     if (st.column_is_null(col)) return std::nullopt;
     return st.column_double(col);
@@ -48,9 +75,11 @@ bool has_v3(Catalog& catalog) { return catalog.schema_version() >= 3; }
 
 // Retires the current rows of (site, option key, lead) in one table.
 void retire(Database& db, const char* table, std::int64_t site_id, const std::string& key, double lead_h) {
-    Statement st(db, fmt::format("UPDATE {} SET current = 0 WHERE site_id = ?1 AND option_key = ?2 AND lead_h = ?3 "
+    // A retired covariance keeps its row but not its matrix (docs/catalog.md, "Covariances").
+    const bool drop_matrix = std::strcmp(table, "covariances") == 0;
+    Statement st(db, fmt::format("UPDATE {} SET current = 0{} WHERE site_id = ?1 AND option_key = ?2 AND lead_h = ?3 "
                                  "AND current = 1",
-                                 table));
+                                 table, drop_matrix ? ", matrix = NULL" : ""));
     st.bind(1, site_id).bind(2, key).bind(3, lead_h);
     st.run();
 }
@@ -180,15 +209,18 @@ std::int64_t store_stats_run(Catalog& catalog, const StatsRunResults& r) {
     }
 
     Statement cov(db,
-                  "INSERT INTO covariances (site_id, run_id, lead_h, variable, option_key, zmin_m, dz_m, n, matrix, "
-                  "n_pairs, current) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, 1)");
+                  "INSERT INTO covariances (site_id, run_id, lead_h, variable, option_key, zmin_m, dz_m, n, layout, "
+                  "matrix, n_pairs, current) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, 1)");
     for (const auto& c : r.covariances) {
         if (c.matrix.size() != static_cast<std::size_t>(c.n) * static_cast<std::size_t>(c.n))
             throw DataError(fmt::format("covariance of {} at lead {} h: {} values for a {} x {} matrix", c.variable,
                                         c.lead_h, c.matrix.size(), c.n, c.n));
-        const auto blob = encode_doubles(c.matrix);
+        // The lower triangle when the matrix is symmetric to the bit, else (never from bdisp stats) all of it.
+        const auto lower = lower_triangle(c.matrix, c.n);
+        const auto blob = encode_doubles(lower ? *lower : c.matrix);
         cov.bind(1, site.id).bind(2, run_id).bind(3, c.lead_h).bind(4, c.variable).bind(5, r.option_key);
-        cov.bind(6, c.zmin_m).bind(7, c.dz_m).bind(8, c.n).bind_blob(9, blob).bind(10, c.n_pairs);
+        cov.bind(6, c.zmin_m).bind(7, c.dz_m).bind(8, c.n).bind(9, lower ? "lower" : "full");
+        cov.bind_blob(10, blob).bind(11, c.n_pairs);
         cov.run();
     }
 
@@ -398,7 +430,7 @@ StoredCovariance current_covariance(Catalog& catalog, const std::string& site_na
     if (!key) key = newest_option_key(catalog, "covariances", site.id, lead_h, std::nullopt);
     if (key) {
         Statement st(catalog.database(),
-                     "SELECT run_id, zmin_m, dz_m, n, matrix, n_pairs FROM covariances WHERE site_id = ?1 AND "
+                     "SELECT run_id, zmin_m, dz_m, n, layout, matrix, n_pairs FROM covariances WHERE site_id = ?1 AND "
                      "lead_h = ?2 AND variable = ?3 AND option_key = ?4 AND current = 1");
         st.bind(1, site.id).bind(2, lead_h).bind(3, variable).bind(4, *key);
         if (st.step()) {
@@ -411,8 +443,8 @@ StoredCovariance current_covariance(Catalog& catalog, const std::string& site_na
             c.zmin_m = st.column_double(1);
             c.dz_m = st.column_double(2);
             c.n = static_cast<int>(st.column_int64(3));
-            c.matrix = decode_doubles(st.column_blob(4));
-            c.n_pairs = static_cast<long>(st.column_int64(5));
+            c.matrix = full_matrix(decode_doubles(st.column_blob(5)), st.column_text(4), c.n);
+            c.n_pairs = static_cast<long>(st.column_int64(6));
             return c;
         }
     }

@@ -75,7 +75,8 @@ struct StoredLeadSummary {
     bool current = true;
 };
 
-/// One covariances row: C(z_i, z_j) at z_k = zmin_m + k dz_m, k = 0..n-1, row-major n x n.
+/// One covariances row: C(z_i, z_j) at z_k = zmin_m + k dz_m, k = 0..n-1, row-major n x n (in the
+/// catalog the lower triangle of a symmetric one, and no matrix for a retired row: schema v7).
 struct StoredCovariance {
     std::string site;
     std::int64_t run_id = 0;

@@ -252,6 +252,79 @@ const char* const schema_v5 = R"sql(
 ALTER TABLE sources ADD COLUMN quick_hash TEXT;
 )sql";
 
+// Schema v6: a file's values at the site for one profile key in one row, not a row per message
+// (docs/catalog.md, "Values at the site"): the writer stores a few rows per file instead of one per
+// message. value_list is a JSON array of [level_type, level, variable, value, message_index, pv_id
+// or null], one per message of the key; doubles in 17 significant digits (they read back to the
+// bit). site_values stays, as a view of one row per value, for reading. The rows of v5 are moved
+// over in this step (json() keeps printf's digits as the number's text).
+const char* const schema_v6 = R"sql(
+CREATE TABLE site_value_sets (
+    set_id           INTEGER PRIMARY KEY,
+    source_id        INTEGER NOT NULL REFERENCES sources(source_id) ON DELETE CASCADE,
+    site_id          INTEGER NOT NULL REFERENCES sites(site_id),
+    kind             TEXT NOT NULL CHECK (kind IN ('an', 'fc')),
+    base_time        INTEGER NOT NULL,
+    step_h           REAL NOT NULL,
+    ensemble_number  INTEGER NOT NULL,
+    n_values         INTEGER NOT NULL CHECK (n_values > 0),
+    value_list       TEXT NOT NULL,
+    UNIQUE (site_id, kind, base_time, step_h, ensemble_number, source_id)
+);
+CREATE INDEX site_value_sets_by_source ON site_value_sets (source_id);
+INSERT INTO site_value_sets (source_id, site_id, kind, base_time, step_h, ensemble_number, n_values, value_list)
+SELECT source_id, site_id, kind, base_time, step_h, ensemble_number, count(*),
+       json_group_array(json_array(level_type, json(printf('%!.17g', level)), variable,
+                                   json(printf('%!.17g', value)), message_index, pv_id))
+FROM (SELECT * FROM site_values ORDER BY source_id, message_index, level_type, level, variable)
+GROUP BY source_id, site_id, kind, base_time, step_h, ensemble_number;
+DROP TABLE site_values;
+CREATE VIEW site_values AS
+SELECT s.source_id, s.site_id, s.kind, s.base_time, s.step_h, s.ensemble_number,
+       json_extract(v.value, '$[0]') AS level_type,
+       CAST(json_extract(v.value, '$[1]') AS REAL) AS level,
+       json_extract(v.value, '$[2]') AS variable,
+       CAST(json_extract(v.value, '$[3]') AS REAL) AS value,
+       json_extract(v.value, '$[4]') AS message_index,
+       json_extract(v.value, '$[5]') AS pv_id
+FROM site_value_sets s, json_each(s.value_list) v;
+)sql";
+
+// Schema v7: the history's size (docs/catalog.md, "Covariances"). A covariance C(z_i, z_j) is symmetric to the bit
+// (bdisp stats makes it so), so a new row stores its lower triangle (layout 'lower': row i holds
+// C(z_i, z_0..z_i), 8 n (n + 1) / 2 bytes, half of the full matrix); a row of before stays 'full'
+// (n x n, row-major). A retired row (current = 0) keeps its run, grid and n_pairs but not its matrix
+// (NULL): nothing reads a retired covariance back, and each run of 24 grid covariances would add
+// 24 MB of history. The table is rebuilt (SQLite cannot change a CHECK in place); the matrices of
+// the rows retired before this step are dropped by the same rule.
+const char* const schema_v7 = R"sql(
+CREATE TABLE covariances_v7 (
+    covariance_id  INTEGER PRIMARY KEY,
+    site_id        INTEGER NOT NULL REFERENCES sites(site_id),
+    run_id         INTEGER NOT NULL REFERENCES runs(run_id),
+    lead_h         REAL NOT NULL,
+    variable       TEXT NOT NULL CHECK (variable IN ('u', 'v', 't', 'p')),
+    option_key     TEXT NOT NULL,
+    zmin_m         REAL NOT NULL,
+    dz_m           REAL NOT NULL,
+    n              INTEGER NOT NULL CHECK (n > 0),
+    layout         TEXT NOT NULL CHECK (layout IN ('full', 'lower')),
+    matrix         BLOB CHECK (matrix IS NULL OR
+                               length(matrix) = CASE layout WHEN 'full' THEN 8 * n * n ELSE 4 * n * (n + 1) END),
+    n_pairs        INTEGER NOT NULL,
+    current        INTEGER NOT NULL CHECK (current IN (0, 1)),
+    CHECK (matrix IS NOT NULL OR current = 0)
+);
+INSERT INTO covariances_v7 (covariance_id, site_id, run_id, lead_h, variable, option_key, zmin_m, dz_m, n, layout,
+                            matrix, n_pairs, current)
+SELECT covariance_id, site_id, run_id, lead_h, variable, option_key, zmin_m, dz_m, n, 'full',
+       CASE WHEN current = 1 THEN matrix END, n_pairs, current
+FROM covariances;
+DROP TABLE covariances;
+ALTER TABLE covariances_v7 RENAME TO covariances;
+CREATE UNIQUE INDEX covariances_current ON covariances (site_id, option_key, lead_h, variable) WHERE current = 1;
+)sql";
+
 }  // namespace
 
 const std::vector<Migration>& migrations() {
@@ -261,6 +334,8 @@ const std::vector<Migration>& migrations() {
         {3, schema_v3},
         {4, schema_v4},
         {5, schema_v5},
+        {6, schema_v6},
+        {7, schema_v7},
     };
     return steps;
 }

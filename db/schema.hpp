@@ -3,6 +3,8 @@
 // user_version N-1 to N inside one transaction, so a killed migration leaves the old version.
 // v2: error_models, acf, covariances, error_summaries, error_profiles (docs/stats.md).
 // v3: temporal_models, temporal_acf (docs/stats.md). v4: sources.notes, what was not stored and why.
+// v5: sources.quick_hash. v6: site_value_sets (one row per file and key; site_values a view of it).
+// v7: covariances as a lower triangle, no matrix for a retired row.
 
 #include <cstdint>
 #include <string>

@@ -92,7 +92,12 @@ std::set<UtcSeconds> runs_of(const ValuesByKey& by_key) {
     return runs;
 }
 
-std::string no_forecast_message(std::size_t n_files) {
+std::string no_forecast_message(std::size_t n_files, long member) {
+    if (member != 0)
+        return fmt::format(
+            "the {} forecast file(s) hold no forecast of ensemble member {} (GRIB number) of u, v, t "
+            "and geopotential",
+            n_files, member);
     return fmt::format("the {} forecast file(s) hold no deterministic or control forecast of u, v, t and geopotential",
                        n_files);
 }
@@ -124,6 +129,50 @@ std::vector<fs::path> forecast_files(const std::vector<fs::path>& paths, std::ve
     return files;
 }
 
+namespace {
+
+// The reference times of the messages of `files`, read from their bytes (ingest::reference_time_s)
+// without ecCodes: all of them, and the latest at or before `launch`. `usable` is false when a file is
+// not a regular file (a pipe or a device is read once, by the decode, in its worker, which a timeout
+// supervises), a message's time cannot be read, or a file cannot be walked (the decode names what is
+// wrong): the decode then reads every message.
+struct ReferenceScan {
+    bool usable = true;
+    std::set<UtcSeconds> times;
+    std::optional<UtcSeconds> latest_at_or_before;
+};
+
+ReferenceScan scan_reference_times(const std::vector<fs::path>& files, UtcSeconds launch) {
+    ReferenceScan scan;
+    try {
+        for (const auto& f : files) {
+            std::error_code ec;
+            if (!fs::is_regular_file(f, ec)) {
+                scan.usable = false;
+                return scan;
+            }
+            ingest::GribFile file(f, true);
+            while (file.next([&](const ingest::GribFieldBytes& field) {
+                const std::optional<UtcSeconds> t = ingest::reference_time_s(field.bytes);
+                if (!t) {
+                    scan.usable = false;
+                } else {
+                    scan.times.insert(*t);
+                    if (*t <= launch && (!scan.latest_at_or_before || *t > *scan.latest_at_or_before))
+                        scan.latest_at_or_before = t;
+                }
+                return false;
+            })) {
+            }
+        }
+    } catch (const DataError&) {
+        scan.usable = false;
+    }
+    return scan;
+}
+
+}  // namespace
+
 ForecastProfiles load_forecast_profiles(const std::vector<fs::path>& paths, double lat_deg, double lon_deg,
                                         UtcSeconds launch_time, double launch_altitude_m,
                                         std::optional<UtcSeconds> base_time, double time_margin_s,
@@ -132,20 +181,46 @@ ForecastProfiles load_forecast_profiles(const std::vector<fs::path>& paths, doub
     const ingest::SiteDecoder decoder(lat_deg, lon_deg);
     std::optional<ingest::IsolatedDecoder> isolated;
     if (decoding.workers) isolated.emplace(lat_deg, lon_deg, ingest::DecodeOptions{}, decoding.workers);
+    // Only the messages of the run the launch can use get an ecCodes handle, as in
+    // decode_forecast_lattices: with --base that run's reference time; else those from the latest
+    // reference time at or before the launch to the launch. When that time is no forecast's (an
+    // analysis beside the forecasts) or the asked run is not found, every message is decoded.
+    const ReferenceScan scan = scan_reference_times(files, launch_time);
+    std::optional<ingest::ReferenceWindow> window;
+    if (base_time)
+        window = ingest::ReferenceWindow{*base_time, *base_time};
+    else if (scan.usable && scan.latest_at_or_before)
+        window = ingest::ReferenceWindow{*scan.latest_at_or_before, launch_time};
     ValuesByKey by_key;
     ForecastProfiles out;
-    for (const auto& f : files) {
-        const ingest::FileDecodeResult r = isolated ? isolated->decode_file(f) : decoder.decode_file(f);
-        ++out.n_files;
-        out.n_messages += r.n_messages;
-        for (const auto& v : r.values)
-            if (v.key.kind == ProfileKind::forecast && v.key.ensemble_number == 0) by_key[v.key].push_back(v);
+    const auto decode = [&](const std::optional<ingest::ReferenceWindow>& w) {
+        by_key.clear();
+        out.n_files = out.n_messages = 0;
+        for (const auto& f : files) {
+            const ingest::FileDecodeResult r = isolated ? isolated->decode_file(f, w) : decoder.decode_file(f, {}, w);
+            ++out.n_files;
+            out.n_messages += r.n_messages;
+            if (decoding.on_file) decoding.on_file(out.n_files, static_cast<long>(files.size()));
+            for (const auto& v : r.values)
+                if (v.key.kind == ProfileKind::forecast && v.key.ensemble_number == decoding.member)
+                    by_key[v.key].push_back(v);
+        }
+    };
+    decode(window);
+    if (window && (by_key.empty() || (base_time && !runs_of(by_key).count(*base_time)))) {
+        window.reset();
+        decode(window);
     }
-    if (by_key.empty()) throw DataError(no_forecast_message(files.size()));
+    if (by_key.empty()) throw DataError(no_forecast_message(files.size(), decoding.member));
     const std::set<UtcSeconds> runs = runs_of(by_key);
     out.base_time = select_run(runs, launch_time, base_time);
-    for (auto r : runs)
-        if (r != out.base_time) out.other_runs.push_back(r);
+    // With the window, the runs passed over count among the others by their reference times.
+    std::set<UtcSeconds> others(runs.begin(), runs.end());
+    if (window)
+        for (auto t : scan.times)
+            if (t < window->first_s || t > window->last_s) others.insert(t);
+    others.erase(out.base_time);
+    out.other_runs.assign(others.begin(), others.end());
     std::vector<std::string> missing;
     out.profiles = assemble_run(by_key, out.base_time, launch_altitude_m, missing);
     if (out.profiles.empty())
@@ -277,6 +352,7 @@ struct RunFilter {
     // that the floor run was not below it).
     bool pass_over = false;
     std::optional<UtcSeconds> pass_below;
+    long member = 0;  // the ensemble member decoded (ForecastDecoding::member)
     bool wanted(UtcSeconds run) const {
         if (base_time) return run == *base_time;
         return run <= last_launch && (!floor_run || run >= *floor_run);
@@ -290,45 +366,109 @@ struct RunFilter {
 // What one file gives the lattice.
 struct FileLattice {
     std::vector<LatticeMessage> messages;  // of the runs wanted when read, in file order (file_id unset)
-    std::vector<UtcSeconds> runs;          // every forecast run (control or deterministic) in the file
+    std::vector<UtcSeconds> runs;          // every forecast run of the member decoded in the file
     std::optional<UtcSeconds> floor_run;   // the filter's, after this file
     std::vector<char> outside;             // per lattice point: outside a grid of this file's messages
     long n_messages = 0;
-    long n_decoded = 0;                   // the messages given an ecCodes handle
+    long n_decoded = 0;                   // the messages classified and read (a handle, or their kind)
     std::vector<UtcSeconds> passed_over;  // the reference times of the messages passed over (RunFilter)
 };
 
+// What the decode learnt of the first message of each kind (ingest::message_kind, by its key):
+// the keys ecCodes gave it, and its PV array once read (the kind holds section 4 of GRIB2, the GDS
+// of GRIB1, where the PV array is: every message of a kind has the same).
+struct KnownKind {
+    ingest::MessageKeys keys;
+    bool pv_read = false;
+    std::shared_ptr<const std::vector<double>> pv;
+};
+using KnownKinds = std::unordered_map<std::string, KnownKind>;
+
+// The values of `g`'s points in message `msg`: its bits for simple packing without a bitmap
+// (GribFile::simple_values, equal to ecCodes' decode to the bit), else ecCodes' decode of the field.
+void stencil_values(const ingest::GribFile& file, const ingest::GribMessage& msg, const GridStencils& g,
+                    std::vector<double>& points, std::vector<double>& field) {
+    points.resize(g.points.size());
+    if (file.simple_values(msg, g.points.data(), g.points.size(), points.data())) return;
+    if (msg.headers_only || !msg.handle)  // no values for ecCodes to decode
+        throw DataError(fmt::format("{}, message {}: a stencil point is outside its {} values", file.path(), msg.index,
+                                    msg.simple ? msg.simple->n_values : 0));
+    read_stencil_values(msg.get(), g, points, field, file.path(), msg.index);
+}
+
 // Decodes one file on the lattice `shape`; `grids` keeps the stencils of each grid geometry
-// for the next files (weights once per grid).
+// for the next files (weights once per grid), `kinds` what the first message of each kind gave:
+// a message of a known kind is classified from its kind's keys and its level (ingest::classify_keys)
+// and its values read from its bits, without an ecCodes handle.
 FileLattice decode_lattice_file(const fs::path& f, const ForecastLattice& shape, RunFilter filter,
                                 std::unordered_map<std::string, GridStencils>& grids, ingest::ConceptCache& concepts,
-                                const std::function<void(long)>& on_message) {
+                                KnownKinds& kinds, const std::function<void(long)>& on_message) {
+    using Take = ingest::GribFile::Take;
     const std::size_t n_sites = shape.lats_deg.size() * shape.lons_deg.size();
     FileLattice out;
     out.outside.assign(n_sites, 0);
     const ingest::SelectOptions select{false};
     std::vector<double> points, field;
     std::set<UtcSeconds> runs;
+    // Read whole: a lattice needs hundreds of points of each field, more reads than a small field's
+    // bytes (GribFile::simple_values then takes them from memory).
     ingest::GribFile file(f);
     const std::string path = f.string();
     std::shared_ptr<const std::vector<double>> last_pv;
     std::set<UtcSeconds> passed_over;
-    const auto may_want = [&](const ingest::GribFieldBytes& field) {
-        if (!filter.pass_over) return true;
-        const std::optional<UtcSeconds> reference = ingest::reference_time_s(field.bytes);
-        if (!reference || filter.may_want(*reference)) return true;
-        passed_over.insert(*reference);
-        return false;
+    std::optional<ingest::MessageKind> kind;      // of the field `take` was asked about last
+    std::optional<ingest::Classification> known;  // its classification, when its kind is known
+    KnownKind* known_kind = nullptr;
+    const auto take = [&](const ingest::GribFieldBytes& bytes) {
+        kind.reset();
+        known.reset();
+        known_kind = nullptr;
+        if (filter.pass_over) {
+            const std::optional<UtcSeconds> reference = ingest::reference_time_s(bytes.bytes);
+            if (reference && !filter.may_want(*reference)) {
+                passed_over.insert(*reference);
+                return Take::skip;
+            }
+        }
+        kind = ingest::message_kind(bytes.bytes);
+        if (!kind) return Take::handle;
+        const auto k = kinds.find(kind->key);
+        if (k == kinds.end()) return Take::handle;
+        std::optional<ingest::Classification> c =
+            ingest::classify_keys(k->second.keys, kind->level, select, path, file.messages_read() + 1);
+        if (!c) return Take::handle;
+        if (c->slot) {
+            // Its values from its bits: simple packing, a grid whose stencils are known, every point
+            // among its values, and its PV array known on model levels.
+            const auto g = grids.find(bytes.grid_key);
+            if (!bytes.simple || bytes.simple->bits_per_value > 32 || g == grids.end() ||
+                (!g->second.points.empty() &&
+                 static_cast<std::uint64_t>(g->second.points.back()) >= bytes.simple->n_values) ||
+                (c->slot->level_type == LevelType::hybrid && !k->second.pv_read))
+                return Take::handle;
+        }
+        known = std::move(c);
+        known_kind = &k->second;
+        return Take::bytes;
     };
     if (on_message) on_message(1);
-    while (auto msg = file.next(may_want)) {
-        codes_handle* h = msg->get();
+    while (auto msg = file.next_message(take)) {
+        codes_handle* h = msg->get();  // null for a message of a known kind
         ++out.n_decoded;
         auto next = [&] {
             if (on_message) on_message(msg->index + 1);
         };
-        ingest::Classification c = ingest::classify_message(h, select, path, msg->index, &concepts);
-        if (!c.slot || c.slot->key.kind != ProfileKind::forecast || c.slot->key.ensemble_number != 0) {
+        ingest::Classification c;
+        KnownKind* this_kind = known_kind;
+        if (h) {
+            ingest::MessageKeys keys;
+            c = ingest::classify_message(h, select, path, msg->index, &concepts, &keys);
+            if (kind)
+                this_kind = &kinds.try_emplace(kind->key, KnownKind{std::move(keys), false, nullptr}).first->second;
+        } else {
+            c = std::move(*known);
+        }
+        if (!c.slot || c.slot->key.kind != ProfileKind::forecast || c.slot->key.ensemble_number != filter.member) {
             next();
             continue;
         }
@@ -343,20 +483,28 @@ FileLattice decode_lattice_file(const fs::path& f, const ForecastLattice& shape,
         auto g = grids.find(msg->grid_key);
         if (g == grids.end()) g = grids.emplace(msg->grid_key, make_stencils(h, shape, path, msg->index)).first;
         for (std::size_t s = 0; s < n_sites; ++s) out.outside[s] = out.outside[s] || g->second.outside[s];
-        read_stencil_values(h, g->second, points, field, path, msg->index);
+        stencil_values(file, *msg, g->second, points, field);
         LatticeMessage m;
         m.site_values.resize(n_sites);
         for (std::size_t s = 0; s < n_sites; ++s)
             m.site_values[s] = g->second.outside[s] ? std::numeric_limits<double>::quiet_NaN()
                                                     : stencil_sum(g->second.site_terms[s], points);
         if (c.slot->level_type == LevelType::hybrid) {
-            std::size_t n_pv = 0;
-            if (codes_get_size(h, "pv", &n_pv) == CODES_SUCCESS && n_pv > 0) {
-                std::vector<double> v(n_pv);
-                ingest::check(codes_get_double_array(h, "pv", v.data(), &n_pv), "cannot read the PV array", path,
-                              msg->index, "pv");
-                if (!last_pv || *last_pv != v) last_pv = std::make_shared<const std::vector<double>>(std::move(v));
-                m.pv = last_pv;
+            if (h) {
+                std::size_t n_pv = 0;
+                if (codes_get_size(h, "pv", &n_pv) == CODES_SUCCESS && n_pv > 0) {
+                    std::vector<double> v(n_pv);
+                    ingest::check(codes_get_double_array(h, "pv", v.data(), &n_pv), "cannot read the PV array", path,
+                                  msg->index, "pv");
+                    if (!last_pv || *last_pv != v) last_pv = std::make_shared<const std::vector<double>>(std::move(v));
+                    m.pv = last_pv;
+                }
+                if (this_kind) {
+                    this_kind->pv_read = true;
+                    this_kind->pv = m.pv;
+                }
+            } else {
+                m.pv = this_kind->pv;
             }
         }
         m.slot = std::move(*c.slot);
@@ -385,6 +533,7 @@ std::string lattice_request(const fs::path& f, const ForecastLattice& shape, con
     w.u8(filter.pass_over ? 1 : 0);
     w.u8(filter.pass_below ? 1 : 0);
     w.raw<UtcSeconds>(filter.pass_below.value_or(0));
+    w.raw<long>(filter.member);
     return w.take();
 }
 
@@ -473,6 +622,7 @@ ingest::WorkerHandler lattice_decode_handler() {
     // Kept from request to request: the concepts, and the stencils while the lattice stays the same.
     struct State {
         ingest::ConceptCache concepts;
+        KnownKinds kinds;
         std::vector<double> lats_deg, lons_deg;
         std::unordered_map<std::string, GridStencils> grids;
     };
@@ -496,12 +646,14 @@ ingest::WorkerHandler lattice_decode_handler() {
         const bool has_pass_below = in.u8() == 1;
         const auto pass_below = in.raw<UtcSeconds>();
         if (has_pass_below) filter.pass_below = pass_below;
+        filter.member = in.raw<long>();
         if (shape.lats_deg != state->lats_deg || shape.lons_deg != state->lons_deg) {
             state->grids.clear();
             state->lats_deg = shape.lats_deg;
             state->lons_deg = shape.lons_deg;
         }
-        return put_file_lattice(decode_lattice_file(f, shape, filter, state->grids, state->concepts, on_message));
+        return put_file_lattice(
+            decode_lattice_file(f, shape, filter, state->grids, state->concepts, state->kinds, on_message));
     };
 }
 
@@ -530,6 +682,7 @@ ForecastLatticeSet decode_forecast_lattices(const std::vector<fs::path>& paths, 
     std::optional<UtcSeconds> floor_run;                        // latest run at or before first_launch seen so far
     std::unordered_map<std::string, GridStencils> grids;        // by GribMessage::grid_key, across files
     ingest::ConceptCache concepts;
+    KnownKinds kinds;  // across files, as the grids
     long n_messages = 0, n_decoded = 0;
     const auto decode_files = [&](bool pass_over, std::optional<UtcSeconds> pass_below) {
         file_names.clear();
@@ -540,10 +693,13 @@ ForecastLatticeSet decode_forecast_lattices(const std::vector<fs::path>& paths, 
         floor_run.reset();
         n_messages = n_decoded = 0;
         for (const auto& f : files) {
-            const RunFilter filter{base_time, first_launch, last_launch, floor_run, pass_over, pass_below};
+            const RunFilter filter{base_time, first_launch, last_launch,    floor_run,
+                                   pass_over, pass_below,   decoding.member};
             FileLattice r = decoding.workers ? decode_lattice_in_worker(*decoding.workers, f, shape, filter)
-                                             : decode_lattice_file(f, shape, filter, grids, concepts, {});
+                                             : decode_lattice_file(f, shape, filter, grids, concepts, kinds, {});
             file_names.push_back(f.string());
+            if (decoding.on_file)
+                decoding.on_file(static_cast<long>(file_names.size()), static_cast<long>(files.size()));
             n_messages += r.n_messages;
             n_decoded += r.n_decoded;
             seen.insert(r.runs.begin(), r.runs.end());
@@ -599,7 +755,7 @@ ForecastLatticeSet decode_forecast_lattices(const std::vector<fs::path>& paths, 
     if (outside[centre])
         throw DataError(
             fmt::format("the forecast grids do not cover the launch site {:.4f}N {:.4f}E", lat_deg, lon_deg));
-    if (seen.empty()) throw DataError(no_forecast_message(files.size()));
+    if (seen.empty()) throw DataError(no_forecast_message(files.size(), decoding.member));
     if (base_time) select_run(seen, *base_time, base_time);  // throws when the asked run is absent
 
     ForecastLatticeSet out;
@@ -621,26 +777,43 @@ ForecastLatticeSet decode_forecast_lattices(const std::vector<fs::path>& paths, 
         l.n_messages = n_messages;
         l.n_messages_decoded = n_decoded;
         l.sites.resize(n_sites);
-        std::vector<std::string> missing;
+        // The run's values as the assembler takes them, built once (each with its file and slot) and
+        // reused at every lattice point with only the values changed; a point where a message has no
+        // value (a bitmap, the edge of a grid) gets a copy without it.
+        ValuesByKey all;
+        std::vector<FieldValue*> slot_of(messages.size());
+        for (const auto& m : messages) {
+            FieldValue fv;
+            fv.key = m.slot.key;
+            fv.level_type = m.slot.level_type;
+            fv.level = m.slot.level;
+            fv.variable = m.slot.variable;
+            fv.message_index = m.message_index;
+            fv.file = file_names[m.file_id];
+            fv.pv = m.pv;
+            all[fv.key].push_back(std::move(fv));
+        }
+        {
+            std::map<ProfileKey, std::size_t> next_of_key;
+            for (std::size_t i = 0; i < messages.size(); ++i) {
+                const ProfileKey& key = messages[i].slot.key;
+                slot_of[i] = &all[key][next_of_key[key]++];
+            }
+        }
         for (std::size_t s = 0; s < n_sites; ++s) {
             if (!outside[s]) {
-                ValuesByKey by_key;
-                for (const auto& m : messages) {
-                    const double v = m.site_values[s];
-                    if (std::isnan(v)) continue;
-                    FieldValue fv;
-                    fv.key = m.slot.key;
-                    fv.level_type = m.slot.level_type;
-                    fv.level = m.slot.level;
-                    fv.variable = m.slot.variable;
-                    fv.value = v;
-                    fv.message_index = m.message_index;
-                    fv.file = file_names[m.file_id];
-                    fv.pv = m.pv;
-                    by_key[fv.key].push_back(std::move(fv));
+                bool complete = true;
+                for (std::size_t i = 0; i < messages.size(); ++i) {
+                    slot_of[i]->value = messages[i].site_values[s];
+                    complete = complete && !std::isnan(slot_of[i]->value);
                 }
+                ValuesByKey some;
+                if (!complete)
+                    for (const auto& [key, values] : all)
+                        for (const auto& v : values)
+                            if (!std::isnan(v.value)) some[key].push_back(v);
                 std::vector<std::string> site_missing;
-                l.sites[s] = assemble_run(by_key, run, launch_altitude_m, site_missing);
+                l.sites[s] = assemble_run(complete ? all : some, run, launch_altitude_m, site_missing);
                 if (s == centre && !site_missing.empty()) r->missing_at_centre = site_missing.front();
             }
             if (l.sites[s].empty()) ++l.n_sites_missing;

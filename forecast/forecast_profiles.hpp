@@ -9,6 +9,7 @@
 #include "model/atmosphere_field.hpp"
 
 #include <filesystem>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -31,6 +32,11 @@ std::vector<std::filesystem::path> forecast_files(const std::vector<std::filesys
 /// runs lattice_decode_handler for the lattice.
 struct ForecastDecoding {
     std::shared_ptr<const ingest::WorkerPool> workers;  ///< null: in this process
+    /// Called after each file is decoded with (files decoded, files in all); progress only.
+    std::function<void(long, long)> on_file;
+    /// The forecast flown: the ensemble member of this GRIB `number` (0: the deterministic or the
+    /// control forecast, whatever the file's numbering of it).
+    long member = 0;
 };
 
 /// The request kind of the lattice decode in a decoding worker.
@@ -49,7 +55,7 @@ struct ForecastProfiles {
 };
 
 /// Decodes `paths` (files, or directories searched recursively) at the site, keeps the
-/// deterministic or control forecasts (ensemble number 0), and assembles the profile of every step
+/// forecasts of decoding.member (0: deterministic or control), and assembles the profile of every step
 /// of one run: `base_time` if given, else the latest run issued at or before `launch_time`. A
 /// profile whose lowest level is above `launch_altitude_m` is extended down to it (T linear from the
 /// two lowest levels, wind constant, pressure hydrostatic). Throws DataError when a file cannot be
@@ -78,7 +84,7 @@ struct ForecastLattice {
     std::vector<UtcSeconds> other_runs;
     long n_files = 0;
     long n_messages = 0;          ///< in the files
-    long n_messages_decoded = 0;  ///< given an ecCodes handle: those of the runs the decode could use
+    long n_messages_decoded = 0;  ///< classified and read: those of the runs the decode could use
     long n_sites_missing = 0;
 };
 

@@ -16,7 +16,7 @@ SiteDecoder::SiteDecoder(double site_lat_deg, double site_lon_deg, DecodeOptions
     : SiteDecoder(std::vector<SitePosition>{{site_lat_deg, site_lon_deg}}, options) {}
 
 SiteDecoder::SiteDecoder(const std::vector<SitePosition>& sites, DecodeOptions options)
-    : m_options(options), m_concepts(std::make_shared<ConceptCache>()) {
+    : m_options(options), m_concepts(std::make_shared<ConceptCache>()), m_templates(std::make_shared<TemplateCache>()) {
     if (sites.empty()) throw DataError("a site decoder needs at least one site");
     for (const SitePosition& s : sites) {
         if (!(s.lat_deg >= -90.0 && s.lat_deg <= 90.0))
@@ -107,9 +107,8 @@ namespace {
 
 // nullopt when the field is missing (bitmap) at every point around the site.
 // `field`: a buffer for a whole field's values, reused from message to message.
-std::optional<double> site_value(const GribFile& grib, const GribMessage& msg, const SiteWeights& w,
+std::optional<double> site_value(const GribFile& grib, GribMessage& msg, const SiteWeights& w,
                                  std::vector<double>& field) {
-    codes_handle* h = msg.get();
     const std::string& file = grib.path();
     const long index = msg.index;
     constexpr std::size_t max_points = 8;
@@ -118,6 +117,8 @@ std::optional<double> site_value(const GribFile& grib, const GribMessage& msg, c
     if (n == 0 || n > max_points)
         throw DataError(fmt::format("{}, message {}: bad interpolation stencil", file, index));
     const bool simple = grib.simple_values(msg, w.index.data(), n, vals.data());
+    if (!simple) grib.open_handle(msg);  // a message of a known template may have none yet
+    codes_handle* h = msg.get();
     if (msg.headers_only && !simple)  // a partial handle has no values for ecCodes to decode
         throw DataError(fmt::format("{}, message {}: a stencil point is outside its {} values", file, index,
                                     msg.simple ? msg.simple->n_values : 0));
@@ -171,15 +172,17 @@ std::optional<double> site_value(const GribFile& grib, const GribMessage& msg, c
 // alone (docs/ingest.md, "The byte floor"). Not for the nearest point of a regular grid: ecCodes' nearest search, which
 // chooses it, reads the field's values.
 FileDecodeResult SiteDecoder::decode_file(const std::filesystem::path& path,
-                                          const std::function<void(long)>& on_message) const {
+                                          const std::function<void(long)>& on_message,
+                                          const std::optional<ReferenceWindow>& window) const {
     GribFile file(path, m_options.headers_only && m_options.interp == InterpMethod::bilinear);
-    return std::move(decode(file, on_message, true).sites.front());
+    return std::move(decode(file, on_message, true, window).sites.front());
 }
 
 SitesDecodeResult SiteDecoder::decode_sites(const std::filesystem::path& path,
-                                            const std::function<void(long)>& on_message) const {
+                                            const std::function<void(long)>& on_message,
+                                            const std::optional<ReferenceWindow>& window) const {
     GribFile file(path, m_options.headers_only && m_options.interp == InterpMethod::bilinear);
-    return decode(file, on_message, m_caches.size() == 1);
+    return decode(file, on_message, m_caches.size() == 1, window);
 }
 
 FileDecodeResult SiteDecoder::decode_bytes(const unsigned char* data, std::size_t size, const std::string& name) const {
@@ -188,7 +191,7 @@ FileDecodeResult SiteDecoder::decode_bytes(const unsigned char* data, std::size_
 }
 
 SitesDecodeResult SiteDecoder::decode(GribFile& file, const std::function<void(long)>& on_message,
-                                      bool each_site_throws) const {
+                                      bool each_site_throws, const std::optional<ReferenceWindow>& window) const {
     const std::size_t n_sites = m_caches.size();
     SitesDecodeResult all;
     all.sites.resize(n_sites);
@@ -199,10 +202,48 @@ SitesDecodeResult SiteDecoder::decode(GribFile& file, const std::function<void(l
     std::shared_ptr<const std::vector<double>> last_pv;
     std::vector<double> field;  // a whole field decoded by ecCodes (site_value), reused
     if (on_message) on_message(1);
-    while (auto msg = file.next()) {
-        codes_handle* h = msg->get();
+    // A message of a kind seen before (its header template) whose grid has every site's weights is
+    // classified from what ecCodes said of that kind and decoded from its bytes, without an ecCodes
+    // handle (docs/ingest.md, "Header templates"); `take` decides it from the message's bytes.
+    std::vector<std::shared_ptr<const SiteWeights>> known_weights(n_sites);
+    std::optional<HeaderTemplate> header;
+    std::optional<Classification> known;
+    // A message outside the window of reference times asked for is passed over (and counted).
+    const auto in_window = [&](const GribFieldBytes& field) {
+        const std::optional<std::int64_t> t = reference_time_s(field.bytes);
+        if (!t || (*t >= window->first_s && *t <= window->last_s)) return true;
+        for (auto& out : all.sites) {
+            ++out.n_messages;
+            ++out.n_skipped;
+            ++out.skip_reasons["reference time outside the runs asked for"];
+        }
+        return false;
+    };
+    auto take = [&](const GribFieldBytes& field) {
+        header.reset();
+        known.reset();
+        if (window && !in_window(field)) return GribFile::Take::skip;
+        if (!field.simple || !m_options.header_templates) return GribFile::Take::handle;
+        header = header_template(field.bytes);
+        if (!header) return GribFile::Take::handle;
+        const std::optional<MessageKeys> keys = m_templates->find(*header);
+        if (!keys) return GribFile::Take::handle;
+        known = classify_keys(*keys, CodedLevel{}, select, path, file.messages_read() + 1);
+        for (std::size_t s = 0; known && known->slot && s < n_sites; ++s)
+            if (!(known_weights[s] = m_caches[s]->find(field.grid_key))) known.reset();
+        return known ? GribFile::Take::bytes : GribFile::Take::handle;
+    };
+    while (auto msg = file.next_message(take)) {
         for (auto& out : all.sites) ++out.n_messages;
-        Classification c = classify_message(h, select, path, msg->index, m_concepts.get());
+        Classification c;
+        if (known) {
+            c = std::move(*known);
+        } else {
+            MessageKeys read;
+            c = classify_message(msg->get(), select, path, msg->index, m_concepts.get(), &read);
+            if (header) m_templates->learn(*header, read);
+            known_weights.assign(n_sites, nullptr);
+        }
         if (!c.slot) {
             for (auto& out : all.sites) {
                 ++out.n_skipped;
@@ -212,6 +253,7 @@ SitesDecodeResult SiteDecoder::decode(GribFile& file, const std::function<void(l
             continue;
         }
         std::shared_ptr<const std::vector<double>> pv;
+        codes_handle* h = msg->get();  // null for a message of a known template (never hybrid)
         if (c.slot->level_type == LevelType::hybrid) {
             size_t n_pv = 0;
             if (codes_get_size(h, "pv", &n_pv) == CODES_SUCCESS && n_pv > 0) {
@@ -227,7 +269,8 @@ SitesDecodeResult SiteDecoder::decode(GribFile& file, const std::function<void(l
             FileDecodeResult& out = all.sites[s];
             std::optional<double> value;
             try {
-                const auto weights = m_caches[s]->weights(h, msg->grid_key, path, msg->index);
+                const auto weights =
+                    known_weights[s] ? known_weights[s] : m_caches[s]->weights(h, msg->grid_key, path, msg->index);
                 value = site_value(file, *msg, *weights, field);
             } catch (const Error& e) {
                 if (each_site_throws) throw;
@@ -240,8 +283,9 @@ SitesDecodeResult SiteDecoder::decode(GribFile& file, const std::function<void(l
                 ++out.n_skipped;
                 ++out.skip_reasons["missing at the site (bitmap)"];
                 long n_values = -1, n_points = -1;
-                const bool counted = codes_get_long(h, "numberOfValues", &n_values) == CODES_SUCCESS &&
-                                     codes_get_long(h, "numberOfDataPoints", &n_points) == CODES_SUCCESS;
+                codes_handle* opened = msg->get();  // site_value opened it to read the bitmap
+                const bool counted = codes_get_long(opened, "numberOfValues", &n_values) == CODES_SUCCESS &&
+                                     codes_get_long(opened, "numberOfDataPoints", &n_points) == CODES_SUCCESS;
                 out.notes.push_back(fmt::format(
                     "message {}, {} at {}, is not stored: its bitmap marks every grid point around the site missing{}",
                     msg->index, c.slot->variable, level_text(c.slot->level_type, c.slot->level),

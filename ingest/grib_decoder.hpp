@@ -5,10 +5,12 @@
 #include "ingest/message_info.hpp"
 #include "ingest/site_interpolator.hpp"
 
+#include <cstdint>
 #include <filesystem>
 #include <functional>
 #include <map>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -25,6 +27,11 @@ struct DecodeOptions {
     /// 13's byte floor). false reads every message whole (the same values: tests and benchmarks
     /// compare the two). The decode worker always uses the default.
     bool headers_only = true;
+    /// A message of a kind seen before (its HeaderTemplate) on a grid seen before is classified from
+    /// what ecCodes said of that kind and decoded from its bytes, without an ecCodes handle
+    /// (TemplateCache; docs/ingest.md, "Header templates"). false asks ecCodes of every message
+    /// (the same results: tests and benchmarks compare the two).
+    bool header_templates = true;
 };
 
 /// What one file gave.
@@ -60,6 +67,15 @@ struct SitesDecodeResult {
     std::vector<std::string> errors;
 };
 
+/// A window of reference times (seconds since 1970-01-01 UTC, inclusive): a message whose reference
+/// time (reference_time_s, from its bytes: the base time of a forecast) lies outside it is passed
+/// over without an ecCodes handle, as skipped with the reason "reference time outside the runs
+/// asked for". A message whose reference time cannot be read from its bytes is decoded.
+struct ReferenceWindow {
+    std::int64_t first_s = 0;
+    std::int64_t last_s = 0;
+};
+
 /// Decodes files for one site, or for several from one read of each message (each message is
 /// classified once and its values read at every site's stencil). Reuses interpolation weights
 /// across messages and files of the same grid geometry. Thread-safe: several threads may call
@@ -78,14 +94,14 @@ public:
     /// on_message (optional) is called with each message's number before it is decoded (the
     /// supervisor of an isolated decode names the message a crash happened in).
     /// Of a decoder of several sites: the first site's result.
-    FileDecodeResult decode_file(const std::filesystem::path& path,
-                                 const std::function<void(long)>& on_message = {}) const;
+    FileDecodeResult decode_file(const std::filesystem::path& path, const std::function<void(long)>& on_message = {},
+                                 const std::optional<ReferenceWindow>& window = std::nullopt) const;
 
     /// Every site's result from one read of the file. Throws, as decode_file, for what fails for the
     /// file whatever the site (not GRIB, truncated, ...); what fails for one site only is that
     /// site's entry of SitesDecodeResult::errors, and the other sites go on.
-    SitesDecodeResult decode_sites(const std::filesystem::path& path,
-                                   const std::function<void(long)>& on_message = {}) const;
+    SitesDecodeResult decode_sites(const std::filesystem::path& path, const std::function<void(long)>& on_message = {},
+                                   const std::optional<ReferenceWindow>& window = std::nullopt) const;
 
     /// The same for a file's bytes in memory, read as the file `name` (the fuzz target: no file
     /// written per input).
@@ -98,10 +114,12 @@ public:
 
 private:
     // each_site_throws: a site's error is thrown (one site); else kept in the result's errors.
-    SitesDecodeResult decode(GribFile& file, const std::function<void(long)>& on_message, bool each_site_throws) const;
+    SitesDecodeResult decode(GribFile& file, const std::function<void(long)>& on_message, bool each_site_throws,
+                             const std::optional<ReferenceWindow>& window = std::nullopt) const;
     DecodeOptions m_options;
     std::vector<std::shared_ptr<SiteWeightCache>> m_caches;  // one per site
     std::shared_ptr<ConceptCache> m_concepts;
+    std::shared_ptr<TemplateCache> m_templates;
 };
 
 namespace detail {

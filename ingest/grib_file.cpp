@@ -74,13 +74,20 @@ void GribFile::read_next_message() {
 std::optional<GribMessage> GribFile::next() { return next({}); }
 
 std::optional<GribMessage> GribFile::next(const std::function<bool(const GribFieldBytes&)>& wanted) {
+    if (!wanted) return next_message({});
+    return next_message([&wanted](const GribFieldBytes& field) { return wanted(field) ? Take::handle : Take::skip; });
+}
+
+std::optional<GribMessage> GribFile::next_message(const std::function<Take(const GribFieldBytes&)>& take) {
     GribFieldBytes field;
+    Take what = Take::handle;
     for (;;) {
         if (m_pending.empty()) read_next_message();
         if (m_pending.empty()) return std::nullopt;
         field = std::move(m_pending.front());
         m_pending.pop_front();
-        if (!wanted || wanted(field)) break;
+        what = take ? take(field) : Take::handle;
+        if (what != Take::skip) break;
         ++m_count;
     }
     const long index = m_count + 1;
@@ -91,6 +98,13 @@ std::optional<GribMessage> GribFile::next(const std::function<bool(const GribFie
     msg.simple = field.simple;
     msg.offset = m_pending_offset;
     msg.headers_only = m_pending_headers_only;
+    m_count = index;
+    if (what == Take::handle) open_handle(msg);
+    return msg;
+}
+
+void GribFile::open_handle(GribMessage& msg) const {
+    if (msg.handle) return;
     // The handle reads the bytes the message owns (declared before it, so they outlive it) and
     // never frees them: one owner for each allocation.
     // A message read headers only: GRIB2 through ecCodes' partial handle of its bytes, GRIB1 through
@@ -100,10 +114,8 @@ std::optional<GribMessage> GribFile::next(const std::function<bool(const GribFie
                          ? codes_handle_new_from_partial_message(nullptr, msg.bytes.data(), msg.bytes.size())
                          : codes_handle_new_from_message(nullptr, msg.bytes.data(), msg.bytes.size()));
     if (!msg.handle)
-        throw GribError(fmt::format("{}, message {}: ecCodes cannot read it", m_path, index), CODES_INVALID_MESSAGE,
-                        m_path, index, {});
-    m_count = index;
-    return msg;
+        throw GribError(fmt::format("{}, message {}: ecCodes cannot read it", m_path, msg.index), CODES_INVALID_MESSAGE,
+                        m_path, msg.index, {});
 }
 
 bool GribFile::simple_values(const GribMessage& msg, const int* index, std::size_t n, double* out) const {

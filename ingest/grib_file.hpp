@@ -64,6 +64,20 @@ public:
     /// and is not returned. The fields are checked on their bytes as next() checks them.
     std::optional<GribMessage> next(const std::function<bool(const GribFieldBytes&)>& wanted);
 
+    /// What next_message does with a field.
+    enum class Take {
+        skip,    ///< pass it over, as next(wanted) a field it does not want
+        bytes,   ///< return it without an ecCodes handle (handle null): its bytes, grid key and packing
+        handle,  ///< return it with its ecCodes handle, as next()
+    };
+    /// Like next(wanted), with a third choice: a field may be returned without a handle, for a
+    /// caller that knows what it is from a message like it and reads its values with simple_values.
+    /// `take` is asked with messages_read() + 1 the field's message number.
+    std::optional<GribMessage> next_message(const std::function<Take(const GribFieldBytes&)>& take);
+    /// Builds the ecCodes handle of a message of this file returned without one (Take::bytes), as
+    /// next() builds it. Throws GribError naming the file and message when ecCodes cannot read it.
+    void open_handle(GribMessage& msg) const;
+
     /// The longest run of bytes searched for the "GRIB" indicator, at the start of the file and
     /// between messages (1 MiB): /dev/zero or a sparse file ends quickly.
     static constexpr std::uint64_t max_gap_bytes = std::uint64_t{1} << 20;

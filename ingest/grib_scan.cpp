@@ -9,8 +9,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstddef>
 #include <cstring>
 #include <optional>
+#include <utility>
 
 namespace bdisp::ingest {
 
@@ -724,31 +726,131 @@ double SimplePacking::value(std::uint64_t x) const {
     return (static_cast<double>(x) * s + reference) * d;
 }
 
-std::optional<std::int64_t> reference_time_s(const std::vector<unsigned char>& bytes) {
-    if (bytes.size() < 8) return std::nullopt;
+namespace {
+
+// The reference date and time as coded in section 1 (GRIB2 octets 13-18; GRIB1 octets 13-17 and
+// 25, the century); nullopt when the bytes are too few or the date is not valid.
+struct CodedTime {
     int year = 0, month = 0, day = 0, hour = 0, minute = 0;
+};
+std::optional<CodedTime> coded_time(const std::vector<unsigned char>& bytes) {
+    if (bytes.size() < 8) return std::nullopt;
+    CodedTime t;
     if (bytes[7] == 2) {
         constexpr std::size_t s1 = 16;  // section 1 follows the 16-byte indicator
         if (bytes.size() < s1 + 18 || bytes[s1 + 4] != 1) return std::nullopt;
-        year = bytes[s1 + 12] << 8 | bytes[s1 + 13];
-        month = bytes[s1 + 14];
-        day = bytes[s1 + 15];
-        hour = bytes[s1 + 16];
-        minute = bytes[s1 + 17];
+        t.year = bytes[s1 + 12] << 8 | bytes[s1 + 13];
+        t.month = bytes[s1 + 14];
+        t.day = bytes[s1 + 15];
+        t.hour = bytes[s1 + 16];
+        t.minute = bytes[s1 + 17];
     } else if (bytes[7] == 1) {
         constexpr std::size_t s1 = 8;  // section 1 follows the 8-byte indicator
         if (bytes.size() < s1 + 25) return std::nullopt;
         const int century = bytes[s1 + 24], year_of_century = bytes[s1 + 12];
-        year = 100 * (century - 1) + year_of_century;
-        month = bytes[s1 + 13];
-        day = bytes[s1 + 14];
-        hour = bytes[s1 + 15];
-        minute = bytes[s1 + 16];
+        t.year = 100 * (century - 1) + year_of_century;
+        t.month = bytes[s1 + 13];
+        t.day = bytes[s1 + 14];
+        t.hour = bytes[s1 + 15];
+        t.minute = bytes[s1 + 16];
     } else {
         return std::nullopt;
     }
-    if (!is_valid_date(year, month, day) || hour > 23 || minute > 59) return std::nullopt;
-    return days_from_civil(year, month, day) * seconds_per_day + hour * 3600 + minute * 60;
+    if (!is_valid_date(t.year, t.month, t.day) || t.hour > 23 || t.minute > 59) return std::nullopt;
+    return t;
+}
+
+}  // namespace
+
+std::optional<std::int64_t> reference_time_s(const std::vector<unsigned char>& bytes) {
+    const std::optional<CodedTime> t = coded_time(bytes);
+    if (!t) return std::nullopt;
+    return days_from_civil(t->year, t->month, t->day) * seconds_per_day + t->hour * 3600 + t->minute * 60;
+}
+
+std::optional<HeaderTemplate> header_template(const std::vector<unsigned char>& bytes) {
+    const std::size_t n = bytes.size();
+    if (n < 8 || std::memcmp(bytes.data(), "GRIB", 4) != 0) return std::nullopt;
+    const unsigned char* b = bytes.data();
+    HeaderTemplate t;
+    std::string& key = t.key;
+    auto append = [&key, b](std::size_t at, std::size_t len) {
+        key.append(reinterpret_cast<const char*>(b + at), len);
+    };
+    // Zeroes `count` bytes of the key from `from` (an index into the key).
+    auto zero = [&key](std::size_t from, std::size_t count) {
+        std::fill_n(key.begin() + static_cast<std::ptrdiff_t>(from), count, '\0');
+    };
+    const std::optional<CodedTime> time = coded_time(bytes);
+    if (!time) return std::nullopt;
+    if (b[7] == 2) {
+        if (n < 16) return std::nullopt;
+        append(6, 2);  // discipline, edition (the total length is left out)
+        std::size_t at = 16;
+        bool have4 = false, have5 = false;
+        while (at + 5 <= n) {
+            const std::uint64_t len = be(b + at, 4);
+            const unsigned number = b[at + 4];
+            if (number == 7) break;
+            if (len < 5 || at + len > n) return std::nullopt;
+            key.push_back(static_cast<char>('0' + number));
+            const std::size_t start = key.size();  // where the section's bytes go in the key
+            if (number == 1) {                     // octets 13-19: year, month, day, hour, minute, second
+                if (len < 21) return std::nullopt;
+                append(at, static_cast<std::size_t>(len));
+                zero(start + 12, 7);
+            } else if (number == 4) {  // templates 4.0 and 4.1 only: forecastTime at octets 19-22
+                const std::uint64_t templ = len >= 9 ? be(b + at + 7, 2) : 999;
+                if ((templ != 0 && templ != 1) || len < 34 || b[at + 17] != 1) return std::nullopt;  // unit: hour
+                append(at, static_cast<std::size_t>(len));
+                t.step_h = static_cast<double>(be(b + at + 18, 4));
+                zero(start + 18, 4);
+                have4 = true;
+            } else if (number == 5) {  // simple packing: R, E, D and the bits (octets 12-21) left out
+                if (len < 11 || be(b + at + 9, 2) != 0) return std::nullopt;
+                append(at, 11);
+                have5 = true;
+            } else if (number == 6) {
+                if (len < 6) return std::nullopt;
+                append(at, 6);
+            } else {
+                append(at, static_cast<std::size_t>(len));
+            }
+            at += static_cast<std::size_t>(len);
+        }
+        if (!have4 || !have5) return std::nullopt;
+    } else if (b[7] == 1) {
+        constexpr std::size_t pds = 8;
+        if (n < pds + 28) return std::nullopt;
+        const std::size_t len = static_cast<std::size_t>(be(b + pds, 3));
+        if (len < 28 || pds + len > n) return std::nullopt;
+        const unsigned unit = b[pds + 17], p1 = b[pds + 18], p2 = b[pds + 19], range = b[pds + 20];
+        if (unit != 1 || (range != 0 && range != 1 && range != 10)) return std::nullopt;
+        t.step_h = range == 10 ? static_cast<double>(p1 * 256 + p2) : static_cast<double>(p1);
+        key.push_back('1');
+        append(pds, len);
+        // Octets 13-17 (date and time), 19-20 (P1, P2), 25 (century) and 27-28 (D) left out.
+        const std::size_t base = key.size() - len;
+        for (const auto& [from, count] : {std::pair<std::size_t, std::size_t>{12, 5}, {18, 2}, {24, 1}, {26, 2}})
+            zero(base + from, count);
+        std::size_t at = pds + len;
+        const unsigned flags = b[pds + 7];
+        if ((flags & 0x40U) != 0) return std::nullopt;  // a bitmap
+        if ((flags & 0x80U) != 0) {
+            if (at + 3 > n) return std::nullopt;
+            const std::size_t gds = static_cast<std::size_t>(be(b + at, 3));
+            if (gds < 3 || at + gds > n) return std::nullopt;
+            append(at, gds);
+            at += gds;
+        }
+        if (at + 4 > n) return std::nullopt;
+        append(at + 3, 1);  // the BDS flags (packing); E, R and the bits left out
+    } else {
+        return std::nullopt;
+    }
+    t.data_date = time->year * 10000L + time->month * 100L + time->day;
+    t.data_time = time->hour * 100L + time->minute;
+    return t;
 }
 
 }  // namespace bdisp::ingest

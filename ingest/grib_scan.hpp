@@ -79,6 +79,26 @@ std::vector<unsigned char> grib1_header_message(const std::vector<unsigned char>
 /// time of a forecast, the valid time of an analysis. nullopt when the bytes are too few or the date is not valid.
 std::optional<std::int64_t> reference_time_s(const std::vector<unsigned char>& bytes);
 
+/// The header of a single-field message with the values that change from message to message of
+/// one product left out, for SiteDecoder's cache of what ecCodes says of each kind of message
+/// (docs/ingest.md, "Header templates"). `key`: the discipline and edition, and the bytes of GRIB2
+/// sections 1-4 with section 1's octets 13-19 (date and time) and section 4's 19-22 (forecastTime)
+/// zeroed, octets 1-11 of section 5 and 1-6 of section 6; or GRIB1's PDS with octets 13-17, 19-20,
+/// 25 and 27-28 (date, time, P1, P2, century, D) zeroed, its GDS and the BDS flags. What was left out
+/// is decoded here: dataDate (YYYYMMDD), dataTime (HHMM) and the step in hours (GRIB2 forecastTime;
+/// GRIB1 P1, or P1·256 + P2 for time range 10).
+struct HeaderTemplate {
+    std::string key;
+    long data_date = 0, data_time = 0;
+    double step_h = 0.0;
+};
+
+/// The template of a message (its bytes from "GRIB", at least up to its packed values), or nullopt
+/// when it is not of the kinds whose left-out values this decodes: GRIB2 product templates 4.0 and
+/// 4.1 with the step in hours and simple packing (template 5.0); GRIB1 with the step in hours, time
+/// range 0, 1 or 10 and no bitmap; a valid date.
+std::optional<HeaderTemplate> header_template(const std::vector<unsigned char>& bytes);
+
 /// What read_raw_message found.
 struct RawMessage {
     enum class Status { message, end, no_indicator } status = Status::end;

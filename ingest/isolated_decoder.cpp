@@ -303,13 +303,15 @@ IsolatedDecoder::IsolatedDecoder(std::vector<SitePosition> sites, DecodeOptions 
     (void)SiteDecoder(m_sites, options);
 }
 
-FileDecodeResult IsolatedDecoder::decode_file(const std::filesystem::path& path) const {
-    SitesDecodeResult r = decode_sites(path);
+FileDecodeResult IsolatedDecoder::decode_file(const std::filesystem::path& path,
+                                              const std::optional<ReferenceWindow>& window) const {
+    SitesDecodeResult r = decode_sites(path, window);
     if (!r.errors.front().empty()) throw DataError(r.errors.front());
     return std::move(r.sites.front());
 }
 
-SitesDecodeResult IsolatedDecoder::decode_sites(const std::filesystem::path& path) const {
+SitesDecodeResult IsolatedDecoder::decode_sites(const std::filesystem::path& path,
+                                                const std::optional<ReferenceWindow>& window) const {
     wire::Writer q;
     q.raw<std::uint64_t>(m_sites.size());
     for (const SitePosition& s : m_sites) {
@@ -319,6 +321,9 @@ SitesDecodeResult IsolatedDecoder::decode_sites(const std::filesystem::path& pat
     q.u8(m_options.interp == InterpMethod::nearest ? 1 : 0);
     q.u8(m_options.analysis_from_step0 ? 1 : 0);
     q.str(path.string());
+    q.u8(window ? 1 : 0);
+    q.raw<std::int64_t>(window ? window->first_s : 0);
+    q.raw<std::int64_t>(window ? window->last_s : 0);
     const std::string result = m_workers->call(site_decode_request, q.bytes(), path.string());
     wire::Reader in(result);
     SitesDecodeResult r;
@@ -357,13 +362,18 @@ WorkerHandler site_decode_handler() {
         options.interp = in.u8() == 1 ? InterpMethod::nearest : InterpMethod::bilinear;
         options.analysis_from_step0 = in.u8() == 1;
         const std::string path = in.str();
+        std::optional<ReferenceWindow> window;
+        const bool has_window = in.u8() == 1;
+        const auto first_s = in.raw<std::int64_t>();
+        const auto last_s = in.raw<std::int64_t>();
+        if (has_window) window = ReferenceWindow{first_s, last_s};
         auto& [lpos, lopt] = *last;
         if (!*decoder || positions != lpos || options.interp != lopt.interp ||
             options.analysis_from_step0 != lopt.analysis_from_step0) {
             decoder->emplace(sites, options);
             *last = {positions, options};
         }
-        const SitesDecodeResult r = (*decoder)->decode_sites(path, on_message);
+        const SitesDecodeResult r = (*decoder)->decode_sites(path, on_message, window);
         wire::Writer o;
         o.raw<std::uint64_t>(r.sites.size());
         for (std::size_t i = 0; i < r.sites.size(); ++i) {

@@ -69,9 +69,11 @@ public:
     /// Decodes the file in a worker (of a decoder of several sites: the first site's result).
     /// Throws what decode_file throws (DataError, GribError with the same sentence), and what
     /// WorkerPool::call throws for a crash or a timeout.
-    FileDecodeResult decode_file(const std::filesystem::path& path) const;
+    FileDecodeResult decode_file(const std::filesystem::path& path,
+                                 const std::optional<ReferenceWindow>& window = std::nullopt) const;
     /// Every site's result (SiteDecoder::decode_sites); throws as decode_file.
-    SitesDecodeResult decode_sites(const std::filesystem::path& path) const;
+    SitesDecodeResult decode_sites(const std::filesystem::path& path,
+                                   const std::optional<ReferenceWindow>& window = std::nullopt) const;
 
     /// Worker processes started so far (for tests and benchmarks).
     long n_workers_started() const { return m_workers->n_workers_started(); }

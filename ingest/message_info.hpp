@@ -3,11 +3,14 @@
 
 #include "core/field_value.hpp"
 #include "ingest/codes.hpp"
+#include "ingest/grib_scan.hpp"
 
+#include <cstdint>
 #include <mutex>
 #include <optional>
 #include <string>
 #include <unordered_map>
+#include <vector>
 
 namespace bdisp::ingest {
 
@@ -51,6 +54,52 @@ private:
     std::unordered_map<std::string, Concepts> m_map;
 };
 
+/// The keys classify_message read of one message, in the order it needed them (the keys after a
+/// skip are not read: unset). What a message of the same kind (MessageKinds) is classified from.
+struct MessageKeys {
+    std::optional<ConceptCache::Concepts> concepts;
+    std::optional<long> edition;
+    std::optional<double> isobaric_level_pa;  ///< isobaric levels: the level in Pa (level-dependent)
+    std::optional<long> hybrid_level;         ///< model levels: `level` (level-dependent)
+    std::optional<bool> has_data_type;
+    std::optional<std::string> data_type;
+    std::optional<double> step_h;
+    std::optional<long> number;  ///< `number`, 0 when the key is absent
+    std::optional<long> data_date, data_time;
+    /// False when the type of level in `concepts` may be another one's of the same kind: GRIB2
+    /// pressure levels are isobaricInhPa or isobaricInPa by their value (a skip reason names it).
+    bool exact_type_of_level = true;
+};
+
+/// The level of a message as its bytes code it, for classify_keys: GRIB2 section 4 octets 24-28
+/// (scale factor, a sign-and-magnitude octet, and scaled value of the first fixed surface), GRIB1
+/// PDS octets 11-12 (the level).
+struct CodedLevel {
+    /// False when the kind (message_kind) holds the level's octets, so that every message of the
+    /// kind has the level of the one its keys were read from.
+    bool masked = false;
+    long edition = 2;
+    long scale_factor = 0;           ///< GRIB2
+    std::uint32_t scaled_value = 0;  ///< GRIB2; GRIB1: the level
+};
+
+/// The kind of a message: every byte that the keys classify_message reads depend on, but its
+/// level (GRIB2: discipline, edition, sections 1-4; GRIB1: edition, PDS, GDS and the BDS flags),
+/// so that messages of one kind differ in their level alone (a column of 137 model levels is one
+/// kind). The level octets are left out (CodedLevel::masked) on one-surface GRIB2 pressure and
+/// model levels (first fixed surface 100 or 105, second 255, product templates 4.0, 4.1, 4.8,
+/// 4.11) and on GRIB1 level types 100, 109 and 210; GRIB1's decimal scale factor (PDS octets 27-28)
+/// is left out too. No concept ecCodes evaluates for those levels depends on the level's value
+/// (checked on ecCodes' definitions: only Meteo-France's faLevelName does), save GRIB2's
+/// isobaricInhPa/isobaricInPa, which MessageKeys::exact_type_of_level covers. From the bytes alone
+/// (no ecCodes); `bytes` from "GRIB" to at least the end of section 4 (GRIB1: the BDS's first 11
+/// octets). nullopt for bytes it cannot walk.
+struct MessageKind {
+    std::string key;
+    CodedLevel level;
+};
+std::optional<MessageKind> message_kind(const std::vector<unsigned char>& bytes);
+
 /// Reads the keys of message `index` of `file` and decides whether it is wanted: upper-air u, v,
 /// t, z or gh on pressure levels (isobaricInhPa, isobaricInPa; level converted to Pa); t, u, v, q
 /// on hybrid levels; lnsp and geopotential z on hybrid level 1 or the surface (both stored as
@@ -60,8 +109,36 @@ private:
 /// unwanted messages cost little. Throws DataError for a wanted field in spherical harmonics
 /// (with the hint to retrieve on a grid) and GribError when a key cannot be read.
 /// `cache` (optional) speeds up the concept keys; the result is the same with or without it.
+/// `read` (optional) gets the keys it read.
 Classification classify_message(codes_handle* h, const SelectOptions& options, const std::string& file, long index,
-                                ConceptCache* cache = nullptr);
+                                ConceptCache* cache = nullptr, MessageKeys* read = nullptr);
+
+/// The same decision on keys already read (`keys`: those of another message of the same kind,
+/// message_kind; the level from this message's `level`): the classification classify_message gives a message with these
+/// keys, or nullopt when the decision needs a key that `keys` does not hold. Throws as classify_message (spherical
+/// harmonics, a bad date).
+std::optional<Classification> classify_keys(const MessageKeys& keys, const CodedLevel& level,
+                                            const SelectOptions& options, const std::string& file, long index);
+
+/// What ecCodes said of each kind of message in an archive (HeaderTemplate::key, ingest/grib_scan.hpp:
+/// the header bytes but the date, time, step and packing): the keys classify_message read of the
+/// first message of the kind, with the date, time and step of each message from its bytes. A kind
+/// is kept only when the keys ecCodes read of the message that taught it hold the date, time and
+/// step header_template decoded (or none of them), and never for model levels (their PV array is
+/// read from the message). Thread-safe.
+class TemplateCache {
+public:
+    /// The keys of a message of template `t` (its date, time and step the template's), or nullopt
+    /// when the kind has not been learnt. Classify them with classify_keys and an unmasked level.
+    std::optional<MessageKeys> find(const HeaderTemplate& t) const;
+    /// Keeps what classify_message read (`keys`) of a message of template `t`, when they agree.
+    void learn(const HeaderTemplate& t, const MessageKeys& keys);
+    std::size_t size() const;
+
+private:
+    mutable std::mutex m_mutex;
+    std::unordered_map<std::string, MessageKeys> m_map;
+};
 
 /// The forecast step of a message in hours, whatever its stepUnits (minutes, seconds, days...).
 double read_step_h(codes_handle* h, const std::string& file, long index);

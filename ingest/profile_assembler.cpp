@@ -10,6 +10,7 @@
 #include <cmath>
 #include <map>
 #include <set>
+#include <string_view>
 #include <tuple>
 
 namespace bdisp::ingest {
@@ -46,16 +47,43 @@ std::string ranges_text(const std::vector<long>& levels) {
     return s;
 }
 
-using Slot = std::tuple<LevelType, double, std::string>;
+// The variable names point into the FieldValues, which outlive the Family.
+using Slot = std::tuple<LevelType, double, std::string_view>;
 
+// The values of one family of levels, sorted by slot, one per slot (the first given): a sorted
+// vector rather than a map, since a lattice of sites assembles the same slots many times.
 struct Family {
-    std::map<Slot, const FieldValue*> values;
+    std::vector<std::pair<Slot, const FieldValue*>> values;
     bool any = false;
-    const double* get(LevelType t, double level, const std::string& var) const {
-        auto it = values.find(Slot{t, level, var});
-        return it == values.end() ? nullptr : &it->second->value;
+    const double* get(LevelType t, double level, std::string_view var) const {
+        const Slot key{t, level, var};
+        auto it = std::lower_bound(values.begin(), values.end(), key,
+                                   [](const auto& entry, const Slot& k) { return entry.first < k; });
+        return it == values.end() || it->first != key ? nullptr : &it->second->value;
     }
 };
+
+// Sorts `f` by slot, keeps the first value given of each slot and returns the first value (in the
+// order given, `values` from `base`) that differs from the one kept for its slot, or null.
+const FieldValue* sort_family(Family& f, const FieldValue* base, const FieldValue** kept) {
+    std::stable_sort(f.values.begin(), f.values.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+    const FieldValue* conflict = nullptr;
+    std::size_t out = 0;
+    for (std::size_t i = 0; i < f.values.size(); ++i) {
+        if (out > 0 && f.values[out - 1].first == f.values[i].first) {
+            const FieldValue* first = f.values[out - 1].second;
+            const FieldValue* v = f.values[i].second;
+            if (!same_value(first->value, v->value) && (!conflict || v - base < conflict - base)) {
+                conflict = v;
+                *kept = first;
+            }
+            continue;
+        }
+        f.values[out++] = f.values[i];
+    }
+    f.values.resize(out);
+    return conflict;
+}
 
 std::optional<SiteProfile> assemble_isobaric(const ProfileKey& key, const Family& f, const AssembleOptions& opt,
                                              std::vector<std::string>& missing) {
@@ -102,14 +130,18 @@ std::optional<SiteProfile> assemble_isobaric(const ProfileKey& key, const Family
 std::optional<SiteProfile> assemble_hybrid(const ProfileKey& key, const Family& f, const AssembleOptions& opt,
                                            std::vector<std::string>& missing) {
     const FieldValue* pv_owner = nullptr;
-    std::set<long> levels;
+    bool any_level = false;  // and the lowest and highest model level numbers
+    long lowest = 0, highest = 0;
     for (const auto& [slot, v] : f.values) {
         if (std::get<0>(slot) != LevelType::hybrid) continue;
-        levels.insert(std::lround(std::get<1>(slot)));
+        const long level = std::lround(std::get<1>(slot));
+        lowest = any_level ? std::min(lowest, level) : level;
+        highest = any_level ? std::max(highest, level) : level;
+        any_level = true;
         if (v->pv) {
             if (!pv_owner)
                 pv_owner = v;
-            else if (*pv_owner->pv != *v->pv)
+            else if (pv_owner->pv != v->pv && *pv_owner->pv != *v->pv)  // shared arrays are equal
                 throw DataError(fmt::format("the hybrid-level PV coefficients of {} and {} differ for the same profile",
                                             where(*pv_owner), where(*v)));
         }
@@ -119,7 +151,7 @@ std::optional<SiteProfile> assemble_hybrid(const ProfileKey& key, const Family& 
     bool ok = true;
     if (!lnsp) missing.push_back("lnsp (surface)"), ok = false;
     if (!zs) missing.push_back("z (surface geopotential)"), ok = false;
-    if (levels.empty()) {
+    if (!any_level) {
         missing.push_back("t, u, v, q on model levels");
         return std::nullopt;
     }
@@ -128,10 +160,10 @@ std::optional<SiteProfile> assemble_hybrid(const ProfileKey& key, const Family& 
         return std::nullopt;
     }
     const int nlev = hybrid_level_count(*pv_owner->pv);
-    if (*levels.rbegin() > nlev)
+    if (highest > nlev)
         throw DataError(fmt::format("{}: model level {} is beyond the {} levels of its PV coefficients",
-                                    where(*pv_owner), *levels.rbegin(), nlev));
-    const long first = *levels.begin();
+                                    where(*pv_owner), highest, nlev));
+    const long first = lowest;
     if (first < 1) throw DataError(fmt::format("{}: model level {} is not positive", where(*pv_owner), first));
     const std::size_t n = static_cast<std::size_t>(nlev - first + 1);
     std::vector<double> t(n), q(n), u(n), v(n);
@@ -179,19 +211,32 @@ std::map<ProfileKey, std::vector<FieldValue>> group_by_key(const std::vector<Fie
 AssemblyResult assemble_profile(const ProfileKey& key, const std::vector<FieldValue>& values,
                                 const AssembleOptions& options) {
     Family iso, hyb;
+    const FieldValue* other = nullptr;  // the first value of another profile: what follows it is not read
     for (const FieldValue& v : values) {
-        if (!(v.key == key))
-            throw DataError(fmt::format("{}: value of another profile given to the assembler", where(v)));
+        if (!(v.key == key)) {
+            other = &v;
+            break;
+        }
         Family& f = v.level_type == LevelType::isobaric ? iso : hyb;
         f.any = true;
-        auto [it, inserted] = f.values.emplace(Slot{v.level_type, v.level, v.variable}, &v);
-        if (!inserted && !same_value(it->second->value, v.value))
-            throw DataError(fmt::format(
-                "two different values for {} at {} of the {} profile based {} step {:g} h "
-                "(member {}): {} in {} and {} in {}",
-                v.variable, level_text(v.level_type, v.level), to_string(key.kind), format_iso8601(key.base_time),
-                key.step_h, key.ensemble_number, it->second->value, where(*it->second), v.value, where(v)));
+        f.values.emplace_back(Slot{v.level_type, v.level, v.variable}, &v);
     }
+    // The first value that differs from an earlier one of its slot is the error, as values come.
+    const FieldValue* kept_iso = nullptr;
+    const FieldValue* kept_hyb = nullptr;
+    const FieldValue* c_iso = sort_family(iso, values.data(), &kept_iso);
+    const FieldValue* c_hyb = sort_family(hyb, values.data(), &kept_hyb);
+    const bool iso_first = c_iso && (!c_hyb || c_iso < c_hyb);
+    if (c_iso || c_hyb) {
+        const FieldValue& v = iso_first ? *c_iso : *c_hyb;
+        const FieldValue& first = iso_first ? *kept_iso : *kept_hyb;
+        throw DataError(fmt::format(
+            "two different values for {} at {} of the {} profile based {} step {:g} h "
+            "(member {}): {} in {} and {} in {}",
+            v.variable, level_text(v.level_type, v.level), to_string(key.kind), format_iso8601(key.base_time),
+            key.step_h, key.ensemble_number, first.value, where(first), v.value, where(v)));
+    }
+    if (other) throw DataError(fmt::format("{}: value of another profile given to the assembler", where(*other)));
     AssemblyResult r;
     std::vector<std::string> miss_iso, miss_hyb;
     if (hyb.any) {

@@ -423,6 +423,12 @@ std::shared_ptr<const SiteWeights> SiteWeightCache::weights(codes_handle* h, con
     return m_cache.emplace(std::move(key), std::move(w)).first->second;
 }
 
+std::shared_ptr<const SiteWeights> SiteWeightCache::find(const std::string& grid_key) const {
+    std::lock_guard lock(m_mutex);
+    auto it = m_cache.find(grid_key);
+    return it != m_cache.end() ? it->second : nullptr;
+}
+
 std::size_t SiteWeightCache::size() const {
     std::lock_guard lock(m_mutex);
     return m_cache.size();

@@ -46,6 +46,8 @@ public:
     /// identifies the geometry (GribMessage::grid_key).
     std::shared_ptr<const SiteWeights> weights(codes_handle* h, const std::string& grid_key, const std::string& file,
                                                long index);
+    /// The weights of a grid seen before, or null.
+    std::shared_ptr<const SiteWeights> find(const std::string& grid_key) const;
     double site_lat_deg() const noexcept { return m_lat; }
     double site_lon_deg() const noexcept { return m_lon; }
     InterpMethod method() const noexcept { return m_method; }

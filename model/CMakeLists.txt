@@ -12,7 +12,6 @@ add_library(bdisp_model
   atmosphere_field.cpp
   balloon.cpp
   sun.cpp
-  thermal.cpp
   ascent_simulator.cpp
   sensitivity.cpp
   profile_csv.cpp
@@ -23,6 +22,7 @@ add_library(bdisp_model
   target_area.cpp
   float_phase.cpp
   float_drift.cpp
+  float_monte_carlo.cpp
 )
 add_library(bdisp::model ALIAS bdisp_model)
 bdisp_folder_headers(bdisp_model model)

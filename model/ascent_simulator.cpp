@@ -5,6 +5,8 @@
 #include "core/constants.hpp"
 #include "core/error.hpp"
 #include "core/physical_limits.hpp"
+#include "core/sorted_search.hpp"
+#include "model/ascent_rates.hpp"
 #include "model/sun.hpp"
 #include "model/thermal.hpp"
 
@@ -13,7 +15,11 @@
 
 #include <algorithm>
 #include <array>
+#include <bit>
 #include <cmath>
+#include <cstdint>
+#include <limits>
+#include <optional>
 
 namespace bdisp::model {
 namespace {
@@ -39,11 +45,6 @@ enum Index : std::size_t {
     N_STATE
 };
 using State = std::array<double, N_STATE>;
-
-// Gas beyond the design volume leaves within this time constant (numerical drift only: the
-// venting rate itself keeps vol = vol_max exactly).
-constexpr double vent_relax_s = 2.0;
-// (Only when M > M_cap; below it the gas does not vent.)
 
 // Whatever field the air comes from (a CSV, a forecast, a program of its own), values outside
 // their physical ranges end the flight here, before they reach the equations.
@@ -90,101 +91,47 @@ public:
         const double lat = x[LAT];
         const double lon = x[LON];
         const double time_s = m_launch_time_s + t;
-        const AtmosphereSample air = m_atm.at(lat, lon, z, time_s);
+        const AtmosphereSample air = air_at(lat, lon, z, time_s);
         check_air(air, lat, lon, z);
-        const double g = gravity_m_s2(z);
         const bool thermal_off = m_o.thermal == ThermalMode::air;
-        const double t_gas = thermal_off ? air.temperature_k : x[TG];
-        const double t_film = thermal_off ? air.temperature_k : x[TF];
-        const double r_gas = m_b.gas.r_j_kg_k;
-        const double cp_gas = m_b.gas.cp_j_kg_k();
-        const double v_max = m_b.design_volume_m3;
-
-        // Zero-pressure envelope: p_gas = p_air, vol = M R T / p up to the design volume.
-        const double m_cap = air.pressure_pa * v_max / (r_gas * t_gas);
-        const bool capped = m_capped;
-        const double vol = capped ? v_max : m_gas * r_gas * t_gas / air.pressure_pa;
-        const double rho_gas = air.pressure_pa / (r_gas * t_gas);
-
-        HeatFlows heat;
+        detail::RateInputs<double> in;
+        in.air = air;
+        in.altitude_m = z;
+        in.v_up_m_s = vz;
+        in.t_gas_k = x[TG];
+        in.t_film_k = x[TF];
+        in.gas_mass_kg = m_gas;
+        in.lat_deg = lat;
+        in.lon_deg = lon;
+        in.surface_pressure_pa = m_surface.pressure_pa;
+        in.ground_temperature_k = m_surface.temperature_k;
         if (!thermal_off) {
             // The orbital terms once per 10 min of flight time (model/sun.hpp states the error).
             const SunPosition sun = (m_shared_sun != nullptr ? *m_shared_sun : m_sun).at(lat, lon, time_s);
-            ThermalInputs in;
-            in.altitude_m = z;
-            in.volume_m3 = vol;
-            in.film_temperature_k = t_film;
-            in.gas_temperature_k = t_gas;
-            in.gas_pressure_pa = air.pressure_pa;
-            in.relative_speed_m_s = vz;
-            in.air = air;
             in.sun_elevation_rad = sun.elevation_rad;
+            in.sin_sun_elevation = sun.sin_elevation;
             in.sun_distance_factor = sun.distance_factor;
-            in.surface_pressure_pa = m_surface.pressure_pa;
-            in.ground_temperature_k = m_surface.temperature_k;
-            heat = heat_flows(m_b, in);
-            if (m_o.thermal == ThermalMode::adiabatic) heat.internal_convection_w = 0.0;
-        }
-
-        // Following the balloon, dp/dt = -rho_air g V_z (hydrostatic).
-        const double dp_dt = -air.density_kg_m3 * g * vz;
-        // Eq. (15), enthalpy form of the first law for the gas at p_gas = p_air:
-        // M c_p dT = Q dt + vol dp, i.e. dT/dt = Q/(gamma c_v M) + dp/dt / (rho_gas c_p).
-        double dt_gas = 0.0;
-        double dt_film = 0.0;
-        double film_inflow_w = 0.0;  // enthalpy the film brings into (or takes out of) the bubble
-        if (!thermal_off) {
-            dt_gas = heat.internal_convection_w / (cp_gas * m_gas) + dp_dt / (rho_gas * cp_gas);
-            // Only the film of the inflated bubble exchanges heat with the gas (Farley 2005's "mass
-            // of film material in the inflated bubble"; Dwyer 1985 on the common error of using the
-            // whole film): m_b = m_film (vol/vol_max)^(2/3), the bubble's share of the area. As the
-            // bubble grows, film joins it from the slack tail at the air temperature:
-            // d(m_b c T_f)/dt = Q + c (dm_b/dt) T_air (growing), c (dm_b/dt) T_f (shrinking).
-            const double c_film = m_b.film.specific_heat_j_kg_k;
-            const double m_bubble = bubble_film_mass_kg(m_b, vol);
-            const double dvol_dt = capped ? 0.0 : vol * (dt_gas / t_gas - dp_dt / air.pressure_pa);  // M fixed
-            const double dm_bubble = (2.0 / 3.0) * m_bubble * dvol_dt / vol;
-            film_inflow_w = c_film * dm_bubble * (dm_bubble > 0.0 ? air.temperature_k : t_film);
-            dt_film = (heat.film_net_w() + film_inflow_w - c_film * dm_bubble * t_film) / (m_bubble * c_film);
-        } else if (capped) {
-            // T_gas = T_air(z): its rate along the path, for the venting rate below.
+        } else if (m_capped) {
+            // T_gas = T_air(z): its rate along the path, for the venting rate.
             const double h = 0.5;
             const double t_up = m_atm.at(lat, lon, z + h, time_s).temperature_k;
             const double t_dn = m_atm.at(lat, lon, z - h, time_s).temperature_k;
-            dt_gas = (t_up - t_dn) / (2.0 * h) * vz;
+            in.air_dtdz_k_m = (t_up - t_dn) / (2.0 * h);
         }
-
-        // Vertical motion: (M_gross + M_gas + C_a rho vol) dV_z/dt = rho vol g - (M_gross + M_gas) g
-        //                  - 1/2 rho C_D k vol^(2/3) |V_z| V_z.
-        const double m_total = m_b.gross_mass_kg() + m_gas;
-        const double m_eff = m_total + m_b.added_mass_coefficient * air.density_kg_m3 * vol;
-        const double area = m_b.geometric_factor_k * std::cbrt(vol * vol);
-        const double force = (air.density_kg_m3 * vol - m_total) * g -
-                             0.5 * air.density_kg_m3 * m_b.drag_coefficient * area * std::abs(vz) * vz;
-        double dz = vz;
-        double dvz = force / m_eff;
-        if (z <= m_launch_altitude_m && vz <= 0.0 && force <= 0.0) {  // resting on the ground
-            dz = 0.0;
-            dvz = 0.0;
-        }
-
-        // Venting: at the cap, M = p vol_max / (R T_gas) is what stays inside.
-        double dm = 0.0;
-        if (capped) {
-            // d/dt [p vol_max / (R T_gas)]; the relaxation only removes integration drift.
-            dm = m_cap * (dp_dt / air.pressure_pa - dt_gas / t_gas) - std::max(0.0, m_gas - m_cap) / vent_relax_s;
-        }
-
-        // Eq. (1) with the WGS84 radii at the balloon's altitude.
-        const double rm = wgs84_meridional_radius_m(lat) + z;
-        const double rn = (wgs84_prime_vertical_radius_m(lat) + z) * std::cos(lat * constants::deg_to_rad);
+        const detail::Rates<double> r = detail::balloon_rates(m_b, m_o.thermal, m_capped, m_launch_altitude_m, in);
+        const HeatFlows& heat = r.heat;
+        const double vol = r.volume_m3;
+        const double dz = r.dz, dvz = r.dvz, dt_gas = r.dt_gas, dt_film = r.dt_film, dm = r.dm;
+        const double dp_dt = r.dp_dt, film_inflow_w = r.film_inflow_w;
+        const double t_gas = r.t_gas_k, t_film = r.t_film_k;
+        const bool capped = m_capped;
         dxdt[Z] = dz;
         dxdt[VZ] = dvz;
         dxdt[TG] = dt_gas;
         dxdt[TF] = dt_film;
         dxdt[MG] = dm;
-        dxdt[LAT] = air.v_m_s / rm / constants::deg_to_rad;
-        dxdt[LON] = air.u_m_s / rn / constants::deg_to_rad;
+        dxdt[LAT] = r.dlat;
+        dxdt[LON] = r.dlon;
         dxdt[VENT] = -dm;
         dxdt[ERAD] = heat.solar_w + heat.albedo_w + heat.earth_ir_w + heat.sky_ir_w;
         dxdt[EEMIT] = heat.emitted_w;
@@ -243,7 +190,7 @@ public:
 
     /// True when the gas in state x would more than fill the design volume.
     bool overfull(const State& x, double t) const {
-        const AtmosphereSample air = m_atm.at(x[LAT], x[LON], x[Z], m_launch_time_s + t);
+        const AtmosphereSample air = air_at(x[LAT], x[LON], x[Z], m_launch_time_s + t);
         const double t_gas = m_o.thermal == ThermalMode::air ? air.temperature_k : x[TG];
         return x[MG] >= air.pressure_pa * m_b.design_volume_m3 / (m_b.gas.r_j_kg_k * t_gas);
     }
@@ -257,6 +204,20 @@ public:
     }
 
 private:
+    // The air at a point and time, from the last call when it asked for the same point and time
+    // (compared bit for bit): the check for a full envelope after each step asks for the air at the
+    // state where the step's last stage took it.
+    AtmosphereSample air_at(double lat, double lon, double z, double time_s) const {
+        const std::array<std::uint64_t, 4> key{std::bit_cast<std::uint64_t>(lat), std::bit_cast<std::uint64_t>(lon),
+                                               std::bit_cast<std::uint64_t>(z), std::bit_cast<std::uint64_t>(time_s)};
+        if (m_air_valid && key == m_air_key) return m_air;
+        m_air_valid = false;  // stays so when at() throws
+        m_air = m_atm.at(lat, lon, z, time_s);
+        m_air_key = key;
+        m_air_valid = true;
+        return m_air;
+    }
+
     const Balloon& m_b;
     const SimulationOptions& m_o;
     const AtmosphereField& m_atm;
@@ -264,7 +225,10 @@ private:
     double m_launch_altitude_m;
     AtmosphereSample m_surface;
     bool m_capped = false;
-    mutable SunCache m_sun;            // a cache only: at() depends on (lat, lon, time) alone
+    mutable SunCache m_sun;                            // a cache only: at() depends on (lat, lon, time) alone
+    mutable AtmosphereSample m_air;                    // air_at's last sample, at m_air_key, a cache only (fields are
+    mutable std::array<std::uint64_t, 4> m_air_key{};  // functions of the point and time)
+    mutable bool m_air_valid = false;
     SunCache* m_shared_sun = nullptr;  // the caller's, when given (AscentSimulator::rate)
 };
 
@@ -305,6 +269,85 @@ void check_step(const State& x, double t0, double t1, std::size_t n_steps, std::
         throw DataError(fmt::format("the integration took more than {} steps (t = {:.1f} s, altitude {:.0f} m)",
                                     o.max_steps, t1, x[Z]));
 }
+
+// Steps across the kinks of a field (docs/model.md, "Steps across the kinks of a field"). A kink
+// inside a Dormand-Prince step at a time delta before its end puts an error of order h delta (f's
+// jump of slope) into the step's error estimate: a step that straddles a kink is rejected and
+// retried smaller until the kink is near its end, and after it the error control takes several steps
+// to grow the step back. Here the step is ended just past the next kink ahead instead: for a kink
+// in time exactly, for one in altitude at the time that the present ascent rate and acceleration
+// predict (z + vz tau + a tau^2 / 2; the acceleration from the last step), both passed by
+// 0.1% + 0.1 ms. After the kink the step restarts at 0.7 of the step the error control had asked for
+// before it (the kink's own step proposes a step too short; the transient after a kink rejects the full one).
+class KinkSteps {
+public:
+    KinkSteps(const FieldKinks& kinks, double launch_time_s) : m_k(kinks), m_launch_time_s(launch_time_s) {}
+
+    /// The time from state x at time t (s since the launch) to just past the next kink ahead, or infinity.
+    double time_past_next(const State& x, double accel_m_s2, double t) const noexcept {
+        constexpr double pass_frac = 1e-3, pass_s = 1e-4;
+        double tau = std::numeric_limits<double>::infinity();
+        if (!m_k.time_s.empty()) {
+            const double tk = t + m_launch_time_s - m_k.time_offset_s;
+            const auto& ts = m_k.time_s;
+            if (const std::size_t i = upper_bound_from(ts, tk, even_guess(ts.front(), ts.back(), ts.size(), tk));
+                i < ts.size())
+                tau = ts[i] - tk;
+        }
+        const double vz = x[VZ];
+        if (!m_k.altitude_m.empty() && vz != 0.0) {
+            const auto& a = m_k.altitude_m;
+            const double z = x[Z];
+            // The draws' samples are evenly spaced: the first above z in a step or two.
+            const std::size_t above = upper_bound_from(a, z, even_guess(a.front(), a.back(), a.size(), z));
+            const double* next = nullptr;
+            if (vz > 0.0 && above < a.size()) next = &a[above];
+            if (vz < 0.0) {
+                std::size_t below = above;  // the first sample at or above z: below - 1 is the next one down
+                while (below > 0 && a[below - 1] >= z) --below;
+                if (below > 0) next = &a[below - 1];
+            }
+            if (next != nullptr) {
+                // The smallest positive root of dz = vz tau + a tau^2 / 2 (in the form without cancellation);
+                // linear when the balloon would turn before the kink.
+                const double dz = *next - z;
+                const double disc = vz * vz + 2.0 * accel_m_s2 * dz;
+                const double t_z = disc > 0.0 ? 2.0 * dz / (vz + std::copysign(std::sqrt(disc), vz)) : dz / vz;
+                if (t_z > 0.0) tau = std::min(tau, t_z);
+            }
+        }
+        return (1.0 + pass_frac) * tau + pass_s;
+    }
+
+    /// The first step from a (re)start at (x, t) where the error control would take dt.
+    double first(const State& x, double t, double dt) noexcept {
+        m_crossing = false;
+        const double d = time_past_next(x, 0.0, t);
+        return d <= dt ? d : dt;
+    }
+
+    /// After an accepted step from (x0, t0) to (x1, t1), with the error control proposing dt: the step
+    /// to take next, when it is not dt.
+    std::optional<double> next(const State& x0, double t0, const State& x1, double t1, double dt) noexcept {
+        std::optional<double> out;
+        if (m_crossing && restore_frac * m_asked_dt > dt) out = dt = restore_frac * m_asked_dt;
+        m_crossing = false;
+        const double d = time_past_next(x1, (x1[VZ] - x0[VZ]) / (t1 - t0), t1);
+        m_asked_dt = dt;
+        if (d <= dt) {
+            out = d;
+            m_crossing = true;
+        }
+        return out;
+    }
+
+private:
+    static constexpr double restore_frac = 0.7;
+    FieldKinks m_k;
+    double m_launch_time_s;
+    double m_asked_dt = 0.0;  // what the error control asked for before the step that crosses a kink
+    bool m_crossing = false;  // the step being taken ends just past a kink
+};
 
 bool all_finite(const TrajectoryPoint& p) {
     for (double v :
@@ -430,7 +473,8 @@ Trajectory AscentSimulator::run_from(const AtmosphereField& atmosphere, double l
             traj.points.push_back(system.point(x, start.time_s));
             ++next_alt;
         }
-        stepper.initialize(x, start.time_s, 0.5);
+        KinkSteps kinks(atmosphere.kinks(), launch_time_s);
+        stepper.initialize(x, start.time_s, kinks.first(x, start.time_s, 0.5));
         State xs{};
         std::size_t n_short = 0;  // accepted steps in a row shorter than o.min_step_s
         while (true) {
@@ -520,10 +564,17 @@ Trajectory AscentSimulator::run_from(const AtmosphereField& atmosphere, double l
                 break;
             }
             if (restart) {
-                if (!system.is_capped() && !venting) traj.venting_start_altitude_m = x1[Z];
+                if (!system.is_capped() && !venting) {
+                    traj.venting_start_altitude_m = x1[Z];
+                    traj.venting_start = system.point(x1, t1);
+                }
                 venting = true;
                 system.set_capped(!system.is_capped());
-                stepper.initialize(x1, t1, 0.5);
+                stepper.initialize(x1, t1, kinks.first(x1, t1, 0.5));
+            } else if (const auto dt = kinks.next(stepper.previous_state(), t0, stepper.current_state(), t1,
+                                                  stepper.current_time_step())) {
+                const State xk = stepper.current_state();
+                stepper.initialize(xk, t1, *dt);
             }
         }
     } catch (const DataError& e) {

@@ -96,9 +96,12 @@ struct Trajectory {
     bool complete = false;                  ///< stopped at float or target, not by an error or the time limit
     double float_altitude_m = 0.0;          ///< where the float criterion fired (if reached_float)
     double venting_start_altitude_m = 0.0;  ///< where the envelope first reached the design volume
-    std::string stop_reason;                ///< one sentence
-    std::size_t n_steps = 0;                ///< accepted integrator steps
-    double shortest_step_s = 0.0;           ///< the shortest accepted step (0 when none was taken)
+    /// The state at that event (the ascent mode's right-hand side; its time_s is the event's), when
+    /// there was one: where LinCov applies the mode switch's saltation matrix.
+    std::optional<TrajectoryPoint> venting_start;
+    std::string stop_reason;       ///< one sentence
+    std::size_t n_steps = 0;       ///< accepted integrator steps
+    double shortest_step_s = 0.0;  ///< the shortest accepted step (0 when none was taken)
 };
 
 /// The state the integration needs to start from (restarts of the numeric sensitivities).

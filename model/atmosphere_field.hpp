@@ -6,17 +6,31 @@
 #include "core/site_profile.hpp"
 
 #include <memory>
+#include <span>
 #include <vector>
 
 namespace bdisp::model {
 
-/// The state of the air at one point and time, SI units.
-struct AtmosphereSample {
-    double u_m_s = 0.0;  ///< eastward wind
-    double v_m_s = 0.0;  ///< northward wind
-    double temperature_k = 0.0;
-    double pressure_pa = 0.0;
-    double density_kg_m3 = 0.0;  ///< dry air, p / (R_air T) unless the source says otherwise
+/// The state of the air at one point and time, SI units. T: double, or model::Dual for the
+/// derivatives of the simulator's right-hand side (model/dual.hpp).
+template <class T>
+struct BasicAtmosphereSample {
+    T u_m_s = T(0.0);  ///< eastward wind
+    T v_m_s = T(0.0);  ///< northward wind
+    T temperature_k = T(0.0);
+    T pressure_pa = T(0.0);
+    T density_kg_m3 = T(0.0);  ///< dry air, p / (R_air T) unless the source says otherwise
+};
+using AtmosphereSample = BasicAtmosphereSample<double>;
+
+/// The kinks of a field that it knows of: where its values are continuous but their derivative
+/// jumps, at fixed altitudes or at fixed times. The simulator ends its integration steps just past
+/// them instead of letting the error control find them by rejected steps (docs/model.md,
+/// "Steps across the kinks of a field").
+struct FieldKinks {
+    std::span<const double> altitude_m;  ///< increasing, m
+    std::span<const double> time_s;      ///< increasing; the kink times are time_s[i] + time_offset_s (Unix s)
+    double time_offset_s = 0.0;
 };
 
 /// A field of air state in space and time. Implementations must be thread-safe for const use.
@@ -26,6 +40,9 @@ public:
     /// The air at latitude/longitude (degrees, WGS84), geometric altitude above mean sea level (m)
     /// and time (seconds since the Unix epoch, UTC, fractional). Throws DataError outside the field.
     virtual AtmosphereSample at(double lat_deg, double lon_deg, double altitude_m, double time_s) const = 0;
+    /// The kinks the field knows of (none by default: the error control finds them). Valid as long as
+    /// the field.
+    virtual FieldKinks kinks() const noexcept { return {}; }
 };
 
 /// One level of a wind profile.

@@ -42,9 +42,10 @@ struct DispersionRow {
 };
 
 /// The position at one altitude as the gas-mass mixture (model/gas_mass_mixture.hpp): the gas-mass error
-/// taken exactly over Gauss-Hermite nodes, the atmospheric errors by LinCov given it.
+/// taken exactly (re-flown balloons, interpolated between them in the gas mass), the atmospheric errors by
+/// LinCov given it.
 struct MixtureEllipse {
-    int n_nodes = 0;
+    int n_nodes = 0;                           ///< the re-flown balloons (model::gas_mass_flight_nodes)
     double mean_east_m = 0, mean_north_m = 0;  ///< the mixture mean's offset from the nominal position
     double var_east_m2 = 0, var_north_m2 = 0, cov_east_north_m2 = 0;  ///< about the mixture mean
     double centre_lat_deg = 0, centre_lon_deg = 0;                    ///< the mixture mean
@@ -56,6 +57,13 @@ struct MixtureEllipse {
     /// which a node's atmospheric covariance is held at its last linearised value (the venting phase is not
     /// linearised); their positions are their own ascents'.
     double covariance_held_m = 0;
+    /// The mixture's Gaussians on the fine grid in xi: weight (the components sum to 1 - weight_left_out),
+    /// mean offset from the nominal position (m) and covariance (m^2), interpolated between the nodes.
+    struct Component {
+        double weight = 0, mean_east_m = 0, mean_north_m = 0, var_east_m2 = 0, var_north_m2 = 0, cov_east_north_m2 = 0;
+    };
+    std::vector<Component> components;
+    double weight_left_out = 0;  ///< the normal weight beyond the flown range, |xi| > gas_mass_xi_max
     double sigma_east_m() const { return std::sqrt(var_east_m2); }
     double sigma_north_m() const { return std::sqrt(var_north_m2); }
     double correlation() const { return cov_east_north_m2 / std::sqrt(var_east_m2 * var_north_m2); }

@@ -3,6 +3,7 @@
 #include "core/error.hpp"
 #include "core/exponential_process.hpp"
 #include "core/random.hpp"
+#include "core/sorted_search.hpp"
 
 #include <fmt/core.h>
 
@@ -13,10 +14,13 @@ namespace bdisp::model {
 
 ErrorDraw::Values ErrorDraw::at(double x) const noexcept {
     if (coordinate.empty()) return {0, 0, 0, 0};
-    if (x <= coordinate.front()) return {du_m_s.front(), dv_m_s.front(), dt_k.front(), dp_pa.front()};
+    if (!(x > coordinate.front())) return {du_m_s.front(), dv_m_s.front(), dt_k.front(), dp_pa.front()};  // NaN too
     if (x >= coordinate.back()) return {du_m_s.back(), dv_m_s.back(), dt_k.back(), dp_pa.back()};
-    const auto it = std::upper_bound(coordinate.begin(), coordinate.end(), x);
-    const std::size_t i = static_cast<std::size_t>(it - coordinate.begin()) - 1;
+    // The sample i with coordinate[i] <= x < coordinate[i + 1] (what std::upper_bound finds, minus one):
+    // guessed from where x lies in the span, exact for evenly spaced samples (the altitude draws), then
+    // corrected by a walk; a few steps for the near-even times of the time axis.
+    const std::size_t i =
+        upper_bound_from(coordinate, x, even_guess(coordinate.front(), coordinate.back(), coordinate.size(), x)) - 1;
     const double f = (x - coordinate[i]) / (coordinate[i + 1] - coordinate[i]);
     auto lerp = [&](const std::vector<double>& v) { return v[i] + f * (v[i + 1] - v[i]); };
     return {lerp(du_m_s), lerp(dv_m_s), lerp(dt_k), lerp(dp_pa)};

@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <numbers>
 #include <optional>
 #include <string>
@@ -98,14 +99,17 @@ struct LegendreRule {
 // P = int phi((k sin t - a1)/s1)/s1 [Phi((k cos t - a2)/s2) - Phi((-k cos t - a2)/s2)] k cos t dt,
 // smooth in t (no square root at the disc's edge). Only where y1 lies within 8.5 s1 of a1 (the rest
 // holds < 2e-17): Gauss-Legendre with 128 points there, its error bounded by the difference to 64.
-ProbabilityEstimate disc_probability(const Eigen::Vector2d& m, const Eigen::Matrix2d& c, double k) {
+// One component whitened by the ellipse's shape, in its principal axes: weight, mean (a1, a2) and sigmas
+// (s1 >= s2) along them.
+struct WhiteComponent {
+    double weight, a1, a2, s1, s2, distance;
+};
+
+ProbabilityEstimate disc_probability(const WhiteComponent& c, double k, bool with_bound) {
     static const LegendreRule fine(128), coarse(64);
     constexpr double reach = 8.5;
-    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(c);
-    const double l1 = std::max(eig.eigenvalues()(1), 0.0), l2 = std::max(eig.eigenvalues()(0), 0.0);
-    const double a1 = eig.eigenvectors().col(1).dot(m), a2 = eig.eigenvectors().col(0).dot(m);
-    const double s1 = std::sqrt(l1), s2 = std::sqrt(l2);
-    if (!(s1 > 0.0)) return {m.norm() <= k ? 1.0 : 0.0, 0.0};  // a point
+    const double a1 = c.a1, a2 = c.a2, s1 = c.s1, s2 = c.s2;
+    if (!(s1 > 0.0)) return {c.distance <= k ? 1.0 : 0.0, 0.0};  // a point
     const double y_lo = std::max(-k, a1 - reach * s1), y_hi = std::min(k, a1 + reach * s1);
     if (!(y_lo < y_hi)) return {0.0, 0.0};  // the disc lies beyond 8.5 sigma
     const double t_lo = std::asin(y_lo / k), t_hi = std::asin(y_hi / k);
@@ -123,14 +127,11 @@ ProbabilityEstimate disc_probability(const Eigen::Vector2d& m, const Eigen::Matr
         return s;
     };
     const double p = integrate(fine);
-    return {std::clamp(p, 0.0, 1.0), std::abs(p - integrate(coarse)) + 2e-17};
+    return {std::clamp(p, 0.0, 1.0), with_bound ? std::abs(p - integrate(coarse)) + 2e-17 : 0.0};
 }
 
-}  // namespace
-
-ProbabilityEstimate mixture_ellipse_probability(const std::vector<PlaneGaussian>& mixture,
-                                                const Eigen::Vector2d& centre_m, const Eigen::Matrix2d& shape_m2,
-                                                double k) {
+std::vector<WhiteComponent> whiten(const std::vector<PlaneGaussian>& mixture, const Eigen::Vector2d& centre_m,
+                                   const Eigen::Matrix2d& shape_m2) {
     const Eigen::LLT<Eigen::Matrix2d> llt(shape_m2);
     if (llt.info() != Eigen::Success || !(shape_m2.determinant() > 0.0))
         throw DataError(
@@ -138,12 +139,23 @@ ProbabilityEstimate mixture_ellipse_probability(const std::vector<PlaneGaussian>
                         "covariance {} m^2)",
                         shape_m2(0, 0), shape_m2(1, 1), shape_m2(0, 1)));
     const Eigen::Matrix2d l_inv = llt.matrixL().solve(Eigen::Matrix2d::Identity());
-    ProbabilityEstimate total;
-    double w_sum = 0.0;
+    std::vector<WhiteComponent> out;
     for (const PlaneGaussian& c : mixture) {
         if (c.weight == 0.0) continue;
-        const ProbabilityEstimate p =
-            disc_probability(l_inv * (c.mean_m - centre_m), l_inv * c.cov_m2 * l_inv.transpose(), k);
+        const Eigen::Vector2d m = l_inv * (c.mean_m - centre_m);
+        const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(l_inv * c.cov_m2 * l_inv.transpose());
+        const double l1 = std::max(eig.eigenvalues()(1), 0.0), l2 = std::max(eig.eigenvalues()(0), 0.0);
+        out.push_back({c.weight, eig.eigenvectors().col(1).dot(m), eig.eigenvectors().col(0).dot(m), std::sqrt(l1),
+                       std::sqrt(l2), m.norm()});
+    }
+    return out;
+}
+
+ProbabilityEstimate white_probability(const std::vector<WhiteComponent>& mixture, double k, bool with_bound) {
+    ProbabilityEstimate total;
+    double w_sum = 0.0;
+    for (const WhiteComponent& c : mixture) {
+        const ProbabilityEstimate p = disc_probability(c, k, with_bound);
         total.probability += c.weight * p.probability;
         total.error_bound += c.weight * p.error_bound;
         w_sum += c.weight;
@@ -153,24 +165,33 @@ ProbabilityEstimate mixture_ellipse_probability(const std::vector<PlaneGaussian>
     return total;
 }
 
+}  // namespace
+
+ProbabilityEstimate mixture_ellipse_probability(const std::vector<PlaneGaussian>& mixture,
+                                                const Eigen::Vector2d& centre_m, const Eigen::Matrix2d& shape_m2,
+                                                double k) {
+    return white_probability(whiten(mixture, centre_m, shape_m2), k, true);
+}
+
 MixtureScale mixture_scale_for_probability(const std::vector<PlaneGaussian>& mixture, const Eigen::Vector2d& centre_m,
                                            const Eigen::Matrix2d& shape_m2, double probability) {
     if (!(probability > 0.0 && probability < 1.0))
         throw DataError(fmt::format("the probability of an ellipse must lie in (0, 1), not {}", probability));
-    auto residual = [&](double k) {
-        return mixture_ellipse_probability(mixture, centre_m, shape_m2, k).probability - probability;
-    };
-    // Bracket the root from the Gaussian's k, then TOMS 748.
+    const std::vector<WhiteComponent> white = whiten(mixture, centre_m, shape_m2);
+    // The root's iterations without the quadrature's bound (its coarse rule); the bound at the root.
+    auto residual = [&](double k) { return white_probability(white, k, false).probability - probability; };
+    // Bracket the root about the Gaussian's k (a mixture's lies within a few tens of per cent of it), widening
+    // until it holds, then TOMS 748 from the bracket's values.
     const double k_gauss = std::sqrt(-2.0 * std::log1p(-probability));
-    double lo = 0.5 * k_gauss, hi = 2.0 * k_gauss;
-    for (int i = 0; i < 60 && residual(lo) > 0.0; ++i) lo *= 0.5;
-    for (int i = 0; i < 60 && residual(hi) < 0.0; ++i) hi *= 2.0;
+    double lo = 0.9 * k_gauss, hi = 1.25 * k_gauss, f_lo = residual(lo), f_hi = residual(hi);
+    for (int i = 0; i < 60 && f_lo > 0.0; ++i) f_lo = residual(lo *= 0.5);
+    for (int i = 0; i < 60 && f_hi < 0.0; ++i) f_hi = residual(hi *= 2.0);
     std::uintmax_t iterations = 100;
-    const auto [a, b] =
-        boost::math::tools::toms748_solve(residual, lo, hi, boost::math::tools::eps_tolerance<double>(40), iterations);
+    const auto [a, b] = boost::math::tools::toms748_solve(residual, lo, hi, f_lo, f_hi,
+                                                          boost::math::tools::eps_tolerance<double>(40), iterations);
     MixtureScale s;
     s.k = 0.5 * (a + b);
-    s.held = mixture_ellipse_probability(mixture, centre_m, shape_m2, s.k);
+    s.held = white_probability(white, s.k, true);
     s.held.error_bound += std::abs(s.held.probability - probability);
     return s;
 }
@@ -215,40 +236,107 @@ std::optional<RowAt> row_at(const std::vector<DispersionRow>& rows, double h) {
 
 }  // namespace
 
+std::vector<double> gas_mass_flight_nodes(int n) {
+    if (n < 1 || n > 200) throw DataError(fmt::format("the gas-mass mixture flies 1 to 200 nodes, not {}", n));
+    if (n == 1) return {0.0};
+    // xi = xi_max sinh(a u) / sinh(a), u uniform on [-1, 1]: nested (those of n are among those of
+    // 2n - 1), denser where the normal weight is (a = 2: spacing 0.28 xi_max / (n - 1) at the centre,
+    // 1.04 xi_max / (n - 1) at the ends).
+    constexpr double a = 2.0;
+    std::vector<double> x(static_cast<std::size_t>(n));
+    for (int j = 0; j < n; ++j) {
+        const int k = 2 * j - (n - 1);  // u = k / (n - 1), exactly antisymmetric
+        x[static_cast<std::size_t>(j)] = gas_mass_xi_max * std::sinh(a * k / (n - 1)) / std::sinh(a);
+    }
+    x.front() = -gas_mass_xi_max;
+    x.back() = gas_mass_xi_max;
+    return x;
+}
+
+PchipInterpolant::PchipInterpolant(std::vector<double> x, std::vector<double> y)
+    : m_x(std::move(x)), m_y(std::move(y)), m_d(m_x.size(), 0.0) {
+    const std::size_t n = m_x.size();
+    if (n != m_y.size() || n < 1) throw DataError("an interpolant needs as many values as nodes, at least one");
+    for (std::size_t i = 1; i < n; ++i)
+        if (!(m_x[i] > m_x[i - 1])) throw DataError("the nodes of an interpolant must increase");
+    if (n == 1) return;
+    std::vector<double> h(n - 1), delta(n - 1);
+    for (std::size_t i = 0; i + 1 < n; ++i) {
+        h[i] = m_x[i + 1] - m_x[i];
+        delta[i] = (m_y[i + 1] - m_y[i]) / h[i];
+    }
+    if (n == 2) {
+        m_d[0] = m_d[1] = delta[0];
+        return;
+    }
+    // Interior slopes: the weighted harmonic mean of the two secants (Fritsch-Butland), 0 at an extremum.
+    for (std::size_t i = 1; i + 1 < n; ++i) {
+        if (delta[i - 1] * delta[i] <= 0.0) continue;
+        const double w1 = 2.0 * h[i] + h[i - 1], w2 = h[i] + 2.0 * h[i - 1];
+        m_d[i] = (w1 + w2) / (w1 / delta[i - 1] + w2 / delta[i]);
+    }
+    // Ends: the three-point formula, kept to the sign of the end secant and within 3 times it.
+    const auto end_slope = [](double h0, double h1, double d0, double d1) {
+        double d = ((2.0 * h0 + h1) * d0 - h0 * d1) / (h0 + h1);
+        if (d * d0 <= 0.0) return 0.0;
+        if (d0 * d1 <= 0.0 && std::abs(d) > 3.0 * std::abs(d0)) d = 3.0 * d0;
+        return d;
+    };
+    m_d[0] = end_slope(h[0], h[1], delta[0], delta[1]);
+    m_d[n - 1] = end_slope(h[n - 2], h[n - 3], delta[n - 2], delta[n - 3]);
+}
+
+double PchipInterpolant::operator()(double x) const {
+    const std::size_t n = m_x.size();
+    if (n == 1) return m_y[0];
+    std::size_t i = static_cast<std::size_t>(std::upper_bound(m_x.begin(), m_x.end(), x) - m_x.begin());
+    i = std::clamp<std::size_t>(i, 1, n - 1) - 1;
+    const double h = m_x[i + 1] - m_x[i], t = (x - m_x[i]) / h;
+    const double t2 = t * t, t3 = t2 * t;
+    return (2.0 * t3 - 3.0 * t2 + 1.0) * m_y[i] + (t3 - 2.0 * t2 + t) * h * m_d[i] +
+           (-2.0 * t3 + 3.0 * t2) * m_y[i + 1] + (t3 - t2) * h * m_d[i + 1];
+}
+
+namespace {
+
+// The tail weight beyond +-gas_mass_xi_max, 2 Phi(-xi_max).
+double gas_mass_tail_weight() { return std::erfc(gas_mass_xi_max / std::numbers::sqrt2); }
+
+}  // namespace
+
 void add_gas_mass_mixture(DispersionResult& r, const AscentSimulator& simulator, const AtmosphereField& forecast,
                           double launch_time_s, const PropagationModels& models, const LinCovOptions& lincov,
-                          const GasMassMixtureOptions& options) {
+                          const GasMassMixtureOptions& options, const LinCovPlan* nominal_plan) {
     if (options.nodes < 0) throw DataError(fmt::format("the gas-mass mixture needs >= 0 nodes, not {}", options.nodes));
     if (options.nodes == 0 || r.ellipses.empty()) return;
     const double sigma_m = models.sigma_gas_mass_kg;
-    GaussHermiteRule rule = gauss_hermite_rule(sigma_m > 0.0 ? options.nodes : 1);
-    // Nodes of weight below 1e-12 are left out (not flown: far out, a balloon may not even rise); their
-    // total weight is added to the error bound of every probability.
-    double dropped = 0.0;
-    {
-        GaussHermiteRule kept;
-        for (std::size_t i = 0; i < rule.nodes.size(); ++i) {
-            if (rule.weights[i] < 1e-12) {
-                dropped += rule.weights[i];
-                continue;
-            }
-            kept.nodes.push_back(rule.nodes[i]);
-            kept.weights.push_back(rule.weights[i]);
-        }
-        rule = std::move(kept);
-    }
+    // The flown nodes on [-xi_max, xi_max] (one, xi = 0, without a gas-mass error).
+    const std::vector<double> xi_flown = gas_mass_flight_nodes(sigma_m > 0.0 ? std::max(options.nodes, 3) : 1);
+    const bool one = xi_flown.size() == 1;
+    const double tail = one ? 0.0 : gas_mass_tail_weight();
     PropagationModels atmospheric = models;
     atmospheric.sigma_gas_mass_kg = 0.0;
+    // A node is flown only as high as the mixture is asked for: up to gas_mass_node_stop_margin_m above
+    // the highest ellipse altitude (its rows there are those of the whole flight: the integrator's steps
+    // before the stop are the same), or to float when that lies lower.
+    double top_m = 0.0;
+    for (const EllipseAtAltitude& e : r.ellipses) top_m = std::max(top_m, e.row.altitude_m);
+    SimulationOptions node_options = simulator.options();
+    const double stop_m = top_m + gas_mass_node_stop_margin_m;
+    if (!node_options.to_altitude_m || *node_options.to_altitude_m > stop_m) node_options.to_altitude_m = stop_m;
     // Per node: its LinCov rows (atmospheric errors alone) and its whole ascent, or why it has none.
     std::vector<std::vector<DispersionRow>> node_rows;
     std::vector<std::vector<TrajectoryPoint>> node_points;
     std::vector<std::string> node_failure;
-    for (const double xi : rule.nodes) {
+    for (const double xi : xi_flown) {
         Balloon b = simulator.balloon();
         b.gas_mass_kg += sigma_m * xi;
         try {
-            const AscentSimulator s(b, simulator.options());
-            LinCovResult l = LinCovPlan(s, forecast, launch_time_s, lincov).propagate(atmospheric);
+            // The node xi = 0 is the nominal balloon: its plan is the nominal's when the caller has one.
+            LinCovResult l = xi == 0.0 && nominal_plan != nullptr
+                                 ? nominal_plan->propagate(atmospheric)
+                                 : LinCovPlan(AscentSimulator(b, node_options), forecast, launch_time_s, lincov)
+                                       .propagate(atmospheric);
             node_rows.push_back(std::move(l.rows));
             node_points.push_back(std::move(l.nominal.points));
             node_failure.emplace_back();
@@ -260,28 +348,32 @@ void add_gas_mass_mixture(DispersionResult& r, const AscentSimulator& simulator,
         }
     }
     const double lincov_p = r.probability;
-    r.mixture_note = fmt::format(
-        "gas-mass mixture: {} Gauss-Hermite node(s) over the gas-mass error (sigma_M {:.3g} kg, xi {:+.2f} to {:+.2f}; "
-        "{} of weight below 1e-12 left out), "
-        "each a re-flown ascent with LinCov of the atmospheric errors; its ellipse is centred at the mixture mean and "
-        "holds P = {:.4g} of the mixture",
-        rule.nodes.size(), sigma_m, rule.nodes.front(), rule.nodes.back(),
-        (sigma_m > 0.0 ? static_cast<std::size_t>(options.nodes) : 1u) - rule.nodes.size(), lincov_p);
+    r.mixture_note =
+        one ? fmt::format("gas-mass mixture: no gas-mass error, one node (LinCov's Gaussian); holds P = {:.4g}",
+                          lincov_p)
+            : fmt::format(
+                  "gas-mass mixture: {} re-flown ascents with LinCov of the atmospheric errors at xi = {:+.2f} to "
+                  "{:+.2f} (sigma_M {:.3g} kg), their offsets and covariances interpolated (piecewise cubic, "
+                  "monotone) in xi and integrated over xi ~ N(0, 1) on a fine grid (the weight {:.2g} beyond +-{:g} "
+                  "left out); "
+                  "its ellipse is centred at the mixture mean and holds P = {:.4g} of the mixture",
+                  xi_flown.size(), xi_flown.front(), xi_flown.back(), sigma_m, tail, gas_mass_xi_max, lincov_p);
     for (EllipseAtAltitude& e : r.ellipses) {
         const double h = e.row.altitude_m, lat0 = e.row.lat_deg, lon0 = e.row.lon_deg;
         const double m_lon = metres_per_degree_lon(lat0, h), m_lat = metres_per_degree_lat(lat0, h);
-        std::vector<PlaneGaussian> mixture;
+        std::vector<PlaneGaussian> flown;  // per flown node: offset and covariance at h
         std::string missing;
         double held_m = 0.0;  // the longest altitude span over which a node's covariance is held
-        for (std::size_t i = 0; i < rule.nodes.size() && missing.empty(); ++i) {
+        for (std::size_t i = 0; i < xi_flown.size() && missing.empty(); ++i) {
             if (!node_failure[i].empty()) {
                 missing = node_failure[i];
                 break;
             }
             std::optional<RowAt> at = row_at(node_rows[i], h);
             if (!at && h > node_rows[i].back().altitude_m) {
-                // The node reaches its design volume below h and vents (not linearised): its position at h from
-                // its own ascent, its covariance held at the top of its linearised part.
+                // The node's linearised ascent ends below h (it decelerates into float there: its ascent rate
+                // falls below LinCovOptions::min_ascent_rate_m_s): its position at h from its own ascent, its
+                // covariance held at the top of its linearised part.
                 if (const std::optional<RowAt> top = row_at(node_rows[i], node_rows[i].back().altitude_m))
                     if (const std::optional<std::pair<double, double>> pos = ascent_position_at(node_points[i], h)) {
                         at = RowAt{pos->first, pos->second, top->cov_m2};
@@ -292,14 +384,74 @@ void add_gas_mass_mixture(DispersionResult& r, const AscentSimulator& simulator,
                 missing = fmt::format(
                     "the node xi = {:+.2f} is linearised from {:.0f} to {:.0f} m and its ascent does "
                     "not reach {:.0f} m",
-                    rule.nodes[i], node_rows[i].front().altitude_m, node_rows[i].back().altitude_m, h);
+                    xi_flown[i], node_rows[i].front().altitude_m, node_rows[i].back().altitude_m, h);
                 break;
             }
             PlaneGaussian c;
-            c.weight = rule.weights[i];
             c.mean_m = {std::remainder(at->lon_deg - lon0, 360.0) * m_lon, (at->lat_deg - lat0) * m_lat};
             c.cov_m2 = at->cov_m2;
-            mixture.push_back(c);
+            flown.push_back(c);
+        }
+        if (!missing.empty()) {
+            r.mixture_note += fmt::format("; none at {:.0f} m: {}", h, missing);
+            continue;
+        }
+        std::vector<PlaneGaussian> mixture;
+        if (one) {
+            flown.front().weight = 1.0;
+            mixture = flown;
+        } else {
+            // The fine grid in xi: uniform on [-xi_max, xi_max] (the trapezoid rule of a smooth integrand that
+            // vanishes at the ends converges faster than any power of the spacing), its spacing at most 0.25 and
+            // at most 2/3 of the narrower node's atmospheric sigma (along its smallest axis) over the offset's
+            // slope |dg/dxi| between any two flown nodes whose interval holds a normal weight of at least
+            // gas_mass_coarse_weight (so that neighbouring components overlap where the weight is). Weights
+            // phi(xi) h, halved at the ends, normalised to 1 - tail (docs/dispersion.md, "The gas-mass mixture").
+            std::vector<double> ve, vn, ce, cn, cen, narrow_m;
+            for (const PlaneGaussian& f : flown) {
+                ve.push_back(f.mean_m(0));
+                vn.push_back(f.mean_m(1));
+                ce.push_back(f.cov_m2(0, 0));
+                cn.push_back(f.cov_m2(1, 1));
+                cen.push_back(f.cov_m2(0, 1));
+                const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(f.cov_m2);
+                narrow_m.push_back(std::sqrt(std::max(eig.eigenvalues()(0), 0.0)));
+            }
+            const auto normal_cdf = [](double x) { return 0.5 * std::erfc(-x / std::numbers::sqrt2); };
+            double spacing = 0.25;
+            for (std::size_t i = 1; i < xi_flown.size(); ++i) {
+                const double a = xi_flown[i - 1], b = xi_flown[i];
+                if (normal_cdf(b) - normal_cdf(a) < gas_mass_coarse_weight) continue;
+                const double dg = (flown[i].mean_m - flown[i - 1].mean_m).norm();
+                const double sigma = std::min(narrow_m[i - 1], narrow_m[i]);
+                if (dg > 0.0) spacing = std::min(spacing, 2.0 / 3.0 * sigma * (b - a) / dg);
+            }
+            const int n_pieces =
+                std::clamp(static_cast<int>(std::ceil(2.0 * gas_mass_xi_max / spacing)), 40, gas_mass_max_fine);
+            std::vector<double> fine;
+            for (int k = 0; k <= n_pieces; ++k) fine.push_back(gas_mass_xi_max * (2.0 * k - n_pieces) / n_pieces);
+            const PchipInterpolant ie(xi_flown, ve), in(xi_flown, vn), iee(xi_flown, ce), inn(xi_flown, cn),
+                ien(xi_flown, cen);
+            double w_sum = 0.0;
+            for (std::size_t k = 0; k < fine.size() && missing.empty(); ++k) {
+                const double xi = fine[k];
+                const double left = k > 0 ? xi - fine[k - 1] : 0.0,
+                             right = k + 1 < fine.size() ? fine[k + 1] - xi : 0.0;
+                PlaneGaussian c;
+                c.weight = 0.5 * (left + right) * std::exp(-0.5 * xi * xi);
+                c.mean_m = {ie(xi), in(xi)};
+                c.cov_m2(0, 0) = iee(xi);
+                c.cov_m2(1, 1) = inn(xi);
+                c.cov_m2(0, 1) = c.cov_m2(1, 0) = ien(xi);
+                if (!(c.cov_m2(0, 0) > 0.0 && c.cov_m2.determinant() > 0.0))
+                    missing = fmt::format(
+                        "the covariance interpolated between the re-flown nodes is not positive definite at xi = "
+                        "{:+.2f} (fly more nodes)",
+                        xi);
+                w_sum += c.weight;
+                mixture.push_back(c);
+            }
+            for (PlaneGaussian& c : mixture) c.weight *= (1.0 - tail) / w_sum;
         }
         if (!missing.empty()) {
             r.mixture_note += fmt::format("; none at {:.0f} m: {}", h, missing);
@@ -308,7 +460,7 @@ void add_gas_mass_mixture(DispersionResult& r, const AscentSimulator& simulator,
         const PlaneMoments mom = mixture_moments(mixture);
         const MixtureScale scale = mixture_scale_for_probability(mixture, mom.mean_m, mom.cov_m2, lincov_p);
         MixtureEllipse m;
-        m.n_nodes = static_cast<int>(mixture.size());
+        m.n_nodes = static_cast<int>(xi_flown.size());
         m.mean_east_m = mom.mean_m(0);
         m.mean_north_m = mom.mean_m(1);
         m.var_east_m2 = mom.cov_m2(0, 0);
@@ -318,7 +470,7 @@ void add_gas_mass_mixture(DispersionResult& r, const AscentSimulator& simulator,
         m.centre_lon_deg = lon0 + m.mean_east_m / m_lon;
         m.ellipse = covariance_ellipse(m.var_east_m2, m.var_north_m2, m.cov_east_north_m2, scale.k);
         m.probability = scale.held.probability;
-        m.probability_error = scale.held.error_bound + dropped;
+        m.probability_error = scale.held.error_bound + tail;
         // The single-Gaussian LinCov ellipse (centred at the nominal) under the mixture.
         Eigen::Matrix2d lin;
         lin << e.row.terms.var_east_m2(), e.row.terms.cov_east_north_m2(), e.row.terms.cov_east_north_m2(),
@@ -326,10 +478,16 @@ void add_gas_mass_mixture(DispersionResult& r, const AscentSimulator& simulator,
         const ProbabilityEstimate held = mixture_ellipse_probability(mixture, Eigen::Vector2d::Zero(), lin, r.k);
         m.lincov_ellipse_probability = held.probability;
         m.covariance_held_m = held_m;
+        for (const PlaneGaussian& c : mixture)
+            m.components.push_back(
+                {c.weight, c.mean_m(0), c.mean_m(1), c.cov_m2(0, 0), c.cov_m2(1, 1), c.cov_m2(0, 1)});
+        m.weight_left_out = tail;
         if (held_m > 0.0)
             r.mixture_note += fmt::format(
-                "; at {:.0f} m some nodes vent below it (the venting phase is not linearised): their position is their "
-                "own ascent's, their atmospheric covariance held over up to {:.0f} m",
+                "; at {:.0f} m some nodes decelerate into float below it (their linearised ascent ends where the "
+                "ascent "
+                "rate falls below the floor): their position is their own ascent's, their atmospheric covariance held "
+                "over up to {:.0f} m",
                 h, held_m);
         e.mixture = m;
     }

@@ -61,17 +61,55 @@ struct MixtureScale {
 MixtureScale mixture_scale_for_probability(const std::vector<PlaneGaussian>& mixture, const Eigen::Vector2d& centre_m,
                                            const Eigen::Matrix2d& shape_m2, double probability);
 
+/// The gas-mass error's range the mixture flies, in units of sigma_M: [-xi_max, xi_max]. The weight
+/// beyond it, 2 Phi(-5) = 5.7e-7, is left out: every probability of the mixture moves by at most that
+/// much, and its error bound includes it.
+inline constexpr double gas_mass_xi_max = 5.0;
+/// How far above the highest ellipse altitude a node is flown, m (its LinCov rows up to there are those
+/// of its whole ascent).
+inline constexpr double gas_mass_node_stop_margin_m = 1000.0;
+/// The most pieces of the fine grid in xi.
+inline constexpr int gas_mass_max_fine = 2000;
+/// Intervals between two flown nodes whose normal weight is below this do not set the fine grid's spacing
+/// (what they hold moves any probability by less than their weight).
+inline constexpr double gas_mass_coarse_weight = 1e-5;
+
+/// The n flown nodes of the mixture: xi_max sinh(2 u) / sinh(2) for u uniform on [-1, 1] (n >= 2;
+/// nested: those of n are among those of 2n - 1; odd n holds xi = 0 exactly; denser at the centre where
+/// the weight is), or {0} for n = 1. 1 <= n <= 200 (else DataError).
+std::vector<double> gas_mass_flight_nodes(int n);
+
+/// The monotone piecewise-cubic Hermite interpolant (Fritsch-Carlson, PCHIP) of (x_i, y_i), x
+/// increasing: the slopes at interior nodes the weighted harmonic mean of the neighbouring secants (0
+/// where they differ in sign), at the ends the three-point formula limited as Fritsch and Carlson do.
+/// Local (a kink in y moves only its neighbouring pieces) and without overshoot: between two nodes the
+/// interpolant stays between their values where the data are monotone. Extrapolates the end pieces.
+class PchipInterpolant {
+public:
+    PchipInterpolant(std::vector<double> x, std::vector<double> y);
+    double operator()(double x) const;
+
+private:
+    std::vector<double> m_x, m_y, m_d;
+};
+
 /// Fills ellipses[k].mixture of `r`, the LinCov dispersion of `simulator`'s nominal ascent for
 /// `models` (compute_lincov_dispersion or dispersion_from_rows of LinCovPlan::propagate), and
-/// r.mixture_note: each node re-flies the balloon with gas mass M0 + sigma_M xi_i (LinCovPlan with
-/// `lincov`) and propagates the atmospheric errors alone; at each ellipse's altitude the node's offset
-/// from the nominal position and its covariance, linear in altitude between the node's rows as the
-/// nominal's. The mixture ellipse is centred at the mixture mean (docs/dispersion.md says why), its
-/// shape the mixture covariance, its k solved for r.probability. An altitude that a node's linearised
-/// ascent does not reach, or a node that cannot fly, leaves that altitude without a mixture, and the
-/// note says why. sigma_M = 0: the mixture is the LinCov Gaussian itself (one node).
+/// r.mixture_note (docs/dispersion.md, "The gas-mass mixture"). `options.nodes` balloons are re-flown
+/// with gas mass M0 + sigma_M xi_j at the gas_mass_flight_nodes (LinCovPlan with `lincov`, each ascent
+/// stopped gas_mass_node_stop_margin_m above the highest ellipse altitude), each propagating the
+/// atmospheric errors alone; at each ellipse's altitude a node's offset g(xi_j) from the nominal
+/// position and its covariance C(xi_j), linear in altitude between the node's rows as the nominal's.
+/// g and C are interpolated in xi (PchipInterpolant) and the mixture of N(g(xi), C(xi))
+/// over xi ~ N(0, 1) taken on a fine uniform grid of [-xi_max, xi_max] (trapezoid weights): its
+/// components. The node xi = 0 (odd counts) propagates `nominal_plan` when given (the plan of
+/// `simulator`'s ascent with `lincov`: the same rows), else flies its own. The mixture ellipse is
+/// centred at the mixture mean, its shape the mixture covariance, its k solved for r.probability. An
+/// altitude that a node's linearised ascent does not reach, or a node that cannot fly, leaves that
+/// altitude without a mixture, and the note says why. sigma_M = 0: the mixture is the LinCov Gaussian
+/// itself (one node).
 void add_gas_mass_mixture(DispersionResult& r, const AscentSimulator& simulator, const AtmosphereField& forecast,
                           double launch_time_s, const PropagationModels& models, const LinCovOptions& lincov,
-                          const GasMassMixtureOptions& options);
+                          const GasMassMixtureOptions& options, const LinCovPlan* nominal_plan = nullptr);
 
 }  // namespace bdisp::model

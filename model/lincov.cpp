@@ -3,6 +3,8 @@
 #include "core/error.hpp"
 #include "core/geodesy.hpp"
 #include "core/random.hpp"
+#include "model/ascent_rates.hpp"
+#include "model/dual.hpp"
 #include "model/gas_mass_mixture.hpp"
 #include "model/monte_carlo.hpp"
 
@@ -169,6 +171,257 @@ Triangular pade_exponential(const Triangular& m) {
     for (int i = 0; i < squarings; ++i) r = r * r;
     return r;
 }
+
+// a b for the small fixed-size matrices of the block propagation, each column of the product a sum of a's
+// columns held in registers: for 7-row matrices about twice as fast as the coefficient-based lazyProduct
+// (the same sums, in the same order).
+template <class A, class B>
+Eigen::Matrix<double, A::RowsAtCompileTime, B::ColsAtCompileTime> small_product(const Eigen::MatrixBase<A>& a,
+                                                                                const Eigen::MatrixBase<B>& b) {
+    Eigen::Matrix<double, A::RowsAtCompileTime, B::ColsAtCompileTime> c;
+    for (Eigen::Index j = 0; j < b.cols(); ++j) {
+        Eigen::Matrix<double, A::RowsAtCompileTime, 1> s = a.col(0) * b(0, j);
+        for (Eigen::Index k = 1; k < a.cols(); ++k) s += a.col(k) * b(k, j);
+        c.col(j) = s;
+    }
+    return c;
+}
+
+// a b of two structured matrices (Triangular::operator*, with small_product).
+Triangular times(const Triangular& a, const Triangular& b) {
+    return {small_product(a.xx, b.xx), small_product(a.xx, b.xa) + a.xa * b.d.asDiagonal(), a.d.cwiseProduct(b.d)};
+}
+
+// y += c x and y += c I, in place.
+void add_scaled(Triangular& y, double c, const Triangular& x) {
+    y.xx += c * x.xx;
+    y.xa += c * x.xa;
+    y.d += c * x.d;
+}
+void add_identity(Triangular& y, double c) {
+    y.xx.diagonal().array() += c;
+    y.d.array() += c;
+}
+
+// The [q/q] Pade approximant of exp(x) for q in {3, 5, 7, 9}, evaluated as pade_exponential does (N = V + U,
+// D = V - U, U the odd and V the even terms; the even powers x^2, x^4, ... one product each).
+Triangular pade_approximant(const Triangular& x, int q) {
+    std::array<double, 10> c{};
+    c[0] = 1.0;
+    for (int k = 1; k <= q; ++k)
+        c[static_cast<std::size_t>(k)] = c[static_cast<std::size_t>(k - 1)] * static_cast<double>(q - k + 1) /
+                                         static_cast<double>(k * (2 * q - k + 1));
+    const Triangular x2 = times(x, x);
+    Triangular power = x2, odd = x2 * c[3], v = x2 * c[2];
+    add_identity(odd, c[1]);
+    add_identity(v, c[0]);
+    for (int k = 2; 2 * k <= q; ++k) {
+        power = times(power, x2);
+        add_scaled(odd, c[static_cast<std::size_t>(2 * k + 1)], power);
+        add_scaled(v, c[static_cast<std::size_t>(2 * k)], power);
+    }
+    const Triangular u = times(x, odd);
+    Triangular num = v, den = v;
+    add_scaled(num, 1.0, u);
+    add_scaled(den, -1.0, u);
+    return den.solve(num);
+}
+
+// exp(m) for the block propagation: the matrix exponential of pade_exponential, in fewer products.
+// - A diagonal similarity B = D^-1 m D by powers of two (exact in floating point; exp(m) = D exp(B) D^-1):
+//   two sweeps of Osborne's iteration on the physical block (as LAPACK's dgebal), which brings the
+//   altitude's dz/dt = Vz (1 m per m/s, 5 of the 1-norm's 5.6 at dt/2 = 5 s) down to the size of the
+//   rest; an error column, whose row is zero but the diagonal, is only scaled down to the physical
+//   block's norm (smaller would cost its own relative accuracy).
+// - The [q/q] Pade approximant of the lowest q in {3, 5, 7, 9} whose bound holds for |B|_1 (Higham
+//   2005, Table 2.3: backward error below the unit roundoff), scaling and squaring beyond theta_9.
+Triangular balanced_exponential(const Triangular& m) {
+    Triangular b = m;
+    Eigen::Matrix<double, n_x, 1> scale = Eigen::Matrix<double, n_x, 1>::Ones();
+    for (int sweep = 0; sweep < 2; ++sweep)
+        for (int i = 0; i < n_x; ++i) {
+            double c = 0.0, r = b.xa.row(i).cwiseAbs().sum();
+            for (int k = 0; k < n_x; ++k)
+                if (k != i) {
+                    c += std::abs(b.xx(k, i));
+                    r += std::abs(b.xx(i, k));
+                }
+            if (!(c > 0.0) || !(r > 0.0) || !std::isfinite(c + r)) continue;
+            const double s = c + r;
+            double f = 1.0, g = r / 2.0;
+            while (c < g) {
+                f *= 2.0;
+                c *= 2.0;
+                r /= 2.0;
+                g /= 2.0;
+            }
+            g = c / 2.0;
+            while (g >= r) {
+                f /= 2.0;
+                c /= 2.0;
+                g /= 2.0;
+                r *= 2.0;
+            }
+            if (c + r >= 0.95 * s) continue;
+            scale(i) *= f;
+            b.xx.col(i) *= f;
+            b.xx.row(i) /= f;
+            b.xa.row(i) /= f;
+        }
+    const double norm_xx = b.xx.cwiseAbs().colwise().sum().maxCoeff();
+    Eigen::Matrix<double, n_a, 1> scale_a = Eigen::Matrix<double, n_a, 1>::Ones();
+    for (int j = 0; j < n_a; ++j) {
+        double col = b.xa.col(j).cwiseAbs().sum();
+        if (!std::isfinite(col)) continue;
+        while (col > norm_xx && col > std::abs(b.d(j))) {
+            scale_a(j) /= 2.0;
+            col /= 2.0;
+        }
+        b.xa.col(j) *= scale_a(j);
+    }
+    // Higham (2005), Table 2.3.
+    constexpr std::array<std::pair<int, double>, 4> orders{
+        {{3, 1.495585217958292e-2}, {5, 2.539398330063230e-1}, {7, 9.504178996162932e-1}, {9, 2.097847961257068}}};
+    const double norm = b.norm1();
+    int q = 9, squarings = 0;
+    for (const auto& [order, theta] : orders)
+        if (norm <= theta) {
+            q = order;
+            break;
+        }
+    if (norm > orders.back().second) squarings = static_cast<int>(std::ceil(std::log2(norm / orders.back().second)));
+    Triangular r = pade_approximant(b * (1.0 / std::ldexp(1.0, squarings)), q);
+    for (int i = 0; i < squarings; ++i) r = times(r, r);
+    // D exp(B) D^-1.
+    for (int i = 0; i < n_x; ++i) {
+        r.xx.row(i) *= scale(i);
+        r.xa.row(i) *= scale(i);
+        r.xx.col(i) /= scale(i);
+    }
+    for (int j = 0; j < n_a; ++j) r.xa.col(j) /= scale_a(j);
+    return r;
+}
+
+// One covariance step on the structure (LinCovPropagation::blocks): E = exp(A dt/2), Phi = E^2 with the
+// Gauss-Markov diagonal exactly exp(-|dz|/Z), the rates a_i = |dz|/(Z_i dt) (as StepTransition).
+struct BlockStep {
+    Triangular half, phi;
+    std::array<double, n_gm> rate{};
+    double dt_s = 0.0;
+};
+
+BlockStep block_step(const Matrix& a_mid, const std::array<double, n_gm>& length_m, double dz_m, double dt_s) {
+    if (!(dt_s > 0.0)) throw DataError(fmt::format("LinCov step: dt must be > 0 s, got {}", dt_s));
+    // The error states' rows of A are zero but the Gauss-Markov diagonal (LinCovPlan checks the Jacobians).
+    Triangular a{a_mid.topLeftCorner<n_x, n_x>(), a_mid.topRightCorner<n_x, n_a>(),
+                 Eigen::Matrix<double, n_a, 1>::Zero()};
+    BlockStep st;
+    st.dt_s = dt_s;
+    for (std::size_t i = 0; i < n_gm; ++i) {
+        st.rate[i] = std::isinf(length_m[i]) ? 0.0 : std::abs(dz_m) / (length_m[i] * dt_s);
+        a.d(static_cast<Eigen::Index>(i)) = -st.rate[i];
+    }
+    st.half = balanced_exponential(a * (0.5 * dt_s));
+    st.phi = times(st.half, st.half);
+    for (std::size_t i = 0; i < n_gm; ++i) st.phi.d(static_cast<Eigen::Index>(i)) = std::exp(-st.rate[i] * dt_s);
+    return st;
+}
+
+// One source's covariance on its own states (LinCovPropagation::blocks): the 7 physical states and the K
+// error states it drives, of which the first G are Gauss-Markov (`error`: indices into the 6 error states
+// du, dv, dT, dp, dT_s, dp_s). The other error states of that source's covariance are zero at the start
+// and stay zero (their rows of A are zero but the diagonal, and the source's noise does not drive them),
+// so this is the 13-state covariance without its zero rows and columns.
+template <int K, int G>
+class SourceBlocks {
+public:
+    using Cols = Eigen::Matrix<double, n_x, K>;
+
+    SourceBlocks(const Matrix& p0, const std::array<Eigen::Index, K>& error, const Eigen::Matrix4d& stationary)
+        : m_error(error) {
+        m_xx = p0.topLeftCorner<n_x, n_x>();
+        for (int k = 0; k < K; ++k) {
+            m_xe.col(k) = p0.col(n_x + error[static_cast<std::size_t>(k)]).template head<n_x>();
+            for (int l = 0; l < K; ++l)
+                m_ee(k, l) = p0(n_x + error[static_cast<std::size_t>(k)], n_x + error[static_cast<std::size_t>(l)]);
+        }
+        for (int k = 0; k < G; ++k)
+            for (int l = 0; l < G; ++l)
+                m_s(k, l) = stationary(error[static_cast<std::size_t>(k)], error[static_cast<std::size_t>(l)]);
+        m_noisy = !m_s.isZero();
+    }
+
+    // P <- Phi P Phi^T + Q_d (Triangular::congruence and StepTransition::noise on these states).
+    void step(const BlockStep& st) {
+        const Cols g = gather(st.phi.xa);
+        const Eigen::Matrix<double, K, 1> d = gather_d(st.phi.d);
+        const Cols y = small_product(st.phi.xx, m_xe);
+        const Cols w = y + small_product(g, m_ee);
+        const Eigen::Matrix<double, n_x, n_x> fp = small_product(st.phi.xx, m_xx);
+        m_xx = small_product(fp, st.phi.xx.transpose()) + small_product(w, g.transpose()) +
+               small_product(g, y.transpose());
+        m_xe = w * d.asDiagonal();
+        m_ee = d.asDiagonal() * m_ee * d.asDiagonal();
+        if (!m_noisy) return;
+        // Q_d = dt/6 (W + 4 E W E^T + Phi W Phi^T) on the Gauss-Markov columns; their own block exact.
+        Eigen::Matrix<double, G, G> wn;
+        for (int k = 0; k < G; ++k)
+            for (int l = 0; l < G; ++l)
+                wn(k, l) = m_s(k, l) * (st.rate[static_cast<std::size_t>(m_error[static_cast<std::size_t>(k)])] +
+                                        st.rate[static_cast<std::size_t>(m_error[static_cast<std::size_t>(l)])]);
+        const Eigen::Matrix<double, n_x, G> eg = gather(st.half.xa).template leftCols<G>(),
+                                            pg = g.template leftCols<G>();
+        const Eigen::Matrix<double, K, 1> ed = gather_d(st.half.d);
+        const Eigen::Matrix<double, n_x, G> ew = eg.lazyProduct(wn), pw = pg.lazyProduct(wn);
+        const double h = st.dt_s / 6.0;
+        m_xx += h * (4.0 * ew.lazyProduct(eg.transpose()) + pw.lazyProduct(pg.transpose()));
+        for (int k = 0; k < G; ++k) {
+            m_xe.col(k) += h * (4.0 * ed(k) * ew.col(k) + d(k) * pw.col(k));
+            for (int l = 0; l < G; ++l) m_ee(k, l) += m_s(k, l) * (1.0 - d(k) * d(l));
+        }
+    }
+
+    // S P S^T for S = I + u v^T with u on the physical states (lincov::saltate on these states).
+    void saltate(const Eigen::Matrix<double, count, 1>& u, const Eigen::Matrix<double, count, 1>& v) {
+        const auto ux = u.head<n_x>();
+        const auto vx = v.head<n_x>();
+        Eigen::Matrix<double, K, 1> ve;
+        for (int k = 0; k < K; ++k) ve(k) = v(n_x + m_error[static_cast<std::size_t>(k)]);
+        const Eigen::Matrix<double, n_x, 1> px = m_xx * vx + m_xe * ve;
+        const Eigen::Matrix<double, K, 1> pe = m_xe.transpose() * vx + m_ee * ve;
+        const double c = vx.dot(px) + ve.dot(pe);
+        m_xx += ux * px.transpose() + px * ux.transpose() + c * (ux * ux.transpose());
+        m_xe += ux * pe.transpose();
+    }
+
+    // J P J^T for the position map J, which is zero on the error states.
+    Eigen::Matrix2d position(const Eigen::Matrix<double, 2, n_x>& jx) const {
+        return jx.lazyProduct(m_xx).lazyProduct(jx.transpose());
+    }
+    // J P e_k for the source's error state k, and the error states' own block.
+    Eigen::Vector2d position_cross(const Eigen::Matrix<double, 2, n_x>& jx, int k) const { return jx * m_xe.col(k); }
+    const Eigen::Matrix<double, K, K>& errors() const noexcept { return m_ee; }
+
+private:
+    template <class M>
+    Cols gather(const M& xa) const {
+        Cols c;
+        for (int k = 0; k < K; ++k) c.col(k) = xa.col(m_error[static_cast<std::size_t>(k)]);
+        return c;
+    }
+    Eigen::Matrix<double, K, 1> gather_d(const Eigen::Matrix<double, n_a, 1>& d) const {
+        Eigen::Matrix<double, K, 1> r;
+        for (int k = 0; k < K; ++k) r(k) = d(m_error[static_cast<std::size_t>(k)]);
+        return r;
+    }
+
+    std::array<Eigen::Index, K> m_error;
+    Eigen::Matrix<double, n_x, n_x> m_xx;
+    Cols m_xe;
+    Eigen::Matrix<double, K, K> m_ee;
+    Eigen::Matrix<double, G, G> m_s;
+    bool m_noisy = false;
+};
 
 // One step's transition: Phi = E^2 with E = exp(A dt/2); the noise of any stationary covariance
 // S of the Gauss-Markov states from the same E (Q_d is linear in W). M: the matrix type (13 x 13
@@ -428,6 +681,186 @@ Matrix jacobian(const AscentSimulator& sim, const AtmosphereField& atm, double l
     return a;
 }
 
+// The Jacobian by forward-mode differentiation of the simulator's own right-hand side
+// (detail::balloon_rates on Dual numbers; docs/dispersion.md, "The analytic Jacobian"). Only what is
+// not a formula is differenced: the atmosphere field's gradient in altitude, latitude and longitude
+// (an interpolation of data: central differences of the field alone, 1 m and 1e-5 deg as before), the
+// sun's elevation in latitude and longitude (two more evaluations of the cache's hour angle, 1e-4 deg)
+// and the WGS84 radii in latitude.
+// The dual numbers carry 12 of the 13 inputs: the wind errors du, dv enter the right-hand side only in
+// Eq. (1), dlat/dt = (v + dv) / (M + z), dlon/dt = (u + du) / ((N + z) cos lat), so their two entries are
+// set from that formula (dual_jacobian) and the gradient is one SIMD packet shorter (6 of 2, no scalar
+// tail; about a quarter faster per operation than 13 wide in a micro-benchmark).
+constexpr int n_dual = static_cast<int>(count) - 1;
+// The dual input of augmented state j (-1 for du and dv).
+constexpr int dual_index(std::size_t j) {
+    if (j < physical::count) return static_cast<int>(j);
+    if (j == du || j == dv) return -1;
+    return static_cast<int>(j) - 2;
+}
+using D = Dual<n_dual>;
+
+detail::RateInputs<D> dual_inputs(const AscentSimulator& sim, const AtmosphereField& atm, double launch_time_s,
+                                  const AtmosphereSample& surface, const PhysicalState& state, double time_s,
+                                  SunCache* sun) {
+    const double z = state[physical::altitude], lat = state[physical::lat], lon = state[physical::lon];
+    const double t_abs = launch_time_s + time_s;
+    const AtmosphereSample a0 = atm.at(lat, lon, z, t_abs);
+    // (f(+h) - f(-h)) / 2h of the five fields; one-sided where one side leaves the field (the bottom of a
+    // forecast profile at the launch altitude).
+    using Sample5 = Eigen::Matrix<double, 5, 1>;
+    const auto as_vector = [](const AtmosphereSample& a) {
+        return Sample5(a.u_m_s, a.v_m_s, a.temperature_k, a.pressure_pa, a.density_kg_m3);
+    };
+    const auto field_gradient = [&](double dz, double dlat, double dlon) -> Sample5 {
+        const auto at = [&](double s) -> std::optional<Sample5> {
+            try {
+                return as_vector(atm.at(lat + s * dlat, lon + s * dlon, z + s * dz, t_abs));
+            } catch (const DataError&) {
+                return std::nullopt;
+            }
+        };
+        const double h = dz + dlat + dlon;
+        const std::optional<Sample5> up = at(1.0), dn = at(-1.0);
+        if (up && dn) return (*up - *dn) / (2.0 * h);
+        if (up) return (*up - as_vector(a0)) / h;
+        if (dn) return (as_vector(a0) - *dn) / h;
+        return Sample5::Zero();
+    };
+    const Sample5 g_z = field_gradient(1.0, 0.0, 0.0), g_lat = field_gradient(0.0, 1e-5, 0.0),
+                  g_lon = field_gradient(0.0, 0.0, 1e-5);
+    const Sample5 v0 = as_vector(a0);
+    std::array<D, 5> base;
+    for (int i = 0; i < 5; ++i) {
+        base[static_cast<std::size_t>(i)] = D(v0(i));
+        base[static_cast<std::size_t>(i)].d(physical::altitude) = g_z(i);
+        base[static_cast<std::size_t>(i)].d(physical::lat) = g_lat(i);
+        base[static_cast<std::size_t>(i)].d(physical::lon) = g_lon(i);
+    }
+    // The errors as the Monte Carlo adds them (ErrorDrawField): u + du, v + dv, T + dT, p + dp, the
+    // density from the perturbed p and T.
+    detail::RateInputs<D> in;
+    const D t_err = base[2] + D::input(0.0, dual_index(dt)), p_err = base[3] + D::input(0.0, dual_index(dp));
+    in.air.u_m_s = base[0];  // + du, + dv: dual_jacobian
+    in.air.v_m_s = base[1];
+    in.air.temperature_k = t_err;
+    in.air.pressure_pa = p_err;
+    in.air.density_kg_m3 = base[4] * (p_err / base[3]) * (base[2] / t_err);
+    in.altitude_m = D::input(z, physical::altitude);
+    in.v_up_m_s = D::input(state[physical::v_up], physical::v_up);
+    in.t_gas_k = D::input(state[physical::t_gas], physical::t_gas);
+    in.t_film_k = D::input(state[physical::t_film], physical::t_film);
+    in.gas_mass_kg = D::input(state[physical::gas_mass], physical::gas_mass);
+    in.lat_deg = D::input(lat, physical::lat);
+    in.lon_deg = D::input(lon, physical::lon);
+    in.surface_pressure_pa = D::input(surface.pressure_pa, dual_index(dp_surface));
+    in.ground_temperature_k = D::input(surface.temperature_k, dual_index(dt_surface));
+    if (sim.options().thermal != ThermalMode::air) {
+        SunCache own;
+        SunCache& cache = sun != nullptr ? *sun : own;
+        const SunPosition s0 = cache.at(lat, lon, t_abs);
+        constexpr double h = 1e-4;
+        in.sun_elevation_rad = D(s0.elevation_rad);
+        in.sun_elevation_rad.d(physical::lat) =
+            (cache.at(lat + h, lon, t_abs).elevation_rad - cache.at(lat - h, lon, t_abs).elevation_rad) / (2.0 * h);
+        in.sun_elevation_rad.d(physical::lon) =
+            (cache.at(lat, lon + h, t_abs).elevation_rad - cache.at(lat, lon - h, t_abs).elevation_rad) / (2.0 * h);
+        in.sun_distance_factor = s0.distance_factor;
+    }
+    return in;
+}
+
+Matrix dual_jacobian(const AscentSimulator& sim, const AtmosphereField& atm, double launch_time_s,
+                     const AtmosphereSample& surface, const PhysicalState& state, double time_s, bool venting,
+                     SunCache* sun) {
+    const detail::RateInputs<D> in = dual_inputs(sim, atm, launch_time_s, surface, state, time_s, sun);
+    const detail::Rates<D> r =
+        detail::balloon_rates(sim.balloon(), sim.options().thermal, venting, sim.balloon().launch_altitude_m, in);
+    Matrix a = Matrix::Zero();
+    const std::array<const D*, physical::count> rows{&r.dz, &r.dvz, &r.dt_gas, &r.dt_film, &r.dm, &r.dlat, &r.dlon};
+    for (std::size_t i = 0; i < physical::count; ++i)
+        for (std::size_t j = 0; j < count; ++j)
+            if (dual_index(j) >= 0)
+                a(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(j)) = rows[i]->d(dual_index(j));
+    // Eq. (1): d(dlat/dt)/d(dv) = 1 / (M + z), d(dlon/dt)/d(du) = 1 / ((N + z) cos lat), in degrees per metre.
+    a(physical::lat, dv) = 1.0 / metres_per_degree_lat(state[physical::lat], state[physical::altitude]);
+    a(physical::lon, du) = 1.0 / metres_per_degree_lon(state[physical::lat], state[physical::altitude]);
+    return a;
+}
+
+// u of the saltation matrix S = I + u grad_g^T: (f+ - f-) / (grad_g . f- + dg/dt).
+Eigen::VectorXd saltation_column(const Eigen::VectorXd& f_minus, const Eigen::VectorXd& f_plus,
+                                 const Eigen::RowVectorXd& grad_g, double dg_dt) {
+    const double rate = grad_g.dot(f_minus) + dg_dt;
+    if (!(rate > 0.0))
+        throw DataError(fmt::format(
+            "LinCov: the mode switch is not a transversal crossing (dg/dt = {:g} along the nominal before it)", rate));
+    return (f_plus - f_minus) / rate;
+}
+
+}  // namespace
+
+Eigen::MatrixXd saltation_matrix(const Eigen::VectorXd& f_minus, const Eigen::VectorXd& f_plus,
+                                 const Eigen::RowVectorXd& grad_g, double dg_dt) {
+    if (f_minus.size() != f_plus.size() || f_minus.size() != grad_g.size())
+        throw DataError("LinCov saltation: f-, f+ and grad g must have one size");
+    const auto n = f_minus.size();
+    return Eigen::MatrixXd::Identity(n, n) + saltation_column(f_minus, f_plus, grad_g, dg_dt) * grad_g;
+}
+
+namespace {
+
+// The design-volume event of the nominal ascent (docs/dispersion.md, "The venting phase"): the guard
+// g = M - M_cap = M - p_a V_max / (R_g T_g) (zero when the gas just fills the design volume; the
+// simulator's own test, AscentSimulator::overfull), its gradient in the augmented state (Dual), its
+// explicit rate in time (the field's time dependence at a fixed place, central differences over
+// +-30 s), and the right-hand sides of the two modes there: u of S = I + u grad_g^T.
+struct EventTerms {
+    Eigen::Matrix<double, count, 1> u, grad_g;
+};
+
+EventTerms event_terms(const AscentSimulator& sim, const AtmosphereField& atm, double launch_time_s,
+                       const AtmosphereSample& surface, const PhysicalState& state, double time_s, SunCache* sun) {
+    const Balloon& b = sim.balloon();
+    const bool thermal_off = sim.options().thermal == ThermalMode::air;
+    const double v_max = b.design_volume_m3, r_gas = b.gas.r_j_kg_k;
+    const detail::RateInputs<D> in = dual_inputs(sim, atm, launch_time_s, surface, state, time_s, sun);
+    const D t_gas = thermal_off ? in.air.temperature_k : in.t_gas_k;
+    const D g = in.gas_mass_kg - in.air.pressure_pa * v_max / (r_gas * t_gas);
+    const auto guard_at = [&](double t) -> std::optional<double> {
+        try {
+            const AtmosphereSample a =
+                atm.at(state[physical::lat], state[physical::lon], state[physical::altitude], launch_time_s + t);
+            const double tg = thermal_off ? a.temperature_k : state[physical::t_gas];
+            return state[physical::gas_mass] - a.pressure_pa * v_max / (r_gas * tg);
+        } catch (const DataError&) {
+            return std::nullopt;
+        }
+    };
+    constexpr double h = 30.0;
+    const std::optional<double> up = guard_at(time_s + h), dn = guard_at(time_s - h);
+    const double dg_dt = up && dn ? (*up - *dn) / (2.0 * h) : 0.0;
+    Eigen::VectorXd f_minus = Eigen::VectorXd::Zero(count), f_plus = Eigen::VectorXd::Zero(count);
+    const PhysicalState rm = sim.rate(atm, launch_time_s, surface, state, time_s, false, sun);
+    const PhysicalState rp = sim.rate(atm, launch_time_s, surface, state, time_s, true, sun);
+    for (std::size_t i = 0; i < physical::count; ++i) {
+        f_minus(static_cast<Eigen::Index>(i)) = rm[i];
+        f_plus(static_cast<Eigen::Index>(i)) = rp[i];
+    }
+    EventTerms e;
+    e.grad_g.setZero();  // g does not depend on the wind errors
+    for (std::size_t j = 0; j < count; ++j)
+        if (dual_index(j) >= 0) e.grad_g(static_cast<Eigen::Index>(j)) = g.d(dual_index(j));
+    e.u = saltation_column(f_minus, f_plus, e.grad_g.transpose(), dg_dt);
+    return e;
+}
+
+// S P S^T for S = I + u v^T, P symmetric: P + u (P v)^T + (P v) u^T + (v^T P v) u u^T.
+Matrix saltate(const Matrix& p, const Eigen::Matrix<double, count, 1>& u, const Eigen::Matrix<double, count, 1>& v) {
+    const Eigen::Matrix<double, count, 1> pv = p * v;
+    return p + u * pv.transpose() + pv * u.transpose() + v.dot(pv) * (u * u.transpose());
+}
+
 }  // namespace
 
 DiscreteStep discrete_step(Eigen::MatrixXd a, const std::vector<std::size_t>& gm, const std::vector<double>& length_m,
@@ -439,6 +872,17 @@ DiscreteStep discrete_step(Eigen::MatrixXd a, const std::vector<std::size_t>& gm
 Matrix rhs_jacobian(const AscentSimulator& simulator, const AtmosphereField& atmosphere, double launch_time_s,
                     const AtmosphereSample& surface, const PhysicalState& state, double time_s, bool venting,
                     SunCache* sun) {
+    // Thermal model off and venting: the gas temperature's rate is a difference of the field along the
+    // path (AscentSimulator), so its derivative in altitude would be a second difference: that case keeps
+    // the difference Jacobian.
+    if (simulator.options().thermal == ThermalMode::air && venting)
+        return jacobian(simulator, atmosphere, launch_time_s, surface, state, time_s, venting, true, sun);
+    return dual_jacobian(simulator, atmosphere, launch_time_s, surface, state, time_s, venting, sun);
+}
+
+Matrix rhs_jacobian_differences(const AscentSimulator& simulator, const AtmosphereField& atmosphere,
+                                double launch_time_s, const AtmosphereSample& surface, const PhysicalState& state,
+                                double time_s, bool venting, SunCache* sun) {
     return jacobian(simulator, atmosphere, launch_time_s, surface, state, time_s, venting, true, sun);
 }
 
@@ -510,19 +954,27 @@ LinCovPlan::LinCovPlan(const AscentSimulator& simulator, const AtmosphereField& 
     const AtmosphereSample surface =
         forecast.at(b.launch_lat_deg, b.launch_lon_deg, b.launch_altitude_m, launch_time_s);
     m_thermal = so.thermal != ThermalMode::air;
+    m_propagation = options.propagation;
 
-    // The linearised ascent: up to float or to the first point at the design volume (the venting
-    // mode's switch is not linearised), and while the balloon rises.
+    if (!(options.min_ascent_rate_m_s > 0.0))
+        throw DataError(
+            fmt::format("the LinCov ascent-rate floor must be > 0 m/s, not {}", options.min_ascent_rate_m_s));
+    // The linearised ascent: while the balloon rises, through the design-volume event (its saltation
+    // matrix) and the venting phase, up to where the ascent rate falls below the floor into float.
+    const std::optional<TrajectoryPoint>& event = m_nominal.venting_start;
+    const double t_event = event ? event->time_s : std::numeric_limits<double>::infinity();
+    const auto venting_at = [&](const TrajectoryPoint& p) { return p.time_s > t_event; };
     std::size_t last = 0;  // one past the last point used
     bool lifted = false;
     std::string end;
     for (; last < pts.size(); ++last) {
         const auto& p = pts[last];
-        if (p.volume_m3 >= b.design_volume_m3) {
+        if (venting_at(p) && !(p.v_up_m_s >= options.min_ascent_rate_m_s)) {
             end = fmt::format(
-                "the envelope reaches its design volume at {:.0f} m and vents into float above it; the "
-                "venting phase is not linearised",
-                p.altitude_m);
+                "above it the ascent rate falls below {:g} m/s as the balloon decelerates into float{}, where a "
+                "fixed altitude has no linear response (the position error dE - (V_E/Vz) dz grows as 1/Vz)",
+                options.min_ascent_rate_m_s,
+                m_nominal.reached_float ? fmt::format(" (at {:.0f} m)", m_nominal.float_altitude_m) : "");
             break;
         }
         if (p.v_up_m_s > 0.0) lifted = true;
@@ -536,19 +988,67 @@ LinCovPlan::LinCovPlan(const AscentSimulator& simulator, const AtmosphereField& 
                                  : fmt::format("the simulation ended there: {}", m_nominal.stop_reason);
     if (last < 2) throw DataError(fmt::format("LinCov: the nominal ascent does not rise ({})", end));
     m_last = last;
-    m_note = fmt::format("LinCov along the nominal ascent every {} s up to {:.0f} m: {}", options.step_s,
-                         pts[last - 1].altitude_m, end);
+    const bool through_event = event && last > 0 && pts[last - 1].time_s > t_event;
+    m_note = fmt::format("LinCov along the nominal ascent every {} s up to {:.0f} m{}: {}", options.step_s,
+                         pts[last - 1].altitude_m,
+                         through_event ? fmt::format(" (the envelope reaches its design volume at {:.0f} m: the "
+                                                     "switch into venting by its saltation matrix, the venting "
+                                                     "phase linearised)",
+                                                     event->altitude_m)
+                                       : "",
+                         end);
     // One sun cache for every right-hand side of the ascent: its orbital terms once per 10 min of
     // flight, not once per difference (the values are those of a fresh cache).
     SunCache sun;
-    auto jac = [&](std::size_t k) {
-        return lincov::rhs_jacobian(sim, forecast, launch_time_s, surface, physical_state(pts[k]), pts[k].time_s, false,
-                                    &sun);
+    const bool differences = options.jacobian == LinCovJacobian::central_differences;
+    auto jac_at = [&](const TrajectoryPoint& p, bool venting) {
+        Matrix a = differences ? lincov::rhs_jacobian_differences(sim, forecast, launch_time_s, surface,
+                                                                  physical_state(p), p.time_s, venting, &sun)
+                               : lincov::rhs_jacobian(sim, forecast, launch_time_s, surface, physical_state(p),
+                                                      p.time_s, venting, &sun);
+        // The structure the block propagation relies on: the error states' rows are zero (their dynamics,
+        // the Gauss-Markov decay, is set per step from the error models).
+        if (!a.bottomRows<lincov::n_a>().isZero())
+            throw DataError(fmt::format("LinCov: the Jacobian at {:.0f} s has rates of the error states", p.time_s));
+        return a;
     };
-    Matrix a_prev = jac(0);
+    m_steps.reserve(last + 1);
+    Matrix a_prev = jac_at(pts[0], venting_at(pts[0]));
     for (std::size_t k = 0; k + 1 < last; ++k) {
-        const Matrix a_next = jac(k + 1);
-        m_a_mid.push_back(0.5 * (a_prev + a_next));
+        const TrajectoryPoint& p = pts[k];
+        const TrajectoryPoint& q = pts[k + 1];
+        const Matrix a_next = jac_at(q, venting_at(q));
+        if (event && p.time_s <= t_event && t_event < q.time_s) {
+            // The step holds the event: up to it in the ascent mode, the saltation, on in the venting mode.
+            const TrajectoryPoint& e = *event;
+            if (e.time_s > p.time_s) {
+                Step before;
+                before.a_mid = 0.5 * (a_prev + jac_at(e, false));
+                before.dt_s = e.time_s - p.time_s;
+                before.dz_m = e.altitude_m - p.altitude_m;
+                before.point = k + 1;
+                before.ends_at_point = false;
+                m_steps.push_back(before);
+            }
+            const lincov::EventTerms terms =
+                lincov::event_terms(sim, forecast, launch_time_s, surface, physical_state(e), e.time_s, &sun);
+            Step after;
+            after.a_mid = 0.5 * (jac_at(e, true) + a_next);
+            after.dt_s = q.time_s - e.time_s;
+            after.dz_m = q.altitude_m - e.altitude_m;
+            after.point = k + 1;
+            after.saltation = true;
+            after.u = terms.u;
+            after.v = terms.grad_g;
+            m_steps.push_back(after);
+        } else {
+            Step st;
+            st.a_mid = 0.5 * (a_prev + a_next);
+            st.dt_s = q.time_s - p.time_s;
+            st.dz_m = q.altitude_m - p.altitude_m;
+            st.point = k + 1;
+            m_steps.push_back(st);
+        }
         a_prev = a_next;
     }
 }
@@ -595,14 +1095,12 @@ LinCovResult LinCovPlan::propagate(const PropagationModels& models) const {
 
     const std::vector<std::size_t> gm{lincov::du, lincov::dv, lincov::dt, lincov::dp};
     const std::vector<double> lengths{models.u.z_m, models.v.z_m, models.t.z_m, models.p.z_m};
-    auto add_row = [&](std::size_t k) {
+    // The row at point k from each source's position covariance c[s] (J P_s J^T; c[gas] from the gas
+    // column here) and, at the last row, the wind source's J P e_du, J P e_dv and its (du, dv) block.
+    auto add_row = [&](std::size_t k, std::array<Eigen::Matrix2d, 5>& c, const Eigen::Vector2d& j_du,
+                       const Eigen::Vector2d& j_dv, const Eigen::Matrix2d& wind_states) {
         const TrajectoryPoint& p = pts[k];
-        if (!(p.v_up_m_s > 0.0)) return;
-        std::array<Eigen::Matrix2d, 5> c;
-        const Eigen::Matrix<double, 2, lincov::count> j = position_map(p);
-        for (std::size_t s = 0; s < sources.size(); ++s)
-            if (s != gas) c[s] = lincov::mul(lincov::mul(j, cov[s]), j.transpose());
-        const Eigen::Vector2d jv = j * gas_column;
+        const Eigen::Vector2d jv = position_map(p) * gas_column;
         c[gas] = jv * jv.transpose();
         if (sources.size() == 5) {
             // T and p together, the cross part shared between the T and p terms.
@@ -618,18 +1116,93 @@ LinCovResult LinCovPlan::propagate(const PropagationModels& models) const {
         r.terms = {c[0](0, 0), c[1](0, 0), c[2](0, 0), c[3](0, 0), c[0](1, 1), c[1](1, 1),
                    c[2](1, 1), c[3](1, 1), c[0](0, 1), c[1](0, 1), c[2](0, 1), c[3](0, 1)};
         out.rows.push_back(r);
+        if (k + 1 == m_last) {
+            // The float phase's start: cov(E, N; du, dv) of the wind source and the wind states' own covariance.
+            Eigen::Matrix4d e = Eigen::Matrix4d::Zero();
+            e(0, 0) = r.terms.var_east_m2();
+            e(1, 1) = r.terms.var_north_m2();
+            e(0, 1) = e(1, 0) = r.terms.cov_east_north_m2();
+            e.block<2, 1>(0, 2) = j_du;
+            e.block<2, 1>(0, 3) = j_dv;
+            e.block<1, 2>(2, 0) = j_du.transpose();
+            e.block<1, 2>(3, 0) = j_dv.transpose();
+            e.bottomRightCorner<2, 2>() = 0.5 * (wind_states + wind_states.transpose());
+            out.end_position_wind_cov = e;
+        }
     };
-    add_row(0);
-    for (std::size_t k = 0; k + 1 < m_last; ++k) {
-        const lincov::StepTransition<Matrix, static_cast<int>(lincov::n_gm)> step(
-            m_a_mid[k], gm, lengths, pts[k + 1].altitude_m - pts[k].altitude_m, pts[k + 1].time_s - pts[k].time_s);
+    if (m_propagation == LinCovPropagation::blocks) {
+        // Each source on its own states (docs/dispersion.md, "The propagation on the structure of A"): the
+        // wind on (du, dv), p on (dp, dp_s), T on (dT, dT_s), T and p jointly on all four; the Gauss-Markov
+        // states first.
+        using Pair = lincov::SourceBlocks<2, 2>;
+        using Single = lincov::SourceBlocks<2, 1>;
+        using Joint = lincov::SourceBlocks<4, 2>;
+        constexpr Eigen::Index e_du = 0, e_dv = 1, e_dt = 2, e_dp = 3, e_dts = 4, e_dps = 5;
+        Pair wind(cov[0], {e_du, e_dv}, sources[0].stationary);
+        Single pressure(cov[1], {e_dp, e_dps}, sources[1].stationary);
+        Single temperature(cov[2], {e_dt, e_dts}, sources[2].stationary);
+        std::optional<Joint> joint;
+        if (sources.size() == 5)
+            joint.emplace(cov[4], std::array<Eigen::Index, 4>{e_dt, e_dp, e_dts, e_dps}, sources[4].stationary);
+        const std::array<double, lincov::n_gm> z{models.u.z_m, models.v.z_m, models.t.z_m, models.p.z_m};
+        auto row = [&](std::size_t k) {
+            if (!(pts[k].v_up_m_s > 0.0)) return;
+            const Eigen::Matrix<double, 2, physical::count> jx =
+                position_map(pts[k]).leftCols<static_cast<int>(physical::count)>();
+            std::array<Eigen::Matrix2d, 5> c;
+            c[0] = wind.position(jx);
+            c[1] = pressure.position(jx);
+            c[2] = temperature.position(jx);
+            if (joint) c[4] = joint->position(jx);
+            add_row(k, c, wind.position_cross(jx, 0), wind.position_cross(jx, 1), wind.errors());
+        };
+        row(0);
+        for (const Step& st : m_steps) {
+            if (st.saltation) {
+                // The design-volume event: dX+ = S dX-, S = I + u v^T (u on the physical states: f+ - f-).
+                wind.saltate(st.u, st.v);
+                pressure.saltate(st.u, st.v);
+                temperature.saltate(st.u, st.v);
+                if (joint) joint->saltate(st.u, st.v);
+                gas_column += st.u * st.v.dot(gas_column);
+            }
+            const lincov::BlockStep step = lincov::block_step(st.a_mid, z, st.dz_m, st.dt_s);
+            wind.step(step);
+            pressure.step(step);
+            temperature.step(step);
+            if (joint) joint->step(step);
+            gas_column = step.phi.apply(gas_column);
+            if (st.ends_at_point) row(st.point);
+        }
+        return out;
+    }
+    auto row = [&](std::size_t k) {
+        if (!(pts[k].v_up_m_s > 0.0)) return;
+        const Eigen::Matrix<double, 2, lincov::count> j = position_map(pts[k]);
+        std::array<Eigen::Matrix2d, 5> c;
+        for (std::size_t s = 0; s < sources.size(); ++s)
+            if (s != gas) c[s] = lincov::mul(lincov::mul(j, cov[s]), j.transpose());
+        const Matrix& w = cov[0];
+        add_row(k, c, j * w.col(lincov::du), j * w.col(lincov::dv),
+                w.block<2, 2>(static_cast<Eigen::Index>(lincov::du), static_cast<Eigen::Index>(lincov::du)));
+    };
+    row(0);
+    for (const Step& st : m_steps) {
+        if (st.saltation) {
+            // The design-volume event: dX+ = S dX-, S = I + u v^T.
+            for (std::size_t s = 0; s < sources.size(); ++s)
+                if (s != gas) cov[s] = lincov::saltate(cov[s], st.u, st.v);
+            gas_column += st.u * st.v.dot(gas_column);
+        }
+        const lincov::StepTransition<Matrix, static_cast<int>(lincov::n_gm)> step(st.a_mid, gm, lengths, st.dz_m,
+                                                                                  st.dt_s);
         for (std::size_t s = 0; s < sources.size(); ++s) {
             if (s == gas) continue;
             cov[s] = step.congruence(cov[s]);
             if (!sources[s].stationary.isZero()) cov[s] += step.noise(sources[s].stationary);
         }
         gas_column = step.apply(gas_column);
-        add_row(k + 1);
+        if (st.ends_at_point) row(st.point);
     }
     return out;
 }

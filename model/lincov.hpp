@@ -62,35 +62,79 @@ DiscreteStep discrete_step(Eigen::MatrixXd a, const std::vector<std::size_t>& gm
                            const Eigen::MatrixXd& stationary, double ds_m, double dt_s);
 
 /// The Jacobian of the simulator's right-hand side in the augmented state at one nominal point
-/// (Gauss-Markov rows left zero: discrete_step sets them). Analytic: the altitude row (dz/dt = Vz)
-/// and the wind-error columns (dlat/dt = v/(M + z), dlon/dt = u/((N + z) cos lat), in deg/s);
-/// central differences of AscentSimulator::rate for the rest, the errors applied as the Monte
-/// Carlo applies them (model::ErrorDrawField: density from the perturbed p and T). `sun`: a cache
-/// shared across calls (AscentSimulator::rate), or nullptr.
+/// (Gauss-Markov rows left zero: discrete_step sets them), the errors applied as the Monte Carlo
+/// applies them (model::ErrorDrawField: density from the perturbed p and T). Analytic: forward-mode
+/// differentiation (model/dual.hpp) of the right-hand side the simulator integrates
+/// (model/ascent_rates.hpp); differenced are only the atmosphere field's gradient (altitude,
+/// latitude, longitude), the sun's elevation in latitude and longitude and the WGS84 radii
+/// (docs/dispersion.md, "The analytic Jacobian"). With the thermal model off in venting mode, the
+/// difference Jacobian (rhs_jacobian_differences). `sun`: a cache shared across calls
+/// (AscentSimulator::rate), or nullptr.
 Matrix rhs_jacobian(const AscentSimulator& simulator, const AtmosphereField& atmosphere, double launch_time_s,
                     const AtmosphereSample& surface, const PhysicalState& state, double time_s, bool venting,
                     SunCache* sun = nullptr);
+
+/// The Jacobian as LinCov took it before the analytic one (LinCovJacobian::central_differences): the
+/// altitude row and the wind-error columns analytic, central differences of AscentSimulator::rate for
+/// every other column (22 evaluations of the right-hand side).
+Matrix rhs_jacobian_differences(const AscentSimulator& simulator, const AtmosphereField& atmosphere,
+                                double launch_time_s, const AtmosphereSample& surface, const PhysicalState& state,
+                                double time_s, bool venting, SunCache* sun = nullptr);
 
 /// The same Jacobian entirely by central differences (for the tests).
 Matrix rhs_jacobian_numeric(const AscentSimulator& simulator, const AtmosphereField& atmosphere, double launch_time_s,
                             const AtmosphereSample& surface, const PhysicalState& state, double time_s, bool venting);
 
+/// The saltation matrix of a mode switch at the event g(x, t) = 0 (docs/dispersion.md, "The venting
+/// phase"): S = I + (f+ - f-) grad_g^T / (grad_g . f- + dg/dt), f- and f+ the right-hand sides of the
+/// two modes at the event, so that dX just after the switch = S dX just before it (to first order, the
+/// event's time moved by the errors). Throws DataError when the crossing is not transversal
+/// (grad_g . f- + dg/dt <= 0).
+Eigen::MatrixXd saltation_matrix(const Eigen::VectorXd& f_minus, const Eigen::VectorXd& f_plus,
+                                 const Eigen::RowVectorXd& grad_g, double dg_dt = 0.0);
+
 }  // namespace lincov
+
+/// How LinCov takes the Jacobian of the right-hand side at each point.
+enum class LinCovJacobian {
+    analytic,             ///< lincov::rhs_jacobian (the default)
+    central_differences,  ///< lincov::rhs_jacobian_differences (the previous path; kept for the tests)
+};
+
+/// How LinCov propagates the covariance along the ascent (docs/dispersion.md, "The propagation on
+/// the structure of A"); both give the same rows to rounding (test LinCovPlan.BlockPropagation*).
+enum class LinCovPropagation {
+    blocks,  ///< each source on its own states, on the block structure of A and Phi (the default)
+    dense,   ///< every source on the 13 augmented states (the previous path; kept for the tests)
+};
 
 struct LinCovOptions {
     /// Covariance step along the nominal ascent, s (> 0). The nominal ascent is written at this
     /// step; the per-step transition is exact for a frozen Jacobian, so the error is that of
     /// holding A for one step (docs/dispersion.md gives the measured convergence).
     double step_s = 10.0;
+    LinCovJacobian jacobian = LinCovJacobian::analytic;
+    /// The floor of the ascent rate, m/s (> 0), for the position at a fixed altitude after the
+    /// design-volume event: dE_h = dE - (V_E/Vz) dz grows without bound as the balloon decelerates
+    /// into float, and a fixed altitude near float is reached by some perturbed balloons and not by
+    /// others. The rows end at the first point after the event with Vz below it.
+    double min_ascent_rate_m_s = 1.0;
+    LinCovPropagation propagation = LinCovPropagation::blocks;
 };
 
 /// LinCov of one ascent. `rows` start at the first point with Vz > 0 and end where the ascent
-/// ends for the linearisation: at float or where the envelope reaches its design volume (the
-/// venting phase is not linearised), said in `note`.
+/// ends for the linearisation: through the design-volume event (its saltation matrix) and the
+/// venting phase, up to where the ascent rate falls below LinCovOptions::min_ascent_rate_m_s into
+/// float, or where the ascent ends, said in `note`.
 struct LinCovResult {
     Trajectory nominal;               ///< the nominal ascent at options.step_s
     std::vector<DispersionRow> rows;  ///< per-source terms: wind (u, v), p, T, gas mass
     std::string note;
+    /// The covariance of (E, N, du, dv) at the last row (m, m, m/s, m/s), where a float phase
+    /// starts: the position block is that row's (every source), the rest the wind source's (the only
+    /// one that drives the wind-error states du, dv: the wind error at the balloon's altitude).
+    /// nullopt when the last point propagated is not a row (Vz <= 0 there).
+    std::optional<Eigen::Matrix4d> end_position_wind_cov;
 };
 
 /// The nominal ascent and the simulator's Jacobians along it, computed once; propagate() then
@@ -105,10 +149,21 @@ public:
     const Trajectory& nominal() const noexcept { return m_nominal; }
 
 private:
+    /// One covariance step: from a point (or the event) to the next, with the mean of its two ends'
+    /// Jacobians; at the design-volume event first the saltation S = I + u v^T.
+    struct Step {
+        lincov::Matrix a_mid;
+        double dt_s = 0.0, dz_m = 0.0;
+        std::size_t point = 0;  // the nominal point the step ends at
+        bool ends_at_point = true;
+        bool saltation = false;  // apply I + u v^T before the step
+        Eigen::Matrix<double, lincov::count, 1> u, v;
+    };
     Trajectory m_nominal;
-    std::vector<lincov::Matrix> m_a_mid;  // per step: the mean of its two ends' Jacobians
-    std::size_t m_last = 0;               // points used
+    std::vector<Step> m_steps;
+    std::size_t m_last = 0;  // one past the last point used
     bool m_thermal = true;
+    LinCovPropagation m_propagation = LinCovPropagation::blocks;
     std::string m_note;
 };
 
@@ -148,9 +203,9 @@ SigmaBand lincov_sigma_band(const LinCovPlan& plan, const PropagationModels& mod
                             const ParameterUncertainty& uncertainty);
 
 /// How the gas-mass mixture is computed (model/gas_mass_mixture.hpp, docs/dispersion.md "The gas-mass
-/// mixture"): Gauss-Hermite nodes over the gas-mass error (0: none, the LinCov ellipse only).
+/// mixture"): balloons re-flown over the gas-mass error (0: none, the LinCov ellipse only).
 struct GasMassMixtureOptions {
-    int nodes = 16;
+    int nodes = 9;  ///< the re-flown balloons (model::gas_mass_flight_nodes); 0: no mixture
 };
 
 /// lincov_dispersion with the ellipses and, beside each LinCov ellipse, the gas-mass mixture's

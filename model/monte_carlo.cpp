@@ -31,6 +31,17 @@ AtmosphereSample ErrorDrawField::at(double lat_deg, double lon_deg, double altit
     return s;
 }
 
+FieldKinks ErrorDrawField::kinks() const noexcept {
+    FieldKinks k;
+    if (m_draw.axis == ErrorAxis::altitude) {
+        k.altitude_m = m_draw.coordinate;
+    } else {
+        k.time_s = m_draw.coordinate;
+        k.time_offset_s = m_launch_time_s;
+    }
+    return k;
+}
+
 namespace {
 
 // Positions at the asked altitudes, by simulating with output exactly there.
@@ -72,9 +83,17 @@ std::vector<std::optional<std::pair<double, double>>> positions_at(
 MonteCarloResult run_monte_carlo(const AscentSimulator& simulator, const AtmosphereField& forecast,
                                  double launch_time_s, const PropagationModels& models, const DispersionResult& nominal,
                                  const MonteCarloOptions& o) {
+    DispersionResult copy;
+    return run_monte_carlo(
+        simulator, forecast, launch_time_s, models, [&nominal] { return nominal; }, copy, o);
+}
+
+MonteCarloResult run_monte_carlo(const AscentSimulator& simulator, const AtmosphereField& forecast,
+                                 double launch_time_s, const PropagationModels& models,
+                                 const std::function<DispersionResult()>& analytic, DispersionResult& nominal,
+                                 const MonteCarloOptions& o) {
     if (o.runs < 1) throw DataError(fmt::format("the Monte Carlo needs at least one run, not {}", o.runs));
-    if (o.altitudes_m.empty() || nominal.ellipses.size() != o.altitudes_m.size())
-        throw DataError("the Monte Carlo needs the analytic ellipses at the same altitudes as its positions");
+    if (o.altitudes_m.empty()) throw DataError("the Monte Carlo needs at least one altitude for its positions");
     MonteCarloResult r;
     std::string failure;
     std::vector<bool> nominal_reached;
@@ -138,6 +157,14 @@ MonteCarloResult run_monte_carlo(const AscentSimulator& simulator, const Atmosph
     {
         std::vector<std::jthread> threads;  // joined at the end of this block, on every path
         for (int t = 1; t < n_threads; ++t) threads.emplace_back(worker);
+        try {
+            nominal = analytic();
+            if (nominal.ellipses.size() != o.altitudes_m.size())
+                throw DataError("the Monte Carlo needs the analytic ellipses at the same altitudes as its positions");
+        } catch (...) {
+            next = o.runs;  // the other threads finish the run they fly and stop
+            throw;
+        }
         worker();
     }
     if (error) std::rethrow_exception(error);
@@ -231,8 +258,15 @@ std::vector<TargetCoverage> target_coverage(const MonteCarloResult& mc, const Di
         const ProbabilityEstimate p =
             probability_inside(area, row.lat_deg, row.lon_deg, row.altitude_m, row.terms.var_east_m2(),
                                row.terms.var_north_m2(), row.terms.cov_east_north_m2());
-        c.probability = p.probability;
-        c.probability_error = p.error_bound;
+        c.probability = c.probability_gaussian = p.probability;
+        c.probability_error = c.probability_gaussian_error = p.error_bound;
+        if (const auto& m = nominal.ellipses[k].mixture; m && !m->components.empty()) {
+            const ProbabilityEstimate pm =
+                mixture_probability_inside(area, *m, row.lat_deg, row.lon_deg, row.altitude_m);
+            c.probability = pm.probability;
+            c.probability_error = pm.error_bound;
+            c.method = "mixture";
+        }
         out.push_back(c);
     }
     return out;

@@ -23,6 +23,9 @@ public:
     ErrorDrawField(const AtmosphereField& base, const ErrorDraw& draw, double launch_time_s)
         : m_base(base), m_draw(draw), m_launch_time_s(launch_time_s) {}
     AtmosphereSample at(double lat_deg, double lon_deg, double altitude_m, double time_s) const override;
+    /// The draw's samples: the errors are linear between them, so each is a kink (the base field's own
+    /// kinks are not listed).
+    FieldKinks kinks() const noexcept override;
 
 private:
     const AtmosphereField& m_base;
@@ -89,6 +92,16 @@ MonteCarloResult run_monte_carlo(const AscentSimulator& simulator, const Atmosph
                                  double launch_time_s, const PropagationModels& models, const DispersionResult& nominal,
                                  const MonteCarloOptions& options);
 
+/// The same with the analytic dispersion computed by `analytic` on the calling thread while the other
+/// options.threads - 1 threads already fly runs (the runs do not depend on it; only the coverage does);
+/// the calling thread then flies runs too, so that the analytic's time is shared out like a run's. Its
+/// result is moved to `nominal`. Same result as the overload above on any number of threads; an
+/// exception from `analytic` stops the runs and is rethrown.
+MonteCarloResult run_monte_carlo(const AscentSimulator& simulator, const AtmosphereField& forecast,
+                                 double launch_time_s, const PropagationModels& models,
+                                 const std::function<DispersionResult()>& analytic, DispersionResult& nominal,
+                                 const MonteCarloOptions& options);
+
 /// The runs inside a target area at one altitude, beside the analytic probability.
 struct TargetCoverage {
     double altitude_m = 0.0;
@@ -96,9 +109,14 @@ struct TargetCoverage {
     long n_runs = 0;    ///< all runs; a run without any position counts outside
     double inside_frac = 0.0;
     std::array<double, 2> interval_95{};  ///< exact (Clopper-Pearson) 95% interval of inside_frac
-    /// P(inside) for the analytic (LinCov or Eq. 10) Gaussian centred at the nominal position, and the
-    /// bound on its numerical error (model::probability_inside).
+    /// P(inside) of the analytic distribution and the bound on its numerical error: the gas-mass
+    /// mixture's where the ellipse has one (model::mixture_probability_inside; method "mixture"), else the
+    /// analytic (LinCov or Eq. 10) Gaussian centred at the nominal position (model::probability_inside;
+    /// method "gaussian").
     double probability = 0.0, probability_error = 0.0;
+    std::string method = "gaussian";
+    /// The single Gaussian's P(inside) and its error bound, always.
+    double probability_gaussian = 0.0, probability_gaussian_error = 0.0;
 };
 
 struct TargetArea;  // model/target_area.hpp

@@ -34,15 +34,15 @@ OrbitalTerms orbital_terms(double time_s) noexcept {
 
 double hour_of_day_utc(double time_s) noexcept { return (time_s - std::floor(time_s / 86400.0) * 86400.0) / 3600.0; }
 
-// Elevation from the hour angle: sin(el) = sin(lat) sin(decl) + cos(lat) cos(decl) cos(H).
-double elevation_rad(double lat_deg, double lon_deg, double time_s, double eqtime_min, double sin_decl,
+// sin(elevation) from the hour angle: sin(el) = sin(lat) sin(decl) + cos(lat) cos(decl) cos(H), in [-1, 1].
+double sin_elevation(double lat_deg, double lon_deg, double time_s, double eqtime_min, double sin_decl,
                      double cos_decl) noexcept {
     using constants::deg_to_rad;
     const double true_solar_time_min = hour_of_day_utc(time_s) * 60.0 + eqtime_min + 4.0 * lon_deg;
     const double hour_angle = (true_solar_time_min / 4.0 - 180.0) * deg_to_rad;
     const double lat = lat_deg * deg_to_rad;
     const double sin_el = std::sin(lat) * sin_decl + std::cos(lat) * cos_decl * std::cos(hour_angle);
-    return std::asin(std::clamp(sin_el, -1.0, 1.0));
+    return std::clamp(sin_el, -1.0, 1.0);
 }
 
 }  // namespace
@@ -50,7 +50,8 @@ double elevation_rad(double lat_deg, double lon_deg, double time_s, double eqtim
 SunPosition sun_position(double lat_deg, double lon_deg, double time_s) noexcept {
     const OrbitalTerms o = orbital_terms(time_s);
     SunPosition s;
-    s.elevation_rad = elevation_rad(lat_deg, lon_deg, time_s, o.eqtime_min, std::sin(o.decl_rad), std::cos(o.decl_rad));
+    s.sin_elevation = sin_elevation(lat_deg, lon_deg, time_s, o.eqtime_min, std::sin(o.decl_rad), std::cos(o.decl_rad));
+    s.elevation_rad = std::asin(s.sin_elevation);
     s.declination_rad = o.decl_rad;
     s.distance_factor = o.distance_factor;
     return s;
@@ -68,7 +69,8 @@ SunPosition SunCache::at(double lat_deg, double lon_deg, double time_s) noexcept
         m_distance_factor = o.distance_factor;
     }
     SunPosition s;
-    s.elevation_rad = elevation_rad(lat_deg, lon_deg, time_s, m_eqtime_min, m_sin_decl, m_cos_decl);
+    s.sin_elevation = sin_elevation(lat_deg, lon_deg, time_s, m_eqtime_min, m_sin_decl, m_cos_decl);
+    s.elevation_rad = std::asin(s.sin_elevation);
     s.declination_rad = m_decl_rad;
     s.distance_factor = m_distance_factor;
     return s;

@@ -6,6 +6,7 @@ namespace bdisp::model {
 
 struct SunPosition {
     double elevation_rad = 0.0;  ///< above the astronomical horizon (no refraction)
+    double sin_elevation = 0.0;  ///< its sine, as the series gives it (before the asin)
     double declination_rad = 0.0;
     double distance_factor = 1.0;  ///< (mean distance / distance)^2: scales the solar constant
 };

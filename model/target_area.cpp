@@ -131,4 +131,22 @@ ProbabilityEstimate probability_inside(const TargetArea& area, double lat0_deg, 
     return gaussian_probability_in_polygons(to_tangent_plane(area, lat0_deg, lon0_deg, altitude_m), g);
 }
 
+ProbabilityEstimate mixture_probability_inside(const TargetArea& area, const MixtureEllipse& mixture, double lat0_deg,
+                                               double lon0_deg, double altitude_m) {
+    if (mixture.components.empty()) throw DataError("the gas-mass mixture has no component");
+    const std::vector<PlanarPolygon> plane = to_tangent_plane(area, lat0_deg, lon0_deg, altitude_m);
+    ProbabilityEstimate total;
+    double w_sum = 0.0;
+    for (const MixtureEllipse::Component& c : mixture.components) {
+        const PlanarGaussian g{c.mean_east_m, c.mean_north_m, c.var_east_m2, c.var_north_m2, c.cov_east_north_m2};
+        const ProbabilityEstimate p = gaussian_probability_in_polygons(plane, g);
+        total.probability += c.weight * p.probability;
+        total.error_bound += c.weight * p.error_bound;
+        w_sum += c.weight;
+    }
+    total.probability /= w_sum;
+    total.error_bound = total.error_bound / w_sum + mixture.weight_left_out;
+    return total;
+}
+
 }  // namespace bdisp::model

@@ -2,6 +2,7 @@
 // A target area from GeoJSON (Polygon, MultiPolygon, a Feature or FeatureCollection of them),
 // and the probability that a Gaussian position lies inside it.
 
+#include "model/dispersion.hpp"
 #include "model/gaussian_polygon.hpp"
 
 #include <filesystem>
@@ -46,5 +47,13 @@ bool contains(const TargetArea& area, double lat_deg, double lon_deg);
 /// east-north covariance given (m²), evaluated in the tangent plane at the centre.
 ProbabilityEstimate probability_inside(const TargetArea& area, double lat0_deg, double lon0_deg, double altitude_m,
                                        double var_east_m2, double var_north_m2, double cov_east_north_m2);
+
+/// P(position inside the area) for the gas-mass mixture `mixture` (model::add_gas_mass_mixture), whose
+/// components are offsets from the nominal position (lat0, lon0): sum_i w_i P_i / sum_i w_i, each P_i the
+/// polygon integral of node i's Gaussian in the tangent plane at the nominal point (docs/planning.md,
+/// "P(target) of the gas-mass mixture"). error_bound: the weighted sum of the nodes' quadrature bounds
+/// plus the weight of the nodes left out. DataError when the mixture has no component.
+ProbabilityEstimate mixture_probability_inside(const TargetArea& area, const MixtureEllipse& mixture, double lat0_deg,
+                                               double lon0_deg, double altitude_m);
 
 }  // namespace bdisp::model

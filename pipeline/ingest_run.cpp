@@ -1,8 +1,10 @@
 #include "pipeline/ingest_run.hpp"
 
 #include "core/error.hpp"
+#include "core/ordered_queue.hpp"
 #include "core/wire.hpp"
 #include "db/content_hash.hpp"
+#include "db/value_sets.hpp"
 
 #include <fmt/format.h>
 
@@ -27,6 +29,10 @@ struct SiteSlot {
     db::DecodedFile decoded;
     std::string error;
     bool refresh_identity = false;  // skipped by its content hash: store its new quick identity
+    // The decoded values grouped by key with each key's profile assembled alone, made on the
+    // decoding thread so that the writer only writes (db::prepare_value_sets).
+    bool prepared = false;
+    std::vector<db::KeyValueSet> sets;
 };
 
 struct Slot {
@@ -59,9 +65,10 @@ db::SourceFile describe_file(const std::filesystem::path& path, const std::strin
     return f;
 }
 
-// Stats and hashes the file, skips the sites whose ok source matches, decodes it for the others.
+// Stats and hashes the file, skips the sites whose ok source matches, decodes it for the others
+// and, with an assembler, prepares their value sets.
 Slot make_slot(const std::filesystem::path& path, const Known& known, const SitesFileDecoder& decode,
-               const std::string& decode_options) {
+               const std::string& decode_options, const db::ProfileAssembler* assemble) {
     Slot s;
     s.sites.resize(known.size());
     try {
@@ -97,12 +104,18 @@ Slot make_slot(const std::filesystem::path& path, const Known& known, const Site
                 s.sites[k].outcome = d[k].error.empty() ? Outcome::decoded : Outcome::failed;
                 s.sites[k].error = std::move(d[k].error);
                 s.sites[k].decoded = std::move(d[k].decoded);
+                if (assemble && s.sites[k].outcome == Outcome::decoded) {
+                    s.sites[k].sets = db::prepare_value_sets(s.file.path, s.sites[k].decoded, assemble);
+                    s.sites[k].prepared = true;
+                }
             }
         }
     } catch (const std::exception& e) {
         for (auto& site : s.sites) {
             if (site.outcome == Outcome::skipped) continue;
-            site = SiteSlot{Outcome::failed, {}, e.what()};
+            site = SiteSlot{};
+            site.outcome = Outcome::failed;
+            site.error = e.what();
         }
         if (s.file.path.empty()) s.file.path = path.string();
     }
@@ -115,78 +128,35 @@ Slot make_slot(const std::filesystem::path& path, const Known& known, const Site
 class DecodeQueue {
 public:
     DecodeQueue(const std::vector<std::filesystem::path>& files, std::vector<std::size_t> share, const Known& known,
-                const SitesFileDecoder& decode, const IngestOptions& options)
+                const SitesFileDecoder& decode, const IngestOptions& options, const db::ProfileAssembler* assemble)
         : m_files(files),
           m_share(std::move(share)),
           m_known(known),
           m_decode(decode),
           m_options(options),
-          m_slots(m_share.size()),
-          m_window(static_cast<std::size_t>(options.n_threads) * 4) {
-        const std::size_t n_threads = std::min<std::size_t>(static_cast<std::size_t>(options.n_threads),
-                                                            std::max<std::size_t>(m_share.size(), 1));
-        for (std::size_t t = 0; t < n_threads; ++t) m_threads.emplace_back([this] { work(); });
-    }
-    // Stops and joins the workers on every way out, exceptions included.
-    ~DecodeQueue() {
-        {
-            std::lock_guard lock(m_mutex);
-            m_stop = true;
-        }
-        m_window_moved.notify_all();
-        m_threads.clear();  // joins
-    }
-    DecodeQueue(const DecodeQueue&) = delete;
-    DecodeQueue& operator=(const DecodeQueue&) = delete;
+          m_assemble(assemble),
+          // Decoded files wait in memory for their turn: the window bounds how many.
+          m_queue(m_share.size(), static_cast<std::size_t>(std::max(options.n_threads, 1)),
+                  static_cast<std::size_t>(std::max(options.n_threads, 1)) * 4, [this] {
+                      return [this](std::size_t k) {
+                          return make_slot(m_files[m_share[k]], m_known, m_decode, m_options.decode_options,
+                                           m_assemble);
+                      };
+                  }) {}
 
     // The next file of the share, when decoded.
-    Slot take() {
-        Slot s;
-        {
-            std::unique_lock lock(m_mutex);
-            const std::size_t k = m_next_to_take;
-            m_slot_ready.wait(lock, [&] { return m_slots[k].ready; });
-            s = std::move(m_slots[k]);
-            m_slots[k] = Slot{};
-            m_next_to_take = k + 1;
-        }
-        m_window_moved.notify_all();
-        return s;
-    }
+    Slot take() { return m_queue.take(); }
+    // Waits at most `timeout` for the next file; whether take() would not wait.
+    bool wait_ready_for(std::chrono::duration<double> timeout) { return m_queue.wait_ready_for(timeout); }
 
 private:
-    void work() {
-        for (;;) {
-            std::size_t k;
-            {
-                std::unique_lock lock(m_mutex);
-                m_window_moved.wait(lock, [&] { return m_stop || m_next_to_claim < m_next_to_take + m_window; });
-                if (m_stop || m_next_to_claim >= m_share.size()) return;
-                k = m_next_to_claim++;
-            }
-            Slot s = make_slot(m_files[m_share[k]], m_known, m_decode, m_options.decode_options);
-            {
-                std::lock_guard lock(m_mutex);
-                m_slots[k] = std::move(s);
-            }
-            m_slot_ready.notify_all();
-        }
-    }
-
     const std::vector<std::filesystem::path>& m_files;
     const std::vector<std::size_t> m_share;
     const Known& m_known;
     const SitesFileDecoder& m_decode;
     const IngestOptions& m_options;
-    std::vector<Slot> m_slots;
-    const std::size_t m_window;  // decoded files wait in memory for their turn; this bounds how many
-    std::mutex m_mutex;
-    std::condition_variable m_slot_ready;    // a worker finished a slot
-    std::condition_variable m_window_moved;  // the consumer took a slot
-    std::size_t m_next_to_claim = 0;
-    std::size_t m_next_to_take = 0;
-    bool m_stop = false;
-    std::vector<std::jthread> m_threads;
+    const db::ProfileAssembler* m_assemble;  // null: the writer prepares the value sets
+    OrderedQueue<Slot> m_queue;              // last: its workers stop before the members they use
 };
 
 std::string encode_known(const Known& known) {
@@ -344,66 +314,112 @@ IngestSummary ingest_sites(db::Catalog& catalog, const std::vector<db::Site>& si
     IngestProgress progress;
     progress.n_files_total = static_cast<long>(n);
 
-    DecodeQueue queue(files, share_of(0, n_ranks, n), known, decode, options);
-    for (std::size_t i = 0; i < n; ++i) {
-        const int owner = owner_rank(i, n_ranks);
-        Slot s = owner == 0 ? queue.take() : decode_slot(options.peers->receive(owner), i, n_sites, owner);
-
-        const auto write_start = std::chrono::steady_clock::now();
-        bool file_decoded = false, file_used = false;
-        long file_messages = 0;
-        std::vector<std::pair<std::string, std::vector<std::string>>> notes, errors;
-        for (std::size_t k = 0; k < n_sites; ++k) {
-            SiteSlot& site = s.sites[k];
-            if (site.outcome == Outcome::decoded) {
-                file_decoded = true;
-                file_messages = site.decoded.n_messages;
-                if (!site.decoded.values.empty()) file_used = true;
-                notes.emplace_back(sites[k].name, site.decoded.notes);
-                try {
-                    const db::FileIngestResult r =
-                        catalog.ingest_file(sites[k], s.file, site.decoded, assemble, run_id);
-                    ++sum.n_ok;
-                    if (r.replaced) ++sum.n_replaced;
-                    sum.n_values += r.n_values;
-                    for (const auto& key : r.complete_keys) stored_keys[k].insert(key);
-                    for (const auto& key : r.removed_keys) stored_keys[k].erase(key);
-                    for (const auto& inc : r.incomplete) {
-                        incomplete_touched[k].insert(inc.key);
-                        stored_keys[k].erase(inc.key);
-                    }
-                } catch (const DbError&) {
-                    throw;  // the catalog itself is in trouble: stop
-                } catch (const Error& e) {
-                    site.outcome = Outcome::failed;
-                    site.error = e.what();
-                }
-            } else if (site.outcome == Outcome::skipped) {
-                ++sum.n_skipped;
-                if (site.refresh_identity) catalog.refresh_source_identity(sites[k], s.file);
-            }
-            if (site.outcome == Outcome::failed) {
-                ++sum.n_failed;
-                catalog.record_failed(sites[k], s.file, site.decoded.n_messages, site.error, run_id);
-                errors.emplace_back(sites[k].name, std::vector<std::string>{site.error});
-            }
-        }
-        sum.n_messages += file_messages;
-        if (file_decoded) ++sum.n_files_decoded;
-        if (file_used) ++sum.n_files_decoded_used;
-        add_site_texts(notes, n_sites, sum.notes);
-        if (on_file_error) {
-            std::vector<std::string> said;
-            add_site_texts(errors, n_sites, said);
-            for (const auto& e : said) on_file_error(e);
-        }
-        sum.n_profiles_stored = n_stored();
-        sum.writer_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - write_start).count();
-        progress.n_files_done = static_cast<long>(i + 1);
-        progress.n_messages = sum.n_messages;
-        progress.n_profiles = sum.n_profiles_stored;
-        progress.seconds = elapsed();
+    // Files are committed in batches of about batch_seconds (one transaction, a savepoint per file):
+    // a transaction per file cost more than the writes of a small file. The writer waits for the
+    // next decode with the batch open only until the batch is batch_seconds old, then commits and
+    // waits on: the write lock is never held idle for longer (another ingest of the catalog waits
+    // for it), and a slow or hung decode never keeps what was written before it uncommitted.
+    constexpr double batch_seconds = 0.25;
+    auto batch_start = std::chrono::steady_clock::now();
+    auto commit = [&] {
+        if (!catalog.in_batch()) return;
+        const auto t0 = std::chrono::steady_clock::now();
+        catalog.commit_batch();
+        sum.writer_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        progress.n_files_committed = progress.n_files_done;
+        progress.n_messages_committed = progress.n_messages;
+        progress.n_profiles_committed = progress.n_profiles;
         if (on_progress) on_progress(progress);
+    };
+
+    DecodeQueue queue(files, share_of(0, n_ranks, n), known, decode, options, &assemble);
+    auto write_all = [&] {
+        for (std::size_t i = 0; i < n; ++i) {
+            const int owner = owner_rank(i, n_ranks);
+            if (owner != 0) {
+                commit();
+            } else if (catalog.in_batch()) {
+                const double left =
+                    batch_seconds -
+                    std::chrono::duration<double>(std::chrono::steady_clock::now() - batch_start).count();
+                if (left <= 0 || !queue.wait_ready_for(std::chrono::duration<double>(left))) commit();
+            }
+            Slot s = owner == 0 ? queue.take() : decode_slot(options.peers->receive(owner), i, n_sites, owner);
+
+            const auto write_start = std::chrono::steady_clock::now();
+            if (!catalog.in_batch()) {
+                catalog.begin_batch();
+                batch_start = write_start;
+            }
+            bool file_decoded = false, file_used = false;
+            long file_messages = 0;
+            std::vector<std::pair<std::string, std::vector<std::string>>> notes, errors;
+            for (std::size_t k = 0; k < n_sites; ++k) {
+                SiteSlot& site = s.sites[k];
+                if (site.outcome == Outcome::decoded) {
+                    file_decoded = true;
+                    file_messages = site.decoded.n_messages;
+                    if (!site.decoded.values.empty()) file_used = true;
+                    notes.emplace_back(sites[k].name, site.decoded.notes);
+                    try {
+                        const db::FileIngestResult r =
+                            site.prepared
+                                ? catalog.ingest_file(sites[k], s.file, site.decoded, site.sets, assemble, run_id)
+                                : catalog.ingest_file(sites[k], s.file, site.decoded, assemble, run_id);
+                        ++sum.n_ok;
+                        if (r.replaced) ++sum.n_replaced;
+                        sum.n_values += r.n_values;
+                        for (const auto& key : r.complete_keys) stored_keys[k].insert(key);
+                        for (const auto& key : r.removed_keys) stored_keys[k].erase(key);
+                        for (const auto& inc : r.incomplete) {
+                            incomplete_touched[k].insert(inc.key);
+                            stored_keys[k].erase(inc.key);
+                        }
+                    } catch (const DbError&) {
+                        throw;  // the catalog itself is in trouble: stop
+                    } catch (const Error& e) {
+                        site.outcome = Outcome::failed;
+                        site.error = e.what();
+                    }
+                } else if (site.outcome == Outcome::skipped) {
+                    ++sum.n_skipped;
+                    if (site.refresh_identity) catalog.refresh_source_identity(sites[k], s.file);
+                }
+                if (site.outcome == Outcome::failed) {
+                    ++sum.n_failed;
+                    catalog.record_failed(sites[k], s.file, site.decoded.n_messages, site.error, run_id);
+                    errors.emplace_back(sites[k].name, std::vector<std::string>{site.error});
+                }
+            }
+            sum.n_messages += file_messages;
+            if (file_decoded) ++sum.n_files_decoded;
+            if (file_used) ++sum.n_files_decoded_used;
+            add_site_texts(notes, n_sites, sum.notes);
+            if (on_file_error) {
+                std::vector<std::string> said;
+                add_site_texts(errors, n_sites, said);
+                for (const auto& e : said) on_file_error(e);
+            }
+            sum.n_profiles_stored = n_stored();
+            sum.writer_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - write_start).count();
+            progress.n_files_done = static_cast<long>(i + 1);
+            progress.n_messages = sum.n_messages;
+            progress.n_profiles = sum.n_profiles_stored;
+            progress.seconds = elapsed();
+            if (i + 1 == n ||
+                std::chrono::duration<double>(std::chrono::steady_clock::now() - batch_start).count() >= batch_seconds)
+                commit();
+            else if (on_progress)
+                on_progress(progress);
+        }
+    };
+    try {
+        write_all();
+    } catch (const DbError&) {
+        throw;  // the catalog itself is in trouble: the open batch is rolled back
+    } catch (...) {
+        catalog.commit_batch();  // the files written before what failed stay in
+        throw;
     }
     for (std::size_t k = 0; k < n_sites; ++k) {
         const auto all_incomplete = catalog.incomplete_profiles(sites[k].id);
@@ -441,7 +457,7 @@ void serve_decodes(std::vector<std::filesystem::path> files, std::size_t n_sites
         throw DataError(
             fmt::format("rank 0 ingests {} sites, rank {} {}", known.size(), options.peers->rank(), n_sites));
     const std::vector<std::size_t> share = share_of(options.peers->rank(), options.peers->size(), files.size());
-    DecodeQueue queue(files, share, known, decode, options);
+    DecodeQueue queue(files, share, known, decode, options, nullptr);
     for (const std::size_t i : share) options.peers->send(0, encode_slot(i, queue.take()));
 }
 

@@ -1,6 +1,7 @@
 #pragma once
 // Ingesting many files into the catalog: decoding on worker threads, ONE writer (the calling
-// thread) committing one transaction per file and site in sorted path order, so the catalog's
+// thread) writing each file and site in sorted path order (a savepoint per file, files committed
+// in batches of about a quarter of a second), so the catalog's
 // content does not depend on the number of threads or on which decode finishes first. Several
 // sites share one decode of each file. Across processes (MPI ranks, pipeline::Peers) the ranks
 // decode disjoint shares of the files and send what they decoded to rank 0, the one writer.
@@ -62,6 +63,11 @@ struct IngestProgress {
     long n_files_done = 0;
     long n_messages = 0;  ///< messages read in the files decoded so far
     long n_profiles = 0;  ///< distinct profiles stored (complete) so far
+    /// The same counts of the files committed so far (files are committed in batches): what a run
+    /// stopped now leaves in the catalog.
+    long n_files_committed = 0;
+    long n_messages_committed = 0;
+    long n_profiles_committed = 0;
     double seconds = 0.0;
 };
 
@@ -97,6 +103,8 @@ struct IngestSummary {
 /// SQLite stops the run (after the worker threads have stopped) and is rethrown. With
 /// options.peers of more than one process this is rank 0's part (the others run serve_decodes):
 /// the files of other ranks (owner_rank) are received from them instead of decoded here.
+/// `assemble` is called on the decoding threads too (each file's keys alone), so it must be
+/// thread-safe.
 IngestSummary ingest_sites(db::Catalog& catalog, const std::vector<db::Site>& sites,
                            std::vector<std::filesystem::path> files, const SitesFileDecoder& decode,
                            const db::ProfileAssembler& assemble, const IngestOptions& options,

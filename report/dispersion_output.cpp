@@ -45,7 +45,7 @@ void add_coastlines(Figure& f, double lat0, double lon0, const KmBox& box) {
                                                std::string(e.what()).substr(0, 90)));
         return;
     }
-    Series coast{"coastline (GSHHG)", {}, {}, "lines", "lw 1 lc rgb '#8c8c8c'"};
+    Series coast{"coastline (GSHHG)", {}, {}, "lines", "lw 1.5 lc rgb '#a6761d'"};
     for (const auto& line : lines) {
         for (const auto& [lon, lat] : line) {
             const auto [e, n] = east_north_m(lat0, lon0, lat, lon);
@@ -66,6 +66,7 @@ nlohmann::ordered_json ellipse_json(const model::Ellipse& e) {
 
 nlohmann::ordered_json mixture_json(const model::MixtureEllipse& m) {
     return {{"n_nodes", m.n_nodes},
+            {"n_components", m.components.size()},
             {"mean_east_m", m.mean_east_m},
             {"mean_north_m", m.mean_north_m},
             {"sigma_east_m", m.sigma_east_m()},
@@ -340,7 +341,7 @@ std::string monte_carlo_points_csv(const model::MonteCarloResult& mc, const std:
 }
 
 void draw_monte_carlo(const model::MonteCarloResult& mc, const model::DispersionResult& nominal,
-                      const std::filesystem::path& out) {
+                      const std::string& context, const std::filesystem::path& out) {
     std::vector<Figure> panels;
     for (std::size_t k = 0; k < mc.rows.size(); ++k) {
         const auto& row = mc.rows[k];
@@ -381,8 +382,8 @@ void draw_monte_carlo(const model::MonteCarloResult& mc, const model::Dispersion
     const int n = static_cast<int>(panels.size());
     draw(panels,
          Layout{1, n,
-                fmt::format("Monte Carlo check of the analytic dispersion ({} runs, P = {:.4g})", mc.runs.size(),
-                            nominal.probability),
+                fmt::format("{}: Monte Carlo check of the analytic dispersion ({} runs, P = {:.4g})", context,
+                            mc.runs.size(), nominal.probability),
                 std::min(600 * n, 1800), 640},
          out);
 }

@@ -59,8 +59,9 @@ namespace bdisp::report {
 
 /// montecarlo.png/.svg: per asked altitude, the Monte Carlo positions around the nominal one (km)
 /// with the covariance, paper and wind-only ellipses, and the fractions inside (the paper's Figs. 6-7).
+/// `context` (the launch time and lead) heads the image's title.
 void draw_monte_carlo(const model::MonteCarloResult& mc, const model::DispersionResult& nominal,
-                      const std::filesystem::path& out);
+                      const std::string& context, const std::filesystem::path& out);
 
 /// points.csv: run, altitude_m, lat_deg, lon_deg, east_m, north_m (from the nominal position), gas_mass_error_kg.
 std::string monte_carlo_points_csv(const model::MonteCarloResult& mc, const std::vector<double>& altitudes_m);

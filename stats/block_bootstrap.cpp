@@ -4,6 +4,7 @@
 #include "core/random.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <utility>
 
@@ -87,6 +88,15 @@ void BlockBootstrap::flush() {
                     m_union_mark[i] = 1;
                     all.push_back(i);
                 }
+    // Every used slot adds w p to each row, in slot order, in registers (the row is read and written
+    // once). A slot that did not touch index i has p = 0 there, and w 0 = +0 adds nothing to the sum
+    // (a row never holds -0: it starts at +0 and x + y is -0 only when both are), so the sums are
+    // the same, to the bit, as adding only the slots that touched i.
+    std::array<std::size_t, n_slots> used{};
+    std::size_t n_used = 0;
+    for (std::size_t k = 0; k < m_slots.size(); ++k)
+        if (m_slots[k].used) used[n_used++] = k;
+    std::array<double, n_slots> p{};
     for (auto i : all) {
         m_union_mark[i] = 0;
         auto& row = m_sums[i];
@@ -94,12 +104,38 @@ void BlockBootstrap::flush() {
             row.assign(n_r, 0.0);
             ++m_n_allocated;
         }
-        for (std::size_t k = 0; k < m_slots.size(); ++k) {
-            const auto& s = m_slots[k];
-            if (!s.used || !s.mark[i]) continue;
-            const double p = s.values[i];
-            const double* wk = w.data() + k * n_r;
-            for (std::size_t r = 0; r < n_r; ++r) row[r] += wk[r] * p;
+        for (std::size_t u = 0; u < n_used; ++u) p[u] = m_slots[used[u]].values[i];
+        double* x = row.data();
+        // Eight replicates at a time: eight independent sums in registers hide the latency of the adds.
+        std::size_t r = 0;
+        for (; r + 8 <= n_r; r += 8) {
+            double t0 = x[r], t1 = x[r + 1], t2 = x[r + 2], t3 = x[r + 3], t4 = x[r + 4], t5 = x[r + 5], t6 = x[r + 6],
+                   t7 = x[r + 7];
+            for (std::size_t u = 0; u < n_used; ++u) {
+                const double* wk = w.data() + used[u] * n_r + r;
+                const double pu = p[u];
+                t0 += wk[0] * pu;
+                t1 += wk[1] * pu;
+                t2 += wk[2] * pu;
+                t3 += wk[3] * pu;
+                t4 += wk[4] * pu;
+                t5 += wk[5] * pu;
+                t6 += wk[6] * pu;
+                t7 += wk[7] * pu;
+            }
+            x[r] = t0;
+            x[r + 1] = t1;
+            x[r + 2] = t2;
+            x[r + 3] = t3;
+            x[r + 4] = t4;
+            x[r + 5] = t5;
+            x[r + 6] = t6;
+            x[r + 7] = t7;
+        }
+        for (; r < n_r; ++r) {
+            double t = x[r];
+            for (std::size_t u = 0; u < n_used; ++u) t += w[used[u] * n_r + r] * p[u];
+            x[r] = t;
         }
     }
     for (auto& s : m_slots) {

@@ -42,6 +42,37 @@ public:
         s.values[index] += value;
     }
 
+    /// The current block's sums, for the many add()s of one profile: add() as on the bootstrap,
+    /// without finding the current block each time (its pointers stay in registers). Valid until
+    /// the next begin(), merge() or assignment of the bootstrap.
+    class Adder {
+    public:
+        void add(std::size_t index, double value) {
+            if (!m_values) return;  // no replicates
+            if (!m_mark[index]) touch(index);
+            m_values[index] += value;
+        }
+
+    private:
+        friend class BlockBootstrap;
+        void touch(std::size_t index) {  // first add to index in this block: out of the inlined path
+            m_mark[index] = 1;
+            m_touched->push_back(index);
+        }
+        char* m_mark = nullptr;
+        double* m_values = nullptr;
+        std::vector<std::size_t>* m_touched = nullptr;
+    };
+    Adder adder() noexcept {
+        Adder a;
+        if (m_current < 0) return a;
+        auto& s = m_slots[static_cast<std::size_t>(m_current)];
+        a.m_mark = s.mark.data();
+        a.m_values = s.values.data();
+        a.m_touched = &s.touched;
+        return a;
+    }
+
     /// Adds other's replicate sums (and buffered blocks) to this one. Same width, seed, replicates.
     void merge(const BlockBootstrap& other);
 
@@ -79,7 +110,7 @@ public:
         }
     }
 
-    static constexpr int n_slots = 8;
+    static constexpr int n_slots = 16;
 
 private:
     struct Slot {

@@ -187,6 +187,7 @@ void ErrorAccumulator::add_levels(const LevelErrors& e) {
         lp.cross_tp[ci] += e.error[i][2] * e.error[i][3];
     }
     // Every unordered pair of points i <= j (i == j: the squares), binned by |z_j - z_i|.
+    auto boot = lp.boot.adder();
     for (std::size_t i = 0; i < p; ++i) {
         const int ci = e.level_index[i];
         for (std::size_t j = i; j < p; ++j) {
@@ -198,17 +199,17 @@ void ErrorAccumulator::add_levels(const LevelErrors& e) {
             const auto ul = idx(l);
             ++lp.pairs[ul * tsize + tri(ci, cj)];
             lp.lag_sum_m[ul] += d;
-            lp.boot.add(ul, 1.0);
+            boot.add(ul, 1.0);
             for (std::size_t v = 0; v < n_variables; ++v) {
                 const double ei = e.error[i][v], ej = e.error[j][v];
                 lp.s[v][ul] += ei * ej;
                 const std::size_t ai = ul * idx(nc) + idx(ci), aj = ul * idx(nc) + idx(cj);
                 lp.a[v][ai] += ej;
                 lp.a[v][aj] += ei;
-                lp.boot.add(s_base + v * l_n + ul, ei * ej);
+                boot.add(s_base + v * l_n + ul, ei * ej);
                 const std::size_t a_row = a_base + v * l_n * idx(nc);
-                lp.boot.add(a_row + ai, ej);
-                lp.boot.add(a_row + aj, ei);
+                boot.add(a_row + ai, ej);
+                boot.add(a_row + aj, ei);
             }
         }
     }
@@ -218,19 +219,20 @@ void ErrorAccumulator::add_grid(const GridErrors& e) {
     auto& g = m_grid;
     const auto ng = idx(m_n_grid), nl = idx(m_n_lags);
     std::vector<double> s(nl);
-    g.boot.add(0, 1.0);
+    auto boot = g.boot.adder();
+    boot.add(0, 1.0);
     for (std::size_t v = 0; v < n_variables; ++v) {
         const auto& x = e[v];
         for (std::size_t c = 0; c < ng; ++c) {
             g.sum[v][c] += x[c];
             g.sumsq[v][c] += x[c] * x[c];
-            g.boot.add(1 + n_variables * nl + v * ng + c, x[c]);
+            boot.add(1 + n_variables * nl + v * ng + c, x[c]);
         }
         std::fill(s.begin(), s.end(), 0.0);
         m_fft.accumulate(x, s);
         for (std::size_t l = 0; l < nl; ++l) {
             g.s[v][l] += s[l];
-            g.boot.add(1 + v * nl + l, s[l]);
+            boot.add(1 + v * nl + l, s[l]);
         }
         if (with_covariance()) g.batch[v].col(g.n_batch) = Eigen::Map<const Eigen::VectorXd>(x.data(), m_n_grid);
     }
@@ -350,11 +352,14 @@ std::string ErrorAccumulator::to_bytes() const {
     return o.take();
 }
 
-void ErrorAccumulator::merge_bytes(const std::string& bytes) {
-    ErrorAccumulator other(m_options);
+void ErrorAccumulator::merge_bytes(const std::string& bytes) { merge(from_bytes(m_options, bytes)); }
+
+ErrorAccumulator ErrorAccumulator::from_bytes(const StatsOptions& options, const std::string& bytes) {
+    ErrorAccumulator other(options);
+    const int n_grid = other.m_n_grid, n_lags = other.m_n_lags;
     try {
         wire::Reader in(bytes);
-        if (in.raw<int>() != m_n_grid || in.raw<int>() != m_n_lags || in.raw<int>() != m_options.n_bootstrap)
+        if (in.raw<int>() != n_grid || in.raw<int>() != n_lags || in.raw<int>() != options.n_bootstrap)
             throw DataError("cannot merge error accumulators built with different options (grid, lags, bootstrap)");
         other.m_n_used = in.raw<long>();
         other.m_n_not_covering = in.raw<long>();
@@ -395,7 +400,7 @@ void ErrorAccumulator::merge_bytes(const std::string& bytes) {
             const auto p = in.array<double>();
             if (static_cast<Eigen::Index>(p.size()) != g.products[v].size())
                 throw DataError("the grid covariance sent by another process is of another size");
-            if (!p.empty()) g.products[v] = Eigen::Map<const Eigen::MatrixXd>(p.data(), m_n_grid, m_n_grid);
+            if (!p.empty()) g.products[v] = Eigen::Map<const Eigen::MatrixXd>(p.data(), n_grid, n_grid);
         }
         auto uv = in.array<double>(), tp = in.array<double>();
         same_size(uv, g.cross_uv);
@@ -407,7 +412,7 @@ void ErrorAccumulator::merge_bytes(const std::string& bytes) {
         if (dynamic_cast<const Error*>(&e)) throw;
         throw DataError(std::string("an error accumulator sent by another process is corrupt: ") + e.what());
     }
-    merge(other);
+    return other;
 }
 
 namespace {

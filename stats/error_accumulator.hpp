@@ -73,6 +73,10 @@ public:
     /// merge() of the accumulator whose to_bytes() gave `bytes` (built with the same options).
     /// Throws DataError when they differ or the bytes are not an accumulator's.
     void merge_bytes(const std::string& bytes);
+    /// The accumulator whose to_bytes() gave `bytes` (built with `options`): its sums as they were,
+    /// so what follows from it equals what follows from the original, to the bit. Throws DataError
+    /// when the options differ or the bytes are not an accumulator's.
+    static ErrorAccumulator from_bytes(const StatsOptions& options, const std::string& bytes);
 
     const StatsOptions& options() const noexcept { return m_options; }
     long n_used() const noexcept { return m_n_used; }

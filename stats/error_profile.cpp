@@ -44,22 +44,42 @@ bool covers_range(const SiteProfile& profile, const StatsOptions& options) noexc
            profile.levels.back().altitude_m >= options.zmax_m - options.coverage_tolerance_m;
 }
 
-std::vector<VariableValues> interpolate_profile(const SiteProfile& profile, std::span<const double> altitudes_m) {
+namespace {
+
+// The segment [k, k+1] of the levels used at each altitude (altitudes increasing, so k only moves up).
+template <class F>
+void for_each_segment(const SiteProfile& profile, std::span<const double> altitudes_m, F&& f) {
     const auto& lv = profile.levels;
-    std::vector<VariableValues> out(altitudes_m.size());
-    std::size_t k = 0;  // segment [k, k+1]; altitudes are increasing, so k only moves up
+    std::size_t k = 0;
     for (std::size_t i = 0; i < altitudes_m.size(); ++i) {
         const double z = altitudes_m[i];
         while (k + 2 < lv.size() && lv[k + 1].altitude_m < z) ++k;
         const auto& a = lv[k];
         const auto& b = lv[k + 1];
-        const double w = (z - a.altitude_m) / (b.altitude_m - a.altitude_m);  // 0 at a, 1 at b
+        f(i, a, b, (z - a.altitude_m) / (b.altitude_m - a.altitude_m));  // w: 0 at a, 1 at b
+    }
+}
+
+}  // namespace
+
+std::vector<InterpolationStencil> interpolation_stencils(const SiteProfile& profile,
+                                                         std::span<const double> altitudes_m) {
+    std::vector<InterpolationStencil> out(altitudes_m.size());
+    for_each_segment(profile, altitudes_m, [&](std::size_t i, const ProfileLevel& a, const ProfileLevel& b, double w) {
+        out[i] = {a.altitude_m, b.altitude_m, w};
+    });
+    return out;
+}
+
+std::vector<VariableValues> interpolate_profile(const SiteProfile& profile, std::span<const double> altitudes_m) {
+    std::vector<VariableValues> out(altitudes_m.size());
+    for_each_segment(profile, altitudes_m, [&](std::size_t i, const ProfileLevel& a, const ProfileLevel& b, double w) {
         auto lin = [w](double xa, double xb) { return xa + w * (xb - xa); };
         out[i][index_of(Variable::u)] = lin(a.u_m_s, b.u_m_s);
         out[i][index_of(Variable::v)] = lin(a.v_m_s, b.v_m_s);
         out[i][index_of(Variable::t)] = lin(a.temperature_k, b.temperature_k);
         out[i][index_of(Variable::p)] = std::exp(lin(std::log(a.pressure_pa), std::log(b.pressure_pa)));
-    }
+    });
     return out;
 }
 

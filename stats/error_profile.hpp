@@ -28,6 +28,18 @@ std::optional<std::string> profile_problem(const SiteProfile& profile);
 /// True when the profile's levels span [zmin_m, zmax_m] within options.coverage_tolerance_m.
 bool covers_range(const SiteProfile& profile, const StatsOptions& options) noexcept;
 
+/// Where an interpolated value comes from: the two levels around the altitude (their altitudes, m)
+/// and the weight of the upper one (0 at the lower level, 1 at the upper; outside the profile the
+/// two nearest levels, with a weight below 0 or above 1).
+struct InterpolationStencil {
+    double lower_m = 0.0, upper_m = 0.0;
+    double upper_weight = 0.0;
+};
+
+/// The stencils of interpolate_profile at strictly increasing altitudes (m).
+std::vector<InterpolationStencil> interpolation_stencils(const SiteProfile& profile,
+                                                         std::span<const double> altitudes_m);
+
 /// Values at strictly increasing altitudes (m): u, v, T linear in altitude, p by interpolating ln p
 /// linearly in altitude (p = exp of the interpolated ln p: exact for an isothermal layer, where
 /// ln p is linear in z). Outside the profile the two nearest levels are extrapolated linearly.

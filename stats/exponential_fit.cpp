@@ -175,8 +175,10 @@ ErrorModel fit_error_model(const ErrorAccumulator& acc, Variable variable, Estim
             const auto f = fit_exponential(rep, opt.max_lag_m, std::array<double, 2>{fit.r0, fit.z_m});
             r0s.push_back(f.r0);
             zs.push_back(f.z_m);
+            out.z_replicates_m.push_back(f.z_m);
         } catch (const FitError&) {
             ++out.n_bootstrap_failed;
+            out.z_replicates_m.push_back(std::numeric_limits<double>::quiet_NaN());
         }
     }
     if (r0s.size() >= 20) {

@@ -60,6 +60,9 @@ struct ErrorModel {
     int n_bootstrap_failed = 0;   ///< replicates whose fit failed (left out of the intervals)
     UtcSeconds from = 0, to = 0;  ///< first and last base time of the pairs
     AcfCurve empirical;           ///< the curve that was fitted (all bins, also those beyond max lag)
+    /// Z of each bootstrap replicate r = 0..n_bootstrap-1 (NaN where its fit failed): replicate r
+    /// weights the blocks as replicate r of the temporal statistic does (the same seed and blocks).
+    std::vector<double> z_replicates_m;
 };
 
 /// Fits the model of one variable and estimator from an accumulator, with bootstrap intervals.

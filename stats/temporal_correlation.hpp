@@ -4,7 +4,9 @@
 // altitudes (sum_k cov_k / sqrt(sum_k var_k(L) sum_k var_k(L')), the per-altitude means removed),
 // and per lead L the fit rho = exp(-|L' - L| / tau) over the other steps L', with a 95% block
 // bootstrap interval of tau (blocks of whole base dates, Poisson weights as ErrorAccumulator).
-// Formulas: docs/stats.md "Correlation in time".
+// The forecast carries its errors at levels whose altitudes move between valid times; what that
+// interpolation geometry alone does to the correlation (with the altitude scale Z of the error
+// models) is divided out. Formulas: docs/stats.md "Correlation in time".
 
 #include "core/datetime.hpp"
 #include "core/site_profile.hpp"
@@ -34,7 +36,21 @@ struct TemporalModel {
     std::vector<double> lag_h;    ///< |L' - L|, increasing (one per other step)
     std::vector<double> rho;      ///< empirical pooled correlation at that lag
     std::vector<long> n_pairs;    ///< runs holding both steps (the fit's weight)
+    /// The correlation the interpolation geometry alone gives at that lag (1: levels that did not
+    /// move, or no altitude scale known); rho is the measured correlation divided by it.
+    std::vector<double> geometry;
 };
+
+/// The altitude scale Z (m) of each variable's forecast error at one step, from the fitted error
+/// models, and Z of each of their bootstrap replicates (replicate r of tau's bootstrap uses
+/// replicate r's Z, so that tau's interval carries the uncertainty of Z; empty or NaN: the fitted
+/// Z). A NaN or non-positive z_m: that variable's correlations at that step are not corrected.
+struct AltitudeScale {
+    VariableValues z_m{};
+    std::vector<VariableValues> replicates_m;
+};
+/// The scales by step (h); a step absent: its correlations are not corrected.
+using AltitudeScales = std::map<double, AltitudeScale>;
 
 /// Least-squares tau of rho(lag) = exp(-lag/tau) with weights w (lags in hours > 0): a scan of
 /// 400 log-spaced tau in [0.05 h, 1e5 h], then golden-section refinement. Returns the tau and the
@@ -52,9 +68,10 @@ public:
     /// the range); returns whether it was kept.
     bool add(const SiteProfile& forecast, const SiteProfile& analysis);
 
-    /// The temporal model of `lead_h` per variable, from the runs that hold that step and others.
+    /// The temporal model of `lead_h` per variable, from the runs that hold that step and others,
+    /// corrected for the interpolation geometry with the altitude scales z_m.
     /// Empty when fewer than min_runs runs hold it with another step.
-    std::vector<TemporalModel> fit(double lead_h, long min_runs = 10) const;
+    std::vector<TemporalModel> fit(double lead_h, long min_runs = 10, const AltitudeScales& z_m = {}) const;
 
     const std::vector<double>& altitudes_m() const noexcept { return m_altitudes_m; }
 
@@ -65,12 +82,19 @@ public:
     /// to_bytes() gave `bytes`: the result equals one accumulator over all pairs. Throws DataError
     /// when the altitudes differ.
     void merge_bytes(const std::string& bytes);
+    /// Takes the errors of an accumulator over other pairs (the same options): the result equals
+    /// one accumulator over all pairs. Throws DataError when the altitudes differ.
+    void merge(TemporalAccumulator&& other);
 
 private:
-    using Errors = std::vector<VariableValues>;  // [altitude]
+    // The errors of one forecast step at the altitudes, and where the forecast's values came from.
+    struct StepErrors {
+        std::vector<VariableValues> error;          // [altitude]
+        std::vector<InterpolationStencil> stencil;  // [altitude], the forecast's levels
+    };
     StatsOptions m_options;
     std::vector<double> m_altitudes_m;
-    std::map<std::pair<UtcSeconds, long>, std::map<double, Errors>> m_runs;  // (base, member) -> step -> errors
+    std::map<std::pair<UtcSeconds, long>, std::map<double, StepErrors>> m_runs;  // (base, member) -> step
 };
 
 }  // namespace bdisp::stats

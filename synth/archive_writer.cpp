@@ -364,6 +364,8 @@ SynthSummary write_archive(const SynthOptions& o) {
     std::atomic<std::size_t> next{0};
     std::mutex error_mutex;
     std::exception_ptr failure;
+    std::mutex progress_mutex;
+    long n_written = 0;
 
     auto worker = [&]() {
         try {
@@ -391,6 +393,10 @@ SynthSummary write_archive(const SynthOptions& o) {
                 }
                 write_file_atomically(jobs[j].path, buffer);
                 bytes[j] = buffer.size();
+                if (o.on_progress) {
+                    const std::lock_guard<std::mutex> lock(progress_mutex);
+                    o.on_progress(++n_written, static_cast<long>(jobs.size()));
+                }
             }
         } catch (...) {
             std::lock_guard<std::mutex> lock(error_mutex);

@@ -8,6 +8,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -45,6 +46,9 @@ struct SynthOptions {
     bool dump_errors = false;  ///< also write errors.csv: every injected error at every level
     int threads = 2;
     ErrorTruth truth;
+    /// Called after each file is written with (files written, files in all), from the encoding
+    /// threads one at a time; progress only, the files do not depend on it.
+    std::function<void(long, long)> on_progress;
 };
 
 struct SynthSummary {

@@ -3,6 +3,7 @@ add_library(bdisp_tools
   command.cpp
   commands.cpp
   options.cpp
+  progress.cpp
   cmd_synth.cpp
   cmd_ingest.cpp
   cmd_profiles.cpp

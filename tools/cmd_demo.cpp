@@ -3,6 +3,7 @@
 
 #include "tools/cmd_demo.hpp"
 #include "tools/options.hpp"
+#include "tools/progress.hpp"
 
 #include "core/error.hpp"
 #include "core/files.hpp"
@@ -29,8 +30,8 @@ public:
             "into a catalog, fits the error models, predicts the ascent of the sample balloon\n"
             "(samples/balloon-dtft1.json) on the 18 h forecast for 2007-02-24, propagates the errors onto it by "
             "LinCov\n"
-            "and checks the ellipse by Monte Carlo. Prints sigma and the ellipse at 29.5 km (LinCov ends where the "
-            "envelope reaches its design volume, just below 30 km), the\n"
+            "and checks the ellipse by Monte Carlo. Prints sigma and the ellipse at 29.5 km (just below where the "
+            "envelope reaches its design volume and vents into float), the\n"
             "coverage of both ellipses, and where the files are; report.html shows it all on a map.");
         m_app.add_option("--out", m_out, "output folder (must not exist, or be empty)")->capture_default_str();
         m_app.add_option("--samples", m_samples,
@@ -40,6 +41,7 @@ public:
             ->capture_default_str();
         m_app.add_option("--runs", m_runs, "Monte Carlo runs")->check(number_range(10, 100000))->capture_default_str();
         m_app.add_flag("--force", m_force, "use --out even if it holds files (they are overwritten)");
+        m_progress.add_options(m_app);
     }
 
     int run() override {
@@ -53,36 +55,38 @@ public:
         if (!fs::exists(balloon)) throw DataError(fmt::format("the sample balloon {} is missing (--samples)", balloon));
         const std::string archive = (out / "archive").string(), db = (out / "catalog.sqlite").string();
         const std::string force = m_force ? "--force" : "";
+        // Each step shows its own progress line; the demo passes its --progress/--no-progress on.
+        const std::string progress = m_progress.forwarded();
         const auto t0 = std::chrono::steady_clock::now();
 
         // 0.5 degrees over 36..44 N, 3..17 E: the forecast area predict decodes around the site
         // (3 degrees of latitude each side) with room for a winter drift to the east.
         step("synth", {"--out", archive, "--start", "2007-01-26", "--days", std::to_string(m_days), "--steps-h", "6,18",
-                       "--bbox-deg", "44/3/36/17", "--grid-step-deg", "0.5", "--seed", "2007", force});
-        step("ingest",
-             {"--db", db, "--site", "arbatax", "--lat-deg", "39.93", "--lon-deg", "9.70", "--no-progress", archive});
-        step("stats", {"--db", db, "--site", "arbatax", "--leads-h", "6,18"});
+                       "--bbox-deg", "44/3/36/17", "--grid-step-deg", "0.5", "--seed", "2007", force, progress});
+        step("ingest", {"--db", db, "--site", "arbatax", "--lat-deg", "39.93", "--lon-deg", "9.70", progress, archive});
+        step("stats", {"--db", db, "--site", "arbatax", "--leads-h", "6,18", progress});
         // The ascent on the 18 h forecast of the 2007-02-23 12 UTC run, launch 06 UTC on the 24th.
         const std::string traj = (out / "trajectory.csv").string();
         step("predict", {"--balloon", balloon, "--launch", "2007-02-24T06:00Z", "--forecast", archive + "/fc", "--base",
-                         "2007-02-23T12:00Z", "--sensitivity", "numeric", "--out", traj, "--force"});
+                         "2007-02-23T12:00Z", "--sensitivity", "numeric", "--out", traj, "--force", progress});
+        // disperse and montecarlo fly the same launch on the same run with the same models.
+        const auto launch_on_run = [&](std::vector<std::string> extra) {
+            std::vector<std::string> args{"--db",       db,
+                                          "--site",     "arbatax",
+                                          "--lead-h",   "18",
+                                          "--balloon",  balloon,
+                                          "--launch",   "2007-02-24T06:00Z",
+                                          "--forecast", archive + "/fc",
+                                          "--base",     "2007-02-23T12:00Z",
+                                          "--force",    progress};
+            args.insert(args.end(), extra.begin(), extra.end());
+            return args;
+        };
         const std::string disp = (out / "disperse").string();
-        step("disperse", {"--db", db, "--site", "arbatax", "--lead-h", "18", "--balloon", balloon, "--launch",
-                          "2007-02-24T06:00Z", "--forecast", archive + "/fc", "--base", "2007-02-23T12:00Z",
-                          "--altitudes-m", "10000,20000,29500", "--out", disp, "--force"});
+        step("disperse", launch_on_run({"--altitudes-m", "10000,20000,29500", "--out", disp}));
         const std::string mc = (out / "montecarlo").string();
-        step("montecarlo", {"--db",          db,
-                            "--site",        "arbatax",
-                            "--lead-h",      "18",
-                            "--balloon",     balloon,
-                            "--launch",      "2007-02-24T06:00Z",
-                            "--forecast",    archive + "/fc",
-                            "--base",        "2007-02-23T12:00Z",
-                            "--runs",        std::to_string(m_runs),
-                            "--seed",        "1",
-                            "--altitudes-m", "29500",
-                            "--out",         mc,
-                            "--force"});
+        step("montecarlo",
+             launch_on_run({"--runs", std::to_string(m_runs), "--seed", "1", "--altitudes-m", "29500", "--out", mc}));
         const std::string report = (out / "report.html").string();
         step("report", {"--disperse", disp, "--montecarlo", mc, "--trajectory", traj, "--title",
                         "bdisp demo: Arbatax, launch 2007-02-24 06 UTC, lead 18 h", "--out", report, "--force"});
@@ -118,7 +122,8 @@ public:
 private:
     void step(const std::string& name, std::vector<std::string> args) {
         args.erase(std::remove(args.begin(), args.end(), std::string()), args.end());
-        fmt::print(stderr, "\n== bdisp {}\n", name);
+        ++m_step;
+        fmt::print(stderr, "\n== bdisp {} (step {} of {})\n", name, m_step, n_steps);
         std::fflush(stdout);
         for (auto& c : make_commands()) {
             if (c->name() != name) continue;
@@ -140,6 +145,9 @@ private:
     std::string m_out = "demo-out", m_samples = BDISP_SAMPLES_DIR;
     int m_days = 60, m_runs = 1000;
     bool m_force = false;
+    ProgressFlags m_progress;
+    static constexpr int n_steps = 7;  ///< synth, ingest, stats, predict, disperse, montecarlo, report
+    int m_step = 0;
 };
 
 }  // namespace

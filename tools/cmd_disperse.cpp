@@ -1,5 +1,6 @@
 #include "tools/cmd_disperse.hpp"
 
+#include "core/datetime.hpp"
 #include "core/error.hpp"
 #include "core/files.hpp"
 #include "model/balloon.hpp"
@@ -12,6 +13,7 @@
 #include "tools/atmosphere_source.hpp"
 #include "tools/error_model_source.hpp"
 #include "tools/options.hpp"
+#include "tools/progress.hpp"
 
 #include <fmt/core.h>
 
@@ -110,6 +112,7 @@ public:
             ->capture_default_str();
         m_app.add_option("--out", m_out, "output directory")->required();
         m_app.add_flag("--force", m_force, "overwrite the outputs in --out");
+        m_progress.add_options(m_app);
         m_app.add_flag("--no-plots", m_no_plots, "skip sigma.png and dispersion.png");
         add_summary_format_option(m_app, m_format, "summary.json");
     }
@@ -128,7 +131,7 @@ public:
         model::DispersionResult r;
         if (m_method == "lincov") {
             const model::Balloon balloon = model::load_balloon(m_balloon);
-            const auto atmosphere = m_atmosphere.build(balloon, m_launch_s, "disperse");
+            const auto atmosphere = m_atmosphere.build(balloon, m_launch_s, "disperse", m_progress.enabled());
             load_models(m_atmosphere.base_time_used());
             warn_if_far(balloon.launch_lat_deg, balloon.launch_lon_deg);
             models.sigma_gas_mass_kg =
@@ -140,11 +143,15 @@ public:
             const model::AscentSimulator simulator(flown, so);
             const model::LinCovPlan plan(simulator, *atmosphere, static_cast<double>(m_launch_s), m_lincov);
             model::LinCovResult l = plan.propagate(models);
-            if (!l.nominal.complete && !l.nominal.points.empty())
-                if (const std::string hint =
-                        m_atmosphere.widen_area_hint(l.nominal.points.back().lat_deg, l.nominal.points.back().lon_deg);
-                    !hint.empty())
+            if (!l.nominal.complete && !l.nominal.points.empty()) {
+                const model::TrajectoryPoint& last = l.nominal.points.back();
+                if (const std::string hint = m_atmosphere.widen_area_hint(last.lat_deg, last.lon_deg); !hint.empty())
                     say(hint);
+                // LinCov's nominal ascent is written every step: its last point is up to a step's climb
+                // below where the flight stopped.
+                if (const std::string hint = m_atmosphere.fill_top_hint(last.altitude_m, 1000.0); !hint.empty())
+                    say(hint);
+            }
             traj = model::to_table(l.nominal.points, {});
             m_nominal_points = l.nominal.points;
             model::ParameterUncertainty pu = m_source.uncertainty();
@@ -166,7 +173,7 @@ public:
             r = model::dispersion_from_rows(std::move(l.rows), m_options, std::move(l.note));
             r.method = "LinCov";
             model::add_gas_mass_mixture(r, simulator, *atmosphere, static_cast<double>(m_launch_s), models, m_lincov,
-                                        m_mixture);
+                                        m_mixture, &plan);
         } else {
             load_models(std::nullopt);
             traj = eq10_trajectory(models);
@@ -261,9 +268,13 @@ private:
                    report::to_kml(features, fmt::format("bdisp dispersion, lead {} h", m_lead_h)));
         if (!m_no_plots) {
             report::draw_sigma_figure(r, out / "sigma.png");
-            report::draw_dispersion_map(traj, r, {},
-                                        fmt::format("dispersion at lead {} h (P = {:.4g})", m_lead_h, r.probability),
-                                        out / "dispersion.png");
+            const std::optional<double> launch =
+                m_method == "lincov" ? std::optional<double>(static_cast<double>(m_launch_s)) : traj.launch_utc_s;
+            const std::string when =
+                launch ? fmt::format("launch {}, ", format_iso8601(static_cast<UtcSeconds>(*launch))) : "";
+            report::draw_dispersion_map(
+                traj, r, {}, fmt::format("{}lead {:g} h: dispersion (P = {:.4g})", when, m_lead_h, r.probability),
+                out / "dispersion.png");
         }
         if (m_format == "json") {
             fmt::print("{}\n", summary.dump(2));
@@ -343,6 +354,7 @@ private:
     model::GasMassMixtureOptions m_mixture;
     AtmosphereSource m_atmosphere;
     bool m_force = false, m_no_plots = false;
+    ProgressFlags m_progress;
     std::string m_format = "table";
     model::DispersionOptions m_options;
     ErrorModelSource m_source;

@@ -1,9 +1,11 @@
 // bdisp ingest: walks the inputs, decodes GRIB files on worker threads (ingest::SiteDecoder) and
-// writes one transaction per file into the catalog (pipeline::ingest_files). docs/catalog.md.
+// writes each file into the catalog, in batches of files per transaction (pipeline::ingest_files).
+// docs/catalog.md.
 
 #include "tools/cmd_ingest.hpp"
 #include "tools/atmosphere_source.hpp"
 #include "tools/options.hpp"
+#include "tools/progress.hpp"
 #include "tools/site_list.hpp"
 
 #include "core/error.hpp"
@@ -17,11 +19,8 @@
 #include <fmt/core.h>
 #include <nlohmann/json.hpp>
 
-#include <unistd.h>
-
 #include <algorithm>
 #include <cctype>
-#include <chrono>
 #include <ctime>
 #include <fstream>
 
@@ -65,9 +64,7 @@ public:
             ->check(number_range(1, 64))
             ->capture_default_str();
         add_isolation_options(m_app, m_decode_timeout_s, m_no_isolation, "the file");
-        auto* on = m_app.add_flag("--progress", m_progress_on, "show progress on stderr (default: when a terminal)");
-        auto* off = m_app.add_flag("--no-progress", m_progress_off, "never show progress");
-        on->excludes(off);
+        m_progress.add_options(m_app);
         add_summary_format_option(m_app, m_format, "the run summary stored in the catalog, with run and site");
         m_app
             .add_option("PATH", m_paths,
@@ -189,30 +186,17 @@ public:
         const std::int64_t run_id =
             catalog.begin_run({BDISP_VERSION, "ingest", options.dump(), nlohmann::json(m_paths).dump(), now()});
 
-        const bool progress = m_progress_on || (!m_progress_off && ::isatty(STDERR_FILENO) == 1);
-        auto last_draw = std::chrono::steady_clock::now() - std::chrono::seconds(1);
-        bool drawn = false;
+        ProgressLine line("ingest", m_progress.enabled());
         pipeline::IngestProgress last;
         auto on_progress = [&](const pipeline::IngestProgress& p) {
             last = p;
-            if (!progress) return;
-            const auto t = std::chrono::steady_clock::now();
-            if (t - last_draw < std::chrono::milliseconds(200) && p.n_files_done < p.n_files_total) return;
-            last_draw = t;
             const double s = std::max(p.seconds, 1e-9);
-            fmt::print(stderr, "\r\x1b[Kfiles {}/{}  messages {}  profiles {}  {:.0f} msg/s  {:.1f} files/s",
-                       p.n_files_done, p.n_files_total, p.n_messages, p.n_profiles, p.n_messages / s,
-                       p.n_files_done / s);
-            drawn = true;
+            line.update(
+                fmt::format("files {}/{}  messages {}  profiles {}  {:.0f} msg/s  {:.1f} files/s", p.n_files_done,
+                            p.n_files_total, p.n_messages, p.n_profiles, p.n_messages / s, p.n_files_done / s),
+                p.n_files_done >= p.n_files_total);
         };
-        auto clear_progress = [&] {
-            if (drawn) fmt::print(stderr, "\r\x1b[K");
-            drawn = false;
-        };
-        auto on_error = [&](const std::string& msg) {
-            clear_progress();
-            say(msg);
-        };
+        auto on_error = [&](const std::string& msg) { say(msg); };  // say() erases the progress line first
 
         pipeline::IngestSummary sum;
         try {
@@ -225,13 +209,13 @@ public:
                 iopt, run_id, on_progress, on_error);
         } catch (const DbError&) {
             // The catalog itself failed (disk full, locked): every file before stays committed.
-            clear_progress();
+            line.clear();
             say("stopped after {} of {} files ({} messages, {} profiles stored); the "
                 "files before are in the catalog, a re-run goes on from there",
-                last.n_files_done, files.size(), last.n_messages, last.n_profiles);
+                last.n_files_committed, files.size(), last.n_messages_committed, last.n_profiles_committed);
             throw;
         }
-        clear_progress();
+        line.finish();
 
         for (const auto& n : sum.notes) say(n);
         constexpr std::size_t max_listed = 10;
@@ -309,8 +293,7 @@ private:
     int m_threads = 2;
     double m_decode_timeout_s = 60.0;
     bool m_no_isolation = false;
-    bool m_progress_on = false;
-    bool m_progress_off = false;
+    ProgressFlags m_progress;
     std::string m_format = "table";
     std::vector<std::string> m_paths;
 };

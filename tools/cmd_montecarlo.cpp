@@ -1,5 +1,6 @@
 #include "tools/cmd_montecarlo.hpp"
 
+#include "core/datetime.hpp"
 #include "core/error.hpp"
 #include "core/files.hpp"
 #include "model/lincov.hpp"
@@ -11,10 +12,9 @@
 #include "tools/error_model_source.hpp"
 #include "tools/launch_site.hpp"
 #include "tools/options.hpp"
+#include "tools/progress.hpp"
 
 #include <fmt/core.h>
-
-#include <unistd.h>
 
 #include <chrono>
 #include <cmath>
@@ -96,8 +96,7 @@ public:
         m_app.add_flag("--force", m_force, "overwrite the outputs in --out");
         m_app.add_flag("--no-plots", m_no_plots, "skip montecarlo.png");
         add_summary_format_option(m_app, m_format, "coverage.json");
-        auto* on = m_app.add_flag("--progress", m_progress_on, "show progress on stderr (default: when a terminal)");
-        m_app.add_flag("--no-progress", m_progress_off, "never show progress")->excludes(on);
+        m_progress.add_options(m_app);
     }
 
     int run() override {
@@ -113,7 +112,7 @@ public:
         model::Balloon balloon = model::load_balloon(m_balloon);
         if (const std::string note = m_launch_site.apply(balloon); !note.empty())
             say("launch site from the command line: {}", note);
-        const auto atmosphere = m_atmosphere.build(balloon, m_launch_s, "montecarlo");
+        const auto atmosphere = m_atmosphere.build(balloon, m_launch_s, "montecarlo", m_progress.enabled());
         std::string lead_note;
         m_lead_h = launch_models_lead(m_source, m_lead_opt, m_atmosphere.base_time_used(), m_launch_s, lead_note);
         if (!lead_note.empty()) say("{}", lead_note);
@@ -136,26 +135,20 @@ public:
         model::DispersionOptions dopt;
         dopt.probability = m_probability;
         dopt.altitudes_m = m_altitudes_m;
-        model::DispersionResult analytic;
-        if (m_method == "lincov") {
-            analytic =
-                model::compute_lincov_dispersion(simulator, *atmosphere, launch_s, models, dopt, m_lincov, m_mixture);
-        } else {
-            const model::Trajectory nominal = simulator.run(*atmosphere, launch_s);
-            std::vector<model::Sensitivity> sens;
-            if (m_sensitivity == "numeric")
-                sens = model::numeric_sensitivities(simulator, *atmosphere, launch_s, nominal.points);
-            else {
-                const double tropopause =
-                    model::wmo_tropopause_m(*atmosphere, balloon.launch_lat_deg, balloon.launch_lon_deg, launch_s,
-                                            balloon.launch_altitude_m, 40000.0);
-                sens = model::analytic_sensitivities(balloon, nominal.points,
-                                                     std::isnan(tropopause) ? INFINITY : tropopause);
-            }
-            analytic = model::compute_dispersion(model::to_table(nominal.points, sens), models, dopt);
-        }
-        if (!analytic.note.empty()) say(analytic.note);
-        if (!analytic.mixture_note.empty()) say(analytic.mixture_note);
+        // The analytic dispersion, on the calling thread while the other threads already fly runs. Its
+        // notes are said once the runs are done, below the progress line's final count: in the same
+        // order whichever finishes first.
+        std::vector<std::string> analytic_notes;
+        auto compute_analytic = [&]() {
+            model::DispersionResult result =
+                analytic_dispersion(simulator, *atmosphere, launch_s, models, dopt, balloon);
+            if (!result.note.empty()) analytic_notes.push_back(result.note);
+            if (result.note.find("leaves the forecast area") != std::string::npos)
+                if (std::string advice = m_atmosphere.widen_area_advice(); !advice.empty())
+                    analytic_notes.push_back(std::move(advice));
+            if (!result.mixture_note.empty()) analytic_notes.push_back(result.mixture_note);
+            return result;
+        };
 
         model::MonteCarloOptions mo;
         mo.runs = m_runs;
@@ -163,13 +156,24 @@ public:
         mo.axis = m_axis == "time" ? model::ErrorAxis::time : model::ErrorAxis::altitude;
         mo.altitudes_m = m_altitudes_m;
         mo.threads = m_threads;
-        if (m_progress_on || (!m_progress_off && ::isatty(STDERR_FILENO) == 1))
-            mo.on_progress = [](int done, int total) {
-                if (done % 10 == 0 || done == total)
-                    fmt::print(stderr, "\rbdisp montecarlo: {}/{} runs{}", done, total, done == total ? "\n" : "");
-            };
-        const model::MonteCarloResult mc =
-            model::run_monte_carlo(simulator, *atmosphere, launch_s, models, analytic, mo);
+        ProgressLine line("montecarlo", m_progress.enabled());
+        if (line.enabled()) mo.on_progress = [&line](int done, int total) { line.count(done, total, "runs"); };
+        model::DispersionResult analytic;
+        model::MonteCarloResult mc;
+        try {
+            mc = model::run_monte_carlo(simulator, *atmosphere, launch_s, models, compute_analytic, analytic, mo);
+        } catch (const DataError& e) {
+            for (const std::string& note : analytic_notes) say("{}", note);
+            // An asked altitude above the profiles' top (the nominal ascent or the analytic dispersion
+            // stops there): say how to fly above it.
+            const double highest_m =
+                m_altitudes_m.empty() ? -INFINITY : *std::max_element(m_altitudes_m.begin(), m_altitudes_m.end());
+            if (const std::string hint = m_atmosphere.fill_top_hint(highest_m); !hint.empty())
+                throw DataError(fmt::format("{}: {}", e.what(), hint));
+            throw;
+        }
+        line.finish();
+        for (const std::string& note : analytic_notes) say("{}", note);
         const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
         std::vector<model::TargetCoverage> in_target;
         if (target) in_target = model::target_coverage(mc, analytic, *target);
@@ -198,8 +202,10 @@ public:
             j["target"] = m_target;
             j["target_rule"] =
                 "target_inside_frac: the runs inside the area over all runs (positions as the coverage takes them); "
-                "target_probability: the analytic Gaussian (the covariance ellipse's, centred at the nominal "
-                "position) integrated over the area, target_probability_error its numerical error bound";
+                "target_probability: the analytic distribution integrated over the area (target_probability_method "
+                "'mixture': the gas-mass mixture's nodes, weight x each node's Gaussian; 'gaussian': the covariance "
+                "ellipse's Gaussian centred at the nominal position), target_probability_error its numerical error "
+                "bound; target_probability_gaussian: the single Gaussian's, always";
         }
         j["atmosphere"] = m_atmosphere.description();
         j["sigma_gas_mass_kg"] = models.sigma_gas_mass_kg;
@@ -249,6 +255,9 @@ public:
                 row["target_inside_interval_95"] = {t.interval_95[0], t.interval_95[1]};
                 row["target_probability"] = t.probability;
                 row["target_probability_error"] = t.probability_error;
+                row["target_probability_method"] = t.method;
+                row["target_probability_gaussian"] = t.probability_gaussian;
+                row["target_probability_gaussian_error"] = t.probability_gaussian_error;
             }
         }
         {
@@ -256,7 +265,10 @@ public:
             f << j.dump(2) << "\n";
             if (!f) throw DataError(fmt::format("cannot write {}", (out / "coverage.json").string()));
         }
-        if (!m_no_plots) report::draw_monte_carlo(mc, analytic, out / "montecarlo.png");
+        if (!m_no_plots)
+            report::draw_monte_carlo(mc, analytic,
+                                     fmt::format("launch {}, lead {:g} h", format_iso8601(m_launch_s), m_lead_h),
+                                     out / "montecarlo.png");
         if (m_format == "json") fmt::print("{}\n", j.dump(2));
         for (const auto& r : mc.rows)
             if (m_format == "table")
@@ -274,11 +286,17 @@ public:
         for (const auto& t : in_target)
             if (m_format == "table")
                 fmt::print(
-                    "{:>7.0f} m: {}/{} runs inside the target ({:.1f}%, 95% interval {:.1f}-{:.1f}%); {} "
-                    "P(target) = {:.4f} (+-{:.1g})\n",
+                    "{:>7.0f} m: {}/{} runs inside the target ({:.1f}%, 95% interval {:.1f}-{:.1f}%); {} {} "
+                    "P(target) = {:.4f} (+-{:.1g}), its single Gaussian's {:.4f}\n",
                     t.altitude_m, t.n_inside, t.n_runs, 100 * t.inside_frac, 100 * t.interval_95[0],
-                    100 * t.interval_95[1], m_method, t.probability, t.probability_error);
+                    100 * t.interval_95[1], m_method, t.method, t.probability, t.probability_error,
+                    t.probability_gaussian);
         say("{} runs in {:.1f} s ({} failed)", m_runs, seconds, failed);
+        int n_left_area = 0;
+        for (const auto& r : mc.runs) n_left_area += r.failure.find("leaves the forecast area") != std::string::npos;
+        if (n_left_area > 0)
+            if (const std::string advice = m_atmosphere.widen_area_advice(); !advice.empty())
+                say("{} run(s) stopped where they left the decoded forecast area; {}", n_left_area, advice);
         for (const auto& r : mc.rows)
             if (r.n_short > 0) {
                 // Why they stop short: their gas-mass errors (either sign: the float altitude depends on
@@ -311,6 +329,28 @@ protected:
     }
 
 private:
+    /// The dispersion the Monte Carlo is compared with: LinCov (default) or the paper's Eq. (10).
+    model::DispersionResult analytic_dispersion(const model::AscentSimulator& simulator,
+                                                const model::AtmosphereField& atmosphere, double launch_s,
+                                                const model::PropagationModels& models,
+                                                const model::DispersionOptions& dopt,
+                                                const model::Balloon& balloon) const {
+        if (m_method == "lincov")
+            return model::compute_lincov_dispersion(simulator, atmosphere, launch_s, models, dopt, m_lincov, m_mixture);
+        const model::Trajectory nominal = simulator.run(atmosphere, launch_s);
+        std::vector<model::Sensitivity> sens;
+        if (m_sensitivity == "numeric") {
+            sens = model::numeric_sensitivities(simulator, atmosphere, launch_s, nominal.points);
+        } else {
+            const double tropopause =
+                model::wmo_tropopause_m(atmosphere, balloon.launch_lat_deg, balloon.launch_lon_deg, launch_s,
+                                        balloon.launch_altitude_m, 40000.0);
+            sens =
+                model::analytic_sensitivities(balloon, nominal.points, std::isnan(tropopause) ? INFINITY : tropopause);
+        }
+        return model::compute_dispersion(model::to_table(nominal.points, sens), models, dopt);
+    }
+
     std::string m_balloon, m_launch, m_altitudes = "30000", m_axis = "altitude", m_sensitivity = "analytic", m_out;
     std::string m_method = "lincov", m_thermal = "full", m_target;
     model::LinCovOptions m_lincov;
@@ -321,7 +361,8 @@ private:
     std::vector<double> m_altitudes_m;
     int m_runs = 1000, m_threads = 2;
     std::uint64_t m_seed = 1;
-    bool m_force = false, m_no_plots = false, m_progress_on = false, m_progress_off = false;
+    bool m_force = false, m_no_plots = false;
+    ProgressFlags m_progress;
     std::string m_format = "table";
     AtmosphereSource m_atmosphere;
     LaunchSite m_launch_site;

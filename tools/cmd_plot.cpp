@@ -111,7 +111,11 @@ protected:
             f.x_label = units[k];
             f.y_label = "altitude (km)";
             f.extra_commands = {"set key bottom right"};
-            if (k == 0) f.extra_commands.push_back("set logscale x");
+            // Powers of ten on the log axis (pngcairo and svg render the enhanced-text exponent).
+            if (k == 0) {
+                f.extra_commands.push_back("set logscale x");
+                f.extra_commands.push_back("set format x '10^{%L}'");
+            }
             if (!std::isnan(tropopause))
                 f.extra_commands.push_back(
                     fmt::format("set arrow from graph 0, first {0:.3f} to graph 1, first {0:.3f} "

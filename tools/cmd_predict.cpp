@@ -3,6 +3,7 @@
 #include "tools/atmosphere_source.hpp"
 #include "tools/launch_site.hpp"
 #include "tools/options.hpp"
+#include "tools/progress.hpp"
 
 #include "core/datetime.hpp"
 #include "core/error.hpp"
@@ -71,6 +72,7 @@ public:
                         "(default: from the extension of --out)")
             ->check(CLI::IsMember({"csv", "geojson", "kml", "tawhiri"}));
         m_app.add_flag("--force,--overwrite", m_force, "replace an --out file that exists");
+        m_progress.add_options(m_app);
     }
 
 protected:
@@ -90,7 +92,8 @@ public:
         model::Balloon balloon = model::load_balloon(m_balloon);
         if (const std::string note = m_launch_site.apply(balloon); !note.empty())
             say("launch site from the command line: {}", note);
-        const std::unique_ptr<model::AtmosphereField> atmosphere = m_atmosphere.build(balloon, m_launch_s, "predict");
+        const std::unique_ptr<model::AtmosphereField> atmosphere =
+            m_atmosphere.build(balloon, m_launch_s, "predict", m_progress.enabled());
 
         model::SimulationOptions options;
         options.thermal = model::parse_thermal_mode(m_thermal);
@@ -158,6 +161,9 @@ public:
         if (!trajectory.complete) {
             if (const std::string hint = m_atmosphere.widen_area_hint(last.lat_deg, last.lon_deg); !hint.empty())
                 say(hint);
+            // The last point written is up to an output interval's (and an integrator step's) climb
+            // below where the flight met the top: within 1 km of the lowest top counts, as in disperse.
+            if (const std::string hint = m_atmosphere.fill_top_hint(last.altitude_m, 1000.0); !hint.empty()) say(hint);
             say("the trajectory is incomplete; what was computed has been written");
             return 1;
         }
@@ -290,6 +296,7 @@ private:
     std::string m_format;  ///< empty: from each --out's extension
     std::vector<Output> m_outputs;
     bool m_force = false;
+    ProgressFlags m_progress;
     AtmosphereSource m_atmosphere;
     LaunchSite m_launch_site;
 };

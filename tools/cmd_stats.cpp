@@ -5,6 +5,8 @@
 #include "tools/cmd_stats.hpp"
 
 #include "core/error.hpp"
+#include "core/ordered_queue.hpp"
+#include "core/wire.hpp"
 #include "db/catalog.hpp"
 #include "db/error_models.hpp"
 #include "pipeline/ingest_run.hpp"
@@ -13,16 +15,45 @@
 #include "stats/lead_statistics.hpp"
 #include "stats/temporal_correlation.hpp"
 #include "tools/options.hpp"
+#include "tools/progress.hpp"
 
 #include <fmt/core.h>
+#include <fmt/ranges.h>
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
+#include <atomic>
 #include <cmath>
+#include <condition_variable>
 #include <ctime>
+#include <exception>
+#include <functional>
+#include <limits>
+#include <mutex>
 #include <optional>
+#include <thread>
 
 namespace bdisp::tools {
 namespace {
+
+// Z of a fitted model, and of its bootstrap replicates, for the temporal statistic's geometry:
+// the levels estimator's where both were fitted (what the interpolated errors at the levels show).
+void keep_altitude_scale(stats::AltitudeScales& scales, double lead_h, const stats::ErrorModel& m) {
+    constexpr double none = std::numeric_limits<double>::quiet_NaN();
+    auto [it, fresh] = scales.try_emplace(lead_h);
+    stats::AltitudeScale& a = it->second;
+    if (fresh) a.z_m.fill(none);
+    const std::size_t v = index_of(m.variable);
+    if (!std::isnan(a.z_m[v]) && m.estimator != stats::Estimator::levels) return;
+    a.z_m[v] = m.z_m;
+    if (a.replicates_m.size() < m.z_replicates_m.size()) {
+        stats::VariableValues unknown;
+        unknown.fill(none);
+        a.replicates_m.resize(m.z_replicates_m.size(), unknown);
+    }
+    for (std::size_t r = 0; r < a.replicates_m.size(); ++r)
+        a.replicates_m[r][v] = r < m.z_replicates_m.size() ? m.z_replicates_m[r] : none;
+}
 
 std::string format_ci(double lo, double hi, const char* fmt_spec) {
     if (!std::isfinite(lo) || !std::isfinite(hi)) return "[-]";
@@ -33,6 +64,166 @@ std::optional<double> opt(double x) {
     if (std::isfinite(x)) return x;
     return std::nullopt;
 }
+
+// f(i) for i in [0, n) on up to n_threads threads (each claims the next i), in a vector by i;
+// rethrows the first exception of the lowest i.
+template <class F>
+auto for_each_lead_on_threads(std::size_t n, int n_threads, const F& f) {
+    using Result = decltype(f(std::size_t{0}));
+    std::vector<Result> out(n);
+    std::vector<std::exception_ptr> errors(n);
+    std::atomic<std::size_t> next{0};
+    auto work = [&] {
+        for (std::size_t i; (i = next++) < n;) {
+            try {
+                out[i] = f(i);
+            } catch (...) {
+                errors[i] = std::current_exception();
+            }
+        }
+    };
+    {
+        std::vector<std::jthread> threads;
+        const std::size_t n_extra = std::min<std::size_t>(static_cast<std::size_t>(std::max(n_threads, 1)), n);
+        for (std::size_t t = 1; t < n_extra; ++t) threads.emplace_back(work);
+        work();
+    }
+    for (const auto& e : errors)
+        if (e) std::rethrow_exception(e);
+    return out;
+}
+
+// One lead's accumulation: its counts, its accumulator until the lead's statistics are made from
+// it, and its errors for the correlation in time.
+struct LeadWork {
+    long n_forecasts = 0, n_without = 0;
+    long n_used = 0, n_not_covering = 0, n_level_set_differs = 0, n_invalid = 0;
+    long n_pairs = 0;  ///< forecasts with an analysis, before the share of an mpirun
+    /// The top of each pair (the lower of its two profiles' highest levels) that stops below zmax
+    /// by more than the coverage tolerance: the data's top, for the --zmax-m hint.
+    std::vector<double> tops_below_m;
+    std::optional<stats::ErrorAccumulator> acc;
+    std::optional<stats::LeadStatistics> stats;
+    std::optional<stats::TemporalAccumulator> temporal;
+
+    void take_counts() {
+        n_used = acc->n_used();
+        n_not_covering = acc->n_not_covering();
+        n_level_set_differs = acc->n_level_set_differs();
+        n_invalid = acc->n_invalid();
+    }
+    // The counts and the accumulator, for rank 0 of an mpirun (the errors in time go separately).
+    std::string to_bytes() const {
+        wire::Writer o;
+        o.raw(n_forecasts);
+        o.raw(n_without);
+        o.raw(n_pairs);
+        o.raw(static_cast<long>(tops_below_m.size()));
+        for (double t : tops_below_m) o.raw(t);
+        o.str(acc->to_bytes());
+        return o.take();
+    }
+    static LeadWork from_bytes(const stats::StatsOptions& options, const std::string& bytes) {
+        wire::Reader in(bytes);
+        LeadWork w;
+        w.n_forecasts = in.raw<long>();
+        w.n_without = in.raw<long>();
+        w.n_pairs = in.raw<long>();
+        const long n_tops = in.raw<long>();
+        for (long i = 0; i < n_tops; ++i) w.tops_below_m.push_back(in.raw<double>());
+        w.acc.emplace(stats::ErrorAccumulator::from_bytes(options, in.str()));
+        return w;
+    }
+};
+
+// Reads and accumulates the pairs of one lead (pair i to this share when i mod n_shares ==
+// share), then, with `fit`, makes the lead's statistics and drops the accumulator.
+// `on_forecast` (progress only) is called after each forecast read, from the thread that reads it.
+LeadWork accumulate_lead(db::Catalog& catalog, const std::string& site, double lead, const stats::StatsOptions& o,
+                         const db::StatsOptionSet& set, int share, int n_shares, bool fit,
+                         const std::function<void()>& on_forecast) {
+    LeadWork w;
+    w.acc.emplace(o);
+    w.temporal.emplace(o);
+    db::for_each_forecast_pair(catalog, site, lead, set.from, set.to, set.months, [&](const db::ForecastPair& p) {
+        ++w.n_forecasts;
+        if (on_forecast) on_forecast();
+        if (!p.analysis) {
+            ++w.n_without;
+            return;
+        }
+        if (!p.forecast.levels.empty() && !p.analysis->levels.empty()) {
+            const double top_m = std::min(p.forecast.levels.back().altitude_m, p.analysis->levels.back().altitude_m);
+            if (top_m < o.zmax_m - o.coverage_tolerance_m) w.tops_below_m.push_back(top_m);
+        }
+        if (pipeline::owner_rank(static_cast<std::size_t>(w.n_pairs++), n_shares) != share) return;
+        if (w.acc->add(p.forecast, *p.analysis) == stats::PairStatus::used) w.temporal->add(p.forecast, *p.analysis);
+    });
+    w.take_counts();
+    if (fit && w.n_used > 0) {
+        w.stats = stats::lead_statistics(*w.acc, lead);
+        w.acc.reset();
+    }
+    return w;
+}
+
+// The leads `mine` (indexes into `leads`, increasing) accumulated on worker threads, each with its
+// own read-only connection to the catalog, at most one lead per thread ahead of the consumer,
+// which takes them in order. With one thread (or one lead) take() does the work itself on the
+// caller's connection.
+class LeadQueue {
+public:
+    LeadQueue(std::string db_path, db::Catalog& catalog, std::string site, std::vector<double> leads,
+              std::vector<std::size_t> mine, const stats::StatsOptions& options, const db::StatsOptionSet& set,
+              int n_threads, int share, int n_shares, bool fit, std::function<void()> on_forecast)
+        : m_db_path(std::move(db_path)),
+          m_catalog(catalog),
+          m_site(std::move(site)),
+          m_leads(std::move(leads)),
+          m_mine(std::move(mine)),
+          m_options(options),
+          m_set(set),
+          m_share(share),
+          m_n_shares(n_shares),
+          m_fit(fit),
+          m_on_forecast(std::move(on_forecast)) {
+        const std::size_t n = std::min<std::size_t>(static_cast<std::size_t>(std::max(n_threads, 1)), m_mine.size());
+        // Each worker thread reads from its own read-only connection, opened on its first lead.
+        if (n > 1)
+            m_queue.emplace(m_mine.size(), n, n, [this] {
+                auto catalog = std::make_shared<std::optional<db::Catalog>>();
+                return [this, catalog](std::size_t k) {
+                    if (!*catalog) catalog->emplace(m_db_path, db::OpenMode::read_only);
+                    return accumulate_lead(**catalog, m_site, m_leads[m_mine[k]], m_options, m_set, m_share, m_n_shares,
+                                           m_fit, m_on_forecast);
+                };
+            });
+    }
+
+    // The work of lead `index` (the next of `mine`), when done; rethrows what it threw.
+    LeadWork take(std::size_t index) {
+        const std::size_t k = m_next_to_take++;
+        if (k >= m_mine.size() || m_mine[k] != index) throw DataError("the leads were taken out of order");
+        if (!m_queue)
+            return accumulate_lead(m_catalog, m_site, m_leads[index], m_options, m_set, m_share, m_n_shares, m_fit,
+                                   m_on_forecast);
+        return m_queue->take();
+    }
+
+private:
+    const std::string m_db_path;
+    db::Catalog& m_catalog;
+    const std::string m_site;
+    const std::vector<double> m_leads;
+    const std::vector<std::size_t> m_mine;
+    const stats::StatsOptions m_options;
+    const db::StatsOptionSet m_set;
+    const int m_share, m_n_shares;
+    const bool m_fit;
+    const std::function<void()> m_on_forecast;
+    std::size_t m_next_to_take = 0;
+    std::optional<OrderedQueue<LeadWork>> m_queue;  // last: its workers stop before the members they use
+};
 
 class StatsCommand final : public Command {
 public:
@@ -91,7 +282,13 @@ public:
             ->check(number_range(3L, 1000000L))
             ->capture_default_str();
         m_app.add_option("--seed", m_o.seed, "bootstrap seed (same seed, same intervals)")->capture_default_str();
+        m_app
+            .add_option("--threads", m_threads,
+                        "worker threads, each accumulating and fitting one lead at a time (1..64; default: the "
+                        "machine's cores); the results do not depend on it")
+            ->check(number_range(1, 64));
         add_summary_format_option(m_app, m_format, "the run summary stored in the catalog, with run and site");
+        m_progress.add_options(m_app);
     }
 
 protected:
@@ -148,52 +345,93 @@ public:
         res.option_key = db::stats_option_key(m_set);
         res.leads_h = m_leads_h;
         long n_left_out = 0;
+        std::vector<std::string> left_out;  // what was not stored, for the closing line
         nlohmann::json lead_summaries = nlohmann::json::array();
         const bool table = m_format == "table";
         if (table && rank == 0)  // the other ranks of an mpirun only accumulate
             fmt::print("{:>6} {:>3} {:>7} {:>12} {:>25} {:>9} {:>21} {:>6} {:>10}\n", "lead_h", "var", "estim", "r0",
                        "r0_ci", "z_m", "z_ci", "pairs", "fit_rmse");
+        // Leads are independent: each is accumulated (and, in one process, summarised and fitted)
+        // on a worker thread from its own read-only connection, then reported here in lead order,
+        // so the output and the catalog do not depend on --threads (docs/stats.md, "Threads").
+        // Under mpirun with at least as many leads as ranks, lead i belongs to rank i mod N whole;
+        // with fewer leads, every rank reads every lead and accumulates its share of the pairs.
+        const std::size_t n_leads = m_leads_h.size();
+        const bool by_leads = n_ranks > 1 && n_leads >= static_cast<std::size_t>(n_ranks);
+        const bool by_pairs = n_ranks > 1 && !by_leads;
+        auto lead_owner = [&](std::size_t i) { return by_leads ? pipeline::owner_rank(i, n_ranks) : rank; };
+        std::vector<std::size_t> mine;
+        for (std::size_t i = 0; i < n_leads; ++i)
+            if (lead_owner(i) == rank) mine.push_back(i);
+        const bool fit_here = n_ranks == 1;  // else rank 0 fits after merging
+        // Progress: forecasts read by every thread and leads reported (tools/progress.hpp); say()
+        // erases the line before each note.
+        ProgressLine line("stats", rank == 0 && m_progress.enabled());
+        std::atomic<long> n_read{0};
+        std::atomic<std::size_t> n_reported{0};
+        const auto show = [&](bool last) {
+            line.update(
+                fmt::format("{} forecast(s) read; {} of {} lead(s) done", n_read.load(), n_reported.load(), n_leads),
+                last);
+        };
+        std::function<void()> on_forecast;
+        if (line.enabled())
+            on_forecast = [&] {
+                ++n_read;
+                show(false);
+            };
+        LeadQueue queue(m_db, catalog, m_site, m_leads_h, mine, m_o, m_set, m_threads, by_pairs ? rank : 0,
+                        by_pairs ? n_ranks : 1, fit_here, on_forecast);
         stats::TemporalAccumulator temporal(m_o);
-        for (double lead : m_leads_h) {
-            stats::ErrorAccumulator acc(m_o);
-            long n_forecasts = 0, n_without = 0, n_pairs = 0;
-            db::for_each_forecast_pair(
-                catalog, m_site, lead, m_set.from, m_set.to, m_set.months, [&](const db::ForecastPair& p) {
-                    ++n_forecasts;
-                    if (!p.analysis) {
-                        ++n_without;
-                        return;
-                    }
-                    if (pipeline::owner_rank(static_cast<std::size_t>(n_pairs++), n_ranks) != rank) return;
-                    if (acc.add(p.forecast, *p.analysis) == stats::PairStatus::used)
-                        temporal.add(p.forecast, *p.analysis);
-                });
+        // Z of every lead's models, for the temporal statistic's geometry (the levels estimator's
+        // where it was fitted: it is what the interpolated errors at the levels show).
+        stats::AltitudeScales altitude_scales;
+        for (std::size_t i = 0; i < n_leads; ++i) {
+            const double lead = m_leads_h[i];
+            const int owner = lead_owner(i);
+            LeadWork w;
+            if (owner == rank) {
+                w = queue.take(i);
+                temporal.merge(std::move(*w.temporal));
+            }
             if (n_ranks > 1) {
                 if (rank != 0) {
-                    peers->send(0, acc.to_bytes());
+                    if (owner == rank) peers->send(0, w.to_bytes());
                     continue;
                 }
-                for (int r = 1; r < n_ranks; ++r) acc.merge_bytes(peers->receive(r));
+                if (by_pairs) {
+                    for (int r = 1; r < n_ranks; ++r) w.acc->merge(*LeadWork::from_bytes(m_o, peers->receive(r)).acc);
+                } else if (owner != 0) {
+                    w = LeadWork::from_bytes(m_o, peers->receive(owner));
+                }
             }
+            if (w.acc) w.take_counts();
+            if (!w.stats && w.n_used > 0) w.stats = stats::lead_statistics(*w.acc, lead);
+            w.acc.reset();
+            const long n_forecasts = w.n_forecasts, n_without = w.n_without;
             const std::string counts = fmt::format(
                 "{} forecast(s) of step {:g} h, {} without an analysis at their valid time, {} not covering "
                 "{:g}..{:g} m (tolerance {:g} m), {} with another level set, {} invalid",
-                n_forecasts, lead, n_without, acc.n_not_covering(), m_o.zmin_m, m_o.zmax_m, m_o.coverage_tolerance_m,
-                acc.n_level_set_differs(), acc.n_invalid());
-            if (acc.n_used() > 0) say("lead {:g} h: {} pair(s) used; {}", lead, acc.n_used(), counts);
+                n_forecasts, lead, n_without, w.n_not_covering, m_o.zmin_m, m_o.zmax_m, m_o.coverage_tolerance_m,
+                w.n_level_set_differs, w.n_invalid);
+            if (w.n_used > 0) say("lead {:g} h: {} pair(s) used; {}", lead, w.n_used, counts);
+            if (!w.tops_below_m.empty()) say(top_hint(lead, w.n_pairs, w.tops_below_m));
+            ++n_reported;
+            show(i + 1 == n_leads);
             lead_summaries.push_back({{"lead_h", lead},
                                       {"forecasts", n_forecasts},
                                       {"without_analysis", n_without},
-                                      {"used", acc.n_used()},
-                                      {"not_covering", acc.n_not_covering()},
-                                      {"level_set_differs", acc.n_level_set_differs()},
-                                      {"invalid", acc.n_invalid()}});
-            if (acc.n_used() == 0) {
+                                      {"used", w.n_used},
+                                      {"not_covering", w.n_not_covering},
+                                      {"level_set_differs", w.n_level_set_differs},
+                                      {"invalid", w.n_invalid}});
+            if (w.n_used == 0) {
                 say("lead {:g} h has no forecast-analysis pairs ({}); nothing stored for it", lead, counts);
                 n_left_out += static_cast<long>(estimators.size() * stats::n_variables);
+                left_out.push_back(fmt::format("lead {:g} h (every variable: no pairs)", lead));
                 continue;
             }
-            const stats::LeadStatistics ls = stats::lead_statistics(acc, lead);
+            const stats::LeadStatistics& ls = *w.stats;
             for (const stats::EstimatorSummary& s : ls.summaries) {
                 db::StoredLeadSummary st;
                 st.lead_h = lead;
@@ -226,6 +464,7 @@ public:
             }
             for (const stats::ErrorModel& m : ls.models) {
                 res.models.push_back(to_stored(m, lead));
+                keep_altitude_scale(altitude_scales, lead, m);
                 if (table)
                     fmt::print("{:>6g} {:>3} {:>7} {:>12.5g} {:>25} {:>9.1f} {:>21} {:>6} {:>10.3g}\n", lead,
                                to_string(m.variable), to_string(m.estimator), m.r0,
@@ -250,6 +489,7 @@ public:
             for (const std::string& problem : ls.problems) {
                 ++n_left_out;
                 say("{}; nothing stored for it", problem);
+                left_out.push_back(problem.substr(0, problem.find(':')));
             }
         }
         if (n_ranks > 1) {
@@ -259,19 +499,28 @@ public:
             }
             for (int r = 1; r < n_ranks; ++r) temporal.merge_bytes(peers->receive(r));
         }
-        // The correlation of a run's errors between its steps (needs the pairs of every lead).
+        // The correlation of a run's errors between its steps (needs the pairs of every lead), each
+        // lead's fit on the worker threads (fit is const), reported in lead order.
+        const std::vector<std::vector<stats::TemporalModel>> temporal_fits = for_each_lead_on_threads(
+            n_leads, m_threads,
+            [&](std::size_t i) { return temporal.fit(m_leads_h[i], m_o.min_pairs, altitude_scales); });
         bool temporal_header = false;
-        for (double lead : m_leads_h)
-            for (const stats::TemporalModel& t : temporal.fit(lead, m_o.min_pairs)) {
+        for (std::size_t i = 0; i < n_leads; ++i)
+            for (const stats::TemporalModel& t : temporal_fits[i]) {
+                const double lead = m_leads_h[i];
                 if (!temporal_header) {
                     if (table)
-                        fmt::print("\n{:>6} {:>3} {:>9} {:>21} {:>6} {:>9}  rho at lags (h)\n", "lead_h", "var",
-                                   "tau_h", "tau_ci_h", "runs", "fit_rmse");
+                        fmt::print(
+                            "\n{:>6} {:>3} {:>9} {:>21} {:>6} {:>9}  rho at lags (h), corrected for the geometry\n",
+                            "lead_h", "var", "tau_h", "tau_ci_h", "runs", "fit_rmse");
                     temporal_header = true;
                 }
-                std::string rho;
-                for (std::size_t i = 0; i < t.lag_h.size(); ++i)
+                std::string rho, geometry;
+                for (std::size_t i = 0; i < t.lag_h.size(); ++i) {
                     rho += fmt::format("{}{:g}:{:.3f}", i ? " " : "", t.lag_h[i], t.rho[i]);
+                    geometry += fmt::format("{}{:.3f}", i ? " " : "", t.geometry[i]);
+                }
+                rho += "  (geometry " + geometry + ")";
                 if (table)
                     fmt::print("{:>6g} {:>3} {:>9.1f} {:>21} {:>6} {:>9.3g}  {}\n", lead, to_string(t.variable),
                                t.tau_h, format_ci(t.tau_ci_h[0], t.tau_ci_h[1], "{:.1f}"), t.n_runs, t.fit_rmse, rho);
@@ -295,7 +544,9 @@ public:
             say("no lead has {} run(s) holding it and another lead: no correlation in time "
                 "fitted",
                 m_o.min_pairs);
-        res.exit_code = n_left_out > 0 ? 1 : 0;
+        line.finish();
+        // What could be fitted is stored and is a success; only a run that stores nothing fails.
+        res.exit_code = res.models.empty() ? 1 : 0;
         res.run = {BDISP_VERSION, "stats", options_json().dump(), nlohmann::json::array({m_db}).dump(), started};
         res.ended_at = now();
         const nlohmann::json summary = {{"models_stored", res.models.size()},
@@ -314,11 +565,27 @@ public:
         }
         say("run {}: {} model(s) stored for site '{}' (options: {}){}", run_id, res.models.size(), m_site,
             res.option_key,
-            n_left_out > 0 ? fmt::format("; {} lead/variable/estimator fit(s) left out", n_left_out) : "");
+            n_left_out > 0
+                ? fmt::format("; {} lead/variable/estimator fit(s) left out: {}", n_left_out, fmt::join(left_out, "; "))
+                : "");
         return res.exit_code;
     }
 
 private:
+    /// The sentence for pairs whose profiles stop below --zmax-m: the data's top (the lowest, median
+    /// and highest of those pairs' tops) and the --zmax-m that every pair covers (docs/stats.md).
+    std::string top_hint(double lead, long n_pairs, std::vector<double> tops_m) const {
+        std::sort(tops_m.begin(), tops_m.end());
+        // A multiple of dz within the coverage tolerance above the lowest top.
+        const double suggested_m = std::floor((tops_m.front() + m_o.coverage_tolerance_m) / m_o.dz_m) * m_o.dz_m;
+        return fmt::format(
+            "lead {:g} h: {} of the {} pair(s) stop below --zmax-m {:g} m (their top, the lower of the forecast's "
+            "and the analysis's highest level: lowest {:.0f} m, median {:.0f} m, highest {:.0f} m; coverage "
+            "tolerance {:g} m); the data's top is there: --zmax-m {:g} uses them all",
+            lead, tops_m.size(), n_pairs, m_o.zmax_m, tops_m.front(), tops_m[tops_m.size() / 2], tops_m.back(),
+            m_o.coverage_tolerance_m, suggested_m);
+    }
+
     db::StoredErrorModel to_stored(const stats::ErrorModel& m, double lead) const {
         db::StoredErrorModel s;
         s.lead_h = lead;
@@ -366,7 +633,8 @@ private:
                 {"coverage_tolerance_m", m_o.coverage_tolerance_m},
                 {"min_pairs", m_o.min_pairs},
                 {"seed", m_o.seed},
-                {"ranks", peers() ? peers()->size() : 1}};
+                {"ranks", peers() ? peers()->size() : 1},
+                {"threads", m_threads}};
     }
 
     std::string m_db, m_site;
@@ -381,6 +649,8 @@ private:
     }();
     std::vector<double> m_leads_h;
     db::StatsOptionSet m_set;
+    ProgressFlags m_progress;
+    int m_threads = static_cast<int>(std::clamp(std::thread::hardware_concurrency(), 1U, 64U));
 };
 
 }  // namespace

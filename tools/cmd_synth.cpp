@@ -3,6 +3,7 @@
 #include "core/error.hpp"
 #include "synth/archive_writer.hpp"
 #include "tools/options.hpp"
+#include "tools/progress.hpp"
 
 #include <fmt/core.h>
 
@@ -95,6 +96,7 @@ public:
                        "errors were correlated in time)");
         m_app.add_flag("--dump-errors", m_o.dump_errors, "also write DIR/errors.csv with every injected error value");
         m_app.add_flag("--force", m_o.force, "overwrite an existing archive in DIR");
+        m_progress.add_options(m_app);
     }
 
     int run() override {
@@ -105,7 +107,10 @@ public:
         if (!m_o.force)
             if (const auto existing = synth::first_existing_output(m_o))
                 throw DataError(fmt::format("{} exists; use --force to overwrite the archive", existing->string()));
+        ProgressLine line("synth", m_progress.enabled());
+        if (line.enabled()) m_o.on_progress = [&line](long done, long total) { line.count(done, total, "files"); };
         const synth::SynthSummary s = synth::write_archive(m_o);
+        line.finish();
         say("wrote {} files, {} messages, {:.1f} MB to {}", s.n_files, s.n_messages,
             static_cast<double>(s.n_bytes) / 1e6, m_o.out_dir.string());
         return 0;
@@ -184,6 +189,7 @@ private:
     std::string m_truth_in;
     std::optional<double> m_tau_h, m_tau_base_h;
     bool m_independent = false;
+    ProgressFlags m_progress;
 };
 
 }  // namespace

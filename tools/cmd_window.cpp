@@ -10,26 +10,32 @@
 #include "model/ellipse.hpp"
 #include "model/float_drift.hpp"
 #include "model/float_phase.hpp"
+#include "model/gas_mass_mixture.hpp"
 #include "model/lincov.hpp"
 #include "model/target_area.hpp"
+#include "report/dispersion_output.hpp"
 #include "report/geo_output.hpp"
 #include "report/gnuplot.hpp"
 #include "tools/atmosphere_source.hpp"
 #include "tools/error_model_source.hpp"
 #include "tools/options.hpp"
+#include "tools/progress.hpp"
 
 #include <fmt/core.h>
 #include <nlohmann/json.hpp>
 
-#include <unistd.h>
 #include <algorithm>
+#include <atomic>
 #include <cmath>
+#include <exception>
 #include <filesystem>
 #include <fstream>
 #include <map>
 #include <memory>
+#include <mutex>
 #include <optional>
 #include <sstream>
+#include <thread>
 
 namespace bdisp::tools {
 namespace {
@@ -75,7 +81,13 @@ struct WindowRow {
     double lat_deg = 0.0, lon_deg = 0.0, altitude_m = 0.0;
     double var_east_m2 = 0.0, var_north_m2 = 0.0, cov_east_north_m2 = 0.0;
     model::Ellipse ellipse;
-    std::optional<model::ProbabilityEstimate> p_target;
+    std::optional<model::ProbabilityEstimate> p_target;           // the default: the mixture's where there is one
+    std::optional<model::ProbabilityEstimate> p_target_gaussian;  // LinCov's single Gaussian at the nominal point
+    std::optional<model::MixtureEllipse> mixture;                 // the gas-mass mixture at the drop
+    // Float: the e-folding times in time of the wind errors used, and where they came from.
+    std::optional<double> float_tau_u_h, float_tau_v_h;
+    std::string float_tau_source, float_tau_note;
+    std::optional<std::pair<double, double>> sigma_zero_entry_cross_m;  // east, north
     double sigma_east_m() const { return std::sqrt(var_east_m2); }
     double sigma_north_m() const { return std::sqrt(var_north_m2); }
     double correlation() const {
@@ -90,6 +102,7 @@ struct LaunchResult {
     std::vector<model::TrajectoryPoint> track;  // ascent, then float drift
     std::vector<WindowRow> rows;
     std::string note;
+    std::optional<model::FloatState> float_entry;  // cov(E, N, du, dv) at float entry
 };
 
 class WindowCommand final : public Command {
@@ -119,7 +132,8 @@ public:
         drop->excludes(flt);
         m_app
             .add_option("--float-tau-h", m_float_tau_h,
-                        "e-folding time of the wind error at the float altitude, h (Gauss-Markov in time)")
+                        "e-folding time of the wind error at the float altitude, h (Gauss-Markov in time); "
+                        "default: the catalog's temporal statistic of the launch's models lead")
             ->check(number_range(0.1, 1e6));
         m_app.add_option("--target", m_target, "target area: GeoJSON Polygon or MultiPolygon (holes allowed)");
         m_app.add_option("--probability", m_probability, "probability the ellipses hold, in (0, 1)")
@@ -128,6 +142,7 @@ public:
         m_app.add_option("--gas-mass-error", m_gas_error_frac, "maximum (3 sigma) relative gas-mass error, fraction")
             ->check(number_range(0.0, 0.5))
             ->capture_default_str();
+        add_gas_mass_nodes_option(m_app, m_mixture.nodes);
         m_app.add_option("--thermal", m_thermal, "thermal model: full, adiabatic or off")
             ->check(CLI::IsMember({"full", "adiabatic", "off"}))
             ->capture_default_str();
@@ -141,12 +156,20 @@ public:
             ->check(number_range(0.01, 5.0))
             ->capture_default_str();
         add_isolation_options(m_app, m_decode_timeout_s, m_no_isolation, "the command");
+        add_member_option(m_app, m_member);
+        m_top_fill.add_option(m_app);
+        m_app
+            .add_option("--threads", m_threads,
+                        "launches computed at once (1..64); the results are the same on any number")
+            ->check(number_range(1, 64))
+            ->capture_default_str();
         m_app.add_option("--format", m_format, "stdout: table or json")
             ->check(CLI::IsMember({"table", "json"}))
             ->capture_default_str();
         m_app.add_option("--out", m_out, "output directory")->required();
         m_app.add_flag("--force", m_force, "overwrite the outputs in --out");
         m_app.add_flag("--no-plots", m_no_plots, "skip window.png");
+        m_progress.add_options(m_app);
     }
 
 protected:
@@ -157,8 +180,10 @@ protected:
         if (m_to_s < m_from_s) throw UsageError("--to is before --from");
         m_every_s = parse_duration_s(m_every, "--every");
         if (!m_drop_altitude_m && !m_float_hours) throw UsageError("give --drop-altitude-m H or --float-hours N");
-        if (m_float_hours && !m_float_tau_h)
-            throw UsageError("--float-hours needs --float-tau-h (the e-folding time of the wind error at float)");
+        if (m_float_hours && !m_float_tau_h && !m_source.from_catalog())
+            throw UsageError(
+                "--float-hours with --models FILE needs --float-tau-h (the e-folding time of the wind error at "
+                "float): a models file holds no temporal statistic; a catalog of bdisp stats does");
         if (!(m_probability > 0.0 && m_probability < 1.0)) throw UsageError("--probability must be in (0, 1)");
         const double n = std::floor(static_cast<double>(m_to_s - m_from_s) / m_every_s) + 1.0;
         if (n > 1000.0) throw UsageError(fmt::format("the window holds {:.0f} launches; at most 1000", n));
@@ -179,27 +204,64 @@ public:
         // Folders are walked for their GRIB files once; what else they hold is named on stderr.
         std::vector<std::string> notes;
         m_files = forecast::forecast_files(std::vector<fs::path>(m_forecast.begin(), m_forecast.end()), &notes);
-        m_decoding = forecast_decoding(m_decode_timeout_s, m_no_isolation);  // one pool for every run decoded
+        m_decoding = forecast_decoding(m_decode_timeout_s, m_no_isolation, m_member);  // one pool for every run decoded
         for (const auto& n : notes) say(n);
+        decode_window(balloon);
 
         std::vector<UtcSeconds> launches;
         for (double t = static_cast<double>(m_from_s); t <= static_cast<double>(m_to_s) + 1e-6; t += m_every_s)
             launches.push_back(static_cast<UtcSeconds>(std::llround(t)));
 
-        const bool progress = isatty(STDERR_FILENO) != 0;
-        std::vector<LaunchResult> results;
-        std::vector<std::string> failed;
-        for (std::size_t i = 0; i < launches.size(); ++i) {
-            if (progress)
-                fmt::print(stderr, "\rbdisp window: launch {}/{} {}", i + 1, launches.size(),
-                           format_iso8601(launches[i]));
+        // What each launch flies on (run, field, lead, error models, tau), in order on this thread (the
+        // catalog's reads and the fields' construction); then the ascents, LinCov and the gas-mass mixture
+        // of the launches on --threads workers, each launch computed whole by one of them, so the results
+        // are the same on any number of threads.
+        const std::size_t n = launches.size();
+        std::vector<std::optional<LaunchInputs>> inputs(n);
+        std::vector<std::string> why(n);
+        for (std::size_t i = 0; i < n; ++i) {
             try {
-                results.push_back(fly(balloon, launches[i], stored, target));
+                inputs[i] = prepare(balloon, launches[i], stored);
             } catch (const DataError& e) {
-                failed.push_back(fmt::format("{}: {}", format_iso8601(launches[i]), e.what()));
+                why[i] = e.what();
             }
         }
-        if (progress) fmt::print(stderr, "\n");
+        ProgressLine line("window", m_progress.enabled());
+        std::vector<std::optional<LaunchResult>> flown(n);
+        std::vector<double> top_m(n, 0.0);  // the top of each launch's ascent, for TopFill::hint
+        std::vector<std::exception_ptr> crashed(n);
+        std::atomic<std::size_t> next{0}, done{0};
+        const auto worker = [&] {
+            for (std::size_t i = next++; i < n; i = next++) {
+                if (!inputs[i]) continue;
+                try {
+                    flown[i] = fly(balloon, *inputs[i], target, top_m[i]);
+                } catch (const DataError& e) {
+                    why[i] = e.what();
+                    if (const std::string hint = m_top_fill.hint(top_m[i], 1000.0); !hint.empty())
+                        why[i] += ": " + hint;
+                } catch (...) {
+                    crashed[i] = std::current_exception();
+                }
+                if (line.enabled()) line.count(static_cast<long>(++done), static_cast<long>(n), "launches");
+            }
+        };
+        {
+            std::vector<std::jthread> pool;
+            for (int t = 1; t < std::min<int>(m_threads, static_cast<int>(n)); ++t) pool.emplace_back(worker);
+            worker();
+        }
+        line.finish();
+        for (const auto& c : crashed)
+            if (c) std::rethrow_exception(c);
+        std::vector<LaunchResult> results;
+        std::vector<std::string> failed;
+        for (std::size_t i = 0; i < n; ++i) {
+            if (flown[i])
+                results.push_back(std::move(*flown[i]));
+            else
+                failed.push_back(fmt::format("{}: {}", format_iso8601(launches[i]), why[i]));
+        }
         for (const auto& f : failed) say("launch {}", f);
         if (results.empty()) throw DataError("no launch of the window could be evaluated");
 
@@ -219,43 +281,57 @@ public:
     }
 
 private:
-    /// The forecast field of one run, decoded once and shared by every launch that takes it: the
-    /// latest run issued at or before the launch whose steps cover it (a run issued at the launch
-    /// time has no step 0 in a forecast archive; the run before it is taken then).
-    const forecast::AreaAtmosphereField& field_for(const model::Balloon& balloon, UtcSeconds launch, UtcSeconds& base) {
-        const std::vector<fs::path>& paths = m_files;
-        const auto load = [&](std::optional<UtcSeconds> run) {
-            return forecast::load_forecast_lattice(paths, balloon.launch_lat_deg, balloon.launch_lon_deg, launch,
-                                                   balloon.launch_altitude_m, run, m_area, 3.0 * 3600.0, m_decoding);
+    /// The forecast runs of the whole window, decoded once (forecast::decode_forecast_lattices: the latest
+    /// run issued at or before the first launch and every later one up to the last). A run issued at the
+    /// first launch has no step 0 in a forecast archive, so that floor run may not cover it: then the
+    /// window is decoded again from the run before it (docs/planning.md, "Runs and leads").
+    void decode_window(const model::Balloon& balloon) {
+        const auto decode = [&](UtcSeconds first) {
+            return std::make_unique<forecast::ForecastLatticeSet>(forecast::decode_forecast_lattices(
+                m_files, balloon.launch_lat_deg, balloon.launch_lon_deg, first, m_to_s, balloon.launch_altitude_m,
+                std::nullopt, m_area, m_decoding));
         };
-        if (m_runs.empty()) {
-            // The first decode names every run in the files; later launches pick among them.
-            forecast::ForecastLattice first = load(std::nullopt);
-            m_runs.push_back(first.base_time);
-            m_runs.insert(m_runs.end(), first.other_runs.begin(), first.other_runs.end());
-            std::sort(m_runs.begin(), m_runs.end());
-            const UtcSeconds b = first.base_time;
-            m_fields.emplace(b, std::make_unique<forecast::AreaAtmosphereField>(std::move(first)));
-        }
-        std::string why = "no forecast run in --forecast is issued at or before this launch";
-        for (auto r = m_runs.rbegin(); r != m_runs.rend(); ++r) {
+        m_set = decode(m_from_s);
+        const std::vector<UtcSeconds> runs = m_set->runs();
+        if (runs.empty() || covers(m_set->lattice(runs.front()), m_from_s)) return;
+        const std::vector<UtcSeconds>& others = m_set->lattice(runs.front()).other_runs;
+        const auto before = std::lower_bound(others.begin(), others.end(), runs.front());
+        if (before != others.begin()) m_set = decode(*std::prev(before));
+    }
+
+    /// The field of the latest decoded run issued at or before `launch` whose steps cover it, built
+    /// once per run and shared by every launch that takes it; `base` gets the run.
+    const forecast::AreaAtmosphereField& field_for(UtcSeconds launch, UtcSeconds& base) {
+        const std::vector<UtcSeconds> runs = m_set->runs();
+        std::string why;  // of the latest run at or before the launch, when it does not cover it
+        for (auto r = runs.rbegin(); r != runs.rend(); ++r) {
             if (*r > launch) continue;
+            const forecast::ForecastLattice& l = m_set->lattice(*r);
+            if (!covers(l, launch)) {
+                if (why.empty())
+                    why = fmt::format(
+                        "the steps of the forecast run {} do not cover the launch (nor do those of the "
+                        "runs before it)",
+                        format_iso8601(*r));
+                continue;
+            }
             auto it = m_fields.find(*r);
-            if (it != m_fields.end() && covers(it->second->lattice(), launch)) {
-                base = *r;
-                return *it->second;
+            if (it == m_fields.end()) {
+                forecast::ForecastLattice lattice = l;
+                m_top_fill.apply(lattice, "window", m_atmosphere);
+                it = m_fields.emplace(*r, std::make_unique<forecast::AreaAtmosphereField>(std::move(lattice))).first;
             }
-            if (it != m_fields.end()) continue;
-            try {
-                forecast::ForecastLattice l = load(*r);
-                it = m_fields.emplace(*r, std::make_unique<forecast::AreaAtmosphereField>(std::move(l))).first;
-                base = *r;
-                return *it->second;
-            } catch (const DataError& e) {
-                why = e.what();  // this run does not cover the launch: try the one before
-            }
+            base = *r;
+            return *it->second;
         }
-        throw DataError(why);
+        if (why.empty()) why = "no forecast run in --forecast is issued at or before the launch";
+        throw DataError(why + " (runs decoded: " + runs_text(runs) + ")");
+    }
+
+    static std::string runs_text(const std::vector<UtcSeconds>& runs) {
+        std::string s;
+        for (const UtcSeconds r : runs) s += (s.empty() ? "" : ", ") + format_iso8601(r);
+        return s.empty() ? "none" : s;
     }
 
     /// True when the lattice's steps reach from the launch to at least its first step (the
@@ -269,25 +345,65 @@ private:
         return false;
     }
 
-    LaunchResult fly(const model::Balloon& balloon, UtcSeconds launch, const std::vector<double>& stored,
-                     const std::optional<model::TargetArea>& target) {
-        UtcSeconds base = 0;
-        const forecast::AreaAtmosphereField& field = field_for(balloon, launch, base);
-        const double lead_h = static_cast<double>(launch - base) / 3600.0;
-        const double models_lead = nearest_lead(stored, lead_h);
-        model::PropagationModels models = m_source.load(models_lead);
+    /// Everything one launch flies on, read in order before the launches are computed.
+    struct LaunchInputs {
+        UtcSeconds launch = 0, base = 0;
+        const forecast::AreaAtmosphereField* field = nullptr;
+        double lead_h = 0.0, models_lead = 0.0;
+        model::PropagationModels models;
+        ErrorModelSource::WindTau tau;  // float only
+        std::string tau_source;
+    };
+
+    LaunchInputs prepare(const model::Balloon& balloon, UtcSeconds launch, const std::vector<double>& stored) {
+        LaunchInputs in;
+        in.launch = launch;
+        in.field = &field_for(launch, in.base);
+        in.lead_h = static_cast<double>(launch - in.base) / 3600.0;
+        in.models_lead = nearest_lead(stored, in.lead_h);
+        auto cached = m_models.find(in.models_lead);
+        if (cached == m_models.end()) cached = m_models.emplace(in.models_lead, m_source.load(in.models_lead)).first;
+        in.models = cached->second;
         if (!m_far_site_warned) {  // one launch site for the whole window: said once
             m_far_site_warned = true;
             if (const std::string w = m_source.far_site_warning(balloon.launch_lat_deg, balloon.launch_lon_deg);
                 !w.empty())
                 say("warning: {}", w);
         }
-        models.sigma_gas_mass_kg = balloon.gas_mass_kg * m_gas_error_frac / 3.0;
+        in.models.sigma_gas_mass_kg = balloon.gas_mass_kg * m_gas_error_frac / 3.0;
+        if (m_float_hours) {
+            in.tau_source = "--float-tau-h";
+            if (m_float_tau_h) {
+                in.tau.tau_u_h = in.tau.tau_v_h = *m_float_tau_h;
+                in.tau.source = fmt::format("--float-tau-h {:g}", *m_float_tau_h);
+            } else {
+                try {
+                    in.tau = m_source.wind_tau(in.models_lead);
+                } catch (const DataError& e) {
+                    throw DataError(fmt::format("{}; give --float-tau-h", e.what()));
+                }
+                in.tau_source = "catalog";
+            }
+        }
+        return in;
+    }
+
+    /// One launch's ascent, dispersion and rows (thread-safe: reads the command's options only);
+    /// `top_m` gets the top of the ascent once it is flown (for the --fill-top hint of a failure).
+    LaunchResult fly(const model::Balloon& balloon, const LaunchInputs& in,
+                     const std::optional<model::TargetArea>& target, double& top_m) const {
+        const UtcSeconds launch = in.launch, base = in.base;
+        const forecast::AreaAtmosphereField& field = *in.field;
+        const double lead_h = in.lead_h, models_lead = in.models_lead;
+        const model::PropagationModels& models = in.models;
         model::SimulationOptions so;
         so.thermal = model::parse_thermal_mode(m_thermal);
         const model::AscentSimulator simulator(balloon, so);
-        const model::LinCovPlan plan(simulator, field, static_cast<double>(launch));
+        const model::LinCovPlan plan(simulator, field, static_cast<double>(launch), m_lincov);
         model::LinCovResult l = plan.propagate(models);
+        // The nominal ascent is written every step_s, so its last point of a flight stopped by the
+        // profiles' top is up to a step's climb below the top.
+        if (!l.nominal.points.empty() && !l.nominal.complete) top_m = l.nominal.points.back().altitude_m;
         if (l.rows.size() < 2) throw DataError("the ascent is too short for a dispersion");
 
         LaunchResult res;
@@ -311,67 +427,104 @@ private:
             w.var_north_m2 = vn;
             w.cov_east_north_m2 = c;
             w.ellipse = model::covariance_ellipse(ve, vn, c, k);
-            if (target) w.p_target = model::probability_inside(*target, lat, lon, alt, ve, vn, c);
+            if (target) w.p_target = w.p_target_gaussian = model::probability_inside(*target, lat, lon, alt, ve, vn, c);
             return w;
         };
         if (m_drop_altitude_m) {
             model::DispersionOptions o;
             o.probability = m_probability;
             o.altitudes_m = {*m_drop_altitude_m};
-            const model::DispersionResult r = model::dispersion_from_rows(std::move(l.rows), o, l.note);
-            const model::DispersionRow& d = r.ellipses.front().row;
+            model::DispersionResult r = model::dispersion_from_rows(std::move(l.rows), o, l.note);
+            r.method = "LinCov";
+            // The gas-mass mixture, as `bdisp disperse` computes it by default: P(target) of its nodes.
+            model::add_gas_mass_mixture(r, simulator, field, static_cast<double>(launch), models, m_lincov, m_mixture,
+                                        &plan);
+            if (!r.mixture_note.empty()) res.note += (res.note.empty() ? "" : "; ") + r.mixture_note;
+            const model::EllipseAtAltitude& e = r.ellipses.front();
+            const model::DispersionRow& d = e.row;
             res.rows.push_back(make_row("drop", d.time_s, d.lat_deg, d.lon_deg, d.altitude_m, d.terms.var_east_m2(),
                                         d.terms.var_north_m2(), d.terms.cov_east_north_m2()));
+            WindowRow& w = res.rows.back();
+            w.mixture = e.mixture;
+            if (target && e.mixture)
+                w.p_target = model::mixture_probability_inside(*target, *e.mixture, d.lat_deg, d.lon_deg, d.altitude_m);
             return res;
         }
         // Float: from the end of the linearised ascent, the wind error at the float altitude is
-        // Gauss-Markov in time (docs/planning.md). Its cross-covariance with the position error at
-        // float entry is not carried over (taken as 0): the position error of the ascent comes
-        // mostly from the winds kilometres below the float level.
+        // Gauss-Markov in time (docs/planning.md, "Float phase"), started from LinCov's covariance of
+        // (E, N, du, dv) there: the wind-error states of the ascent are the wind error at float entry.
         if (!l.nominal.reached_float)
             throw DataError(fmt::format("the ascent does not reach float ({})", l.nominal.stop_reason));
         const model::DispersionRow& top = l.rows.back();
         const model::TrajectoryPoint& float_start = l.nominal.points.back();
         const auto drift =
             model::drift_at_float(field, static_cast<double>(launch), float_start, *m_float_hours * 3600.0, 3600.0);
+        const ErrorModelSource::WindTau& tau = in.tau;
+        const std::string& tau_source = in.tau_source;
         model::FloatErrorModel fm;
         fm.r0_u_m2_s2 = models.u.r0;
         fm.r0_v_m2_s2 = models.v.r0;
-        fm.tau_u_s = fm.tau_v_s = *m_float_tau_h * 3600.0;
+        fm.tau_u_s = tau.tau_u_h * 3600.0;
+        fm.tau_v_s = tau.tau_v_h * 3600.0;
         fm.corr_uv = models.uv_correlation;
-        model::FloatState p0 = model::FloatState::Zero();
-        p0(0, 0) = top.terms.var_east_m2();
-        p0(1, 1) = top.terms.var_north_m2();
-        p0(0, 1) = p0(1, 0) = top.terms.cov_east_north_m2();
-        p0(2, 2) = fm.r0_u_m2_s2;
-        p0(3, 3) = fm.r0_v_m2_s2;
-        p0(2, 3) = p0(3, 2) = fm.corr_uv * std::sqrt(fm.r0_u_m2_s2 * fm.r0_v_m2_s2);
-        model::FloatState p = p0;
+        // Without the entry's position-wind cross-covariance (the earlier simplification), for comparison.
+        model::FloatState p_no_cross = model::FloatState::Zero();
+        p_no_cross(0, 0) = top.terms.var_east_m2();
+        p_no_cross(1, 1) = top.terms.var_north_m2();
+        p_no_cross(0, 1) = p_no_cross(1, 0) = top.terms.cov_east_north_m2();
+        p_no_cross(2, 2) = fm.r0_u_m2_s2;
+        p_no_cross(3, 3) = fm.r0_v_m2_s2;
+        p_no_cross(2, 3) = p_no_cross(3, 2) = fm.corr_uv * std::sqrt(fm.r0_u_m2_s2 * fm.r0_v_m2_s2);
+        if (!l.end_position_wind_cov)
+            throw DataError("the linearised ascent ends without a row at its last point (no float entry state)");
+        model::FloatState p = *l.end_position_wind_cov;
+        res.float_entry = p;
         const model::FloatStep step = model::float_step(fm, 3600.0);
         for (std::size_t h = 0; h < drift.size(); ++h) {
             p = step.phi * p * step.phi.transpose() + step.q;
+            p_no_cross = step.phi * p_no_cross * step.phi.transpose() + step.q;
             const auto& q = drift[h];
             res.rows.push_back(make_row(fmt::format("float+{}h", h + 1), q.time_s, q.lat_deg, q.lon_deg, q.altitude_m,
                                         p(0, 0), p(1, 1), p(0, 1)));
+            res.rows.back().float_tau_u_h = tau.tau_u_h;
+            res.rows.back().float_tau_v_h = tau.tau_v_h;
+            res.rows.back().float_tau_source = tau_source;
+            res.rows.back().float_tau_note = tau.source;
+            res.rows.back().sigma_zero_entry_cross_m = {std::sqrt(p_no_cross(0, 0)), std::sqrt(p_no_cross(1, 1))};
         }
         res.track.insert(res.track.end(), drift.begin(), drift.end());
         return res;
     }
 
+    static std::string p_target_method(const WindowRow& w) {
+        if (!w.p_target) return "";
+        return w.mixture && w.mixture->n_nodes > 0 && !w.mixture->components.empty() ? "mixture" : "gaussian";
+    }
+
     std::string csv(const std::vector<LaunchResult>& results) const {
         std::ostringstream s;
         s << "launch_utc,base_utc,lead_h,models_lead_h,event,time_utc,lat_deg,lon_deg,altitude_m,sigma_east_m,"
-             "sigma_north_m,correlation,semi_major_m,semi_minor_m,azimuth_deg,p_target,p_target_error\n";
+             "sigma_north_m,correlation,semi_major_m,semi_minor_m,azimuth_deg,p_target,p_target_error,"
+             "p_target_method,p_target_gaussian,p_target_gaussian_error,mixture_mean_east_m,mixture_mean_north_m,"
+             "float_tau_u_h,float_tau_v_h,float_tau_source\n";
         for (const auto& r : results)
             for (const auto& w : r.rows)
                 s << fmt::format(
-                    "{},{},{:.3f},{:.3f},{},{},{:.6f},{:.6f},{:.1f},{:.1f},{:.1f},{:.4f},{:.1f},{:.1f},{:.2f},{},{}\n",
+                    "{},{},{:.3f},{:.3f},{},{},{:.6f},{:.6f},{:.1f},{:.1f},{:.1f},{:.4f},{:.1f},{:.1f},{:.2f},{},{},{},"
+                    "{},"
+                    "{},{},{},{},{},{}\n",
                     format_iso8601(w.launch), format_iso8601(w.base), w.lead_h, w.models_lead_h, w.event,
                     format_iso8601(w.launch + static_cast<UtcSeconds>(std::llround(w.time_since_launch_s))), w.lat_deg,
                     w.lon_deg, w.altitude_m, w.sigma_east_m(), w.sigma_north_m(), w.correlation(),
                     w.ellipse.semi_major_m, w.ellipse.semi_minor_m, w.ellipse.azimuth_deg,
                     w.p_target ? fmt::format("{:.6g}", w.p_target->probability) : "",
-                    w.p_target ? fmt::format("{:.2g}", w.p_target->error_bound) : "");
+                    w.p_target ? fmt::format("{:.2g}", w.p_target->error_bound) : "", p_target_method(w),
+                    w.p_target_gaussian ? fmt::format("{:.6g}", w.p_target_gaussian->probability) : "",
+                    w.p_target_gaussian ? fmt::format("{:.2g}", w.p_target_gaussian->error_bound) : "",
+                    w.mixture ? fmt::format("{:.1f}", w.mixture->mean_east_m) : "",
+                    w.mixture ? fmt::format("{:.1f}", w.mixture->mean_north_m) : "",
+                    w.float_tau_u_h ? fmt::format("{:.6g}", *w.float_tau_u_h) : "",
+                    w.float_tau_v_h ? fmt::format("{:.6g}", *w.float_tau_v_h) : "", w.float_tau_source);
         return s.str();
     }
 
@@ -379,19 +532,31 @@ private:
                                 const std::vector<std::string>& failed) const {
         nlohmann::ordered_json j;
         j["method"] = "LinCov";
+        j["atmosphere"] = "forecast runs interpolated horizontally" + m_atmosphere;
         j["probability"] = m_probability;
         j["models_lead_rule"] =
             "the stored lead nearest to each launch's lead (launch - base); of two equally near, the longer";
         if (m_float_hours) {
             j["float_hours"] = *m_float_hours;
-            j["float_tau_h"] = *m_float_tau_h;
+            if (m_float_tau_h) j["float_tau_h"] = *m_float_tau_h;
+            j["float_tau_rule"] =
+                m_float_tau_h ? "--float-tau-h for u and v"
+                              : "the catalog's current temporal statistic (tau per variable, pooled over the stats "
+                                "run's altitudes) of each launch's models lead";
             j["float_note"] =
-                "wind error at the float altitude Gauss-Markov in time (docs/planning.md); its covariance with "
-                "the position error at float entry taken as 0";
+                "wind error at the float altitude Gauss-Markov in time (docs/planning.md), started from LinCov's "
+                "covariance of (E, N, du, dv) at the end of the ascent (float_entry_corr); "
+                "sigma_*_zero_entry_cross_m: the same with the entry's position-wind covariance taken as 0";
         } else {
             j["drop_altitude_m"] = *m_drop_altitude_m;
         }
-        if (!m_target.empty()) j["target"] = m_target;
+        if (!m_target.empty()) {
+            j["target"] = m_target;
+            j["p_target_rule"] =
+                "p_target: at the drop, the gas-mass mixture's (the sum over its nodes of weight x the node's "
+                "Gaussian integrated over the area; p_target_method 'mixture'), in float LinCov's Gaussian "
+                "('gaussian'); p_target_gaussian: LinCov's single Gaussian centred at the nominal point";
+        }
         nlohmann::ordered_json launches = nlohmann::ordered_json::array();
         for (const auto& r : results)
             for (const auto& w : r.rows) {
@@ -414,6 +579,31 @@ private:
                 if (w.p_target) {
                     e["p_target"] = w.p_target->probability;
                     e["p_target_error_bound"] = w.p_target->error_bound;
+                    e["p_target_method"] = p_target_method(w);
+                    e["p_target_gaussian"] = w.p_target_gaussian->probability;
+                    e["p_target_gaussian_error_bound"] = w.p_target_gaussian->error_bound;
+                }
+                if (w.mixture) e["gas_mass_mixture"] = report::mixture_json(*w.mixture);
+                if (w.float_tau_u_h) {
+                    e["float_tau_u_h"] = *w.float_tau_u_h;
+                    e["float_tau_v_h"] = *w.float_tau_v_h;
+                    e["float_tau_source"] = w.float_tau_source;
+                    e["float_tau_note"] = w.float_tau_note;
+                }
+                if (w.sigma_zero_entry_cross_m) {
+                    e["sigma_east_zero_entry_cross_m"] = w.sigma_zero_entry_cross_m->first;
+                    e["sigma_north_zero_entry_cross_m"] = w.sigma_zero_entry_cross_m->second;
+                }
+                if (r.float_entry) {
+                    const model::FloatState& f = *r.float_entry;
+                    const auto corr = [&](int i, int k) {
+                        const double d = std::sqrt(f(i, i) * f(k, k));
+                        return d > 0.0 ? f(i, k) / d : 0.0;
+                    };
+                    e["float_entry_corr"] = {{"east_du", corr(0, 2)},
+                                             {"east_dv", corr(0, 3)},
+                                             {"north_du", corr(1, 2)},
+                                             {"north_dv", corr(1, 3)}};
                 }
                 if (!r.note.empty()) e["note"] = r.note;
                 launches.push_back(e);
@@ -562,7 +752,10 @@ private:
     bool m_far_site_warned = false;
     double m_decode_timeout_s = 60.0;
     bool m_no_isolation = false;
+    long m_member = 0;
     forecast::ForecastDecoding m_decoding;
+    TopFill m_top_fill;
+    std::string m_atmosphere;  ///< what TopFill::apply adds to the description of the air flown
     std::string m_balloon, m_from, m_to, m_every = "1h", m_target, m_thermal = "full", m_format = "table", m_out;
     UtcSeconds m_from_s = 0, m_to_s = 0;
     double m_every_s = 3600.0;
@@ -572,9 +765,14 @@ private:
     double m_probability = 0.997;
     double m_gas_error_frac = 0.02;
     bool m_force = false, m_no_plots = false;
+    ProgressFlags m_progress;
     forecast::ForecastArea m_area;
     ErrorModelSource m_source;
-    std::vector<UtcSeconds> m_runs;
+    std::map<double, model::PropagationModels> m_models;  // by models lead, loaded once
+    int m_threads = 2;
+    model::LinCovOptions m_lincov;
+    model::GasMassMixtureOptions m_mixture;
+    std::unique_ptr<forecast::ForecastLatticeSet> m_set;  // every run of the window, decoded once
     std::map<UtcSeconds, std::unique_ptr<forecast::AreaAtmosphereField>> m_fields;
 };
 

@@ -1,4 +1,5 @@
 #include "tools/command.hpp"
+#include "tools/progress.hpp"
 
 #include "core/error.hpp"
 
@@ -78,6 +79,8 @@ bool Command::setup(const std::vector<std::string>& args) {
 
 std::string Command::help() const { return m_app.help(); }
 
-void Command::say(const std::string& text) const { fmt::print(stderr, "bdisp {}: {}\n", m_name, text); }
+void Command::say(const std::string& text) const {
+    ProgressLine::print_line(fmt::format("bdisp {}: {}", m_name, text));
+}
 
 }  // namespace bdisp::tools

@@ -173,6 +173,29 @@ model::PropagationModels ErrorModelSource::load(double lead_h) const {
     return m;
 }
 
+ErrorModelSource::WindTau ErrorModelSource::wind_tau(double lead_h) const {
+    if (!from_catalog())
+        throw DataError(
+            fmt::format("{} holds no temporal statistic of the wind errors (a catalog does: bdisp stats)", m_models));
+    db::Catalog catalog(m_db, db::OpenMode::read_only);
+    std::optional<db::StoredTemporalModel> u, v;
+    for (auto& t : db::current_temporal_models(catalog, m_site, lead_h)) {
+        if (t.variable == "u")
+            u = std::move(t);
+        else if (t.variable == "v")
+            v = std::move(t);
+    }
+    if (!u || !v)
+        throw DataError(fmt::format("{}: site '{}' has no current temporal model of '{}' for lead {} h", m_db, m_site,
+                                    u ? "v" : "u", lead_h));
+    WindTau w;
+    w.tau_u_h = u->tau_h;
+    w.tau_v_h = v->tau_h;
+    w.source = fmt::format("catalog {} site '{}' lead {:g} h (stats run {}, {} runs of {} to {})", m_db, m_site, lead_h,
+                           u->run_id, u->n_runs, format_iso8601(u->from), format_iso8601(u->to));
+    return w;
+}
+
 std::vector<double> ErrorModelSource::stored_leads() const {
     std::set<double> leads;
     if (!m_models.empty()) {

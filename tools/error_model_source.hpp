@@ -44,6 +44,17 @@ public:
     /// error models (great-circle distance), naming both places and the distance; else empty (also
     /// when the site is not known). Call after load().
     std::string far_site_warning(double launch_lat_deg, double launch_lon_deg) const;
+    /// True when the models come from a catalog (--db/--site), false for --models FILE.
+    bool from_catalog() const noexcept { return m_models.empty(); }
+    /// The e-folding times in time of the u and v wind errors at `lead_h`: the catalog's current
+    /// temporal statistic (db::current_temporal_models; one tau per lead and variable, pooled over
+    /// the altitudes of the stats run, docs/stats.md "Correlation in time"), and one sentence saying
+    /// where it came from. Throws DataError with --models or when the catalog has none for the lead.
+    struct WindTau {
+        double tau_u_h = 0.0, tau_v_h = 0.0;
+        std::string source;
+    };
+    WindTau wind_tau(double lead_h) const;
     /// What was used, for summary.json / coverage.json.
     const nlohmann::ordered_json& provenance() const noexcept { return m_provenance; }
 

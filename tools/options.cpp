@@ -98,8 +98,8 @@ std::vector<long> parse_integer_list(const std::string& text, const std::string&
 CLI::Option* add_gas_mass_nodes_option(CLI::App& app, int& nodes) {
     return app
         .add_option("--gas-mass-nodes", nodes,
-                    "with --method lincov: Gauss-Hermite nodes of the gas-mass mixture, whose ellipse holds P with the "
-                    "gas-mass error taken exactly (0: none)")
+                    "with --method lincov: balloons re-flown for the gas-mass mixture, whose ellipse holds P with the "
+                    "gas-mass error taken exactly (interpolated between them; at least 3 are flown; 0: none)")
         ->check(number_range(0, 64))
         ->capture_default_str();
 }

@@ -36,7 +36,7 @@ CLI::Validator open_number_range(double lo, double hi);
 /// option out of range (stats::StatsOptions::problem()).
 void check_stats_flags(const stats::StatsOptions& options);
 
-/// --gas-mass-nodes (disperse, montecarlo): the Gauss-Hermite nodes of the gas-mass mixture, 0 to 64.
+/// --gas-mass-nodes (disperse, montecarlo, window): the balloons re-flown for the gas-mass mixture, 0 to 64.
 CLI::Option* add_gas_mass_nodes_option(CLI::App& app, int& nodes);
 
 /// --format table|json of a command whose summary scripts read (ingest, stats, disperse, montecarlo):

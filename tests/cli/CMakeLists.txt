@@ -41,7 +41,7 @@ add_test(NAME verify182.coverage COMMAND test_cli_verify_slow --gtest_filter=Ver
 set_tests_properties(verify182.coverage PROPERTIES FIXTURES_REQUIRED verify182 LABELS slow TIMEOUT 1800)
 # The HTML report in headless Chromium; the screenshot is read with libpng.
 find_package(PNG REQUIRED)
-bdisp_add_test(test_cli_report SOURCES test_cli_report.cpp test_cli_launch_site.cpp test_cli_sources.cpp LIBS nlohmann_json::nlohmann_json PNG::PNG)
+bdisp_add_test(test_cli_report SOURCES test_cli_report.cpp test_cli_launch_site.cpp test_cli_sources.cpp test_cli_progress.cpp test_cli_area.cpp test_cli_fill_top.cpp LIBS nlohmann_json::nlohmann_json PNG::PNG)
 add_dependencies(test_cli_report bdisp)
 bdisp_add_test(test_cli_window SOURCES test_cli_window.cpp LIBS bdisp::core nlohmann_json::nlohmann_json)
 add_dependencies(test_cli_window bdisp)

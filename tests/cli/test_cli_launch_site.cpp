@@ -69,10 +69,15 @@ TEST(CliProgress, MonteCarloShowsRunsDoneOnlyWhenAsked) {
         (dir / "out").string() + "'";
     const auto quiet = run_bdisp(base);
     ASSERT_EQ(quiet.exit_code, 0) << quiet.err;
-    EXPECT_EQ(quiet.err.find("runs\r"), std::string::npos);
-    EXPECT_EQ(quiet.err.find("\rbdisp montecarlo:"), std::string::npos) << quiet.err;
+    EXPECT_EQ(quiet.err.find('\r'), std::string::npos) << quiet.err;
     const auto shown = run_bdisp(base + " --progress");
     ASSERT_EQ(shown.exit_code, 0) << shown.err;
-    EXPECT_NE(shown.err.find("\rbdisp montecarlo: 10/20 runs"), std::string::npos) << shown.err;
-    EXPECT_NE(shown.err.find("\rbdisp montecarlo: 20/20 runs\n"), std::string::npos) << shown.err;
+    // Redrawn at most every 0.2 s (tools/progress.hpp); the last count always.
+    const auto final_count = shown.err.find("\r\x1b[Kbdisp montecarlo: 20/20 runs (100%)\n");
+    EXPECT_NE(final_count, std::string::npos) << shown.err;
+    // The analytic dispersion's note (it is computed while the runs fly) comes after the final count,
+    // whichever finishes first.
+    const auto lincov_note = shown.err.find("bdisp montecarlo: LinCov along the nominal ascent");
+    ASSERT_NE(lincov_note, std::string::npos) << shown.err;
+    EXPECT_GT(lincov_note, final_count) << shown.err;
 }

@@ -163,8 +163,8 @@ TEST(CliMonteCarloAcceptance, LinCovHoldsTheDispersedAscentsOfADaytimeLaunch) {
 // Jacobians are right at night (LinCovJacobian.* on a night ascent), but the sample is not Gaussian: the
 // gas-mass error is 71% of the sigma_E variance at 20 km at night and the drift is convex in it (less gas:
 // a slower ascent, longer in the wind), so LinCov's single-Gaussian ellipse holds 99.3-99.4%, not 99.7%.
-// The library's gas-mass mixture (the default: the gas-mass error over Gauss-Hermite nodes, each a
-// re-flown ascent with LinCov of the atmospheric errors) gives the ellipse that holds P of the mixture;
+// The library's gas-mass mixture (the default: the gas-mass error over re-flown ascents with LinCov of
+// the atmospheric errors, interpolated between them in the gas mass) gives the ellipse that holds P of the mixture;
 // the Monte Carlo is checked against it: coverage within 3 binomial SE of P, sigma about the mean within
 // 5%, correlation within 0.05. The test-side expectation (tests/support/gas_mass_expectation.hpp: bdisp
 // disperse re-flown on a xi grid, the trapezoid over xi, a polar quadrature of each Gaussian's
@@ -179,7 +179,7 @@ TEST(CliMonteCarloAcceptance, NightLaunchIsHeldByTheGasMassMixtureEllipse) {
                              "/samples/balloon-dtft1.json'" + atm + " --runs 1000 --seed 7 --altitudes-m " + alts +
                              " --no-plots --out '" + (dir / "mc").string() + "'");
     ASSERT_EQ(r.exit_code, 0) << r.err;
-    EXPECT_NE(r.err.find("gas-mass mixture: 16 Gauss-Hermite node(s)"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("gas-mass mixture: 9 re-flown ascents"), std::string::npos) << r.err;
     const auto j = nlohmann::json::parse(slurp(dir / "mc" / "coverage.json"));
     ASSERT_EQ(j["rows"].size(), 6u);
     const double p = j["probability"].get<double>();
@@ -244,8 +244,14 @@ TEST(CliMonteCarlo, TargetFractionAgreesWithTheAnalyticProbability) {
     EXPECT_LE(ci[0].get<double>(), frac);
     EXPECT_GE(ci[1].get<double>(), frac);
     EXPECT_NE(r.out.find("inside the target"), std::string::npos) << r.out;
-    std::printf("near target at 25 km: %d/%d runs inside (%.4f, 95%% %.4f-%.4f), LinCov P %.4f\n",
-                row["target_n_inside"].get<int>(), runs, frac, ci[0].get<double>(), ci[1].get<double>(), p);
+    // The default P is the gas-mass mixture's; the single Gaussian's beside it.
+    EXPECT_EQ(row["target_probability_method"], "mixture");
+    const double pg = row["target_probability_gaussian"];
+    EXPECT_NEAR(frac, pg, 3.0 * std::sqrt(pg * (1.0 - pg) / runs));
+    std::printf(
+        "near target at 25 km: %d/%d runs inside (%.4f, 95%% %.4f-%.4f), P of the mixture %.4f, of LinCov's "
+        "single Gaussian %.4f\n",
+        row["target_n_inside"].get<int>(), runs, frac, ci[0].get<double>(), ci[1].get<double>(), p, pg);
 
     const auto f =
         run_bdisp(common + " --runs 50 --target '" + far.string() + "' --out '" + (dir / "far").string() + "'");

@@ -169,19 +169,27 @@ void expect_same_numbers(const fs::path& a, const fs::path& b, const std::string
     }
 }
 
+// A 16-day archive of steps `steps_h` ingested for arbatax into DIR/serial.sqlite, copied to
+// DIR/two.sqlite; false (with the failure reported) when synth or ingest fails.
+bool stats_catalogs(const fs::path& dir, const std::string& steps_h) {
+    const auto synth = test::run_bdisp("synth --out " + q(dir / "arch") + " --days 16 --levels opendata --steps-h " +
+                                       steps_h + " --seed 3");
+    EXPECT_EQ(synth.exit_code, 0) << synth.err;
+    const auto ingest =
+        test::run_bdisp("ingest --db " + q(dir / "serial.sqlite") +
+                        " --site arbatax --lat-deg 39.93 --lon-deg 9.70 --no-progress " + q(dir / "arch"));
+    EXPECT_EQ(ingest.exit_code, 0) << ingest.err;
+    if (synth.exit_code != 0 || ingest.exit_code != 0) return false;
+    fs::copy_file(dir / "serial.sqlite", dir / "two.sqlite");
+    return true;
+}
+
 }  // namespace
 
 TEST(CliStatsMpi, TwoRanksFitWhatTheSerialRunFitsTo1e12) {
     REQUIRE_MPIRUN();
     const fs::path dir = test::temp_dir("mpi-stats");
-    const auto synth =
-        test::run_bdisp("synth --out " + q(dir / "arch") + " --days 16 --levels opendata --steps-h 6,18 --seed 3");
-    ASSERT_EQ(synth.exit_code, 0) << synth.err;
-    const auto ingest =
-        test::run_bdisp("ingest --db " + q(dir / "serial.sqlite") +
-                        " --site arbatax --lat-deg 39.93 --lon-deg 9.70 --no-progress " + q(dir / "arch"));
-    ASSERT_EQ(ingest.exit_code, 0) << ingest.err;
-    fs::copy_file(dir / "serial.sqlite", dir / "two.sqlite");
+    ASSERT_TRUE(stats_catalogs(dir, "6,18"));
     const std::string args =
         " --site arbatax --leads-h 6,18 --bootstrap 40 --min-pairs 5 --zmax-m 18000 --max-lag-m 6000";
     const auto serial = test::run_bdisp("stats --db " + q(dir / "serial.sqlite") + args);
@@ -204,6 +212,24 @@ TEST(CliStatsMpi, TwoRanksFitWhatTheSerialRunFitsTo1e12) {
     expect_same_numbers(dir / "serial.sqlite", dir / "two.sqlite",
                         "SELECT lead_h, variable, tau_h, tau_ci_lo_h, tau_ci_hi_h, fit_rmse, n_runs, from_time, "
                         "to_time, n_bootstrap, n_bootstrap_failed FROM temporal_models ORDER BY 1, 2",
+                        11);
+}
+
+TEST(CliStatsMpi, MoreRanksThanLeadsSplitThePairsAndFitWhatTheSerialRunFitsTo1e12) {
+    // Two leads on two ranks: each rank reads and accumulates its own lead (the test above). One
+    // lead on two ranks: both read it, each accumulates every other pair, rank 0 merges.
+    REQUIRE_MPIRUN();
+    const fs::path dir = test::temp_dir("mpi-stats-pairs");
+    ASSERT_TRUE(stats_catalogs(dir, "6"));
+    const std::string args = " --site arbatax --leads-h 6 --bootstrap 40 --min-pairs 5 --zmax-m 18000 --max-lag-m 6000";
+    const auto serial = test::run_bdisp("stats --db " + q(dir / "serial.sqlite") + args);
+    ASSERT_EQ(serial.exit_code, 0) << serial.err;
+    const auto two = mpirun(2, "stats --db " + q(dir / "two.sqlite") + args);
+    ASSERT_EQ(two.exit_code, 0) << two.err;
+    EXPECT_EQ(two.out, serial.out);
+    expect_same_numbers(dir / "serial.sqlite", dir / "two.sqlite",
+                        "SELECT lead_h, variable, estimator, r0, z_m, r0_ci_lo, r0_ci_hi, z_ci_lo_m, z_ci_hi_m, "
+                        "fit_rmse, n_pairs FROM error_models ORDER BY lead_h, variable, estimator",
                         11);
 }
 

@@ -220,3 +220,81 @@ TEST(CliReport, PageLoadsInChromiumAndDrawsTheTrackAndEllipsesWhereMercatorPutsT
     }
     EXPECT_GE(ring_hit, 28) << ring_hit << " of 36 ring points show the ellipse colour";
 }
+
+// dispersion.png is a map: Sardinia's coast (GSHHG, drawn in #a6761d) runs north-south through
+// Arbatax, the launch (the green triangle), with land to the west and the Tyrrhenian Sea to the
+// east, where the balloon drifts. So coast pixels lie west of the launch marker and none east of
+// it beyond the coast's few kilometres.
+TEST(CliReport, DispersionPngIsAMapWithTheCoastWhereItIs) {
+    const auto dir = temp_dir("cli-dispersion-png");
+    const auto traj = write_trajectory(dir);
+    const auto models = write_models(dir);
+    const auto d =
+        run_bdisp("disperse --method eq10 --trajectory '" + traj.string() + "' --models '" + models.string() +
+                  "' --lead-h 18 --altitudes-m 10000,20000,30000 --out '" + (dir / "disp").string() + "'");
+    ASSERT_EQ(d.exit_code, 0) << d.err;
+    const Image im = read_png(dir / "disp" / "dispersion.png");
+    ASSERT_GT(im.width, 0);
+    // The launch marker: the top-most cluster of its green (the key's sample of it is at the bottom;
+    // the wind-only ellipse's green differs by ~20 per channel).
+    const Rgb launch{0x1a, 0x96, 0x41}, coast{0xa6, 0x76, 0x1d};
+    int top = im.height;
+    for (int y = 0; y < im.height && top == im.height; ++y)
+        for (int x = 0; x < im.width; ++x)
+            if (near_colour(im.at(x, y), launch, 6)) {
+                top = y;
+                break;
+            }
+    ASSERT_LT(top, im.height) << "no launch marker";
+    double sx = 0, sy = 0;
+    int n = 0;
+    for (int y = top; y < std::min(im.height, top + 30); ++y)
+        for (int x = 0; x < im.width; ++x)
+            if (near_colour(im.at(x, y), launch, 6)) sx += x, sy += y, ++n;
+    const double lx = sx / n, ly = sy / n;
+    // Coast pixels above the key (below the map, two rows; its launch sample is the bottom-most green).
+    int bottom = 0;
+    for (int y = im.height - 1; y >= 0 && bottom == 0; --y)
+        for (int x = 0; x < im.width; ++x)
+            if (near_colour(im.at(x, y), launch, 6)) {
+                bottom = y;
+                break;
+            }
+    ASSERT_GT(bottom, ly + 100) << "no key below the map";
+    int west = 0, east = 0, rows_of_coast = 0;
+    const int key_top = bottom - 60;
+    for (int y = 0; y < key_top; ++y) {
+        bool row = false;
+        for (int x = 0; x < im.width; ++x) {
+            if (!near_colour(im.at(x, y), coast, 10)) continue;
+            row = true;
+            if (x < lx - 3) ++west;
+            if (x > lx + 80 && ++east <= 3) std::cerr << "coast-coloured pixel east at " << x << "," << y << "\n";
+        }
+        rows_of_coast += row;
+    }
+    std::cerr << "launch marker at " << lx << "," << ly << "; coast pixels west " << west << ", east " << east
+              << ", rows " << rows_of_coast << "\n";
+    EXPECT_GT(west, 100) << "the coast of Sardinia is west of the launch";
+    EXPECT_EQ(east, 0) << "no coast east of Arbatax within the map";
+    EXPECT_GT(rows_of_coast, key_top / 4) << "the coast runs north-south through the map";
+}
+
+// The sensitivity plot's log axis reads as powers of ten: in the SVG (the same script as the PNG)
+// the tick labels of -dVz/dp are "10" with a raised exponent, consecutive decades; the next
+// panels, linear, keep plain numbers (the format does not leak from one panel into the next).
+TEST(CliReport, SensitivityLogAxisReadsAsPowersOfTen) {
+    const auto dir = temp_dir("cli-sensitivity-svg");
+    const auto r = run_bdisp(
+        "plot sensitivity --balloon '" + (fs::path(BDISP_SOURCE_DIR) / "samples" / "balloon-dtft1.json").string() +
+        "' --launch 2007-02-24T06:00Z --standard-atmosphere --out '" + (dir / "s.svg").string() + "'");
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const std::string svg = slurp(dir / "s.svg");
+    const std::regex power(R"(>10</tspan><tspan[^>]*dy="-[0-9.]+px">(-?[0-9]+)</tspan>)");
+    std::vector<int> exponents;
+    for (auto it = std::sregex_iterator(svg.begin(), svg.end(), power); it != std::sregex_iterator(); ++it)
+        exponents.push_back(std::stoi((*it)[1].str()));
+    ASSERT_GE(exponents.size(), 3u) << "no power-of-ten tick labels";
+    for (std::size_t i = 1; i < exponents.size(); ++i) EXPECT_EQ(exponents[i], exponents[i - 1] + 1);
+    EXPECT_NE(svg.find(">-0.4</tspan>"), std::string::npos) << "dVz/dT's linear ticks";
+}

@@ -209,6 +209,49 @@ TEST_F(CliStats, ARerunReplacesTheCurrentModelsAndKeepsTheHistory) {
     EXPECT_EQ(query_json(db).size(), 16u);
 }
 
+// Every stored number of a run as SQLite's quote() writes it (a double's 17 significant digits):
+// two runs that store the same bits give the same text.
+std::string stored_results(const fs::path& db) {
+    bdisp::db::Database d(db, bdisp::db::OpenMode::read_only);
+    std::string out;
+    const std::pair<const char*, int> queries[] = {
+        {"SELECT lead_h, variable, estimator, option_key, quote(r0), quote(z_m), quote(r0_ci_lo), quote(r0_ci_hi), "
+         "quote(z_ci_lo_m), quote(z_ci_hi_m), quote(fit_rmse), n_pairs, from_time, to_time, n_bootstrap, "
+         "n_bootstrap_failed FROM error_models WHERE current = 1 ORDER BY 1, 2, 3",
+         16},
+        {"SELECT m.lead_h, m.variable, m.estimator, a.lag_index, quote(a.lag_m), quote(a.r), a.n_products, "
+         "quote(a.r_fit) FROM acf a JOIN error_models m USING (model_id) WHERE m.current = 1 ORDER BY 1, 2, 3, 4",
+         8},
+        {"SELECT lead_h, variable, n, n_pairs, hex(matrix) FROM covariances WHERE current = 1 ORDER BY 1, 2", 5},
+        {"SELECT lead_h, variable, quote(tau_h), quote(tau_ci_lo_h), quote(tau_ci_hi_h), quote(fit_rmse), n_runs "
+         "FROM temporal_models WHERE current = 1 ORDER BY 1, 2",
+         7}};
+    for (const auto& [sql, n_columns] : queries) {
+        bdisp::db::Statement st(d, sql);
+        long rows = 0;
+        while (st.step()) {
+            ++rows;
+            for (int c = 0; c < n_columns; ++c) out += (c ? "|" : "") + st.column_text(c);
+            out += "\n";
+        }
+        EXPECT_GT(rows, 0) << sql;
+    }
+    return out;
+}
+
+TEST_F(CliStats, TwoThreadsStoreTheSameBitsAsOne) {
+    // Leads are accumulated and fitted on worker threads (--threads): the stored models, curves,
+    // covariances and temporal models are the serial run's to the bit, and stdout is the same.
+    const std::string args = " --site arbatax --leads-h 6,18 --bootstrap 40 --min-pairs 5";
+    const auto one = catalog("threads-1"), two = catalog("threads-2");
+    const auto r1 = run_bdisp("stats --db " + q(one) + args + " --threads 1");
+    ASSERT_EQ(r1.exit_code, 0) << r1.err;
+    const auto r2 = run_bdisp("stats --db " + q(two) + args + " --threads 2");
+    ASSERT_EQ(r2.exit_code, 0) << r2.err;
+    EXPECT_EQ(r1.out, r2.out);
+    EXPECT_EQ(stored_results(one), stored_results(two));
+}
+
 TEST_F(CliStats, MonthsUsesOnlyThosePairs) {
     const auto db = catalog("months");
     const auto r =
@@ -294,22 +337,27 @@ TEST_F(CliStats, AKilledRunLeavesTheCatalogAsBeforeOrAsAfter) {
 
 TEST_F(CliStats, BadInputIsOneClearMessageAndTheRestIsStored) {
     const auto db = catalog("bad");
-    // Lead 30 has no forecasts in this archive: left out, lead 6 stored, exit 1.
+    // Lead 30 has no forecasts in this archive: left out and said, lead 6 stored, exit 0 (what could
+    // be fitted is stored).
     const auto r = run_bdisp("stats --db " + q(db) + " --site arbatax --leads 6,30 --bootstrap 0");
-    EXPECT_EQ(r.exit_code, 1);
+    EXPECT_EQ(r.exit_code, 0);
     EXPECT_NE(r.err.find("lead 30 h has no forecast-analysis pairs"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("8 lead/variable/estimator fit(s) left out: lead 30 h (every variable: no pairs)"),
+              std::string::npos)
+        << r.err;
     auto rows = query_json(db);
     EXPECT_EQ(rows.size(), 8u);
     for (const auto& m : rows) EXPECT_EQ(m["lead_h"], 6.0);
 
     // A correlation length outside the lag range (lags up to 300 m, Z > 1 km): nothing stored for it.
     const auto z = run_bdisp("stats --db " + q(db) + " --site arbatax --leads 18 --max-lag 300 --bootstrap 0");
-    EXPECT_EQ(z.exit_code, 1);
     EXPECT_NE(z.err.find("outside the lag range"), std::string::npos) << z.err;
     // query exits 1 when nothing matches, still printing the empty JSON array.
     const auto q18 = run_bdisp("query --db " + q(db) + " --format json --lead 18");
     rows = nlohmann::json::parse(q18.out);
     EXPECT_EQ(q18.exit_code, rows.empty() ? 1 : 0) << q18.err;
+    EXPECT_EQ(z.exit_code, rows.empty() ? 1 : 0) << "stats fails only when it stores nothing: " << z.err;
+    EXPECT_NE(z.err.find("left out: lead 18 h, "), std::string::npos) << z.err;
     EXPECT_LT(rows.size(), 8u);
     for (const auto& m : rows) EXPECT_LE(m["z_m"].get<double>(), 300.0);
 
@@ -401,3 +449,52 @@ TEST(CliStatsEndToEnd, A180DayArchiveRecoversEveryLeadAndVariable) {
     EXPECT_EQ(n_checked, 24u);
 }
 #endif  // BDISP_SLOW_TESTS
+
+// Profiles that stop below --zmax-m (an open-data archive: 13 levels up to 50 hPa, about 20.6 km):
+// stats names their top and the --zmax-m that uses them; with it the models are stored.
+TEST(CliStatsTop, ProfilesBelowTheTopAreNamedWithTheZmaxThatUsesThem) {
+    const auto dir = temp_dir("cli-stats-top");
+    ASSERT_EQ(
+        run_bdisp("synth --out " + q(dir / "a") + " --levels opendata --days 4 --steps-h 6 --bbox-deg 41/9/39/10.5")
+            .exit_code,
+        0);
+    const auto db = dir / "c.sqlite";
+    ASSERT_EQ(
+        run_bdisp("ingest --db " + q(db) + " --site arbatax --lat-deg 39.93 --lon-deg 9.70 " + q(dir / "a")).exit_code,
+        0);
+    // The truth: the highest level of every profile of a pair (the forecasts, valid 06 and 18 UTC, and
+    // the analyses valid then), read back by bdisp profiles.
+    const auto prof = run_bdisp("profiles --db " + q(db) + " --site arbatax --format json");
+    ASSERT_EQ(prof.exit_code, 0) << prof.err;
+    double lowest_top_m = 1e9;
+    for (const auto& p : nlohmann::json::parse(prof.out)) {
+        const std::string hour = p["valid_utc"].get<std::string>().substr(11, 2);
+        if (hour != "06" && hour != "18") continue;
+        double top = -1e9;
+        for (const auto& l : p["levels"]) top = std::max(top, l["altitude_m"].get<double>());
+        lowest_top_m = std::min(lowest_top_m, top);
+    }
+    ASSERT_GT(lowest_top_m, 19000.0);
+    ASSERT_LT(lowest_top_m, 22000.0);
+
+    const std::string stats = "stats --db " + q(db) + " --site arbatax --leads-h 6 --bootstrap 0 --min-pairs 3";
+    const auto low = run_bdisp(stats);
+    EXPECT_EQ(low.exit_code, 1) << "nothing stored: " << low.err;
+    const std::string hint = "lead 6 h: 8 of the 8 pair(s) stop below --zmax-m 35000 m";
+    const auto at = low.err.find(hint);
+    ASSERT_NE(at, std::string::npos) << low.err;
+    const auto use = low.err.find("--zmax-m ", at + hint.size());
+    ASSERT_NE(use, std::string::npos) << low.err;
+    const auto end = low.err.find(" uses them all", use);
+    ASSERT_NE(end, std::string::npos) << low.err;
+    const double suggested = std::stod(low.err.substr(use + 9, end - use - 9));
+    // Within the coverage tolerance (500 m) above the lowest top, a multiple of dz (100 m).
+    EXPECT_LE(suggested, lowest_top_m + 500.0);
+    EXPECT_GT(suggested, lowest_top_m + 400.0);
+    EXPECT_EQ(std::fmod(suggested, 100.0), 0.0);
+
+    const auto ok = run_bdisp(stats + " --zmax-m " + low.err.substr(use + 9, end - use - 9));
+    EXPECT_EQ(ok.exit_code, 0) << ok.err;
+    EXPECT_EQ(ok.err.find("stop below --zmax-m"), std::string::npos) << ok.err;
+    EXPECT_NE(ok.err.find("lead 6 h: 8 pair(s) used"), std::string::npos) << ok.err;
+}

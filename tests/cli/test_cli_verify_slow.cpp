@@ -89,12 +89,13 @@ TEST(VerifyTemporal, TauIsRecoveredWithin20PercentWithIntervalsThatHoldIt) {
         std::cerr << "lead " << m["lead_h"] << " " << m["variable"] << ": tau " << t << " h, 95% [" << m["tau_ci_h"][0]
                   << ", " << m["tau_ci_h"][1] << "]" << (holds ? "" : "  MISSES") << "\n";
     }
-    // The intervals are the bootstrap's sampling spread; they do not hold the injected tau: the
-    // archive carries the errors at pressure levels whose altitude moves with the weather between
-    // valid times, so the error interpolated to a fixed altitude decorrelates faster than the field
-    // (rho measured 0.82, 0.69, 0.57 at 6, 12, 18 h against exp(-dt/36 h) = 0.85, 0.72, 0.61;
-    // tau 31-35 h, docs/stats.md "Correlation in time"). Reported, not asserted.
+    // The statistic divides out what the moving levels alone take from the correlation
+    // (docs/stats.md "Correlation in time"); before that, 1 of 16 intervals held the truth (tau
+    // 31-35 h). Measured after it: 13 of 16 here (T 7-9 % high, its fitted Z 12 % low on this
+    // sample), 14 of 16 with synth --seed 2 (T 5-7 % low). Sixteen nominal 95 % intervals, strongly
+    // correlated between leads (the runs are the same): at least 12 must hold it.
     std::cerr << held << " of " << rows.size() << " intervals hold tau = " << tau << " h\n";
+    EXPECT_GE(held, 12);
 }
 
 // Acceptance 1: coverage within 3 binomial SE at 0.9 and 0.997, mean d2/2 within 10% of 1.

@@ -3,6 +3,7 @@
 // probability is ~0 far away and ~1 around the whole 5-sigma ellipse, and the float phase grows.
 
 #include "tests/support/cli.hpp"
+#include "tests/support/shared_folder.hpp"
 #include "tests/support/target_square.hpp"
 
 #include <gtest/gtest.h>
@@ -12,6 +13,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <map>
 
 using bdisp::test::run_bdisp;
 using bdisp::test::slurp;
@@ -45,6 +47,12 @@ std::string three_launch_window(const fs::path& out, const std::string& extra) {
     return "window " + common() +
            " --from 2007-02-21T06:00Z --to 2007-02-21T18:00Z --every 6h --drop-altitude-m 25000 " + extra + " --out '" +
            out.string() + "'";
+}
+
+// A window of the one launch at `launch` (ISO 8601) dropping at 25 km, written to `out`.
+bdisp::test::CliResult one_launch_drop(const std::string& launch, const fs::path& out, const std::string& extra = "") {
+    return run_bdisp("window " + common() + " --from " + launch + " --to " + launch +
+                     " --drop-altitude-m 25000 --no-plots " + extra + " --out '" + out.string() + "'");
 }
 
 }  // namespace
@@ -92,6 +100,14 @@ TEST(CliWindow, EachLaunchEqualsDisperseByHandWithTheLeadOfItsRun) {
                 1e-9 * row["sigma_north_m"].get<double>());
     EXPECT_NEAR(l["lat_deg"].get<double>(), row["lat_deg"].get<double>(), 1e-9);
     EXPECT_NEAR(l["lon_deg"].get<double>(), row["lon_deg"].get<double>(), 1e-9);
+    // The gas-mass mixture (disperse's default ellipse) is the same too.
+    const auto& wm = l["gas_mass_mixture"];
+    const auto& dm = row["gas_mass_mixture"];
+    ASSERT_TRUE(wm.is_object()) << l.dump();
+    ASSERT_TRUE(dm.is_object()) << row.dump();
+    EXPECT_EQ(wm["n_nodes"], dm["n_nodes"]);
+    for (const char* k : {"mean_east_m", "mean_north_m", "sigma_east_m", "sigma_north_m"})
+        EXPECT_NEAR(wm[k].get<double>(), dm[k].get<double>(), 1e-9 * std::abs(dm["sigma_east_m"].get<double>())) << k;
 }
 
 // disperse and montecarlo derive the lead from the run a launch flies on (--launch minus its base time) when
@@ -132,10 +148,7 @@ TEST(CliDisperse, TheLeadIsTheLaunchMinusTheBaseOfTheRunFlown) {
 
 TEST(CliWindow, TargetProbabilityIsNearZeroFarAwayAndNearOneAroundTheFiveSigmaEllipse) {
     const auto dir = temp_dir("cli-window-target");
-    const auto first = run_bdisp("window " + common() +
-                                 " --from 2007-02-21T18:00Z --to 2007-02-21T18:00Z "
-                                 "--drop-altitude-m 25000 --no-plots --out '" +
-                                 (dir / "a").string() + "'");
+    const auto first = one_launch_drop("2007-02-21T18:00Z", dir / "a");
     ASSERT_EQ(first.exit_code, 0) << first.err;
     const auto l = nlohmann::json::parse(slurp(dir / "a" / "window.json"))["launches"][0];
     const double lat = l["lat_deg"], lon = l["lon_deg"];
@@ -147,16 +160,16 @@ TEST(CliWindow, TargetProbabilityIsNearZeroFarAwayAndNearOneAroundTheFiveSigmaEl
     const fs::path far = write_target_square(dir, "far.geojson", lat + 3.0, lon + 3.0, 0.2, 0.2);
     for (const auto& [target, in] : {std::pair{around, true}, std::pair{far, false}}) {
         const fs::path out = dir / target.stem();
-        const auto r = run_bdisp("window " + common() +
-                                 " --from 2007-02-21T18:00Z --to 2007-02-21T18:00Z "
-                                 "--drop-altitude-m 25000 --no-plots --target '" +
-                                 target.string() + "' --out '" + out.string() + "'");
+        const auto r = one_launch_drop("2007-02-21T18:00Z", out, "--target '" + target.string() + "'");
         ASSERT_EQ(r.exit_code, 0) << r.err;
-        const double p = nlohmann::json::parse(slurp(out / "window.json"))["launches"][0]["p_target"];
-        if (in)
-            EXPECT_GT(p, 0.999);
-        else
-            EXPECT_LT(p, 0.001);
+        const auto l = nlohmann::json::parse(slurp(out / "window.json"))["launches"][0];
+        // The default P is the gas-mass mixture's; the single Gaussian's beside it.
+        EXPECT_EQ(l["p_target_method"], "mixture");
+        for (const double p : {l["p_target"].get<double>(), l["p_target_gaussian"].get<double>()})
+            if (in)
+                EXPECT_GT(p, 0.999);
+            else
+                EXPECT_LT(p, 0.001);
     }
 }
 
@@ -176,6 +189,116 @@ TEST(CliWindow, FloatPhaseSigmaGrowsEveryHour) {
         EXPECT_GT(l["sigma_east_m"].get<double>(), prev);
         prev = l["sigma_east_m"];
     }
+}
+
+// A window of the 12 UTC launch alone: the 12 UTC run's first step is valid at 18 UTC, so the launch flies
+// the 00 UTC run at lead 12 h, as it does in the 06-18 UTC window (the one decode of the window starts
+// from the run before the latest one issued at or before its first launch when that one does not cover it).
+TEST(CliWindow, ASingleLaunchAtARunsBaseTimeFliesTheRunBefore) {
+    const auto dir = temp_dir("cli-window-single");
+    const auto one = one_launch_drop("2007-02-21T12:00Z", dir / "one");
+    ASSERT_EQ(one.exit_code, 0) << one.err;
+    const auto l = nlohmann::json::parse(slurp(dir / "one" / "window.json"))["launches"];
+    ASSERT_EQ(l.size(), 1u);
+    EXPECT_EQ(l[0]["base_utc"], "2007-02-21T00:00:00Z");
+    EXPECT_DOUBLE_EQ(l[0]["lead_h"].get<double>(), 12.0);
+    const auto three = run_bdisp(three_launch_window(dir / "three", "--no-plots"));
+    ASSERT_EQ(three.exit_code, 0) << three.err;
+    const auto t = nlohmann::json::parse(slurp(dir / "three" / "window.json"))["launches"][1];
+    ASSERT_EQ(t["launch_utc"], l[0]["launch_utc"]);
+    EXPECT_EQ(t["sigma_east_m"], l[0]["sigma_east_m"]);
+    EXPECT_EQ(t["sigma_north_m"], l[0]["sigma_north_m"]);
+    EXPECT_EQ(t["lat_deg"], l[0]["lat_deg"]);
+    // The launches computed on one thread or two (the default): the same bytes.
+    const auto serial = run_bdisp(three_launch_window(dir / "serial", "--no-plots --threads 1"));
+    ASSERT_EQ(serial.exit_code, 0) << serial.err;
+    EXPECT_EQ(slurp(dir / "serial" / "window.csv"), slurp(dir / "three" / "window.csv"));
+    // Before every run of the archive: named, exit 1.
+    const auto early = one_launch_drop("2007-02-19T12:00Z", dir / "early");
+    EXPECT_EQ(early.exit_code, 1) << early.err;
+    EXPECT_NE(early.err.find("2007-02-19T12:00:00Z"), std::string::npos) << early.err;
+}
+
+namespace {
+
+// Six days of 00/12 UTC runs whose wind errors remember along a run with tau = 12 h (synth --tau-h), ingested
+// at Arbatax; tau.sqlite holds the statistics of leads 6..30 h (with their temporal statistic), one.sqlite
+// those of lead 6 h alone (no temporal statistic: it needs two leads). Made once per build.
+constexpr double truth_tau_h = 12.0;
+const fs::path& tau_archive() {
+    static const fs::path dir = [] {
+        const std::string synth =
+            " --start 2007-02-20 --days 6 --steps-h 6,12,18,24,30 --bbox-deg 44/3/36/17 "
+            "--grid-step-deg 1 --tau-h 12";
+        const std::string ingest = " --site arbatax --lat-deg 39.93 --lon-deg 9.70 --no-progress ";
+        const std::string stats = " --site arbatax --min-pairs 5 --bootstrap 0 ";
+        return bdisp::test::shared_folder("cli-window-tau", synth + ingest + stats, [&](const fs::path& d) {
+            const auto q = [](const fs::path& p) { return "'" + p.string() + "'"; };
+            bool ok = run_bdisp("synth --out " + q(d / "archive") + synth).exit_code == 0;
+            ok = ok && run_bdisp("ingest --db " + q(d / "tau.sqlite") + ingest + q(d / "archive")).exit_code == 0;
+            ok = ok && fs::copy_file(d / "tau.sqlite", d / "one.sqlite");
+            ok =
+                ok && run_bdisp("stats --db " + q(d / "tau.sqlite") + stats + "--leads-h 6,12,18,24,30").exit_code == 0;
+            ok = ok && run_bdisp("stats --db " + q(d / "one.sqlite") + stats + "--leads-h 6").exit_code == 0;
+            return ok;
+        });
+    }();
+    return dir;
+}
+
+std::string tau_window(const std::string& catalog, const fs::path& out, const std::string& extra) {
+    return "window --forecast '" + (tau_archive() / "archive" / "fc").string() + "' --balloon '" + src +
+           "/samples/balloon-dtft1.json' --db '" + (tau_archive() / catalog).string() +
+           "' --site arbatax --from 2007-02-24T06:00Z --to 2007-02-24T06:00Z --float-hours 2 --no-plots " + extra +
+           " --out '" + out.string() + "'";
+}
+
+}  // namespace
+
+// Without --float-tau-h the float phase takes tau from the catalog's temporal statistic of the launch's models
+// lead (what `bdisp query --temporal` shows), says so per launch, and recovers the archive's truth; --float-tau-h
+// overrides it; a catalog without the statistic is an error naming --float-tau-h.
+TEST(CliWindow, FloatTauComesFromTheCatalogsTemporalStatistic) {
+    const auto dir = temp_dir("cli-window-tau");
+    const auto truth = nlohmann::json::parse(slurp(tau_archive() / "archive" / "truth.json"));
+    ASSERT_DOUBLE_EQ(truth["time_correlation"]["tau_h"].get<double>(), truth_tau_h);
+    const auto w = run_bdisp(tau_window("tau.sqlite", dir / "w", ""));
+    ASSERT_EQ(w.exit_code, 0) << w.err;
+    const auto rows = nlohmann::json::parse(slurp(dir / "w" / "window.json"))["launches"];
+    ASSERT_EQ(rows.size(), 2u);
+    const double lead = rows[0]["models_lead_h"];
+    EXPECT_DOUBLE_EQ(lead, 6.0);
+    const auto q = run_bdisp("query --db '" + (tau_archive() / "tau.sqlite").string() +
+                             "' --site arbatax --temporal --format json");
+    ASSERT_EQ(q.exit_code, 0) << q.err;
+    std::map<std::string, double> stored;
+    for (const auto& m : nlohmann::json::parse(q.out))
+        if (m["lead_h"].get<double>() == lead) stored[m["variable"].get<std::string>()] = m["tau_h"];
+    ASSERT_EQ(stored.count("u") + stored.count("v"), 2u) << q.out;
+    for (const auto& r : rows) {
+        EXPECT_EQ(r["float_tau_source"], "catalog");
+        EXPECT_NEAR(r["float_tau_u_h"].get<double>(), stored["u"], 1e-12 * stored["u"]);
+        EXPECT_NEAR(r["float_tau_v_h"].get<double>(), stored["v"], 1e-12 * stored["v"]);
+    }
+    // 12 runs, lags 6..24 h: within 25% of the truth.
+    EXPECT_NEAR(stored["u"], truth_tau_h, 0.25 * truth_tau_h);
+    EXPECT_NEAR(stored["v"], truth_tau_h, 0.25 * truth_tau_h);
+    std::printf("tau from the catalog at lead %.0f h: u %.2f h, v %.2f h (truth %.0f h)\n", lead, stored["u"],
+                stored["v"], truth_tau_h);
+    EXPECT_NE(slurp(dir / "w" / "window.csv").find(",catalog\n"), std::string::npos);
+
+    const auto o = run_bdisp(tau_window("tau.sqlite", dir / "o", "--float-tau-h 30"));
+    ASSERT_EQ(o.exit_code, 0) << o.err;
+    const auto ro = nlohmann::json::parse(slurp(dir / "o" / "window.json"))["launches"][1];
+    EXPECT_EQ(ro["float_tau_source"], "--float-tau-h");
+    EXPECT_DOUBLE_EQ(ro["float_tau_u_h"].get<double>(), 30.0);
+    // The longer tau keeps the wind error longer: a larger sigma after 2 h (tau 30 h > about 12 h).
+    EXPECT_GT(ro["sigma_east_m"].get<double>(), rows[1]["sigma_east_m"].get<double>());
+
+    const auto none = run_bdisp(tau_window("one.sqlite", dir / "n", ""));
+    EXPECT_EQ(none.exit_code, 1) << none.err;
+    EXPECT_NE(none.err.find("temporal models"), std::string::npos) << none.err;
+    EXPECT_NE(none.err.find("--float-tau-h"), std::string::npos) << none.err;
 }
 
 TEST(CliWindow, BadUsageSaysWhichFlag) {
@@ -249,12 +372,20 @@ TEST(CliWindowAcceptance, ThreeLaunchesAgreeWithTheMonteCarloWithinThreeBinomial
         EXPECT_NEAR(row["target_probability"].get<double>(), p, 1e-6) << launch;
         const double binomial_se = std::sqrt(p * (1.0 - p) / runs);
         EXPECT_NEAR(frac, p, 3.0 * binomial_se) << launch;
+        // The default P is the gas-mass mixture's; the single Gaussian's beside it.
+        EXPECT_EQ(lw["p_target_method"], "mixture");
+        const double pg = lw["p_target_gaussian"];
+        EXPECT_NEAR(row["target_probability_gaussian"].get<double>(), pg, 1e-6) << launch;
+        const auto& mix = lw["gas_mass_mixture"];
         std::printf(
-            "%s (base %s, lead %.0f h): window P(target) %.4f, Monte Carlo %d/%d = %.4f (%+.2f SE); sigma "
-            "max %.0f m; sample mean E %+.0f m N %+.0f m, sample/LinCov sigma E %.3f N %.3f\n",
-            launch.c_str(), base.c_str(), l["lead_h"].get<double>(), p, row["target_n_inside"].get<int>(), runs, frac,
-            (frac - p) / binomial_se, sigma_max_m, row["sample_mean_east_m"].get<double>(),
-            row["sample_mean_north_m"].get<double>(), row["sigma_ratio_east"].get<double>(),
+            "%s (base %s, lead %.0f h): window P(target) mixture %.4f, single Gaussian %.4f; Monte Carlo %d/%d = "
+            "%.4f (%+.2f SE of the mixture's, %+.2f of the Gaussian's); sigma max %.0f m; mean offset from the "
+            "nominal: Monte Carlo E %+.0f m N %+.0f m, mixture E %+.0f m N %+.0f m; sample/LinCov sigma E %.3f N "
+            "%.3f\n",
+            launch.c_str(), base.c_str(), l["lead_h"].get<double>(), p, pg, row["target_n_inside"].get<int>(), runs,
+            frac, (frac - p) / binomial_se, (frac - pg) / std::sqrt(pg * (1.0 - pg) / runs), sigma_max_m,
+            row["sample_mean_east_m"].get<double>(), row["sample_mean_north_m"].get<double>(),
+            mix["mean_east_m"].get<double>(), mix["mean_north_m"].get<double>(), row["sigma_ratio_east"].get<double>(),
             row["sigma_ratio_north"].get<double>());
     }
 }

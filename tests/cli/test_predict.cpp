@@ -807,3 +807,75 @@ TEST(CliPredict, ADeviceOutputIsWrittenInPlaceAsCsv) {
     EXPECT_FALSE(std::filesystem::exists("/dev/null.part"));
     EXPECT_FALSE(std::filesystem::is_regular_file("/dev/null"));
 }
+
+// An ensemble: the control forecast (type fc, number 0) and member 3 (type pf, stream enfo), made
+// from it with ecCodes' grib_set, its u raised by exactly 5 m/s at every point (offsetValuesBy).
+// `--member 3` flies member 3: T and p are the control's, so the altitude at every time is nearly
+// the same, and the track is 5 m/s x time further east; without --member the control is flown. A
+// member the files do not hold is one sentence naming it (exit 1); --member without --forecast
+// is a usage error (exit 2). On the lattice (the default, decoded in worker processes) and at the site.
+TEST(CliPredict, MemberPicksOneEnsembleMemberOfTheForecastFiles) {
+    const auto dir =
+        std::filesystem::temp_directory_path() / ("bdisp-test-predict-member-" + std::to_string(::getpid()));
+    std::filesystem::remove_all(dir);
+    Result r = run("synth --out " + (dir / "a").string() +
+                   " --days 1 --run-hours 0 --steps-h 6,12 --bbox-deg 42/7/38/13 --grid-step-deg 0.5");
+    ASSERT_EQ(r.code, 0) << r.output;
+    std::filesystem::create_directories(dir / "ens");
+    const auto control = dir / "a" / "fc" / "fc_20070101_00.grib";
+    ASSERT_TRUE(std::filesystem::exists(control));
+    std::filesystem::copy_file(control, dir / "ens" / "control.grib");
+    const std::string set = "grib_set -s type=pf,stream=enfo,number=3 " + control.string() + " " +
+                            (dir / "m3.grib").string() + " && grib_set -w shortName=u -s offsetValuesBy=5 " +
+                            (dir / "m3.grib").string() + " " + (dir / "ens" / "member3.grib").string();
+    ASSERT_EQ(std::system(set.c_str()), 0) << set;
+    for (const std::string mode : {"", " --profile-only"}) {
+        auto fly = [&](const std::string& member, const std::string& name) {
+            const auto out = dir / name;
+            const Result f = run("predict --balloon " + sample("balloon-dtft1.json") +
+                                 " --launch 2007-01-01T07:00Z --to-altitude-m 20000 --force --out " + out.string() +
+                                 " --forecast " + (dir / "ens").string() + mode + member);
+            EXPECT_EQ(f.code, 0) << f.output;
+            std::string header;
+            auto rows = read_csv(out, header);
+            return std::make_pair(header, rows);
+        };
+        const auto [h0, c0] = fly("", "control.csv");
+        const auto [h3, c3] = fly(" --member 3", "member3.csv");
+        ASSERT_EQ(h0, h3);
+        ASSERT_EQ(c0.size(), c3.size());
+        ASSERT_GT(c0.size(), 10u);
+        std::vector<std::string> cols;
+        {
+            std::stringstream ss(h0);
+            std::string c;
+            while (std::getline(ss, c, ',')) cols.push_back(c);
+        }
+        const auto col = [&](const char* name) {
+            return static_cast<std::size_t>(std::find(cols.begin(), cols.end(), name) - cols.begin());
+        };
+        const std::size_t t = col("time_s"), z = col("altitude_m"), lat = col("lat_deg"), lon = col("lon_deg");
+        ASSERT_LT(std::max({t, z, lat, lon}), cols.size()) << h0;
+        for (std::size_t i = 0; i < c0.size(); i += 10) {
+            const double time_s = std::stod(c0[i][t]);
+            // u moves the balloon only: the altitude changes only through what the position changes (the sun
+            // it sees, by day; on the lattice also synth's temperature at other points).
+            EXPECT_NEAR(std::stod(c3[i][z]), std::stod(c0[i][z]), 0.005 * std::stod(c0[i][z]) + 5.0) << mode;
+            // East displacement of member 3 against the control: 5 m/s x time, on the sphere at this latitude.
+            const double lat_rad = std::stod(c0[i][lat]) * bdisp::constants::deg_to_rad;
+            const double dlon = std::stod(c3[i][lon]) - std::stod(c0[i][lon]);
+            const double east_m = dlon * bdisp::constants::deg_to_rad * 6371000.0 * std::cos(lat_rad);
+            EXPECT_NEAR(east_m, 5.0 * time_s, 0.01 * 5.0 * time_s + 1.0) << "t = " << time_s << mode;
+            EXPECT_NEAR(std::stod(c3[i][lat]), std::stod(c0[i][lat]), 1e-3) << mode;
+        }
+    }
+    r = run("predict --balloon " + sample("balloon-dtft1.json") + " --launch 2007-01-01T07:00Z --force --out " +
+            (dir / "x.csv").string() + " --forecast " + (dir / "ens").string() + " --member 7");
+    EXPECT_EQ(r.code, 1) << r.output;
+    EXPECT_NE(r.output.find("no forecast of ensemble member 7"), std::string::npos) << r.output;
+    r = run("predict --balloon " + sample("balloon-dtft1.json") + " --launch 2007-01-01T07:00Z --out " +
+            (dir / "y.csv").string() + " --member 3");
+    EXPECT_EQ(r.code, 2) << r.output;
+    EXPECT_NE(r.output.find("--member"), std::string::npos) << r.output;
+    std::filesystem::remove_all(dir);
+}

@@ -9,6 +9,7 @@
 #include "db/schema.hpp"
 #include "db/statement.hpp"
 #include "db/transaction.hpp"
+#include "db/value_sets.hpp"
 #include "tests/db/catalog_dump.hpp"
 #include "tests/db/catalog_test_data.hpp"
 #include "tests/db/temp_dir.hpp"
@@ -29,6 +30,8 @@ using namespace bdisp::db;
 using namespace bdisp::test;
 
 namespace {
+
+const ProfileAssembler test_assembler_fn = test_assembler;
 
 class CatalogIngest : public ::testing::Test {
 protected:
@@ -359,4 +362,156 @@ TEST(CatalogLevels, BlobRoundTripsEveryDoubleBitForBit) {
     ASSERT_EQ(back.size(), 2u);
     EXPECT_EQ(std::memcmp(back.data(), levels.data(), 80), 0);
     EXPECT_THROW(decode_levels(std::vector<std::byte>(41)), DataError);
+}
+
+TEST(ValueSets, AValueListReadsBackToTheBitAndNamesWhatIsNotOne) {
+    // Doubles whose shortest text is long, tiny, huge and negative zero; levels of every type.
+    std::vector<FieldValue> v;
+    const double xs[] = {0.1, 1.0 / 3.0, 250.125, -0.0, 5e-324, 1.7976931348623157e308, -123456.789e-7, 50000.0};
+    long m = 1;
+    for (double x : xs) {
+        FieldValue fv;
+        fv.level_type = m % 3 == 0 ? LevelType::hybrid : m % 3 == 1 ? LevelType::isobaric : LevelType::surface;
+        fv.level = x * 0.5;
+        fv.variable = m % 2 ? "lnsp" : "t";
+        fv.value = x;
+        fv.message_index = m++;
+        v.push_back(fv);
+    }
+    std::vector<std::int64_t> pv(v.size(), 0);
+    pv[2] = 7;
+    const std::vector<StoredValue> back = decode_value_list(encode_value_list(v, pv), "test");
+    ASSERT_EQ(back.size(), v.size());
+    for (std::size_t i = 0; i < v.size(); ++i) {
+        EXPECT_EQ(back[i].level_type, v[i].level_type);
+        EXPECT_EQ(std::signbit(back[i].value), std::signbit(v[i].value));
+        EXPECT_EQ(back[i].value, v[i].value) << i;
+        EXPECT_EQ(back[i].level, v[i].level) << i;
+        EXPECT_EQ(back[i].variable, v[i].variable);
+        EXPECT_EQ(back[i].message_index, v[i].message_index);
+        EXPECT_EQ(back[i].pv_id, pv[i]);
+    }
+    EXPECT_TRUE(decode_value_list("[]", "x").empty());
+    // SQLite's JSON of the v6 migration (REAL as printf's %!.17g, spaces allowed).
+    const auto sql = decode_value_list("[[\"isobaric\",50000.0,\"t\",0.10000000000000001,3,null] ]", "x");
+    ASSERT_EQ(sql.size(), 1u);
+    EXPECT_EQ(sql[0].value, 0.1);
+    try {
+        (void)decode_value_list("[[\"isobaric\",1,\"t\"]]", "/a.grib at an 2007-01-01T00:00Z +0 h");
+        FAIL();
+    } catch (const DataError& e) {
+        EXPECT_NE(std::string(e.what()).find("values of /a.grib at an 2007-01-01T00:00Z +0 h are not a value list"),
+                  std::string::npos)
+            << e.what();
+    }
+    FieldValue bad;
+    bad.variable = "t\"";
+    EXPECT_THROW((void)encode_value_list({bad}), DataError);
+}
+
+TEST(SchemaV6, AV5CatalogMovesItsValuesIntoSetsToTheBitAndAFileCompletesTheirProfile) {
+    TempDir dir;
+    const auto path = dir / "v5.sqlite";
+    const ProfileKey k = an_key(t0);
+    // t, u, v of a key in a catalog of schema v5 (one site_values row per value), z to come.
+    const std::vector<FieldValue> tuv = values_for(k, {"t", "u", "v"});
+    {
+        Database db(path, OpenMode::create);
+        Transaction tx(db);
+        for (int i = 0; i < 5; ++i) db.exec(migrations()[static_cast<std::size_t>(i)].sql);
+        db.exec("PRAGMA user_version = 5");
+        db.exec("INSERT INTO sites (name, lat_deg, lon_deg, created_at) VALUES ('arbatax', 39.9, 9.7, 0)");
+        db.exec(
+            "INSERT INTO sources (site_id, path, size_bytes, mtime, content_hash, decode_options, status, n_messages, "
+            "n_used, n_skipped, error_text, ingested_at, run_id) VALUES (1, '/tuv.grib', 10, 1, 'abc', "
+            "'interp=bilinear', 'ok', 12, 12, 0, NULL, 7, NULL)");
+        Statement ins(db,
+                      "INSERT INTO site_values (source_id, site_id, kind, base_time, step_h, ensemble_number, "
+                      "level_type, level, variable, value, message_index, pv_id) "
+                      "VALUES (1, 1, 'an', ?1, 0, 0, 'isobaric', ?2, ?3, ?4, ?5, NULL)");
+        for (const FieldValue& fv : tuv) {
+            ins.bind(1, static_cast<std::int64_t>(k.base_time)).bind(2, fv.level).bind(3, fv.variable);
+            ins.bind(4, fv.value).bind(5, fv.message_index);
+            ins.run();
+        }
+        tx.commit();
+    }
+    Catalog cat(path, OpenMode::read_write);
+    EXPECT_EQ(cat.schema_version(), latest_schema_version());
+    {
+        Statement n(cat.database(), "SELECT count(*), sum(n_values) FROM site_value_sets");
+        ASSERT_TRUE(n.step());
+        EXPECT_EQ(n.column_int64(0), 1) << "one set: one source, one key";
+        EXPECT_EQ(n.column_int64(1), 12);
+        // The view gives back every value to the bit.
+        Statement st(cat.database(), "SELECT variable, level, value, message_index FROM site_values");
+        std::map<long, double> by_message;
+        while (st.step()) by_message[static_cast<long>(st.column_int64(3))] = st.column_double(2);
+        ASSERT_EQ(by_message.size(), tuv.size());
+        for (const FieldValue& fv : tuv) EXPECT_EQ(by_message[fv.message_index], fv.value);
+    }
+    const Site site = cat.require_site("arbatax");
+    EXPECT_EQ(cat.incomplete_profiles(site.id).size(), 0u) << "v5 had no incomplete record in this test";
+    cat.ingest_file(site, file_named("/z.grib"), decoded(values_for(k, {"z"}, 13)), test_assembler, std::nullopt);
+    const auto p = cat.profiles({.site = "arbatax"});
+    ASSERT_EQ(p.size(), 1u);
+    ASSERT_EQ(p[0].levels.size(), levels_pa.size());
+    for (const auto& l : p[0].levels) EXPECT_EQ(l.temperature_k, t_of(l.pressure_pa, k));
+    EXPECT_EQ(catalog_invariant_violation(cat), "");
+}
+
+TEST_F(CatalogIngest, AFileThatFailsInABatchLeavesTheOthersAndAnUncommittedBatchLeavesNothing) {
+    const ProfileKey k1 = an_key(t0), k2 = an_key(t0 + 21600), k3 = an_key(t0 + 43200);
+    cat.begin_batch();
+    EXPECT_TRUE(cat.in_batch());
+    cat.ingest_file(site, file_named("/1.grib"), decoded(values_for(k1, {"t", "u", "v", "z"})), test_assembler,
+                    std::nullopt);
+    // Two messages of the file disagree: it fails, and its savepoint is rolled back.
+    std::vector<FieldValue> bad = values_for(k2, {"t", "u", "v", "z", "t"});
+    bad.back().value += 1.0;
+    EXPECT_THROW(cat.ingest_file(site, file_named("/2.grib"), decoded(bad), test_assembler, std::nullopt), DataError);
+    cat.record_failed(site, file_named("/2.grib"), 20, "two messages disagree", std::nullopt);
+    cat.ingest_file(site, file_named("/3.grib"), decoded(values_for(k3, {"t", "u", "v", "z"})), test_assembler,
+                    std::nullopt);
+    cat.commit_batch();
+    EXPECT_FALSE(cat.in_batch());
+    EXPECT_EQ(cat.profiles({.site = "arbatax"}).size(), 2u);
+    EXPECT_EQ(cat.sources(site.id).at("/2.grib").status, "failed");
+    EXPECT_EQ(catalog_invariant_violation(cat), "");
+    const std::string committed = catalog_content(cat);
+    {
+        // Another connection's view of a batch left open: nothing of it, before or after it is dropped.
+        Catalog other(dir / "cat.sqlite", OpenMode::read_write);
+        const Site s = other.require_site("arbatax");
+        other.begin_batch();
+        other.ingest_file(s, file_named("/4.grib"), decoded(values_for(an_key(t0 + 64800), {"t", "u", "v", "z"})),
+                          test_assembler, std::nullopt);
+        EXPECT_EQ(catalog_content(cat), committed);
+    }
+    EXPECT_EQ(catalog_content(cat), committed);
+}
+
+TEST_F(CatalogIngest, APreparedKeyGivesTheSameCatalogAsTheWriterAssemblingIt) {
+    // The same files through prepared sets (the profile assembled off the writer) and without.
+    const ProfileKey k = fc_key(t0, 6), k2 = fc_key(t0, 12);
+    TempDir other_dir;
+    Catalog plain(other_dir / "plain.sqlite", OpenMode::create);
+    const Site plain_site = plain.ensure_site("arbatax", 39.9, 9.7);
+    const std::vector<std::pair<std::string, DecodedFile>> files = {
+        {"/a.grib", decoded(values_for(k, {"t", "u", "v"}))},
+        {"/b.grib", decoded([&] {
+             auto v = values_for(k, {"z"}, 13);
+             for (auto& fv : values_for(k2, {"t", "u", "v", "z"}, 17)) v.push_back(fv);
+             return v;
+         }())}};
+    for (const auto& [path, d] : files) {
+        const SourceFile f = file_named(path);
+        const auto sets = prepare_value_sets(f.path, d, &test_assembler_fn);
+        const auto a = cat.ingest_file(site, f, d, sets, test_assembler, std::nullopt);
+        const auto b = plain.ingest_file(plain_site, f, d, test_assembler, std::nullopt);
+        EXPECT_EQ(a.n_complete, b.n_complete);
+        EXPECT_EQ(a.incomplete.size(), b.incomplete.size());
+    }
+    EXPECT_EQ(catalog_content(cat), catalog_content(plain));
+    EXPECT_EQ(cat.profiles({.site = "arbatax"}).size(), 2u);
 }

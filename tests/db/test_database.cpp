@@ -105,8 +105,13 @@ TEST(CatalogSchema, NewCatalogHasTheLatestVersionWalAndEveryTable) {
     ASSERT_TRUE(jm.step());
     EXPECT_EQ(jm.column_text(0), "wal");
     const auto t = tables(db);
-    for (const char* name : {"sites", "sources", "site_values", "profiles", "incomplete_profiles", "runs", "pv_arrays"})
+    for (const char* name :
+         {"sites", "sources", "site_value_sets", "profiles", "incomplete_profiles", "runs", "pv_arrays"})
         EXPECT_TRUE(t.count(name)) << name;
+    // One row per value, for reading: a view of site_value_sets (schema v6).
+    Statement view(db, "SELECT type FROM sqlite_master WHERE name = 'site_values'");
+    ASSERT_TRUE(view.step());
+    EXPECT_EQ(view.column_text(0), "view");
 }
 
 TEST(CatalogSchema, MigrationsAreNumberedInOrderAndRunOnce) {

@@ -11,9 +11,11 @@
 #include "db/transaction.hpp"
 #include "tests/db/temp_dir.hpp"
 
+#include <fmt/core.h>
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 
 using namespace bdisp;
 using namespace bdisp::db;
@@ -326,4 +328,132 @@ TEST(ErrorModelStore, TheOptionKeyIsCanonical) {
     EXPECT_EQ(stats_option_key(StatsOptionSet{}), "dz=100 zmin=0 zmax=35000 max_lag=15000 months=all from=- to=-");
     b.from = 1167609600;
     EXPECT_NE(stats_option_key(b).find("from=2007-01-01T00:00:00Z"), std::string::npos) << stats_option_key(b);
+}
+
+namespace {
+
+StoredCovariance covariance(double lead, const std::string& var, std::vector<double> matrix, int n) {
+    StoredCovariance c;
+    c.lead_h = lead;
+    c.variable = var;
+    c.zmin_m = 0;
+    c.dz_m = 100;
+    c.n = n;
+    c.matrix = std::move(matrix);
+    c.n_pairs = 40;
+    return c;
+}
+
+std::string text(Catalog& c, const std::string& sql) {
+    Statement st(c.database(), sql);
+    return st.step() && !st.column_is_null(0) ? st.column_text(0) : "NULL";
+}
+
+}  // namespace
+
+// Schema v7: a symmetric covariance is stored as its lower triangle (half the bytes) and read back whole, bit for
+// bit; a matrix that is not symmetric to the bit (never one of bdisp stats) is stored whole.
+TEST(SchemaV7, ASymmetricCovarianceIsStoredAsItsLowerTriangleAndReadBackWhole) {
+    TempDir dir;
+    Catalog cat(dir / "c.sqlite", OpenMode::create);
+    cat.ensure_site("arbatax", 39.93, 9.7);
+    auto r = run_of("K", {6}, {model(6, "u", "grid", 2.0, 1000.0)});
+    const std::vector<double> sym = {1.0, 0.5, 1.0 / 3.0, 0.5, 1.0, -0.0, 1.0 / 3.0, -0.0, 1.0};
+    const std::vector<double> asym = {1.0, 0.5, 0.25, 0.5000000000000001, 1.0, 0.125, 0.25, 0.125, 1.0};
+    r.covariances = {covariance(6, "u", sym, 3), covariance(6, "v", asym, 3)};
+    store_stats_run(cat, r);
+    EXPECT_EQ(text(cat, "SELECT layout FROM covariances WHERE variable = 'u'"), "lower");
+    EXPECT_EQ(count(cat, "SELECT length(matrix) FROM covariances WHERE variable = 'u'"), 8 * 6);
+    EXPECT_EQ(text(cat, "SELECT layout FROM covariances WHERE variable = 'v'"), "full");
+    EXPECT_EQ(count(cat, "SELECT length(matrix) FROM covariances WHERE variable = 'v'"), 8 * 9);
+    const StoredCovariance u = current_covariance(cat, "arbatax", 6, "u"),
+                           v = current_covariance(cat, "arbatax", 6, "v");
+    ASSERT_EQ(u.matrix.size(), 9u);
+    for (std::size_t i = 0; i < 9; ++i) {
+        EXPECT_EQ(u.matrix[i], sym[i]);
+        EXPECT_EQ(std::signbit(u.matrix[i]), std::signbit(sym[i]));
+    }
+    EXPECT_EQ(v.matrix, asym);
+}
+
+// A run that replaces the current covariance keeps the old row (its run, grid and pairs) but drops its matrix: the
+// history of the models stays whole, and the catalog does not grow by the grids of every run.
+TEST(SchemaV7, ARetiredCovarianceKeepsItsRowButNotItsMatrix) {
+    TempDir dir;
+    Catalog cat(dir / "c.sqlite", OpenMode::create);
+    cat.ensure_site("arbatax", 39.93, 9.7);
+    auto first = run_of("K", {6}, {model(6, "u", "grid", 2.0, 1000.0)});
+    first.covariances = {covariance(6, "u", {4.0, 1.0, 1.0, 4.0}, 2)};
+    const std::int64_t a = store_stats_run(cat, first);
+    auto second = run_of("K", {6}, {model(6, "u", "grid", 2.5, 900.0)});
+    second.covariances = {covariance(6, "u", {5.0, 2.0, 2.0, 5.0}, 2)};
+    const std::int64_t b = store_stats_run(cat, second);
+    // Another option set's covariance is not retired by either.
+    auto other = run_of("K-feb", {6}, {model(6, "u", "grid", 3.0, 800.0)});
+    other.covariances = {covariance(6, "u", {6.0, 3.0, 3.0, 6.0}, 2)};
+    store_stats_run(cat, other);
+    EXPECT_EQ(count(cat, "SELECT count(*) FROM covariances"), 3);
+    EXPECT_EQ(count(cat, fmt::format("SELECT current FROM covariances WHERE run_id = {}", a)), 0);
+    EXPECT_EQ(text(cat, fmt::format("SELECT matrix FROM covariances WHERE run_id = {}", a)), "NULL");
+    EXPECT_EQ(count(cat, fmt::format("SELECT n_pairs FROM covariances WHERE run_id = {}", a)), 40);
+    EXPECT_EQ(current_covariance(cat, "arbatax", 6, "u", std::string("K")).matrix, (std::vector<double>{5, 2, 2, 5}));
+    EXPECT_EQ(current_covariance(cat, "arbatax", 6, "u", std::string("K")).run_id, b);
+    EXPECT_EQ(current_covariance(cat, "arbatax", 6, "u", std::string("K-feb")).matrix,
+              (std::vector<double>{6, 3, 3, 6}));
+    // The retired run's models are history, whole.
+    ErrorModelQuery q;
+    q.site = "arbatax";
+    q.history = true;
+    EXPECT_EQ(error_models(cat, q).size(), 3u);
+    // A row without its matrix cannot be current.
+    EXPECT_THROW(cat.database().exec("INSERT INTO covariances (site_id, run_id, lead_h, variable, option_key, zmin_m, "
+                                     "dz_m, n, layout, matrix, n_pairs, current) VALUES (1, " +
+                                     std::to_string(b) + ", 18, 'u', 'K', 0, 100, 2, 'lower', NULL, 40, 1)"),
+                 DbError);
+}
+
+// An old catalog (schema v6, full n x n matrices, a retired one among them) migrates: the current covariance reads
+// back bit for bit and stays 'full'; the retired one loses its matrix by the same rule; the next run stores a
+// triangle and retires the old current one.
+TEST(SchemaV7, AV6CatalogWithCovariancesMigratesKeepingTheCurrentOnes) {
+    TempDir dir;
+    const auto path = dir / "v6.sqlite";
+    const std::vector<double> full = {2.0, 0.75, 0.75, 3.0};
+    {
+        Database db(path, OpenMode::create);
+        Transaction tx(db);
+        for (int i = 0; i < 6; ++i) db.exec(migrations()[static_cast<std::size_t>(i)].sql);
+        db.exec("PRAGMA user_version = 6");
+        db.exec("INSERT INTO sites (name, lat_deg, lon_deg, created_at) VALUES ('arbatax', 39.93, 9.7, 0)");
+        db.exec(
+            "INSERT INTO runs (tool_version, command, options_json, inputs_json, started_at) "
+            "VALUES ('old', 'stats', '{}', '[]', 0), ('old', 'stats', '{}', '[]', 1)");
+        Statement st(db,
+                     "INSERT INTO covariances (site_id, run_id, lead_h, variable, option_key, zmin_m, dz_m, n, matrix, "
+                     "n_pairs, current) VALUES (1, ?1, 6, 'u', 'K', 0, 100, 2, ?2, 30, ?3)");
+        std::vector<std::byte> blob(full.size() * sizeof(double));
+        std::memcpy(blob.data(), full.data(), blob.size());
+        st.bind(1, 1).bind_blob(2, blob).bind(3, 0);
+        st.run();
+        st.reset();
+        st.bind(1, 2).bind_blob(2, blob).bind(3, 1);
+        st.run();
+        tx.commit();
+    }
+    Catalog cat(path, OpenMode::read_write);
+    EXPECT_EQ(cat.schema_version(), latest_schema_version());
+    EXPECT_GE(latest_schema_version(), 7);
+    EXPECT_EQ(count(cat, "SELECT count(*) FROM covariances"), 2);
+    EXPECT_EQ(text(cat, "SELECT matrix FROM covariances WHERE run_id = 1"), "NULL");
+    EXPECT_EQ(text(cat, "SELECT layout FROM covariances WHERE run_id = 2"), "full");
+    const StoredCovariance c = current_covariance(cat, "arbatax", 6, "u");
+    EXPECT_EQ(c.run_id, 2);
+    EXPECT_EQ(c.n_pairs, 30);
+    EXPECT_EQ(c.matrix, full);
+    auto next = run_of("K", {6}, {model(6, "u", "grid", 2.5, 900.0)});
+    next.covariances = {covariance(6, "u", {5.0, 2.0, 2.0, 5.0}, 2)};
+    const std::int64_t id = store_stats_run(cat, next);
+    EXPECT_EQ(text(cat, "SELECT matrix FROM covariances WHERE run_id = 2"), "NULL");
+    EXPECT_EQ(text(cat, fmt::format("SELECT layout FROM covariances WHERE run_id = {}", id)), "lower");
+    EXPECT_EQ(current_covariance(cat, "arbatax", 6, "u").matrix, (std::vector<double>{5, 2, 2, 5}));
 }

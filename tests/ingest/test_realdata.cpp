@@ -3,6 +3,7 @@
 
 #include "ingest/grib_decoder.hpp"
 #include "ingest/grib_file.hpp"
+#include "ingest/message_info.hpp"
 #include "ingest/profile_assembler.hpp"
 #include "tests/ingest/fixtures.hpp"
 
@@ -392,4 +393,102 @@ TEST(RealData, SparseModelLevelsAreReportedPrecisely) {
     EXPECT_NE(text.find("t at model levels 2-4, 6-8"), std::string::npos) << text;
     EXPECT_NE(text.find("q at model levels 1-137"), std::string::npos) << text;
     EXPECT_EQ(text.find("lnsp"), std::string::npos) << text;
+}
+
+namespace {
+
+struct KindCounts {
+    long n = 0, n_from_kind = 0;
+};
+
+// Classifies every message of `files` both by ecCodes (classify_message on its own handle) and,
+// once a message of its kind (message_kind) was seen in the file, from the first one's keys and
+// its own level octets (classify_keys), and expects the same slot and skip reason.
+KindCounts expect_kinds_classify_as_eccodes(const std::vector<std::filesystem::path>& files) {
+    KindCounts k;
+    const SelectOptions select{false};
+    for (const auto& file : files) {
+        const std::string path = file.string();
+        std::map<std::string, MessageKeys> kinds;
+        GribFile f(file);
+        while (auto m = f.next()) {
+            ++k.n;
+            std::optional<Classification> truth;
+            std::string truth_error;
+            MessageKeys keys;
+            try {
+                truth = classify_message(m->get(), select, path, m->index, nullptr, &keys);
+            } catch (const DataError& x) {
+                truth_error = x.what();
+            }
+            const std::optional<MessageKind> kind = message_kind(m->bytes);
+            const std::string where = path + " message " + std::to_string(m->index);
+            EXPECT_TRUE(kind) << where;
+            if (!kind) continue;
+            const auto known = kinds.find(kind->key);
+            if (known == kinds.end()) {
+                if (truth) kinds.emplace(kind->key, keys);
+                continue;
+            }
+            std::optional<Classification> c;
+            std::string error;
+            try {
+                c = classify_keys(known->second, kind->level, select, path, m->index);
+            } catch (const DataError& x) {
+                error = x.what();
+            }
+            if (!c && error.empty()) continue;  // the kind's keys do not hold what this one needs: ecCodes decides
+            ++k.n_from_kind;
+            EXPECT_EQ(error, truth_error) << where;
+            if (!c || !truth) continue;
+            EXPECT_EQ(c->skip_reason, truth->skip_reason) << where;
+            EXPECT_EQ(c->slot.has_value(), truth->slot.has_value()) << where;
+            if (!c->slot || !truth->slot) continue;
+            EXPECT_TRUE(c->slot->key == truth->slot->key) << where;
+            EXPECT_EQ(c->slot->level_type, truth->slot->level_type) << where;
+            EXPECT_EQ(c->slot->level, truth->slot->level) << where;  // to the bit
+            EXPECT_EQ(c->slot->variable, truth->slot->variable) << where;
+            EXPECT_EQ(c->slot->grid_type, truth->slot->grid_type) << where;
+        }
+    }
+    return k;
+}
+
+}  // namespace
+
+// A message of a kind already seen is classified from the first one's keys and its own level
+// octets: the same slot and skip reason as ecCodes gives it, for every message of the real files.
+TEST(RealData, MessagesOfAKindSeenAreClassifiedAsEcCodesClassifiesThem) {
+    if (!std::filesystem::exists(test::realdata_dir())) GTEST_SKIP() << "no real GRIB folder " << test::realdata_dir();
+    std::vector<std::filesystem::path> files;
+    for (const auto& e : std::filesystem::directory_iterator(test::realdata_dir()))
+        if (looks_like_grib(e.path())) files.push_back(e.path());
+    std::sort(files.begin(), files.end());
+    const KindCounts all = expect_kinds_classify_as_eccodes(files);
+    EXPECT_GT(all.n, 2000);
+    EXPECT_GT(all.n_from_kind, all.n / 2) << all.n_from_kind << " of " << all.n;
+    // The IFS model-level file's 550 messages are 6 kinds (t, u, v, q on the 137 levels, lnsp and z).
+    const auto ml = realdata("ecmwf__metview-python__forecast_ml.grib");
+    const KindCounts ifs = expect_kinds_classify_as_eccodes({ml});
+    EXPECT_EQ(ifs.n, 550);
+    EXPECT_GE(ifs.n_from_kind, 540) << ifs.n_from_kind;
+}
+
+// The same on pressure levels of both editions (GRIB1 levels in hPa; GRIB2 levels in Pa, where the
+// type of level of a kind may be isobaricInhPa or isobaricInPa) and on a reduced Gaussian grid.
+TEST(MessageKinds, SynthArchivesOfBothEditionsAreClassifiedAsEcCodesClassifiesThem) {
+    const test::TempDir dir;
+    for (const std::string options : {"--edition 1", "--edition 2 --height-param gh --layout mixed",
+                                      "--edition 2 --grid reduced_gg --gaussian-n 32"}) {
+        const auto out = dir / ("archive" + std::to_string(options.size()));
+        test::run_command(std::string(BDISP_BINARY) + " synth --out " + out.string() +
+                          " --days 1 --levels opendata --steps 6,18 --run-hours 0 " + options + " 2>&1");
+        std::vector<std::filesystem::path> files;
+        for (const auto& e : std::filesystem::recursive_directory_iterator(out))
+            if (e.is_regular_file() && e.path().extension() == ".grib") files.push_back(e.path());
+        std::sort(files.begin(), files.end());
+        const KindCounts k = expect_kinds_classify_as_eccodes(files);
+        EXPECT_GT(k.n, 100) << options;
+        EXPECT_GT(k.n_from_kind, k.n / 2) << options << ": " << k.n_from_kind << " of " << k.n;
+    }
 }

@@ -2,7 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <vector>
 
 using namespace bdisp::model;
 
@@ -60,4 +62,42 @@ TEST(ErrorDraw, TimeFilterHasTheVarianceAndTimeConstantOfThePaper) {
     }
     EXPECT_NEAR(s0 / runs / m.u.r0, 1.0, 4.0 * std::sqrt(2.0 / runs));
     EXPECT_NEAR(s01 / runs, m.u.r0 * std::exp(-1.0), 4.0 * m.u.r0 / std::sqrt(runs));
+}
+
+// ErrorDraw::at finds the sample below x from a guess and a walk: the same interpolation, bit for bit, as
+// the binary search (std::upper_bound) on even, uneven and repeated coordinates, at and between them.
+TEST(ErrorDraw, AtInterpolatesBetweenTheSamplesAsTheBinarySearchDoes) {
+    for (const std::vector<double>& c : std::vector<std::vector<double>>{{-100.0, -50.0, 0.0, 50.0, 100.0, 150.0},
+                                                                         {0.0, 1.0, 1.5, 10.0, 10.5, 400.0, 401.0},
+                                                                         {0.0, 2.0, 2.0, 2.0, 3.0, 9.0},
+                                                                         {5.0, 6.0}}) {
+        ErrorDraw d;
+        d.coordinate = c;
+        for (std::size_t i = 0; i < c.size(); ++i) {
+            d.du_m_s.push_back(std::sin(static_cast<double>(i)));
+            d.dv_m_s.push_back(0.5 * static_cast<double>(i));
+            d.dt_k.push_back(-static_cast<double>(i * i));
+            d.dp_pa.push_back(std::cos(static_cast<double>(i)));
+        }
+        std::vector<double> xs = c;
+        for (int k = 0; k <= 1000; ++k) xs.push_back(c.front() - 1.0 + (c.back() - c.front() + 2.0) * k / 1000.0);
+        for (const double x : xs) {
+            ErrorDraw::Values want{};
+            if (x <= c.front()) {
+                want = {d.du_m_s.front(), d.dv_m_s.front(), d.dt_k.front(), d.dp_pa.front()};
+            } else if (x >= c.back()) {
+                want = {d.du_m_s.back(), d.dv_m_s.back(), d.dt_k.back(), d.dp_pa.back()};
+            } else {
+                const std::size_t i = static_cast<std::size_t>(std::upper_bound(c.begin(), c.end(), x) - c.begin()) - 1;
+                const double f = (x - c[i]) / (c[i + 1] - c[i]);
+                auto lerp = [&](const std::vector<double>& v) { return v[i] + f * (v[i + 1] - v[i]); };
+                want = {lerp(d.du_m_s), lerp(d.dv_m_s), lerp(d.dt_k), lerp(d.dp_pa)};
+            }
+            const ErrorDraw::Values got = d.at(x);
+            EXPECT_EQ(got.du_m_s, want.du_m_s) << x;
+            EXPECT_EQ(got.dv_m_s, want.dv_m_s) << x;
+            EXPECT_EQ(got.dt_k, want.dt_k) << x;
+            EXPECT_EQ(got.dp_pa, want.dp_pa) << x;
+        }
+    }
 }

@@ -10,6 +10,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -185,7 +186,7 @@ TEST(GasMassMixture, ConvergesInTheNodeCountOnANightAscent) {
         compute_lincov_dispersion(sim, atm, night_launch_s, models, o, LinCovOptions{}, GasMassMixtureOptions{0});
     ASSERT_FALSE(lin.ellipses[0].mixture);
     std::vector<DispersionResult> by_nodes;
-    const std::vector<int> counts{6, 10, 16, 24, 40};
+    const std::vector<int> counts{3, 5, 9, 17, 33};
     for (const int n : counts) {
         DispersionResult r = lin;
         add_gas_mass_mixture(r, sim, atm, night_launch_s, models, LinCovOptions{}, GasMassMixtureOptions{n});
@@ -203,13 +204,15 @@ TEST(GasMassMixture, ConvergesInTheNodeCountOnANightAscent) {
                 o.altitudes_m[a], counts[i], m.ellipse.k, lin.k, m.sigma_east_m(), m.sigma_north_m(),
                 lin.ellipses[a].row.sigma_east_m(), lin.ellipses[a].row.sigma_north_m(), m.mean_east_m,
                 m.lincov_ellipse_probability, m.probability_error);
-            if (counts[i] >= 16) {
-                EXPECT_NEAR(m.ellipse.k, x.ellipse.k, 1e-3 * x.ellipse.k) << counts[i];
-                EXPECT_NEAR(m.sigma_east_m(), x.sigma_east_m(), 1e-4 * x.sigma_east_m()) << counts[i];
+            if (counts[i] >= 9) {  // the default on: measured k within 4e-5, sigma_E 1.1e-4 of 33 nodes
+                EXPECT_NEAR(m.ellipse.k, x.ellipse.k, 1e-4 * x.ellipse.k) << counts[i];
+                EXPECT_NEAR(m.sigma_east_m(), x.sigma_east_m(), 2e-4 * x.sigma_east_m()) << counts[i];
                 EXPECT_NEAR(m.lincov_ellipse_probability, x.lincov_ellipse_probability, 1e-4) << counts[i];
             }
             EXPECT_NEAR(m.probability, lin.probability, 1e-9);
-            EXPECT_LT(m.probability_error, 1e-9);
+            // The quadrature's bound plus the weight beyond +-xi_max, 2 Phi(-5) = 5.7e-7.
+            EXPECT_LT(m.probability_error, 6e-7);
+            EXPECT_GT(m.probability_error, 5.7e-7);
         }
         // At night the drift is convex in the gas mass: the mixture is wider east than LinCov, its mean
         // east of the nominal (less gas: slower, longer in the eastward wind), and LinCov's ellipse
@@ -238,4 +241,72 @@ TEST(GasMassMixture, WithoutAGasMassErrorIsTheLinCovEllipse) {
     EXPECT_NEAR(m.ellipse.semi_major_m, e.covariance.semi_major_m, 1e-6 * e.covariance.semi_major_m);
     EXPECT_NEAR(m.mean_east_m, 0.0, 1e-9);
     EXPECT_NEAR(m.lincov_ellipse_probability, r.probability, 1e-9);
+}
+
+TEST(GasMassMixture, FlightNodesAreNestedSymmetricAndSpanTheRange) {
+    for (const int n : {3, 5, 9, 17}) {
+        const std::vector<double> x = gas_mass_flight_nodes(n), x2 = gas_mass_flight_nodes(2 * n - 1);
+        ASSERT_EQ(x.size(), static_cast<std::size_t>(n));
+        EXPECT_EQ(x.front(), -gas_mass_xi_max);
+        EXPECT_EQ(x.back(), gas_mass_xi_max);
+        EXPECT_EQ(x[static_cast<std::size_t>(n / 2)], 0.0);  // the nominal balloon, exactly
+        for (std::size_t j = 0; j < x.size(); ++j) {
+            EXPECT_EQ(x[j], -x[x.size() - 1 - j]);
+            EXPECT_NEAR(x[j], x2[2 * j], 1e-15) << "n = " << n << ", node " << j << " is among those of 2n - 1";
+            if (j > 0) {
+                EXPECT_GT(x[j], x[j - 1]);
+            }
+        }
+    }
+    EXPECT_EQ(gas_mass_flight_nodes(1), std::vector<double>{0.0});
+    EXPECT_THROW(gas_mass_flight_nodes(0), bdisp::DataError);
+}
+
+TEST(GasMassMixture, PchipIsExactOnLinesLocalAtAKinkAndDoesNotOvershoot) {
+    const std::vector<double> x = gas_mass_flight_nodes(9);
+    std::vector<double> line, kink, step;
+    for (const double v : x) {
+        line.push_back(3.0 - 2.5 * v);
+        kink.push_back(v < -1.0 ? -18.0 * (v + 1.0) + 12.0 : -12.0 * v);  // slope -18 then -12, a kink at -1
+        step.push_back(v < 0.5 ? 0.0 : 1.0);
+    }
+    const PchipInterpolant l(x, line), k(x, kink), s(x, step);
+    for (double v = -5.0; v <= 5.0; v += 0.01) {
+        EXPECT_NEAR(l(v), 3.0 - 2.5 * v, 1e-12) << v;
+        EXPECT_GE(s(v), -1e-15) << v;  // monotone data: no overshoot
+        EXPECT_LE(s(v), 1.0 + 1e-15) << v;
+        // Away from the kink's two neighbouring pieces the kink does not reach.
+        const auto piece = std::upper_bound(x.begin(), x.end(), v) - x.begin();
+        const auto kink_piece = std::upper_bound(x.begin(), x.end(), -1.0) - x.begin();
+        if (std::abs(piece - kink_piece) > 1) {
+            EXPECT_NEAR(k(v), v < -1.0 ? -18.0 * (v + 1.0) + 12.0 : -12.0 * v, 1e-9) << v;
+        }
+    }
+    for (std::size_t j = 0; j < x.size(); ++j) EXPECT_EQ(k(x[j]), kink[j]);
+}
+
+TEST(GasMassMixture, CentreNodeFromTheNominalPlanEqualsItsOwnShortenedFlight) {
+    // The node xi = 0 from the caller's plan (the whole nominal ascent) and from its own flight stopped
+    // 1 km above the highest altitude: the same rows there, so the same mixture.
+    const Balloon b = sample_balloon();
+    const StandardAtmosphereField atm(WindProfile({{0.0, 3.0, -1.0}, {12000.0, 25.0, 8.0}, {30000.0, -5.0, 2.0}}));
+    const AscentSimulator sim(b, SimulationOptions{});
+    const PropagationModels models = bdisp::test::synth_lead18_models(b.gas_mass_kg * 0.02 / 3.0);
+    DispersionOptions o;
+    o.altitudes_m = {12000.0, 20000.0};
+    const LinCovPlan plan(sim, atm, night_launch_s, LinCovOptions{});
+    const DispersionResult lin = dispersion_from_rows(plan.propagate(models).rows, o, "");
+    DispersionResult own = lin, from_plan = lin;
+    add_gas_mass_mixture(own, sim, atm, night_launch_s, models, LinCovOptions{}, GasMassMixtureOptions{5});
+    add_gas_mass_mixture(from_plan, sim, atm, night_launch_s, models, LinCovOptions{}, GasMassMixtureOptions{5}, &plan);
+    for (std::size_t a = 0; a < o.altitudes_m.size(); ++a) {
+        ASSERT_TRUE(own.ellipses[a].mixture) << own.mixture_note;
+        ASSERT_TRUE(from_plan.ellipses[a].mixture) << from_plan.mixture_note;
+        const MixtureEllipse &x = *own.ellipses[a].mixture, &y = *from_plan.ellipses[a].mixture;
+        EXPECT_EQ(x.n_nodes, 5);
+        EXPECT_NEAR(x.mean_east_m, y.mean_east_m, 1e-9 * x.sigma_east_m());
+        EXPECT_NEAR(x.sigma_east_m(), y.sigma_east_m(), 1e-12 * x.sigma_east_m());
+        EXPECT_NEAR(x.sigma_north_m(), y.sigma_north_m(), 1e-12 * x.sigma_north_m());
+        EXPECT_NEAR(x.ellipse.k, y.ellipse.k, 1e-12);
+    }
 }

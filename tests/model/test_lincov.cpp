@@ -17,6 +17,8 @@
 #include <cstdlib>
 #include <filesystem>
 #include <limits>
+#include <string>
+#include <tuple>
 
 using namespace bdisp::model;
 
@@ -427,9 +429,15 @@ TEST(LinCovPlan, PropagationEqualsTheStepByStepDefinitionTo1e9) {
         auto jac = [&](const TrajectoryPoint& q) {
             return Eigen::MatrixXd(lincov::rhs_jacobian(sim, atm, launch, surface, state(q), q.time_s, false));
         };
+        // The rows in the ascent mode (before the design-volume event; the venting phase:
+        // LinCovVenting.ThroughTheDesignVolumeEventEqualsReflownAscents).
+        std::size_t n_rows = 0;
+        while (n_rows < fast.rows.size() &&
+               (!plan.nominal().venting_start || fast.rows[n_rows].time_s <= plan.nominal().venting_start->time_s))
+            ++n_rows;
         std::size_t row = 0, n = 0;
         Eigen::MatrixXd a_prev = jac(pts[0]);
-        for (std::size_t k = 0; row < fast.rows.size(); ++k) {
+        for (std::size_t k = 0; row < n_rows; ++k) {
             if (std::abs(pts[k].altitude_m - fast.rows[row].altitude_m) < 1e-9 && pts[k].v_up_m_s > 0.0) {
                 const auto& pt = pts[k];
                 Eigen::MatrixXd j = Eigen::MatrixXd::Zero(2, lincov::count);
@@ -447,7 +455,7 @@ TEST(LinCovPlan, PropagationEqualsTheStepByStepDefinitionTo1e9) {
                 ++row;
                 ++n;
             }
-            if (row >= fast.rows.size()) break;
+            if (row >= n_rows) break;
             ASSERT_LT(k + 1, pts.size());
             const Eigen::MatrixXd a_next = jac(pts[k + 1]);
             const double dz = pts[k + 1].altitude_m - pts[k].altitude_m, dt = pts[k + 1].time_s - pts[k].time_s;
@@ -457,7 +465,7 @@ TEST(LinCovPlan, PropagationEqualsTheStepByStepDefinitionTo1e9) {
             p_gas = d.phi * p_gas * d.phi.transpose();
             a_prev = a_next;
         }
-        EXPECT_EQ(n, fast.rows.size());
+        EXPECT_EQ(n, n_rows);
         EXPECT_GT(n, 500u);
     }
 }
@@ -489,4 +497,431 @@ TEST(LinCovSources, PerSourceTermsSumToTheTotalWithATpCorrelation) {
     EXPECT_LE(f.east_t + f.east_p, bound * (1 + 1e-9));
     EXPECT_NEAR(f.var_east_m2() - (f.east_t + f.east_p), a.var_east_m2() - (a.east_t + a.east_p),
                 1e-6 * a.var_east_m2());
+}
+
+namespace {
+
+// The standard atmosphere with the three-point wind and smooth horizontal gradients of every field
+// (0.5 K and 40 Pa per degree of latitude, 1 m/s per degree of longitude), so that the latitude and
+// longitude columns of the Jacobian are exercised as a forecast field would exercise them.
+class SlopedAtmosphere final : public AtmosphereField {
+public:
+    AtmosphereSample at(double lat_deg, double lon_deg, double altitude_m, double time_s) const override {
+        AtmosphereSample s = m_base.at(lat_deg, lon_deg, altitude_m, time_s);
+        const double dlat = lat_deg - 39.9, dlon = lon_deg - 9.7;
+        const double t = s.temperature_k + 0.5 * dlat, p = s.pressure_pa * (1.0 + 40.0 * dlat / 101325.0);
+        s.density_kg_m3 *= (p / s.pressure_pa) * (s.temperature_k / t);
+        s.temperature_k = t;
+        s.pressure_pa = p;
+        s.u_m_s += 1.0 * dlon;
+        s.v_m_s -= 0.7 * dlat;
+        return s;
+    }
+
+private:
+    StandardAtmosphereField m_base{WindProfile({{0.0, 3.0, -1.0}, {12000.0, 25.0, 8.0}, {30000.0, -5.0, 2.0}})};
+};
+
+// Central differences of the whole right-hand side (AscentSimulator::rate in the perturbed field) in
+// one augmented state, Richardson-extrapolated from the steps h and h/2 ((4 D(h/2) - D(h)) / 3, error
+// O(h^4)): the independent truth for the analytic Jacobian.
+Eigen::Matrix<double, physical::count, 1> refined_column(const AscentSimulator& sim, const AtmosphereField& atm,
+                                                         double launch, const AtmosphereSample& surface,
+                                                         const PhysicalState& x, double time_s, bool venting,
+                                                         std::size_t j, double h) {
+    auto rate = [&](double delta) {
+        PhysicalState s = x;
+        ErrorDraw d;
+        d.coordinate = {0.0};
+        d.du_m_s = {j == lincov::du ? delta : 0.0};
+        d.dv_m_s = {j == lincov::dv ? delta : 0.0};
+        d.dt_k = {j == lincov::dt ? delta : 0.0};
+        d.dp_pa = {j == lincov::dp ? delta : 0.0};
+        AtmosphereSample ground = surface;
+        if (j == lincov::dt_surface) ground.temperature_k += delta;
+        if (j == lincov::dp_surface) ground.pressure_pa += delta;
+        if (j < physical::count) s[j] += delta;
+        const ErrorDrawField field(atm, d, launch);
+        const PhysicalState r = sim.rate(field, launch, ground, s, time_s, venting);
+        Eigen::Matrix<double, physical::count, 1> v;
+        for (std::size_t i = 0; i < physical::count; ++i) v(static_cast<Eigen::Index>(i)) = r[i];
+        return v;
+    };
+    const auto diff = [&](double step) {
+        return Eigen::Matrix<double, physical::count, 1>((rate(step) - rate(-step)) / (2.0 * step));
+    };
+    return (4.0 * diff(0.5 * h) - diff(h)) / 3.0;
+}
+
+double refined_step(std::size_t j, const PhysicalState& x, double p_air_pa, double p_surface_pa) {
+    switch (j) {
+        case physical::altitude:
+            return 2.0;
+        case physical::v_up:
+            return 0.02;
+        case physical::t_gas:
+        case physical::t_film:
+        case lincov::dt:
+        case lincov::dt_surface:
+            return 0.05;
+        case physical::gas_mass:
+            return 1e-4 * x[physical::gas_mass];
+        case physical::lat:
+        case physical::lon:
+            return 1e-3;
+        case lincov::du:
+        case lincov::dv:
+            return 0.1;
+        case lincov::dp:
+            return 1e-4 * p_air_pa;
+        default:
+            return 1e-4 * p_surface_pa;
+    }
+}
+
+}  // namespace
+
+TEST(LinCovJacobian, EveryAnalyticBlockEqualsRefinedDifferencesOfTheRightHandSideDayAndNight) {
+    // Every entry of the analytic Jacobian (forward-mode differentiation of the simulator's
+    // right-hand side) against Richardson-refined central differences of AscentSimulator::rate,
+    // by day and at night, at 6 altitudes of the ascent and, in venting mode, at the top of it,
+    // in a field with horizontal gradients. Bound: 1e-6 of the entry plus 1e-6 of the row's scale
+    // divided by the column's step, the row's scale being the largest change of that rate over the
+    // difference step of any state (max_j |a_ij| h_j): an entry that is zero or tiny next to the
+    // row's others is held to what moves the rate, not to its own rounding.
+    const Balloon b = sample_balloon();
+    const SlopedAtmosphere atm;
+    const AscentSimulator sim(b, SimulationOptions{});
+    double worst = 0.0;
+    for (const double launch : {day_launch_s, night_launch_s}) {
+        const Trajectory t = sim.run(atm, launch);
+        ASSERT_TRUE(t.complete) << t.stop_reason;
+        const AtmosphereSample surface = atm.at(b.launch_lat_deg, b.launch_lon_deg, b.launch_altitude_m, launch);
+        struct Where {
+            double h;
+            bool venting;
+        };
+        std::vector<Where> where{{500.0, false},   {3000.0, false},  {10000.0, false},
+                                 {15000.0, false}, {20000.0, false}, {28000.0, false}};
+        where.push_back({t.venting_start_altitude_m + 5.0, true});
+        for (const Where& w : where) {
+            std::size_t k = 0;
+            while (k + 1 < t.points.size() && t.points[k].altitude_m < w.h) ++k;
+            const auto& p = t.points[k];
+            PhysicalState x{p.altitude_m, p.v_up_m_s, p.t_gas_k, p.t_film_k, p.gas_mass_kg, p.lat_deg, p.lon_deg};
+            // Venting: 1 kg more gas than fills the envelope, so that no difference step crosses the
+            // relaxation's kink at M = M_cap (the analytic Jacobian takes its venting side, lincov.hpp).
+            if (w.venting) x[physical::gas_mass] += 1.0;
+            const lincov::Matrix an = lincov::rhs_jacobian(sim, atm, launch, surface, x, p.time_s, w.venting);
+            // The scale of each row: the largest change of that rate over the difference steps of all states.
+            Eigen::Matrix<double, physical::count, lincov::count> fd;
+            for (std::size_t j = 0; j < lincov::count; ++j)
+                fd.col(static_cast<Eigen::Index>(j)) =
+                    refined_column(sim, atm, launch, surface, x, p.time_s, w.venting, j,
+                                   refined_step(j, x, p.p_air_pa, surface.pressure_pa));
+            for (int i = 0; i < static_cast<int>(physical::count); ++i) {
+                double row_scale = 0.0;
+                for (std::size_t j = 0; j < lincov::count; ++j)
+                    row_scale = std::max(row_scale, std::abs(fd(i, static_cast<Eigen::Index>(j))) *
+                                                        refined_step(j, x, p.p_air_pa, surface.pressure_pa));
+                for (int j = 0; j < static_cast<int>(lincov::count); ++j) {
+                    const double h = refined_step(static_cast<std::size_t>(j), x, p.p_air_pa, surface.pressure_pa);
+                    const double err = std::abs(an(i, j) - fd(i, j));
+                    const double bound = 1e-6 * std::abs(fd(i, j)) + 1e-6 * row_scale / h;
+                    worst = std::max(worst, err / (std::abs(fd(i, j)) + row_scale / h));
+                    EXPECT_LE(err, bound)
+                        << "A(" << i << "," << j << ") analytic " << an(i, j) << ", differences " << fd(i, j) << " at "
+                        << p.altitude_m << " m, venting " << w.venting << ", launch " << launch;
+                }
+            }
+        }
+    }
+    std::printf("analytic Jacobian against refined differences: worst relative error %.2e\n", worst);
+}
+
+TEST(LinCovPlan, AnalyticJacobianGivesTheDifferencePathsSigmaTo1e6) {
+    // The whole LinCov result with the analytic Jacobian against the previous path (central
+    // differences of the right-hand side, LinCovJacobian::central_differences), day and night,
+    // at every row of the ascent mode (the previous path's range: it ended at the design-volume
+    // event; in the venting mode its differences straddle the relaxation's kink at M = M_cap, which
+    // the analytic Jacobian takes on its venting side): sigma_E and sigma_N within 1e-6 relative.
+    const Balloon b = sample_balloon();
+    for (const bool sloped : {false, true}) {
+        const StandardAtmosphereField standard(
+            WindProfile({{0.0, 3.0, -1.0}, {12000.0, 25.0, 8.0}, {30000.0, -5.0, 2.0}}));
+        const SlopedAtmosphere slope;
+        const AtmosphereField& atm = sloped ? static_cast<const AtmosphereField&>(slope) : standard;
+        const AscentSimulator sim(b, SimulationOptions{});
+        PropagationModels models = synth_models();
+        models.uv_correlation = 0.3;
+        for (const double launch : {day_launch_s, night_launch_s}) {
+            LinCovOptions o;
+            const LinCovResult an = lincov_dispersion(sim, atm, launch, models, o);
+            o.jacobian = LinCovJacobian::central_differences;
+            const LinCovResult fd = lincov_dispersion(sim, atm, launch, models, o);
+            ASSERT_EQ(an.rows.size(), fd.rows.size());
+            double worst_e = 0.0, worst_n = 0.0;
+            for (std::size_t r = 0; r < an.rows.size(); ++r) {
+                if (fd.rows[r].altitude_m < 100.0 + b.launch_altitude_m) continue;  // sigma ~ 0 at the start
+                if (an.nominal.venting_start && fd.rows[r].time_s > an.nominal.venting_start->time_s) break;
+                worst_e = std::max(worst_e, std::abs(an.rows[r].sigma_east_m() / fd.rows[r].sigma_east_m() - 1.0));
+                worst_n = std::max(worst_n, std::abs(an.rows[r].sigma_north_m() / fd.rows[r].sigma_north_m() - 1.0));
+            }
+            EXPECT_LT(worst_e, 1e-6) << "launch " << launch << " sloped " << sloped;
+            EXPECT_LT(worst_n, 1e-6) << "launch " << launch << " sloped " << sloped;
+            std::printf("%s, %s: analytic/differences - 1, worst over %zu rows: sigma_E %.2e, sigma_N %.2e\n",
+                        launch == day_launch_s ? "day" : "night", sloped ? "sloped field" : "standard", an.rows.size(),
+                        worst_e, worst_n);
+        }
+    }
+}
+
+TEST(LinCovSaltation, ToyHybridSystemMatchesItsClosedForm) {
+    // x1' = 1; x2' = -k x2 + a until the guard g = x1 - c - beta t crosses zero, then x2' = -k x2 + b.
+    // The crossing time t_e = (c - x1(0)) / (1 - beta) moves with x1(0), so
+    // dx2(T)/dx1(0) = (b - a) exp(-k (T - t_e)) / (1 - beta), dx2(T)/dx2(0) = exp(-k T): the closed form
+    // of Phi+ S Phi-, S = I + (f+ - f-) grad_g^T / (grad_g . f- + dg/dt), and of the covariance
+    // J P0 J^T. Also against central differences of the explicit flow.
+    const double k = 0.02, a = 3.0, b = -1.5, c = 40.0, beta = 0.2, t_end = 120.0;
+    const auto flow = [&](double x1, double x2) {  // x(T) from x(0), exactly
+        const double te = (c - x1) / (1.0 - beta);
+        const double x2e = a / k + (x2 - a / k) * std::exp(-k * te);
+        return Eigen::Vector2d(x1 + t_end, b / k + (x2e - b / k) * std::exp(-k * (t_end - te)));
+    };
+    const double x10 = 2.0, x20 = 5.0, te = (c - x10) / (1.0 - beta);
+    Eigen::Matrix2d closed;
+    closed << 1.0, 0.0, (b - a) * std::exp(-k * (t_end - te)) / (1.0 - beta), std::exp(-k * t_end);
+    Eigen::Matrix2d fd;
+    for (int j = 0; j < 2; ++j) {
+        const double h = 1e-4;
+        const Eigen::Vector2d up = flow(x10 + (j == 0 ? h : 0.0), x20 + (j == 1 ? h : 0.0));
+        const Eigen::Vector2d dn = flow(x10 - (j == 0 ? h : 0.0), x20 - (j == 1 ? h : 0.0));
+        fd.col(j) = (up - dn) / (2.0 * h);
+    }
+    EXPECT_LT((fd - closed).cwiseAbs().maxCoeff(), 1e-8);
+    // LinCov's pieces: discrete steps in each mode (no Gauss-Markov state), the event split out.
+    Eigen::MatrixXd am = Eigen::MatrixXd::Zero(2, 2);
+    am(1, 1) = -k;
+    const Eigen::MatrixXd none = Eigen::MatrixXd::Zero(0, 0);
+    Eigen::MatrixXd phi = Eigen::MatrixXd::Identity(2, 2);
+    double t = 0.0;
+    const double dt = 7.0;  // the event falls inside a step
+    bool switched = false;
+    while (t < t_end - 1e-12) {
+        double h = std::min(dt, t_end - t);
+        if (!switched && t + h > te) h = te - t;
+        phi = lincov::discrete_step(am, {}, {}, none, 0.0, h).phi * phi;
+        t += h;
+        if (!switched && std::abs(t - te) < 1e-12) {
+            const double x2e = a / k + (x20 - a / k) * std::exp(-k * te);
+            Eigen::VectorXd f_minus(2), f_plus(2);
+            f_minus << 1.0, -k * x2e + a;
+            f_plus << 1.0, -k * x2e + b;
+            Eigen::RowVectorXd grad(2);
+            grad << 1.0, 0.0;
+            phi = lincov::saltation_matrix(f_minus, f_plus, grad, -beta) * phi;
+            switched = true;
+        }
+    }
+    EXPECT_TRUE(switched);
+    EXPECT_LT((phi - closed).cwiseAbs().maxCoeff(), 1e-12) << phi;
+    Eigen::Matrix2d p0;
+    p0 << 4.0, 0.5, 0.5, 1.0;
+    const Eigen::Matrix2d p = phi * p0 * phi.transpose(), want = closed * p0 * closed.transpose();
+    EXPECT_LT((p - want).cwiseAbs().maxCoeff(), 1e-11 * want.cwiseAbs().maxCoeff());
+    // Not a crossing: grad_g . f- + dg/dt <= 0.
+    Eigen::VectorXd f(2);
+    f << 1.0, 0.0;
+    Eigen::RowVectorXd grad(2);
+    grad << 1.0, 0.0;
+    EXPECT_THROW(lincov::saltation_matrix(f, f, grad, -1.0), bdisp::DataError);
+}
+
+TEST(LinCovVenting, ThroughTheDesignVolumeEventEqualsReflownAscents) {
+    // LinCov through the switch into venting (its saltation matrix) and the venting phase, against
+    // central differences of whole re-flown ascents at altitudes above the event: the gas mass moved by
+    // +-0.05 sigma_M, and a constant temperature error of +-0.05 K (Z infinite: the error held for the
+    // whole flight, at the launch too). A gas-mass error moves the event itself (more gas fills the
+    // envelope lower), which the saltation matrix carries.
+    const Balloon b = sample_balloon();
+    const StandardAtmosphereField atm(WindProfile({{0.0, 3.0, -1.0}, {12000.0, 25.0, 8.0}, {30000.0, -5.0, 2.0}}));
+    const AscentSimulator sim(b, SimulationOptions{});
+    for (const double launch : {day_launch_s, night_launch_s}) {
+        const double sigma_m = 792.0 * 0.02 / 3.0, r0_t = 1.0;
+        PropagationModels gas;
+        gas.u = gas.v = {0.0, 1500.0};
+        gas.t = {0.0, 1200.0};
+        gas.p = {0.0, 3000.0};
+        gas.sigma_gas_mass_kg = sigma_m;
+        PropagationModels temp = gas;
+        temp.sigma_gas_mass_kg = 0.0;
+        temp.t = {r0_t, inf};
+        const LinCovResult lg = lincov_dispersion(sim, atm, launch, gas);
+        const LinCovResult lt = lincov_dispersion(sim, atm, launch, temp);
+        const Trajectory& nominal = lg.nominal;
+        ASSERT_TRUE(nominal.venting_start) << lg.note;
+        const double z_event = nominal.venting_start->altitude_m, z_top = lg.rows.back().altitude_m;
+        ASSERT_GT(z_top, z_event + 50.0) << lg.note;
+        EXPECT_NE(lg.note.find("saltation"), std::string::npos) << lg.note;
+        for (const double frac : {0.3, 0.8}) {
+            const double h = z_event + frac * (z_top - z_event);
+            auto position = [&](const Balloon& bb, const AtmosphereField& field) {
+                SimulationOptions o;
+                o.output_altitudes_m = {h};
+                o.to_altitude_m = h;
+                const Trajectory t = AscentSimulator(bb, o).run(field, launch);
+                for (const auto& p : t.points)
+                    if (std::abs(p.altitude_m - h) < 1e-6) return p;
+                ADD_FAILURE() << "no point at " << h << " m";
+                return t.points.back();
+            };
+            const auto offsets = [&](const TrajectoryPoint& up, const TrajectoryPoint& dn, double span) {
+                return Eigen::Vector2d((up.lon_deg - dn.lon_deg) * bdisp::metres_per_degree_lon(up.lat_deg, h) / span,
+                                       (up.lat_deg - dn.lat_deg) * bdisp::metres_per_degree_lat(up.lat_deg, h) / span);
+            };
+            const double dm = 0.05 * sigma_m;
+            Balloon more = b, less = b;
+            more.gas_mass_kg += dm;
+            less.gas_mass_kg -= dm;
+            const Eigen::Vector2d dgas = offsets(position(more, atm), position(less, atm), 2.0 * dm);
+            const double dtk = 0.05;
+            auto warmer = [&](double sign) {
+                ErrorDraw d;
+                d.coordinate = {0.0};
+                d.du_m_s = d.dv_m_s = d.dp_pa = {0.0};
+                d.dt_k = {sign * dtk};
+                return d;
+            };
+            const ErrorDraw wu = warmer(1.0), wd = warmer(-1.0);
+            const ErrorDrawField fu(atm, wu, launch), fd(atm, wd, launch);
+            const Eigen::Vector2d dtemp = offsets(position(b, fu), position(b, fd), 2.0 * dtk);
+            const auto at = [&](const LinCovResult& l) {
+                std::size_t i = 1;
+                while (l.rows[i].altitude_m < h) ++i;
+                const auto& r0 = l.rows[i - 1];
+                const auto& r1 = l.rows[i];
+                const double f = (h - r0.altitude_m) / (r1.altitude_m - r0.altitude_m);
+                return Eigen::Vector3d(
+                    r0.terms.var_east_m2() + f * (r1.terms.var_east_m2() - r0.terms.var_east_m2()),
+                    r0.terms.var_north_m2() + f * (r1.terms.var_north_m2() - r0.terms.var_north_m2()),
+                    r0.terms.cov_east_north_m2() + f * (r1.terms.cov_east_north_m2() - r0.terms.cov_east_north_m2()));
+            };
+            const Eigen::Vector3d cg = at(lg) / (sigma_m * sigma_m), ct = at(lt) / r0_t;
+            std::printf(
+                "%s, %.0f m (event %.0f m, top %.0f m): dE/dM LinCov %.1f re-flown %.1f m/kg, dN/dM %.1f %.1f; "
+                "dE/dT LinCov %.1f re-flown %.1f m/K, dN/dT %.1f %.1f\n",
+                launch == day_launch_s ? "day" : "night", h, z_event, z_top, std::sqrt(cg(0)), dgas(0),
+                std::sqrt(cg(1)), dgas(1), std::sqrt(ct(0)), dtemp(0), std::sqrt(ct(1)), dtemp(1));
+            EXPECT_NEAR(std::sqrt(cg(0)), std::abs(dgas(0)), 0.01 * std::abs(dgas(0))) << h << " m";
+            EXPECT_NEAR(std::sqrt(cg(1)), std::abs(dgas(1)), 0.01 * std::abs(dgas(1)) + 1.0) << h << " m";
+            EXPECT_NEAR(cg(2), dgas(0) * dgas(1), 0.02 * std::abs(dgas(0) * dgas(1)) + 1.0) << h << " m";
+            EXPECT_NEAR(std::sqrt(ct(0)), std::abs(dtemp(0)), 0.01 * std::abs(dtemp(0)) + 1.0) << h << " m";
+            EXPECT_NEAR(std::sqrt(ct(1)), std::abs(dtemp(1)), 0.01 * std::abs(dtemp(1)) + 1.0) << h << " m";
+        }
+        // The rows end above the event where the ascent rate falls below the floor, all finite.
+        for (const auto& r : lg.rows) EXPECT_TRUE(std::isfinite(r.sigma_east_m())) << r.altitude_m;
+        const auto& top = lg.nominal.points;
+        std::size_t k = 0;
+        while (top[k].altitude_m < z_top) ++k;
+        EXPECT_GE(top[k].v_up_m_s, LinCovOptions{}.min_ascent_rate_m_s);
+        EXPECT_LT(top[k + 1].v_up_m_s, LinCovOptions{}.min_ascent_rate_m_s);
+    }
+}
+
+TEST(LinCovPlan, BlockPropagationEqualsTheDensePathTo1e9) {
+    // The default propagation (each source on its own states, the block structure of A:
+    // LinCovPropagation::blocks) against the previous one on the 13 augmented states
+    // (LinCovPropagation::dense), on the same plan's steps: day and night, thermal model on and off,
+    // the standard and the sloped field, with and without the u-v and T-p correlations (the joint T-p
+    // source), through the design-volume event and the venting phase. At every row sigma_E, sigma_N
+    // and every per-source term within 1e-9 relative (a term against its axis's total variance, a
+    // cross term against sigma_E sigma_N), the float phase's start covariance likewise, and the
+    // parameter band's quantiles.
+    const Balloon b = sample_balloon();
+    const StandardAtmosphereField standard(WindProfile({{0.0, 3.0, -1.0}, {12000.0, 25.0, 8.0}, {30000.0, -5.0, 2.0}}));
+    const SlopedAtmosphere slope;
+    const double tol = 1e-9;
+    double worst = 0.0;
+    const auto rel = [&worst](double x, double y, double scale) {
+        const double v = std::abs(x - y) / scale;
+        worst = std::max(worst, v);
+        return v;
+    };
+    for (const ThermalMode thermal : {ThermalMode::full, ThermalMode::air})
+        for (const bool sloped : {false, true})
+            for (const double launch : {day_launch_s, night_launch_s}) {
+                const AtmosphereField& atm = sloped ? static_cast<const AtmosphereField&>(slope) : standard;
+                SimulationOptions so;
+                so.thermal = thermal;
+                const AscentSimulator sim(b, so);
+                LinCovOptions o;
+                const LinCovPlan blocks(sim, atm, launch, o);
+                o.propagation = LinCovPropagation::dense;
+                const LinCovPlan dense(sim, atm, launch, o);
+                for (const double rho : {0.0, 0.4}) {
+                    PropagationModels models = synth_models();
+                    models.uv_correlation = 0.75 * rho;
+                    models.tp_correlation = -rho;
+                    const LinCovResult f = blocks.propagate(models), d = dense.propagate(models);
+                    const std::string where = std::string(thermal == ThermalMode::full ? "thermal" : "air") +
+                                              (sloped ? " sloped" : " standard") +
+                                              (launch == day_launch_s ? " day" : " night") +
+                                              (rho != 0.0 ? " correlated" : "");
+                    ASSERT_EQ(f.rows.size(), d.rows.size()) << where;
+                    ASSERT_GT(f.rows.size(), 300u) << where;
+                    EXPECT_EQ(f.note, d.note);
+                    for (std::size_t r = 0; r < f.rows.size(); ++r) {
+                        const auto& a = f.rows[r].terms;
+                        const auto& e = d.rows[r].terms;
+                        ASSERT_EQ(f.rows[r].altitude_m, d.rows[r].altitude_m);
+                        const double ve = e.var_east_m2(), vn = e.var_north_m2(), ven = std::sqrt(ve * vn);
+                        if (!(ve > 0.0) || !(vn > 0.0)) continue;  // the first row: no error yet
+                        EXPECT_LE(rel(f.rows[r].sigma_east_m(), d.rows[r].sigma_east_m(), d.rows[r].sigma_east_m()),
+                                  tol)
+                            << where << " row " << r;
+                        EXPECT_LE(rel(f.rows[r].sigma_north_m(), d.rows[r].sigma_north_m(), d.rows[r].sigma_north_m()),
+                                  tol)
+                            << where << " row " << r;
+                        for (const auto& [x, y, s] : {std::tuple{a.east_wind, e.east_wind, ve},
+                                                      {a.east_p, e.east_p, ve},
+                                                      {a.east_t, e.east_t, ve},
+                                                      {a.east_m, e.east_m, ve},
+                                                      {a.north_wind, e.north_wind, vn},
+                                                      {a.north_p, e.north_p, vn},
+                                                      {a.north_t, e.north_t, vn},
+                                                      {a.north_m, e.north_m, vn},
+                                                      {a.cross_wind, e.cross_wind, ven},
+                                                      {a.cross_p, e.cross_p, ven},
+                                                      {a.cross_t, e.cross_t, ven},
+                                                      {a.cross_m, e.cross_m, ven}})
+                            EXPECT_LE(rel(x, y, s), tol) << where << " row " << r;
+                    }
+                    ASSERT_EQ(f.end_position_wind_cov.has_value(), d.end_position_wind_cov.has_value()) << where;
+                    if (d.end_position_wind_cov) {
+                        const Eigen::Matrix4d& x = *f.end_position_wind_cov;
+                        const Eigen::Matrix4d& y = *d.end_position_wind_cov;
+                        for (int i = 0; i < 4; ++i)
+                            for (int j = 0; j < 4; ++j)
+                                EXPECT_LE(rel(x(i, j), y(i, j), std::sqrt(y(i, i) * y(j, j))), tol)
+                                    << where << " (" << i << ", " << j << ")";
+                    }
+                    if (rho == 0.0 && !sloped) {
+                        ParameterUncertainty u;
+                        u.draws = 20;
+                        u.u = u.v = ParameterInterval{0.5 * models.u.r0, 2.0 * models.u.r0, 1000.0, 2500.0};
+                        u.t = ParameterInterval{0.5 * models.t.r0, 2.0 * models.t.r0, 800.0, 2000.0};
+                        u.p = ParameterInterval{0.5 * models.p.r0, 2.0 * models.p.r0, 2000.0, 5000.0};
+                        const SigmaBand bf = lincov_sigma_band(blocks, models, u),
+                                        bd = lincov_sigma_band(dense, models, u);
+                        ASSERT_EQ(bf.east_p05_m.size(), bd.east_p05_m.size());
+                        for (std::size_t r = 1; r < bd.east_p05_m.size(); ++r) {
+                            EXPECT_LE(rel(bf.east_p05_m[r], bd.east_p05_m[r], bd.east_p05_m[r]), tol) << where;
+                            EXPECT_LE(rel(bf.east_p95_m[r], bd.east_p95_m[r], bd.east_p95_m[r]), tol) << where;
+                            EXPECT_LE(rel(bf.north_p05_m[r], bd.north_p05_m[r], bd.north_p05_m[r]), tol) << where;
+                            EXPECT_LE(rel(bf.north_p95_m[r], bd.north_p95_m[r], bd.north_p95_m[r]), tol) << where;
+                        }
+                    }
+                }
+            }
+    std::printf("blocks against dense: the worst relative difference over every row, term and case: %.2e\n", worst);
 }

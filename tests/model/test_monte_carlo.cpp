@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <numbers>
 
 using namespace bdisp::model;
 
@@ -70,4 +71,70 @@ TEST(MonteCarlo, SameSeedGivesTheSameResultOnOneAndTwoThreads) {
         }
     EXPECT_EQ(one.rows[1].inside_frac, two.rows[1].inside_frac);
     EXPECT_NE(one.runs[0].lat_lon_deg[1], one.runs[1].lat_lon_deg[1]);
+}
+
+namespace {
+
+// The air of a field without the kinks it lists (the error control alone finds them), counting the calls.
+class WithoutKinks final : public AtmosphereField {
+public:
+    explicit WithoutKinks(const AtmosphereField& base) : m_base(base) {}
+    AtmosphereSample at(double lat_deg, double lon_deg, double altitude_m, double time_s) const override {
+        ++n_calls;
+        return m_base.at(lat_deg, lon_deg, altitude_m, time_s);
+    }
+    mutable long n_calls = 0;
+
+private:
+    const AtmosphereField& m_base;
+};
+
+}  // namespace
+
+// docs/model.md, "Steps across the kinks of a field": a dispersed ascent whose steps end just past the
+// drawn errors' kinks lands nearer to a reference flown at tolerances of 1e-11 than one left to the
+// error control (measured: 0.008 m against 0.64 m over 20 runs), with fewer evaluations of the air.
+TEST(MonteCarlo, StepsEndingPastTheDrawnKinksAreMoreAccurateAndCheaper) {
+    const Balloon balloon = sample_balloon();
+    const StandardAtmosphereField atmosphere(WindProfile::constant(20.0, 5.0));
+    const double launch = 1172311200.0;  // 2007-02-24T10:00Z
+    SimulationOptions o;
+    o.output_altitudes_m = {30000.0};
+    o.to_altitude_m = 30000.0;
+    SimulationOptions reference = o;
+    reference.abs_tol = reference.rel_tol = 1e-11;
+    long calls_with = 0, calls_without = 0;
+    for (int run = 0; run < 4; ++run) {
+        const ErrorDraw draw = draw_errors_along_altitude(test_models(), -100.0, 31000.0, 50.0, 7, run);
+        Balloon b = balloon;
+        b.gas_mass_kg += draw.dm_kg;
+        const ErrorDrawField field(atmosphere, draw, launch);
+        ASSERT_EQ(field.kinks().altitude_m.size(), draw.coordinate.size());
+        const WithoutKinks hidden(field);
+        const WithoutKinks reference_field(field);  // the reference without the kink steps
+        const TrajectoryPoint ref = AscentSimulator(b, reference).run(reference_field, launch).points.back();
+        const Trajectory without = AscentSimulator(b, o).run(hidden, launch);
+        // The same field with its kinks listed, its calls counted through a wrapper that forwards them.
+        struct Counting final : AtmosphereField {
+            const ErrorDrawField& f;
+            mutable long n = 0;
+            explicit Counting(const ErrorDrawField& x) : f(x) {}
+            AtmosphereSample at(double a, double l, double z, double t) const override {
+                ++n;
+                return f.at(a, l, z, t);
+            }
+            FieldKinks kinks() const noexcept override { return f.kinks(); }
+        } counted(field);
+        const Trajectory with = AscentSimulator(b, o).run(counted, launch);
+        ASSERT_TRUE(with.reached_target && without.reached_target);
+        auto metres = [&](const TrajectoryPoint& p) {
+            return std::hypot((p.lat_deg - ref.lat_deg) * 111132.0,
+                              (p.lon_deg - ref.lon_deg) * 111320.0 * std::cos(ref.lat_deg * std::numbers::pi / 180.0));
+        };
+        EXPECT_LT(metres(with.points.back()), 0.05) << "run " << run;
+        EXPECT_LT(metres(with.points.back()), metres(without.points.back())) << "run " << run;
+        calls_with += counted.n;
+        calls_without += hidden.n_calls;
+    }
+    EXPECT_LT(static_cast<double>(calls_with), 0.75 * static_cast<double>(calls_without));
 }

@@ -4,9 +4,12 @@
 #include "core/error.hpp"
 #include "core/geodesy.hpp"
 #include "core/random.hpp"
+#include "model/balloon.hpp"
 #include "model/float_drift.hpp"
+#include "model/float_monte_carlo.hpp"
 #include "model/float_phase.hpp"
 #include "model/gaussian_polygon.hpp"
+#include "model/lincov.hpp"
 #include "model/target_area.hpp"
 
 #include <gtest/gtest.h>
@@ -14,6 +17,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <filesystem>
 #include <numbers>
 
 using namespace bdisp::model;
@@ -28,6 +33,16 @@ PlanarRing rectangle(double x0, double y0, double x1, double y1) {
 
 PlanarGaussian gaussian(double se, double sn, double rho, double me = 0.0, double mn = 0.0) {
     return {me, mn, se * se, sn * sn, rho * se * sn};
+}
+
+// A float start: the last point of an ascent at `altitude_m`, (lat, lon) degrees, `time_s` after launch.
+TrajectoryPoint float_start(double time_s, double altitude_m, double lat_deg, double lon_deg) {
+    TrajectoryPoint p;
+    p.time_s = time_s;
+    p.altitude_m = altitude_m;
+    p.lat_deg = lat_deg;
+    p.lon_deg = lon_deg;
+    return p;
 }
 
 }  // namespace
@@ -136,6 +151,35 @@ TEST(TargetArea, ReadsPolygonsWithHolesAndMultiPolygonsAndRefusesBadGeometry) {
     bad(R"({"type":"FeatureCollection","features":[]})", "no polygon");
 }
 
+TEST(TargetArea, MixtureProbabilityIsTheWeightedSumOfItsNodesHalfPlaneTails) {
+    // A target reaching from a meridian 2 km east of the nominal point to 5 degrees further (the other edges
+    // hundreds of sigma away): each node's P is its east tail, 1 - Phi((a - m_i) / sigma_i).
+    const double lat0 = 40.0, lon0 = 9.0, alt = 25000.0;
+    const double a_m = 2000.0, a_deg = a_m / bdisp::metres_per_degree_lon(lat0, alt);
+    const std::string text = "{\"type\":\"Polygon\",\"coordinates\":[[[" + std::to_string(lon0 + a_deg) + ",35],[" +
+                             std::to_string(lon0 + 5.0) + ",35],[" + std::to_string(lon0 + 5.0) + ",45],[" +
+                             std::to_string(lon0 + a_deg) + ",45],[" + std::to_string(lon0 + a_deg) + ",35]]]}";
+    const TargetArea area = parse_target_area(text, "half.geojson");
+    const double a_used = (std::stod(std::to_string(lon0 + a_deg)) - lon0) * bdisp::metres_per_degree_lon(lat0, alt);
+    MixtureEllipse m;
+    m.n_nodes = 3;
+    m.components = {{0.2, -1500.0, 300.0, 1500.0 * 1500.0, 900.0 * 900.0, 0.3 * 1500.0 * 900.0},
+                    {0.5, 200.0, 0.0, 1200.0 * 1200.0, 800.0 * 800.0, 0.0},
+                    {0.3, 1800.0, -250.0, 1000.0 * 1000.0, 700.0 * 700.0, -0.2 * 1000.0 * 700.0}};
+    m.weight_left_out = 1e-13;
+    double truth = 0.0, w = 0.0;
+    for (const auto& c : m.components) {
+        truth += c.weight * (1.0 - phi((a_used - c.mean_east_m) / std::sqrt(c.var_east_m2)));
+        w += c.weight;
+    }
+    const ProbabilityEstimate p = mixture_probability_inside(area, m, lat0, lon0, alt);
+    EXPECT_NEAR(p.probability, truth / w, 1e-9);
+    EXPECT_GE(p.error_bound, 1e-13);
+    EXPECT_LT(p.error_bound, 1e-9);
+    m.components.clear();
+    EXPECT_THROW(mixture_probability_inside(area, m, lat0, lon0, alt), bdisp::DataError);
+}
+
 TEST(TargetArea, WrapsTheAntimeridian) {
     // A square across 180°, written with longitudes on both sides of it.
     const TargetArea a = parse_target_area(
@@ -202,6 +246,105 @@ TEST(FloatPhase, GrowsLinearlyForLongTauAndAsSquareRootForShortTau) {
     }
 }
 
+// Acceptance (docs/planning.md, "Float phase"): dispersed float drifts with the wind error drawn as the exact
+// AR(1) sequence in time (float_monte_carlo, none of float_step's algebra) agree with the analytic float sigma
+// within 5% after 1 to 6 h, from a float entry whose position and wind errors are correlated.
+TEST(FloatPhase, MonteCarloWithTimeCorrelatedDrawsAgreesWithTheAnalyticSigma) {
+    const StandardAtmosphereField air(WindProfile::constant(15.0, 5.0));
+    const TrajectoryPoint start = float_start(7000.0, 30000.0, 40.0, 9.0);
+    const FloatErrorModel m{9.0, 4.0, 6 * 3600.0, 14 * 3600.0, 0.35};
+    FloatState p0 = FloatState::Zero();
+    p0(0, 0) = 4000.0 * 4000.0;
+    p0(1, 1) = 2500.0 * 2500.0;
+    p0(0, 1) = p0(1, 0) = 0.3 * 4000.0 * 2500.0;
+    p0(2, 2) = m.r0_u_m2_s2;
+    p0(3, 3) = m.r0_v_m2_s2;
+    p0(2, 3) = p0(3, 2) = m.corr_uv * 6.0;
+    p0(0, 2) = p0(2, 0) = 0.5 * 4000.0 * 3.0;  // cov(E, du): correlation 0.5
+    p0(1, 3) = p0(3, 1) = 0.4 * 2500.0 * 2.0;
+    const int runs = 3000;
+    const auto mc = float_monte_carlo(air, 1.2e9, start, p0, m, 6 * 3600.0, 3600.0, runs, 7);
+    ASSERT_EQ(mc.size(), 6u);
+    for (std::size_t h = 0; h < mc.size(); ++h) {
+        const double t = 3600.0 * static_cast<double>(h + 1);
+        EXPECT_NEAR(mc[h].time_s, start.time_s + t, 1e-6);
+        const FloatState p = propagate_float(p0, m, t);
+        const double se = std::sqrt(mc[h].cov_m2(0, 0)), sn = std::sqrt(mc[h].cov_m2(1, 1));
+        EXPECT_NEAR(se / std::sqrt(p(0, 0)), 1.0, 0.05) << h + 1 << " h";
+        EXPECT_NEAR(sn / std::sqrt(p(1, 1)), 1.0, 0.05) << h + 1 << " h";
+        EXPECT_NEAR(mc[h].cov_m2(0, 1) / (se * sn), p(0, 1) / std::sqrt(p(0, 0) * p(1, 1)), 0.05) << h + 1 << " h";
+        std::printf("float +%zu h: sigma E %.0f m (analytic %.0f), N %.0f m (%.0f)\n", h + 1, se, std::sqrt(p(0, 0)),
+                    sn, std::sqrt(p(1, 1)));
+    }
+    // The same seed, the same draws.
+    EXPECT_EQ(float_monte_carlo(air, 1.2e9, start, p0, m, 3600.0, 3600.0, 50, 7)[0].cov_m2,
+              float_monte_carlo(air, 1.2e9, start, p0, m, 3600.0, 3600.0, 50, 7)[0].cov_m2);
+}
+
+// The float phase starts from LinCov's (E, N, du, dv) at the end of the ascent: its Gauss-Markov states of
+// the wind error at the balloon ARE the wind error at float entry. Toy with a closed form: calm forecast air
+// (a nominal wind would couple the latitude error into the longitude rate through 1/cos(lat): a term of
+// u t tan(lat) / R, 0.5% here at 12 m/s), wind errors only (T, p, gas mass exact). The position error is E(t) = int_0^t
+// du(z(s)) k(s) ds with k = (N + z(t)) / (N + z(s)) (degrees of longitude back to metres at the end), and with du, dv
+// Gauss-Markov in altitude (lengths Z_u, Z_v, lag-0 covariance c_uv) along the monotonic climb,
+//   cov(E(t), du(t)) = R0_u int_0^t e^(-(z(t) - z(s))/Z_u) k(s) ds,  cov(E(t), dv(t)) = c_uv int e^(-dz/Z_v) k ds,
+// and likewise north with the meridian radius M; evaluated by the trapezoid rule on the nominal's points.
+TEST(FloatPhase, EntryCrossCovarianceEqualsTheIntegratedGaussMarkovCorrelation) {
+    const Balloon b = load_balloon(std::filesystem::path(BDISP_SOURCE_DIR) / "samples/balloon-dtft1.json");
+    const StandardAtmosphereField atm(WindProfile::constant(0.0, 0.0));
+    const AscentSimulator sim(b, SimulationOptions{});
+    PropagationModels m;
+    m.u = {4.0, 2000.0};
+    m.v = {2.0, 3500.0};
+    m.t = {0.0, 1000.0};
+    m.p = {0.0, 1000.0};
+    m.uv_correlation = 0.3;
+    const double launch_s = 1.2e9;
+    const LinCovResult l = lincov_dispersion(sim, atm, launch_s, m);
+    ASSERT_TRUE(l.end_position_wind_cov.has_value());
+    const Eigen::Matrix4d& e = *l.end_position_wind_cov;
+    const DispersionRow& top = l.rows.back();
+    // The last row's point among the nominal's, and the climb up to it.
+    std::size_t last = 0;
+    while (last + 1 < l.nominal.points.size() && l.nominal.points[last].time_s < top.time_s - 1e-9) ++last;
+    const auto& pts = l.nominal.points;
+    ASSERT_NEAR(pts[last].altitude_m, top.altitude_m, 1e-9);
+    const double zt = pts[last].altitude_m, lat = pts[last].lat_deg;
+    const double c_uv = 0.3 * std::sqrt(4.0 * 2.0);
+    double i_eu = 0.0, i_ev = 0.0, i_nu = 0.0, i_nv = 0.0;
+    const auto integrand = [&](std::size_t k, double z_len, bool east) {
+        const double z = pts[k].altitude_m;
+        const double ratio = east ? bdisp::metres_per_degree_lon(lat, zt) / bdisp::metres_per_degree_lon(lat, z)
+                                  : bdisp::metres_per_degree_lat(lat, zt) / bdisp::metres_per_degree_lat(lat, z);
+        return std::exp(-(zt - z) / z_len) * ratio;
+    };
+    for (std::size_t k = 0; k < last; ++k) {
+        const double dt = pts[k + 1].time_s - pts[k].time_s;
+        const auto trap = [&](double z_len, bool east) {
+            return 0.5 * dt * (integrand(k, z_len, east) + integrand(k + 1, z_len, east));
+        };
+        i_eu += trap(2000.0, true);
+        i_ev += trap(3500.0, true);
+        i_nu += trap(2000.0, false);
+        i_nv += trap(3500.0, false);
+    }
+    EXPECT_NEAR(e(0, 2), 4.0 * i_eu, 2e-3 * 4.0 * i_eu);
+    EXPECT_NEAR(e(0, 3), c_uv * i_ev, 2e-3 * c_uv * i_ev);
+    EXPECT_NEAR(e(1, 2), c_uv * i_nu, 2e-3 * c_uv * i_nu);
+    EXPECT_NEAR(e(1, 3), 2.0 * i_nv, 2e-3 * 2.0 * i_nv);
+    // The wind states stay stationary; the position block is the row's.
+    EXPECT_NEAR(e(2, 2), 4.0, 1e-9);
+    EXPECT_NEAR(e(3, 3), 2.0, 1e-9);
+    EXPECT_NEAR(e(2, 3), c_uv, 1e-9);
+    EXPECT_DOUBLE_EQ(e(0, 0), top.terms.var_east_m2());
+    EXPECT_DOUBLE_EQ(e(1, 1), top.terms.var_north_m2());
+    // Symmetric and positive semi-definite (a covariance).
+    EXPECT_EQ(e, e.transpose());
+    EXPECT_GE(Eigen::SelfAdjointEigenSolver<Eigen::Matrix4d>(e).eigenvalues().minCoeff(), -1e-6 * e.norm());
+    std::printf("float entry at %.0f m: corr(E, du) %.3f, corr(N, dv) %.3f\n", zt,
+                e(0, 2) / std::sqrt(e(0, 0) * e(2, 2)), e(1, 3) / std::sqrt(e(1, 1) * e(3, 3)));
+}
+
 TEST(FloatPhase, RefusesNonPositiveTau) {
     EXPECT_THROW(float_step({1, 1, 0.0, 1.0, 0.0}, 60.0), bdisp::DataError);
     EXPECT_THROW(float_step({1, 1, 1.0, 1.0, 1.5}, 60.0), bdisp::DataError);
@@ -211,11 +354,7 @@ TEST(FloatDrift, ConstantWindDriftsAlongTheParallelAtTheExpectedSpeed) {
     // A 20 m/s east wind at 40°N, 30 km: after 6 h the longitude has moved by
     // 20 m/s × 21600 s / ((N + h) cos φ · π/180) and the latitude not at all.
     const StandardAtmosphereField air(WindProfile::constant(20.0, 0.0));
-    TrajectoryPoint start;
-    start.time_s = 7200.0;
-    start.altitude_m = 30000.0;
-    start.lat_deg = 40.0;
-    start.lon_deg = 9.0;
+    const TrajectoryPoint start = float_start(7200.0, 30000.0, 40.0, 9.0);
     const auto pts = drift_at_float(air, 1.2e9, start, 6 * 3600.0, 600.0);
     ASSERT_EQ(pts.size(), 36u);
     EXPECT_DOUBLE_EQ(pts.back().time_s, 7200.0 + 6 * 3600.0);
@@ -227,10 +366,7 @@ TEST(FloatDrift, ConstantWindDriftsAlongTheParallelAtTheExpectedSpeed) {
 
 TEST(FloatDrift, NorthWindFollowsTheMeridianArc) {
     const StandardAtmosphereField air(WindProfile::constant(0.0, 15.0));
-    TrajectoryPoint start;
-    start.altitude_m = 25000.0;
-    start.lat_deg = 39.9;
-    start.lon_deg = 9.7;
+    const TrajectoryPoint start = float_start(0.0, 25000.0, 39.9, 9.7);
     const auto pts = drift_at_float(air, 1.2e9, start, 3 * 3600.0, 3600.0, 30.0);
     // ∫ dφ (M(φ) + h) = 15 m/s × t: invert by Newton on the meridian arc, numerically.
     double lat = 39.9, s = 0.0;

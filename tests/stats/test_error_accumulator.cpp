@@ -236,13 +236,14 @@ TEST(ErrorAccumulator, MemoryDoesNotGrowWithThePairs) {
     const auto o = small_options();
     const auto pairs = make_pairs(400, 14);
     ErrorAccumulator acc(o);
-    // Bootstrap storage is allocated as blocks are buffered (8 slots) and first flushed: measure
-    // after 100 days (7-day blocks: a flush at day 56), then add three times more pairs.
-    for (std::size_t i = 0; i < 100; ++i) acc.add(pairs[i].forecast, pairs[i].analysis);
-    const auto after_100 = acc.state_bytes();
-    for (std::size_t i = 100; i < pairs.size(); ++i) acc.add(pairs[i].forecast, pairs[i].analysis);
-    EXPECT_EQ(acc.state_bytes(), after_100);
-    EXPECT_GT(after_100, 100000u);
+    // Bootstrap storage is allocated as blocks are buffered (16 slots) and first flushed: measure
+    // after 130 days (7-day blocks: a flush at day 112), then add more than twice as many pairs.
+    static_assert(detail::BlockBootstrap::n_slots * 7 < 130);
+    for (std::size_t i = 0; i < 130; ++i) acc.add(pairs[i].forecast, pairs[i].analysis);
+    const auto after_130 = acc.state_bytes();
+    for (std::size_t i = 130; i < pairs.size(); ++i) acc.add(pairs[i].forecast, pairs[i].analysis);
+    EXPECT_EQ(acc.state_bytes(), after_130);
+    EXPECT_GT(after_130, 100000u);
 }
 
 // The bootstrap depends on the pairs and the seed only: another order of the same pairs gives the

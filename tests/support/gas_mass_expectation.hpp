@@ -146,7 +146,8 @@ inline MixtureCheck expect_sample_held_by_mixture(const nlohmann::json& row, dou
         ADD_FAILURE() << h << " m: no gas-mass mixture in coverage.json";
         return {};
     }
-    EXPECT_LT(m["probability_error"].get<double>(), 1e-9) << h << " m";
+    // The quadrature's bound plus the normal weight beyond the flown range, 2 Phi(-5) = 5.7e-7.
+    EXPECT_LT(m["probability_error"].get<double>(), 6e-7) << h << " m";
     EXPECT_NEAR(m["inside_frac"].get<double>(), p, 3.0 * std::sqrt(p * (1.0 - p) / n_runs)) << h << " m";
     const double mean_e = row["sample_mean_east_m"].get<double>(), mean_n = row["sample_mean_north_m"].get<double>();
     const double sd_e = std::sqrt(std::pow(row["sample_sigma_east_m"].get<double>(), 2) - mean_e * mean_e);
