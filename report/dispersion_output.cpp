@@ -219,7 +219,7 @@ std::vector<GeoFeature> dispersion_features(const model::TrajectoryTable& t, con
     return f;
 }
 
-void draw_sigma_figure(const model::DispersionResult& r, const std::filesystem::path& out) {
+void draw_sigma_figure(const model::DispersionResult& r, const std::string& context, const std::filesystem::path& out) {
     auto panel = [&](bool east) {
         Figure f;
         f.title = east ? "east position error" : "north position error";
@@ -253,7 +253,8 @@ void draw_sigma_figure(const model::DispersionResult& r, const std::filesystem::
         }
         return f;
     };
-    draw({panel(true), panel(false)}, Layout{1, 2, "position error of the ascent, " + r.method, 1200, 600}, out);
+    draw({panel(true), panel(false)}, Layout{1, 2, context + ": position error of the ascent, " + r.method, 1200, 600},
+         out);
 }
 
 void draw_dispersion_map(const model::TrajectoryTable& t, const model::DispersionResult& r,
@@ -384,7 +385,8 @@ void draw_monte_carlo(const model::MonteCarloResult& mc, const model::Dispersion
          Layout{1, n,
                 fmt::format("{}: Monte Carlo check of the analytic dispersion ({} runs, P = {:.4g})", context,
                             mc.runs.size(), nominal.probability),
-                std::min(600 * n, 1800), 640},
+                // at least 900 px: one panel's 600 would cut the title (the launch time and lead) at both ends
+                std::clamp(600 * n, 900, 1800), 640},
          out);
 }
 

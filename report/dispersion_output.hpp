@@ -37,7 +37,8 @@ std::vector<GeoFeature> dispersion_features(const model::TrajectoryTable& trajec
                                             std::optional<double> launch_utc_s = std::nullopt);
 
 /// sigma.png/.svg: σ_E and σ_N against altitude with the wind, p, T and gas-mass contributions.
-void draw_sigma_figure(const model::DispersionResult& r, const std::filesystem::path& out);
+/// `context` (the launch time, when known, and the lead) heads the image's title.
+void draw_sigma_figure(const model::DispersionResult& r, const std::string& context, const std::filesystem::path& out);
 
 /// dispersion.png/.svg: the track in km east and north of launch with the ellipses (covariance,
 /// paper, wind-only) at the asked altitudes, like the paper's Figs. 5 and 8. `points`: extra

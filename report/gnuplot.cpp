@@ -10,6 +10,7 @@
 #include <unistd.h>
 
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 
 namespace bdisp::report {
@@ -147,6 +148,14 @@ void draw(const std::vector<Figure>& figures, const Layout& layout, const fs::pa
                       "unset label\nunset arrow\nunset logscale\nset format x '% h'\nset format y '% h'\n";
         if (figures.size() > 1 || !layout.title.empty()) script += "unset multiplot\n";
         script += "set output\n";
+    }
+    // $BDISP_GNUPLOT_SCRIPTS: a folder that keeps each figure's script, for looking at what was drawn
+    // (titles, labels) where the image is a PNG; the data file it reads is removed after drawing.
+    if (const char* keep = std::getenv("BDISP_GNUPLOT_SCRIPTS"); keep && *keep) {
+        const fs::path p = fs::path(keep) / (out.filename().string() + ".gp");
+        std::ofstream f(p, std::ios::binary | std::ios::trunc);
+        if (!f || !(f << script) || !f.flush())
+            throw DataError(fmt::format("cannot keep the gnuplot script {} ($BDISP_GNUPLOT_SCRIPTS)", p.string()));
     }
     run_gnuplot(script, out, log_path);
 }

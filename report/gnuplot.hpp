@@ -35,7 +35,8 @@ struct Layout {
 };
 
 /// Draws one figure to `out` (.png or .svg, by extension). Throws DataError naming the file when
-/// gnuplot is missing, fails, or writes nothing.
+/// gnuplot is missing, fails, or writes nothing. With $BDISP_GNUPLOT_SCRIPTS set to a folder, the
+/// script of every figure is also written there as NAME.gp (NAME: the figure's file name).
 /// Throws DataError when the folder of the figure `out` does not exist or is not a folder (draw
 /// checks it too; a command calls it first so that nothing is computed for a figure that cannot be
 /// written).

@@ -135,7 +135,8 @@ double tick_step(double range, int n) {
     return 10.0 * p;
 }
 
-/// sigma_E(h) and sigma_N(h) as an inline SVG line chart (km against km).
+/// sigma_E(h) and sigma_N(h) as an inline SVG line chart (km against km). The tick labels carry
+/// class="x-tick" / "y-tick" and the lines data-series="sigma_east" / "sigma_north" (for tests).
 std::string sigma_svg(const std::vector<SigmaRow>& rows) {
     const double w = 640, h = 440, left = 60, right = 20, top = 20, bottom = 50;
     double x_max = 0, y_max = 0;
@@ -155,23 +156,24 @@ std::string sigma_svg(const std::vector<SigmaRow>& rows) {
                      w - left - right, h - top - bottom);
     for (double v = 0; v <= x_max + 1e-9; v += dx)
         s += fmt::format(
-            R"s(<line x1="{0:.1f}" y1="{1}" x2="{0:.1f}" y2="{2}" stroke="#ddd"/><text x="{0:.1f}" y="{3}" text-anchor="middle">{4:g}</text>)s",
+            R"s(<line x1="{0:.1f}" y1="{1}" x2="{0:.1f}" y2="{2}" stroke="#ddd"/><text class="x-tick" x="{0:.1f}" y="{3}" text-anchor="middle">{4:g}</text>)s",
             X(v), top, h - bottom, h - bottom + 16, round_to(v, dx / 100));
     for (double v = 0; v <= y_max + 1e-9; v += dy)
         s += fmt::format(
-            R"s(<line x1="{1}" y1="{0:.1f}" x2="{2}" y2="{0:.1f}" stroke="#ddd"/><text x="{3}" y="{0:.1f}" text-anchor="end" dy="4">{4:g}</text>)s",
+            R"s(<line x1="{1}" y1="{0:.1f}" x2="{2}" y2="{0:.1f}" stroke="#ddd"/><text class="y-tick" x="{3}" y="{0:.1f}" text-anchor="end" dy="4">{4:g}</text>)s",
             Y(v), left, w - right, left - 6, round_to(v, dy / 100));
     s += fmt::format(R"s(<text x="{}" y="{}" text-anchor="middle">standard deviation of the position (km)</text>)s",
                      (left + w - right) / 2, h - 12);
     s += fmt::format(R"s(<text transform="translate(16 {}) rotate(-90)" text-anchor="middle">altitude (km)</text>)s",
                      (top + h - bottom) / 2);
-    const std::pair<const char*, const char*> lines[2] = {{"#1f77b4", "east"}, {"#ff7f0e", "north"}};
+    const std::pair<const char*, const char*> lines[2] = {{"#1f77b4", "sigma_east"}, {"#ff7f0e", "sigma_north"}};
     for (int k = 0; k < 2; ++k) {
         std::string pts;
         for (const auto& r : rows)
             pts += fmt::format("{:.1f},{:.1f} ", X((k == 0 ? r.sigma_east_m : r.sigma_north_m) / 1000.0),
                                Y(r.altitude_m / 1000.0));
-        s += fmt::format(R"s(<polyline fill="none" stroke="{}" stroke-width="2" points="{}"/>)s", lines[k].first, pts);
+        s += fmt::format(R"s(<polyline data-series="{}" fill="none" stroke="{}" stroke-width="2" points="{}"/>)s",
+                         lines[k].second, lines[k].first, pts);
         s += fmt::format(
             R"s(<line x1="{0}" y1="{1}" x2="{2}" y2="{1}" stroke="{3}" stroke-width="2"/><text x="{4}" y="{1}" dy="4">&#963;<tspan baseline-shift="sub">{5}</tspan></text>)s",
             left + 14, top + 18 + 18 * k, left + 40, lines[k].first, left + 46, k == 0 ? "E" : "N");
@@ -264,6 +266,87 @@ std::string coverage_table(const json& c) {
     return s + "</table>";
 }
 
+/// A PNG figure under its caption (a heading of the tag given), inlined as a data: URI.
+std::string figure_html(const Image& img, const char* heading) {
+    return fmt::format("<{0}>{1}</{0}>\n<img class=\"figure\" alt=\"{1}\" src=\"data:image/png;base64,{2}\">\n",
+                       heading, markup_escape(img.caption), base64(img.png));
+}
+
+/// verify.json as the report shows it: a row per altitude and ellipse kind, the observed coverage at
+/// each nominal probability with its exact 95% binomial interval, mean d²/2 with its interval, the
+/// PIT histogram's chi² test. The table has id="verification"; every value is verify.json's, rounded.
+std::string verification_section(const json& v) {
+    std::string s = fmt::format(
+        "<p>bdisp verify: site {}, lead {:g} h, {} covariance; {} case(s) verified, {} lacking profiles, {} "
+        "failed; training: {}. Coverage: the fraction of the forecast-flown positions whose analysis-flown "
+        "truth lies inside the ellipse of nominal probability P (95% exact binomial interval in brackets); "
+        "mean d&sup2;/2 is 1 when the covariance is calibrated (docs/verification.md).</p>\n",
+        markup_escape(v.value("site", "?")), get_or(v, "lead_h", NAN), markup_escape(v.value("method", "?")),
+        v.value("cases", 0L), v.value("cases_missing_profiles", 0L), v.value("cases_failed", 0L),
+        v.contains("training") && v["training"].contains("folds")
+            ? fmt::format("{} folds of {}", v["training"].value("folds", 0),
+                          markup_escape(v["training"].value("blocks", "weeks")))
+        : v.contains("training") ? fmt::format("{} to {}", markup_escape(v["training"].value("train_from", "?")),
+                                               markup_escape(v["training"].value("train_to", "?")))
+                                 : std::string("?"));
+    if (get_or(v, "r0_scale", 1.0) != 1.0 || get_or(v, "z_scale", 1.0) != 1.0)
+        s += fmt::format(
+            "<p>The fitted models were scaled on purpose (R<sub>0</sub> &times; {:g}, Z &times; {:g}): a wrong "
+            "catalog.</p>\n",
+            get_or(v, "r0_scale", 1.0), get_or(v, "z_scale", 1.0));
+    const json alts = v.contains("altitudes") && v["altitudes"].is_array() ? v["altitudes"] : json::array();
+    std::vector<double> nominal;
+    if (!alts.empty() && alts[0].contains("covariance"))
+        for (const auto& c : alts[0]["covariance"]["coverage"]) nominal.push_back(get_or(c, "nominal", NAN));
+    s += "<table id=\"verification\"><tr><th>altitude (km)</th><th>ellipse</th><th>cases</th>";
+    for (double p : nominal) s += fmt::format("<th>coverage at P = {:g}</th>", p);
+    s += "<th>mean d&sup2;/2</th><th>PIT &chi;&sup2; (dof)</th><th>PIT p</th></tr>\n";
+    const std::pair<const char*, const char*> kinds[3] = {
+        {"covariance", "covariance"}, {"paper", "paper's"}, {"wind_only", "wind-only"}};
+    for (const auto& a : alts)
+        for (const auto& [key, name] : kinds) {
+            if (!a.contains(key)) continue;
+            const auto& k = a[key];
+            s += fmt::format("<tr><td>{:g}</td><td>{}</td><td>{}</td>", get_or(a, "altitude_m", NAN) / 1000.0, name,
+                             k.value("cases", 0L));
+            for (const auto& c : k["coverage"]) {
+                const json ci = c.contains("interval_95") ? c["interval_95"] : json::array({NAN, NAN});
+                s += fmt::format("<td>{:.3f} [{:.3f}&ndash;{:.3f}]</td>", get_or(c, "observed", NAN),
+                                 ci[0].is_number() ? ci[0].get<double>() : NAN,
+                                 ci[1].is_number() ? ci[1].get<double>() : NAN);
+            }
+            const json mi =
+                k.contains("mean_half_d2_interval_95") ? k["mean_half_d2_interval_95"] : json::array({NAN, NAN});
+            s += fmt::format("<td>{:.3f} [{:.3f}&ndash;{:.3f}]</td><td>{:.2f} ({})</td><td>{:.3f}</td></tr>\n",
+                             get_or(k, "mean_half_d2", NAN), mi[0].is_number() ? mi[0].get<double>() : NAN,
+                             mi[1].is_number() ? mi[1].get<double>() : NAN, get_or(k, "pit_chi2", NAN),
+                             k.value("pit_dof", 0), get_or(k, "pit_p_value", NAN));
+        }
+    return s + "</table>\n";
+}
+
+/// The P(target) of montecarlo's coverage.json (its rows with target_* keys), a row per altitude.
+/// The table has id="target"; empty when no row carries them.
+std::string target_table(const json& coverage) {
+    std::string rows;
+    for (const auto& r : coverage["rows"]) {
+        if (!r.contains("target_probability")) continue;
+        const json ci =
+            r.contains("target_inside_interval_95") ? r["target_inside_interval_95"] : json::array({NAN, NAN});
+        rows += fmt::format(
+            "<tr><td>{:g}</td><td>{} of {}</td><td>{:.4f} [{:.4f}&ndash;{:.4f}]</td><td>{:.4f}</td><td>{}</td>"
+            "<td>{:.4f}</td></tr>\n",
+            get_or(r, "altitude_m", NAN) / 1000.0, r.value("target_n_inside", 0L), r.value("n_runs", 0L),
+            get_or(r, "target_inside_frac", NAN), ci[0].is_number() ? ci[0].get<double>() : NAN,
+            ci[1].is_number() ? ci[1].get<double>() : NAN, get_or(r, "target_probability", NAN),
+            markup_escape(r.value("target_probability_method", "?")), get_or(r, "target_probability_gaussian", NAN));
+    }
+    if (rows.empty()) return {};
+    return "<table id=\"target\"><tr><th>altitude (km)</th><th>Monte Carlo runs inside</th><th>fraction [95% "
+           "interval]</th><th>P(target)</th><th>P's method</th><th>single Gaussian's P</th></tr>\n" +
+           rows + "</table>\n";
+}
+
 /// The ellipse ring of a summary row as (lat, lon) points.
 std::vector<std::pair<double, double>> ring_of(const json& row) {
     const auto& e = row["ellipse"];
@@ -321,10 +404,16 @@ const char* page_js = R"js(
     track.addTo(map);
     L.circleMarker(D.launch, { radius: 7, color: '#ffffff', weight: 2, fillColor: '#1a9641', fillOpacity: 1 })
       .bindTooltip('launch').addTo(map);
-    if (D.target) L.circleMarker(D.target, { radius: 7, color: '#ffffff', weight: 2, fillColor: '#2c7bb6', fillOpacity: 1 })
-      .bindTooltip(D.target_label).addTo(map);
+    const area = L.layerGroup();
+    for (const poly of D.target_area)
+      L.polygon(poly, { color: '#ff7f00', weight: 2, opacity: 1, fillColor: '#ff7f00', fillOpacity: 0.08 })
+        .bindTooltip(D.target_area_label).addTo(area);
+    area.addTo(map);
+    if (D.predicted) L.circleMarker(D.predicted, { radius: 7, color: '#ffffff', weight: 2, fillColor: '#2c7bb6', fillOpacity: 1 })
+      .bindTooltip(D.predicted_label).addTo(map);
     L.control.layers(null, { 'coastlines (GSHHG, offline)': coast, 'OpenStreetMap tiles (online)': tiles,
-      'ellipses': ellipses, 'Monte Carlo positions': mc, 'track': track }, { collapsed: false }).addTo(map);
+      'ellipses': ellipses, 'Monte Carlo positions': mc, 'target area': area, 'track': track },
+      { collapsed: false }).addTo(map);
     L.control.scale({ imperial: false }).addTo(map);
     // Tiles only when they load: offline the coastlines stay alone, without broken images.
     if (!location.search.includes('offline') && navigator.onLine) {
@@ -368,6 +457,9 @@ LonLatBox report_box(const ReportInput& in) {
         for (const auto& row : in.summary["rows"])
             for (const auto& [lat, lon] : ring_of(row)) add(lat, lon);
     for (const auto& p : in.mc_points) add(p.lat_deg, p.lon_deg);
+    if (in.target)
+        for (const auto& poly : in.target->polygons)
+            for (const auto& q : poly.rings.front()) add(q.lat_deg, q.lon_deg);
     if (b.west_deg > b.east_deg) throw DataError("nothing to map (an empty trajectory)");
     const double margin_lon = std::max(1.0, 0.25 * (b.east_deg - b.west_deg));
     const double margin_lat = std::max(1.0, 0.25 * (b.north_deg - b.south_deg));
@@ -411,9 +503,35 @@ std::string html_report(const ReportInput& in) {
     }
     if (!rows.empty()) {
         const auto& top = rows.back();
-        d["target"] = lat_lon(get_or(top, "lat_deg", 0.0), get_or(top, "lon_deg", 0.0));
-        d["target_label"] =
-            fmt::format("predicted position at {:g} km", round_to(get_or(top, "altitude_m", 0.0) / 1000.0, 0.1));
+        d["predicted"] = lat_lon(get_or(top, "lat_deg", 0.0), get_or(top, "lon_deg", 0.0));
+        d["predicted_label"] =
+            fmt::format("predicted point at {:g} km", round_to(get_or(top, "altitude_m", 0.0) / 1000.0, 0.1));
+    }
+    // The target area: Leaflet's polygon takes [outer, hole, ...] rings of (lat, lon).
+    d["target_area"] = json::array();
+    const std::string target_tables = in.coverage ? target_table(*in.coverage) : std::string();
+    if (in.target) {
+        for (const auto& poly : in.target->polygons) {
+            json rings = json::array();
+            for (const auto& ring : poly.rings) {
+                json r = json::array();
+                for (const auto& q : ring) {
+                    r.push_back(lat_lon(q.lat_deg, q.lon_deg));
+                    extend(q.lat_deg, q.lon_deg);
+                }
+                rings.push_back(r);
+            }
+            d["target_area"].push_back(rings);
+        }
+        std::string label = "target area";
+        if (in.coverage)
+            for (const auto& r : (*in.coverage)["rows"])
+                if (r.contains("target_probability"))
+                    label +=
+                        fmt::format("; at {:g} km P = {:.3f}, {:.1f}% of the Monte Carlo runs",
+                                    round_to(get_or(r, "altitude_m", 0.0) / 1000.0, 0.1),
+                                    get_or(r, "target_probability", NAN), 100 * get_or(r, "target_inside_frac", NAN));
+        d["target_area_label"] = label;
     }
     d["mc"] = json::array();
     for (const auto& p : in.mc_points) {
@@ -437,19 +555,32 @@ std::string html_report(const ReportInput& in) {
     h += fmt::format("<header><h1>{}</h1></header>\n<div id=\"map\"></div>\n<main>\n", markup_escape(in.title));
     h += fmt::format(
         "<p class=\"note\">Track <span style=\"color:#e6007e\">&#9632;</span> predicted ascent, "
-        "<span style=\"color:#1a9641\">&#9679;</span> launch, <span style=\"color:#2c7bb6\">&#9679;</span> target, "
-        "<span style=\"color:#d62728\">&#9711;</span> {} ellipses (P = {:.4g}). Coastlines: {}. "
+        "<span style=\"color:#1a9641\">&#9679;</span> launch, <span style=\"color:#2c7bb6\">&#9679;</span> "
+        "predicted point (the highest asked altitude), "
+        "<span style=\"color:#d62728\">&#9711;</span> {} ellipses (P = {:.4g}){}. Coastlines: {}. "
         "Map tiles &copy; OpenStreetMap contributors when online.</p>\n",
         markup_escape(in.summary.value("ellipse_kind", "covariance")), get_or(in.summary, "probability", NAN),
+        in.target ? fmt::format(", <span style=\"color:#ff7f00\">&#9634;</span> target area ({})",
+                                markup_escape(in.target->source))
+                  : std::string(),
         markup_escape(in.coastline_note));
     if (!rows.empty()) h += "<h2>Dispersion at the asked altitudes</h2>\n" + ellipse_table(in.summary) + "\n";
     if (!in.sigma.empty()) h += "<h2>&sigma;(h): position error along the ascent</h2>\n" + sigma_svg(in.sigma) + "\n";
     h += fmt::format("<h2>Error models (lead {:g} h)</h2>\n", get_or(in.summary, "lead_h", NAN)) +
          models_table(in.summary) + "\n";
     if (in.coverage) h += "<h2>Monte Carlo check</h2>\n" + coverage_table(*in.coverage) + "\n";
-    for (const auto& img : in.images)
-        h += fmt::format("<h2>{}</h2>\n<img class=\"figure\" alt=\"{}\" src=\"data:image/png;base64,{}\">\n",
-                         markup_escape(img.caption), markup_escape(img.caption), base64(img.png));
+    if (!target_tables.empty())
+        h += fmt::format(
+                 "<h2>Target area</h2>\n<p>P(target) at each altitude from montecarlo's coverage.json ({}): "
+                 "the analytic distribution integrated over the area, beside the fraction of the runs "
+                 "inside it.</p>\n",
+                 markup_escape(in.coverage->value("target", "its --target"))) +
+             target_tables;
+    for (const auto& img : in.images) h += figure_html(img, "h2");
+    if (in.verification) {
+        h += "<h2>Verification</h2>\n" + verification_section(*in.verification);
+        for (const auto& img : in.verification_images) h += figure_html(img, "h3");
+    }
     h += "</main>\n<script>\nconst BDISP = " + script_json(d) + ";\n" + page_js + "</script>\n</body></html>\n";
     return h;
 }

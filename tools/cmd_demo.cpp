@@ -36,8 +36,11 @@ public:
         m_app.add_option("--out", m_out, "output folder (must not exist, or be empty)")->capture_default_str();
         m_app.add_option("--samples", m_samples,
                          "folder with balloon-dtft1.json; default: samples/ of the source tree bdisp was built from");
-        m_app.add_option("--days", m_days, "days of archive (more: tighter statistics, slower)")
-            ->check(number_range(20, 3650))
+        // From 2007-01-26 the archive reaches the launch day, 2007-02-24, on its 30th day: fewer days
+        // would fail at predict (the run flown, 2007-02-23 12 UTC, is not in the files).
+        m_app
+            .add_option("--days", m_days, "days of archive (more: tighter statistics, slower; 30 reach the launch day)")
+            ->check(number_range(30, 3650))
             ->capture_default_str();
         m_app.add_option("--runs", m_runs, "Monte Carlo runs")->check(number_range(10, 100000))->capture_default_str();
         m_app.add_flag("--force", m_force, "use --out even if it holds files (they are overwritten)");

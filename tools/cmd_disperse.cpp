@@ -267,14 +267,14 @@ private:
         write_text(out / "dispersion.kml",
                    report::to_kml(features, fmt::format("bdisp dispersion, lead {} h", m_lead_h)));
         if (!m_no_plots) {
-            report::draw_sigma_figure(r, out / "sigma.png");
             const std::optional<double> launch =
                 m_method == "lincov" ? std::optional<double>(static_cast<double>(m_launch_s)) : traj.launch_utc_s;
-            const std::string when =
-                launch ? fmt::format("launch {}, ", format_iso8601(static_cast<UtcSeconds>(*launch))) : "";
-            report::draw_dispersion_map(
-                traj, r, {}, fmt::format("{}lead {:g} h: dispersion (P = {:.4g})", when, m_lead_h, r.probability),
-                out / "dispersion.png");
+            const std::string context = fmt::format(
+                "{}lead {:g} h",
+                launch ? fmt::format("launch {}, ", format_iso8601(static_cast<UtcSeconds>(*launch))) : "", m_lead_h);
+            report::draw_sigma_figure(r, context, out / "sigma.png");
+            report::draw_dispersion_map(traj, r, {}, fmt::format("{}: dispersion (P = {:.4g})", context, r.probability),
+                                        out / "dispersion.png");
         }
         if (m_format == "json") {
             fmt::print("{}\n", summary.dump(2));

@@ -1,8 +1,9 @@
-// bdisp report: the outputs of disperse (and montecarlo) as one self-contained HTML page.
+// bdisp report: the outputs of disperse (and montecarlo, verify, a target area) as one self-contained HTML page.
 
 #include "tools/cmd_report.hpp"
 
 #include "core/error.hpp"
+#include "model/target_area.hpp"
 #include "report/coastline.hpp"
 #include "report/html_report.hpp"
 
@@ -37,15 +38,24 @@ nlohmann::json read_json(const fs::path& p) {
 
 class ReportCommand final : public Command {
 public:
-    ReportCommand() : Command("report", "one self-contained HTML page: map, ellipses, sigma(h), models, Monte Carlo") {
+    ReportCommand()
+        : Command("report",
+                  "one self-contained HTML page: map, ellipses, sigma(h), models, Monte Carlo, verification") {
         m_app.description(
             "Reads the folder bdisp disperse wrote (summary.json, sigma.csv, its PNGs) and the trajectory, and\n"
-            "optionally the folder of bdisp montecarlo (coverage.json, points.csv, montecarlo.png), and writes one\n"
+            "optionally the folder of bdisp montecarlo (coverage.json, points.csv, montecarlo.png), the folder of\n"
+            "bdisp verify (verify.json, reliability.png, pit.png) and a target area (GeoJSON), and writes one\n"
             "HTML file that opens offline: a Leaflet map (inlined) with GSHHG coastlines, OpenStreetMap tiles when\n"
-            "online, the track, launch, target and ellipses at the asked altitudes; the sigma(h) chart; the error\n"
-            "models with their 95% intervals; the Monte Carlo coverage. See docs/dispersion.md.");
+            "online, the track, the launch, the predicted point at the highest asked altitude, the ellipses at the\n"
+            "asked altitudes and the target area; the sigma(h) chart; the error models with their 95% intervals;\n"
+            "the Monte Carlo coverage and P(target); the verification's coverage, mean d2/2 and figures.\n"
+            "See docs/dispersion.md.");
         m_app.add_option("--disperse", m_disperse, "folder written by bdisp disperse")->required();
         m_app.add_option("--montecarlo", m_montecarlo, "folder written by bdisp montecarlo (optional)");
+        m_app.add_option("--verify", m_verify, "folder written by bdisp verify (optional)");
+        m_app.add_option("--target", m_target,
+                         "target area drawn on the map (GeoJSON Polygon or MultiPolygon, as montecarlo and window "
+                         "take it); default: the one montecarlo's coverage.json names, when that file is there");
         m_app.add_option("--trajectory", m_trajectory,
                          "trajectory CSV (default: the one named in the disperse summary.json)");
         m_app.add_option("--title", m_title, "page title (default: from the summary)");
@@ -85,9 +95,39 @@ public:
             if (fs::exists(mc / "montecarlo.png"))
                 in.images.push_back({"Monte Carlo positions and ellipses", read_file(mc / "montecarlo.png")});
         }
+        if (!m_verify.empty()) {
+            const fs::path v(m_verify);
+            in.verification = read_json(v / "verify.json");
+            if (!in.verification->contains("altitudes") || !(*in.verification)["altitudes"].is_array())
+                throw DataError(
+                    fmt::format("{} has no altitudes: is it bdisp verify's output?", (v / "verify.json").string()));
+            for (const auto& [file, caption] :
+                 {std::pair{"reliability.png", "Reliability of the ellipses (observed coverage against P)"},
+                  {"pit.png", "PIT histograms of the covariance ellipse"}})
+                if (fs::exists(v / file)) in.verification_images.push_back({caption, read_file(v / file)});
+        }
+        std::string target = m_target;
+        if (target.empty() && in.coverage && in.coverage->contains("target") && (*in.coverage)["target"].is_string() &&
+            fs::exists((*in.coverage)["target"].get<std::string>()))
+            target = (*in.coverage)["target"].get<std::string>();
+        if (!target.empty()) {
+            try {
+                in.target = model::read_target_area(target);
+            } catch (const DataError& e) {
+                throw DataError(fmt::format("--target: {}", e.what()));
+            }
+            if (in.coverage && in.coverage->contains("target") && (*in.coverage)["target"].is_string() &&
+                fs::path((*in.coverage)["target"].get<std::string>()).lexically_normal() !=
+                    fs::path(target).lexically_normal())
+                say("the map draws --target {}; the P(target) of {} is that of {}", target,
+                    (fs::path(m_montecarlo) / "coverage.json").string(), (*in.coverage)["target"].get<std::string>());
+        }
         in.title = !m_title.empty()
                        ? m_title
-                       : fmt::format("bdisp dispersion report: lead {:g} h, P = {:.4g}",
+                       : fmt::format("bdisp dispersion report: {}lead {:g} h, P = {:.4g}",
+                                     in.summary.contains("launch_utc") && in.summary["launch_utc"].is_string()
+                                         ? "launch " + in.summary["launch_utc"].get<std::string>() + ", "
+                                         : std::string(),
                                      in.summary.value("lead_h", 0.0), in.summary.value("probability", 0.0));
         if (m_coastlines == "none") {
             in.coastline_note = "none (--coastlines none)";
@@ -114,9 +154,10 @@ public:
             if (!f || !(f << html) || !f.flush()) throw DataError(fmt::format("cannot write {}", tmp.string()));
         }
         fs::rename(tmp, out);
-        fmt::print("bdisp report: {} ({:.0f} kB, {} ellipses, {} coastline pieces{})\n", m_out, html.size() / 1024.0,
-                   in.summary.contains("rows") ? in.summary["rows"].size() : 0, in.coastlines.size(),
-                   in.coverage ? ", Monte Carlo" : "");
+        fmt::print("bdisp report: {} ({:.0f} kB, {} ellipses, {} coastline pieces{}{}{})\n", m_out,
+                   html.size() / 1024.0, in.summary.contains("rows") ? in.summary["rows"].size() : 0,
+                   in.coastlines.size(), in.coverage ? ", Monte Carlo" : "", in.target ? ", target area" : "",
+                   in.verification ? ", verification" : "");
         return 0;
     }
 
@@ -128,7 +169,7 @@ protected:
     }
 
 private:
-    std::string m_disperse, m_montecarlo, m_trajectory, m_title, m_coastlines = "auto", m_out;
+    std::string m_disperse, m_montecarlo, m_verify, m_target, m_trajectory, m_title, m_coastlines = "auto", m_out;
     bool m_force = false;
 };
 

@@ -58,6 +58,8 @@ TEST_F(CliDemo, MonteCarloOnTheDemoScenarioConfirmsTheAnalyticEllipse) {
     const fs::path& dir = *s_dir;
     const fs::path work = temp_dir("cli-demo-eq10");
     const auto& r = *s_run;
+    // stderr is a file and no --progress was given: no progress line is drawn (tools/progress.hpp).
+    EXPECT_EQ(r.err.find('\r'), std::string::npos);
     ASSERT_EQ(r.exit_code, 0) << r.err;
     EXPECT_NE(r.out.find("inside the covariance ellipse"), std::string::npos) << r.out;
     const auto cov = read_json(dir / "montecarlo" / "coverage.json");

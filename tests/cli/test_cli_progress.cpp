@@ -54,3 +54,26 @@ TEST(CliProgress, SynthStatsAndPredictShowProgressOnlyWhenAsked) {
         << p_shown.err;
     EXPECT_NE(run_bdisp(predict + " --progress --no-progress").exit_code, 0) << "the two flags exclude each other";
 }
+
+// The demo passes --progress on to each step: the final line of every step that draws one. The
+// cheapest demo that runs every step: 30 days (from 2007-01-26 the archive reaches the launch day,
+// 2007-02-24, on its 30th), 10 Monte Carlo runs. The counts follow from the archive's calendar:
+// runs at 00 and 12 UTC with steps 6 and 18 h, one file per run (60) and per analysis, four a day
+// (120): 180 files; 60 runs x 2 steps = 120 forecasts for stats. Without --progress (stderr is a
+// file) the demo draws none: CliDemo.MonteCarloOnTheDemoScenarioConfirmsTheAnalyticEllipse.
+TEST(CliProgress, TheDemoPassesProgressOnToEveryStep) {
+    const auto dir = temp_dir("cli-progress-demo");
+    const auto r = run_bdisp("demo --days 30 --runs 10 --progress --out " + q(dir / "demo"));
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    for (const std::string& line :
+         {line_start("synth") + "180/180 files (100%)\n", line_start("ingest") + "files 180/180 ",
+          line_start("stats") + "120 forecast(s) read; 2 of 2 lead(s) done",
+          line_start("predict") + "60/60 forecast files decoded (100%)\n",
+          line_start("disperse") + "60/60 forecast files decoded (100%)\n",
+          line_start("montecarlo") + "10/10 runs (100%)\n"})
+        EXPECT_NE(r.err.find(line), std::string::npos) << line;
+    EXPECT_TRUE(std::filesystem::exists(dir / "demo" / "report.html"));
+    const auto few = run_bdisp("demo --days 29 --out " + q(dir / "few"));
+    EXPECT_EQ(few.exit_code, 2) << "29 days do not reach the launch day: " << few.err;
+    EXPECT_NE(few.err.find("--days"), std::string::npos) << few.err;
+}

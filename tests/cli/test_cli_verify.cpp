@@ -4,7 +4,7 @@
 // The statistical acceptance on a 182-day archive is test_cli_verify_slow.cpp.
 
 #include "tests/support/cli.hpp"
-#include "tests/support/shared_folder.hpp"
+#include "tests/support/verify_archive.hpp"
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -13,7 +13,6 @@
 #include <filesystem>
 
 using bdisp::test::run_bdisp;
-using bdisp::test::shared_folder;
 using bdisp::test::slurp;
 using bdisp::test::temp_dir;
 namespace fs = std::filesystem;
@@ -26,19 +25,9 @@ const std::string balloon = std::string(BDISP_SOURCE_DIR) + "/samples/balloon-dt
 class CliVerify : public ::testing::Test {
 protected:
     static void SetUpTestSuite() {
-        // Made once for every test process of the build (tests/support/shared_folder.hpp); each
+        // Made once for every test process of the build (tests/support/verify_archive.hpp); each
         // test suite process works on its own copy of the catalog.
-        const std::string synth =
-            " --days 14 --start 2007-01-01 --run-hours 0,12 --steps-h 12,18 --bbox-deg 40.5/9.2/39.5/10.2 "
-            "--grid-step-deg 0.5";
-        const std::string ingest = " --site arbatax --lat-deg 39.93 --lon-deg 9.70 --no-progress ";
-        const fs::path shared = shared_folder("cli-verify", synth + ingest, [&](const fs::path& dir) {
-            const auto r = run_bdisp("synth --out " + q(dir / "archive") + synth);
-            EXPECT_EQ(r.exit_code, 0) << r.err;
-            const auto i = run_bdisp("ingest --db " + q(dir / "cat.sqlite") + ingest + q(dir / "archive"));
-            EXPECT_EQ(i.exit_code, 0) << i.err;
-            return r.exit_code == 0 && i.exit_code == 0;
-        });
+        const fs::path shared = bdisp::test::verify_archive();
         s_dir = new fs::path(temp_dir("cli-verify"));
         fs::copy_file(shared / "cat.sqlite", *s_dir / "cat.sqlite");
     }
