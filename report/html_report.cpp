@@ -574,7 +574,7 @@ std::string html_report(const ReportInput& in) {
                  "<h2>Target area</h2>\n<p>P(target) at each altitude from montecarlo's coverage.json ({}): "
                  "the analytic distribution integrated over the area, beside the fraction of the runs "
                  "inside it.</p>\n",
-                 markup_escape(in.coverage->value("target", "its --target"))) +
+                 markup_escape(in.coverage->value("target", "its target area"))) +
              target_tables;
     for (const auto& img : in.images) h += figure_html(img, "h2");
     if (in.verification) {
