@@ -81,6 +81,27 @@ DispersionResult dispersion_from_rows(std::vector<DispersionRow> rows, const Dis
     return out;
 }
 
+namespace {
+
+bool has_sensitivities_at(const TrajectoryTable& t, std::size_t i) {
+    return !std::isnan(t.dvz_dp[i]) && !std::isnan(t.dvz_dt[i]) && !std::isnan(t.dvz_dm[i]);
+}
+
+}  // namespace
+
+RowRange dispersion_rows(const TrajectoryTable& t, bool* cut_at_nan) {
+    // Sensitivities may be missing (NaN): the steady-state ones (Eqs. 11-18) where the balloon
+    // decelerates into float, the numeric ones in the first layer above launch. Trailing missing
+    // rows end the ascent; leading ones take the first value found, gaps are interpolated linearly
+    // (compute_dispersion).
+    RowRange range = ascending_rows(t);
+    std::size_t last_valid = range.last;
+    while (last_valid > range.first && !has_sensitivities_at(t, last_valid - 1)) --last_valid;
+    if (cut_at_nan) *cut_at_nan = last_valid < range.last;
+    range.last = last_valid;
+    return range;
+}
+
 DispersionResult compute_dispersion(const TrajectoryTable& t, const PropagationModels& models,
                                     const DispersionOptions& o) {
     if (!t.has_sensitivities())
@@ -88,17 +109,9 @@ DispersionResult compute_dispersion(const TrajectoryTable& t, const PropagationM
             "the trajectory has no dvz_dp, dvz_dt, dvz_dm columns: the balloon description is "
             "needed to compute them");
     std::string note;
-    RowRange range = ascending_rows(t);
-    // Sensitivities may be missing (NaN): the steady-state ones (Eqs. 11-18) where the balloon
-    // decelerates into float, the numeric ones in the first layer above launch. Trailing missing
-    // rows end the ascent; leading ones take the first value found, gaps are interpolated linearly.
-    auto has = [&t](std::size_t i) {
-        return !std::isnan(t.dvz_dp[i]) && !std::isnan(t.dvz_dt[i]) && !std::isnan(t.dvz_dm[i]);
-    };
-    std::size_t last_valid = range.last;
-    while (last_valid > range.first && !has(last_valid - 1)) --last_valid;
-    const bool cut_at_nan = last_valid < range.last;
-    range.last = last_valid;
+    bool cut_at_nan = false;
+    const RowRange range = dispersion_rows(t, &cut_at_nan);
+    auto has = [&t](std::size_t i) { return has_sensitivities_at(t, i); };
     const std::size_t n = range.size();
     if (n < 2)
         throw DataError(

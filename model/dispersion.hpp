@@ -97,6 +97,11 @@ struct DispersionResult {
 DispersionResult dispersion_from_rows(std::vector<DispersionRow> rows, const DispersionOptions& options,
                                       std::string note);
 
+/// The rows compute_dispersion uses: the ascending part (ascending_rows) without its trailing rows
+/// that have no sensitivities (NaN: the deceleration into float). `cut_at_nan` tells whether such
+/// rows were cut.
+RowRange dispersion_rows(const TrajectoryTable& trajectory, bool* cut_at_nan = nullptr);
+
 /// Needs sensitivities in the table (dvz_*). Uses the ascending part (up to float) and says so in
 /// `note`. Throws DataError when an altitude asked for lies outside the ascent or the
 /// probability is outside (0, 1).

@@ -44,11 +44,24 @@ double ascent_top_m(const Trajectory& t) {
     return top;
 }
 
-}  // namespace
+// "altitude(s) 30000, 35000 m not reached by both ascents (forecast top ..., truth top ...); altitude(s) ...".
+std::string left_out_note(const HindcastResult& r) {
+    std::string note;
+    for (const char* reason : {not_reached_by_both, above_rising_part, above_lincov}) {
+        std::string list;
+        for (const LeftOutAltitude& l : r.left_out)
+            if (l.reason == reason) list += fmt::format("{}{:g}", list.empty() ? "" : ", ", l.altitude_m);
+        if (list.empty()) continue;
+        note += fmt::format("{}altitude(s) {} m {}", note.empty() ? "" : "; ", list, reason);
+        if (reason == not_reached_by_both)
+            note += fmt::format(" (forecast top {:.0f} m, truth top {:.0f} m)", r.top_forecast_m, r.top_truth_m);
+    }
+    return note;
+}
 
-HindcastResult fly_hindcast(const Balloon& balloon, std::vector<SiteProfile> forecast, std::vector<SiteProfile> truth,
-                            UtcSeconds launch_time, PropagationModels models, const std::vector<double>& altitudes_m,
-                            HindcastMethod method) {
+HindcastResult fly_both(const Balloon& balloon, std::vector<SiteProfile> forecast, std::vector<SiteProfile> truth,
+                        UtcSeconds launch_time, PropagationModels models, const std::vector<double>& altitudes_m,
+                        HindcastMethod method) {
     if (forecast.empty() || truth.empty()) throw DataError("a hindcast needs forecast and analysis profiles");
     for (auto& p : forecast) extend_profile_down(p, balloon.launch_altitude_m);
     for (auto& p : truth) extend_profile_down(p, balloon.launch_altitude_m);
@@ -66,21 +79,14 @@ HindcastResult fly_hindcast(const Balloon& balloon, std::vector<SiteProfile> for
     HindcastResult out;
     out.top_forecast_m = ascent_top_m(tf);
     out.top_truth_m = ascent_top_m(ta);
+    // Every asked altitude not verified goes to out.left_out with its reason (fly_hindcast words them).
     std::vector<double> wanted;
-    std::vector<double> left_out;
     for (double z : altitudes_m) {
         // compute_dispersion asks for altitudes strictly inside the forecast's ascent.
         if (z < out.top_forecast_m - 1.0 && z <= out.top_truth_m && z > balloon.launch_altitude_m)
             wanted.push_back(z);
         else
-            left_out.push_back(z);
-    }
-    if (!left_out.empty()) {
-        std::string list;
-        for (double z : left_out) list += fmt::format("{}{:g}", list.empty() ? "" : ", ", z);
-        out.note =
-            fmt::format("altitude(s) {} m not reached by both ascents (forecast top {:.0f} m, truth top {:.0f} m)",
-                        list, out.top_forecast_m, out.top_truth_m);
+            out.left_out.push_back({z, not_reached_by_both});
     }
     if (wanted.empty()) return out;
 
@@ -97,17 +103,15 @@ HindcastResult fly_hindcast(const Balloon& balloon, std::vector<SiteProfile> for
             sens = numeric_sensitivities(sim, fc, t0, tf.points);
         }
         const TrajectoryTable table = to_table(tf.points, sens);
-        // compute_dispersion takes altitudes inside the ascending rows (up to the deceleration into float).
-        const RowRange rows = ascending_rows(table);
+        // compute_dispersion takes altitudes inside its rows (the rising part with sensitivities).
+        const RowRange rows = dispersion_rows(table);
         const double top_m = rows.size() > 1 ? table.altitude_m[rows.last - 1] : 0.0;
         std::vector<double> inside;
         for (double z : at)
             if (z < top_m)
                 inside.push_back(z);
             else
-                out.note +=
-                    fmt::format("{}altitude {:g} m is above the end of the forecast ascent's rising part ({:.0f} m)",
-                                out.note.empty() ? "" : "; ", z, top_m);
+                out.left_out.push_back({z, above_rising_part});
         at = inside;
         if (at.empty()) return {};
         DispersionOptions dopt;
@@ -133,8 +137,7 @@ HindcastResult fly_hindcast(const Balloon& balloon, std::vector<SiteProfile> for
             if (z <= top_m)
                 inside.push_back(z);
             else
-                out.note += fmt::format("{}altitude {:g} m is above the end of LinCov's ascent ({:.0f} m)",
-                                        out.note.empty() ? "" : "; ", z, top_m);
+                out.left_out.push_back({z, above_lincov});
         wanted = inside;
         if (wanted.empty()) return out;
         DispersionOptions dopt;
@@ -150,7 +153,10 @@ HindcastResult fly_hindcast(const Balloon& balloon, std::vector<SiteProfile> for
 
     for (std::size_t i = 0; i < wanted.size(); ++i) {
         Position pf{}, pa{};
-        if (!position_at(tf, wanted[i], pf) || !position_at(ta, wanted[i], pa)) continue;
+        if (!position_at(tf, wanted[i], pf) || !position_at(ta, wanted[i], pa)) {
+            out.left_out.push_back({wanted[i], not_reached_by_both});
+            continue;
+        }
         HindcastAltitude r;
         r.altitude_m = wanted[i];
         r.time_forecast_s = pf.time_s;
@@ -167,6 +173,17 @@ HindcastResult fly_hindcast(const Balloon& balloon, std::vector<SiteProfile> for
         out.rows.push_back(r);
     }
     return out;
+}
+
+}  // namespace
+
+HindcastResult fly_hindcast(const Balloon& balloon, std::vector<SiteProfile> forecast, std::vector<SiteProfile> truth,
+                            UtcSeconds launch_time, PropagationModels models, const std::vector<double>& altitudes_m,
+                            HindcastMethod method) {
+    HindcastResult r =
+        fly_both(balloon, std::move(forecast), std::move(truth), launch_time, std::move(models), altitudes_m, method);
+    r.note = left_out_note(r);
+    return r;
 }
 
 }  // namespace bdisp::model

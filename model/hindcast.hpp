@@ -34,10 +34,20 @@ enum class HindcastMethod {
     eq10_analytic,  ///< Eq. (10) with the paper's Eqs. (12-18), which overstate dVz/dT (sigma ratios 0.54-0.82 east)
 };
 
+/// An asked altitude a case could not be verified at, and why (one of the reasons below).
+struct LeftOutAltitude {
+    double altitude_m = 0.0;
+    std::string reason;
+};
+inline constexpr const char* not_reached_by_both = "not reached by both ascents";
+inline constexpr const char* above_rising_part = "above the end of the forecast ascent's rising part";
+inline constexpr const char* above_lincov = "above the end of LinCov's ascent";
+
 struct HindcastResult {
     std::vector<HindcastAltitude> rows;              ///< the altitudes both balloons reached on their ascent
     double top_forecast_m = 0.0, top_truth_m = 0.0;  ///< highest altitude of each ascent
-    std::string note;                                ///< what was left out and why, or empty
+    std::vector<LeftOutAltitude> left_out;           ///< every asked altitude not in rows, with its reason
+    std::string note;                                ///< left_out in words (with the tops), or empty
 };
 
 /// Flies one case (both ascents sampled every 60 s, positions linear in altitude between samples; LinCov every

@@ -285,6 +285,7 @@ public:
         std::vector<std::string> missing;
         long n_cases = 0, n_missing = 0, n_failed = 0;
         std::set<std::string> notes;
+        std::map<std::pair<double, std::string>, long> left_out;  // (altitude, reason): cases
         for (UtcSeconds day : days)
             for (long hour : m_launch_hours_h) {
                 const UtcSeconds t0 = day + hour * seconds_per_hour;
@@ -323,7 +324,7 @@ public:
                     notes.insert(fmt::format("{}: {}", format_iso8601(t0), e.what()));
                     continue;
                 }
-                if (!h.note.empty()) notes.insert(h.note);
+                for (const model::LeftOutAltitude& l : h.left_out) ++left_out[{l.altitude_m, l.reason}];
                 for (const auto& a : h.rows) {
                     CaseRow r;
                     r.launch = t0;
@@ -341,6 +342,14 @@ public:
             for (const auto& m : missing) list += (list.empty() ? "" : ", ") + m;
             say("{} case(s) lack the profiles they need (of {} asked): {}", n_missing, n_missing + n_cases, list);
         }
+        if (!left_out.empty()) {
+            // One line for every case: "35000 m in 14 of 14 cases (not reached by both ascents); ...".
+            std::string list;
+            for (const auto& [key, count] : left_out)
+                list += fmt::format("{}{:g} m in {} of {} case(s) ({})", list.empty() ? "" : "; ", key.first, count,
+                                    n_cases, key.second);
+            say("asked altitudes left out: {}", list);
+        }
         for (const auto& n : notes) say(n);
         if (rows.empty()) throw DataError("no case could be verified (no test date has the profiles it needs)");
 
@@ -357,7 +366,10 @@ public:
 
         fs::create_directories(out);
         write_csv(out / "verify.csv", rows);
-        write_json(out / "verify.json", summaries, fold_json, n_cases, n_missing, n_failed, missing);
+        nlohmann::ordered_json left_out_json = nlohmann::ordered_json::array();
+        for (const auto& [key, count] : left_out)
+            left_out_json.push_back({{"altitude_m", key.first}, {"reason", key.second}, {"cases", count}});
+        write_json(out / "verify.json", summaries, fold_json, n_cases, n_missing, n_failed, missing, left_out_json);
         print_table(summaries);
         if (!m_no_plots) draw(out, summaries);
         return 0;
@@ -413,7 +425,7 @@ private:
 
     void write_json(const fs::path& path, const std::map<double, std::array<model::VerificationSummary, 3>>& summaries,
                     const nlohmann::ordered_json& folds, long n_cases, long n_missing, long n_failed,
-                    const std::vector<std::string>& missing) const {
+                    const std::vector<std::string>& missing, const nlohmann::ordered_json& left_out) const {
         nlohmann::ordered_json j;
         j["site"] = m_site;
         j["lead_h"] = m_lead_h;
@@ -433,6 +445,7 @@ private:
         j["cases_missing_profiles"] = n_missing;
         j["cases_missing"] = missing;
         j["cases_failed"] = n_failed;
+        j["altitudes_left_out"] = left_out;
         nlohmann::ordered_json alts = nlohmann::ordered_json::array();
         for (const auto& [z, s] : summaries) {
             nlohmann::ordered_json a;

@@ -762,14 +762,9 @@ TEST(CliIngest, TheNotesOfAFileAreKeptInTheCatalogAndShownBySources) {
 
     // The sqlite3 shell, not bdisp, reads the column.
     auto sqlite = [&](const std::string& sql) {
-        std::string out;
-        FILE* p = ::popen(("sqlite3 -readonly " + q(db) + " \"" + sql + "\" 2>&1").c_str(), "r");
-        if (!p) return out;
-        char buf[4096];
-        std::size_t n = 0;
-        while ((n = std::fread(buf, 1, sizeof buf, p)) > 0) out.append(buf, n);
-        EXPECT_EQ(::pclose(p), 0) << out;
-        return out;
+        const auto r = bdisp::test::run_shell("sqlite3 -readonly " + q(db) + " \"" + sql + "\" 2>&1");
+        EXPECT_EQ(r.exit_code, 0) << r.out;
+        return r.out;
     };
     EXPECT_EQ(sqlite("PRAGMA user_version"), std::to_string(db::latest_schema_version()) + "\n");  // v4 or later
     EXPECT_EQ(sqlite("SELECT notes FROM sources WHERE path = '" + hpa.string() + "'"), bitmap_note + "\n");

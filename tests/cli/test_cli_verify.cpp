@@ -11,6 +11,9 @@
 
 #include <algorithm>
 #include <filesystem>
+#include <sstream>
+#include <string>
+#include <vector>
 
 using bdisp::test::run_bdisp;
 using bdisp::test::slurp;
@@ -101,6 +104,72 @@ TEST_F(CliVerify, ExplicitTrainAndTestRangesUseOneModel) {
     // Lead 12 h forecasts valid in [01T00, 08T23:59]: bases 01T00, 01T12, ..., 07T12, 08T00 = 15 pairs.
     EXPECT_EQ(j["models"][0]["training_pairs"], 15);
     EXPECT_FALSE(fs::exists(out / "pit.png"));
+}
+
+// --folds 2 on 14 days from Monday 2007-01-01: fold 0 is the week of 01-07, fold 1 the week of 08-14
+// (weeks from Monday 00 UTC). Each fold trains on the pairs valid outside its own week only, counted
+// from the calendar: lead 12 h, runs 00 and 12 UTC, analyses every 6 h up to 01-14T18.
+//   fold 0 trains on the week of 08-14: valid 08T00, 08T12, ..., 14T12 = 14 pairs (15T00 has no analysis);
+//   fold 1 trains on the week of 01-07: valid 01T12, 02T00, ..., 07T12 = 13 pairs.
+// Every case is verified with the fold of its launch day's week.
+TEST_F(CliVerify, EachFoldTrainsWithoutTheWholeWeeksItTests) {
+    const auto out = temp_dir("cli-verify-folds");
+    const auto r = run_bdisp(base_args() + " --no-plots --out " + q(out));
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const auto j = nlohmann::json::parse(slurp(out / "verify.json"));
+    ASSERT_EQ(j["models"].size(), 2u);
+    EXPECT_EQ(j["models"][0]["fold"], 0);
+    EXPECT_EQ(j["models"][0]["training_pairs"], 14);
+    EXPECT_EQ(j["models"][1]["fold"], 1);
+    EXPECT_EQ(j["models"][1]["training_pairs"], 13);
+    const std::string csv = slurp(out / "verify.csv");
+    std::istringstream lines(csv);
+    std::string line;
+    std::getline(lines, line);  // header: launch_utc,base_utc,fold,...
+    int n = 0;
+    while (std::getline(lines, line)) {
+        const std::string day = line.substr(0, 10);
+        const int fold = std::stoi(line.substr(line.find(',', line.find(',') + 1) + 1));
+        EXPECT_EQ(fold, day < "2007-01-08" ? 0 : 1) << line;
+        ++n;
+    }
+    EXPECT_EQ(n, 27 * 3);
+}
+
+// Without --altitudes-m: every 5 km up to --zmax-m (35 km by default). This balloon floats near 30 km:
+// 35 km is left out of every case, said in one line and in verify.json; no case fails on it, and
+// every case is verified at 5 to 25 km.
+TEST_F(CliVerify, DefaultAltitudesAreEvery5KmAndThoseLeftOutAreSaidOnce) {
+    const auto out = temp_dir("cli-verify-default-altitudes");
+    const std::string args = "verify --db " + q(*s_dir / "cat.sqlite") + " --site arbatax --lead 12 --balloon " +
+                             q(balloon) + " --launch-hours 12 --folds 2 --min-pairs 10 --no-plots --out " + q(out);
+    const auto r = run_bdisp(args);
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const auto j = nlohmann::json::parse(slurp(out / "verify.json"));
+    EXPECT_EQ(j["cases"], 14);
+    EXPECT_EQ(j["cases_failed"], 0) << r.err;
+    std::vector<double> verified;
+    for (const auto& a : j["altitudes"]) {
+        verified.push_back(a["altitude_m"].get<double>());
+        if (a["altitude_m"].get<double>() <= 25000.0) {
+            EXPECT_EQ(a["covariance"]["cases"], 14) << a["altitude_m"];
+        }
+    }
+    ASSERT_GE(verified.size(), 5u);
+    for (std::size_t i = 0; i < verified.size(); ++i) EXPECT_DOUBLE_EQ(verified[i], 5000.0 * (i + 1));
+    bool has_35 = false;
+    for (const auto& l : j["altitudes_left_out"]) {
+        if (l["altitude_m"].get<double>() != 35000.0) continue;
+        has_35 = true;
+        EXPECT_EQ(l["cases"], 14);
+        EXPECT_EQ(l["reason"], "not reached by both ascents");
+    }
+    EXPECT_TRUE(has_35) << j["altitudes_left_out"].dump();
+    const std::string said = "bdisp verify: asked altitudes left out: ";
+    const auto first = r.err.find(said);
+    ASSERT_NE(first, std::string::npos) << r.err;
+    EXPECT_EQ(r.err.find(said, first + 1), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("35000 m in 14 of 14 case(s) (not reached by both ascents)"), std::string::npos) << r.err;
 }
 
 TEST_F(CliVerify, UsageErrorsNameTheFlag) {

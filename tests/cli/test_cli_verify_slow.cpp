@@ -113,8 +113,9 @@ TEST(VerifyAcceptance, TheCovarianceEllipseHoldsItsProbabilityAt10To30Km) {
         }
         // Measured with LinCov (the default): 1.09 at 10 km, 1.07 at 20 and 30 km (docs/verification.md).
         EXPECT_NEAR(c["mean_half_d2"].get<double>(), 1.0, 0.1) << a["altitude_m"];
+        // The PIT histogram has no trend: its chi2 test against the uniform does not reject (p >= 0.22 measured).
         EXPECT_TRUE(c["pit_chi2"].is_number());
-        EXPECT_TRUE(c["pit_p_value"].is_number());
+        EXPECT_GT(c["pit_p_value"].get<double>(), 0.001) << a["altitude_m"] << ": " << c.dump();
     }
 }
 

@@ -9,11 +9,16 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <sstream>
+#include <string>
+#include <vector>
 
 using bdisp::test::run_bdisp;
 using bdisp::test::slurp;
@@ -254,6 +259,73 @@ std::string tau_window(const std::string& catalog, const fs::path& out, const st
 }
 
 }  // namespace
+
+// `bdisp query --temporal` shows the stored temporal models as a table, CSV and JSON: each against the
+// sqlite3 shell's reading of the catalog's temporal_models table (the current rows).
+TEST(CliQuery, TemporalModelsAreShownAsStoredInTableCsvAndJson) {
+    const std::string db = "'" + (tau_archive() / "tau.sqlite").string() + "'";
+    const auto sql = bdisp::test::run_shell(
+        "sqlite3 -readonly -separator ' ' " + db +
+        " \"SELECT lead_h, variable, printf('%.17g', tau_h), n_runs FROM temporal_models WHERE current = 1 ORDER BY "
+        "lead_h, variable\"");
+    ASSERT_EQ(sql.exit_code, 0) << sql.out;
+    struct Row {
+        double lead_h = 0.0, tau_h = 0.0;
+        std::string variable;
+        long runs = 0;
+    };
+    std::vector<Row> stored;
+    {
+        std::istringstream in(sql.out);
+        Row r;
+        while (in >> r.lead_h >> r.variable >> r.tau_h >> r.runs) stored.push_back(r);
+    }
+    ASSERT_EQ(stored.size(), 5u * 4u) << sql.out;  // 5 leads x u, v, t, p
+
+    const auto csv = run_bdisp("query --db " + db + " --site arbatax --temporal --format csv");
+    ASSERT_EQ(csv.exit_code, 0) << csv.err;
+    const auto table = run_bdisp("query --db " + db + " --site arbatax --temporal");
+    ASSERT_EQ(table.exit_code, 0) << table.err;
+    const auto json = run_bdisp("query --db " + db + " --site arbatax --temporal --format json");
+    ASSERT_EQ(json.exit_code, 0) << json.err;
+    const auto j = nlohmann::json::parse(json.out);
+    ASSERT_EQ(j.size(), stored.size());
+    std::istringstream lines(csv.out);
+    std::string line;
+    std::getline(lines, line);
+    EXPECT_EQ(line.rfind("site,lead_h,variable,tau_h,tau_ci_lo_h,tau_ci_hi_h,runs,", 0), 0u) << line;
+    std::size_t n = 0;
+    while (std::getline(lines, line)) {
+        std::vector<std::string> f;
+        std::stringstream ls(line);
+        for (std::string c; std::getline(ls, c, ',');) f.push_back(c);
+        ASSERT_GE(f.size(), 7u) << line;
+        const double lead = std::stod(f[1]), tau = std::stod(f[3]);
+        const auto it = std::find_if(stored.begin(), stored.end(),
+                                     [&](const Row& r) { return r.lead_h == lead && r.variable == f[2]; });
+        ASSERT_NE(it, stored.end()) << line;
+        EXPECT_NEAR(tau, it->tau_h, 1e-9 * it->tau_h) << line;
+        EXPECT_EQ(std::stol(f[6]), it->runs) << line;
+        // No bootstrap in this catalog: no interval, an empty cell and "[-]" in the table.
+        EXPECT_TRUE(f[4].empty() && f[5].empty()) << line;
+        ++n;
+    }
+    EXPECT_EQ(n, stored.size());
+    for (const Row& r : stored) {
+        // The table: site, lead, variable, tau to 0.1 h.
+        std::array<char, 128> cells{};
+        std::snprintf(cells.data(), cells.size(), "%6g %3s %9.1f %19s %6ld", r.lead_h, r.variable.c_str(), r.tau_h,
+                      "[-]", r.runs);
+        EXPECT_NE(table.out.find(cells.data()), std::string::npos) << cells.data() << "\n" << table.out;
+        bool found = false;
+        for (const auto& m : j)
+            if (m["lead_h"].get<double>() == r.lead_h && m["variable"] == r.variable) {
+                found = true;
+                EXPECT_NEAR(m["tau_h"].get<double>(), r.tau_h, 1e-12 * r.tau_h);
+            }
+        EXPECT_TRUE(found) << r.lead_h << " " << r.variable;
+    }
+}
 
 // Without --float-tau-h the float phase takes tau from the catalog's temporal statistic of the launch's models
 // lead (what `bdisp query --temporal` shows), says so per launch, and recovers the archive's truth; --float-tau-h

@@ -68,6 +68,19 @@ inline CliResult run_bdisp(const std::string& args, const std::string& prefix = 
     return r;
 }
 
+/// Runs shell text `cmd` (another tool: sqlite3, grib_get) with stdin closed: its stdout and exit status.
+inline CliResult run_shell(const std::string& cmd) {
+    CliResult r;
+    FILE* pipe = ::popen((cmd + " </dev/null").c_str(), "r");
+    if (!pipe) return r;
+    std::array<char, 4096> buf{};
+    std::size_t n = 0;
+    while ((n = std::fread(buf.data(), 1, buf.size(), pipe)) > 0) r.out.append(buf.data(), n);
+    const int status = ::pclose(pipe);
+    r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    return r;
+}
+
 /// The whole content of a file (empty when it cannot be read).
 inline std::string slurp(const std::filesystem::path& p) {
     std::ifstream in(p, std::ios::binary);
