@@ -30,7 +30,7 @@ struct RateInputs {
       lat_deg = T(0.0), lon_deg = T(0.0);
     T sun_elevation_rad = T(0.0);
     /// sin(sun_elevation_rad) when known (BasicThermalInputs::sin_sun_elevation); NaN: computed.
-    double sin_sun_elevation = std::numeric_limits<double>::quiet_NaN();
+    T sin_sun_elevation = T(std::numeric_limits<double>::quiet_NaN());
     double sun_distance_factor = 1.0;
     T surface_pressure_pa = T(101325.0), ground_temperature_k = T(288.15);
     /// Thermal model off and venting only: dT_air/dz along the path, K/m (the gas follows the air).
@@ -45,17 +45,26 @@ struct Rates {
     BasicHeatFlows<T> heat;
 };
 
-/// f(lat) of a double function with its derivative by a central difference (the WGS84 radii: their
-/// derivatives enter only dlat/dt and dlon/dt, through (M + z) and (N + z) cos lat, as 1e-9 of them).
-template <class T, class F>
-T of_latitude(F f, const T& lat_deg) {
-    if constexpr (std::is_same_v<T, double>) {
-        return f(lat_deg);
-    } else {
-        constexpr double h = 1e-4;
-        const double l = value_of(lat_deg);
-        return chain(lat_deg, f(l), (f(l + h) - f(l - h)) / (2.0 * h));
-    }
+/// The WGS84 radii M(lat) = a (1 - e^2) / w^(3/2) and N(lat) = a / w^(1/2), w = 1 - e^2 sin^2(lat)
+/// (core/geodesy.hpp), and cos(lat), with their derivatives per degree of latitude: dN/dlat = e^2 s c N / w,
+/// dM/dlat = 3 e^2 s c M / w (times pi/180), from one sine and cosine (the Dual right-hand side; they
+/// enter only dlat/dt and dlon/dt, through (M + z) and (N + z) cos lat).
+struct WgsRadii {
+    double meridional_m, prime_vertical_m, cos_lat;
+    double dmeridional_m_per_deg, dprime_vertical_m_per_deg, dcos_lat_per_deg;
+};
+inline WgsRadii wgs84_radii(double lat_deg) {
+    const double phi = lat_deg * constants::deg_to_rad, s = std::sin(phi), c = std::cos(phi);
+    const double w = 1.0 - constants::wgs84_e2 * s * s;
+    WgsRadii r;
+    r.meridional_m = constants::wgs84_a_m * (1.0 - constants::wgs84_e2) / (w * std::sqrt(w));
+    r.prime_vertical_m = constants::wgs84_a_m / std::sqrt(1.0 - constants::wgs84_e2 * s * s);
+    r.cos_lat = c;
+    const double k = constants::wgs84_e2 * s * c / w * constants::deg_to_rad;
+    r.dmeridional_m_per_deg = 3.0 * k * r.meridional_m;
+    r.dprime_vertical_m_per_deg = k * r.prime_vertical_m;
+    r.dcos_lat_per_deg = -s * constants::deg_to_rad;
+    return r;
 }
 
 /// The right-hand side of the balloon in mode `thermal`, in venting mode when `capped`.
@@ -82,11 +91,13 @@ Rates<T> balloon_rates(const Balloon& b, ThermalMode thermal, bool capped, doubl
     const T m_cap = air.pressure_pa * v_max / (r_gas * t_gas);
     const T vol = capped ? T(v_max) : m_gas * r_gas * t_gas / air.pressure_pa;
     const T rho_gas = air.pressure_pa / (r_gas * t_gas);
+    const T cbrt_vol = cbrt(vol);  // one cube root for the heat balance's area and diameter and the drag's area
 
     if (!thermal_off) {
         BasicThermalInputs<T> ti;
         ti.altitude_m = z;
         ti.volume_m3 = vol;
+        ti.cbrt_volume = cbrt_vol;
         ti.film_temperature_k = t_film;
         ti.gas_temperature_k = t_gas;
         ti.gas_pressure_pa = air.pressure_pa;
@@ -132,7 +143,6 @@ Rates<T> balloon_rates(const Balloon& b, ThermalMode thermal, bool capped, doubl
     //                  - 1/2 rho C_D k vol^(2/3) |V_z| V_z.
     const T m_total = b.gross_mass_kg() + m_gas;
     const T m_eff = m_total + b.added_mass_coefficient * air.density_kg_m3 * vol;
-    const T cbrt_vol = cbrt(vol);  // the same cube root as heat_flows' (one call when inlined)
     const T area = b.geometric_factor_k * cbrt_vol * cbrt_vol;
     const T force =
         (air.density_kg_m3 * vol - m_total) * g - 0.5 * air.density_kg_m3 * b.drag_coefficient * area * abs(vz) * vz;
@@ -158,9 +168,16 @@ Rates<T> balloon_rates(const Balloon& b, ThermalMode thermal, bool capped, doubl
     }
 
     // Eq. (1) with the WGS84 radii at the balloon's altitude.
-    const T rm = of_latitude([](double l) { return meridional_radius_m(l); }, in.lat_deg) + z;
-    const T rn = (of_latitude([](double l) { return prime_vertical_radius_m(l); }, in.lat_deg) + z) *
-                 cos(in.lat_deg * constants::deg_to_rad);
+    T rm, rn;
+    if constexpr (std::is_same_v<T, double>) {
+        rm = meridional_radius_m(in.lat_deg) + z;
+        rn = (prime_vertical_radius_m(in.lat_deg) + z) * cos(in.lat_deg * constants::deg_to_rad);
+    } else {
+        const WgsRadii radii = wgs84_radii(value_of(in.lat_deg));
+        rm = chain(in.lat_deg, radii.meridional_m, radii.dmeridional_m_per_deg) + z;
+        rn = (chain(in.lat_deg, radii.prime_vertical_m, radii.dprime_vertical_m_per_deg) + z) *
+             chain(in.lat_deg, radii.cos_lat, radii.dcos_lat_per_deg);
+    }
     r.dz = dz;
     r.dvz = dvz;
     r.dt_gas = dt_gas;

@@ -47,8 +47,9 @@ struct Dual {
         return *this;
     }
     Dual& operator/=(const Dual& b) {
-        const double q = v / b.v;
-        d = (d - q * b.d) / b.v;
+        // The gradient times the reciprocal (one division, not N; the value itself still divided).
+        const double q = v / b.v, inverse = 1.0 / b.v;
+        d = (d - q * b.d) * inverse;
         v = q;
         return *this;
     }
@@ -108,7 +109,7 @@ Dual<N> operator*(double a, Dual<N> b) {
 template <int N>
 Dual<N> operator/(Dual<N> a, double b) {
     a.v /= b;
-    a.d /= b;
+    a.d *= 1.0 / b;
     return a;
 }
 template <int N>

@@ -104,29 +104,46 @@ struct Triangular {
         for (int j = 0; j < n_a; ++j) n = std::max(n, xa.col(j).cwiseAbs().sum() + std::abs(d(j)));
         return n;
     }
-    // this^-1 b: the error block is diagonal, the physical one by LU with partial pivoting (the
-    // substitutions written out: Eigen's blocked triangular solve packs its operands, which for 7 x 7
-    // costs more than the arithmetic).
+    // this^-1 b: the error block is diagonal, the physical one by LU with partial pivoting, written out on
+    // row-major copies (Eigen's PartialPivLU and its blocked triangular solve pack their operands, which for
+    // 7 x 7 costs more than the arithmetic): the same operations in the same order as Eigen's unblocked LU
+    // (the first largest pivot, the rows swapped whole, the column divided by the pivot, the rank-one update)
+    // and the substitutions on [b_xx, b_xa - m_xa diag(r_d)] together, each row operation contiguous.
     Triangular solve(const Triangular& b) const {
         Triangular r;
         r.d = b.d.cwiseQuotient(d);
-        const Eigen::PartialPivLU<Eigen::Matrix<double, n_x, n_x>> lu(xx);
-        r.xx = substitute(lu, b.xx);
-        r.xa = substitute(lu, Eigen::Matrix<double, n_x, n_a>(b.xa - xa * r.d.asDiagonal()));
-        return r;
-    }
-    template <int C>
-    static Eigen::Matrix<double, n_x, C> substitute(const Eigen::PartialPivLU<Eigen::Matrix<double, n_x, n_x>>& lu,
-                                                    const Eigen::Matrix<double, n_x, C>& b) {
-        Eigen::Matrix<double, n_x, C> x = lu.permutationP() * b;
-        const auto& f = lu.matrixLU();
+        using Rows = Eigen::Matrix<double, n_x, n_x + n_a, Eigen::RowMajor>;
+        Eigen::Matrix<double, n_x, n_x, Eigen::RowMajor> f = xx;
+        Rows x;
+        x.leftCols<n_x>() = b.xx;
+        x.rightCols<n_a>() = b.xa - xa * r.d.asDiagonal();
+        for (int k = 0; k < n_x; ++k) {
+            int pivot = k;
+            double biggest = std::abs(f(k, k));
+            for (int i = k + 1; i < n_x; ++i)
+                if (std::abs(f(i, k)) > biggest) {
+                    biggest = std::abs(f(i, k));
+                    pivot = i;
+                }
+            if (biggest != 0.0) {
+                if (pivot != k) {
+                    f.row(k).swap(f.row(pivot));
+                    x.row(k).swap(x.row(pivot));
+                }
+                for (int i = k + 1; i < n_x; ++i) f(i, k) /= f(k, k);
+            }
+            for (int i = k + 1; i < n_x; ++i)
+                for (int j = k + 1; j < n_x; ++j) f(i, j) -= f(i, k) * f(k, j);
+        }
         for (int i = 1; i < n_x; ++i)  // L, unit lower
             for (int j = 0; j < i; ++j) x.row(i) -= f(i, j) * x.row(j);
         for (int i = n_x - 1; i >= 0; --i) {  // U
             for (int j = i + 1; j < n_x; ++j) x.row(i) -= f(i, j) * x.row(j);
             x.row(i) /= f(i, i);
         }
-        return x;
+        r.xx = x.leftCols<n_x>();
+        r.xa = x.rightCols<n_a>();
+        return r;
     }
     // this p this^T for a symmetric p.
     Matrix congruence(const Matrix& p) const {
@@ -684,9 +701,9 @@ Matrix jacobian(const AscentSimulator& sim, const AtmosphereField& atm, double l
 // The Jacobian by forward-mode differentiation of the simulator's own right-hand side
 // (detail::balloon_rates on Dual numbers; docs/dispersion.md, "The analytic Jacobian"). Only what is
 // not a formula is differenced: the atmosphere field's gradient in altitude, latitude and longitude
-// (an interpolation of data: central differences of the field alone, 1 m and 1e-5 deg as before), the
-// sun's elevation in latitude and longitude (two more evaluations of the cache's hour angle, 1e-4 deg)
-// and the WGS84 radii in latitude.
+// (an interpolation of data: central differences of the field alone, 1 m and 1e-5 deg as before) and the
+// WGS84 radii in latitude. The sine of the sun's elevation comes with its derivatives in latitude and
+// longitude from the series (SunCache::with_gradient).
 // The dual numbers carry 12 of the 13 inputs: the wind errors du, dv enter the right-hand side only in
 // Eq. (1), dlat/dt = (v + dv) / (M + z), dlon/dt = (u + du) / ((N + z) cos lat), so their two entries are
 // set from that formula (dual_jacobian) and the gradient is one SIMD packet shorter (6 of 2, no scalar
@@ -758,13 +775,13 @@ detail::RateInputs<D> dual_inputs(const AscentSimulator& sim, const AtmosphereFi
     if (sim.options().thermal != ThermalMode::air) {
         SunCache own;
         SunCache& cache = sun != nullptr ? *sun : own;
-        const SunPosition s0 = cache.at(lat, lon, t_abs);
-        constexpr double h = 1e-4;
+        // sin(elevation) with its derivatives in latitude and longitude from the series itself (the heat balance
+        // takes the sine only).
+        const SunPosition s0 = cache.with_gradient(lat, lon, t_abs);
         in.sun_elevation_rad = D(s0.elevation_rad);
-        in.sun_elevation_rad.d(physical::lat) =
-            (cache.at(lat + h, lon, t_abs).elevation_rad - cache.at(lat - h, lon, t_abs).elevation_rad) / (2.0 * h);
-        in.sun_elevation_rad.d(physical::lon) =
-            (cache.at(lat, lon + h, t_abs).elevation_rad - cache.at(lat, lon - h, t_abs).elevation_rad) / (2.0 * h);
+        in.sin_sun_elevation = D(s0.sin_elevation);
+        in.sin_sun_elevation.d(physical::lat) = s0.dsin_elevation_dlat_per_deg;
+        in.sin_sun_elevation.d(physical::lon) = s0.dsin_elevation_dlon_per_deg;
         in.sun_distance_factor = s0.distance_factor;
     }
     return in;

@@ -66,9 +66,8 @@ DiscreteStep discrete_step(Eigen::MatrixXd a, const std::vector<std::size_t>& gm
 /// applies them (model::ErrorDrawField: density from the perturbed p and T). Analytic: forward-mode
 /// differentiation (model/dual.hpp) of the right-hand side the simulator integrates
 /// (model/ascent_rates.hpp); differenced are only the atmosphere field's gradient (altitude,
-/// latitude, longitude), the sun's elevation in latitude and longitude and the WGS84 radii
-/// (docs/dispersion.md, "The analytic Jacobian"). With the thermal model off in venting mode, the
-/// difference Jacobian (rhs_jacobian_differences). `sun`: a cache shared across calls
+/// latitude, longitude) and the WGS84 radii (docs/dispersion.md, "The analytic Jacobian"). With the thermal model off
+/// in venting mode, the difference Jacobian (rhs_jacobian_differences). `sun`: a cache shared across calls
 /// (AscentSimulator::rate), or nullptr.
 Matrix rhs_jacobian(const AscentSimulator& simulator, const AtmosphereField& atmosphere, double launch_time_s,
                     const AtmosphereSample& surface, const PhysicalState& state, double time_s, bool venting,

@@ -34,15 +34,26 @@ OrbitalTerms orbital_terms(double time_s) noexcept {
 
 double hour_of_day_utc(double time_s) noexcept { return (time_s - std::floor(time_s / 86400.0) * 86400.0) / 3600.0; }
 
-// sin(elevation) from the hour angle: sin(el) = sin(lat) sin(decl) + cos(lat) cos(decl) cos(H), in [-1, 1].
-double sin_elevation(double lat_deg, double lon_deg, double time_s, double eqtime_min, double sin_decl,
-                     double cos_decl) noexcept {
+// sin(elevation) from the hour angle: sin(el) = sin(lat) sin(decl) + cos(lat) cos(decl) cos(H), in [-1, 1];
+// with `gradient`, its derivatives in latitude and longitude per degree (0 where clamped).
+struct SinElevation {
+    double value = 0.0, dlat_per_deg = 0.0, dlon_per_deg = 0.0;
+};
+SinElevation sin_elevation(double lat_deg, double lon_deg, double time_s, double eqtime_min, double sin_decl,
+                           double cos_decl, bool gradient = false) noexcept {
     using constants::deg_to_rad;
     const double true_solar_time_min = hour_of_day_utc(time_s) * 60.0 + eqtime_min + 4.0 * lon_deg;
     const double hour_angle = (true_solar_time_min / 4.0 - 180.0) * deg_to_rad;
     const double lat = lat_deg * deg_to_rad;
-    const double sin_el = std::sin(lat) * sin_decl + std::cos(lat) * cos_decl * std::cos(hour_angle);
-    return std::clamp(sin_el, -1.0, 1.0);
+    const double sin_lat = std::sin(lat), cos_lat = std::cos(lat), cos_h = std::cos(hour_angle);
+    const double sin_el = sin_lat * sin_decl + cos_lat * cos_decl * cos_h;
+    SinElevation s;
+    s.value = std::clamp(sin_el, -1.0, 1.0);
+    if (gradient && s.value == sin_el && std::abs(sin_el) < 1.0) {
+        s.dlat_per_deg = (cos_lat * sin_decl - sin_lat * cos_decl * cos_h) * deg_to_rad;
+        s.dlon_per_deg = -cos_lat * cos_decl * std::sin(hour_angle) * deg_to_rad;
+    }
+    return s;
 }
 
 }  // namespace
@@ -50,7 +61,8 @@ double sin_elevation(double lat_deg, double lon_deg, double time_s, double eqtim
 SunPosition sun_position(double lat_deg, double lon_deg, double time_s) noexcept {
     const OrbitalTerms o = orbital_terms(time_s);
     SunPosition s;
-    s.sin_elevation = sin_elevation(lat_deg, lon_deg, time_s, o.eqtime_min, std::sin(o.decl_rad), std::cos(o.decl_rad));
+    s.sin_elevation =
+        sin_elevation(lat_deg, lon_deg, time_s, o.eqtime_min, std::sin(o.decl_rad), std::cos(o.decl_rad)).value;
     s.elevation_rad = std::asin(s.sin_elevation);
     s.declination_rad = o.decl_rad;
     s.distance_factor = o.distance_factor;
@@ -58,6 +70,14 @@ SunPosition sun_position(double lat_deg, double lon_deg, double time_s) noexcept
 }
 
 SunPosition SunCache::at(double lat_deg, double lon_deg, double time_s) noexcept {
+    return evaluate(lat_deg, lon_deg, time_s, false);
+}
+
+SunPosition SunCache::with_gradient(double lat_deg, double lon_deg, double time_s) noexcept {
+    return evaluate(lat_deg, lon_deg, time_s, true);
+}
+
+SunPosition SunCache::evaluate(double lat_deg, double lon_deg, double time_s, bool gradient) noexcept {
     const double start = std::floor(time_s / m_bucket_s) * m_bucket_s;
     if (start != m_bucket_start_s) {
         const OrbitalTerms o = orbital_terms(start + 0.5 * m_bucket_s);
@@ -68,11 +88,14 @@ SunPosition SunCache::at(double lat_deg, double lon_deg, double time_s) noexcept
         m_cos_decl = std::cos(o.decl_rad);
         m_distance_factor = o.distance_factor;
     }
+    const SinElevation e = sin_elevation(lat_deg, lon_deg, time_s, m_eqtime_min, m_sin_decl, m_cos_decl, gradient);
     SunPosition s;
-    s.sin_elevation = sin_elevation(lat_deg, lon_deg, time_s, m_eqtime_min, m_sin_decl, m_cos_decl);
+    s.sin_elevation = e.value;
     s.elevation_rad = std::asin(s.sin_elevation);
     s.declination_rad = m_decl_rad;
     s.distance_factor = m_distance_factor;
+    s.dsin_elevation_dlat_per_deg = e.dlat_per_deg;
+    s.dsin_elevation_dlon_per_deg = e.dlon_per_deg;
     return s;
 }
 

@@ -9,6 +9,9 @@ struct SunPosition {
     double sin_elevation = 0.0;  ///< its sine, as the series gives it (before the asin)
     double declination_rad = 0.0;
     double distance_factor = 1.0;  ///< (mean distance / distance)^2: scales the solar constant
+    /// d sin(elevation) / d latitude and / d longitude, per degree (SunCache::with_gradient only; 0 where
+    /// the sine is clamped to +-1), the series differentiated at fixed orbital terms.
+    double dsin_elevation_dlat_per_deg = 0.0, dsin_elevation_dlon_per_deg = 0.0;
 };
 
 /// The sun seen from latitude/longitude (degrees) at `time_s` (seconds since the Unix epoch, UTC).
@@ -29,8 +32,13 @@ class SunCache {
 public:
     explicit SunCache(double bucket_s = 600.0) : m_bucket_s(bucket_s) {}
     SunPosition at(double lat_deg, double lon_deg, double time_s) noexcept;
+    /// at() with the derivatives of sin(elevation) in latitude and longitude (LinCov's Jacobian): with
+    /// H the hour angle (dH/dlon = 1 deg per deg), d sin(el)/dlat = cos(lat) sin(decl) - sin(lat) cos(decl)
+    /// cos(H) and d sin(el)/dlon = -cos(lat) cos(decl) sin(H), per radian, times pi/180.
+    SunPosition with_gradient(double lat_deg, double lon_deg, double time_s) noexcept;
 
 private:
+    SunPosition evaluate(double lat_deg, double lon_deg, double time_s, bool gradient) noexcept;
     double m_bucket_s;
     double m_bucket_start_s = -1e300;  // start of the bucket whose terms are held
     double m_eqtime_min = 0.0;

@@ -70,15 +70,17 @@ template <class T>
 struct BasicThermalInputs {
     T altitude_m = T(0.0);
     T volume_m3 = T(0.0);
+    /// cbrt(volume_m3) when the caller has it (the right-hand side's drag takes the same); NaN: computed.
+    T cbrt_volume = T(std::numeric_limits<double>::quiet_NaN());
     T film_temperature_k = T(0.0);
     T gas_temperature_k = T(0.0);
     T gas_pressure_pa = T(0.0);     ///< = p_air (zero-pressure)
     T relative_speed_m_s = T(0.0);  ///< |V_z| (the balloon drifts with the horizontal wind)
     BasicAtmosphereSample<T> air;
     T sun_elevation_rad = T(0.0);
-    /// sin(sun_elevation_rad) when the caller has it (the sun's position gives it before its asin),
-    /// for the double instantiation; NaN: taken from sun_elevation_rad. Dual always takes sin().
-    double sin_sun_elevation = std::numeric_limits<double>::quiet_NaN();
+    /// sin(sun_elevation_rad) when the caller has it (the sun's position gives it before its asin; for
+    /// Dual with its gradient, SunCache::with_gradient); NaN: taken from sun_elevation_rad.
+    T sin_sun_elevation = T(std::numeric_limits<double>::quiet_NaN());
     double sun_distance_factor = 1.0;
     T surface_pressure_pa = T(101325.0);
     T ground_temperature_k = T(288.15);
@@ -183,7 +185,7 @@ BasicHeatFlows<T> heat_flows(const Balloon& b, const BasicThermalInputs<T>& in) 
     using std::sqrt;
     BasicHeatFlows<T> q;
     // One cube root for vol^(2/3) and the diameter (6 vol / pi)^(1/3).
-    const T cbrt_volume = cbrt(in.volume_m3);
+    const T cbrt_volume = std::isnan(value_of(in.cbrt_volume)) ? T(cbrt(in.volume_m3)) : in.cbrt_volume;
     const T v23 = cbrt_volume * cbrt_volume;
     const T area = b.surface_factor * v23;
     const T projected = b.geometric_factor_k * v23;
@@ -197,11 +199,7 @@ BasicHeatFlows<T> heat_flows(const Balloon& b, const BasicThermalInputs<T>& in) 
     const T ratio = r_earth / (r_earth + larger(in.altitude_m, T(0.0)));
     const T sin_dip = sqrt(larger(T(0.0), 1.0 - ratio * ratio));
     const T vf_earth = 0.5 * (1.0 - sin_dip);
-    T sin_el;
-    if constexpr (std::is_same_v<T, double>)
-        sin_el = std::isnan(in.sin_sun_elevation) ? std::sin(in.sun_elevation_rad) : in.sin_sun_elevation;
-    else
-        sin_el = sin(in.sun_elevation_rad);
+    const T sin_el = std::isnan(value_of(in.sin_sun_elevation)) ? T(sin(in.sun_elevation_rad)) : in.sin_sun_elevation;
     const double a_sun = detail::effective_absorptivity(b.film.solar_absorptivity, b.film.solar_transmissivity);
     const double a_ir = detail::effective_absorptivity(b.film.ir_emissivity, b.film.ir_transmissivity);
     const double sun_top = solar_constant_w_m2 * in.sun_distance_factor;
