@@ -46,6 +46,7 @@ struct DispersionRow {
 /// LinCov given it.
 struct MixtureEllipse {
     int n_nodes = 0;                           ///< the re-flown balloons (model::gas_mass_flight_nodes)
+    int n_covariance_nodes = 0;                ///< of them, those with LinCov (the others' covariance interpolated)
     double mean_east_m = 0, mean_north_m = 0;  ///< the mixture mean's offset from the nominal position
     double var_east_m2 = 0, var_north_m2 = 0, cov_east_north_m2 = 0;  ///< about the mixture mean
     double centre_lat_deg = 0, centre_lon_deg = 0;                    ///< the mixture mean

@@ -253,6 +253,16 @@ std::vector<double> gas_mass_flight_nodes(int n) {
     return x;
 }
 
+int gas_mass_covariance_count(int flown, int covariance_nodes) {
+    if (covariance_nodes < 0)
+        throw DataError(fmt::format("the gas-mass mixture needs >= 0 covariance nodes, not {}", covariance_nodes));
+    if (covariance_nodes == 0 || covariance_nodes >= flown) return flown;
+    // Nested: every ((flown - 1) / (c - 1))-th node; with xi = 0 among them when it is flown (odd counts).
+    for (int c = covariance_nodes; c >= 3; --c)
+        if ((flown - 1) % (c - 1) == 0 && (flown % 2 == 0 || c % 2 == 1)) return c;
+    return flown;
+}
+
 PchipInterpolant::PchipInterpolant(std::vector<double> x, std::vector<double> y)
     : m_x(std::move(x)), m_y(std::move(y)), m_d(m_x.size(), 0.0) {
     const std::size_t n = m_x.size();
@@ -313,6 +323,14 @@ void add_gas_mass_mixture(DispersionResult& r, const AscentSimulator& simulator,
     // The flown nodes on [-xi_max, xi_max] (one, xi = 0, without a gas-mass error).
     const std::vector<double> xi_flown = gas_mass_flight_nodes(sigma_m > 0.0 ? std::max(options.nodes, 3) : 1);
     const bool one = xi_flown.size() == 1;
+    // Every stride-th flown node (the nodes of gas_mass_covariance_count, nested) propagates LinCov; the
+    // others fly the plain ascent for their offset alone.
+    const std::size_t stride =
+        one ? 1
+            : (xi_flown.size() - 1) /
+                  static_cast<std::size_t>(
+                      gas_mass_covariance_count(static_cast<int>(xi_flown.size()), options.covariance_nodes) - 1);
+    const auto is_covariance_node = [&](std::size_t j) { return j % stride == 0; };
     const double tail = one ? 0.0 : gas_mass_tail_weight();
     PropagationModels atmospheric = models;
     atmospheric.sigma_gas_mass_kg = 0.0;
@@ -320,18 +338,36 @@ void add_gas_mass_mixture(DispersionResult& r, const AscentSimulator& simulator,
     // the highest ellipse altitude (its rows there are those of the whole flight: the integrator's steps
     // before the stop are the same), or to float when that lies lower.
     double top_m = 0.0;
-    for (const EllipseAtAltitude& e : r.ellipses) top_m = std::max(top_m, e.row.altitude_m);
+    double bottom_m = std::numeric_limits<double>::infinity();
+    for (const EllipseAtAltitude& e : r.ellipses) {
+        top_m = std::max(top_m, e.row.altitude_m);
+        bottom_m = std::min(bottom_m, e.row.altitude_m);
+    }
     SimulationOptions node_options = simulator.options();
     const double stop_m = top_m + gas_mass_node_stop_margin_m;
     if (!node_options.to_altitude_m || *node_options.to_altitude_m > stop_m) node_options.to_altitude_m = stop_m;
-    // Per node: its LinCov rows (atmospheric errors alone) and its whole ascent, or why it has none.
+    // The plain nodes fly the ascent a LinCov plan flies (written every LinCov step, as LinCovPlan writes its
+    // nominal): the same points, so the same offsets as a covariance node's.
+    SimulationOptions plain_options = node_options;
+    plain_options.output_dt_s = lincov.step_s;
+    plain_options.output_altitudes_m.clear();
+    plain_options.output_stop_point = false;
+    // Per node: its LinCov rows (atmospheric errors alone; covariance nodes only) and its whole ascent, or why
+    // it has none.
     std::vector<std::vector<DispersionRow>> node_rows;
     std::vector<std::vector<TrajectoryPoint>> node_points;
     std::vector<std::string> node_failure;
-    for (const double xi : xi_flown) {
+    for (std::size_t j = 0; j < xi_flown.size(); ++j) {
+        const double xi = xi_flown[j];
         Balloon b = simulator.balloon();
         b.gas_mass_kg += sigma_m * xi;
         try {
+            if (!is_covariance_node(j)) {
+                node_rows.emplace_back();
+                node_points.push_back(AscentSimulator(b, plain_options).run(forecast, launch_time_s).points);
+                node_failure.emplace_back();
+                continue;
+            }
             // The node xi = 0 is the nominal balloon: its plan is the nominal's when the caller has one.
             LinCovResult l = xi == 0.0 && nominal_plan != nullptr
                                  ? nominal_plan->propagate(atmospheric)
@@ -346,6 +382,12 @@ void add_gas_mass_mixture(DispersionResult& r, const AscentSimulator& simulator,
             node_failure.push_back(
                 fmt::format("the node xi = {:+.2f} (gas mass {:.2f} kg) cannot fly: {}", xi, b.gas_mass_kg, e.what()));
         }
+        // A node that cannot fly or does not reach the lowest altitude leaves every altitude without a mixture
+        // (each altitude's loop below stops at the first node that has none there, this one or an earlier):
+        // the nodes after it are not flown.
+        double reach_m = -std::numeric_limits<double>::infinity();
+        for (const TrajectoryPoint& p : node_points.back()) reach_m = std::max(reach_m, p.altitude_m);
+        if (!node_failure.back().empty() || reach_m < bottom_m) break;
     }
     const double lincov_p = r.probability;
     r.mixture_note =
@@ -365,9 +407,26 @@ void add_gas_mass_mixture(DispersionResult& r, const AscentSimulator& simulator,
         std::string missing;
         double held_m = 0.0;  // the longest altitude span over which a node's covariance is held
         for (std::size_t i = 0; i < xi_flown.size() && missing.empty(); ++i) {
+            if (i >= node_failure.size()) {  // not flown: an earlier node has no mixture here (not reached)
+                missing = fmt::format("the node xi = {:+.2f} was not flown", xi_flown[i]);
+                break;
+            }
             if (!node_failure[i].empty()) {
                 missing = node_failure[i];
                 break;
+            }
+            PlaneGaussian c;
+            if (!is_covariance_node(i)) {
+                // A plain node: its position at h from its ascent, its covariance interpolated below.
+                const std::optional<std::pair<double, double>> pos = ascent_position_at(node_points[i], h);
+                if (!pos) {
+                    missing =
+                        fmt::format("the ascent of the node xi = {:+.2f} does not reach {:.0f} m", xi_flown[i], h);
+                    break;
+                }
+                c.mean_m = {std::remainder(pos->second - lon0, 360.0) * m_lon, (pos->first - lat0) * m_lat};
+                flown.push_back(c);
+                continue;
             }
             std::optional<RowAt> at = row_at(node_rows[i], h);
             if (!at && h > node_rows[i].back().altitude_m) {
@@ -387,7 +446,6 @@ void add_gas_mass_mixture(DispersionResult& r, const AscentSimulator& simulator,
                     xi_flown[i], node_rows[i].front().altitude_m, node_rows[i].back().altitude_m, h);
                 break;
             }
-            PlaneGaussian c;
             c.mean_m = {std::remainder(at->lon_deg - lon0, 360.0) * m_lon, (at->lat_deg - lat0) * m_lat};
             c.cov_m2 = at->cov_m2;
             flown.push_back(c);
@@ -407,14 +465,28 @@ void add_gas_mass_mixture(DispersionResult& r, const AscentSimulator& simulator,
             // slope |dg/dxi| between any two flown nodes whose interval holds a normal weight of at least
             // gas_mass_coarse_weight (so that neighbouring components overlap where the weight is). Weights
             // phi(xi) h, halved at the ends, normalised to 1 - tail (docs/dispersion.md, "The gas-mass mixture").
-            std::vector<double> ve, vn, ce, cn, cen, narrow_m;
-            for (const PlaneGaussian& f : flown) {
-                ve.push_back(f.mean_m(0));
-                vn.push_back(f.mean_m(1));
-                ce.push_back(f.cov_m2(0, 0));
-                cn.push_back(f.cov_m2(1, 1));
-                cen.push_back(f.cov_m2(0, 1));
-                const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(f.cov_m2);
+            // The offsets are interpolated between every flown node, the covariances between the covariance
+            // nodes (a plain node's covariance is the interpolant's at its xi).
+            std::vector<double> ve, vn, xi_cov, ce, cn, cen, narrow_m;
+            for (std::size_t i = 0; i < flown.size(); ++i) {
+                ve.push_back(flown[i].mean_m(0));
+                vn.push_back(flown[i].mean_m(1));
+                if (!is_covariance_node(i)) continue;
+                xi_cov.push_back(xi_flown[i]);
+                ce.push_back(flown[i].cov_m2(0, 0));
+                cn.push_back(flown[i].cov_m2(1, 1));
+                cen.push_back(flown[i].cov_m2(0, 1));
+            }
+            const PchipInterpolant ie(xi_flown, ve), in(xi_flown, vn), iee(xi_cov, ce), inn(xi_cov, cn),
+                ien(xi_cov, cen);
+            const auto covariance_at = [&](double xi) {
+                Eigen::Matrix2d c;
+                c << iee(xi), ien(xi), ien(xi), inn(xi);
+                return c;
+            };
+            for (std::size_t i = 0; i < flown.size(); ++i) {
+                if (!is_covariance_node(i)) flown[i].cov_m2 = covariance_at(xi_flown[i]);
+                const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(flown[i].cov_m2);
                 narrow_m.push_back(std::sqrt(std::max(eig.eigenvalues()(0), 0.0)));
             }
             const auto normal_cdf = [](double x) { return 0.5 * std::erfc(-x / std::numbers::sqrt2); };
@@ -430,8 +502,6 @@ void add_gas_mass_mixture(DispersionResult& r, const AscentSimulator& simulator,
                 std::clamp(static_cast<int>(std::ceil(2.0 * gas_mass_xi_max / spacing)), 40, gas_mass_max_fine);
             std::vector<double> fine;
             for (int k = 0; k <= n_pieces; ++k) fine.push_back(gas_mass_xi_max * (2.0 * k - n_pieces) / n_pieces);
-            const PchipInterpolant ie(xi_flown, ve), in(xi_flown, vn), iee(xi_flown, ce), inn(xi_flown, cn),
-                ien(xi_flown, cen);
             double w_sum = 0.0;
             for (std::size_t k = 0; k < fine.size() && missing.empty(); ++k) {
                 const double xi = fine[k];
@@ -440,9 +510,7 @@ void add_gas_mass_mixture(DispersionResult& r, const AscentSimulator& simulator,
                 PlaneGaussian c;
                 c.weight = 0.5 * (left + right) * std::exp(-0.5 * xi * xi);
                 c.mean_m = {ie(xi), in(xi)};
-                c.cov_m2(0, 0) = iee(xi);
-                c.cov_m2(1, 1) = inn(xi);
-                c.cov_m2(0, 1) = c.cov_m2(1, 0) = ien(xi);
+                c.cov_m2 = covariance_at(xi);
                 if (!(c.cov_m2(0, 0) > 0.0 && c.cov_m2.determinant() > 0.0))
                     missing = fmt::format(
                         "the covariance interpolated between the re-flown nodes is not positive definite at xi = "
@@ -461,6 +529,7 @@ void add_gas_mass_mixture(DispersionResult& r, const AscentSimulator& simulator,
         const MixtureScale scale = mixture_scale_for_probability(mixture, mom.mean_m, mom.cov_m2, lincov_p);
         MixtureEllipse m;
         m.n_nodes = static_cast<int>(xi_flown.size());
+        m.n_covariance_nodes = static_cast<int>((xi_flown.size() - 1) / stride + 1);
         m.mean_east_m = mom.mean_m(0);
         m.mean_north_m = mom.mean_m(1);
         m.var_east_m2 = mom.cov_m2(0, 0);

@@ -79,6 +79,12 @@ inline constexpr double gas_mass_coarse_weight = 1e-5;
 /// the weight is), or {0} for n = 1. 1 <= n <= 200 (else DataError).
 std::vector<double> gas_mass_flight_nodes(int n);
 
+/// The LinCov nodes of `flown` (GasMassMixtureOptions::covariance_nodes asked): `flown` for 0 or >= flown, else
+/// the largest c <= covariance_nodes, c >= 3, with (flown - 1) a multiple of c - 1 (every ((flown-1)/(c-1))-th
+/// node, +-xi_max among them) and c odd for odd `flown` (xi = 0 among them); `flown` when there is none.
+/// DataError for a negative count.
+int gas_mass_covariance_count(int flown, int covariance_nodes);
+
 /// The monotone piecewise-cubic Hermite interpolant (Fritsch-Carlson, PCHIP) of (x_i, y_i), x
 /// increasing: the slopes at interior nodes the weighted harmonic mean of the neighbouring secants (0
 /// where they differ in sign), at the ends the three-point formula limited as Fritsch and Carlson do.

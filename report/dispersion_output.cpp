@@ -66,6 +66,7 @@ nlohmann::ordered_json ellipse_json(const model::Ellipse& e) {
 
 nlohmann::ordered_json mixture_json(const model::MixtureEllipse& m) {
     return {{"n_nodes", m.n_nodes},
+            {"n_covariance_nodes", m.n_covariance_nodes},
             {"n_components", m.components.size()},
             {"mean_east_m", m.mean_east_m},
             {"mean_north_m", m.mean_north_m},

@@ -55,7 +55,7 @@ public:
                         "LinCov covariance step along the nominal ascent, s")
             ->check(number_range(0.1, 120.0))
             ->capture_default_str();
-        add_gas_mass_nodes_option(m_app, m_mixture.nodes);
+        add_gas_mass_nodes_option(m_app, m_mixture.nodes, m_mixture.covariance_nodes);
         m_atmosphere.add_options(m_app);
         m_app
             .add_option("--thermal", m_thermal,
@@ -301,6 +301,7 @@ private:
 
 protected:
     void validate() override {
+        check_gas_mass_nodes(m_mixture.nodes, m_mixture.covariance_nodes);
         m_source.validate();
         m_atmosphere.validate();
         if (m_method == "lincov") {

@@ -79,7 +79,7 @@ public:
                         "LinCov covariance step along the nominal ascent, s")
             ->check(number_range(0.1, 120.0))
             ->capture_default_str();
-        add_gas_mass_nodes_option(m_app, m_mixture.nodes);
+        add_gas_mass_nodes_option(m_app, m_mixture.nodes, m_mixture.covariance_nodes);
         m_app
             .add_option("--sensitivity", m_sensitivity,
                         "with --method eq10: sensitivities of Eq. 10, analytic or numeric")
@@ -314,6 +314,7 @@ public:
 
 protected:
     void validate() override {
+        check_gas_mass_nodes(m_mixture.nodes, m_mixture.covariance_nodes);
         m_launch_s = parse_time_flag(m_launch, "--launch");
         if (!(m_probability > 0.0 && m_probability < 1.0))
             throw UsageError(fmt::format("--probability must be in (0, 1), not {}", m_probability));

@@ -142,7 +142,7 @@ public:
         m_app.add_option("--gas-mass-error", m_gas_error_frac, "maximum (3 sigma) relative gas-mass error, fraction")
             ->check(number_range(0.0, 0.5))
             ->capture_default_str();
-        add_gas_mass_nodes_option(m_app, m_mixture.nodes);
+        add_gas_mass_nodes_option(m_app, m_mixture.nodes, m_mixture.covariance_nodes);
         m_app.add_option("--thermal", m_thermal, "thermal model: full, adiabatic or off")
             ->check(CLI::IsMember({"full", "adiabatic", "off"}))
             ->capture_default_str();
@@ -174,6 +174,7 @@ public:
 
 protected:
     void validate() override {
+        check_gas_mass_nodes(m_mixture.nodes, m_mixture.covariance_nodes);
         m_source.validate();
         m_from_s = parse_time_flag(m_from, "--from");
         m_to_s = parse_time_flag(m_to, "--to");

@@ -1,9 +1,11 @@
 #include "tools/options.hpp"
 
 #include "core/error.hpp"
+#include "model/gas_mass_mixture.hpp"
 
 #include <fmt/core.h>
 
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 
@@ -95,13 +97,28 @@ std::vector<long> parse_integer_list(const std::string& text, const std::string&
     return out;
 }
 
-CLI::Option* add_gas_mass_nodes_option(CLI::App& app, int& nodes) {
-    return app
-        .add_option("--gas-mass-nodes", nodes,
-                    "with --method lincov: balloons re-flown for the gas-mass mixture, whose ellipse holds P with the "
-                    "gas-mass error taken exactly (interpolated between them; at least 3 are flown; 0: none)")
+void add_gas_mass_nodes_option(CLI::App& app, int& nodes, int& covariance_nodes) {
+    app.add_option("--gas-mass-nodes", nodes,
+                   "with --method lincov: balloons re-flown for the gas-mass mixture, whose ellipse holds P with the "
+                   "gas-mass error taken exactly (interpolated between them; at least 3 are flown; 0: none)")
         ->check(number_range(0, 64))
         ->capture_default_str();
+    app.add_option("--gas-mass-covariance-nodes", covariance_nodes,
+                   "of the --gas-mass-nodes, those that propagate LinCov of the atmospheric errors (nested among them, "
+                   "e.g. 3, 5 or 9 of 9 or 17, else the largest count below that is; the others fly the plain ascent "
+                   "and take the covariance interpolated between these); 0: every node")
+        ->check(number_range(0, 64))
+        ->capture_default_str();
+}
+
+void check_gas_mass_nodes(int nodes, int covariance_nodes) {
+    if (nodes == 0) return;  // no mixture
+    try {
+        (void)model::gas_mass_covariance_count(std::max(nodes, 3), covariance_nodes);
+    } catch (const DataError& e) {
+        throw UsageError(fmt::format("--gas-mass-covariance-nodes {} with --gas-mass-nodes {}: {}", covariance_nodes,
+                                     nodes, e.what()));
+    }
 }
 
 CLI::Option* add_summary_format_option(CLI::App& app, std::string& format, const std::string& file) {

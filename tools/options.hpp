@@ -36,8 +36,13 @@ CLI::Validator open_number_range(double lo, double hi);
 /// option out of range (stats::StatsOptions::problem()).
 void check_stats_flags(const stats::StatsOptions& options);
 
-/// --gas-mass-nodes (disperse, montecarlo, window): the balloons re-flown for the gas-mass mixture, 0 to 64.
-CLI::Option* add_gas_mass_nodes_option(CLI::App& app, int& nodes);
+/// --gas-mass-nodes (disperse, montecarlo, window): the balloons re-flown for the gas-mass mixture, 0 to 64,
+/// and --gas-mass-covariance-nodes: how many of them propagate LinCov (model::GasMassMixtureOptions).
+void add_gas_mass_nodes_option(CLI::App& app, int& nodes, int& covariance_nodes);
+
+/// UsageError naming both flags when --gas-mass-covariance-nodes does not fit --gas-mass-nodes
+/// (model::gas_mass_covariance_count: a negative count).
+void check_gas_mass_nodes(int nodes, int covariance_nodes);
 
 /// --format table|json of a command whose summary scripts read (ingest, stats, disperse, montecarlo):
 /// the table or lines it prints (the default), or one JSON object on stdout with the keys of what it

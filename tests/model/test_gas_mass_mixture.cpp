@@ -173,23 +173,38 @@ Balloon sample_balloon() {
 
 const double night_launch_s = 1172354400.0;  // 2007-02-24T22:00Z
 
+// The night ascent of the node-count tests: the sample balloon in the standard atmosphere with a
+// three-point wind, the synth lead-18 h models with the 2% (3 sigma) gas-mass error, LinCov's ellipses at
+// 10, 20 and 28 km without a mixture.
+struct NightToy {
+    Balloon b = sample_balloon();
+    StandardAtmosphereField atm{WindProfile({{0.0, 3.0, -1.0}, {12000.0, 25.0, 8.0}, {30000.0, -5.0, 2.0}})};
+    AscentSimulator sim{b, SimulationOptions{}};
+    PropagationModels models = bdisp::test::synth_lead18_models(b.gas_mass_kg * 0.02 / 3.0);
+    DispersionOptions o = [] {
+        DispersionOptions d;
+        d.altitudes_m = {10000.0, 20000.0, 28000.0};
+        return d;
+    }();
+    DispersionResult lin =
+        compute_lincov_dispersion(sim, atm, night_launch_s, models, o, LinCovOptions{}, GasMassMixtureOptions{0});
+};
+
 }  // namespace
 
 TEST(GasMassMixture, ConvergesInTheNodeCountOnANightAscent) {
-    const Balloon b = sample_balloon();
-    const StandardAtmosphereField atm(WindProfile({{0.0, 3.0, -1.0}, {12000.0, 25.0, 8.0}, {30000.0, -5.0, 2.0}}));
-    const AscentSimulator sim(b, SimulationOptions{});
-    const PropagationModels models = bdisp::test::synth_lead18_models(b.gas_mass_kg * 0.02 / 3.0);
-    DispersionOptions o;
-    o.altitudes_m = {10000.0, 20000.0, 28000.0};
-    const DispersionResult lin =
-        compute_lincov_dispersion(sim, atm, night_launch_s, models, o, LinCovOptions{}, GasMassMixtureOptions{0});
+    const NightToy toy;
+    const StandardAtmosphereField& atm = toy.atm;
+    const AscentSimulator& sim = toy.sim;
+    const PropagationModels& models = toy.models;
+    const DispersionOptions& o = toy.o;
+    const DispersionResult& lin = toy.lin;
     ASSERT_FALSE(lin.ellipses[0].mixture);
     std::vector<DispersionResult> by_nodes;
     const std::vector<int> counts{3, 5, 9, 17, 33};
     for (const int n : counts) {
         DispersionResult r = lin;
-        add_gas_mass_mixture(r, sim, atm, night_launch_s, models, LinCovOptions{}, GasMassMixtureOptions{n});
+        add_gas_mass_mixture(r, sim, atm, night_launch_s, models, LinCovOptions{}, GasMassMixtureOptions{n, 0});
         by_nodes.push_back(r);
     }
     const DispersionResult& ref = by_nodes.back();
@@ -308,5 +323,61 @@ TEST(GasMassMixture, CentreNodeFromTheNominalPlanEqualsItsOwnShortenedFlight) {
         EXPECT_NEAR(x.sigma_east_m(), y.sigma_east_m(), 1e-12 * x.sigma_east_m());
         EXPECT_NEAR(x.sigma_north_m(), y.sigma_north_m(), 1e-12 * x.sigma_north_m());
         EXPECT_NEAR(x.ellipse.k, y.ellipse.k, 1e-12);
+    }
+}
+
+TEST(GasMassMixture, CovarianceNodesAreNestedAmongTheFlownOnes) {
+    EXPECT_EQ(gas_mass_covariance_count(9, 0), 9);   // every node
+    EXPECT_EQ(gas_mass_covariance_count(9, 12), 9);  // more than flown: every node
+    EXPECT_EQ(gas_mass_covariance_count(9, 3), 3);
+    EXPECT_EQ(gas_mass_covariance_count(9, 5), 5);
+    EXPECT_EQ(gas_mass_covariance_count(17, 3), 3);
+    EXPECT_EQ(gas_mass_covariance_count(33, 9), 9);
+    EXPECT_EQ(gas_mass_covariance_count(9, 4), 3);  // 8 is not a multiple of 3: the largest count below that nests
+    EXPECT_EQ(gas_mass_covariance_count(9, 2), 9);  // fewer than 3 (xi = 0 not among them): every node
+    EXPECT_EQ(gas_mass_covariance_count(7, 5), 3);  // 4 (every second of 7) would leave xi = 0 out
+    EXPECT_EQ(gas_mass_covariance_count(4, 3), 4);  // no count from 3 nests: every node
+    EXPECT_THROW(gas_mass_covariance_count(9, -1), bdisp::DataError);
+}
+
+TEST(GasMassMixture, FewerCovarianceNodesStayWithinTheirBoundOfTheDenseReference) {
+    // The night ascent of ConvergesInTheNodeCountOnANightAscent. The default (9 flown nodes, LinCov on 3 of
+    // them, the others' covariance interpolated) against every node with LinCov: the same offsets (the plain
+    // ascents are the LinCov plans' nominal ascents), so the same mixture mean up to the fine grid (its
+    // spacing follows the covariance); and against the dense reference, 33 nodes all with LinCov, within the
+    // bounds docs/dispersion.md states.
+    const NightToy toy;
+    const auto mixture = [&](int nodes, int covariance_nodes) {
+        DispersionResult r = toy.lin;
+        add_gas_mass_mixture(r, toy.sim, toy.atm, night_launch_s, toy.models, LinCovOptions{},
+                             GasMassMixtureOptions{nodes, covariance_nodes});
+        return r;
+    };
+    const GasMassMixtureOptions defaults;
+    ASSERT_EQ(defaults.nodes, 9);
+    ASSERT_EQ(defaults.covariance_nodes, 3);
+    const DispersionResult dense = mixture(33, 0), every = mixture(9, 0), five = mixture(9, 5), three = mixture(9, 3);
+    for (std::size_t a = 0; a < toy.o.altitudes_m.size(); ++a) {
+        ASSERT_TRUE(dense.ellipses[a].mixture) << dense.mixture_note;
+        ASSERT_TRUE(three.ellipses[a].mixture) << three.mixture_note;
+        const MixtureEllipse &x = *dense.ellipses[a].mixture, &e = *every.ellipses[a].mixture,
+                             &m = *three.ellipses[a].mixture, &t = *five.ellipses[a].mixture;
+        EXPECT_EQ(m.n_nodes, 9);
+        EXPECT_EQ(m.n_covariance_nodes, 3);
+        EXPECT_EQ(t.n_covariance_nodes, 5);
+        EXPECT_EQ(e.n_covariance_nodes, 9);
+        EXPECT_NEAR(m.mean_east_m, e.mean_east_m, 1e-4 * x.sigma_east_m());
+        EXPECT_NEAR(m.mean_north_m, e.mean_north_m, 1e-4 * x.sigma_east_m());
+        for (const auto& [name, y] : {std::pair{"3 of 9", &m}, std::pair{"5 of 9", &t}, std::pair{"9 of 9", &e}}) {
+            std::printf(
+                "%5.0f m, LinCov on %s nodes: k %.5f (dense %.5f), sigma_E %.1f (%.1f) N %.1f (%.1f) m, "
+                "LinCov ellipse holds %.5f (%.5f)\n",
+                toy.o.altitudes_m[a], name, y->ellipse.k, x.ellipse.k, y->sigma_east_m(), x.sigma_east_m(),
+                y->sigma_north_m(), x.sigma_north_m(), y->lincov_ellipse_probability, x.lincov_ellipse_probability);
+        }
+        EXPECT_NEAR(m.ellipse.k, x.ellipse.k, 1e-3 * x.ellipse.k);
+        EXPECT_NEAR(m.sigma_east_m(), x.sigma_east_m(), 1e-3 * x.sigma_east_m());
+        EXPECT_NEAR(m.sigma_north_m(), x.sigma_north_m(), 1e-3 * x.sigma_north_m());
+        EXPECT_NEAR(m.lincov_ellipse_probability, x.lincov_ellipse_probability, 1e-3);
     }
 }
