@@ -18,7 +18,8 @@
 // the same shape, 8 by default, distinct dates): the whole `bdisp ingest` (process start, hashes,
 // decode, catalog) on 1 and 2 threads, against the full decode loop, ecCodes element access,
 // `grib_get -l` (ecCodes' nearest points) and `cdo remapbil` to the site (Debian's cdo; skipped
-// when it is not installed) over the same files, and the peak RSS of each process (wait4).
+// when it is not installed) over the same files, and the peak RSS of each process (wait4); each
+// by wall time and by CPU time (user + system, with the children's: bdisp's decode workers).
 
 #include "bench/grib_floor.hpp"
 #include "ingest/grib_decoder.hpp"
@@ -33,6 +34,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <ctime>
 #include <filesystem>
 #include <functional>
 #include <string>
@@ -58,7 +60,15 @@ void run_or_die(const std::string& cmd) {
 struct Timed {
     double seconds = 0.0;
     double peak_rss_mib = 0.0;
+    double cpu_seconds = 0.0;  ///< user + system of the process and of its children (wait4)
 };
+
+// CPU seconds (user + system) of this process so far.
+double cpu_now() {
+    timespec t{};
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+    return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
 
 Timed run_timed(const std::string& cmd) {
     const auto t0 = std::chrono::steady_clock::now();
@@ -73,7 +83,9 @@ Timed run_timed(const std::string& cmd) {
         std::fprintf(stderr, "bench_ingest: failed: %s\n", cmd.c_str());
         std::exit(1);
     }
-    return {seconds_since(t0), static_cast<double>(usage.ru_maxrss) / 1024.0};
+    auto sec = [](const timeval& t) { return static_cast<double>(t.tv_sec) + 1e-6 * static_cast<double>(t.tv_usec); };
+    return {seconds_since(t0), static_cast<double>(usage.ru_maxrss) / 1024.0,
+            sec(usage.ru_utime) + sec(usage.ru_stime)};
 }
 
 // Appends (not "'" + s: g++ 12 at -O3 raises a false -Wrestrict on a literal + a temporary string).
@@ -207,22 +219,27 @@ void end_to_end(const fs::path& dir, int edition, long ni, long nj, long n_messa
     }
     long n = 0;
     (void)bdisp::bench::floor_loop(files, n);  // warm the page cache
-    double t_full = 1e300, t_elem = 1e300;
+    double t_full = 1e300, t_elem = 1e300, c_full = 1e300, c_elem = 1e300;
     for (int rep = 0; rep < 2; ++rep) {
+        double c0 = cpu_now();
         t_full = std::min(t_full, bdisp::bench::floor_loop(files, n));
+        c_full = std::min(c_full, cpu_now() - c0);
+        c0 = cpu_now();
         const auto t0 = std::chrono::steady_clock::now();
         (void)element_loop(files, idx);
         t_elem = std::min(t_elem, seconds_since(t0));
+        c_elem = std::min(c_elem, cpu_now() - c0);
     }
     const fs::path db = dir / "e2e.sqlite";
     auto ingest = [&](int threads) {
-        Timed best{1e300, 0.0};
+        Timed best{1e300, 0.0, 1e300};
         for (int rep = 0; rep < 2; ++rep) {
             for (const char* suffix : {"", "-wal", "-shm"}) fs::remove(db.string() + suffix);
             const Timed t = run_timed("'" BDISP_BINARY "' ingest --no-progress --db " + quoted(db) +
                                       " --site bench --lat-deg 45 --lon-deg 9 --threads " + std::to_string(threads) +
                                       " " + quoted(folder) + " 2>/dev/null");
-            if (t.seconds < best.seconds) best.seconds = t.seconds;
+            best.seconds = std::min(best.seconds, t.seconds);
+            best.cpu_seconds = std::min(best.cpu_seconds, t.cpu_seconds);
             best.peak_rss_mib = std::max(best.peak_rss_mib, t.peak_rss_mib);
         }
         return best;
@@ -237,25 +254,29 @@ void end_to_end(const fs::path& dir, int edition, long ni, long nj, long n_messa
         cdo = run_timed(loop + " >/dev/null");
     }
     const double rate = static_cast<double>(n);
-    auto row = [&](const char* what, double seconds, double rss) {
-        std::printf("  %-34s %9.0f  %6.2fx", what, rate / seconds, t_full / seconds);
+    // Wall and CPU (user + system, the processes' own and their children's) against the full
+    // decode's of this run: on a shared machine the CPU figure is the one to trust.
+    auto row = [&](const char* what, double seconds, double cpu, double rss) {
+        std::printf("  %-34s %9.0f  %7.2fx | %9.0f  %7.2fx  %7.2fx", what, rate / seconds, t_full / seconds, rate / cpu,
+                    c_full / cpu, c_elem / cpu);
         if (rss > 0) std::printf("  %6.0f MiB", rss);
         std::printf("\n");
     };
     std::printf(
-        "GRIB%d simple, end to end: %ld files, %ld messages, %.0f MB; messages/s, x the full decode, peak RSS\n",
+        "GRIB%d simple, end to end: %ld files, %ld messages, %.0f MB; messages/s and x the full decode by wall "
+        "| by CPU, x the full decode and x element access, peak RSS\n",
         edition, n_files, n, [&] {
             double b = 0;
             for (const auto& f : files) b += static_cast<double>(fs::file_size(f));
             return b / 1e6;
         }());
-    row("full decode loop (1 thread)", t_full, 0);
-    row("element access, 4 points", t_elem, 0);
-    row("bdisp ingest --threads 1", i1.seconds, i1.peak_rss_mib);
-    row("bdisp ingest --threads 2", i2.seconds, i2.peak_rss_mib);
-    row("grib_get -l 45,9,4", grib_get.seconds, grib_get.peak_rss_mib);
+    row("full decode loop (1 thread)", t_full, c_full, 0);
+    row("element access, 4 points", t_elem, c_elem, 0);
+    row("bdisp ingest --threads 1", i1.seconds, i1.cpu_seconds, i1.peak_rss_mib);
+    row("bdisp ingest --threads 2", i2.seconds, i2.cpu_seconds, i2.peak_rss_mib);
+    row("grib_get -l 45,9,4", grib_get.seconds, grib_get.cpu_seconds, grib_get.peak_rss_mib);
     if (have_cdo)
-        row("cdo remapbil to the site (per file)", cdo.seconds, cdo.peak_rss_mib);
+        row("cdo remapbil to the site (per file)", cdo.seconds, cdo.cpu_seconds, cdo.peak_rss_mib);
     else
         std::printf("  cdo: not installed (./run bench installs it)\n");
     if (!std::getenv("BDISP_BENCH_KEEP")) fs::remove_all(folder);

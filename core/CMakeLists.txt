@@ -4,6 +4,7 @@ add_library(bdisp_core
   datetime.cpp
   antimeridian.cpp
   exponential_process.cpp
+  xxh64.cpp
 )
 add_library(bdisp::core ALIAS bdisp_core)
 bdisp_folder_headers(bdisp_core core)

@@ -62,6 +62,9 @@ struct DecodedFile {
     /// message 3, t at 1 Pa, is not stored: its bitmap marks every grid point around the site
     /// missing"); kept in the sources row (schema v4).
     std::vector<std::string> notes;
+    /// file_content_hash() of the file when the decoder read every byte of it anyway (it is then
+    /// free), else empty: the ingest stores it, or hashes nothing (docs/catalog.md, "Unchanged files").
+    std::string content_hash;
 };
 
 /// The assembler's answer for one key: a complete profile, or what is missing.

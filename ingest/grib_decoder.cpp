@@ -307,6 +307,8 @@ SitesDecodeResult SiteDecoder::decode(GribFile& file, const std::function<void(l
         }
         if (on_message) on_message(msg->index + 1);
     }
+    const std::string hash = file.content_hash();  // the file is read to its end now
+    for (auto& out : all.sites) out.content_hash = hash;
     return all;
 }
 

@@ -46,6 +46,9 @@ struct FileDecodeResult {
     /// at 1 Pa, is not stored: its bitmap marks every grid point around the site missing (0 of
     /// the field's 2664 points have a value)".
     std::vector<std::string> notes;
+    /// XXH64 of the file's bytes (db::file_content_hash's) when the decode read every one of them
+    /// (GribFile::content_hash: no message read headers only); empty otherwise.
+    std::string content_hash;
 };
 
 /// The sentence for a file none of whose messages is a field bdisp uses, naming what it found

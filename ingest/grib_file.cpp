@@ -1,6 +1,7 @@
 #include "ingest/grib_file.hpp"
 
 #include "core/files.hpp"
+#include "core/xxh64.hpp"
 #include "ingest/eccodes_log.hpp"
 #include "ingest/grib_scan.hpp"
 
@@ -11,10 +12,60 @@
 #include <cerrno>
 #include <cstring>
 #include <fstream>
+#include <span>
 
+#include <fcntl.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 namespace bdisp::ingest {
+
+// The reader under a GribFile's FILE* (fopencookie): reads with pread at its own position and
+// hashes the bytes it reads that extend the run of bytes read from the start of the file, so that
+// a file read whole, by whatever steps and re-reads, has its content hash without a second read.
+struct GribFile::HashingReader {
+    int fd = -1;
+    off64_t pos = 0;
+    std::uint64_t hashed_to = 0;  // bytes [0, hashed_to) were read and hashed, in order
+    Xxh64 hash;
+
+    static ssize_t read(void* cookie, char* buf, size_t n) {
+        auto* r = static_cast<HashingReader*>(cookie);
+        const ssize_t got = ::pread(r->fd, buf, n, r->pos);
+        if (got <= 0) return got;
+        const auto from = static_cast<std::uint64_t>(r->pos), to = from + static_cast<std::uint64_t>(got);
+        if (from <= r->hashed_to && r->hashed_to < to) {
+            r->hash.update(std::as_bytes(std::span<const char>(buf + (r->hashed_to - from), to - r->hashed_to)));
+            r->hashed_to = to;
+        }
+        r->pos += got;
+        return got;
+    }
+    static int seek(void* cookie, off64_t* offset, int whence) {
+        auto* r = static_cast<HashingReader*>(cookie);
+        off64_t base = 0;
+        if (whence == SEEK_CUR) {
+            base = r->pos;
+        } else if (whence == SEEK_END) {
+            struct stat st {};
+            if (::fstat(r->fd, &st) != 0) return -1;
+            base = st.st_size;
+        }
+        if (*offset < -base) {
+            errno = EINVAL;
+            return -1;
+        }
+        r->pos = base + *offset;
+        *offset = r->pos;
+        return 0;
+    }
+    static int close(void* cookie) {
+        auto* r = static_cast<HashingReader*>(cookie);
+        const int rc = ::close(r->fd);
+        delete r;
+        return rc;
+    }
+};
 
 GribFile::GribFile(const std::filesystem::path& path, bool headers_only)
     : m_path(path.string()), m_headers_only(headers_only) {
@@ -23,8 +74,25 @@ GribFile::GribFile(const std::filesystem::path& path, bool headers_only)
     std::error_code ec;
     if (std::filesystem::is_directory(path, ec))
         throw DataError("cannot read GRIB file " + m_path + ": it is a directory");
-    m_file.reset(std::fopen(m_path.c_str(), "rb"));
-    if (!m_file) throw DataError("cannot open GRIB file " + m_path + ": " + std::strerror(errno));
+    const int fd = ::open(m_path.c_str(), O_RDONLY | O_CLOEXEC);
+    if (fd < 0) throw DataError("cannot open GRIB file " + m_path + ": " + std::strerror(errno));
+    struct stat st {};
+    if (::fstat(fd, &st) == 0 && S_ISREG(st.st_mode)) m_file_size = static_cast<std::uint64_t>(st.st_size);
+    auto reader = std::make_unique<HashingReader>();
+    reader->fd = fd;
+    const cookie_io_functions_t io{HashingReader::read, nullptr, HashingReader::seek, HashingReader::close};
+    m_file.reset(::fopencookie(reader.get(), "rb", io));
+    if (!m_file) {
+        const int err = errno;
+        ::close(fd);
+        throw DataError("cannot open GRIB file " + m_path + ": " + std::strerror(err));
+    }
+    m_reader = reader.release();  // m_file's close deletes it
+}
+
+std::string GribFile::content_hash() const {
+    if (!m_reader || !m_file_size || m_reader->hashed_to != *m_file_size) return {};
+    return fmt::format("{:016x}", m_reader->hash.digest());
 }
 
 GribFile::GribFile(const unsigned char* data, std::size_t size, std::string name, bool headers_only)
@@ -41,7 +109,7 @@ void GribFile::read_next_message() {
     const long index = m_count + 1;
     RawMessage raw;
     try {
-        raw = read_raw_message(m_file.get(), max_gap_bytes, m_headers_only, m_size);
+        raw = read_raw_message(m_file.get(), max_gap_bytes, m_headers_only, m_size ? m_size : m_file_size);
     } catch (const DataError& e) {
         const std::string what = e.what();
         throw GribError(fmt::format("{}, message {}: {}", m_path, index, what), 0, m_path, index, {});
@@ -60,7 +128,7 @@ void GribFile::read_next_message() {
                         0, m_path, index, {});
     }
     try {
-        std::vector<GribFieldBytes> fields = check_raw_message(raw, m_file.get(), m_size);
+        std::vector<GribFieldBytes> fields = check_raw_message(raw, m_file.get(), m_size ? m_size : m_file_size);
         m_pending_offset = raw.offset;
         m_pending_headers_only = raw.headers_only;
         for (auto& f : fields) m_pending.push_back(std::move(f));
@@ -142,7 +210,7 @@ bool GribFile::simple_values(const GribMessage& msg, const int* index, std::size
             if (msg.offset + at + n_bytes > *m_size) return false;
             std::memcpy(buf, m_data + msg.offset + at, n_bytes);
         } else {
-            const ssize_t got = ::pread(::fileno(m_file.get()), buf, n_bytes, static_cast<off_t>(msg.offset + at));
+            const ssize_t got = ::pread(m_reader->fd, buf, n_bytes, static_cast<off_t>(msg.offset + at));
             if (got != static_cast<ssize_t>(n_bytes))
                 throw DataError(fmt::format("{}, message {}: cannot read its value {} at byte {}{}", m_path, msg.index,
                                             index[k], msg.offset + at + 1,

@@ -89,6 +89,13 @@ public:
     /// Throws DataError naming the file and message when the file cannot be read there.
     bool simple_values(const GribMessage& msg, const int* index, std::size_t n, double* out) const;
 
+    /// XXH64 of the file's bytes (16 lower-case hex digits, db::file_content_hash's) when the
+    /// reading so far has read every byte of the file, in any steps (stdio's, re-reads after a
+    /// seek back): after next() returned nullopt on a file whose messages were all read whole.
+    /// Empty when some bytes were never read (a message read headers_only: its packed values
+    /// were skipped), for a file that is not a regular file, and for a GribFile in memory.
+    std::string content_hash() const;
+
     /// Number of messages returned so far.
     long messages_read() const noexcept { return m_count; }
     const std::string& path() const noexcept { return m_path; }
@@ -100,7 +107,10 @@ private:
     std::string m_path;
     void read_next_message();
 
+    struct HashingReader;
     std::unique_ptr<std::FILE, FileClose> m_file;
+    HashingReader* m_reader = nullptr;         ///< m_file's reader (owned by m_file): what it read
+    std::optional<std::uint64_t> m_file_size;  ///< a regular file's size
     long m_count = 0;
     bool m_headers_only = false;
     const unsigned char* m_data = nullptr;  ///< the bytes of a GribFile in memory

@@ -108,6 +108,7 @@ void put_result(wire::Writer& o, const FileDecodeResult& r) {
     o.raw<std::uint64_t>(r.notes.size());
     for (const auto& n : r.notes) o.str(n);
     wire::put_field_values(o, r.values);
+    o.str(r.content_hash);
 }
 
 FileDecodeResult get_result(wire::Reader& in) {
@@ -124,6 +125,7 @@ FileDecodeResult get_result(wire::Reader& in) {
     const auto n_notes = in.raw<std::uint64_t>();
     for (std::uint64_t i = 0; i < n_notes; ++i) r.notes.push_back(in.str());
     r.values = wire::get_field_values(in);
+    r.content_hash = in.str();
     return r;
 }
 

@@ -57,11 +57,16 @@ db::SourceFile describe_file(const std::filesystem::path& path, const std::strin
     f.mtime = static_cast<UtcSeconds>(st.st_mtime);
     f.decode_options = decode_options;
     // A device or pipe (/dev/zero) is not hashed (its reading may never end); its decoding says
-    // what it holds. The whole-file hash is left to the caller: an unchanged file needs only the
-    // quick one (docs/catalog.md, "Unchanged files").
-    if (S_ISREG(st.st_mode))
-        f.quick_hash = db::file_quick_hash(
+    // what it holds. A file the quick identity reads whole (at most 1 MiB) has its content hash
+    // from the same bytes; a larger one's is left to the caller: an unchanged file needs only the
+    // quick identity, and a new one's is the decoder's when it reads the file whole
+    // (docs/catalog.md, "Unchanged files").
+    if (S_ISREG(st.st_mode)) {
+        db::FileIdentity id = db::file_identity(
             path, f.size_bytes, static_cast<std::int64_t>(st.st_mtim.tv_sec) * 1000000000 + st.st_mtim.tv_nsec);
+        f.quick_hash = std::move(id.quick_hash);
+        f.content_hash = std::move(id.content_hash);
+    }
     return f;
 }
 
@@ -90,15 +95,29 @@ Slot make_slot(const std::filesystem::path& path, const Known& known, const Site
             return any;
         };
         bool any = skip_when([&](const KnownSource& k) { return regular && k.quick_hash == s.file.quick_hash; }, false);
-        if (any && regular) {
-            s.file.content_hash = db::file_content_hash(path);
-            any = skip_when([&](const KnownSource& k) { return k.content_hash == s.file.content_hash; }, true);
+        // A large file is hashed whole before its decode only where a source of its path has a
+        // content hash to compare with (it was read whole when it was decoded, or by an older
+        // bdisp): a large file read at the byte floor is known by its quick identity alone, and a
+        // touch decodes it again (docs/catalog.md, "Unchanged files").
+        if (any && regular && s.file.content_hash.empty()) {
+            bool comparable = false;
+            for (std::size_t k = 0; k < known.size() && !comparable; ++k) {
+                if (s.sites[k].outcome == Outcome::skipped) continue;
+                const auto it = known[k].find(s.file.path);
+                comparable = it != known[k].end() && !it->second.content_hash.empty();
+            }
+            if (comparable) s.file.content_hash = db::file_content_hash(path);
         }
+        if (any && !s.file.content_hash.empty())
+            any = skip_when([&](const KnownSource& k) { return k.content_hash == s.file.content_hash; }, true);
         if (any) {
             std::vector<SiteDecoded> d = decode(path);
             if (d.size() != known.size())
                 throw DataError(fmt::format("the decoder of {} gave {} sites' values for {}", path.string(), d.size(),
                                             known.size()));
+            // The decoder's content hash, when it read every byte (one read of the file for both).
+            for (std::size_t k = 0; k < known.size() && s.file.content_hash.empty(); ++k)
+                s.file.content_hash = d[k].decoded.content_hash;
             for (std::size_t k = 0; k < known.size(); ++k) {
                 if (s.sites[k].outcome == Outcome::skipped) continue;
                 s.sites[k].outcome = d[k].error.empty() ? Outcome::decoded : Outcome::failed;

@@ -96,15 +96,16 @@ struct IngestSummary {
 };
 
 /// Ingests `files` (absolute paths; sorted and de-duplicated here) for `sites` (at least one). A
-/// file whose content hash and decode options match an ok source of every site is skipped without
+/// file whose quick identity, or else content hash (where both exist: docs/catalog.md,
+/// "Unchanged files"), and decode options match an ok source of every site is skipped without
 /// decoding; a site whose source matches is skipped for that file. A file that fails for a site
-/// (decoder error, values disagreeing with the catalog, assembler error) is recorded for that site
-/// with record_failed() and reported through `on_file_error`; the others go on. DbError from
-/// SQLite stops the run (after the worker threads have stopped) and is rethrown. With
-/// options.peers of more than one process this is rank 0's part (the others run serve_decodes):
-/// the files of other ranks (owner_rank) are received from them instead of decoded here.
-/// `assemble` is called on the decoding threads too (each file's keys alone), so it must be
-/// thread-safe.
+/// (decoder error, values disagreeing with the catalog, assembler error) is recorded for that
+/// site with record_failed() and reported through `on_file_error`; the others go on. DbError
+/// from SQLite stops the run (after the worker threads have stopped) and is rethrown. With
+/// options.peers of more than one process this is rank 0's part (the others run
+/// serve_decodes): the files of other ranks (owner_rank) are received from them instead of
+/// decoded here. `assemble` is called on the decoding threads too (each file's keys alone), so
+/// it must be thread-safe.
 IngestSummary ingest_sites(db::Catalog& catalog, const std::vector<db::Site>& sites,
                            std::vector<std::filesystem::path> files, const SitesFileDecoder& decode,
                            const db::ProfileAssembler& assemble, const IngestOptions& options,

@@ -280,6 +280,7 @@ private:
         d.values = std::move(r.values);
         d.n_messages = r.n_messages;
         d.n_skipped = r.n_skipped;
+        d.content_hash = std::move(r.content_hash);
         return d;
     }
 

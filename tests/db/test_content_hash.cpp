@@ -53,3 +53,20 @@ TEST(Xxh64, FileHashIsSixteenHexDigitsOfTheContent) {
     EXPECT_EQ(bdisp::db::file_content_hash(dir / "f.bin"), "02eabcb0bce4891a");
     EXPECT_THROW(bdisp::db::file_content_hash(dir / "absent.bin"), bdisp::DataError);
 }
+
+// A file the quick identity reads whole (at most 1 MiB) has its content hash from those bytes, the
+// reference digest of its content; a larger one has none (a decoder that reads it whole gives it,
+// docs/catalog.md "Unchanged files"). The quick identity is file_quick_hash's either way.
+TEST(Xxh64, TheIdentityOfAFileReadWholeCarriesItsContentHash) {
+    bdisp::test::TempDir dir;
+    std::ofstream(dir / "small.bin", std::ios::binary) << pattern_10496();
+    const auto small = bdisp::db::file_identity(dir / "small.bin", 10496, 123);
+    EXPECT_EQ(small.content_hash, "02eabcb0bce4891a");
+    EXPECT_EQ(small.quick_hash, bdisp::db::file_quick_hash(dir / "small.bin", 10496, 123));
+    const std::int64_t big_size = bdisp::db::quick_hash_whole_bytes + 1;
+    std::ofstream(dir / "big.bin", std::ios::binary) << std::string(static_cast<std::size_t>(big_size), 'x');
+    const auto big = bdisp::db::file_identity(dir / "big.bin", big_size, 123);
+    EXPECT_EQ(big.content_hash, "");
+    EXPECT_EQ(big.quick_hash, bdisp::db::file_quick_hash(dir / "big.bin", big_size, 123));
+    EXPECT_EQ(big.quick_hash.size(), 17u);
+}

@@ -5,16 +5,20 @@
 
 #include "core/datetime.hpp"
 #include "core/error.hpp"
+#include "core/xxh64.hpp"
 #include "ingest/grib_decoder.hpp"
 #include "ingest/grib_file.hpp"
+#include "ingest/grib_writer.hpp"
 #include "tests/ingest/fixtures.hpp"
 
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -237,4 +241,59 @@ TEST(ByteFloor, ACorruptMessageReadHeadersOnlyFailsWithTheSentenceOfTheWholeRead
     const std::size_t s7 = first->bytes.size() - 5;  // section 7 starts 5 bytes before the values
     short7[s7 + 3] = static_cast<char>(static_cast<unsigned char>(short7[s7 + 3]) - 1);  // one byte shorter
     mutant("short7.grib", short7);
+}
+
+// The content hash a reading gives (GribFile::content_hash, what `bdisp ingest` stores for a file
+// the decoder reads whole): XXH64 of the file's bytes, the truth here computed from the bytes read
+// into memory independently (core's xxh64 is checked against libxxhash's digests in test_db). It
+// is given only when every byte was read: not when the packed values were skipped (headers only),
+// not before the end.
+TEST(ByteFloor, AFileReadWholeHasItsContentHashAndOneReadAtTheByteFloorHasNone) {
+    test::TempDir dir;
+    const fs::path path = dir / "global.grib2";
+    GridDefinition grid;
+    grid.north_deg = 90.0;
+    grid.west_deg = -180.0;
+    grid.south_deg = -90.0;
+    grid.east_deg = 179.0;
+    grid.step_deg = 1.0;
+    GribWriter writer(2, grid, 16);
+    std::vector<double> values(writer.latitudes_deg().size());
+    for (std::size_t i = 0; i < values.size(); ++i)
+        values[i] = 250.0 + 0.3 * writer.latitudes_deg()[i] + 0.01 * writer.longitudes_deg()[i];
+    std::string bytes = "junk before the first message";
+    for (long level : {850L, 500L, 250L}) {
+        writer.encode({"an", 1'700'000'000, 0, 130, level}, values, bytes);
+        bytes += "junk between messages";
+    }
+    std::ofstream(path, std::ios::binary) << bytes;
+    const std::string truth = fmt::format("{:016x}", xxh64(std::as_bytes(std::span<const char>(bytes))));
+
+    auto read_all = [&](bool headers_only) {
+        GribFile f(path, headers_only);
+        long n = 0, n_headers_only = 0;
+        while (auto m = f.next()) {
+            ++n;
+            n_headers_only += m->headers_only ? 1 : 0;
+            if (n == 1) {
+                EXPECT_EQ(f.content_hash(), "") << "not read to its end yet";
+            }
+        }
+        EXPECT_EQ(n, 3);
+        EXPECT_EQ(n_headers_only, headers_only ? 3 : 0);
+        return f.content_hash();
+    };
+    EXPECT_EQ(read_all(false), truth);
+    EXPECT_EQ(read_all(true), "") << "the packed values (130 KB a message) were never read";
+
+    // The decoder passes it on: the byte floor (bilinear, the default) reads the headers only; the
+    // whole reading and the nearest point (ecCodes' search reads the values) read every byte.
+    DecodeOptions floor, whole, nearest;
+    whole.headers_only = false;
+    nearest.interp = InterpMethod::nearest;
+    EXPECT_EQ(SiteDecoder(39.9, 9.7, floor).decode_file(path).content_hash, "");
+    const FileDecodeResult w = SiteDecoder(39.9, 9.7, whole).decode_file(path);
+    EXPECT_EQ(w.content_hash, truth);
+    EXPECT_EQ(w.n_used, 3);
+    EXPECT_EQ(SiteDecoder(39.9, 9.7, nearest).decode_file(path).content_hash, truth);
 }

@@ -4,6 +4,7 @@
 
 #include "core/error.hpp"
 #include "db/catalog.hpp"
+#include "db/content_hash.hpp"
 #include "pipeline/ingest_run.hpp"
 #include "tests/db/catalog_test_data.hpp"
 #include "tests/db/temp_dir.hpp"
@@ -211,9 +212,11 @@ TEST(IngestFiles, RanksThatDecodeSharesGiveTheContentOfOneProcess) {
 }
 
 // A re-run knows an unchanged file by its quick identity (size, mtime in ns, 192 KiB of its
-// bytes): it does not read it whole. So a change of a byte outside the sample that keeps the size
-// and restores the mtime escapes (docs/catalog.md, "Unchanged files"), a change with a new mtime
-// does not, and a new mtime over the same bytes is skipped after hashing the whole file.
+// bytes): it does not read it whole. A large file the decoder reads at the byte floor (a few bytes
+// of it: the decoder gives no content hash) is never hashed whole: its row has no content hash, a
+// change of a byte outside the sample that keeps the size and restores the mtime escapes
+// (docs/catalog.md, "Unchanged files"), a change with a new mtime does not, and a new mtime over
+// the same bytes (a touch) decodes it again, replacing its values with the same ones.
 TEST(IngestFiles, AnUnchangedFileIsKnownWithoutReadingItWhole) {
     TempDir dir;
     const auto path = dir / "big.grib";
@@ -235,6 +238,7 @@ TEST(IngestFiles, AnUnchangedFileIsKnownWithoutReadingItWhole) {
     const auto first = cat.sources(site.id).at(path.string()).file;
     EXPECT_EQ(first.quick_hash.size(), 17u);
     EXPECT_EQ(first.quick_hash[0], 'q');
+    EXPECT_EQ(first.content_hash, "") << "not hashed whole: the decoder read a few bytes of it";
     EXPECT_EQ(run().n_skipped, 1);
 
     struct stat st {};
@@ -261,20 +265,63 @@ TEST(IngestFiles, AnUnchangedFileIsKnownWithoutReadingItWhole) {
     EXPECT_EQ(again.n_ok, 1);
     EXPECT_EQ(again.n_replaced, 1);
     EXPECT_EQ(n_decodes, 2);
-    EXPECT_NE(cat.sources(site.id).at(path.string()).file.content_hash, first.content_hash);
-    // The same bytes under a new mtime: the whole file is hashed, and it is the same.
+    EXPECT_NE(cat.sources(site.id).at(path.string()).file.quick_hash, first.quick_hash);
+    // The same bytes under a new mtime (a touch): decoded again, the same values replacing themselves.
+    ::stat(path.c_str(), &st);
     timespec later[2] = {st.st_atim, st.st_mtim};
     later[1].tv_sec += 100;
     ASSERT_EQ(::utimensat(AT_FDCWD, path.c_str(), later, 0), 0);
-    EXPECT_EQ(run().n_skipped, 1);
-    EXPECT_EQ(n_decodes, 2);
-    // ... and its new quick identity stored: the next run knows it without reading it whole, so a
-    // change outside the sample under the restored mtime escapes again.
+    const std::string before = dump(cat);
+    const auto touched = run();
+    EXPECT_EQ(touched.n_ok, 1);
+    EXPECT_EQ(touched.n_replaced, 1);
+    EXPECT_EQ(n_decodes, 3);
+    EXPECT_EQ(dump(cat), before) << "the same values, profiles and source row (but its mtime and identity)";
     const auto refreshed = cat.sources(site.id).at(path.string()).file;
     EXPECT_EQ(refreshed.mtime, later[1].tv_sec);
-    EXPECT_NE(refreshed.quick_hash, first.quick_hash);
-    st.st_mtim = later[1];
-    write_byte(unsampled, 'w', true);
+    EXPECT_EQ(refreshed.content_hash, "");
+    // ... and the next run knows it by its new quick identity.
     EXPECT_EQ(run().n_skipped, 1);
-    EXPECT_EQ(n_decodes, 2);
+    EXPECT_EQ(n_decodes, 3);
+}
+
+// Where the file is read whole anyway, the content hash is kept at no further read: a file of at
+// most 1 MiB from the bytes its quick identity read, a larger one from the decoder that read all
+// of it (DecodedFile::content_hash, GribFile's). Such a file under a new mtime with the same bytes
+// is hashed, known and not decoded again; the truth is file_content_hash (libxxhash's digests,
+// test_db).
+TEST(IngestFiles, AFileReadWholeKeepsItsContentHashAndATouchIsNotDecodedAgain) {
+    TempDir dir;
+    const auto small = dir / "small.grib";
+    const auto big = dir / "big.grib";
+    std::ofstream(small, std::ios::binary) << "a small file";
+    std::ofstream(big, std::ios::binary) << std::string(std::size_t{3} << 20, 'c');
+    Catalog cat(dir / "cat.sqlite", OpenMode::create);
+    const Site site = cat.ensure_site("arbatax", 39.9, 9.7);
+    std::map<std::string, long> n_decodes;
+    const FileDecoder decode = [&](const std::filesystem::path& p) {
+        ++n_decodes[p.filename().string()];
+        DecodedFile d = decoded(values_for(an_key(p == small ? t0 : t0 + 21600), {"t", "u", "v", "z"}));
+        if (p == big) d.content_hash = file_content_hash(p);  // a decoder that read every byte
+        return d;
+    };
+    auto run = [&] {
+        return ingest_files(cat, site, {small, big}, decode, test_assembler, {2, "interp=test"}, std::nullopt, nullptr,
+                            nullptr);
+    };
+    EXPECT_EQ(run().n_ok, 2);
+    EXPECT_EQ(cat.sources(site.id).at(small.string()).file.content_hash, file_content_hash(small));
+    EXPECT_EQ(cat.sources(site.id).at(big.string()).file.content_hash, file_content_hash(big));
+    for (const auto& p : {small, big}) {
+        struct stat st {};
+        ASSERT_EQ(::stat(p.c_str(), &st), 0);
+        timespec later[2] = {st.st_atim, st.st_mtim};
+        later[1].tv_sec += 100;
+        ASSERT_EQ(::utimensat(AT_FDCWD, p.c_str(), later, 0), 0);
+    }
+    const IngestSummary touched = run();
+    EXPECT_EQ(touched.n_skipped, 2);
+    EXPECT_EQ(n_decodes["small.grib"], 1);
+    EXPECT_EQ(n_decodes["big.grib"], 1);
+    EXPECT_EQ(run().n_skipped, 2);  // known quickly again: the new identities were stored
 }
