@@ -332,7 +332,9 @@ std::string utc_field(const nlohmann::json& launch, const std::string& name) {
 // Monte Carlo ascents (bdisp montecarlo --target on the same run, launch and models' lead) inside the
 // target within 3 binomial standard errors. Each target is a square of half-side 1.5 sigma_max, its
 // centre 1 sigma_max east of the launch's drop point (P about 0.6: a test of the centre and of the
-// spread, not only of the tails).
+// spread, not only of the tails). Each launch has its own seed (11, 12, 13): with one seed the three
+// samples are the same standard normals (a run's draws depend on the seed and the run index only), and
+// their offsets from P move together (correlation 0.75-0.93 over nine seeds, docs/planning.md).
 TEST(CliWindowAcceptance, ThreeLaunchesAgreeWithTheMonteCarloWithinThreeBinomialSE) {
     const auto dir = temp_dir("cli-window-accept");
     const auto w = run_bdisp(three_launch_window(dir / "w", "--no-plots"));
@@ -359,12 +361,13 @@ TEST(CliWindowAcceptance, ThreeLaunchesAgreeWithTheMonteCarloWithinThreeBinomial
         ASSERT_EQ(utc_field(lw, "launch"), launch);
         const double p = lw["p_target"];
         const fs::path mout = dir / ("mc" + std::to_string(i));
-        const auto mc = run_bdisp("montecarlo --forecast '" + (archive() / "fc").string() + "' --balloon '" + src +
-                                  "/samples/balloon-dtft1.json' --models '" + (archive() / "truth.json").string() +
-                                  "' --base " + base + " --launch " + launch + " --lead-h " +
-                                  std::to_string(l["models_lead_h"].get<double>()) + " --runs " + std::to_string(runs) +
-                                  " --seed 11 --threads 2 --altitudes-m 25000 --no-plots --target '" + target.string() +
-                                  "' --out '" + mout.string() + "'");
+        const auto mc =
+            run_bdisp("montecarlo --forecast '" + (archive() / "fc").string() + "' --balloon '" + src +
+                      "/samples/balloon-dtft1.json' --models '" + (archive() / "truth.json").string() + "' --base " +
+                      base + " --launch " + launch + " --lead-h " + std::to_string(l["models_lead_h"].get<double>()) +
+                      " --runs " + std::to_string(runs) + " --seed " + std::to_string(11 + i) +
+                      " --threads 2 --altitudes-m 25000 --no-plots --target '" + target.string() + "' --out '" +
+                      mout.string() + "'");
         ASSERT_EQ(mc.exit_code, 0) << mc.err;
         const auto row = nlohmann::json::parse(slurp(mout / "coverage.json"))["rows"][0];
         const double frac = row["target_inside_frac"];
