@@ -46,28 +46,6 @@ inline std::filesystem::path temp_dir(const std::string& name) {
     return p;
 }
 
-/// Runs `bdisp ARGS` (ARGS is shell text) with stdin closed. `prefix` is shell text put before
-/// the command ("ulimit -f 64; ", "setpriv --reuid=65534 ").
-inline CliResult run_bdisp(const std::string& args, const std::string& prefix = {}) {
-    const auto err_path = temp_dir("stderr") / "err.txt";
-    const std::string cmd =
-        "{ " + prefix + "'" + BDISP_BINARY + "' " + args + "; } 2>'" + err_path.string() + "' </dev/null";
-    CliResult r;
-    FILE* pipe = ::popen(cmd.c_str(), "r");
-    if (!pipe) return r;
-    std::array<char, 4096> buf{};
-    std::size_t n = 0;
-    while ((n = std::fread(buf.data(), 1, buf.size(), pipe)) > 0) r.out.append(buf.data(), n);
-    const int status = ::pclose(pipe);
-    r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    std::ifstream in(err_path);
-    std::stringstream ss;
-    ss << in.rdbuf();
-    r.err = ss.str();
-    std::filesystem::remove_all(err_path.parent_path());
-    return r;
-}
-
 /// Runs shell text `cmd` (another tool: sqlite3, grib_get) with stdin closed: its stdout and exit status.
 inline CliResult run_shell(const std::string& cmd) {
     CliResult r;
@@ -78,6 +56,19 @@ inline CliResult run_shell(const std::string& cmd) {
     while ((n = std::fread(buf.data(), 1, buf.size(), pipe)) > 0) r.out.append(buf.data(), n);
     const int status = ::pclose(pipe);
     r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    return r;
+}
+
+/// Runs `bdisp ARGS` (ARGS is shell text) with stdin closed. `prefix` is shell text put before
+/// the command ("ulimit -f 64; ", "setpriv --reuid=65534 ").
+inline CliResult run_bdisp(const std::string& args, const std::string& prefix = {}) {
+    const auto err_path = temp_dir("stderr") / "err.txt";
+    CliResult r = run_shell("{ " + prefix + "'" + BDISP_BINARY + "' " + args + "; } 2>'" + err_path.string() + "'");
+    std::ifstream in(err_path);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    r.err = ss.str();
+    std::filesystem::remove_all(err_path.parent_path());
     return r;
 }
 
