@@ -438,13 +438,16 @@ TEST(CliReport, SigmaChartDrawsSigmaCsvOnItsAxes) {
     // The top tick is at least the highest altitude, the right-most at least the largest sigma.
     EXPECT_GE(yt.back().second, rows.back()[0]);
     for (int k = 0; k < 2; ++k) {
-        std::smatch m;
         const std::string series = k == 0 ? "sigma_east" : "sigma_north";
-        ASSERT_TRUE(
-            std::regex_search(page, m, std::regex("<polyline data-series=\"" + series + "\"[^>]* points=\"([^\"]*)\"")))
-            << series;
+        // Found by hand, not by std::regex: libstdc++'s matcher recurses once per character, and
+        // the points attribute (thousands of characters) overflows the stack under AddressSanitizer.
+        const auto element = page.find("<polyline data-series=\"" + series + "\"");
+        ASSERT_NE(element, std::string::npos) << series;
+        const auto attribute = page.find(" points=\"", element), end_of_element = page.find('>', element);
+        ASSERT_LT(attribute, end_of_element) << series;
+        const auto begin = attribute + std::string_view(" points=\"").size();
         std::vector<std::pair<double, double>> pts;
-        std::stringstream ss(m[1].str());
+        std::stringstream ss(page.substr(begin, page.find('"', begin) - begin));
         for (std::string xy; ss >> xy;) {
             const auto comma = xy.find(',');
             pts.emplace_back(std::stod(xy.substr(0, comma)), std::stod(xy.substr(comma + 1)));
