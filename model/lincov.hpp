@@ -206,9 +206,10 @@ SigmaBand lincov_sigma_band(const LinCovPlan& plan, const PropagationModels& mod
 struct GasMassMixtureOptions {
     int nodes = 9;  ///< the re-flown balloons (model::gas_mass_flight_nodes); 0: no mixture
     /// Of them, those that propagate LinCov of the atmospheric errors (nested among them, gas_mass_covariance_count;
-    /// 0: every node); the others fly the plain ascent for their offset and take the covariance interpolated
-    /// between these (docs/dispersion.md, "Covariances from fewer nodes").
-    int covariance_nodes = 3;
+    /// 0, the default: every node); with fewer (3 or 5) the others fly the plain ascent for their offset and take
+    /// the covariance interpolated between these, at the error docs/dispersion.md "Covariances from fewer nodes"
+    /// measures.
+    int covariance_nodes = 0;
 };
 
 /// lincov_dispersion with the ellipses and, beside each LinCov ellipse, the gas-mass mixture's

@@ -103,9 +103,6 @@ void add_gas_mass_nodes_option(CLI::App& app, int& nodes, int& covariance_nodes)
                    "gas-mass error taken exactly (interpolated between them; at least 3 are flown; 0: none)")
         ->check(number_range(0, 64))
         ->capture_default_str();
-    // The command line's default is every node with LinCov: with 3 (the library's default) the night Monte
-    // Carlo acceptance's LinCov ellipse probability moved by up to 1e-3, over its 3e-4 tolerance.
-    covariance_nodes = 0;
     app.add_option("--gas-mass-covariance-nodes", covariance_nodes,
                    "of the --gas-mass-nodes, those that propagate LinCov of the atmospheric errors (nested among them, "
                    "e.g. 3, 5 or 9 of 9 or 17, else the largest count below that is; the others fly the plain ascent "

@@ -341,11 +341,11 @@ TEST(GasMassMixture, CovarianceNodesAreNestedAmongTheFlownOnes) {
 }
 
 TEST(GasMassMixture, FewerCovarianceNodesStayWithinTheirBoundOfTheDenseReference) {
-    // The night ascent of ConvergesInTheNodeCountOnANightAscent. The default (9 flown nodes, LinCov on 3 of
-    // them, the others' covariance interpolated) against every node with LinCov: the same offsets (the plain
-    // ascents are the LinCov plans' nominal ascents), so the same mixture mean up to the fine grid (its
-    // spacing follows the covariance); and against the dense reference, 33 nodes all with LinCov, within the
-    // bounds docs/dispersion.md states.
+    // The night ascent of ConvergesInTheNodeCountOnANightAscent. The option of fewer covariance nodes (9 flown
+    // nodes, LinCov on 3 of them, the others' covariance interpolated) against the default, every node with
+    // LinCov: the same offsets (the plain ascents are the LinCov plans' nominal ascents), so the same mixture
+    // mean up to the fine grid (its spacing follows the covariance); and against the dense reference, 33 nodes
+    // all with LinCov, within the bounds docs/dispersion.md states.
     const NightToy toy;
     const auto mixture = [&](int nodes, int covariance_nodes) {
         DispersionResult r = toy.lin;
@@ -355,7 +355,7 @@ TEST(GasMassMixture, FewerCovarianceNodesStayWithinTheirBoundOfTheDenseReference
     };
     const GasMassMixtureOptions defaults;
     ASSERT_EQ(defaults.nodes, 9);
-    ASSERT_EQ(defaults.covariance_nodes, 3);
+    ASSERT_EQ(defaults.covariance_nodes, 0);  // every node with LinCov
     const DispersionResult dense = mixture(33, 0), every = mixture(9, 0), five = mixture(9, 5), three = mixture(9, 3);
     for (std::size_t a = 0; a < toy.o.altitudes_m.size(); ++a) {
         ASSERT_TRUE(dense.ellipses[a].mixture) << dense.mixture_note;
@@ -381,5 +381,11 @@ TEST(GasMassMixture, FewerCovarianceNodesStayWithinTheirBoundOfTheDenseReference
         EXPECT_NEAR(m.sigma_east_m(), x.sigma_east_m(), 5e-3 * x.sigma_east_m());
         EXPECT_NEAR(m.sigma_north_m(), x.sigma_north_m(), 5e-3 * x.sigma_north_m());
         EXPECT_NEAR(m.lincov_ellipse_probability, x.lincov_ellipse_probability, 1e-3);
+        // The default (every node with LinCov) is closer: measured k 1.4-3.3e-5, sigma_E 1.1-1.2e-4, sigma_N
+        // 4-6e-5 relative, P 1e-5.
+        EXPECT_NEAR(e.ellipse.k, x.ellipse.k, 1e-4 * x.ellipse.k);
+        EXPECT_NEAR(e.sigma_east_m(), x.sigma_east_m(), 3e-4 * x.sigma_east_m());
+        EXPECT_NEAR(e.sigma_north_m(), x.sigma_north_m(), 3e-4 * x.sigma_north_m());
+        EXPECT_NEAR(e.lincov_ellipse_probability, x.lincov_ellipse_probability, 1e-4);
     }
 }
