@@ -27,6 +27,14 @@ SiteProfile column(UtcSeconds base, double step_h, ProfileKind kind) {
     return p;
 }
 
+// 200 bootstrap replicates in blocks of a week: what the tests' intervals are drawn with.
+StatsOptions weekly_bootstrap() {
+    StatsOptions o;
+    o.n_bootstrap = 200;
+    o.block_days = 7.0;
+    return o;
+}
+
 }  // namespace
 
 TEST(FitTemporalTau, RecoversTauFromExactExponentialPoints) {
@@ -39,10 +47,7 @@ TEST(FitTemporalTau, RecoversTauFromExactExponentialPoints) {
 }
 
 TEST(TemporalAccumulator, RecoversTheInjectedTauWithAnIntervalThatHoldsIt) {
-    StatsOptions o;
-    o.n_bootstrap = 200;
-    o.block_days = 7.0;
-    TemporalAccumulator acc(o);
+    TemporalAccumulator acc(weekly_bootstrap());
     const std::vector<double> steps{6, 12, 18, 24, 30};
     const double tau_h = 24.0;
     Rng rng(42);
@@ -134,10 +139,7 @@ TEST(TemporalAccumulator, MergeOfBytesEqualsOneAccumulatorOverAllPairs) {
 // uncorrected, tau comes out low and its interval misses; with the altitude scale Z the geometry's
 // own correlation is divided out and tau is recovered with intervals that hold it.
 TEST(TemporalAccumulator, DividesOutTheCorrelationThatMovingLevelsTakeAway) {
-    StatsOptions o;
-    o.n_bootstrap = 200;
-    o.block_days = 7.0;
-    TemporalAccumulator acc(o);
+    TemporalAccumulator acc(weekly_bootstrap());
     const std::vector<double> steps{6, 12, 18, 24, 30};
     const double tau_h = 24.0, z_m = 800.0, grid_m = 10.0, spacing_m = 1000.0;
     const std::size_t n_grid = 4101;  // -2..39 km every 10 m
@@ -182,7 +184,7 @@ TEST(TemporalAccumulator, DividesOutTheCorrelationThatMovingLevelsTakeAway) {
         scales[s].z_m = {z_m, z_m, z_m, std::numeric_limits<double>::quiet_NaN()};
         // The same Z with bootstrap replicates scattered by 10 %: tau's interval carries that too.
         uncertain[s] = scales[s];
-        for (int r = 0; r < o.n_bootstrap; ++r) {
+        for (int r = 0; r < weekly_bootstrap().n_bootstrap; ++r) {
             const double z = z_m * (1.0 + 0.1 * spread.normal());
             uncertain[s].replicates_m.push_back({z, z, z, std::numeric_limits<double>::quiet_NaN()});
         }
