@@ -8,18 +8,26 @@
 
 namespace bdisp {
 
-/// Meridional radius of curvature M(φ) = a (1 − e²) / (1 − e² sin²φ)^(3/2), m: V_N = M dφ/dt.
-inline double meridional_radius_m(double lat_deg) {
-    const double s = std::sin(lat_deg * constants::deg_to_rad);
-    const double w = 1.0 - constants::wgs84_e2 * s * s;
+/// Meridional radius of curvature M(φ) = a (1 − e²) / (1 − e² sin²φ)^(3/2), m, from sin φ.
+inline double meridional_radius_of_sin_m(double sin_lat) {
+    const double w = 1.0 - constants::wgs84_e2 * sin_lat * sin_lat;
     return constants::wgs84_a_m * (1.0 - constants::wgs84_e2) / (w * std::sqrt(w));
 }
 
-/// Prime-vertical radius of curvature N(φ) = a / (1 − e² sin²φ)^(1/2), m. The radius of the
-/// parallel (the paper's R_e) is N cos φ: V_E = N cos φ dλ/dt.
+/// Meridional radius of curvature M(φ), m: V_N = M dφ/dt.
+inline double meridional_radius_m(double lat_deg) {
+    return meridional_radius_of_sin_m(std::sin(lat_deg * constants::deg_to_rad));
+}
+
+/// Prime-vertical radius of curvature N(φ) = a / (1 − e² sin²φ)^(1/2), m, from sin φ.
+inline double prime_vertical_radius_of_sin_m(double sin_lat) {
+    return constants::wgs84_a_m / std::sqrt(1.0 - constants::wgs84_e2 * sin_lat * sin_lat);
+}
+
+/// Prime-vertical radius of curvature N(φ), m. The radius of the parallel (the paper's R_e) is
+/// N cos φ: V_E = N cos φ dλ/dt.
 inline double prime_vertical_radius_m(double lat_deg) {
-    const double s = std::sin(lat_deg * constants::deg_to_rad);
-    return constants::wgs84_a_m / std::sqrt(1.0 - constants::wgs84_e2 * s * s);
+    return prime_vertical_radius_of_sin_m(std::sin(lat_deg * constants::deg_to_rad));
 }
 
 /// Metres east per degree of longitude at latitude φ (plus altitude h above the ellipsoid).

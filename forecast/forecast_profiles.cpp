@@ -3,6 +3,7 @@
 
 #include "core/constants.hpp"
 #include "core/error.hpp"
+#include "core/sorted_search.hpp"
 #include "core/wire.hpp"
 #include "ingest/grib_decoder.hpp"
 #include "ingest/grib_file.hpp"
@@ -908,10 +909,11 @@ model::AtmosphereSample AreaAtmosphereField::at(double lat_deg, double lon_deg, 
     };
     if (!(lat_deg >= la.front() && lat_deg <= la.back() && lon_deg >= lo.front() && lon_deg <= lo.back()))
         throw leaves();
+    // The lattice is evenly spaced: std::upper_bound's index, found from where it would be.
     const std::size_t i = std::min<std::size_t>(
-        static_cast<std::size_t>(std::upper_bound(la.begin(), la.end(), lat_deg) - la.begin()), la.size() - 1);
+        upper_bound_from(la, lat_deg, even_guess(la.front(), la.back(), la.size(), lat_deg)), la.size() - 1);
     const std::size_t j = std::min<std::size_t>(
-        static_cast<std::size_t>(std::upper_bound(lo.begin(), lo.end(), lon_deg) - lo.begin()), lo.size() - 1);
+        upper_bound_from(lo, lon_deg, even_guess(lo.front(), lo.back(), lo.size(), lon_deg)), lo.size() - 1);
     const double wy = (lat_deg - la[i - 1]) / (la[i] - la[i - 1]);
     const double wx = (lon_deg - lo[j - 1]) / (lo[j] - lo[j - 1]);
     const std::size_t n_lon = lo.size();

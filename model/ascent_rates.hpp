@@ -14,6 +14,7 @@
 #include <cmath>
 #include <limits>
 #include <type_traits>
+#include <utility>
 
 namespace bdisp::model::detail {
 
@@ -32,6 +33,9 @@ struct RateInputs {
     /// sin(sun_elevation_rad) when known (BasicThermalInputs::sin_sun_elevation); NaN: computed.
     double sin_sun_elevation = std::numeric_limits<double>::quiet_NaN();
     double sun_distance_factor = 1.0;
+    /// sin and cos of lat_deg when the caller has them (it shares them with the sun's elevation), for
+    /// the double instantiation; NaN: computed here. Dual always takes them from lat_deg.
+    double sin_lat = std::numeric_limits<double>::quiet_NaN(), cos_lat = std::numeric_limits<double>::quiet_NaN();
     T surface_pressure_pa = T(101325.0), ground_temperature_k = T(288.15);
     /// Thermal model off and venting only: dT_air/dz along the path, K/m (the gas follows the air).
     double air_dtdz_k_m = 0.0;
@@ -82,11 +86,13 @@ Rates<T> balloon_rates(const Balloon& b, ThermalMode thermal, bool capped, doubl
     const T m_cap = air.pressure_pa * v_max / (r_gas * t_gas);
     const T vol = capped ? T(v_max) : m_gas * r_gas * t_gas / air.pressure_pa;
     const T rho_gas = air.pressure_pa / (r_gas * t_gas);
+    const T cbrt_vol = cbrt(vol);  // heat_flows' too (given to it on the double path)
 
     if (!thermal_off) {
         BasicThermalInputs<T> ti;
         ti.altitude_m = z;
         ti.volume_m3 = vol;
+        if constexpr (std::is_same_v<T, double>) ti.cbrt_volume_m = cbrt_vol;
         ti.film_temperature_k = t_film;
         ti.gas_temperature_k = t_gas;
         ti.gas_pressure_pa = air.pressure_pa;
@@ -132,7 +138,6 @@ Rates<T> balloon_rates(const Balloon& b, ThermalMode thermal, bool capped, doubl
     //                  - 1/2 rho C_D k vol^(2/3) |V_z| V_z.
     const T m_total = b.gross_mass_kg() + m_gas;
     const T m_eff = m_total + b.added_mass_coefficient * air.density_kg_m3 * vol;
-    const T cbrt_vol = cbrt(vol);  // the same cube root as heat_flows' (one call when inlined)
     const T area = b.geometric_factor_k * cbrt_vol * cbrt_vol;
     const T force =
         (air.density_kg_m3 * vol - m_total) * g - 0.5 * air.density_kg_m3 * b.drag_coefficient * area * abs(vz) * vz;
@@ -158,9 +163,17 @@ Rates<T> balloon_rates(const Balloon& b, ThermalMode thermal, bool capped, doubl
     }
 
     // Eq. (1) with the WGS84 radii at the balloon's altitude.
-    const T rm = of_latitude([](double l) { return meridional_radius_m(l); }, in.lat_deg) + z;
-    const T rn = (of_latitude([](double l) { return prime_vertical_radius_m(l); }, in.lat_deg) + z) *
-                 cos(in.lat_deg * constants::deg_to_rad);
+    // The double path from the caller's sin and cos of the latitude when given (the same values).
+    const auto [rm, rn] = [&]() -> std::pair<T, T> {
+        if constexpr (std::is_same_v<T, double>) {
+            if (!std::isnan(in.sin_lat))
+                return {meridional_radius_of_sin_m(in.sin_lat) + z,
+                        (prime_vertical_radius_of_sin_m(in.sin_lat) + z) * in.cos_lat};
+        }
+        return {of_latitude([](double l) { return meridional_radius_m(l); }, in.lat_deg) + z,
+                (of_latitude([](double l) { return prime_vertical_radius_m(l); }, in.lat_deg) + z) *
+                    cos(in.lat_deg * constants::deg_to_rad)};
+    }();
     r.dz = dz;
     r.dvz = dvz;
     r.dt_gas = dt_gas;

@@ -82,7 +82,26 @@ public:
           m_launch_altitude_m(launch_altitude_m),
           m_surface(surface) {}
 
-    void operator()(const State& x, State& dxdt, double t) const { evaluate(x, dxdt, t, nullptr); }
+    // The right-hand side, from the last call when it asked for the same state and time (compared bit
+    // for bit; the mode is part of the key by set_capped): a step restarted just past a kink
+    // (KinkSteps) begins where the last one ended, at the state whose derivative the step's last stage
+    // took (Dormand-Prince's first-same-as-last), and odeint's initialize() forgets it; the venting
+    // check asks for it too.
+    void operator()(const State& x, State& dxdt, double t) const {
+        const auto same = [](double a, double b) {
+            return std::bit_cast<std::uint64_t>(a) == std::bit_cast<std::uint64_t>(b);
+        };
+        if (m_rate_valid && same(t, m_rate_t) && std::equal(x.begin(), x.end(), m_rate_x.begin(), same)) {
+            dxdt = m_rate;
+            return;
+        }
+        m_rate_valid = false;  // stays so when evaluate() throws
+        evaluate(x, dxdt, t, nullptr);
+        m_rate_x = x;
+        m_rate_t = t;
+        m_rate = dxdt;
+        m_rate_valid = true;
+    }
 
     void evaluate(const State& x, State& dxdt, double t, Derived* out) const {
         const double z = x[Z];
@@ -105,9 +124,15 @@ public:
         in.lon_deg = lon;
         in.surface_pressure_pa = m_surface.pressure_pa;
         in.ground_temperature_k = m_surface.temperature_k;
+        // One sin and cos of the latitude for the sun's elevation and the radii of curvature.
+        const double lat_rad = lat * constants::deg_to_rad;
+        in.sin_lat = std::sin(lat_rad);
+        in.cos_lat = std::cos(lat_rad);
         if (!thermal_off) {
-            // The orbital terms once per 10 min of flight time (model/sun.hpp states the error).
-            const SunPosition sun = (m_shared_sun != nullptr ? *m_shared_sun : m_sun).at(lat, lon, time_s);
+            // The orbital terms once per 10 min of flight time (model/sun.hpp states the error). The
+            // double right-hand side takes the sine of the elevation only (heat_flows), not its asin.
+            const SunPosition sun = (m_shared_sun != nullptr ? *m_shared_sun : m_sun)
+                                        .without_elevation(in.sin_lat, in.cos_lat, lon, time_s);
             in.sun_elevation_rad = sun.elevation_rad;
             in.sin_sun_elevation = sun.sin_elevation;
             in.sun_distance_factor = sun.distance_factor;
@@ -184,7 +209,10 @@ public:
     }
 
     /// Venting mode: the envelope is at its design volume (set by the integration loop at events).
-    void set_capped(bool c) noexcept { m_capped = c; }
+    void set_capped(bool c) noexcept {
+        m_capped = c;
+        m_rate_valid = false;
+    }
     void share_sun(SunCache* sun) noexcept { m_shared_sun = sun; }
     bool is_capped() const noexcept { return m_capped; }
 
@@ -199,7 +227,7 @@ public:
     /// the balloon sinks and the envelope starts to slacken).
     double vent_rate(const State& x, double t) const {
         State dxdt{};
-        evaluate(x, dxdt, t, nullptr);
+        (*this)(x, dxdt, t);
         return dxdt[MG];
     }
 
@@ -229,6 +257,10 @@ private:
     mutable AtmosphereSample m_air;                    // air_at's last sample, at m_air_key, a cache only (fields are
     mutable std::array<std::uint64_t, 4> m_air_key{};  // functions of the point and time)
     mutable bool m_air_valid = false;
+    mutable State m_rate_x{};  // operator()'s last state, time and derivative, a cache only
+    mutable double m_rate_t = 0.0;
+    mutable State m_rate{};
+    mutable bool m_rate_valid = false;
     SunCache* m_shared_sun = nullptr;  // the caller's, when given (AscentSimulator::rate)
 };
 

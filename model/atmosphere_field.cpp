@@ -4,6 +4,7 @@
 #include "core/datetime.hpp"
 #include "core/error.hpp"
 #include "core/physical_limits.hpp"
+#include "core/sorted_search.hpp"
 #include "model/standard_atmosphere.hpp"
 
 #include <fmt/core.h>
@@ -74,25 +75,44 @@ ProfileAtmosphereField::ProfileAtmosphereField(std::vector<SiteProfile> profiles
         }
         m_bottom_m = std::max(m_bottom_m, levels.front().altitude_m);
         m_top_m = std::min(m_top_m, levels.back().altitude_m);
-        std::vector<double> ln_p(levels.size());
-        for (std::size_t j = 0; j < levels.size(); ++j) ln_p[j] = std::log(levels[j].pressure_pa);
-        m_ln_p.push_back(std::move(ln_p));
+        Column c;
+        for (const auto& l : levels) {
+            c.altitude_m.push_back(l.altitude_m);
+            c.ln_p.push_back(std::log(l.pressure_pa));
+        }
+        // Four bins per level on average: a walk of a step or two where the levels are dense.
+        c.n_bins = std::min<std::size_t>(4 * levels.size(), 1u << 16);
+        c.bottom_m = levels.front().altitude_m;
+        c.bins_per_m = static_cast<double>(c.n_bins) / (levels.back().altitude_m - c.bottom_m);
+        for (std::size_t b = 0; b <= c.n_bins; ++b) {
+            const double z = c.bottom_m + static_cast<double>(b) / c.bins_per_m;
+            c.first_above.push_back(static_cast<std::uint32_t>(
+                std::upper_bound(c.altitude_m.begin(), c.altitude_m.end(), z) - c.altitude_m.begin()));
+        }
+        m_columns.push_back(std::move(c));
         m_valid_s.push_back(static_cast<double>(m_profiles[i].key.valid_time()));
     }
 }
 
+std::size_t ProfileAtmosphereField::Column::guess(double z) const noexcept {
+    const double b = (z - bottom_m) * bins_per_m;
+    if (!(b > 0.0)) return 0;
+    return first_above[b < static_cast<double>(n_bins) ? static_cast<std::size_t>(b) : n_bins];
+}
+
 // Linear in altitude for u, v, T and in ln p for the pressure (the log of every level taken once,
 // in the constructor: one exp per sample, in at(), instead of three logs and an exp per profile).
+// The bracket is std::upper_bound's, found by a walk from the column's guess (the same index).
 ProfileAtmosphereField::LogSample ProfileAtmosphereField::at_profile(std::size_t i, double altitude_m) const {
     const auto& levels = m_profiles[i].levels;
-    const auto it = std::upper_bound(levels.begin(), levels.end(), altitude_m,
-                                     [](double z, const ProfileLevel& l) { return z < l.altitude_m; });
+    const Column& c = m_columns[i];
+    const std::size_t above = upper_bound_from(c.altitude_m, altitude_m, c.guess(altitude_m));
     // altitude_m is inside [bottom, top] (checked by the caller), so lo and hi exist.
-    const std::size_t k_hi = static_cast<std::size_t>((it == levels.end() ? it - 1 : it) - levels.begin());
+    const std::size_t k_hi = above == levels.size() ? above - 1 : above;
     const auto& hi = levels[k_hi];
     const auto& lo = levels[k_hi - 1];
     const double w = (altitude_m - lo.altitude_m) / (hi.altitude_m - lo.altitude_m);
-    const auto& ln_p = m_ln_p[i];
+    const auto& ln_p = c.ln_p;
     return {lo.u_m_s + w * (hi.u_m_s - lo.u_m_s), lo.v_m_s + w * (hi.v_m_s - lo.v_m_s),
             lo.temperature_k + w * (hi.temperature_k - lo.temperature_k),
             ln_p[k_hi - 1] + w * (ln_p[k_hi] - ln_p[k_hi - 1])};

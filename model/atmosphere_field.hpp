@@ -5,6 +5,7 @@
 
 #include "core/site_profile.hpp"
 
+#include <cstdint>
 #include <memory>
 #include <span>
 #include <vector>
@@ -100,10 +101,20 @@ public:
     double top_m() const noexcept { return m_top_m; }
 
 private:
+    // Per profile: its levels' altitudes and ln p (computed once), and where std::upper_bound lands
+    // at the start of each of n_bins even bins from the lowest to the highest level: the guess that
+    // finds a level bracket in a step or two (core/sorted_search.hpp) instead of a binary search.
+    struct Column {
+        std::vector<double> altitude_m, ln_p;
+        std::vector<std::uint32_t> first_above;  // n_bins + 1 entries
+        double bottom_m = 0.0, bins_per_m = 0.0;
+        std::size_t n_bins = 0;
+        std::size_t guess(double altitude_m) const noexcept;
+    };
     LogSample at_profile(std::size_t i, double altitude_m) const;
-    std::vector<SiteProfile> m_profiles;      // sorted by valid time, levels by altitude
-    std::vector<std::vector<double>> m_ln_p;  // ln p of every level, computed once
-    std::vector<double> m_valid_s;            // valid time of every profile
+    std::vector<SiteProfile> m_profiles;  // sorted by valid time, levels by altitude
+    std::vector<Column> m_columns;        // one per profile
+    std::vector<double> m_valid_s;        // valid time of every profile
     double m_bottom_m = 0.0;
     double m_top_m = 0.0;
 };

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace bdisp::model {
 
@@ -35,14 +36,19 @@ OrbitalTerms orbital_terms(double time_s) noexcept {
 double hour_of_day_utc(double time_s) noexcept { return (time_s - std::floor(time_s / 86400.0) * 86400.0) / 3600.0; }
 
 // sin(elevation) from the hour angle: sin(el) = sin(lat) sin(decl) + cos(lat) cos(decl) cos(H), in [-1, 1].
-double sin_elevation(double lat_deg, double lon_deg, double time_s, double eqtime_min, double sin_decl,
+double sin_elevation(double sin_lat, double cos_lat, double lon_deg, double time_s, double eqtime_min, double sin_decl,
                      double cos_decl) noexcept {
     using constants::deg_to_rad;
     const double true_solar_time_min = hour_of_day_utc(time_s) * 60.0 + eqtime_min + 4.0 * lon_deg;
     const double hour_angle = (true_solar_time_min / 4.0 - 180.0) * deg_to_rad;
-    const double lat = lat_deg * deg_to_rad;
-    const double sin_el = std::sin(lat) * sin_decl + std::cos(lat) * cos_decl * std::cos(hour_angle);
+    const double sin_el = sin_lat * sin_decl + cos_lat * cos_decl * std::cos(hour_angle);
     return std::clamp(sin_el, -1.0, 1.0);
+}
+
+double sin_elevation(double lat_deg, double lon_deg, double time_s, double eqtime_min, double sin_decl,
+                     double cos_decl) noexcept {
+    const double lat = lat_deg * constants::deg_to_rad;
+    return sin_elevation(std::sin(lat), std::cos(lat), lon_deg, time_s, eqtime_min, sin_decl, cos_decl);
 }
 
 }  // namespace
@@ -57,20 +63,33 @@ SunPosition sun_position(double lat_deg, double lon_deg, double time_s) noexcept
     return s;
 }
 
-SunPosition SunCache::at(double lat_deg, double lon_deg, double time_s) noexcept {
+void SunCache::update(double time_s) noexcept {
     const double start = std::floor(time_s / m_bucket_s) * m_bucket_s;
-    if (start != m_bucket_start_s) {
-        const OrbitalTerms o = orbital_terms(start + 0.5 * m_bucket_s);
-        m_bucket_start_s = start;
-        m_eqtime_min = o.eqtime_min;
-        m_decl_rad = o.decl_rad;
-        m_sin_decl = std::sin(o.decl_rad);
-        m_cos_decl = std::cos(o.decl_rad);
-        m_distance_factor = o.distance_factor;
-    }
+    if (start == m_bucket_start_s) return;
+    const OrbitalTerms o = orbital_terms(start + 0.5 * m_bucket_s);
+    m_bucket_start_s = start;
+    m_eqtime_min = o.eqtime_min;
+    m_decl_rad = o.decl_rad;
+    m_sin_decl = std::sin(o.decl_rad);
+    m_cos_decl = std::cos(o.decl_rad);
+    m_distance_factor = o.distance_factor;
+}
+
+SunPosition SunCache::at(double lat_deg, double lon_deg, double time_s) noexcept {
+    update(time_s);
     SunPosition s;
     s.sin_elevation = sin_elevation(lat_deg, lon_deg, time_s, m_eqtime_min, m_sin_decl, m_cos_decl);
     s.elevation_rad = std::asin(s.sin_elevation);
+    s.declination_rad = m_decl_rad;
+    s.distance_factor = m_distance_factor;
+    return s;
+}
+
+SunPosition SunCache::without_elevation(double sin_lat, double cos_lat, double lon_deg, double time_s) noexcept {
+    update(time_s);
+    SunPosition s;
+    s.sin_elevation = sin_elevation(sin_lat, cos_lat, lon_deg, time_s, m_eqtime_min, m_sin_decl, m_cos_decl);
+    s.elevation_rad = std::numeric_limits<double>::quiet_NaN();
     s.declination_rad = m_decl_rad;
     s.distance_factor = m_distance_factor;
     return s;

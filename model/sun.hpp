@@ -29,8 +29,12 @@ class SunCache {
 public:
     explicit SunCache(double bucket_s = 600.0) : m_bucket_s(bucket_s) {}
     SunPosition at(double lat_deg, double lon_deg, double time_s) noexcept;
+    /// at() from the sine and cosine of the latitude (the caller's, which it shares with other terms),
+    /// without the asin: the same sin_elevation, declination and distance factor, elevation_rad NaN.
+    SunPosition without_elevation(double sin_lat, double cos_lat, double lon_deg, double time_s) noexcept;
 
 private:
+    void update(double time_s) noexcept;  // the orbital terms of the bucket that holds time_s
     double m_bucket_s;
     double m_bucket_start_s = -1e300;  // start of the bucket whose terms are held
     double m_eqtime_min = 0.0;

@@ -70,6 +70,9 @@ template <class T>
 struct BasicThermalInputs {
     T altitude_m = T(0.0);
     T volume_m3 = T(0.0);
+    /// cbrt(volume_m3) when the caller has it, for the double instantiation; NaN: taken here. Dual
+    /// always takes cbrt().
+    double cbrt_volume_m = std::numeric_limits<double>::quiet_NaN();
     T film_temperature_k = T(0.0);
     T gas_temperature_k = T(0.0);
     T gas_pressure_pa = T(0.0);     ///< = p_air (zero-pressure)
@@ -183,7 +186,11 @@ BasicHeatFlows<T> heat_flows(const Balloon& b, const BasicThermalInputs<T>& in) 
     using std::sqrt;
     BasicHeatFlows<T> q;
     // One cube root for vol^(2/3) and the diameter (6 vol / pi)^(1/3).
-    const T cbrt_volume = cbrt(in.volume_m3);
+    T cbrt_volume;
+    if constexpr (std::is_same_v<T, double>)
+        cbrt_volume = std::isnan(in.cbrt_volume_m) ? std::cbrt(in.volume_m3) : in.cbrt_volume_m;
+    else
+        cbrt_volume = cbrt(in.volume_m3);
     const T v23 = cbrt_volume * cbrt_volume;
     const T area = b.surface_factor * v23;
     const T projected = b.geometric_factor_k * v23;

@@ -68,6 +68,38 @@ TEST(ProfileAtmosphereField, InterpolatesLinearlyInTimeBetweenSteps) {
     EXPECT_NEAR(f.at(0.0, 0.0, 0.0, 1e6).temperature_k, 260.0, 1e-12);     // after: last step
 }
 
+TEST(ProfileAtmosphereField, FindsTheLevelBracketOfUnevenLevelsAsALinearScanDoes) {
+    // Levels like pressure levels: dense near the ground, 2 km apart at the top, with a cluster of
+    // three levels 1 m apart at 5 km (several in one bin of the field's index table). Each sample
+    // must be the linear interpolation between the levels a plain scan finds around it.
+    SiteProfile p;
+    p.key.base_time = 0;
+    p.level_type = "test";
+    std::vector<double> z{-20.0, 0.0, 90.0, 300.0, 800.0, 1500.0, 3000.0, 4999.0, 5000.0, 5001.0, 9000.0, 16000.0};
+    for (double h = 18000.0; h <= 34000.0; h += 2000.0) z.push_back(h);
+    for (std::size_t k = 0; k < z.size(); ++k) {
+        const double kk = static_cast<double>(k);
+        p.levels.push_back(
+            {101325.0 * std::exp(-z[k] / 7000.0), z[k], 3.0 + 0.5 * kk * kk, -1.0 - kk, 290.0 - 3.0 * kk});
+    }
+    const ProfileAtmosphereField f({p});
+    std::vector<double> queries(z.begin(), z.end());  // exactly at every level too
+    for (double h = -20.0; h <= 34000.0; h += 7.3) queries.push_back(h);
+    for (double h : {4999.5, 5000.5, 5000.999999, 33999.999}) queries.push_back(h);
+    for (double h : queries) {
+        std::size_t hi = 1;
+        while (hi + 1 < z.size() && z[hi] <= h) ++hi;  // the first level above h (the top one at the top)
+        const double w = (h - z[hi - 1]) / (z[hi] - z[hi - 1]);
+        const auto& a = p.levels[hi - 1];
+        const auto& b = p.levels[hi];
+        const AtmosphereSample s = f.at(0.0, 0.0, h, 0.0);
+        EXPECT_NEAR(s.u_m_s, a.u_m_s + w * (b.u_m_s - a.u_m_s), 1e-12) << h;
+        EXPECT_NEAR(s.v_m_s, a.v_m_s + w * (b.v_m_s - a.v_m_s), 1e-12) << h;
+        EXPECT_NEAR(s.temperature_k, a.temperature_k + w * (b.temperature_k - a.temperature_k), 1e-11) << h;
+        EXPECT_NEAR(s.pressure_pa / (101325.0 * std::exp(-h / 7000.0)), 1.0, 1e-12) << h;  // exact in ln p
+    }
+}
+
 TEST(PerturbedAtmosphereField, ShiftsTemperatureAndScalesPressure) {
     const StandardAtmosphereField base;
     const PerturbedAtmosphereField f(base, 1.5, 0.01);
@@ -134,4 +166,18 @@ TEST(SunCache, DependsOnTheTimeAloneNotOnWhatWasAskedBefore) {
     const double t = 1182427200.0 + 123.4;
     b.at(39.9, 9.7, t - 5000.0);  // b holds another bucket first
     EXPECT_EQ(a.at(39.9, 9.7, t).elevation_rad, b.at(39.9, 9.7, t).elevation_rad);
+}
+
+TEST(SunCache, WithoutElevationGivesTheSameSineFromTheLatitudesSineAndCosine) {
+    SunCache a, b;
+    for (double t = 1182427200.0; t < 1182427200.0 + 86400.0; t += 1111.0) {
+        const double lat = 39.93, lon = 9.7;
+        const SunPosition full = a.at(lat, lon, t);
+        const SunPosition s =
+            b.without_elevation(std::sin(lat * constants::deg_to_rad), std::cos(lat * constants::deg_to_rad), lon, t);
+        EXPECT_EQ(s.sin_elevation, full.sin_elevation);
+        EXPECT_NEAR(s.sin_elevation, std::sin(full.elevation_rad), 1e-15);
+        EXPECT_EQ(s.distance_factor, full.distance_factor);
+        EXPECT_TRUE(std::isnan(s.elevation_rad));
+    }
 }
