@@ -80,7 +80,7 @@ TEST(ProfileAtmosphereField, FindsTheLevelBracketOfUnevenLevelsAsALinearScanDoes
     for (std::size_t k = 0; k < z.size(); ++k) {
         const double kk = static_cast<double>(k);
         p.levels.push_back(
-            {101325.0 * std::exp(-z[k] / 7000.0), z[k], 3.0 + 0.5 * kk * kk, -1.0 - kk, 290.0 - 3.0 * kk});
+            {101325.0 * std::exp(-z[k] / 7000.0), z[k], 3.0 + 0.2 * kk * kk, -1.0 - kk, 290.0 - 3.0 * kk});
     }
     const ProfileAtmosphereField f({p});
     std::vector<double> queries(z.begin(), z.end());  // exactly at every level too
