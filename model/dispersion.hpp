@@ -46,6 +46,7 @@ struct DispersionRow {
 /// LinCov given it.
 struct MixtureEllipse {
     int n_nodes = 0;                           ///< the re-flown balloons (model::gas_mass_flight_nodes)
+    int n_covariance_nodes = 0;                ///< of them, those with LinCov (the others' covariance interpolated)
     double mean_east_m = 0, mean_north_m = 0;  ///< the mixture mean's offset from the nominal position
     double var_east_m2 = 0, var_north_m2 = 0, cov_east_north_m2 = 0;  ///< about the mixture mean
     double centre_lat_deg = 0, centre_lon_deg = 0;                    ///< the mixture mean
@@ -96,6 +97,11 @@ struct DispersionResult {
 /// multiplier that is not positive.
 DispersionResult dispersion_from_rows(std::vector<DispersionRow> rows, const DispersionOptions& options,
                                       std::string note);
+
+/// The rows compute_dispersion uses: the ascending part (ascending_rows) without its trailing rows
+/// that have no sensitivities (NaN: the deceleration into float). `cut_at_nan` tells whether such
+/// rows were cut.
+RowRange dispersion_rows(const TrajectoryTable& trajectory, bool* cut_at_nan = nullptr);
 
 /// Needs sensitivities in the table (dvz_*). Uses the ascending part (up to float) and says so in
 /// `note`. Throws DataError when an altitude asked for lies outside the ascent or the

@@ -66,9 +66,8 @@ DiscreteStep discrete_step(Eigen::MatrixXd a, const std::vector<std::size_t>& gm
 /// applies them (model::ErrorDrawField: density from the perturbed p and T). Analytic: forward-mode
 /// differentiation (model/dual.hpp) of the right-hand side the simulator integrates
 /// (model/ascent_rates.hpp); differenced are only the atmosphere field's gradient (altitude,
-/// latitude, longitude), the sun's elevation in latitude and longitude and the WGS84 radii
-/// (docs/dispersion.md, "The analytic Jacobian"). With the thermal model off in venting mode, the
-/// difference Jacobian (rhs_jacobian_differences). `sun`: a cache shared across calls
+/// latitude, longitude) and the WGS84 radii (docs/dispersion.md, "The analytic Jacobian"). With the thermal model off
+/// in venting mode, the difference Jacobian (rhs_jacobian_differences). `sun`: a cache shared across calls
 /// (AscentSimulator::rate), or nullptr.
 Matrix rhs_jacobian(const AscentSimulator& simulator, const AtmosphereField& atmosphere, double launch_time_s,
                     const AtmosphereSample& surface, const PhysicalState& state, double time_s, bool venting,
@@ -206,6 +205,10 @@ SigmaBand lincov_sigma_band(const LinCovPlan& plan, const PropagationModels& mod
 /// mixture"): balloons re-flown over the gas-mass error (0: none, the LinCov ellipse only).
 struct GasMassMixtureOptions {
     int nodes = 9;  ///< the re-flown balloons (model::gas_mass_flight_nodes); 0: no mixture
+    /// Of them, those that propagate LinCov of the atmospheric errors (nested among them, gas_mass_covariance_count;
+    /// 0: every node); the others fly the plain ascent for their offset and take the covariance interpolated
+    /// between these (docs/dispersion.md, "Covariances from fewer nodes").
+    int covariance_nodes = 3;
 };
 
 /// lincov_dispersion with the ellipses and, beside each LinCov ellipse, the gas-mass mixture's
