@@ -32,6 +32,9 @@ struct RateInputs {
     /// sin(sun_elevation_rad) when known (BasicThermalInputs::sin_sun_elevation); NaN: computed.
     T sin_sun_elevation = T(std::numeric_limits<double>::quiet_NaN());
     double sun_distance_factor = 1.0;
+    /// sin and cos of lat_deg when the caller has them (it shares them with the sun's elevation), for
+    /// the double instantiation; NaN: computed here. Dual always takes them from lat_deg.
+    double sin_lat = std::numeric_limits<double>::quiet_NaN(), cos_lat = std::numeric_limits<double>::quiet_NaN();
     T surface_pressure_pa = T(101325.0), ground_temperature_k = T(288.15);
     /// Thermal model off and venting only: dT_air/dz along the path, K/m (the gas follows the air).
     double air_dtdz_k_m = 0.0;
@@ -57,8 +60,8 @@ inline WgsRadii wgs84_radii(double lat_deg) {
     const double phi = lat_deg * constants::deg_to_rad, s = std::sin(phi), c = std::cos(phi);
     const double w = 1.0 - constants::wgs84_e2 * s * s;
     WgsRadii r;
-    r.meridional_m = constants::wgs84_a_m * (1.0 - constants::wgs84_e2) / (w * std::sqrt(w));
-    r.prime_vertical_m = constants::wgs84_a_m / std::sqrt(1.0 - constants::wgs84_e2 * s * s);
+    r.meridional_m = meridional_radius_of_sin_m(s);
+    r.prime_vertical_m = prime_vertical_radius_of_sin_m(s);
     r.cos_lat = c;
     const double k = constants::wgs84_e2 * s * c / w * constants::deg_to_rad;
     r.dmeridional_m_per_deg = 3.0 * k * r.meridional_m;
@@ -168,10 +171,16 @@ Rates<T> balloon_rates(const Balloon& b, ThermalMode thermal, bool capped, doubl
     }
 
     // Eq. (1) with the WGS84 radii at the balloon's altitude.
+    // The double path from the caller's sin and cos of the latitude when given (the same values).
     T rm, rn;
     if constexpr (std::is_same_v<T, double>) {
-        rm = meridional_radius_m(in.lat_deg) + z;
-        rn = (prime_vertical_radius_m(in.lat_deg) + z) * cos(in.lat_deg * constants::deg_to_rad);
+        if (!std::isnan(in.sin_lat)) {
+            rm = meridional_radius_of_sin_m(in.sin_lat) + z;
+            rn = (prime_vertical_radius_of_sin_m(in.sin_lat) + z) * in.cos_lat;
+        } else {
+            rm = meridional_radius_m(in.lat_deg) + z;
+            rn = (prime_vertical_radius_m(in.lat_deg) + z) * cos(in.lat_deg * constants::deg_to_rad);
+        }
     } else {
         const WgsRadii radii = wgs84_radii(value_of(in.lat_deg));
         rm = chain(in.lat_deg, radii.meridional_m, radii.dmeridional_m_per_deg) + z;

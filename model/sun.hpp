@@ -36,9 +36,13 @@ public:
     /// H the hour angle (dH/dlon = 1 deg per deg), d sin(el)/dlat = cos(lat) sin(decl) - sin(lat) cos(decl)
     /// cos(H) and d sin(el)/dlon = -cos(lat) cos(decl) sin(H), per radian, times pi/180.
     SunPosition with_gradient(double lat_deg, double lon_deg, double time_s) noexcept;
+    /// at() from the sine and cosine of the latitude (the caller's, which it shares with other terms),
+    /// without the asin: the same sin_elevation, declination and distance factor, elevation_rad NaN.
+    SunPosition without_elevation(double sin_lat, double cos_lat, double lon_deg, double time_s) noexcept;
 
 private:
-    SunPosition evaluate(double lat_deg, double lon_deg, double time_s, bool gradient) noexcept;
+    // sin_elevation (and with `gradient` its derivatives) of the bucket that holds time_s, elevation_rad NaN.
+    SunPosition evaluate(double sin_lat, double cos_lat, double lon_deg, double time_s, bool gradient) noexcept;
     double m_bucket_s;
     double m_bucket_start_s = -1e300;  // start of the bucket whose terms are held
     double m_eqtime_min = 0.0;
