@@ -357,14 +357,24 @@ void add_gas_mass_mixture(DispersionResult& r, const AscentSimulator& simulator,
     std::vector<std::vector<DispersionRow>> node_rows;
     std::vector<std::vector<TrajectoryPoint>> node_points;
     std::vector<std::string> node_failure;
+    // Why a node's flight ended before its stop altitude when it did not end at float (e.g. it left the forecast
+    // area): the reason a missing altitude is missing, not the balloon's.
+    std::vector<std::string> node_stop;
+    const auto stop_of = [](const Trajectory& t) {
+        return t.complete || t.reached_target || t.points.empty()
+                   ? std::string()
+                   : fmt::format("its flight ends at {:.0f} m: {}", t.points.back().altitude_m, t.stop_reason);
+    };
     for (std::size_t j = 0; j < xi_flown.size(); ++j) {
         const double xi = xi_flown[j];
         Balloon b = simulator.balloon();
         b.gas_mass_kg += sigma_m * xi;
         try {
             if (!is_covariance_node(j)) {
+                Trajectory t = AscentSimulator(b, plain_options).run(forecast, launch_time_s);
                 node_rows.emplace_back();
-                node_points.push_back(AscentSimulator(b, plain_options).run(forecast, launch_time_s).points);
+                node_stop.push_back(stop_of(t));
+                node_points.push_back(std::move(t.points));
                 node_failure.emplace_back();
                 continue;
             }
@@ -374,10 +384,12 @@ void add_gas_mass_mixture(DispersionResult& r, const AscentSimulator& simulator,
                                  : LinCovPlan(AscentSimulator(b, node_options), forecast, launch_time_s, lincov)
                                        .propagate(atmospheric);
             node_rows.push_back(std::move(l.rows));
+            node_stop.push_back(stop_of(l.nominal));
             node_points.push_back(std::move(l.nominal.points));
             node_failure.emplace_back();
         } catch (const DataError& e) {
             node_rows.emplace_back();
+            node_stop.emplace_back();
             node_points.emplace_back();
             node_failure.push_back(
                 fmt::format("the node xi = {:+.2f} (gas mass {:.2f} kg) cannot fly: {}", xi, b.gas_mass_kg, e.what()));
@@ -420,8 +432,8 @@ void add_gas_mass_mixture(DispersionResult& r, const AscentSimulator& simulator,
                 // A plain node: its position at h from its ascent, its covariance interpolated below.
                 const std::optional<std::pair<double, double>> pos = ascent_position_at(node_points[i], h);
                 if (!pos) {
-                    missing =
-                        fmt::format("the ascent of the node xi = {:+.2f} does not reach {:.0f} m", xi_flown[i], h);
+                    missing = fmt::format("the ascent of the node xi = {:+.2f} does not reach {:.0f} m{}", xi_flown[i],
+                                          h, node_stop[i].empty() ? "" : ": " + node_stop[i]);
                     break;
                 }
                 c.mean_m = {std::remainder(pos->second - lon0, 360.0) * m_lon, (pos->first - lat0) * m_lat};
@@ -442,8 +454,9 @@ void add_gas_mass_mixture(DispersionResult& r, const AscentSimulator& simulator,
             if (!at) {
                 missing = fmt::format(
                     "the node xi = {:+.2f} is linearised from {:.0f} to {:.0f} m and its ascent does "
-                    "not reach {:.0f} m",
-                    xi_flown[i], node_rows[i].front().altitude_m, node_rows[i].back().altitude_m, h);
+                    "not reach {:.0f} m{}",
+                    xi_flown[i], node_rows[i].front().altitude_m, node_rows[i].back().altitude_m, h,
+                    node_stop[i].empty() ? "" : ": " + node_stop[i]);
                 break;
             }
             c.mean_m = {std::remainder(at->lon_deg - lon0, 360.0) * m_lon, (at->lat_deg - lat0) * m_lat};

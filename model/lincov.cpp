@@ -955,6 +955,14 @@ Eigen::Matrix<double, 2, lincov::count> position_map(const TrajectoryPoint& pt) 
     return j;
 }
 
+// (dE, dN) at the point's fixed time: the position map without the altitude terms (the float phase's entry:
+// a float row is a fixed time, docs/planning.md "Float entry").
+Eigen::Matrix<double, 2, lincov::count> fixed_time_position_map(const TrajectoryPoint& pt) {
+    Eigen::Matrix<double, 2, lincov::count> j = position_map(pt);
+    j(0, physical::altitude) = j(1, physical::altitude) = 0.0;
+    return j;
+}
+
 }  // namespace
 
 LinCovPlan::LinCovPlan(const AscentSimulator& simulator, const AtmosphereField& forecast, double launch_time_s,
@@ -1112,19 +1120,37 @@ LinCovResult LinCovPlan::propagate(const PropagationModels& models) const {
 
     const std::vector<std::size_t> gm{lincov::du, lincov::dv, lincov::dt, lincov::dp};
     const std::vector<double> lengths{models.u.z_m, models.v.z_m, models.t.z_m, models.p.z_m};
-    // The row at point k from each source's position covariance c[s] (J P_s J^T; c[gas] from the gas
-    // column here) and, at the last row, the wind source's J P e_du, J P e_dv and its (du, dv) block.
-    auto add_row = [&](std::size_t k, std::array<Eigen::Matrix2d, 5>& c, const Eigen::Vector2d& j_du,
-                       const Eigen::Vector2d& j_dv, const Eigen::Matrix2d& wind_states) {
-        const TrajectoryPoint& p = pts[k];
-        const Eigen::Vector2d jv = position_map(p) * gas_column;
+    // Each source's position covariance c[s] (J P_s J^T, c[gas] from the gas column with the map j) with the
+    // T-p cross part (joint - T alone - p alone) shared half and half between the T and p terms.
+    const auto finish_terms = [&](std::array<Eigen::Matrix2d, 5>& c, const Eigen::Matrix<double, 2, lincov::count>& j) {
+        const Eigen::Vector2d jv = j * gas_column;
         c[gas] = jv * jv.transpose();
         if (sources.size() == 5) {
-            // T and p together, the cross part shared between the T and p terms.
             const Eigen::Matrix2d cross = 0.5 * (c[4] - c[1] - c[2]);
             c[1] += cross;
             c[2] += cross;
         }
+    };
+    // The float phase's start at the last row: the covariance of (E, N, du, dv) with the position at that
+    // point's fixed time (c from fixed_time_position_map, every source), its cross-covariance with the wind
+    // states the wind source's J_t P e_du, J_t P e_dv, and the wind states' own (du, dv) block.
+    auto set_entry = [&](std::array<Eigen::Matrix2d, 5>& c, const Eigen::Vector2d& j_du, const Eigen::Vector2d& j_dv,
+                         const Eigen::Matrix2d& wind_states) {
+        finish_terms(c, fixed_time_position_map(pts[m_last - 1]));
+        const Eigen::Matrix2d pos = c[0] + c[1] + c[2] + c[3];
+        Eigen::Matrix4d e = Eigen::Matrix4d::Zero();
+        e.topLeftCorner<2, 2>() = 0.5 * (pos + pos.transpose());
+        e.block<2, 1>(0, 2) = j_du;
+        e.block<2, 1>(0, 3) = j_dv;
+        e.block<1, 2>(2, 0) = j_du.transpose();
+        e.block<1, 2>(3, 0) = j_dv.transpose();
+        e.bottomRightCorner<2, 2>() = 0.5 * (wind_states + wind_states.transpose());
+        out.end_position_wind_cov = e;
+    };
+    // The row at point k (at its altitude) from each source's position covariance c[s].
+    auto add_row = [&](std::size_t k, std::array<Eigen::Matrix2d, 5>& c) {
+        const TrajectoryPoint& p = pts[k];
+        finish_terms(c, position_map(p));
         DispersionRow r;
         r.altitude_m = p.altitude_m;
         r.time_s = p.time_s;
@@ -1133,19 +1159,6 @@ LinCovResult LinCovPlan::propagate(const PropagationModels& models) const {
         r.terms = {c[0](0, 0), c[1](0, 0), c[2](0, 0), c[3](0, 0), c[0](1, 1), c[1](1, 1),
                    c[2](1, 1), c[3](1, 1), c[0](0, 1), c[1](0, 1), c[2](0, 1), c[3](0, 1)};
         out.rows.push_back(r);
-        if (k + 1 == m_last) {
-            // The float phase's start: cov(E, N; du, dv) of the wind source and the wind states' own covariance.
-            Eigen::Matrix4d e = Eigen::Matrix4d::Zero();
-            e(0, 0) = r.terms.var_east_m2();
-            e(1, 1) = r.terms.var_north_m2();
-            e(0, 1) = e(1, 0) = r.terms.cov_east_north_m2();
-            e.block<2, 1>(0, 2) = j_du;
-            e.block<2, 1>(0, 3) = j_dv;
-            e.block<1, 2>(2, 0) = j_du.transpose();
-            e.block<1, 2>(3, 0) = j_dv.transpose();
-            e.bottomRightCorner<2, 2>() = 0.5 * (wind_states + wind_states.transpose());
-            out.end_position_wind_cov = e;
-        }
     };
     if (m_propagation == LinCovPropagation::blocks) {
         // Each source on its own states (docs/dispersion.md, "The propagation on the structure of A"): the
@@ -1164,14 +1177,23 @@ LinCovResult LinCovPlan::propagate(const PropagationModels& models) const {
         const std::array<double, lincov::n_gm> z{models.u.z_m, models.v.z_m, models.t.z_m, models.p.z_m};
         auto row = [&](std::size_t k) {
             if (!(pts[k].v_up_m_s > 0.0)) return;
-            const Eigen::Matrix<double, 2, physical::count> jx =
-                position_map(pts[k]).leftCols<static_cast<int>(physical::count)>();
-            std::array<Eigen::Matrix2d, 5> c;
-            c[0] = wind.position(jx);
-            c[1] = pressure.position(jx);
-            c[2] = temperature.position(jx);
-            if (joint) c[4] = joint->position(jx);
-            add_row(k, c, wind.position_cross(jx, 0), wind.position_cross(jx, 1), wind.errors());
+            const auto terms = [&](const Eigen::Matrix<double, 2, lincov::count>& j) {
+                const Eigen::Matrix<double, 2, physical::count> jx = j.leftCols<static_cast<int>(physical::count)>();
+                std::array<Eigen::Matrix2d, 5> c;
+                c[0] = wind.position(jx);
+                c[1] = pressure.position(jx);
+                c[2] = temperature.position(jx);
+                if (joint) c[4] = joint->position(jx);
+                return c;
+            };
+            std::array<Eigen::Matrix2d, 5> c = terms(position_map(pts[k]));
+            add_row(k, c);
+            if (k + 1 == m_last) {
+                const Eigen::Matrix<double, 2, lincov::count> jt = fixed_time_position_map(pts[k]);
+                const Eigen::Matrix<double, 2, physical::count> jx = jt.leftCols<static_cast<int>(physical::count)>();
+                std::array<Eigen::Matrix2d, 5> e = terms(jt);
+                set_entry(e, wind.position_cross(jx, 0), wind.position_cross(jx, 1), wind.errors());
+            }
         };
         row(0);
         for (const Step& st : m_steps) {
@@ -1195,13 +1217,21 @@ LinCovResult LinCovPlan::propagate(const PropagationModels& models) const {
     }
     auto row = [&](std::size_t k) {
         if (!(pts[k].v_up_m_s > 0.0)) return;
-        const Eigen::Matrix<double, 2, lincov::count> j = position_map(pts[k]);
-        std::array<Eigen::Matrix2d, 5> c;
-        for (std::size_t s = 0; s < sources.size(); ++s)
-            if (s != gas) c[s] = lincov::mul(lincov::mul(j, cov[s]), j.transpose());
-        const Matrix& w = cov[0];
-        add_row(k, c, j * w.col(lincov::du), j * w.col(lincov::dv),
-                w.block<2, 2>(static_cast<Eigen::Index>(lincov::du), static_cast<Eigen::Index>(lincov::du)));
+        const auto terms = [&](const Eigen::Matrix<double, 2, lincov::count>& j) {
+            std::array<Eigen::Matrix2d, 5> c;
+            for (std::size_t s = 0; s < sources.size(); ++s)
+                if (s != gas) c[s] = lincov::mul(lincov::mul(j, cov[s]), j.transpose());
+            return c;
+        };
+        std::array<Eigen::Matrix2d, 5> c = terms(position_map(pts[k]));
+        add_row(k, c);
+        if (k + 1 == m_last) {
+            const Eigen::Matrix<double, 2, lincov::count> jt = fixed_time_position_map(pts[k]);
+            const Matrix& w = cov[0];
+            std::array<Eigen::Matrix2d, 5> e = terms(jt);
+            set_entry(e, jt * w.col(lincov::du), jt * w.col(lincov::dv),
+                      w.block<2, 2>(static_cast<Eigen::Index>(lincov::du), static_cast<Eigen::Index>(lincov::du)));
+        }
     };
     row(0);
     for (const Step& st : m_steps) {

@@ -130,7 +130,8 @@ struct LinCovResult {
     std::vector<DispersionRow> rows;  ///< per-source terms: wind (u, v), p, T, gas mass
     std::string note;
     /// The covariance of (E, N, du, dv) at the last row (m, m, m/s, m/s), where a float phase
-    /// starts: the position block is that row's (every source), the rest the wind source's (the only
+    /// starts: the position block at that point's fixed time (dE, dN without the fixed-altitude terms
+    /// -(V/Vz) dz: a float row is a fixed time; every source), the rest the wind source's (the only
     /// one that drives the wind-error states du, dv: the wind error at the balloon's altitude).
     /// nullopt when the last point propagated is not a row (Vz <= 0 there).
     std::optional<Eigen::Matrix4d> end_position_wind_cov;

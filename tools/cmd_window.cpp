@@ -35,6 +35,7 @@
 #include <mutex>
 #include <optional>
 #include <sstream>
+#include <string_view>
 #include <thread>
 
 namespace bdisp::tools {
@@ -146,11 +147,16 @@ public:
         m_app.add_option("--thermal", m_thermal, "thermal model: full, adiabatic or off")
             ->check(CLI::IsMember({"full", "adiabatic", "off"}))
             ->capture_default_str();
-        m_app
-            .add_option("--area-deg", m_area.half_width_deg,
-                        "half-width of the forecast area decoded around the launch site, degrees of latitude")
-            ->check(number_range(0.1, 30.0))
-            ->capture_default_str();
+        // The gas-mass mixture's slowest node (3.3% less gas) flies up to 1.5 times as long as the nominal at
+        // night: the demo window's night nodes leave +-3 deg (what predict decodes by default), not +-6 deg, whose
+        // decode costs 0.13 s CPU more for the 48 launches (docs/planning.md, "Runs and leads").
+        m_area.half_width_deg = 6.0;
+        m_area_option =
+            m_app
+                .add_option("--area-deg", m_area.half_width_deg,
+                            "half-width of the forecast area decoded around the launch site, degrees of latitude")
+                ->check(number_range(0.1, 30.0))
+                ->capture_default_str();
         m_app
             .add_option("--area-spacing-deg", m_area.spacing_deg, "spacing of the decoded lattice, degrees of latitude")
             ->check(number_range(0.01, 5.0))
@@ -207,54 +213,29 @@ public:
         m_files = forecast::forecast_files(std::vector<fs::path>(m_forecast.begin(), m_forecast.end()), &notes);
         m_decoding = forecast_decoding(m_decode_timeout_s, m_no_isolation, m_member);  // one pool for every run decoded
         for (const auto& n : notes) say(n);
-        decode_window(balloon);
 
         std::vector<UtcSeconds> launches;
         for (double t = static_cast<double>(m_from_s); t <= static_cast<double>(m_to_s) + 1e-6; t += m_every_s)
             launches.push_back(static_cast<UtcSeconds>(std::llround(t)));
-
-        // What each launch flies on (run, field, lead, error models, tau), in order on this thread (the
-        // catalog's reads and the fields' construction); then the ascents, LinCov and the gas-mass mixture
-        // of the launches on --threads workers, each launch computed whole by one of them, so the results
-        // are the same on any number of threads.
         const std::size_t n = launches.size();
-        std::vector<std::optional<LaunchInputs>> inputs(n);
-        std::vector<std::string> why(n);
-        for (std::size_t i = 0; i < n; ++i) {
-            try {
-                inputs[i] = prepare(balloon, launches[i], stored);
-            } catch (const DataError& e) {
-                why[i] = e.what();
-            }
-        }
-        ProgressLine line("window", m_progress.enabled());
         std::vector<std::optional<LaunchResult>> flown(n);
-        std::vector<double> top_m(n, 0.0);  // the top of each launch's ascent, for TopFill::hint
-        std::vector<std::exception_ptr> crashed(n);
-        std::atomic<std::size_t> next{0}, done{0};
-        const auto worker = [&] {
-            for (std::size_t i = next++; i < n; i = next++) {
-                if (!inputs[i]) continue;
-                try {
-                    flown[i] = fly(balloon, *inputs[i], target, top_m[i]);
-                } catch (const DataError& e) {
-                    why[i] = e.what();
-                    if (const std::string hint = m_top_fill.hint(top_m[i], 1000.0); !hint.empty())
-                        why[i] += ": " + hint;
-                } catch (...) {
-                    crashed[i] = std::current_exception();
-                }
-                if (line.enabled()) line.count(static_cast<long>(++done), static_cast<long>(n), "launches");
-            }
-        };
-        {
-            std::vector<std::jthread> pool;
-            for (int t = 1; t < std::min<int>(m_threads, static_cast<int>(n)); ++t) pool.emplace_back(worker);
-            worker();
+        std::vector<std::string> why(n);
+        // Without --area-deg the decoded area holds every flight, the gas-mass mixture's nodes included (the
+        // node with 3.3% less gas flies 1.5 times as long at night): a window in which a flight leaves it is
+        // decoded again over twice the area and flown again whole (docs/planning.md, "Runs and leads").
+        while (true) {
+            decode_window(balloon);
+            sweep(balloon, launches, target, stored, flown, why);
+            const auto left = [](const std::string& s) { return s.find(leaves_area) != std::string::npos; };
+            bool any = false;
+            for (std::size_t i = 0; i < n; ++i) any = any || left(why[i]) || (flown[i] && left(flown[i]->note));
+            if (!any || m_area_option->count() > 0 || !(m_area.half_width_deg < 30.0)) break;
+            const double wider = std::min(30.0, 2.0 * m_area.half_width_deg);
+            say("a flight of the window leaves the decoded area (+-{:g} deg around the site): decoding +-{:g} deg and "
+                "flying the window again (--area-deg chooses)",
+                m_area.half_width_deg, wider);
+            m_area.half_width_deg = wider;
         }
-        line.finish();
-        for (const auto& c : crashed)
-            if (c) std::rethrow_exception(c);
         std::vector<LaunchResult> results;
         std::vector<std::string> failed;
         for (std::size_t i = 0; i < n; ++i) {
@@ -282,6 +263,58 @@ public:
     }
 
 private:
+    /// What AreaAtmosphereField's DataError says when a flight leaves the decoded lattice.
+    static constexpr std::string_view leaves_area = "leaves the forecast area";
+
+    /// Flies every launch on the decoded window m_set: `flown[i]` its result, or nullopt and `why[i]` the
+    /// reason.
+    void sweep(const model::Balloon& balloon, const std::vector<UtcSeconds>& launches,
+               const std::optional<model::TargetArea>& target, const std::vector<double>& stored,
+               std::vector<std::optional<LaunchResult>>& flown, std::vector<std::string>& why) {
+        // What each launch flies on (run, field, lead, error models, tau), in order on this thread (the
+        // catalog's reads and the fields' construction); then the ascents, LinCov and the gas-mass mixture
+        // of the launches on --threads workers, each launch computed whole by one of them, so the results
+        // are the same on any number of threads.
+        const std::size_t n = launches.size();
+        std::vector<std::optional<LaunchInputs>> inputs(n);
+        std::fill(flown.begin(), flown.end(), std::nullopt);
+        std::fill(why.begin(), why.end(), std::string());
+        for (std::size_t i = 0; i < n; ++i) {
+            try {
+                inputs[i] = prepare(balloon, launches[i], stored);
+            } catch (const DataError& e) {
+                why[i] = e.what();
+            }
+        }
+        ProgressLine line("window", m_progress.enabled());
+        std::vector<double> top_m(n, 0.0);  // the top of each launch's ascent, for TopFill::hint
+        std::vector<std::exception_ptr> crashed(n);
+        std::atomic<std::size_t> next{0}, done{0};
+        const auto worker = [&] {
+            for (std::size_t i = next++; i < n; i = next++) {
+                if (!inputs[i]) continue;
+                try {
+                    flown[i] = fly(balloon, *inputs[i], target, top_m[i]);
+                } catch (const DataError& e) {
+                    why[i] = e.what();
+                    if (const std::string hint = m_top_fill.hint(top_m[i], 1000.0); !hint.empty())
+                        why[i] += ": " + hint;
+                } catch (...) {
+                    crashed[i] = std::current_exception();
+                }
+                if (line.enabled()) line.count(static_cast<long>(++done), static_cast<long>(n), "launches");
+            }
+        };
+        {
+            std::vector<std::jthread> pool;
+            for (int t = 1; t < std::min<int>(m_threads, static_cast<int>(n)); ++t) pool.emplace_back(worker);
+            worker();
+        }
+        line.finish();
+        for (const auto& c : crashed)
+            if (c) std::rethrow_exception(c);
+    }
+
     /// The forecast runs of the whole window, decoded once (forecast::decode_forecast_lattices: the latest
     /// run issued at or before the first launch and every later one up to the last). A run issued at the
     /// first launch has no step 0 in a forecast archive, so that floor run may not cover it: then the
@@ -292,6 +325,7 @@ private:
                 m_files, balloon.launch_lat_deg, balloon.launch_lon_deg, first, m_to_s, balloon.launch_altitude_m,
                 std::nullopt, m_area, m_decoding));
         };
+        m_fields.clear();  // the fields of an earlier, narrower decode
         m_set = decode(m_from_s);
         const std::vector<UtcSeconds> runs = m_set->runs();
         if (runs.empty() || covers(m_set->lattice(runs.front()), m_from_s)) return;
@@ -456,7 +490,6 @@ private:
         // (E, N, du, dv) there: the wind-error states of the ascent are the wind error at float entry.
         if (!l.nominal.reached_float)
             throw DataError(fmt::format("the ascent does not reach float ({})", l.nominal.stop_reason));
-        const model::DispersionRow& top = l.rows.back();
         const model::TrajectoryPoint& float_start = l.nominal.points.back();
         const auto drift =
             model::drift_at_float(field, static_cast<double>(launch), float_start, *m_float_hours * 3600.0, 3600.0);
@@ -468,18 +501,22 @@ private:
         fm.tau_u_s = tau.tau_u_h * 3600.0;
         fm.tau_v_s = tau.tau_v_h * 3600.0;
         fm.corr_uv = models.uv_correlation;
-        // Without the entry's position-wind cross-covariance (the earlier simplification), for comparison.
-        model::FloatState p_no_cross = model::FloatState::Zero();
-        p_no_cross(0, 0) = top.terms.var_east_m2();
-        p_no_cross(1, 1) = top.terms.var_north_m2();
-        p_no_cross(0, 1) = p_no_cross(1, 0) = top.terms.cov_east_north_m2();
-        p_no_cross(2, 2) = fm.r0_u_m2_s2;
-        p_no_cross(3, 3) = fm.r0_v_m2_s2;
-        p_no_cross(2, 3) = p_no_cross(3, 2) = fm.corr_uv * std::sqrt(fm.r0_u_m2_s2 * fm.r0_v_m2_s2);
         if (!l.end_position_wind_cov)
             throw DataError("the linearised ascent ends without a row at its last point (no float entry state)");
         model::FloatState p = *l.end_position_wind_cov;
-        res.float_entry = p;
+        // The entry is at the last linearised row, which the nominal reaches a few minutes before the float
+        // criterion (Vz 1 against 0.1 m/s) where its float track starts: the float model over that gap first, so
+        // each row's covariance is at the row's time.
+        const double gap_s = float_start.time_s - l.rows.back().time_s;
+        if (gap_s > 0.0) p = model::propagate_float(p, fm, gap_s);
+        // Without the entry's position-wind cross-covariance (the earlier simplification), for comparison.
+        model::FloatState p_no_cross = model::FloatState::Zero();
+        p_no_cross.topLeftCorner<2, 2>() = l.end_position_wind_cov->topLeftCorner<2, 2>();
+        p_no_cross(2, 2) = fm.r0_u_m2_s2;
+        p_no_cross(3, 3) = fm.r0_v_m2_s2;
+        p_no_cross(2, 3) = p_no_cross(3, 2) = fm.corr_uv * std::sqrt(fm.r0_u_m2_s2 * fm.r0_v_m2_s2);
+        if (gap_s > 0.0) p_no_cross = model::propagate_float(p_no_cross, fm, gap_s);
+        res.float_entry = *l.end_position_wind_cov;
         const model::FloatStep step = model::float_step(fm, 3600.0);
         for (std::size_t h = 0; h < drift.size(); ++h) {
             p = step.phi * p * step.phi.transpose() + step.q;
@@ -768,6 +805,7 @@ private:
     bool m_force = false, m_no_plots = false;
     ProgressFlags m_progress;
     forecast::ForecastArea m_area;
+    CLI::Option* m_area_option = nullptr;
     ErrorModelSource m_source;
     std::map<double, model::PropagationModels> m_models;  // by models lead, loaded once
     int m_threads = 2;

@@ -15,6 +15,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <random>
+#include <string>
 
 using namespace bdisp::model;
 
@@ -237,6 +238,49 @@ TEST(GasMassMixture, ConvergesInTheNodeCountOnANightAscent) {
         EXPECT_LT(x.lincov_ellipse_probability, lin.probability - 0.001);
         EXPECT_GT(x.ellipse.semi_major_m, lin.ellipses[a].covariance.semi_major_m);
     }
+}
+
+namespace {
+
+// The night toy's air, ending east of a meridian as a decoded forecast area ends (forecast::AreaAtmosphereField).
+class EastEdgeField final : public AtmosphereField {
+public:
+    EastEdgeField(const AtmosphereField& base, double edge_lon_deg) : m_base(base), m_edge_lon_deg(edge_lon_deg) {}
+    AtmosphereSample at(double lat_deg, double lon_deg, double altitude_m, double time_s) const override {
+        if (lon_deg > m_edge_lon_deg)
+            throw bdisp::DataError("the trajectory leaves the test area at " + std::to_string(lon_deg) + "E");
+        return m_base.at(lat_deg, lon_deg, altitude_m, time_s);
+    }
+
+private:
+    const AtmosphereField& m_base;
+    double m_edge_lon_deg;
+};
+
+}  // namespace
+
+TEST(GasMassMixture, AnAltitudeANodeCannotReachSaysWhyItsFlightEnded) {
+    // The node xi = -5 (less gas: slower, further east at night) leaves the field east of the nominal's 28 km
+    // point and before its own (at 18.7 km): 10 km keeps the mixture, 28 km has none and the note gives the
+    // node's own reason (its flight's stop), not only that it does not reach the altitude.
+    const NightToy toy;
+    Balloon slow = toy.b;
+    slow.gas_mass_kg -= gas_mass_xi_max * toy.models.sigma_gas_mass_kg;
+    SimulationOptions so;
+    so.to_altitude_m = 29000.0;
+    const Trajectory t = AscentSimulator(slow, so).run(toy.atm, night_launch_s);
+    double lon_28_slow = 0.0;
+    for (const TrajectoryPoint& p : t.points)
+        if (p.altitude_m <= 28000.0) lon_28_slow = p.lon_deg;
+    const double lon_28 = toy.lin.ellipses[2].row.lon_deg;
+    ASSERT_GT(lon_28_slow, lon_28 + 0.01);
+    const EastEdgeField edged(toy.atm, 0.5 * (lon_28 + lon_28_slow));
+    DispersionResult r = toy.lin;
+    add_gas_mass_mixture(r, toy.sim, edged, night_launch_s, toy.models, LinCovOptions{}, GasMassMixtureOptions{});
+    EXPECT_TRUE(r.ellipses[0].mixture) << r.mixture_note;
+    EXPECT_FALSE(r.ellipses[2].mixture);
+    EXPECT_NE(r.mixture_note.find("none at 28000 m: the node xi = -5.00"), std::string::npos) << r.mixture_note;
+    EXPECT_NE(r.mixture_note.find("leaves the test area"), std::string::npos) << r.mixture_note;
 }
 
 TEST(GasMassMixture, WithoutAGasMassErrorIsTheLinCovEllipse) {

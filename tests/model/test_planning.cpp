@@ -281,6 +281,20 @@ TEST(FloatPhase, MonteCarloWithTimeCorrelatedDrawsAgreesWithTheAnalyticSigma) {
               float_monte_carlo(air, 1.2e9, start, p0, m, 3600.0, 3600.0, 50, 7)[0].cov_m2);
 }
 
+namespace {
+
+// Error models with the wind errors u, v given (R0, Z) and no temperature or pressure error.
+PropagationModels wind_error_models(const ExponentialModel& u, const ExponentialModel& v) {
+    PropagationModels m;
+    m.u = u;
+    m.v = v;
+    m.t = {0.0, 1000.0};
+    m.p = {0.0, 1000.0};
+    return m;
+}
+
+}  // namespace
+
 // The float phase starts from LinCov's (E, N, du, dv) at the end of the ascent: its Gauss-Markov states of
 // the wind error at the balloon ARE the wind error at float entry. Toy with a closed form: calm forecast air
 // (a nominal wind would couple the latitude error into the longitude rate through 1/cos(lat): a term of
@@ -293,11 +307,7 @@ TEST(FloatPhase, EntryCrossCovarianceEqualsTheIntegratedGaussMarkovCorrelation) 
     const Balloon b = load_balloon(std::filesystem::path(BDISP_SOURCE_DIR) / "samples/balloon-dtft1.json");
     const StandardAtmosphereField atm(WindProfile::constant(0.0, 0.0));
     const AscentSimulator sim(b, SimulationOptions{});
-    PropagationModels m;
-    m.u = {4.0, 2000.0};
-    m.v = {2.0, 3500.0};
-    m.t = {0.0, 1000.0};
-    m.p = {0.0, 1000.0};
+    PropagationModels m = wind_error_models({4.0, 2000.0}, {2.0, 3500.0});
     m.uv_correlation = 0.3;
     const double launch_s = 1.2e9;
     const LinCovResult l = lincov_dispersion(sim, atm, launch_s, m);
@@ -332,7 +342,8 @@ TEST(FloatPhase, EntryCrossCovarianceEqualsTheIntegratedGaussMarkovCorrelation) 
     EXPECT_NEAR(e(0, 3), c_uv * i_ev, 2e-3 * c_uv * i_ev);
     EXPECT_NEAR(e(1, 2), c_uv * i_nu, 2e-3 * c_uv * i_nu);
     EXPECT_NEAR(e(1, 3), 2.0 * i_nv, 2e-3 * 2.0 * i_nv);
-    // The wind states stay stationary; the position block is the row's.
+    // The wind states stay stationary; the position block is the row's (in calm air V_E = V_N = 0: the
+    // fixed-time map of the entry and the row's fixed-altitude map agree).
     EXPECT_NEAR(e(2, 2), 4.0, 1e-9);
     EXPECT_NEAR(e(3, 3), 2.0, 1e-9);
     EXPECT_NEAR(e(2, 3), c_uv, 1e-9);
@@ -343,6 +354,56 @@ TEST(FloatPhase, EntryCrossCovarianceEqualsTheIntegratedGaussMarkovCorrelation) 
     EXPECT_GE(Eigen::SelfAdjointEigenSolver<Eigen::Matrix4d>(e).eigenvalues().minCoeff(), -1e-6 * e.norm());
     std::printf("float entry at %.0f m: corr(E, du) %.3f, corr(N, dv) %.3f\n", zt,
                 e(0, 2) / std::sqrt(e(0, 0) * e(2, 2)), e(1, 3) / std::sqrt(e(1, 1) * e(3, 3)));
+}
+
+// The float entry's position is at a fixed time (a float row is a fixed time), not at a fixed altitude: at the
+// last linearised row the ascent rate is down to the 1 m/s floor, where the fixed-altitude map's -(V_E/Vz) dz
+// is kilometres per unit of the gas-mass error. Truth: central differences of re-flown ascents with the gas
+// mass M0 +- 0.01 sigma_M, their positions at the row's time (docs/planning.md, "Float entry"; with +0.05 sigma_M
+// the balloon already floats at the row's time, 18 s before it: the response is linear only that close). Sheared
+// wind (the gas mass moves the balloon through it), gas-mass error only. Measured: sigma_E 13419 m both, the
+// row's fixed-altitude map 9293 m; sigma_N 2136 m both, 3786 m.
+TEST(FloatPhase, EntryPositionIsTheFixedTimeResponseOfReflownAscents) {
+    const Balloon b = load_balloon(std::filesystem::path(BDISP_SOURCE_DIR) / "samples/balloon-dtft1.json");
+    const StandardAtmosphereField atm(WindProfile({{0.0, 3.0, -1.0}, {12000.0, 25.0, 8.0}, {30000.0, -5.0, 2.0}}));
+    const AscentSimulator sim(b, SimulationOptions{});
+    PropagationModels m = wind_error_models({0.0, 2000.0}, {0.0, 2000.0});
+    m.sigma_gas_mass_kg = b.gas_mass_kg * 0.02 / 3.0;
+    const double launch_s = 1.2e9;
+    const LinCovResult l = lincov_dispersion(sim, atm, launch_s, m);
+    ASSERT_TRUE(l.end_position_wind_cov.has_value());
+    const Eigen::Matrix4d& e = *l.end_position_wind_cov;
+    const DispersionRow& top = l.rows.back();
+    ASSERT_TRUE(l.nominal.reached_float);
+    ASSERT_GT(l.nominal.venting_start_altitude_m, 0.0);
+    ASSERT_LT(top.time_s, l.nominal.points.back().time_s);  // the row lies before the float criterion
+    // Positions at the row's time of the balloons with M0 +- eps (output every 10 s: the row's time is a point).
+    const double eps = 0.01 * m.sigma_gas_mass_kg;
+    const auto at_row_time = [&](double dm) {
+        Balloon bb = b;
+        bb.gas_mass_kg += dm;
+        const Trajectory t = AscentSimulator(bb, SimulationOptions{}).run(atm, launch_s);
+        for (const TrajectoryPoint& p : t.points)
+            if (std::abs(p.time_s - top.time_s) < 1e-6) return p;
+        ADD_FAILURE() << "no point at " << top.time_s << " s (dm " << dm << " kg, the flight ends at "
+                      << t.points.back().time_s << " s, " << t.points.back().altitude_m << " m: " << t.stop_reason
+                      << ")";
+        return TrajectoryPoint{};
+    };
+    const TrajectoryPoint hi = at_row_time(eps), lo = at_row_time(-eps);
+    const double de_dm = std::remainder(hi.lon_deg - lo.lon_deg, 360.0) *
+                         bdisp::metres_per_degree_lon(top.lat_deg, top.altitude_m) / (2.0 * eps);
+    const double dn_dm =
+        (hi.lat_deg - lo.lat_deg) * bdisp::metres_per_degree_lat(top.lat_deg, top.altitude_m) / (2.0 * eps);
+    const double sigma_e = std::abs(de_dm) * m.sigma_gas_mass_kg, sigma_n = std::abs(dn_dm) * m.sigma_gas_mass_kg;
+    std::printf(
+        "float entry at %.0f m: sigma_E %.0f m (re-flown at a fixed time %.0f m; the row's fixed-altitude %.0f m), "
+        "sigma_N %.0f m (%.0f m; %.0f m)\n",
+        top.altitude_m, std::sqrt(e(0, 0)), sigma_e, top.sigma_east_m(), std::sqrt(e(1, 1)), sigma_n,
+        top.sigma_north_m());
+    EXPECT_NEAR(std::sqrt(e(0, 0)), sigma_e, 0.01 * sigma_e);
+    EXPECT_NEAR(std::sqrt(e(1, 1)), sigma_n, 0.01 * sigma_n + 1.0);
+    EXPECT_NEAR(e(0, 1), de_dm * dn_dm * m.sigma_gas_mass_kg * m.sigma_gas_mass_kg, 0.02 * sigma_e * sigma_n + 1.0);
 }
 
 TEST(FloatPhase, RefusesNonPositiveTau) {
