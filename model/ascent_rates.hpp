@@ -74,8 +74,8 @@ inline WgsRadii wgs84_radii(double lat_deg) {
 template <class T>
 Rates<T> balloon_rates(const Balloon& b, ThermalMode thermal, bool capped, double launch_altitude_m,
                        const RateInputs<T>& in) {
+    using bdisp::cube_root;
     using std::abs;
-    using std::cbrt;
     using std::cos;
     const BasicAtmosphereSample<T>& air = in.air;
     const T& z = in.altitude_m;
@@ -94,7 +94,7 @@ Rates<T> balloon_rates(const Balloon& b, ThermalMode thermal, bool capped, doubl
     const T m_cap = air.pressure_pa * v_max / (r_gas * t_gas);
     const T vol = capped ? T(v_max) : m_gas * r_gas * t_gas / air.pressure_pa;
     const T rho_gas = air.pressure_pa / (r_gas * t_gas);
-    const T cbrt_vol = cbrt(vol);  // one cube root for the heat balance's area and diameter and the drag's area
+    const T cbrt_vol = cube_root(vol);  // one cube root for the heat balance's area and diameter and the drag's area
 
     if (!thermal_off) {
         BasicThermalInputs<T> ti;
@@ -132,7 +132,7 @@ Rates<T> balloon_rates(const Balloon& b, ThermalMode thermal, bool capped, doubl
         const double c_film = b.film.specific_heat_j_kg_k;
         const T share_raw = vol / b.design_volume_m3;
         const T share = share_raw < 1.0 ? share_raw : T(1.0);  // std::min(1, share): bubble_film_mass_kg
-        const T m_bubble = b.film_mass_kg * cbrt(share * share);
+        const T m_bubble = b.film_mass_kg * cube_root(share * share);
         const T dvol_dt = capped ? T(0.0) : vol * (dt_gas / t_gas - dp_dt / air.pressure_pa);  // M fixed
         const T dm_bubble = (2.0 / 3.0) * m_bubble * dvol_dt / vol;
         film_inflow_w = c_film * dm_bubble * (dm_bubble > 0.0 ? air.temperature_k : t_film);

@@ -3,6 +3,7 @@
 #include "core/geodesy.hpp"
 
 #include "core/constants.hpp"
+#include "core/cube_root.hpp"
 #include "core/error.hpp"
 #include "core/physical_limits.hpp"
 #include "core/sorted_search.hpp"
@@ -196,7 +197,7 @@ public:
         p.gas_mass_kg = x[MG];
         p.vented_kg = x[VENT];
         p.internal_h_w_m2_k = d.heat.internal_h_w_m2_k;
-        p.surface_m2 = m_b.surface_factor * std::cbrt(d.volume_m3 * d.volume_m3);
+        p.surface_m2 = m_b.surface_factor * bdisp::cube_root(d.volume_m3 * d.volume_m3);
         p.accel_m_s2 = d.accel_m_s2;
         p.gas_heat_w = d.heat.internal_convection_w;
         p.e_radiation_in_j = x[ERAD];
@@ -403,7 +404,7 @@ ThermalMode parse_thermal_mode(const std::string& text) {
 
 double bubble_film_mass_kg(const Balloon& b, double volume_m3) noexcept {
     const double share = std::min(1.0, volume_m3 / b.design_volume_m3);
-    return b.film_mass_kg * std::cbrt(share * share);
+    return b.film_mass_kg * bdisp::cube_root(share * share);
 }
 
 double wgs84_meridional_radius_m(double lat_deg) noexcept { return meridional_radius_m(lat_deg); }

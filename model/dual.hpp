@@ -4,10 +4,12 @@
 // inputs X, and each operation applies its own derivative (the chain rule), so a function written
 // once for double and Dual<N> gives its value and its exact first derivatives together.
 //
-// At the points where a function used here is not differentiable (sqrt, cbrt and pow with an
+// At the points where a function used here is not differentiable (sqrt, cube_root and pow with an
 // exponent below 1 at 0, abs at 0) the derivative taken is 0: in the simulator each of them
 // multiplies a factor that vanishes there (|dT|^(1/3) dT, Ra^(1/4) (T_air - T_film), and
 // sqrt(|V_z|) (T_air - T_film) at the launch), so the product's derivative is 0 and finite.
+
+#include "core/cube_root.hpp"
 
 #include <Eigen/Core>
 
@@ -173,8 +175,8 @@ Dual<N> sqrt(const Dual<N>& a) {
     return chain(a, s, a.v > 0.0 ? 0.5 / s : 0.0);
 }
 template <int N>
-Dual<N> cbrt(const Dual<N>& a) {
-    const double c = std::cbrt(a.v);
+Dual<N> cube_root(const Dual<N>& a) {
+    const double c = bdisp::cube_root(a.v);
     return chain(a, c, a.v != 0.0 ? c / (3.0 * a.v) : 0.0);
 }
 template <int N>

@@ -7,9 +7,11 @@
 // Each function is a template on the number type T: double for the simulator, model::Dual
 // (model/dual.hpp) for the exact derivatives of the same formulas that LinCov's Jacobian takes
 // (docs/dispersion.md, "The analytic Jacobian"). Unqualified math calls with `using std::...` pick
-// std:: for double and the Dual overloads by argument-dependent lookup.
+// std:: for double and the Dual overloads by argument-dependent lookup; the cube root likewise with
+// `using bdisp::cube_root` (core/cube_root.hpp: glibc's cbrt inline, the same bits).
 
 #include "core/constants.hpp"
+#include "core/cube_root.hpp"
 #include "model/atmosphere_field.hpp"
 #include "model/balloon.hpp"
 
@@ -111,15 +113,15 @@ using HeatFlows = BasicHeatFlows<double>;
 /// EarthSHAB): h = 0.13 k (rho^2 g |dT| Pr / (T mu^2))^(1/3), gas properties at T_gas.
 template <class T>
 T internal_convection_h_w_m2_k(const T& t_gas, const T& rho_gas, const T& delta_t, const T& g) noexcept {
+    using bdisp::cube_root;
     using std::abs;
-    using std::cbrt;
     using std::pow;
     constexpr double pr_helium = 0.68;
     // helium_viscosity_pa_s and helium_conductivity_w_m_k share (T/273.15)^0.7: one pow for both.
     const T power = pow(t_gas / 273.15, 0.7);
     const T mu = 1.865e-5 * power;
     const T k = 0.1422 * power;
-    return 0.13 * k * cbrt(rho_gas * rho_gas * g * abs(delta_t) * pr_helium / (t_gas * mu * mu));
+    return 0.13 * k * cube_root(rho_gas * rho_gas * g * abs(delta_t) * pr_helium / (t_gas * mu * mu));
 }
 
 /// External convection coefficient, W/(m^2 K), the larger of natural (Nu = 2 + 0.6 Ra^0.25 for
@@ -179,13 +181,13 @@ inline double effective_absorptivity(double a, double tau) noexcept {
 /// All heat flows for `balloon` in state `in`.
 template <class T>
 BasicHeatFlows<T> heat_flows(const Balloon& b, const BasicThermalInputs<T>& in) noexcept {
-    using std::cbrt;
+    using bdisp::cube_root;
     using std::pow;
     using std::sin;
     using std::sqrt;
     BasicHeatFlows<T> q;
     // One cube root for vol^(2/3) and the diameter (6 vol / pi)^(1/3).
-    const T cbrt_volume = std::isnan(value_of(in.cbrt_volume)) ? T(cbrt(in.volume_m3)) : in.cbrt_volume;
+    const T cbrt_volume = std::isnan(value_of(in.cbrt_volume)) ? T(cube_root(in.volume_m3)) : in.cbrt_volume;
     const T v23 = cbrt_volume * cbrt_volume;
     const T area = b.surface_factor * v23;
     const T projected = b.geometric_factor_k * v23;
