@@ -22,15 +22,14 @@ inline double cube_root(double x) noexcept {
     // frexp(|x|): x = m 2^e with m in [0.5, 1).
     const int e = biased_exponent - 1022;
     const double m = std::bit_cast<double>((bits & 0x000fffffffffffffULL) | (std::uint64_t{1022} << 52));
-    const double u =
-        (0.354895765043919860 +
-         ((1.50819193781584896 +
-           ((-2.11499494167371287 +
-             ((2.44693122563534430 + ((-1.83469277483613086 + (0.784932344976639262 - 0.145263899385486377 * m) * m) *
-                                      m)) *
-              m)) *
-            m)) *
-          m));
+    const double u = (0.354895765043919860 +
+                      ((1.50819193781584896 +
+                        ((-2.11499494167371287 +
+                          ((2.44693122563534430 +
+                            ((-1.83469277483613086 + (0.784932344976639262 - 0.145263899385486377 * m) * m) * m)) *
+                           m)) *
+                         m)) *
+                       m));
     const double u3 = u * u * u;
     constexpr double cbrt2 = 1.2599210498948731648, sqr_cbrt2 = 1.5874010519681994748;
     constexpr double factor[5] = {1.0 / sqr_cbrt2, 1.0 / cbrt2, 1.0, cbrt2, sqr_cbrt2};
