@@ -23,8 +23,14 @@ add_custom_command(OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/web_assets.cpp
   COMMENT "embedding Leaflet into the report"
   VERBATIM)
 
-# The offline coastlines: GSHHG (Debian's gmt-gshhg-low), netCDF-4 files read with libnetcdf.
-pkg_check_modules(NETCDF REQUIRED IMPORTED_TARGET netcdf)
+# The offline coastlines: GSHHG (Debian's gmt-gshhg-low), netCDF-4 files read with libnetcdf, which
+# coastline.cpp loads (dlopen by its soname) when it first reads one instead of linking it: linked,
+# libnetcdf and the 37 libraries it pulls in cost every bdisp process ~20 ms of CPU at start (docs/ingest.md).
+pkg_check_modules(NETCDF REQUIRED netcdf)
+find_library(BDISP_NETCDF_LIBRARY NAMES netcdf HINTS ${NETCDF_LIBRARY_DIRS} REQUIRED)
+get_filename_component(_bdisp_netcdf_real ${BDISP_NETCDF_LIBRARY} REALPATH)
+get_filename_component(_bdisp_netcdf_name ${_bdisp_netcdf_real} NAME)
+string(REGEX REPLACE "^(.*\\.so\\.[0-9]+).*$" "\\1" BDISP_NETCDF_SONAME ${_bdisp_netcdf_name})
 set(BDISP_GSHHG_DIR /usr/share/gmt-gshhg CACHE PATH "folder of GSHHG's binned_GSHHS_?.nc (Debian: gmt-gshhg-low)")
 
 add_library(bdisp_report
@@ -38,5 +44,7 @@ add_library(bdisp_report
 )
 add_library(bdisp::report ALIAS bdisp_report)
 bdisp_folder_headers(bdisp_report report)
-target_link_libraries(bdisp_report PUBLIC bdisp::core bdisp::model nlohmann_json::nlohmann_json PRIVATE PkgConfig::NETCDF)
-target_compile_definitions(bdisp_report PRIVATE BDISP_GSHHG_DIR="${BDISP_GSHHG_DIR}" BDISP_LEAFLET_VERSION="${BDISP_LEAFLET_VERSION}")
+target_link_libraries(bdisp_report PUBLIC bdisp::core bdisp::model nlohmann_json::nlohmann_json PRIVATE ${CMAKE_DL_LIBS})
+target_include_directories(bdisp_report PRIVATE ${NETCDF_INCLUDE_DIRS})
+target_compile_definitions(bdisp_report PRIVATE BDISP_GSHHG_DIR="${BDISP_GSHHG_DIR}" BDISP_LEAFLET_VERSION="${BDISP_LEAFLET_VERSION}"
+  BDISP_NETCDF_SONAME="${BDISP_NETCDF_SONAME}")

@@ -5,6 +5,8 @@
 #include <fmt/core.h>
 #include <netcdf.h>
 
+#include <dlfcn.h>
+
 #include <cmath>
 #include <cstdint>
 #include <cstdlib>
@@ -16,6 +18,48 @@ namespace {
 
 namespace fs = std::filesystem;
 
+// libnetcdf is loaded when coastlines are first read, not linked: with what it pulls in (HDF5, curl,
+// GnuTLS, Kerberos, LDAP, ICU: 38 of the 60 libraries bdisp loaded) it cost every bdisp process
+// about 20 ms of CPU in the dynamic loader (measured with an empty program linked both ways), the
+// decode workers of ingest and of the --forecast commands included, while only the report and the
+// plots' maps read coastlines. The functions used, typed by netcdf.h's own declarations.
+struct NetCdf {
+    decltype(&nc_open) open = nullptr;
+    decltype(&nc_close) close = nullptr;
+    decltype(&nc_inq_varid) inq_varid = nullptr;
+    decltype(&nc_get_var1_int) get_var1_int = nullptr;
+    decltype(&nc_get_vara_short) get_vara_short = nullptr;
+    decltype(&nc_get_vara_int) get_vara_int = nullptr;
+    decltype(&nc_strerror) strerror = nullptr;
+};
+
+template <class F>
+void bind(void* lib, F& f, const char* name) {
+    void* p = ::dlsym(lib, name);
+    if (p == nullptr) throw DataError(fmt::format("coastlines: {} has no function {}", BDISP_NETCDF_SONAME, name));
+    f = reinterpret_cast<F>(p);  // POSIX: a dlsym result converts to the function pointer it names
+}
+
+const NetCdf& netcdf() {
+    // A throw leaves the static uninitialised: the next call tries again.
+    static const NetCdf nc = [] {
+        void* lib = ::dlopen(BDISP_NETCDF_SONAME, RTLD_NOW | RTLD_LOCAL);  // never closed: the process keeps it
+        if (lib == nullptr)
+            throw DataError(fmt::format("coastlines: cannot load {} (Debian package libnetcdf19): {}",
+                                        BDISP_NETCDF_SONAME, ::dlerror()));
+        NetCdf f;
+        bind(lib, f.open, "nc_open");
+        bind(lib, f.close, "nc_close");
+        bind(lib, f.inq_varid, "nc_inq_varid");
+        bind(lib, f.get_var1_int, "nc_get_var1_int");
+        bind(lib, f.get_vara_short, "nc_get_vara_short");
+        bind(lib, f.get_vara_int, "nc_get_vara_int");
+        bind(lib, f.strerror, "nc_strerror");
+        return f;
+    }();
+    return nc;
+}
+
 // The file layout is GMT's (gmt_shore.c): bins of B minutes numbered row by row from the north
 // pole westward-origin 0 E; each bin lists segments, each segment points stored as unsigned 16-bit
 // offsets from the bin's south-west corner in units of B/60/65535 degrees. A segment's info packs
@@ -26,21 +70,21 @@ public:
         if (!fs::exists(path))
             throw DataError(fmt::format(
                 "coastlines: {} is missing (Debian package gmt-gshhg-low, or set BDISP_GSHHG_DIR)", m_path));
-        check(nc_open(m_path.c_str(), NC_NOWRITE, &m_id), "open", "");
+        check(netcdf().open(m_path.c_str(), NC_NOWRITE, &m_id), "open", "");
     }
     NcFile(const NcFile&) = delete;
     NcFile& operator=(const NcFile&) = delete;
-    ~NcFile() { nc_close(m_id); }
+    ~NcFile() { netcdf().close(m_id); }
 
     int var(const char* name) const {
         int v = -1;
-        check(nc_inq_varid(m_id, name, &v), "find variable", name);
+        check(netcdf().inq_varid(m_id, name, &v), "find variable", name);
         return v;
     }
     int scalar_int(const char* name) const {
         int value = 0;
         const std::size_t start = 0;
-        check(nc_get_var1_int(m_id, var(name), &start, &value), "read", name);
+        check(netcdf().get_var1_int(m_id, var(name), &start, &value), "read", name);
         return value;
     }
     template <class T>
@@ -49,9 +93,9 @@ public:
         if (count == 0) return out;
         int rc = 0;
         if constexpr (sizeof(T) == 2)
-            rc = nc_get_vara_short(m_id, var(name), &start, &count, reinterpret_cast<short*>(out.data()));
+            rc = netcdf().get_vara_short(m_id, var(name), &start, &count, reinterpret_cast<short*>(out.data()));
         else
-            rc = nc_get_vara_int(m_id, var(name), &start, &count, out.data());
+            rc = netcdf().get_vara_int(m_id, var(name), &start, &count, out.data());
         check(rc, "read", name);
         return out;
     }
@@ -59,7 +103,8 @@ public:
 private:
     void check(int rc, const char* what, const char* name) const {
         if (rc != NC_NOERR)
-            throw DataError(fmt::format("coastlines: cannot {} {} in {}: {}", what, name, m_path, nc_strerror(rc)));
+            throw DataError(
+                fmt::format("coastlines: cannot {} {} in {}: {}", what, name, m_path, netcdf().strerror(rc)));
     }
     std::string m_path;
     int m_id = -1;
