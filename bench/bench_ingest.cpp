@@ -55,12 +55,11 @@ void run_or_die(const std::string& cmd) {
     }
 }
 
-// Wall seconds and peak RSS (MiB, of the shell and what it waited for: wait4's rusage) of `cmd`
-// run by /bin/sh; exits when it fails.
+// Wall seconds, CPU seconds and peak RSS (MiB) of `cmd` run by /bin/sh; exits when it fails.
 struct Timed {
     double seconds = 0.0;
-    double peak_rss_mib = 0.0;
-    double cpu_seconds = 0.0;  ///< user + system of the process and of its children (wait4)
+    double peak_rss_mib = 0.0;  ///< 0: not measured (no /usr/bin/time)
+    double cpu_seconds = 0.0;   ///< user + system of the process and of its children (wait4)
 };
 
 // CPU seconds (user + system) of this process so far.
@@ -71,10 +70,22 @@ double cpu_now() {
 }
 
 Timed run_timed(const std::string& cmd) {
+    // The peak RSS from GNU time's wait4 (%M, KiB), not from ours: a forked child's peak counts the
+    // pages of the process it was forked from until it execs (Linux keeps the high-water mark across
+    // exec), so wait4 here would give this bench's own ~30 MiB for any smaller command.
+    static const bool have_time = ::access("/usr/bin/time", X_OK) == 0;
+    const std::string rss_file =
+        (fs::temp_directory_path() / ("bench_ingest_rss_" + std::to_string(::getpid()))).string();
+    std::string run = cmd;
+    if (have_time) {
+        run = "/usr/bin/time -f %M -o '" + rss_file + "' sh -c '";
+        for (const char c : cmd) run += c == '\'' ? std::string("'\\''") : std::string(1, c);
+        run += '\'';
+    }
     const auto t0 = std::chrono::steady_clock::now();
     const pid_t pid = fork();
     if (pid == 0) {
-        execl("/bin/sh", "sh", "-c", cmd.c_str(), static_cast<char*>(nullptr));
+        execl("/bin/sh", "sh", "-c", run.c_str(), static_cast<char*>(nullptr));
         _exit(127);
     }
     int status = 0;
@@ -84,8 +95,16 @@ Timed run_timed(const std::string& cmd) {
         std::exit(1);
     }
     auto sec = [](const timeval& t) { return static_cast<double>(t.tv_sec) + 1e-6 * static_cast<double>(t.tv_usec); };
-    return {seconds_since(t0), static_cast<double>(usage.ru_maxrss) / 1024.0,
-            sec(usage.ru_utime) + sec(usage.ru_stime)};
+    Timed out{seconds_since(t0), 0.0, sec(usage.ru_utime) + sec(usage.ru_stime)};
+    if (have_time) {
+        if (std::FILE* f = std::fopen(rss_file.c_str(), "r")) {
+            long kib = 0;
+            if (std::fscanf(f, "%ld", &kib) == 1) out.peak_rss_mib = static_cast<double>(kib) / 1024.0;
+            std::fclose(f);
+        }
+        fs::remove(rss_file);
+    }
+    return out;
 }
 
 // Appends (not "'" + s: g++ 12 at -O3 raises a false -Wrestrict on a literal + a temporary string).
@@ -197,94 +216,175 @@ long element_loop(const std::vector<fs::path>& files, const int (&idx)[4]) {
     return m;
 }
 
-// The whole of bdisp ingest and the tools a user has at hand, on n_files global files of one
-// simple packing (the site at 45 N 9 E, as the decode loops above).
-void end_to_end(const fs::path& dir, int edition, long ni, long nj, long n_messages, long n_files,
+// Least-squares line t = a + b·n through the points (n, t); a in s, b in s per unit of n.
+struct Line {
+    double a = 0.0;
+    double b = 0.0;
+};
+Line fit_line(const std::vector<double>& n, const std::vector<double>& t) {
+    const double k = static_cast<double>(n.size());
+    double sn = 0, st = 0, snn = 0, snt = 0;
+    for (std::size_t i = 0; i < n.size(); ++i) {
+        sn += n[i];
+        st += t[i];
+        snn += n[i] * n[i];
+        snt += n[i] * t[i];
+    }
+    const double d = k * snn - sn * sn;
+    if (n.size() < 2 || d == 0.0) return {0.0, n.empty() || n[0] == 0.0 ? 0.0 : t[0] / n[0]};
+    const double b = (k * snt - sn * st) / d;
+    return {(st - b * sn) / k, b};
+}
+
+// One way of reading the archive timed at each size: wall and CPU seconds, peak RSS.
+struct Method {
+    const char* name;
+    std::vector<Timed> at;  // one per size
+};
+
+// The whole of bdisp ingest and the tools a user has at hand, on the first n files (for each n of
+// `sizes`, ascending) of max(sizes) global files of one simple packing (the site at 45 N 9 E, as the
+// decode loops above); then each method's fixed and per-message cost (t = a + b·n over the sizes)
+// and the archive size at which bdisp ingest reaches 10x the full decode.
+void end_to_end(const fs::path& dir, int edition, long ni, long nj, long n_messages, const std::vector<long>& sizes,
                 const int (&idx)[4]) {
+    const long n_files = sizes.back();
     const fs::path folder = dir / fmt_name("e2e_grib", edition, "");
     fs::remove_all(folder);
     fs::create_directories(folder);
     std::vector<fs::path> files;
     for (long f = 0; f < n_files; ++f) {
+        // Distinct dates: file f holds day f after 2024-01-01 (every date valid, across months).
+        std::tm day{};
+        day.tm_year = 124;
+        day.tm_mday = 1 + static_cast<int>(f);
+        day.tm_hour = 12;
+        (void)timegm(&day);
+        const long date = (day.tm_year + 1900) * 10000L + (day.tm_mon + 1) * 100L + day.tm_mday;
         files.push_back(folder / fmt_name("global_", f, ".grib"));
-        if (!write_packed_file(files.back(), edition, "grid_simple", false, n_messages, ni, nj, 20240101 + f)) {
+        if (!write_packed_file(files.back(), edition, "grid_simple", false, n_messages, ni, nj, date)) {
             std::printf("GRIB%d simple: this ecCodes cannot write it\n", edition);
             return;
         }
     }
-    std::string all;
-    for (const auto& f : files) {
-        all += ' ';
-        all += quoted(f);
-    }
-    long n = 0;
-    (void)bdisp::bench::floor_loop(files, n);  // warm the page cache
-    double t_full = 1e300, t_elem = 1e300, c_full = 1e300, c_elem = 1e300;
-    for (int rep = 0; rep < 2; ++rep) {
-        double c0 = cpu_now();
-        t_full = std::min(t_full, bdisp::bench::floor_loop(files, n));
-        c_full = std::min(c_full, cpu_now() - c0);
-        c0 = cpu_now();
-        const auto t0 = std::chrono::steady_clock::now();
-        (void)element_loop(files, idx);
-        t_elem = std::min(t_elem, seconds_since(t0));
-        c_elem = std::min(c_elem, cpu_now() - c0);
-    }
-    const fs::path db = dir / "e2e.sqlite";
-    auto ingest = [&](int threads) {
-        Timed best{1e300, 0.0, 1e300};
-        for (int rep = 0; rep < 2; ++rep) {
-            for (const char* suffix : {"", "-wal", "-shm"}) fs::remove(db.string() + suffix);
-            const Timed t = run_timed("'" BDISP_BINARY "' ingest --no-progress --db " + quoted(db) +
-                                      " --site bench --lat-deg 45 --lon-deg 9 --threads " + std::to_string(threads) +
-                                      " " + quoted(folder) + " 2>/dev/null");
-            best.seconds = std::min(best.seconds, t.seconds);
-            best.cpu_seconds = std::min(best.cpu_seconds, t.cpu_seconds);
-            best.peak_rss_mib = std::max(best.peak_rss_mib, t.peak_rss_mib);
-        }
-        return best;
-    };
-    const Timed i1 = ingest(1), i2 = ingest(2);
-    const Timed grib_get = run_timed("grib_get -l 45,9,4" + all + " >/dev/null");
     const bool have_cdo = std::system("command -v cdo >/dev/null 2>&1") == 0;
-    Timed cdo;
-    if (have_cdo) {
-        std::string loop =
-            "for f in" + all + "; do cdo -s -outputtab,value -remapbil,lon=9_lat=45 \"$f\" || exit 1; done";
-        cdo = run_timed(loop + " >/dev/null");
+    Method full{"full decode loop (1 thread)", {}}, elem{"element access, 4 points", {}},
+        ingest1{"bdisp ingest --threads 1", {}}, ingest2{"bdisp ingest --threads 2", {}},
+        inproc{"bdisp ingest -t 1 --no-isolation", {}}, grib_get{"grib_get -l 45,9,4", {}},
+        cdo{"cdo remapbil to the site (per file)", {}};
+    std::vector<double> n_at;
+    const fs::path db = dir / "e2e.sqlite";
+    for (const long size : sizes) {
+        const std::vector<fs::path> part(files.begin(), files.begin() + size);
+        // bdisp ingest takes a folder: the first `size` files, linked into one.
+        const fs::path subset = dir / fmt_name("e2e_subset", edition, "");
+        fs::remove_all(subset);
+        fs::create_directories(subset);
+        for (const auto& f : part) fs::create_symlink(f, subset / f.filename());
+        std::string all;
+        for (const auto& f : part) {
+            all += ' ';
+            all += quoted(f);
+        }
+        long n = 0;
+        (void)bdisp::bench::floor_loop(part, n);  // warm the page cache
+        Timed t_full{1e300, 0.0, 1e300}, t_elem{1e300, 0.0, 1e300};
+        for (int rep = 0; rep < 2; ++rep) {
+            double c0 = cpu_now();
+            t_full.seconds = std::min(t_full.seconds, bdisp::bench::floor_loop(part, n));
+            t_full.cpu_seconds = std::min(t_full.cpu_seconds, cpu_now() - c0);
+            c0 = cpu_now();
+            const auto t0 = std::chrono::steady_clock::now();
+            (void)element_loop(part, idx);
+            t_elem.seconds = std::min(t_elem.seconds, seconds_since(t0));
+            t_elem.cpu_seconds = std::min(t_elem.cpu_seconds, cpu_now() - c0);
+        }
+        full.at.push_back(t_full);
+        elem.at.push_back(t_elem);
+        auto ingest = [&](int threads, const char* extra) {
+            Timed best{1e300, 0.0, 1e300};
+            for (int rep = 0; rep < 2; ++rep) {
+                for (const char* suffix : {"", "-wal", "-shm"}) fs::remove(db.string() + suffix);
+                const Timed t = run_timed("'" BDISP_BINARY "' ingest --no-progress --db " + quoted(db) +
+                                          " --site bench --lat-deg 45 --lon-deg 9 --threads " +
+                                          std::to_string(threads) + extra + " " + quoted(subset) + " 2>/dev/null");
+                best.seconds = std::min(best.seconds, t.seconds);
+                best.cpu_seconds = std::min(best.cpu_seconds, t.cpu_seconds);
+                best.peak_rss_mib = std::max(best.peak_rss_mib, t.peak_rss_mib);
+            }
+            return best;
+        };
+        ingest1.at.push_back(ingest(1, ""));
+        ingest2.at.push_back(ingest(2, ""));
+        inproc.at.push_back(ingest(1, " --no-isolation"));
+        grib_get.at.push_back(run_timed("grib_get -l 45,9,4" + all + " >/dev/null"));
+        if (have_cdo) {
+            std::string loop =
+                "for f in" + all + "; do cdo -s -outputtab,value -remapbil,lon=9_lat=45 \"$f\" || exit 1; done";
+            cdo.at.push_back(run_timed(loop + " >/dev/null"));
+        }
+        n_at.push_back(static_cast<double>(n));
+        fs::remove_all(subset);
+
+        const double rate = static_cast<double>(n);
+        // Wall and CPU (user + system, the processes' own and their children's) against the full
+        // decode's of this run: on a shared machine the CPU figure is the one to trust.
+        auto row = [&](const Method& m) {
+            const Timed& t = m.at.back();
+            std::printf("  %-36s %9.0f  %7.2fx | %9.0f  %7.2fx  %7.2fx", m.name, rate / t.seconds,
+                        t_full.seconds / t.seconds, rate / t.cpu_seconds, t_full.cpu_seconds / t.cpu_seconds,
+                        t_elem.cpu_seconds / t.cpu_seconds);
+            if (t.peak_rss_mib > 0) std::printf("  %6.0f MiB", t.peak_rss_mib);
+            std::printf("\n");
+        };
+        double bytes = 0;
+        for (const auto& f : part) bytes += static_cast<double>(fs::file_size(f));
+        std::printf(
+            "GRIB%d simple, end to end: %ld files, %ld messages, %.0f MB; messages/s and x the full decode by wall "
+            "| by CPU, x the full decode and x element access, peak RSS\n",
+            edition, size, n, bytes / 1e6);
+        for (const Method* m : {&full, &elem, &ingest1, &ingest2, &inproc, &grib_get}) row(*m);
+        if (have_cdo)
+            row(cdo);
+        else
+            std::printf("  cdo: not installed (./run bench installs it)\n");
+        std::fflush(stdout);
     }
-    const double rate = static_cast<double>(n);
-    // Wall and CPU (user + system, the processes' own and their children's) against the full
-    // decode's of this run: on a shared machine the CPU figure is the one to trust.
-    auto row = [&](const char* what, double seconds, double cpu, double rss) {
-        std::printf("  %-34s %9.0f  %7.2fx | %9.0f  %7.2fx  %7.2fx", what, rate / seconds, t_full / seconds, rate / cpu,
-                    c_full / cpu, c_elem / cpu);
-        if (rss > 0) std::printf("  %6.0f MiB", rss);
-        std::printf("\n");
-    };
-    std::printf(
-        "GRIB%d simple, end to end: %ld files, %ld messages, %.0f MB; messages/s and x the full decode by wall "
-        "| by CPU, x the full decode and x element access, peak RSS\n",
-        edition, n_files, n, [&] {
-            double b = 0;
-            for (const auto& f : files) b += static_cast<double>(fs::file_size(f));
-            return b / 1e6;
-        }());
-    row("full decode loop (1 thread)", t_full, c_full, 0);
-    row("element access, 4 points", t_elem, c_elem, 0);
-    row("bdisp ingest --threads 1", i1.seconds, i1.cpu_seconds, i1.peak_rss_mib);
-    row("bdisp ingest --threads 2", i2.seconds, i2.cpu_seconds, i2.peak_rss_mib);
-    row("grib_get -l 45,9,4", grib_get.seconds, grib_get.cpu_seconds, grib_get.peak_rss_mib);
-    if (have_cdo)
-        row("cdo remapbil to the site (per file)", cdo.seconds, cdo.cpu_seconds, cdo.peak_rss_mib);
-    else
-        std::printf("  cdo: not installed (./run bench installs it)\n");
+    if (sizes.size() >= 2) {
+        // t = a + b·n over the sizes (n messages): a the fixed cost of a run, b the cost of a message.
+        std::printf("GRIB%d simple, t = a + b*n over %zu sizes (%g..%g messages): a ms, b us a message; CPU | wall\n",
+                    edition, sizes.size(), n_at.front(), n_at.back());
+        auto line_of = [&](const Method& m, bool cpu) {
+            std::vector<double> t;
+            for (const Timed& x : m.at) t.push_back(cpu ? x.cpu_seconds : x.seconds);
+            return fit_line(n_at, t);
+        };
+        const Line full_cpu = line_of(full, true), full_wall = line_of(full, false);
+        std::vector<const Method*> methods{&full, &elem, &ingest1, &ingest2, &inproc, &grib_get};
+        if (have_cdo) methods.push_back(&cdo);
+        for (const Method* m : methods) {
+            const Line c = line_of(*m, true), w = line_of(*m, false);
+            std::printf("  %-36s a %8.1f  b %8.1f  (x full as n grows: %7.1fx) | a %8.1f  b %8.1f  (%7.1fx)\n", m->name,
+                        1e3 * c.a, 1e6 * c.b, full_cpu.b / c.b, 1e3 * w.a, 1e6 * w.b, full_wall.b / w.b);
+        }
+        // The archive size at which ingest on 1 thread reaches 10x the full decode: (a_f + b_f n) = 10 (a_i + b_i n).
+        for (const bool cpu : {true, false}) {
+            const Line f = cpu ? full_cpu : full_wall, i = line_of(ingest1, cpu);
+            if (f.b > 10.0 * i.b)
+                std::printf("  bdisp ingest --threads 1 reaches 10x the full decode by %s at n = %.0f messages\n",
+                            cpu ? "CPU" : "wall", std::max(0.0, (10.0 * i.a - f.a) / (f.b - 10.0 * i.b)));
+            else
+                std::printf("  bdisp ingest --threads 1 never reaches 10x the full decode by %s (per message %.1fx)\n",
+                            cpu ? "CPU" : "wall", f.b / i.b);
+        }
+    }
     if (!std::getenv("BDISP_BENCH_KEEP")) fs::remove_all(folder);
     for (const char* suffix : {"", "-wal", "-shm"}) fs::remove(db.string() + suffix);
 }
 
-int packings(const fs::path& dir, long ni, long nj, long n_messages, long n_files) {
-    fs::create_directories(dir);
+// The table of docs/ingest.md: each packing's full decode, element access and bdisp's site decode
+// (byte floor and whole reading) on one file.
+void packing_table(const fs::path& dir, long ni, long nj, long n_messages, const int (&idx)[4]) {
     struct Case {
         const char* name;
         int edition;
@@ -295,9 +395,6 @@ int packings(const fs::path& dir, long ni, long nj, long n_messages, long n_file
         {"GRIB2 simple", 2, "grid_simple", false},         {"GRIB1 simple", 1, "grid_simple", false},
         {"GRIB2 simple + bitmap", 2, "grid_simple", true}, {"GRIB2 complex", 2, "grid_complex", false},
         {"GRIB2 CCSDS", 2, "grid_ccsds", false},           {"GRIB2 JPEG 2000", 2, "grid_jpeg", false}};
-    const int idx[4] = {static_cast<int>(ni * (nj / 4) + ni / 40), static_cast<int>(ni * (nj / 4) + ni / 40 + 1),
-                        static_cast<int>(ni * (nj / 4 + 1) + ni / 40),
-                        static_cast<int>(ni * (nj / 4 + 1) + ni / 40 + 1)};
     std::printf(
         "global fields, %ld x %ld points, 16 bits, %ld messages a file; messages/s (best of 3) and the ratio "
         "to the full decode of the same file in this run\n",
@@ -332,27 +429,54 @@ int packings(const fs::path& dir, long ni, long nj, long n_messages, long n_file
                     static_cast<double>(fs::file_size(file)) / rate / 1e6);
         if (!std::getenv("BDISP_BENCH_KEEP")) fs::remove(file);
     }
+}
+
+int packings(const fs::path& dir, long ni, long nj, long n_messages, const std::vector<long>& sizes, bool table) {
+    fs::create_directories(dir);
+    const int idx[4] = {static_cast<int>(ni * (nj / 4) + ni / 40), static_cast<int>(ni * (nj / 4) + ni / 40 + 1),
+                        static_cast<int>(ni * (nj / 4 + 1) + ni / 40),
+                        static_cast<int>(ni * (nj / 4 + 1) + ni / 40 + 1)};
+    if (table) packing_table(dir, ni, nj, n_messages, idx);
     std::fflush(stdout);
-    if (n_files > 0)
+    if (!sizes.empty() && sizes.back() > 0)
         for (int edition : {2, 1}) {
-            end_to_end(dir, edition, ni, nj, n_messages, n_files, idx);
+            end_to_end(dir, edition, ni, nj, n_messages, sizes, idx);
             std::fflush(stdout);
         }
     return 0;
+}
+
+// "8,40,100" -> {8, 40, 100} (sorted; --files): the archive sizes of the end-to-end runs.
+std::vector<long> parse_sizes(const std::string& text) {
+    std::vector<long> out;
+    std::size_t at = 0;
+    while (at <= text.size()) {
+        const std::size_t comma = std::min(text.find(',', at), text.size());
+        const long n = std::atol(text.substr(at, comma - at).c_str());
+        if (n > 0) out.push_back(n);
+        at = comma + 1;
+    }
+    std::sort(out.begin(), out.end());
+    out.erase(std::unique(out.begin(), out.end()), out.end());
+    return out;
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
     int days = 9, threads = 2;
-    long ni = 1440, nj = 721, n_messages = 24, n_files = 8;
-    bool by_packing = false;
+    long ni = 1440, nj = 721, n_messages = 24;
+    std::vector<long> sizes{8};  // --files: the archive sizes of the end-to-end runs, in files
+    bool by_packing = false, table = true;
     fs::path dir = fs::temp_directory_path() / "bdisp_bench_ingest";
     for (int i = 1; i < argc; ++i)
-        if (std::string(argv[i]) == "--packings") by_packing = true;
+        if (std::string(argv[i]) == "--packings")
+            by_packing = true;
+        else if (std::string(argv[i]) == "--end-to-end")
+            by_packing = true, table = false;
     for (int i = 1; i + 1 < argc; i += 2) {
         const std::string a = argv[i];
-        if (a == "--packings") {
+        if (a == "--packings" || a == "--end-to-end") {
             --i;  // a flag without a value
             continue;
         }
@@ -363,7 +487,7 @@ int main(int argc, char** argv) {
         else if (a == "--messages")
             n_messages = std::atol(argv[i + 1]);
         else if (a == "--files")
-            n_files = std::atol(argv[i + 1]);
+            sizes = parse_sizes(argv[i + 1]);
         else if (a == "--days")
             days = std::atoi(argv[i + 1]);
         else if (a == "--dir")
@@ -371,7 +495,7 @@ int main(int argc, char** argv) {
         else if (a == "--threads")
             threads = std::atoi(argv[i + 1]);
     }
-    if (by_packing) return packings(dir, ni, nj, n_messages, n_files);
+    if (by_packing) return packings(dir, ni, nj, n_messages, sizes, table);
     fs::create_directories(dir);
     fs::remove_all(dir / "archive");  // an archive of more days would stay around with --force
     run_or_die("'" BDISP_BINARY "' synth --seed 1 --days " + std::to_string(days) + " --out '" +
