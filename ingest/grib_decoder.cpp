@@ -228,7 +228,7 @@ SitesDecodeResult SiteDecoder::decode(GribFile& file, const std::function<void(l
         if (!header) return GribFile::Take::handle;
         const std::optional<MessageKeys> keys = m_templates->find(*header);
         if (!keys) return GribFile::Take::handle;
-        known = classify_keys(*keys, CodedLevel{}, select, path, file.messages_read() + 1);
+        known = classify_keys(*keys, header->level, select, path, file.messages_read() + 1);
         for (std::size_t s = 0; known && known->slot && s < n_sites; ++s)
             if (!(known_weights[s] = m_caches[s]->find(field.grid_key))) known.reset();
         return known ? GribFile::Take::bytes : GribFile::Take::handle;

@@ -768,6 +768,36 @@ std::optional<std::int64_t> reference_time_s(const std::vector<unsigned char>& b
     return days_from_civil(t->year, t->month, t->day) * seconds_per_day + t->hour * 3600 + t->minute * 60;
 }
 
+std::optional<CodedLevel> grib2_kind_level(const unsigned char* section, std::size_t len) {
+    if (len < 34) return std::nullopt;
+    // Octets 8-9 the template; 23 and 29 the types of the fixed surfaces, 24 and 25-28 the first
+    // one's scale factor and scaled value (1-based, templates 4.0, 4.1, 4.8, 4.11).
+    const std::uint64_t pdt = be(section + 7, 2);
+    const unsigned type1 = section[22], type2 = section[28], factor = section[23];
+    const std::uint64_t value = be(section + 24, 4);
+    if ((pdt != 0 && pdt != 1 && pdt != 8 && pdt != 11) || (type1 != 100 && type1 != 105) || type2 != 255 ||
+        factor == 0xFF || value == 0xFFFFFFFFU)
+        return std::nullopt;
+    CodedLevel level;
+    level.masked = true;
+    level.edition = 2;
+    // GRIB2 signed octets are a sign bit and a magnitude (WMO FM 92 regulation 92.1.5).
+    level.scale_factor = (factor & 0x80U) != 0 ? -static_cast<long>(factor & 0x7FU) : static_cast<long>(factor);
+    level.scaled_value = static_cast<std::uint32_t>(value);
+    return level;
+}
+
+std::optional<CodedLevel> grib1_kind_level(const unsigned char* pds, std::size_t len) {
+    if (len < 12) return std::nullopt;
+    const unsigned type = pds[9];  // octet 10: indicatorOfTypeOfLevel; 11-12 the level
+    if (type != 100 && type != 109 && type != 210) return std::nullopt;
+    CodedLevel level;
+    level.masked = true;
+    level.edition = 1;
+    level.scaled_value = static_cast<std::uint32_t>(be(pds + 10, 2));
+    return level;
+}
+
 std::optional<HeaderTemplate> header_template(const std::vector<unsigned char>& bytes) {
     const std::size_t n = bytes.size();
     if (n < 8 || std::memcmp(bytes.data(), "GRIB", 4) != 0) return std::nullopt;
@@ -805,6 +835,10 @@ std::optional<HeaderTemplate> header_template(const std::vector<unsigned char>& 
                 append(at, static_cast<std::size_t>(len));
                 t.step_h = static_cast<double>(be(b + at + 18, 4));
                 zero(start + 18, 4);
+                if (const std::optional<CodedLevel> level = grib2_kind_level(b + at, static_cast<std::size_t>(len))) {
+                    t.level = *level;
+                    zero(start + 24, 4);  // octets 25-28, the level's scaled value
+                }
                 have4 = true;
             } else if (number == 5) {  // simple packing: R, E, D and the bits (octets 12-21) left out
                 if (len < 11 || be(b + at + 9, 2) != 0) return std::nullopt;
@@ -833,6 +867,10 @@ std::optional<HeaderTemplate> header_template(const std::vector<unsigned char>& 
         const std::size_t base = key.size() - len;
         for (const auto& [from, count] : {std::pair<std::size_t, std::size_t>{12, 5}, {18, 2}, {24, 1}, {26, 2}})
             zero(base + from, count);
+        if (const std::optional<CodedLevel> level = grib1_kind_level(b + pds, len)) {
+            t.level = *level;
+            zero(base + 10, 2);  // octets 11-12, the level
+        }
         std::size_t at = pds + len;
         const unsigned flags = b[pds + 7];
         if ((flags & 0x40U) != 0) return std::nullopt;  // a bitmap

@@ -79,18 +79,43 @@ std::vector<unsigned char> grib1_header_message(const std::vector<unsigned char>
 /// time of a forecast, the valid time of an analysis. nullopt when the bytes are too few or the date is not valid.
 std::optional<std::int64_t> reference_time_s(const std::vector<unsigned char>& bytes);
 
+/// The level of a message as its bytes code it, for classify_keys: GRIB2 section 4 octets 24-28
+/// (scale factor, a sign-and-magnitude octet, and scaled value of the first fixed surface), GRIB1
+/// PDS octets 11-12 (the level).
+struct CodedLevel {
+    /// True when the kind of the message (message_kind, header_template) leaves the level's octets
+    /// out, so that the level is this one, not the level of the message the kind's keys were read
+    /// from.
+    bool masked = false;
+    long edition = 2;
+    long scale_factor = 0;           ///< GRIB2
+    std::uint32_t scaled_value = 0;  ///< GRIB2; GRIB1: the level
+};
+
+/// The level a kind of message leaves out (message_kind, header_template), read from GRIB2 section
+/// 4 (`section`, its `len` octets): product templates 4.0, 4.1, 4.8 and 4.11 on one pressure or
+/// model surface (first fixed surface 100 or 105, second 255), the scale factor and value not
+/// missing. nullopt: the level stays in the kind. No concept ecCodes evaluates for those levels
+/// depends on the level's value (checked on ecCodes' definitions: only Meteo-France's faLevelName
+/// does), save GRIB2's isobaricInhPa/isobaricInPa (MessageKeys::exact_type_of_level).
+std::optional<CodedLevel> grib2_kind_level(const unsigned char* section, std::size_t len);
+/// The same for a GRIB1 PDS (`pds`, its `len` octets): level types 100, 109 and 210.
+std::optional<CodedLevel> grib1_kind_level(const unsigned char* pds, std::size_t len);
+
 /// The header of a single-field message with the values that change from message to message of
 /// one product left out, for SiteDecoder's cache of what ecCodes says of each kind of message
 /// (docs/ingest.md, "Header templates"). `key`: the discipline and edition, and the bytes of GRIB2
-/// sections 1-4 with section 1's octets 13-19 (date and time) and section 4's 19-22 (forecastTime)
-/// zeroed, octets 1-11 of section 5 and 1-6 of section 6; or GRIB1's PDS with octets 13-17, 19-20,
-/// 25 and 27-28 (date, time, P1, P2, century, D) zeroed, its GDS and the BDS flags. What was left out
-/// is decoded here: dataDate (YYYYMMDD), dataTime (HHMM) and the step in hours (GRIB2 forecastTime;
-/// GRIB1 P1, or P1·256 + P2 for time range 10).
+/// sections 1-4 with section 1's octets 13-19 (date and time), section 4's 19-22 (forecastTime)
+/// and, where grib2_kind_level allows, 25-28 (the level's scaled value) zeroed, octets 1-11 of
+/// section 5 and 1-6 of section 6; or GRIB1's PDS with octets 13-17, 19-20, 25 and 27-28 (date,
+/// time, P1, P2, century, D) and, where grib1_kind_level allows, 11-12 (the level) zeroed, its GDS
+/// and the BDS flags. What was left out is decoded here: dataDate (YYYYMMDD), dataTime (HHMM), the
+/// step in hours (GRIB2 forecastTime; GRIB1 P1, or P1·256 + P2 for time range 10) and the level.
 struct HeaderTemplate {
     std::string key;
     long data_date = 0, data_time = 0;
     double step_h = 0.0;
+    CodedLevel level;  ///< masked: the key leaves the level out (classify_keys takes it from here)
 };
 
 /// The template of a message (its bytes from "GRIB", at least up to its packed values), or nullopt

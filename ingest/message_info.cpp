@@ -370,22 +370,10 @@ std::optional<MessageKind> grib2_kind(const std::vector<unsigned char>& b) {
         if (number >= 5 && number <= 8) break;  // the data sections: nothing the keys read
         if (len < 5 || at + len > b.size() || number < 1) return std::nullopt;
         std::string section(reinterpret_cast<const char*>(&b[at]), len);
-        if (number == 4 && len >= 34) {
-            // Octets 8-9 the template; 23 and 29 the types of the fixed surfaces, 24 and 25-28 the
-            // first one's scale factor and scaled value (1-based, templates 4.0, 4.1, 4.8, 4.11).
-            const std::uint32_t pdt = be(&b[at + 7], 2);
-            const unsigned type1 = b[at + 22], type2 = b[at + 28];
-            const unsigned factor = b[at + 23];
-            const std::uint32_t value = be(&b[at + 24], 4);
-            if ((pdt == 0 || pdt == 1 || pdt == 8 || pdt == 11) && (type1 == 100 || type1 == 105) && type2 == 255 &&
-                factor != 0xFF && value != 0xFFFFFFFFU) {
-                k.level.masked = true;
-                // GRIB2 signed octets are a sign bit and a magnitude (WMO FM 92 regulation 92.1.5).
-                k.level.scale_factor =
-                    (factor & 0x80U) != 0 ? -static_cast<long>(factor & 0x7FU) : static_cast<long>(factor);
-                k.level.scaled_value = value;
-                section.replace(24, 4, 4, '\0');
-            }
+        const std::optional<CodedLevel> level = number == 4 ? grib2_kind_level(&b[at], len) : std::nullopt;
+        if (level) {
+            k.level = *level;
+            section.replace(24, 4, 4, '\0');  // octets 25-28, the scaled value
         }
         k.key += section;
         at += len;
@@ -402,11 +390,9 @@ std::optional<MessageKind> grib1_kind(const std::vector<unsigned char>& b) {
     const std::uint32_t pds_len = be(&b[at], 3);
     if (pds_len < 28 || at + pds_len > b.size()) return std::nullopt;
     std::string pds(reinterpret_cast<const char*>(&b[at]), pds_len);
-    const unsigned type = b[at + 9];  // octet 10: indicatorOfTypeOfLevel; 11-12 the level
-    if (type == 100 || type == 109 || type == 210) {
-        k.level.masked = true;
-        k.level.scaled_value = be(&b[at + 10], 2);
-        pds.replace(10, 2, 2, '\0');
+    if (const std::optional<CodedLevel> level = grib1_kind_level(&b[at], pds_len)) {
+        k.level = *level;
+        pds.replace(10, 2, 2, '\0');  // octets 11-12, the level
     }
     pds.replace(26, 2, 2, '\0');  // octets 27-28: the decimal scale factor of the values
     k.key += pds;
@@ -475,8 +461,12 @@ void TemplateCache::learn(const HeaderTemplate& t, const MessageKeys& keys) {
     if (keys.hybrid_level || !agrees(keys.step_h, t.step_h) || !agrees(keys.data_date, t.data_date) ||
         !agrees(keys.data_time, t.data_time))
         return;
+    MessageKeys kept = keys;
+    // A GRIB2 pressure level left out of the kind may be isobaricInhPa or isobaricInPa by its value:
+    // a decision that names the type of level (a skip reason) asks ecCodes (classify_keys: nullopt).
+    if (t.level.masked && t.level.edition == 2) kept.exact_type_of_level = false;
     std::lock_guard lock(m_mutex);
-    m_map.emplace(t.key, keys);
+    m_map.emplace(t.key, std::move(kept));
 }
 
 std::size_t TemplateCache::size() const {

@@ -71,27 +71,14 @@ struct MessageKeys {
     bool exact_type_of_level = true;
 };
 
-/// The level of a message as its bytes code it, for classify_keys: GRIB2 section 4 octets 24-28
-/// (scale factor, a sign-and-magnitude octet, and scaled value of the first fixed surface), GRIB1
-/// PDS octets 11-12 (the level).
-struct CodedLevel {
-    /// False when the kind (message_kind) holds the level's octets, so that every message of the
-    /// kind has the level of the one its keys were read from.
-    bool masked = false;
-    long edition = 2;
-    long scale_factor = 0;           ///< GRIB2
-    std::uint32_t scaled_value = 0;  ///< GRIB2; GRIB1: the level
-};
+/// (CodedLevel, ingest/grib_scan.hpp: the level of a message as its bytes code it.)
 
 /// The kind of a message: every byte that the keys classify_message reads depend on, but its
 /// level (GRIB2: discipline, edition, sections 1-4; GRIB1: edition, PDS, GDS and the BDS flags),
 /// so that messages of one kind differ in their level alone (a column of 137 model levels is one
-/// kind). The level octets are left out (CodedLevel::masked) on one-surface GRIB2 pressure and
-/// model levels (first fixed surface 100 or 105, second 255, product templates 4.0, 4.1, 4.8,
-/// 4.11) and on GRIB1 level types 100, 109 and 210; GRIB1's decimal scale factor (PDS octets 27-28)
-/// is left out too. No concept ecCodes evaluates for those levels depends on the level's value
-/// (checked on ecCodes' definitions: only Meteo-France's faLevelName does), save GRIB2's
-/// isobaricInhPa/isobaricInPa, which MessageKeys::exact_type_of_level covers. From the bytes alone
+/// kind). The level octets are left out (CodedLevel::masked) where grib2_kind_level and
+/// grib1_kind_level allow (ingest/grib_scan.hpp: one-surface pressure and model levels);
+/// GRIB1's decimal scale factor (PDS octets 27-28) is left out too. From the bytes alone
 /// (no ecCodes); `bytes` from "GRIB" to at least the end of section 4 (GRIB1: the BDS's first 11
 /// octets). nullopt for bytes it cannot walk.
 struct MessageKind {
@@ -121,15 +108,17 @@ std::optional<Classification> classify_keys(const MessageKeys& keys, const Coded
                                             const SelectOptions& options, const std::string& file, long index);
 
 /// What ecCodes said of each kind of message in an archive (HeaderTemplate::key, ingest/grib_scan.hpp:
-/// the header bytes but the date, time, step and packing): the keys classify_message read of the
-/// first message of the kind, with the date, time and step of each message from its bytes. A kind
+/// the header bytes but the date, time, step, packing and, on one-surface pressure levels, the
+/// level): the keys classify_message read of the first message of the kind, with the date, time,
+/// step and level of each message from its bytes (a column of pressure levels is one kind). A kind
 /// is kept only when the keys ecCodes read of the message that taught it hold the date, time and
 /// step header_template decoded (or none of them), and never for model levels (their PV array is
 /// read from the message). Thread-safe.
 class TemplateCache {
 public:
     /// The keys of a message of template `t` (its date, time and step the template's), or nullopt
-    /// when the kind has not been learnt. Classify them with classify_keys and an unmasked level.
+    /// when the kind has not been learnt. Classify them with classify_keys and the template's level
+    /// (HeaderTemplate::level).
     std::optional<MessageKeys> find(const HeaderTemplate& t) const;
     /// Keeps what classify_message read (`keys`) of a message of template `t`, when they agree.
     void learn(const HeaderTemplate& t, const MessageKeys& keys);

@@ -13,6 +13,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -25,6 +27,7 @@ namespace {
 
 struct Counts {
     long n_messages = 0, n_templated = 0, n_found = 0;
+    std::size_t n_kinds = 0;  ///< kinds the cache learnt
 };
 
 // Learns every message of `files` into one cache, then checks that each message the cache knows
@@ -46,6 +49,7 @@ Counts compare_keys(const std::vector<fs::path>& files) {
         }
     }
     Counts c;
+    c.n_kinds = cache.size();
     for (const auto& f : files) {
         GribFile file(f, true);
         while (auto m = file.next()) {
@@ -55,7 +59,7 @@ Counts compare_keys(const std::vector<fs::path>& files) {
             ++c.n_templated;
             const std::optional<MessageKeys> got = cache.find(*t);
             if (!got) continue;
-            const std::optional<Classification> known = classify_keys(*got, CodedLevel{}, select, f.string(), m->index);
+            const std::optional<Classification> known = classify_keys(*got, t->level, select, f.string(), m->index);
             if (!known) continue;
             ++c.n_found;
             const Classification want = classify_message(m->get(), select, f.string(), m->index);
@@ -126,11 +130,14 @@ TEST(HeaderTemplates, SynthArchivesOfBothEditionsGetEcCodesKeysAndValuesForEvery
         ASSERT_EQ(files.size(), 18u) << edition;
         const Counts c = compare_keys(files);
         // 6 forecast files of 3 steps and 12 analyses, 13 levels x 4 parameters each: every message
-        // is of a template, and each template (parameter, level, forecast or analysis) is known
-        // after its first message.
+        // is of a template, and each template (parameter, forecast or analysis) is known after its
+        // first message.
         EXPECT_EQ(c.n_messages, (6 * 3 + 12) * 52) << edition;
         EXPECT_EQ(c.n_templated, c.n_messages) << edition;
         EXPECT_EQ(c.n_found, c.n_templated) << edition;
+        // One kind per parameter and kind of run (u, v, t, z; analyses and forecasts): a column's
+        // 13 pressure levels are one kind, its level taken from each message's bytes.
+        EXPECT_EQ(c.n_kinds, 4u * 2u) << edition;
         EXPECT_EQ(compare_decodes(files, 39.93, 9.70), c.n_messages) << edition;
     }
 }
@@ -143,15 +150,20 @@ TEST(HeaderTemplates, EveryRealFileGetsEcCodesKeysAndTheValuesOfTheDecodeThatAsk
     EXPECT_GT(compare_decodes(files, 39.93, 9.70), 1000);
 }
 
-TEST(HeaderTemplates, TheKeyLeavesOutTheDateAndStepAndKeepsTheParameterAndLevel) {
+TEST(HeaderTemplates, TheKeyLeavesOutTheDateStepAndPressureLevelAndKeepsTheParameterAndOtherLevels) {
     for (const char* sample : {"regular_ll_pl_grib2", "regular_ll_pl_grib1"}) {
-        auto message = [&](long date, long time, long step, long level, long param) {
+        auto message = [&](long date, long time, long step, long level, long param,
+                           const char* type_of_level = nullptr) {
             CodesHandle h(codes_grib_handle_new_from_samples(nullptr, sample));
             check(codes_set_long(h.get(), "paramId", param), "set", "", 0, "paramId");
             check(codes_set_long(h.get(), "dataDate", date), "set", "", 0, "dataDate");
             check(codes_set_long(h.get(), "dataTime", time), "set", "", 0, "dataTime");
             check(codes_set_long(h.get(), "stepUnits", 1), "set", "", 0, "stepUnits");
             check(codes_set_long(h.get(), "step", step), "set", "", 0, "step");
+            if (type_of_level) {
+                size_t len = std::strlen(type_of_level);
+                check(codes_set_string(h.get(), "typeOfLevel", type_of_level, &len), "set", "", 0, "typeOfLevel");
+            }
             check(codes_set_long(h.get(), "level", level), "set", "", 0, "level");
             const void* buf = nullptr;
             size_t size = 0;
@@ -161,12 +173,28 @@ TEST(HeaderTemplates, TheKeyLeavesOutTheDateAndStepAndKeepsTheParameterAndLevel)
         };
         const auto a = message(20070101, 0, 6, 500, 130), b = message(20241231, 1200, 66, 500, 130);
         const auto c = message(20070101, 0, 6, 850, 130), d = message(20070101, 0, 6, 500, 131);
-        ASSERT_TRUE(a && b && c && d) << sample;
+        // On heights above the ground the level stays in the key (2 m and 10 m are other parameters
+        // in ecCodes' tables: 2t, 10u).
+        const auto e = message(20070101, 0, 6, 2, 130, "heightAboveGround");
+        const auto f = message(20070101, 0, 6, 10, 130, "heightAboveGround");
+        ASSERT_TRUE(a && b && c && d && e && f) << sample;
         EXPECT_EQ(a->key, b->key) << sample;
-        EXPECT_NE(a->key, c->key) << sample;
+        EXPECT_EQ(a->key, c->key) << sample;  // one kind for the column of pressure levels
         EXPECT_NE(a->key, d->key) << sample;
+        EXPECT_NE(e->key, f->key) << sample;
+        EXPECT_FALSE(e->level.masked) << sample;
         EXPECT_EQ(b->data_date, 20241231) << sample;
         EXPECT_EQ(b->data_time, 1200) << sample;
         EXPECT_EQ(b->step_h, 66.0) << sample;
+        // The level left out is the one set: 850 hPa (GRIB2 codes it in Pa with a scale factor,
+        // GRIB1 in hPa).
+        ASSERT_TRUE(c->level.masked) << sample;
+        if (c->level.edition == 2)
+            EXPECT_EQ(static_cast<double>(c->level.scaled_value) *
+                          std::pow(10.0, -static_cast<double>(c->level.scale_factor)),
+                      85000.0)
+                << sample;
+        else
+            EXPECT_EQ(c->level.scaled_value, 850u) << sample;
     }
 }
