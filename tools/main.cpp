@@ -41,6 +41,12 @@ int main(int argc, char** argv) {
     // the write fails with EFBIG and the command reports it, naming the file (SQLite, ofstream).
     std::signal(SIGXFSZ, SIG_IGN);
     bdisp::tune_allocator();
+    // Not a user command: the supervised decoding process that ingest and the --forecast commands
+    // start (ingest/isolated_decoder.hpp): the site decode, and the forecast lattice decode. Before
+    // the commands are made (CLI11 parsers of every command, ~3 ms of CPU: perf), which it never uses.
+    if (argc == 2 && std::string(argv[1]) == "decode-worker")
+        return bdisp::ingest::run_decode_worker(
+            3, {{bdisp::forecast::lattice_decode_request, bdisp::forecast::lattice_decode_handler()}});
     auto commands = bdisp::tools::make_commands();
     if (argc < 2) {
         print_overview(commands);
@@ -60,11 +66,6 @@ int main(int argc, char** argv) {
         print_overview(commands);
         return 0;
     }
-    // Not a user command: the supervised decoding process that ingest and the --forecast commands
-    // start (ingest/isolated_decoder.hpp): the site decode, and the forecast lattice decode.
-    if (name == "decode-worker" && argc == 2)
-        return bdisp::ingest::run_decode_worker(
-            3, {{bdisp::forecast::lattice_decode_request, bdisp::forecast::lattice_decode_handler()}});
     if (name == "--version") {
         fmt::print("bdisp {}\n", BDISP_VERSION);
         return 0;
