@@ -221,6 +221,16 @@ struct Line {
     double a = 0.0;
     double b = 0.0;
 };
+// Least squares through the origin, t = b·n: the in-process loops, whose one-time costs (ecCodes'
+// definitions) the warm-up run has paid.
+Line fit_origin(const std::vector<double>& n, const std::vector<double>& t) {
+    double snn = 0, snt = 0;
+    for (std::size_t i = 0; i < n.size(); ++i) {
+        snn += n[i] * n[i];
+        snt += n[i] * t[i];
+    }
+    return {0.0, snn > 0.0 ? snt / snn : 0.0};
+}
 Line fit_line(const std::vector<double>& n, const std::vector<double>& t) {
     const double k = static_cast<double>(n.size());
     double sn = 0, st = 0, snn = 0, snt = 0;
@@ -351,13 +361,16 @@ void end_to_end(const fs::path& dir, int edition, long ni, long nj, long n_messa
         std::fflush(stdout);
     }
     if (sizes.size() >= 2) {
-        // t = a + b·n over the sizes (n messages): a the fixed cost of a run, b the cost of a message.
-        std::printf("GRIB%d simple, t = a + b*n over %zu sizes (%g..%g messages): a ms, b us a message; CPU | wall\n",
-                    edition, sizes.size(), n_at.front(), n_at.back());
+        // t = a + b·n over the sizes (n messages): a the fixed cost of a run, b the cost of a message;
+        // the two decode loops in this process through the origin (a = 0).
+        std::printf(
+            "GRIB%d simple, t = a + b*n over %zu sizes (%g..%g messages; the loops in this process a = 0): "
+            "a ms, b us a message; CPU | wall\n",
+            edition, sizes.size(), n_at.front(), n_at.back());
         auto line_of = [&](const Method& m, bool cpu) {
             std::vector<double> t;
             for (const Timed& x : m.at) t.push_back(cpu ? x.cpu_seconds : x.seconds);
-            return fit_line(n_at, t);
+            return &m == &full || &m == &elem ? fit_origin(n_at, t) : fit_line(n_at, t);
         };
         const Line full_cpu = line_of(full, true), full_wall = line_of(full, false);
         std::vector<const Method*> methods{&full, &elem, &ingest1, &ingest2, &inproc, &grib_get};
