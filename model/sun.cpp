@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace bdisp::model {
 
@@ -39,13 +40,12 @@ double hour_of_day_utc(double time_s) noexcept { return (time_s - std::floor(tim
 struct SinElevation {
     double value = 0.0, dlat_per_deg = 0.0, dlon_per_deg = 0.0;
 };
-SinElevation sin_elevation(double lat_deg, double lon_deg, double time_s, double eqtime_min, double sin_decl,
-                           double cos_decl, bool gradient = false) noexcept {
+SinElevation sin_elevation(double sin_lat, double cos_lat, double lon_deg, double time_s, double eqtime_min,
+                           double sin_decl, double cos_decl, bool gradient = false) noexcept {
     using constants::deg_to_rad;
     const double true_solar_time_min = hour_of_day_utc(time_s) * 60.0 + eqtime_min + 4.0 * lon_deg;
     const double hour_angle = (true_solar_time_min / 4.0 - 180.0) * deg_to_rad;
-    const double lat = lat_deg * deg_to_rad;
-    const double sin_lat = std::sin(lat), cos_lat = std::cos(lat), cos_h = std::cos(hour_angle);
+    const double cos_h = std::cos(hour_angle);
     const double sin_el = sin_lat * sin_decl + cos_lat * cos_decl * cos_h;
     SinElevation s;
     s.value = std::clamp(sin_el, -1.0, 1.0);
@@ -61,8 +61,10 @@ SinElevation sin_elevation(double lat_deg, double lon_deg, double time_s, double
 SunPosition sun_position(double lat_deg, double lon_deg, double time_s) noexcept {
     const OrbitalTerms o = orbital_terms(time_s);
     SunPosition s;
-    s.sin_elevation =
-        sin_elevation(lat_deg, lon_deg, time_s, o.eqtime_min, std::sin(o.decl_rad), std::cos(o.decl_rad)).value;
+    const double lat = lat_deg * constants::deg_to_rad;
+    s.sin_elevation = sin_elevation(std::sin(lat), std::cos(lat), lon_deg, time_s, o.eqtime_min, std::sin(o.decl_rad),
+                                    std::cos(o.decl_rad))
+                          .value;
     s.elevation_rad = std::asin(s.sin_elevation);
     s.declination_rad = o.decl_rad;
     s.distance_factor = o.distance_factor;
@@ -70,14 +72,24 @@ SunPosition sun_position(double lat_deg, double lon_deg, double time_s) noexcept
 }
 
 SunPosition SunCache::at(double lat_deg, double lon_deg, double time_s) noexcept {
-    return evaluate(lat_deg, lon_deg, time_s, false);
+    const double lat = lat_deg * constants::deg_to_rad;
+    SunPosition s = evaluate(std::sin(lat), std::cos(lat), lon_deg, time_s, false);
+    s.elevation_rad = std::asin(s.sin_elevation);
+    return s;
 }
 
 SunPosition SunCache::with_gradient(double lat_deg, double lon_deg, double time_s) noexcept {
-    return evaluate(lat_deg, lon_deg, time_s, true);
+    const double lat = lat_deg * constants::deg_to_rad;
+    SunPosition s = evaluate(std::sin(lat), std::cos(lat), lon_deg, time_s, true);
+    s.elevation_rad = std::asin(s.sin_elevation);
+    return s;
 }
 
-SunPosition SunCache::evaluate(double lat_deg, double lon_deg, double time_s, bool gradient) noexcept {
+SunPosition SunCache::without_elevation(double sin_lat, double cos_lat, double lon_deg, double time_s) noexcept {
+    return evaluate(sin_lat, cos_lat, lon_deg, time_s, false);
+}
+
+SunPosition SunCache::evaluate(double sin_lat, double cos_lat, double lon_deg, double time_s, bool gradient) noexcept {
     const double start = std::floor(time_s / m_bucket_s) * m_bucket_s;
     if (start != m_bucket_start_s) {
         const OrbitalTerms o = orbital_terms(start + 0.5 * m_bucket_s);
@@ -88,10 +100,11 @@ SunPosition SunCache::evaluate(double lat_deg, double lon_deg, double time_s, bo
         m_cos_decl = std::cos(o.decl_rad);
         m_distance_factor = o.distance_factor;
     }
-    const SinElevation e = sin_elevation(lat_deg, lon_deg, time_s, m_eqtime_min, m_sin_decl, m_cos_decl, gradient);
+    const SinElevation e =
+        sin_elevation(sin_lat, cos_lat, lon_deg, time_s, m_eqtime_min, m_sin_decl, m_cos_decl, gradient);
     SunPosition s;
     s.sin_elevation = e.value;
-    s.elevation_rad = std::asin(s.sin_elevation);
+    s.elevation_rad = std::numeric_limits<double>::quiet_NaN();
     s.declination_rad = m_decl_rad;
     s.distance_factor = m_distance_factor;
     s.dsin_elevation_dlat_per_deg = e.dlat_per_deg;
