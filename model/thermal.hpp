@@ -8,7 +8,7 @@
 // (model/dual.hpp) for the exact derivatives of the same formulas that LinCov's Jacobian takes
 // (docs/dispersion.md, "The analytic Jacobian"). Unqualified math calls with `using std::...` pick
 // std:: for double and the Dual overloads by argument-dependent lookup; the cube root likewise with
-// `using bdisp::cube_root` (core/cube_root.hpp: glibc's cbrt inline, the same bits).
+// `using bdisp::cube_root` (core/cube_root.hpp: an inline cube root within 1 ulp, docs/model.md).
 
 #include "core/constants.hpp"
 #include "core/cube_root.hpp"

@@ -42,43 +42,35 @@ std::vector<double> inputs() {
 }  // namespace
 
 // The truth is the root itself: y is within k ulp of x^(1/3) when x lies between the cubes of y -+ k ulp
-// (the cube is monotone). glibc's cbrt, and so this one, is not correctly rounded: 3.4 ulp at worst over
-// 2e7 random doubles (its root of 27 is 3 + 1 ulp); k = 4. The cubes are taken in long double (64-bit
-// mantissa), whose rounding (2^-63 relative) is far below the spacing of those cubes (about 3 * 2^-52).
-TEST(CubeRoot, IsWithinFourUlpOfTheTrueRoot) {
+// (the cube is monotone). The cubes are taken in long double (64-bit mantissa), whose rounding (2^-63
+// relative) is far below the spacing of those cubes (about 3 * 2^-52). k = 1 (core/cube_root.hpp: the
+// polynomial's 1.8e-6 after Halley's cubic step is below the rounding; what is left is the rounding of
+// the step's correction). glibc 2.36's cbrt is not this close: 3.4 ulp at worst (its root of 27 is 3 + 1 ulp).
+TEST(CubeRoot, IsWithinOneUlpOfTheTrueRoot) {
     long n_checked = 0;
     for (const double x : inputs()) {
         if (!std::isnormal(x)) continue;
         const double y = bdisp::cube_root(x);
         const double ulp = std::nextafter(std::abs(y), std::numeric_limits<double>::infinity()) - std::abs(y);
         const auto cube = [](double v) { return static_cast<long double>(v) * v * v; };
-        const long double a = cube(y - 4.0 * ulp), b = cube(y + 4.0 * ulp);
+        const long double a = cube(y - 1.0 * ulp), b = cube(y + 1.0 * ulp);
         ASSERT_TRUE(std::min(a, b) <= x && x <= std::max(a, b)) << std::hexfloat << x << " gave " << y;
         ++n_checked;
     }
     EXPECT_GT(n_checked, 1000000);
     for (const double x : {8.0, 0.125, 27.0, 1e-300, 3.7e5}) EXPECT_EQ(bdisp::cube_root(-x), -bdisp::cube_root(x)) << x;
+    for (const double r : {2.0, 0.5, 3.0, 10.0, 1e5})
+        EXPECT_EQ(bdisp::cube_root(r * r * r), r) << "exact cube of " << r;
 }
 
-// The simulator's results keep their bits only if the cube root does: on the glibc whose arithmetic it
-// follows (Debian 12's 2.36; the same dbl-64 s_cbrt.c through 2.40), every double, zeros, subnormals,
-// infinities and NaN included, gives std::cbrt's bits.
-TEST(CubeRoot, GivesTheBitsOfGlibcsCbrt) {
-#if defined(__GLIBC__) && __GLIBC__ == 2 && __GLIBC_MINOR__ <= 40
-    long n_different = 0;
+// Zero, subnormals, infinities and NaN are std::cbrt's.
+TEST(CubeRoot, SpecialValuesAreLibmsOwn) {
     for (const double x : inputs()) {
+        if (std::isnormal(x)) continue;
         const double want = std::cbrt(x), got = bdisp::cube_root(x);
-        if (std::isnan(want)) {
+        if (std::isnan(want))
             EXPECT_TRUE(std::isnan(got));
-            continue;
-        }
-        if (std::bit_cast<std::uint64_t>(got) != std::bit_cast<std::uint64_t>(want)) {
-            if (n_different < 5) ADD_FAILURE() << std::hexfloat << x << ": " << got << " against std::cbrt's " << want;
-            ++n_different;
-        }
+        else
+            EXPECT_EQ(std::bit_cast<std::uint64_t>(got), std::bit_cast<std::uint64_t>(want)) << std::hexfloat << x;
     }
-    EXPECT_EQ(n_different, 0);
-#else
-    GTEST_SKIP() << "not glibc 2.x up to 2.40, whose cbrt core/cube_root.hpp follows";
-#endif
 }
