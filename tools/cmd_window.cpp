@@ -154,7 +154,9 @@ public:
         m_area_option =
             m_app
                 .add_option("--area-deg", m_area.half_width_deg,
-                            "half-width of the forecast area decoded around the launch site, degrees of latitude")
+                            "half-width of the forecast area decoded around the launch site, degrees of latitude; "
+                            "without it, a window in which a flight leaves the area is decoded again over twice "
+                            "the half-width")
                 ->check(number_range(0.1, 30.0))
                 ->capture_default_str();
         m_app
