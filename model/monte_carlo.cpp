@@ -249,10 +249,16 @@ std::vector<TargetCoverage> target_coverage(const MonteCarloResult& mc, const Di
         TargetCoverage c;
         c.altitude_m = mc.rows[k].altitude_m;
         c.n_runs = static_cast<long>(mc.runs.size());
-        for (const auto& run : mc.runs)
-            if (k < run.lat_lon_deg.size() && run.lat_lon_deg[k] &&
+        // A run is inside only where it reached the altitude: one that floated or stopped below it is
+        // never at that altitude over the area (the coverage, which checks the ellipse, takes it where
+        // it stopped instead).
+        for (const auto& run : mc.runs) {
+            const bool reached = k < run.reached.size() && run.reached[k];
+            if (reached) ++c.n_reached;
+            if (reached && k < run.lat_lon_deg.size() && run.lat_lon_deg[k] &&
                 contains(area, run.lat_lon_deg[k]->first, run.lat_lon_deg[k]->second))
                 ++c.n_inside;
+        }
         c.inside_frac = c.n_runs > 0 ? static_cast<double>(c.n_inside) / static_cast<double>(c.n_runs) : 0.0;
         c.interval_95 = c.n_runs > 0 ? binomial_interval(c.n_inside, c.n_runs, 0.95) : std::array<double, 2>{0.0, 1.0};
         const ProbabilityEstimate p =

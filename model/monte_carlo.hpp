@@ -105,8 +105,9 @@ MonteCarloResult run_monte_carlo(const AscentSimulator& simulator, const Atmosph
 /// The runs inside a target area at one altitude, beside the analytic probability.
 struct TargetCoverage {
     double altitude_m = 0.0;
-    long n_inside = 0;  ///< runs whose position (as the coverage counts it) is inside the area
-    long n_runs = 0;    ///< all runs; a run without any position counts outside
+    long n_inside = 0;   ///< runs that reached the altitude inside the area
+    long n_reached = 0;  ///< runs that reached the altitude
+    long n_runs = 0;     ///< all runs; a run that did not reach the altitude counts outside
     double inside_frac = 0.0;
     std::array<double, 2> interval_95{};  ///< exact (Clopper-Pearson) 95% interval of inside_frac
     /// P(inside) of the analytic distribution and the bound on its numerical error: the gas-mass
@@ -122,8 +123,8 @@ struct TargetCoverage {
 struct TargetArea;  // model/target_area.hpp
 
 /// Per altitude of `nominal.ellipses` (the altitudes the Monte Carlo was run at, same order), the
-/// fraction of ALL runs inside `area` (a run that stopped below an altitude is taken where it
-/// stopped, as the coverage does), and the analytic probability of the ellipse's Gaussian.
+/// fraction of ALL runs that reached the altitude inside `area` (a run that floated or stopped below
+/// it counts outside: it was never there), and the analytic probability of the ellipse's Gaussian.
 std::vector<TargetCoverage> target_coverage(const MonteCarloResult& mc, const DispersionResult& nominal,
                                             const TargetArea& area);
 

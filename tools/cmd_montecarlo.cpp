@@ -201,7 +201,8 @@ public:
         if (target) {
             j["target"] = m_target;
             j["target_rule"] =
-                "target_inside_frac: the runs inside the area over all runs (positions as the coverage takes them); "
+                "target_inside_frac: the runs that reached the altitude inside the area over all runs (a run that "
+                "floated or stopped below the altitude counts outside; target_n_reached counts those that reached it); "
                 "target_probability: the analytic distribution integrated over the area (target_probability_method "
                 "'mixture': the gas-mass mixture's nodes, weight x each node's Gaussian; 'gaussian': the covariance "
                 "ellipse's Gaussian centred at the nominal position), target_probability_error its numerical error "
@@ -251,6 +252,7 @@ public:
                 const model::TargetCoverage& t = in_target[static_cast<std::size_t>(&r - mc.rows.data())];
                 auto& row = j["rows"].back();
                 row["target_n_inside"] = t.n_inside;
+                row["target_n_reached"] = t.n_reached;
                 row["target_inside_frac"] = t.inside_frac;
                 row["target_inside_interval_95"] = {t.interval_95[0], t.interval_95[1]};
                 row["target_probability"] = t.probability;

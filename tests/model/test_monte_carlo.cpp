@@ -2,6 +2,7 @@
 #include "model/balloon.hpp"
 #include "model/monte_carlo.hpp"
 #include "model/sensitivity.hpp"
+#include "model/target_area.hpp"
 
 #include <gtest/gtest.h>
 
@@ -137,4 +138,42 @@ TEST(MonteCarlo, StepsEndingPastTheDrawnKinksAreMoreAccurateAndCheaper) {
         calls_without += hidden.n_calls;
     }
     EXPECT_LT(static_cast<double>(calls_with), 0.75 * static_cast<double>(calls_without));
+}
+
+// A run counts inside the target only where it reached the altitude: four runs at 25 km over a 0.2
+// degree square around the nominal point. One reached it inside, one reached it outside, one floated
+// below 25 km at a point inside the square (never at 25 km over it), one failed without a position.
+TEST(TargetCoverage, ARunThatDidNotReachTheAltitudeIsNotInsideTheTarget) {
+    const TargetArea area = parse_target_area(
+        R"({"type":"Polygon","coordinates":[[[9.9,39.9],[10.1,39.9],[10.1,40.1],[9.9,40.1],[9.9,39.9]]]})",
+        "square.geojson");
+    MonteCarloResult mc;
+    mc.nominal_lat_lon_deg = {{40.0, 10.0}};
+    mc.rows.resize(1);
+    mc.rows[0].altitude_m = 25000.0;
+    auto run = [](std::optional<std::pair<double, double>> at, bool reached, double stop_m) {
+        MonteCarloRun r;
+        r.lat_lon_deg = {at};
+        r.reached = {reached};
+        r.stop_altitude_m = {stop_m};
+        return r;
+    };
+    mc.runs = {run(std::pair{40.0, 10.0}, true, 25000.0), run(std::pair{41.0, 10.0}, true, 25000.0),
+               run(std::pair{40.05, 10.05}, false, 23800.0), run(std::nullopt, false, 0.0)};
+    mc.runs.back().failure = "impossible atmosphere";
+    DispersionResult nominal;
+    nominal.ellipses.resize(1);
+    DispersionRow& row = nominal.ellipses[0].row;
+    row.altitude_m = 25000.0;
+    row.lat_deg = 40.0;
+    row.lon_deg = 10.0;
+    row.terms.east_wind = row.terms.north_wind = 1000.0 * 1000.0;
+    const auto c = target_coverage(mc, nominal, area);
+    ASSERT_EQ(c.size(), 1u);
+    EXPECT_EQ(c[0].n_runs, 4);
+    EXPECT_EQ(c[0].n_reached, 2);
+    EXPECT_EQ(c[0].n_inside, 1);
+    EXPECT_DOUBLE_EQ(c[0].inside_frac, 0.25);
+    // The square is +-8.5 km east and +-11.1 km north of the point: with sigma 1 km the Gaussian holds ~1.
+    EXPECT_GT(c[0].probability, 0.999999);
 }
