@@ -298,9 +298,15 @@ TEST(IngestFiles, AFileReadWholeKeepsItsContentHashAndATouchIsNotDecodedAgain) {
     std::ofstream(big, std::ios::binary) << std::string(std::size_t{3} << 20, 'c');
     Catalog cat(dir / "cat.sqlite", OpenMode::create);
     const Site site = cat.ensure_site("arbatax", 39.9, 9.7);
+    // The decoder runs on the ingest's 2 threads at once: the count is kept under a lock (an
+    // unguarded std::map insertion from both raced, and the test failed now and then under load).
     std::map<std::string, long> n_decodes;
+    std::mutex n_decodes_lock;
     const FileDecoder decode = [&](const std::filesystem::path& p) {
-        ++n_decodes[p.filename().string()];
+        {
+            const std::lock_guard<std::mutex> hold(n_decodes_lock);
+            ++n_decodes[p.filename().string()];
+        }
         DecodedFile d = decoded(values_for(an_key(p == small ? t0 : t0 + 21600), {"t", "u", "v", "z"}));
         if (p == big) d.content_hash = file_content_hash(p);  // a decoder that read every byte
         return d;
