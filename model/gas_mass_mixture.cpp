@@ -334,6 +334,10 @@ void add_gas_mass_mixture(DispersionResult& r, const AscentSimulator& simulator,
     const double tail = one ? 0.0 : gas_mass_tail_weight();
     PropagationModels atmospheric = models;
     atmospheric.sigma_gas_mass_kg = 0.0;
+    // The nodes off the centre step their covariance every node_covariance_stride points (LinCovOptions); the
+    // centre, the nominal balloon, as the nominal's plan does.
+    LinCovOptions node_lincov = lincov;
+    node_lincov.covariance_stride = options.node_covariance_stride;
     // A node is flown only as high as the mixture is asked for: up to gas_mass_node_stop_margin_m above
     // the highest ellipse altitude (its rows there are those of the whole flight: the integrator's steps
     // before the stop are the same), or to float when that lies lower.
@@ -381,7 +385,8 @@ void add_gas_mass_mixture(DispersionResult& r, const AscentSimulator& simulator,
             // The node xi = 0 is the nominal balloon: its plan is the nominal's when the caller has one.
             LinCovResult l = xi == 0.0 && nominal_plan != nullptr
                                  ? nominal_plan->propagate(atmospheric)
-                                 : LinCovPlan(AscentSimulator(b, node_options), forecast, launch_time_s, lincov)
+                                 : LinCovPlan(AscentSimulator(b, node_options), forecast, launch_time_s,
+                                              xi == 0.0 ? lincov : node_lincov)
                                        .propagate(atmospheric);
             node_rows.push_back(std::move(l.rows));
             node_stop.push_back(stop_of(l.nominal));

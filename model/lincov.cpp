@@ -805,6 +805,18 @@ Matrix dual_jacobian(const AscentSimulator& sim, const AtmosphereField& atm, dou
     return a;
 }
 
+}  // namespace
+
+PositionErrorTerms interpolate(const PositionErrorTerms& a, const PositionErrorTerms& b, double f) {
+    const auto mix = [f](double x, double y) { return x + f * (y - x); };
+    return {mix(a.east_wind, b.east_wind), mix(a.east_p, b.east_p),         mix(a.east_t, b.east_t),
+            mix(a.east_m, b.east_m),       mix(a.north_wind, b.north_wind), mix(a.north_p, b.north_p),
+            mix(a.north_t, b.north_t),     mix(a.north_m, b.north_m),       mix(a.cross_wind, b.cross_wind),
+            mix(a.cross_p, b.cross_p),     mix(a.cross_t, b.cross_t),       mix(a.cross_m, b.cross_m)};
+}
+
+namespace {
+
 // u of the saltation matrix S = I + u grad_g^T: (f+ - f-) / (grad_g . f- + dg/dt).
 Eigen::VectorXd saltation_column(const Eigen::VectorXd& f_minus, const Eigen::VectorXd& f_plus,
                                  const Eigen::RowVectorXd& grad_g, double dg_dt) {
@@ -1037,11 +1049,19 @@ LinCovPlan::LinCovPlan(const AscentSimulator& simulator, const AtmosphereField& 
             throw DataError(fmt::format("LinCov: the Jacobian at {:.0f} s has rates of the error states", p.time_s));
         return a;
     };
+    if (options.covariance_stride < 1)
+        throw DataError(fmt::format("the LinCov covariance stride must be >= 1, not {}", options.covariance_stride));
+    // The covariance steps from point to point up to the first rising point (its first row), then every
+    // covariance_stride points, the last point always one of them.
+    const auto stride = static_cast<std::size_t>(options.covariance_stride);
+    std::size_t first_rising = 0;
+    while (first_rising < last && !(pts[first_rising].v_up_m_s > 0.0)) ++first_rising;
     m_steps.reserve(last + 1);
     Matrix a_prev = jac_at(pts[0], venting_at(pts[0]));
-    for (std::size_t k = 0; k + 1 < last; ++k) {
+    for (std::size_t k = 0, n = 1; k + 1 < last; k = n) {
+        n = k < first_rising ? k + 1 : std::min(k + stride, last - 1);
         const TrajectoryPoint& p = pts[k];
-        const TrajectoryPoint& q = pts[k + 1];
+        const TrajectoryPoint& q = pts[n];
         const Matrix a_next = jac_at(q, venting_at(q));
         if (event && p.time_s <= t_event && t_event < q.time_s) {
             // The step holds the event: up to it in the ascent mode, the saltation, on in the venting mode.
@@ -1051,7 +1071,7 @@ LinCovPlan::LinCovPlan(const AscentSimulator& simulator, const AtmosphereField& 
                 before.a_mid = 0.5 * (a_prev + jac_at(e, false));
                 before.dt_s = e.time_s - p.time_s;
                 before.dz_m = e.altitude_m - p.altitude_m;
-                before.point = k + 1;
+                before.point = n;
                 before.ends_at_point = false;
                 m_steps.push_back(before);
             }
@@ -1061,7 +1081,7 @@ LinCovPlan::LinCovPlan(const AscentSimulator& simulator, const AtmosphereField& 
             after.a_mid = 0.5 * (jac_at(e, true) + a_next);
             after.dt_s = q.time_s - e.time_s;
             after.dz_m = q.altitude_m - e.altitude_m;
-            after.point = k + 1;
+            after.point = n;
             after.saltation = true;
             after.u = terms.u;
             after.v = terms.grad_g;
@@ -1071,7 +1091,7 @@ LinCovPlan::LinCovPlan(const AscentSimulator& simulator, const AtmosphereField& 
             st.a_mid = 0.5 * (a_prev + a_next);
             st.dt_s = q.time_s - p.time_s;
             st.dz_m = q.altitude_m - p.altitude_m;
-            st.point = k + 1;
+            st.point = n;
             m_steps.push_back(st);
         }
         a_prev = a_next;
@@ -1147,7 +1167,10 @@ LinCovResult LinCovPlan::propagate(const PropagationModels& models) const {
         e.bottomRightCorner<2, 2>() = 0.5 * (wind_states + wind_states.transpose());
         out.end_position_wind_cov = e;
     };
-    // The row at point k (at its altitude) from each source's position covariance c[s].
+    // The row at point k (at its altitude) from each source's position covariance c[s]. With a covariance stride,
+    // first the rows of the points since the last row (at the previous step's end): each term linear in altitude
+    // between the two rows.
+    std::optional<std::size_t> last_row;
     auto add_row = [&](std::size_t k, std::array<Eigen::Matrix2d, 5>& c) {
         const TrajectoryPoint& p = pts[k];
         finish_terms(c, position_map(p));
@@ -1158,7 +1181,23 @@ LinCovResult LinCovPlan::propagate(const PropagationModels& models) const {
         r.lon_deg = p.lon_deg;
         r.terms = {c[0](0, 0), c[1](0, 0), c[2](0, 0), c[3](0, 0), c[0](1, 1), c[1](1, 1),
                    c[2](1, 1), c[3](1, 1), c[0](0, 1), c[1](0, 1), c[2](0, 1), c[3](0, 1)};
+        if (last_row && k > *last_row + 1) {
+            const DispersionRow lo = out.rows.back();
+            for (std::size_t j = *last_row + 1; j < k; ++j) {
+                const TrajectoryPoint& q = pts[j];
+                if (!(q.v_up_m_s > 0.0)) continue;
+                const double f = (q.altitude_m - lo.altitude_m) / (r.altitude_m - lo.altitude_m);
+                DispersionRow m;
+                m.altitude_m = q.altitude_m;
+                m.time_s = q.time_s;
+                m.lat_deg = q.lat_deg;
+                m.lon_deg = q.lon_deg;
+                m.terms = lincov::interpolate(lo.terms, r.terms, f);
+                out.rows.push_back(m);
+            }
+        }
         out.rows.push_back(r);
+        last_row = k;
     };
     if (m_propagation == LinCovPropagation::blocks) {
         // Each source on its own states (docs/dispersion.md, "The propagation on the structure of A"): the

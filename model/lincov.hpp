@@ -84,6 +84,9 @@ Matrix rhs_jacobian_differences(const AscentSimulator& simulator, const Atmosphe
 Matrix rhs_jacobian_numeric(const AscentSimulator& simulator, const AtmosphereField& atmosphere, double launch_time_s,
                             const AtmosphereSample& surface, const PhysicalState& state, double time_s, bool venting);
 
+/// a + f (b - a), term by term (the rows between two covariance steps, LinCovOptions::covariance_stride).
+PositionErrorTerms interpolate(const PositionErrorTerms& a, const PositionErrorTerms& b, double f);
+
 /// The saltation matrix of a mode switch at the event g(x, t) = 0 (docs/dispersion.md, "The venting
 /// phase"): S = I + (f+ - f-) grad_g^T / (grad_g . f- + dg/dt), f- and f+ the right-hand sides of the
 /// two modes at the event, so that dX just after the switch = S dX just before it (to first order, the
@@ -119,6 +122,12 @@ struct LinCovOptions {
     /// others. The rows end at the first point after the event with Vz below it.
     double min_ascent_rate_m_s = 1.0;
     LinCovPropagation propagation = LinCovPropagation::blocks;
+    /// The covariance steps every this many points of the nominal ascent (>= 1): the Jacobians at those
+    /// points only, each step covariance_stride x step_s long, and the rows of the points between them linear
+    /// in altitude between theirs (the positions stay those of every point). 1 (the default): every point. The
+    /// gas-mass mixture's re-flown nodes take GasMassMixtureOptions::node_covariance_stride (docs/dispersion.md,
+    /// "The nodes' covariance step").
+    int covariance_stride = 1;
 };
 
 /// LinCov of one ascent. `rows` start at the first point with Vz > 0 and end where the ascent
@@ -211,6 +220,12 @@ struct GasMassMixtureOptions {
     /// the covariance interpolated between these, at the error docs/dispersion.md "Covariances from fewer nodes"
     /// measures.
     int covariance_nodes = 0;
+    /// The LinCov covariance stride (LinCovOptions::covariance_stride, >= 1) of the re-flown nodes off the centre
+    /// (xi = 0, the nominal balloon, takes the caller's LinCovOptions): 3, the default, steps their covariance every
+    /// 3 x step_s (30 s), which moves the mixture's sigma and k by < 1e-4 relative against 1 on the demo's window, of
+    /// the order of the 10 s step's own error and 1/30 of the 9 nodes' (docs/dispersion.md, "The nodes' covariance
+    /// step").
+    int node_covariance_stride = 3;
 };
 
 /// lincov_dispersion with the ellipses and, beside each LinCov ellipse, the gas-mass mixture's

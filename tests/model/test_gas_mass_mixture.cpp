@@ -433,3 +433,43 @@ TEST(GasMassMixture, FewerCovarianceNodesStayWithinTheirBoundOfTheDenseReference
         EXPECT_NEAR(e.lincov_ellipse_probability, x.lincov_ellipse_probability, 1e-4);
     }
 }
+
+TEST(GasMassMixture, TheNodesCovarianceStrideStaysFarBelowTheMixturesOwnError) {
+    // The night ascent of ConvergesInTheNodeCountOnANightAscent. The default, the nodes off the centre stepping
+    // their covariance every 3 points (GasMassMixtureOptions::node_covariance_stride: 30 s), against stride 1 (every
+    // 10 s point) and against a converged step (every node at 2.5 s): the same offsets (the nodes' positions are
+    // those of every point either way), so the same mixture mean up to the fine grid; k and sigma within 1e-4 of the
+    // converged step (measured: k up to 1e-6, sigma up to 6e-6; stride 1, the 10 s step, k up to 4e-6), far below
+    // what the 9 nodes themselves leave against 33 (FewerCovarianceNodesStayWithinTheirBoundOfTheDenseReference: up
+    // to 3e-5 in k here, 5.9e-3 on the demo's window).
+    const NightToy toy;
+    const auto mixture = [&](int stride, double step_s) {
+        DispersionResult r = toy.lin;
+        LinCovOptions lincov;
+        lincov.step_s = step_s;
+        GasMassMixtureOptions options;
+        options.node_covariance_stride = stride;
+        add_gas_mass_mixture(r, toy.sim, toy.atm, night_launch_s, toy.models, lincov, options);
+        return r;
+    };
+    ASSERT_EQ(GasMassMixtureOptions{}.node_covariance_stride, 3);
+    const DispersionResult strided = mixture(3, 10.0), every = mixture(1, 10.0), fine = mixture(1, 2.5);
+    for (std::size_t a = 0; a < toy.o.altitudes_m.size(); ++a) {
+        ASSERT_TRUE(strided.ellipses[a].mixture) << strided.mixture_note;
+        ASSERT_TRUE(fine.ellipses[a].mixture) << fine.mixture_note;
+        const MixtureEllipse &s = *strided.ellipses[a].mixture, &e = *every.ellipses[a].mixture,
+                             &f = *fine.ellipses[a].mixture;
+        std::printf(
+            "%5.0f m: k %.6f (stride 1 %.6f, 2.5 s %.6f), sigma_E %.2f (%.2f, %.2f) N %.2f (%.2f, %.2f) m, LinCov "
+            "ellipse holds %.6f (%.6f, %.6f)\n",
+            toy.o.altitudes_m[a], s.ellipse.k, e.ellipse.k, f.ellipse.k, s.sigma_east_m(), e.sigma_east_m(),
+            f.sigma_east_m(), s.sigma_north_m(), e.sigma_north_m(), f.sigma_north_m(), s.lincov_ellipse_probability,
+            e.lincov_ellipse_probability, f.lincov_ellipse_probability);
+        EXPECT_NEAR(s.mean_east_m, e.mean_east_m, 1e-4 * e.sigma_east_m());
+        EXPECT_NEAR(s.mean_north_m, e.mean_north_m, 1e-4 * e.sigma_east_m());
+        EXPECT_NEAR(s.ellipse.k, f.ellipse.k, 1e-4 * f.ellipse.k);
+        EXPECT_NEAR(s.sigma_east_m(), f.sigma_east_m(), 1e-4 * f.sigma_east_m());
+        EXPECT_NEAR(s.sigma_north_m(), f.sigma_north_m(), 1e-4 * f.sigma_north_m());
+        EXPECT_NEAR(s.lincov_ellipse_probability, f.lincov_ellipse_probability, 1e-5);
+    }
+}

@@ -925,3 +925,53 @@ TEST(LinCovPlan, BlockPropagationEqualsTheDensePathTo1e9) {
             }
     std::printf("blocks against dense: the worst relative difference over every row, term and case: %.2e\n", worst);
 }
+
+TEST(LinCovPlan, ACovarianceStrideOf3StaysWithinItsBoundOfAConvergedStep) {
+    // LinCovOptions::covariance_stride = 3 (the gas-mass mixture's nodes off the centre: the covariance stepped
+    // every 30 s, the rows between linear in altitude) against a converged step (1.25 s), with the atmospheric
+    // errors alone (as the nodes propagate them): day and night, the standard and the sloped field. The rows are
+    // those of every point of the 10 s nominal (the same points and positions as stride 1); sigma_E and sigma_N
+    // at 3-29 km within 1e-3 relative of the converged step (measured up to 3.3e-4, the 10 s step's own error up to
+    // 6.5e-5: second order in the step). In the mixture its share is far smaller (GasMassMixture.TheNodesCovariance*).
+    const Balloon b = sample_balloon();
+    const StandardAtmosphereField standard(WindProfile({{0.0, 3.0, -1.0}, {12000.0, 25.0, 8.0}, {30000.0, -5.0, 2.0}}));
+    const SlopedAtmosphere slope;
+    PropagationModels models = synth_models();
+    models.sigma_gas_mass_kg = 0.0;
+    models.tp_correlation = -0.3;
+    const AscentSimulator sim(b, SimulationOptions{});
+    double worst_stride = 0.0, worst_step = 0.0;
+    for (const bool sloped : {false, true})
+        for (const double launch : {day_launch_s, night_launch_s}) {
+            const AtmosphereField& atm = sloped ? static_cast<const AtmosphereField&>(slope) : standard;
+            LinCovOptions o;
+            const LinCovResult every = LinCovPlan(sim, atm, launch, o).propagate(models);
+            o.covariance_stride = 3;
+            const LinCovResult strided = LinCovPlan(sim, atm, launch, o).propagate(models);
+            o.covariance_stride = 1;
+            o.step_s = 1.25;
+            const LinCovResult fine = LinCovPlan(sim, atm, launch, o).propagate(models);
+            ASSERT_EQ(strided.rows.size(), every.rows.size());
+            for (std::size_t r = 0; r < every.rows.size(); ++r) {
+                ASSERT_EQ(strided.rows[r].altitude_m, every.rows[r].altitude_m) << r;
+                ASSERT_EQ(strided.rows[r].lat_deg, every.rows[r].lat_deg) << r;
+                ASSERT_EQ(strided.rows[r].lon_deg, every.rows[r].lon_deg) << r;
+            }
+            EXPECT_EQ(strided.note, every.note);
+            ASSERT_TRUE(strided.end_position_wind_cov && every.end_position_wind_cov);
+            for (double h = 3000.0; h <= 29000.0; h += 1000.0) {
+                const PositionErrorTerms s = terms_at(strided.rows, h), e = terms_at(every.rows, h),
+                                         f = terms_at(fine.rows, h);
+                const double fe = std::sqrt(f.east_p), fn = std::sqrt(f.north_p);
+                const double ds = std::max(std::abs(std::sqrt(s.east_p) - fe) / fe,
+                                           std::abs(std::sqrt(s.north_p) - fn) / fn),
+                             de = std::max(std::abs(std::sqrt(e.east_p) - fe) / fe,
+                                           std::abs(std::sqrt(e.north_p) - fn) / fn);
+                worst_stride = std::max(worst_stride, ds);
+                worst_step = std::max(worst_step, de);
+                EXPECT_LT(ds, 1e-3) << (sloped ? "sloped" : "standard") << " launch " << launch << " at " << h << " m";
+            }
+        }
+    std::printf("sigma against the 1.25 s step: stride 3 up to %.1e, the 10 s step up to %.1e relative\n", worst_stride,
+                worst_step);
+}
