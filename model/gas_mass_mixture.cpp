@@ -314,6 +314,86 @@ double gas_mass_tail_weight() { return std::erfc(gas_mass_xi_max / std::numbers:
 
 }  // namespace
 
+std::vector<PlaneGaussian> gas_mass_fine_mixture(const std::vector<double>& xi_flown,
+                                                 const std::vector<PlaneGaussian>& flown,
+                                                 const std::vector<bool>& has_covariance, double xi_lo, double xi_hi,
+                                                 std::string& why_not) {
+    const std::size_t n = xi_flown.size();
+    if (n < 2 || flown.size() != n || has_covariance.size() != n)
+        throw DataError(
+            fmt::format("the gas-mass fine mixture needs >= 2 flown nodes, each with its offset and "
+                        "covariance flag ({} nodes, {} offsets, {} flags)",
+                        n, flown.size(), has_covariance.size()));
+    if (!(xi_lo < xi_hi))
+        throw DataError(fmt::format("the gas-mass fine mixture's range [{}, {}] in xi is empty", xi_lo, xi_hi));
+    // The fine grid in xi: uniform on [xi_lo, xi_hi] (the trapezoid rule of a smooth integrand that vanishes at
+    // the ends converges faster than any power of the spacing), its spacing at most 0.25 and at most 2/3 of the
+    // narrower node's atmospheric sigma (along its smallest axis) over the offset's slope |dg/dxi| between any two
+    // flown nodes whose interval holds a normal weight of at least gas_mass_coarse_weight within [xi_lo, xi_hi]
+    // (so that neighbouring components overlap where the weight is). Weights phi(xi) h, halved at the ends,
+    // normalised to the normal weight of [xi_lo, xi_hi] (docs/dispersion.md, "The gas-mass mixture"). The offsets
+    // are interpolated between every flown node, the covariances between the covariance nodes (a plain node's
+    // covariance is the interpolant's at its xi).
+    std::vector<double> ve, vn, xi_cov, ce, cn, cen, narrow_m;
+    for (std::size_t i = 0; i < n; ++i) {
+        ve.push_back(flown[i].mean_m(0));
+        vn.push_back(flown[i].mean_m(1));
+        if (!has_covariance[i]) continue;
+        xi_cov.push_back(xi_flown[i]);
+        ce.push_back(flown[i].cov_m2(0, 0));
+        cn.push_back(flown[i].cov_m2(1, 1));
+        cen.push_back(flown[i].cov_m2(0, 1));
+    }
+    if (xi_cov.empty()) throw DataError("the gas-mass fine mixture needs at least one node with a covariance");
+    const PchipInterpolant ie(xi_flown, ve), in(xi_flown, vn), iee(xi_cov, ce), inn(xi_cov, cn), ien(xi_cov, cen);
+    const auto covariance_at = [&](double xi) {
+        Eigen::Matrix2d c;
+        c << iee(xi), ien(xi), ien(xi), inn(xi);
+        return c;
+    };
+    for (std::size_t i = 0; i < n; ++i) {
+        const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(has_covariance[i] ? flown[i].cov_m2
+                                                                                   : covariance_at(xi_flown[i]));
+        narrow_m.push_back(std::sqrt(std::max(eig.eigenvalues()(0), 0.0)));
+    }
+    const auto normal_cdf = [](double x) { return 0.5 * std::erfc(-x / std::numbers::sqrt2); };
+    double spacing = 0.25;
+    for (std::size_t i = 1; i < n; ++i) {
+        const double a = xi_flown[i - 1], b = xi_flown[i];
+        if (b <= xi_lo || a >= xi_hi) continue;
+        if (normal_cdf(std::min(b, xi_hi)) - normal_cdf(std::max(a, xi_lo)) < gas_mass_coarse_weight) continue;
+        const double dg = (flown[i].mean_m - flown[i - 1].mean_m).norm();
+        const double sigma = std::min(narrow_m[i - 1], narrow_m[i]);
+        if (dg > 0.0) spacing = std::min(spacing, 2.0 / 3.0 * sigma * (b - a) / dg);
+    }
+    const int n_pieces = std::clamp(static_cast<int>(std::ceil((xi_hi - xi_lo) / spacing)), 40, gas_mass_max_fine);
+    const double mid = 0.5 * (xi_lo + xi_hi), half = 0.5 * (xi_hi - xi_lo);
+    std::vector<double> fine;
+    for (int k = 0; k <= n_pieces; ++k) fine.push_back(mid + half * (2.0 * k - n_pieces) / n_pieces);
+    std::vector<PlaneGaussian> mixture;
+    double w_sum = 0.0;
+    for (std::size_t k = 0; k < fine.size(); ++k) {
+        const double xi = fine[k];
+        const double left = k > 0 ? xi - fine[k - 1] : 0.0, right = k + 1 < fine.size() ? fine[k + 1] - xi : 0.0;
+        PlaneGaussian c;
+        c.weight = 0.5 * (left + right) * std::exp(-0.5 * xi * xi);
+        c.mean_m = {ie(xi), in(xi)};
+        c.cov_m2 = covariance_at(xi);
+        if (!(c.cov_m2(0, 0) > 0.0 && c.cov_m2.determinant() > 0.0)) {
+            why_not = fmt::format(
+                "the covariance interpolated between the re-flown nodes is not positive definite at xi = {:+.2f} "
+                "(fly more nodes)",
+                xi);
+            return {};
+        }
+        w_sum += c.weight;
+        mixture.push_back(c);
+    }
+    const double weight = normal_interval(xi_lo, xi_hi);
+    for (PlaneGaussian& c : mixture) c.weight *= weight / w_sum;
+    return mixture;
+}
+
 void add_gas_mass_mixture(DispersionResult& r, const AscentSimulator& simulator, const AtmosphereField& forecast,
                           double launch_time_s, const PropagationModels& models, const LinCovOptions& lincov,
                           const GasMassMixtureOptions& options, const LinCovPlan* nominal_plan) {
@@ -472,67 +552,10 @@ void add_gas_mass_mixture(DispersionResult& r, const AscentSimulator& simulator,
             flown.front().weight = 1.0;
             mixture = flown;
         } else {
-            // The fine grid in xi: uniform on [-xi_max, xi_max] (the trapezoid rule of a smooth integrand that
-            // vanishes at the ends converges faster than any power of the spacing), its spacing at most 0.25 and
-            // at most 2/3 of the narrower node's atmospheric sigma (along its smallest axis) over the offset's
-            // slope |dg/dxi| between any two flown nodes whose interval holds a normal weight of at least
-            // gas_mass_coarse_weight (so that neighbouring components overlap where the weight is). Weights
-            // phi(xi) h, halved at the ends, normalised to 1 - tail (docs/dispersion.md, "The gas-mass mixture").
-            // The offsets are interpolated between every flown node, the covariances between the covariance
-            // nodes (a plain node's covariance is the interpolant's at its xi).
-            std::vector<double> ve, vn, xi_cov, ce, cn, cen, narrow_m;
-            for (std::size_t i = 0; i < flown.size(); ++i) {
-                ve.push_back(flown[i].mean_m(0));
-                vn.push_back(flown[i].mean_m(1));
-                if (!is_covariance_node(i)) continue;
-                xi_cov.push_back(xi_flown[i]);
-                ce.push_back(flown[i].cov_m2(0, 0));
-                cn.push_back(flown[i].cov_m2(1, 1));
-                cen.push_back(flown[i].cov_m2(0, 1));
-            }
-            const PchipInterpolant ie(xi_flown, ve), in(xi_flown, vn), iee(xi_cov, ce), inn(xi_cov, cn),
-                ien(xi_cov, cen);
-            const auto covariance_at = [&](double xi) {
-                Eigen::Matrix2d c;
-                c << iee(xi), ien(xi), ien(xi), inn(xi);
-                return c;
-            };
-            for (std::size_t i = 0; i < flown.size(); ++i) {
-                if (!is_covariance_node(i)) flown[i].cov_m2 = covariance_at(xi_flown[i]);
-                const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(flown[i].cov_m2);
-                narrow_m.push_back(std::sqrt(std::max(eig.eigenvalues()(0), 0.0)));
-            }
-            const auto normal_cdf = [](double x) { return 0.5 * std::erfc(-x / std::numbers::sqrt2); };
-            double spacing = 0.25;
-            for (std::size_t i = 1; i < xi_flown.size(); ++i) {
-                const double a = xi_flown[i - 1], b = xi_flown[i];
-                if (normal_cdf(b) - normal_cdf(a) < gas_mass_coarse_weight) continue;
-                const double dg = (flown[i].mean_m - flown[i - 1].mean_m).norm();
-                const double sigma = std::min(narrow_m[i - 1], narrow_m[i]);
-                if (dg > 0.0) spacing = std::min(spacing, 2.0 / 3.0 * sigma * (b - a) / dg);
-            }
-            const int n_pieces =
-                std::clamp(static_cast<int>(std::ceil(2.0 * gas_mass_xi_max / spacing)), 40, gas_mass_max_fine);
-            std::vector<double> fine;
-            for (int k = 0; k <= n_pieces; ++k) fine.push_back(gas_mass_xi_max * (2.0 * k - n_pieces) / n_pieces);
-            double w_sum = 0.0;
-            for (std::size_t k = 0; k < fine.size() && missing.empty(); ++k) {
-                const double xi = fine[k];
-                const double left = k > 0 ? xi - fine[k - 1] : 0.0,
-                             right = k + 1 < fine.size() ? fine[k + 1] - xi : 0.0;
-                PlaneGaussian c;
-                c.weight = 0.5 * (left + right) * std::exp(-0.5 * xi * xi);
-                c.mean_m = {ie(xi), in(xi)};
-                c.cov_m2 = covariance_at(xi);
-                if (!(c.cov_m2(0, 0) > 0.0 && c.cov_m2.determinant() > 0.0))
-                    missing = fmt::format(
-                        "the covariance interpolated between the re-flown nodes is not positive definite at xi = "
-                        "{:+.2f} (fly more nodes)",
-                        xi);
-                w_sum += c.weight;
-                mixture.push_back(c);
-            }
-            for (PlaneGaussian& c : mixture) c.weight *= (1.0 - tail) / w_sum;
+            std::vector<bool> has_covariance(flown.size());
+            for (std::size_t i = 0; i < flown.size(); ++i) has_covariance[i] = is_covariance_node(i);
+            mixture =
+                gas_mass_fine_mixture(xi_flown, flown, has_covariance, -gas_mass_xi_max, gas_mass_xi_max, missing);
         }
         if (!missing.empty()) {
             r.mixture_note += fmt::format("; none at {:.0f} m: {}", h, missing);

@@ -14,6 +14,7 @@
 
 #include <Eigen/Dense>
 
+#include <string>
 #include <vector>
 
 namespace bdisp::model {
@@ -98,6 +99,22 @@ public:
 private:
     std::vector<double> m_x, m_y, m_d;
 };
+
+/// The gas-mass mixture's components on the fine grid in xi (docs/dispersion.md, "The gas-mass mixture"):
+/// from the flown nodes xi_flown (increasing, >= 2) with `flown[i]` their offset g(xi_i) from the nominal
+/// (mean_m, m) and, where has_covariance[i], their atmospheric covariance C(xi_i) (cov_m2, m^2; ignored
+/// elsewhere, those nodes take the interpolant's; weight ignored), g and C interpolated in xi
+/// (PchipInterpolant: g through every node, C through the covariance nodes) and evaluated on a uniform grid
+/// of [xi_lo, xi_hi] (the grid's ends are xi_lo and xi_hi), its spacing at most 0.25 and at most 2/3 of the
+/// narrower neighbouring node's smallest sigma over |dg/dxi| between flown nodes whose interval holds a normal
+/// weight >= gas_mass_coarse_weight within the range (40 to gas_mass_max_fine pieces). Weights phi(xi) h
+/// (trapezoid), normalised to sum to Phi(xi_hi) - Phi(xi_lo), the normal weight of the range. Empty, and
+/// `why_not` says why, when the interpolated covariance is not positive definite somewhere on the grid.
+/// DataError for fewer than 2 nodes, mismatched sizes, no covariance node or xi_lo >= xi_hi.
+std::vector<PlaneGaussian> gas_mass_fine_mixture(const std::vector<double>& xi_flown,
+                                                 const std::vector<PlaneGaussian>& flown,
+                                                 const std::vector<bool>& has_covariance, double xi_lo, double xi_hi,
+                                                 std::string& why_not);
 
 /// Fills ellipses[k].mixture of `r`, the LinCov dispersion of `simulator`'s nominal ascent for
 /// `models` (compute_lincov_dispersion or dispersion_from_rows of LinCovPlan::propagate), and

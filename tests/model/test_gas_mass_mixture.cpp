@@ -14,8 +14,10 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <numbers>
 #include <random>
 #include <string>
+#include <utility>
 
 using namespace bdisp::model;
 
@@ -432,4 +434,60 @@ TEST(GasMassMixture, FewerCovarianceNodesStayWithinTheirBoundOfTheDenseReference
         EXPECT_NEAR(e.sigma_north_m(), x.sigma_north_m(), 3e-4 * x.sigma_north_m());
         EXPECT_NEAR(e.lincov_ellipse_probability, x.lincov_ellipse_probability, 1e-4);
     }
+}
+
+TEST(GasMassMixture, FineMixtureHasTheTruncatedNormalMomentsOfALinearOffset) {
+    // Offsets g(xi) = b xi east, c xi north through 9 nodes (PCHIP is exact on lines) and covariances linear in xi
+    // through the covariance nodes (every other node; the plain nodes' own covariances are garbage and must be
+    // ignored). Over xi ~ N(0, 1) restricted to [lo, hi] the mixture's moments are the truncated normal's:
+    // weight Phi(hi) - Phi(lo), E xi = (phi(lo) - phi(hi)) / W, E xi^2 = 1 + (lo phi(lo) - hi phi(hi)) / W.
+    const std::vector<double> xi = gas_mass_flight_nodes(9);
+    const double b_m = 1000.0, c_m = -300.0;
+    const Eigen::Matrix2d c0 = (Eigen::Matrix2d() << 400.0, 50.0, 50.0, 900.0).finished();
+    const Eigen::Matrix2d c1 = (Eigen::Matrix2d() << 30.0, -10.0, -10.0, 60.0).finished();
+    std::vector<PlaneGaussian> flown;
+    std::vector<bool> has_cov;
+    for (std::size_t i = 0; i < xi.size(); ++i) {
+        PlaneGaussian g;
+        g.mean_m = {b_m * xi[i], c_m * xi[i]};
+        has_cov.push_back(i % 2 == 0);
+        g.cov_m2 = has_cov.back() ? Eigen::Matrix2d(c0 + xi[i] * c1) : Eigen::Matrix2d(-Eigen::Matrix2d::Identity());
+        flown.push_back(g);
+    }
+    const auto phi = [](double x) { return std::exp(-0.5 * x * x) / std::sqrt(2.0 * std::numbers::pi); };
+    const auto cdf = [](double x) { return 0.5 * std::erfc(-x / std::sqrt(2.0)); };
+    for (const auto& [lo, hi] : {std::pair{-gas_mass_xi_max, gas_mass_xi_max}, std::pair{-1.0, 2.0}}) {
+        std::string why;
+        const std::vector<PlaneGaussian> m = gas_mass_fine_mixture(xi, flown, has_cov, lo, hi, why);
+        ASSERT_TRUE(why.empty()) << why;
+        ASSERT_GE(m.size(), 41U);
+        double w_sum = 0.0;
+        for (const PlaneGaussian& g : m) {
+            w_sum += g.weight;
+            const double x = g.mean_m(0) / b_m;  // the component's xi
+            EXPECT_GE(x, lo - 1e-12);
+            EXPECT_LE(x, hi + 1e-12);
+            EXPECT_NEAR(g.mean_m(1), c_m * x, 1e-9);
+            EXPECT_NEAR((g.cov_m2 - (c0 + x * c1)).norm(), 0.0, 1e-9) << "xi " << x;
+        }
+        EXPECT_NEAR(m.front().mean_m(0), b_m * lo, 1e-9);
+        EXPECT_NEAR(m.back().mean_m(0), b_m * hi, 1e-9);
+        const double w = cdf(hi) - cdf(lo);
+        EXPECT_NEAR(w_sum, w, 1e-15);
+        const double e1 = (phi(lo) - phi(hi)) / w, e2 = 1.0 + (lo * phi(lo) - hi * phi(hi)) / w;
+        const PlaneMoments mom = mixture_moments(m);
+        // The trapezoid rule: spectrally accurate on [-5, 5] (the integrand vanishes at the ends), O(h^2) on
+        // [-1, 2] with h <= (2/3) 15 m / 1044 m = 0.0096 (the narrowest sigma over the offset's slope): h^2/12
+        // ~ 1e-5 relative.
+        const double var_x = e2 - e1 * e1;
+        EXPECT_NEAR(mom.mean_m(0), b_m * e1, 1e-4 * b_m) << lo;
+        EXPECT_NEAR(mom.cov_m2(0, 0), b_m * b_m * var_x + c0(0, 0) + e1 * c1(0, 0), 1e-4 * b_m * b_m) << lo;
+        EXPECT_NEAR(mom.cov_m2(0, 1), b_m * c_m * var_x + c0(0, 1) + e1 * c1(0, 1), 1e-4 * b_m * std::abs(c_m)) << lo;
+    }
+    // A covariance node with a zero covariance: no mixture, and why.
+    flown.front().cov_m2.setZero();
+    std::string why;
+    EXPECT_TRUE(gas_mass_fine_mixture(xi, flown, has_cov, -gas_mass_xi_max, gas_mass_xi_max, why).empty());
+    EXPECT_NE(why.find("not positive definite"), std::string::npos) << why;
+    EXPECT_THROW(gas_mass_fine_mixture(xi, flown, has_cov, 1.0, 1.0, why), bdisp::DataError);
 }
