@@ -889,7 +889,34 @@ ForecastLattice load_forecast_lattice(const std::vector<fs::path>& paths, double
     return set.take_lattice(launch_time, time_margin_s);
 }
 
-AreaAtmosphereField::AreaAtmosphereField(ForecastLattice lattice) : m_lattice(std::move(lattice)) {
+LatticeData lattice_data(const ForecastLattice& lattice) {
+    LatticeData d;
+    const std::size_t n_lat = lattice.lats_deg.size(), n_lon = lattice.lons_deg.size();
+    if (lattice.sites.size() != n_lat * n_lon) return d;
+    std::size_t i_lo = n_lat, i_hi = 0, j_lo = n_lon, j_hi = 0;
+    for (std::size_t i = 0; i < n_lat; ++i)
+        for (std::size_t j = 0; j < n_lon; ++j) {
+            if (lattice.sites[i * n_lon + j].empty()) continue;
+            i_lo = std::min(i_lo, i);
+            i_hi = std::max(i_hi, i);
+            j_lo = std::min(j_lo, j);
+            j_hi = std::max(j_hi, j);
+        }
+    if (i_lo == n_lat) return d;
+    d.any = true;
+    d.lat_lo_deg = lattice.lats_deg[i_lo];
+    d.lat_hi_deg = lattice.lats_deg[i_hi];
+    d.lon_lo_deg = lattice.lons_deg[j_lo];
+    d.lon_hi_deg = lattice.lons_deg[j_hi];
+    d.south_edge = i_lo == 0;
+    d.north_edge = i_hi + 1 == n_lat;
+    d.west_edge = j_lo == 0;
+    d.east_edge = j_hi + 1 == n_lon;
+    return d;
+}
+
+AreaAtmosphereField::AreaAtmosphereField(ForecastLattice lattice)
+    : m_lattice(std::move(lattice)), m_data(lattice_data(m_lattice)) {
     const auto& l = m_lattice;
     if (l.lats_deg.size() < 2 || l.lons_deg.size() < 2 || l.sites.size() != l.lats_deg.size() * l.lons_deg.size())
         throw DataError("the forecast lattice needs at least 2 x 2 points");
@@ -902,10 +929,18 @@ model::AtmosphereSample AreaAtmosphereField::at(double lat_deg, double lon_deg, 
     const auto& la = m_lattice.lats_deg;
     const auto& lo = m_lattice.lons_deg;
     auto leaves = [&] {
+        // Where the forecast's grid ends inside the decoded area, the box of the points with a profile is
+        // named too: a wider decode would not hold the flight.
+        const std::string data =
+            m_data.whole() || !m_data.any
+                ? std::string()
+                : fmt::format("; the forecast's profiles hold {:.2f}..{:.2f}N, {:.2f}..{:.2f}E of it{}",
+                              m_data.lat_lo_deg, m_data.lat_hi_deg, m_data.lon_lo_deg, m_data.lon_hi_deg,
+                              m_data.reaches_edge() ? "" : ": the forecast files' grid ends there");
         return DataError(
-            fmt::format("the trajectory leaves the forecast area at {:.4f}N {:.4f}E (decoded area "
-                        "{:.2f}..{:.2f}N, {:.2f}..{:.2f}E)",
-                        lat_deg, lon_deg, la.front(), la.back(), lo.front(), lo.back()));
+            fmt::format("the trajectory leaves the forecast area at {:.4f}N {:.4f}E (decoded area {:.2f}..{:.2f}N, "
+                        "{:.2f}..{:.2f}E{})",
+                        lat_deg, lon_deg, la.front(), la.back(), lo.front(), lo.back(), data));
     };
     if (!(lat_deg >= la.front() && lat_deg <= la.back() && lon_deg >= lo.front() && lon_deg <= lo.back()))
         throw leaves();

@@ -88,6 +88,19 @@ struct ForecastLattice {
     long n_sites_missing = 0;
 };
 
+/// The lattice points that hold a profile: their box in degrees, and on which sides it reaches the
+/// lattice's own edge. Where it reaches no edge, the forecast's grid (or its complete profiles) ends
+/// inside the decoded area on every side, and a wider decode holds nothing more of it.
+struct LatticeData {
+    bool any = false;  ///< some point holds a profile (else the box is empty)
+    double lat_lo_deg = 0.0, lat_hi_deg = 0.0, lon_lo_deg = 0.0, lon_hi_deg = 0.0;
+    bool south_edge = false, north_edge = false, west_edge = false, east_edge = false;
+    bool reaches_edge() const noexcept { return south_edge || north_edge || west_edge || east_edge; }
+    /// The box is the whole lattice.
+    bool whole() const noexcept { return south_edge && north_edge && west_edge && east_edge; }
+};
+LatticeData lattice_data(const ForecastLattice& lattice);
+
 /// Like load_forecast_profiles, but decodes every message at every point of a lattice centred on
 /// the launch site (each point interpolated from the grid by the ingest stage's site weights) so
 /// that the atmosphere can be interpolated horizontally. Same run selection and errors; lattice
@@ -159,6 +172,7 @@ public:
 
 private:
     ForecastLattice m_lattice;
+    LatticeData m_data;
     std::vector<std::unique_ptr<model::ProfileAtmosphereField>> m_fields;  // null where the site is empty
 };
 

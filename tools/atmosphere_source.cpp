@@ -248,6 +248,7 @@ std::unique_ptr<model::AtmosphereField> AtmosphereSource::build_forecast(
     const double dlat = fc.lats_deg.size() > 1 ? fc.lats_deg[1] - fc.lats_deg[0] : 0.0;
     const double dlon = fc.lons_deg.size() > 1 ? fc.lons_deg[1] - fc.lons_deg[0] : 0.0;
     m_decoded = {fc.lats_deg.front(), fc.lats_deg.back(), fc.lons_deg.front(), fc.lons_deg.back(), dlat, dlon};
+    m_decoded_data = forecast::lattice_data(fc);
     return std::make_unique<forecast::AreaAtmosphereField>(std::move(fc));
 }
 
@@ -322,15 +323,38 @@ std::string TopFill::hint(double altitude_m, double below_m) const {
 std::string AtmosphereSource::widen_area_hint(double lat_deg, double lon_deg) const {
     if (!m_decoded) return {};
     const auto& [lat_lo, lat_hi, lon_lo, lon_hi, dlat, dlon] = *m_decoded;
-    const bool at_edge =
-        lat_deg <= lat_lo + dlat || lat_deg >= lat_hi - dlat || lon_deg <= lon_lo + dlon || lon_deg >= lon_hi - dlon;
-    if (!at_edge) return {};
-    return widen_area_advice();
+    const forecast::LatticeData& d = m_decoded_data;
+    // The edge of the points with a profile: the lattice's own, or where the forecast's grid ends inside it.
+    // A wider decode helps only where the flight is near a side of those points that is the lattice's edge.
+    const double s = d.any ? d.lat_lo_deg : lat_lo, n = d.any ? d.lat_hi_deg : lat_hi;
+    const double w = d.any ? d.lon_lo_deg : lon_lo, e = d.any ? d.lon_hi_deg : lon_hi;
+    const std::array<std::pair<bool, bool>, 4> sides{{{lat_deg <= s + dlat, !d.any || d.south_edge},
+                                                      {lat_deg >= n - dlat, !d.any || d.north_edge},
+                                                      {lon_deg <= w + dlon, !d.any || d.west_edge},
+                                                      {lon_deg >= e - dlon, !d.any || d.east_edge}}};
+    bool near = false, widens = false;
+    for (const auto& [is_near, is_lattice_edge] : sides) {
+        near = near || is_near;
+        widens = widens || (is_near && is_lattice_edge);
+    }
+    if (!near) return {};
+    return widens ? widen_area_advice() : grid_ends_advice();
+}
+
+std::string AtmosphereSource::grid_ends_advice() const {
+    const auto& [lat_lo, lat_hi, lon_lo, lon_hi, dlat, dlon] = *m_decoded;
+    const forecast::LatticeData& d = m_decoded_data;
+    return fmt::format(
+        "the flight reached the edge of the forecast files' grid ({:.2f}..{:.2f}N, {:.2f}..{:.2f}E hold profiles, "
+        "inside the decoded area {:.2f}..{:.2f}N, {:.2f}..{:.2f}E): a wider --area-deg holds no more of it there; "
+        "use forecast files of a wider area, or --profile-only (the site's profile everywhere)",
+        d.lat_lo_deg, d.lat_hi_deg, d.lon_lo_deg, d.lon_hi_deg, lat_lo, lat_hi, lon_lo, lon_hi);
 }
 
 std::string AtmosphereSource::widen_area_advice() const {
     if (!m_decoded) return {};
     const auto& [lat_lo, lat_hi, lon_lo, lon_hi, dlat, dlon] = *m_decoded;
+    if (m_decoded_data.any && !m_decoded_data.reaches_edge()) return grid_ends_advice();
     // Twice the half-width, within the flag's range: a flight that reached the edge of A degrees
     // needs more than A; 2A is one step that usually holds it without decoding the globe.
     const double wider = std::min(30.0, 2.0 * m_area_used.half_width_deg);

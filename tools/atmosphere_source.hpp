@@ -73,8 +73,10 @@ public:
     /// After build() on --forecast: the base time of the run used (--base, or the latest before the launch).
     std::optional<UtcSeconds> base_time_used() const noexcept { return m_base_used; }
     /// After build() on an interpolated forecast: when a flight stopped at (lat, lon) within one
-    /// lattice spacing of the decoded area's edge (or outside it), the sentence that says how to
-    /// widen it with --area-deg; else "". The lattice spans --area-deg around the launch site.
+    /// lattice spacing of the edge of the decoded points with a profile (or outside them), the sentence
+    /// that says how to widen the area with --area-deg, or, where the forecast files' grid ends inside
+    /// the decoded area on every side, that a wider one holds no more; else "". The lattice spans
+    /// --area-deg around the launch site.
     std::string widen_area_hint(double lat_deg, double lon_deg) const;
     /// The same sentence for a flight known to have left the decoded area (a Monte Carlo run that
     /// stopped with "leaves the forecast area"): "" without an interpolated forecast.
@@ -104,6 +106,10 @@ private:
     /// The decoded lattice's extent (lat_lo, lat_hi, lon_lo, lon_hi, degrees) and spacing (degrees
     /// of latitude, of longitude) once an interpolated forecast is built.
     mutable std::optional<std::array<double, 6>> m_decoded;
+    /// The points of that lattice with a profile (forecast::lattice_data).
+    mutable forecast::LatticeData m_decoded_data;
+    /// The sentence for a flight at the edge of the forecast files' grid inside the decoded area.
+    std::string grid_ends_advice() const;
     /// build() on --forecast: the files decoded (`decoding` as the flags say).
     std::unique_ptr<model::AtmosphereField> build_forecast(const model::Balloon& balloon, UtcSeconds launch,
                                                            const std::string& command, bool progress,

@@ -232,6 +232,17 @@ public:
             bool any = false;
             for (std::size_t i = 0; i < n; ++i) any = any || left(why[i]) || (flown[i] && left(flown[i]->note));
             if (!any || m_area_option->count() > 0 || !(m_area.half_width_deg < 30.0)) break;
+            // A regional forecast whose grid ends inside the decoded area on every side holds nothing more
+            // in a wider decode: flying the window again would only fail again.
+            bool grows = false;
+            for (const UtcSeconds run : m_set->runs())
+                grows = grows || forecast::lattice_data(m_set->lattice(run)).reaches_edge();
+            if (!grows) {
+                say("a flight of the window leaves the forecast files' grid, which ends inside the decoded area "
+                    "(+-{:g} deg around the site) on every side: a wider decode holds no more of it",
+                    m_area.half_width_deg);
+                break;
+            }
             const double wider = std::min(30.0, 2.0 * m_area.half_width_deg);
             say("a flight of the window leaves the decoded area (+-{:g} deg around the site): decoding +-{:g} deg and "
                 "flying the window again (--area-deg chooses)",

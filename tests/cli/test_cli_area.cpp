@@ -1,6 +1,7 @@
 // The forecast area: without --area-deg, a grid that holds more than the default +-3 degrees (a
 // global field) is decoded over the flight's reach (max wind x flight time on the launch site's
-// profile, docs/cli.md "Forecast area"); montecarlo says how to widen an area its runs leave.
+// profile, docs/cli.md "Forecast area"); montecarlo says how to widen an area its runs leave; window
+// decodes twice the area when a flight leaves it, but not where the forecast files' grid ends first.
 
 #include "tests/support/cli.hpp"
 
@@ -9,6 +10,7 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <numbers>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -84,14 +86,14 @@ TEST(CliArea, AGlobalForecastIsDecodedOverTheFlightsReach) {
     EXPECT_NEAR(wind, *std::max_element(site.wind_m_s.begin(), site.wind_m_s.end()), 0.06);
     EXPECT_NEAR(flight_s, site.time_s.back(), 0.5);
     // The rule: reach in degrees of latitude (111.19 km) plus one spacing (0.5), up to a multiple of it.
-    const double reach_deg = wind * flight_s / (6371000.0 * M_PI / 180.0);
+    const double reach_deg = wind * flight_s / (6371000.0 * std::numbers::pi / 180.0);
     EXPECT_NEAR(half_width, std::ceil((reach_deg + 0.5) / 0.5) * 0.5, 0.51);
     EXPECT_GT(half_width, 3.0);
     // The lattice decoded holds the flight: every point within the half-width (longitude: / cos lat).
     const Track flown = read_track(dir / "t.csv");
     for (std::size_t i = 0; i < flown.time_s.size(); ++i) {
         EXPECT_LT(std::abs(flown.lat_deg[i] - 45.0), half_width);
-        EXPECT_LT(std::abs(flown.lon_deg[i] + 120.0), half_width / std::cos(45.0 * M_PI / 180.0));
+        EXPECT_LT(std::abs(flown.lon_deg[i] + 120.0), half_width / std::cos(45.0 * std::numbers::pi / 180.0));
     }
     const std::string lattice = std::to_string(static_cast<int>(std::lround(2 * half_width / 0.5)) + 1) + " x ";
     EXPECT_NE(r.err.find("on " + lattice), std::string::npos) << r.err;
@@ -124,4 +126,112 @@ TEST(CliArea, MonteCarloRunsThatLeaveTheAreaSayHowToWidenIt) {
     EXPECT_NE(r.err.find("(39.43..40.43N, 9.05..10.35E, --area-deg 0.5 around the site): widen it, e.g. --area-deg 1"),
               std::string::npos)
         << r.err;
+}
+
+namespace {
+
+/// The number of times `needle` occurs in `text`.
+std::size_t count_of(const std::string& text, const std::string& needle) {
+    std::size_t n = 0;
+    for (auto at = text.find(needle); at != std::string::npos; at = text.find(needle, at + needle.size())) ++n;
+    return n;
+}
+
+/// A window of the one launch 2007-02-21 06 UTC on the synth archive `arch` (synth's truth as its
+/// models), floating `hours` after the ascent, written to `out`.
+std::string float_window(const std::filesystem::path& arch, int hours, const std::filesystem::path& out,
+                         const std::string& extra = "") {
+    return "window --forecast " + q(arch / "fc") + " --balloon '" + std::string(BDISP_SOURCE_DIR) +
+           "/samples/balloon-dtft1.json' --models " + q(arch / "truth.json") +
+           " --from 2007-02-21T06:00Z --to 2007-02-21T06:00Z --float-hours " + std::to_string(hours) +
+           " --float-tau-h 36 --gas-mass-nodes 0 --no-plots " + extra + " --out " + q(out);
+}
+
+/// A synth archive of 2007-02-20 and 21 (runs 00/12 UTC, steps `steps`) over `bbox` (N/W/S/E) with grid spacing
+/// `step_deg`, in `dir`.
+void make_archive(const std::filesystem::path& dir, const std::string& bbox, const std::string& steps,
+                  double step_deg) {
+    const auto r = run_bdisp("synth --out " + q(dir) + " --start 2007-02-20 --days 2 --steps " + steps +
+                             " --bbox-deg " + bbox + " --grid-step-deg " + std::to_string(step_deg));
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+}
+
+/// The float window of float_window on a new 1-degree synth archive over `bbox` in dir/a.
+bdisp::test::CliResult float_window_on_new_archive(const std::filesystem::path& dir, const std::string& bbox, int hours,
+                                                   const std::filesystem::path& out) {
+    make_archive(dir / "a", bbox, "6,12,18,24", 1.0);
+    return run_bdisp(float_window(dir / "a", hours, out));
+}
+
+/// The box "A..BN, C..DE" that follows `key` in `text` lies within [lat_lo, lat_hi] x [lon_lo, lon_hi] degrees.
+void expect_box_within(const std::string& text, const std::string& key, double lat_lo, double lat_hi, double lon_lo,
+                       double lon_hi) {
+    const auto at = text.find(key);
+    ASSERT_NE(at, std::string::npos) << text;
+    const std::string box = text.substr(at + key.size());
+    EXPECT_GE(std::stod(box), lat_lo) << box;
+    EXPECT_LE(number_after(box, ".."), lat_hi) << box;
+    EXPECT_GE(number_after(box, "N, "), lon_lo) << box;
+    EXPECT_LE(number_after(box.substr(box.find("N, ")), ".."), lon_hi) << box;
+}
+
+}  // namespace
+
+// A synth archive over 30-50 N, 5 W-35 E: 14 h of float from Arbatax (9.7 E) drift east beyond the default
+// +-6 degrees (+-7.8 degrees of longitude at 39.9 N, to 17.5 E). Without --area-deg the window is decoded
+// again over +-12 degrees and flown again: the result is that of --area-deg 12 asked for.
+TEST(CliArea, AWindowWhoseFlightLeavesTheAreaIsFlownAgainOnTwiceTheArea) {
+    const auto dir = temp_dir("cli-area-window-retry");
+    const auto r = float_window_on_new_archive(dir, "50/-5/30/35", 14, dir / "retry");
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_EQ(count_of(r.err, "leaves the decoded area (+-6 deg around the site): decoding +-12 deg"), 1u) << r.err;
+    EXPECT_EQ(count_of(r.err, "decoding +-24 deg"), 0u) << r.err;
+    const auto asked = run_bdisp(float_window(dir / "a", 14, dir / "asked", "--area-deg 12"));
+    ASSERT_EQ(asked.exit_code, 0) << asked.err;
+    EXPECT_EQ(asked.err.find("leaves the decoded area"), std::string::npos) << asked.err;
+    const std::string retried = bdisp::test::slurp(dir / "retry" / "window.csv");
+    EXPECT_EQ(retried, bdisp::test::slurp(dir / "asked" / "window.csv"));
+    EXPECT_EQ(count_of(retried, ",float+"), 14u) << retried;
+    // The last hour is east of the +-6 degree area: the retry was needed.
+    const auto last = retried.rfind("float+14h");
+    ASSERT_NE(last, std::string::npos);
+    std::stringstream row(retried.substr(retried.rfind('\n', last) + 1));
+    std::vector<std::string> f;
+    for (std::string c; std::getline(row, c, ',');) f.push_back(c);
+    ASSERT_GT(f.size(), 7u);
+    EXPECT_GT(std::stod(f[7]), 9.70 + 6.0 / std::cos(39.93 * std::numbers::pi / 180.0)) << retried;  // lon_deg
+}
+
+// The same float over a regional archive that ends at 17 E (36-44 N, 3-17 E): the default +-6 degrees already
+// reach past it in longitude, so the drift leaves the files' grid, and a wider decode would hold nothing more.
+// The window is not decoded again in vain (before, it was flown at +-12, +-24 and +-30 degrees), and the
+// failure names where the grid ends.
+TEST(CliArea, AWindowIsNotDecodedWiderWhereTheForecastFilesGridEndsInsideTheArea) {
+    const auto dir = temp_dir("cli-area-window-grid-ends");
+    const auto r = float_window_on_new_archive(dir, "44/3/36/17", 10, dir / "w");
+    EXPECT_EQ(r.exit_code, 1) << r.err;
+    EXPECT_EQ(count_of(r.err, "decoding +-"), 0u) << r.err;
+    EXPECT_EQ(count_of(r.err, "which ends inside the decoded area (+-6 deg around the site) on every side"), 1u)
+        << r.err;
+    EXPECT_NE(r.err.find("the forecast files' grid ends there"), std::string::npos) << r.err;
+    // The box of the points with a profile is inside the files' 36-44 N, 3-17 E.
+    expect_box_within(r.err, "the forecast's profiles hold ", 36.0, 44.0, 3.0, 17.0);
+}
+
+// A synth grid of +-0.7 degrees around Arbatax inside predict's default +-3 degree lattice: the ascent leaves the
+// grid near 13 km, well inside the decoded area. Before, the stop named only the decoded area (which holds the
+// stop point) and gave no advice; now it names the box with profiles and says a wider --area-deg holds no more.
+TEST(CliArea, AFlightThatLeavesTheForecastFilesGridInsideTheAreaIsToldAWiderAreaHoldsNoMore) {
+    const auto dir = temp_dir("cli-area-grid-ends");
+    make_archive(dir / "a", "40.6/9.2/39.2/10.6", "6,18", 0.2);
+    const auto r = run_bdisp("predict --balloon '" + std::string(BDISP_SOURCE_DIR) +
+                             "/samples/balloon-dtft1.json' --launch 2007-02-21T06:00Z --forecast " +
+                             q(dir / "a" / "fc") + " --out " + q(dir / "p.csv"));
+    EXPECT_EQ(r.exit_code, 1) << r.err;
+    EXPECT_NE(r.err.find("the forecast files' grid ends there"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("the flight reached the edge of the forecast files' grid ("), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("a wider --area-deg holds no more of it there"), std::string::npos) << r.err;
+    EXPECT_EQ(r.err.find("widen it, e.g."), std::string::npos) << r.err;
+    // The box holds profiles only within the synth grid's 39.2-40.6 N, 9.2-10.6 E.
+    expect_box_within(r.err, "the flight reached the edge of the forecast files' grid (", 39.2, 40.6, 9.2, 10.6);
 }

@@ -58,3 +58,48 @@ TEST(AreaAtmosphereField, AnEmptyLatticePointEndsTheAreaThere) {
     EXPECT_NO_THROW(f.at(40.5, 10.2, 1000.0, 0.0));
     EXPECT_THROW(f.at(39.5, 9.2, 1000.0, 0.0), DataError);
 }
+
+TEST(LatticeData, TheBoxOfThePointsWithAProfileAndTheEdgesItReaches) {
+    ForecastLattice l = linear_lattice();
+    const LatticeData whole = lattice_data(l);
+    EXPECT_TRUE(whole.any);
+    EXPECT_TRUE(whole.whole());
+    // The forecast's grid ends at 10 E: the column 10.5 E is empty, the others reach the lattice's edges.
+    for (std::size_t i = 0; i < l.lats_deg.size(); ++i) l.sites[i * l.lons_deg.size() + 3].clear();
+    const LatticeData east = lattice_data(l);
+    EXPECT_DOUBLE_EQ(east.lon_hi_deg, 10.0);
+    EXPECT_DOUBLE_EQ(east.lon_lo_deg, 9.0);
+    EXPECT_DOUBLE_EQ(east.lat_lo_deg, 39.0);
+    EXPECT_DOUBLE_EQ(east.lat_hi_deg, 41.0);
+    EXPECT_FALSE(east.east_edge);
+    EXPECT_TRUE(east.west_edge && east.south_edge && east.north_edge && east.reaches_edge());
+    // Only the centre points 40 N 9.5-10 E: the grid ends inside the lattice on every side.
+    for (std::size_t k = 0; k < l.sites.size(); ++k)
+        if (k != 5 && k != 6) l.sites[k].clear();
+    const LatticeData inner = lattice_data(l);
+    EXPECT_DOUBLE_EQ(inner.lat_lo_deg, 40.0);
+    EXPECT_DOUBLE_EQ(inner.lat_hi_deg, 40.0);
+    EXPECT_DOUBLE_EQ(inner.lon_lo_deg, 9.5);
+    EXPECT_DOUBLE_EQ(inner.lon_hi_deg, 10.0);
+    EXPECT_FALSE(inner.reaches_edge());
+    for (auto& s : l.sites) s.clear();
+    EXPECT_FALSE(lattice_data(l).any);
+}
+
+TEST(AreaAtmosphereField, LeavingTheForecastsGridInsideTheDecodedAreaNamesWhereTheGridEnds) {
+    ForecastLattice l = linear_lattice();
+    for (std::size_t i = 0; i < l.lats_deg.size(); ++i) l.sites[i * l.lons_deg.size() + 3].clear();
+    const AreaAtmosphereField f(std::move(l));
+    try {
+        f.at(40.0, 10.2, 1000.0, 0.0);
+        FAIL() << "expected DataError";
+    } catch (const DataError& e) {
+        const std::string what = e.what();
+        EXPECT_NE(what.find("leaves the forecast area"), std::string::npos) << what;
+        EXPECT_NE(what.find("decoded area 39.00..41.00N, 9.00..10.50E"), std::string::npos) << what;
+        EXPECT_NE(what.find("the forecast's profiles hold 39.00..41.00N, 9.00..10.00E of it"), std::string::npos)
+            << what;
+        // The grid reaches the lattice's edge on three sides: a wider decode may hold more.
+        EXPECT_EQ(what.find("grid ends there"), std::string::npos) << what;
+    }
+}
