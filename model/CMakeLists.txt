@@ -23,6 +23,7 @@ add_library(bdisp_model
   float_phase.cpp
   float_drift.cpp
   float_monte_carlo.cpp
+  float_dispersion.cpp
 )
 add_library(bdisp::model ALIAS bdisp_model)
 bdisp_folder_headers(bdisp_model model)

@@ -394,6 +394,36 @@ std::vector<PlaneGaussian> gas_mass_fine_mixture(const std::vector<double>& xi_f
     return mixture;
 }
 
+MixtureEllipse gas_mass_mixture_ellipse(const std::vector<PlaneGaussian>& mixture, int n_nodes, int n_covariance_nodes,
+                                        double lat0_deg, double lon0_deg, double altitude_m,
+                                        const Eigen::Matrix2d& lincov_m2, double k, double probability,
+                                        double weight_left_out) {
+    const double m_lon = metres_per_degree_lon(lat0_deg, altitude_m),
+                 m_lat = metres_per_degree_lat(lat0_deg, altitude_m);
+    const PlaneMoments mom = mixture_moments(mixture);
+    const MixtureScale scale = mixture_scale_for_probability(mixture, mom.mean_m, mom.cov_m2, probability);
+    MixtureEllipse m;
+    m.n_nodes = n_nodes;
+    m.n_covariance_nodes = n_covariance_nodes;
+    m.mean_east_m = mom.mean_m(0);
+    m.mean_north_m = mom.mean_m(1);
+    m.var_east_m2 = mom.cov_m2(0, 0);
+    m.var_north_m2 = mom.cov_m2(1, 1);
+    m.cov_east_north_m2 = mom.cov_m2(0, 1);
+    m.centre_lat_deg = lat0_deg + m.mean_north_m / m_lat;
+    m.centre_lon_deg = lon0_deg + m.mean_east_m / m_lon;
+    m.ellipse = covariance_ellipse(m.var_east_m2, m.var_north_m2, m.cov_east_north_m2, scale.k);
+    m.probability = scale.held.probability;
+    m.probability_error = scale.held.error_bound + weight_left_out;
+    // The single-Gaussian LinCov ellipse (centred at the nominal) under the mixture.
+    const ProbabilityEstimate held = mixture_ellipse_probability(mixture, Eigen::Vector2d::Zero(), lincov_m2, k);
+    m.lincov_ellipse_probability = held.probability;
+    for (const PlaneGaussian& c : mixture)
+        m.components.push_back({c.weight, c.mean_m(0), c.mean_m(1), c.cov_m2(0, 0), c.cov_m2(1, 1), c.cov_m2(0, 1)});
+    m.weight_left_out = weight_left_out;
+    return m;
+}
+
 void add_gas_mass_mixture(DispersionResult& r, const AscentSimulator& simulator, const AtmosphereField& forecast,
                           double launch_time_s, const PropagationModels& models, const LinCovOptions& lincov,
                           const GasMassMixtureOptions& options, const LinCovPlan* nominal_plan) {
@@ -561,32 +591,13 @@ void add_gas_mass_mixture(DispersionResult& r, const AscentSimulator& simulator,
             r.mixture_note += fmt::format("; none at {:.0f} m: {}", h, missing);
             continue;
         }
-        const PlaneMoments mom = mixture_moments(mixture);
-        const MixtureScale scale = mixture_scale_for_probability(mixture, mom.mean_m, mom.cov_m2, lincov_p);
-        MixtureEllipse m;
-        m.n_nodes = static_cast<int>(xi_flown.size());
-        m.n_covariance_nodes = static_cast<int>((xi_flown.size() - 1) / stride + 1);
-        m.mean_east_m = mom.mean_m(0);
-        m.mean_north_m = mom.mean_m(1);
-        m.var_east_m2 = mom.cov_m2(0, 0);
-        m.var_north_m2 = mom.cov_m2(1, 1);
-        m.cov_east_north_m2 = mom.cov_m2(0, 1);
-        m.centre_lat_deg = lat0 + m.mean_north_m / m_lat;
-        m.centre_lon_deg = lon0 + m.mean_east_m / m_lon;
-        m.ellipse = covariance_ellipse(m.var_east_m2, m.var_north_m2, m.cov_east_north_m2, scale.k);
-        m.probability = scale.held.probability;
-        m.probability_error = scale.held.error_bound + tail;
-        // The single-Gaussian LinCov ellipse (centred at the nominal) under the mixture.
         Eigen::Matrix2d lin;
         lin << e.row.terms.var_east_m2(), e.row.terms.cov_east_north_m2(), e.row.terms.cov_east_north_m2(),
             e.row.terms.var_north_m2();
-        const ProbabilityEstimate held = mixture_ellipse_probability(mixture, Eigen::Vector2d::Zero(), lin, r.k);
-        m.lincov_ellipse_probability = held.probability;
+        MixtureEllipse m = gas_mass_mixture_ellipse(mixture, static_cast<int>(xi_flown.size()),
+                                                    static_cast<int>((xi_flown.size() - 1) / stride + 1), lat0, lon0, h,
+                                                    lin, r.k, lincov_p, tail);
         m.covariance_held_m = held_m;
-        for (const PlaneGaussian& c : mixture)
-            m.components.push_back(
-                {c.weight, c.mean_m(0), c.mean_m(1), c.cov_m2(0, 0), c.cov_m2(1, 1), c.cov_m2(0, 1)});
-        m.weight_left_out = tail;
         if (held_m > 0.0)
             r.mixture_note += fmt::format(
                 "; at {:.0f} m some nodes decelerate into float below it (their linearised ascent ends where the "

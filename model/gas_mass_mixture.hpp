@@ -116,6 +116,16 @@ std::vector<PlaneGaussian> gas_mass_fine_mixture(const std::vector<double>& xi_f
                                                  const std::vector<bool>& has_covariance, double xi_lo, double xi_hi,
                                                  std::string& why_not);
 
+/// The MixtureEllipse of `mixture` (components whose weights sum to 1 - weight_left_out, offsets in m from the
+/// nominal point (lat0, lon0) at altitude_m, east and north in its tangent plane): the mixture's moments, its
+/// ellipse centred at the mean with the covariance's shape and k solved so that the mixture holds
+/// `probability`, and what LinCov's single-Gaussian ellipse (covariance lincov_m2, scale k, centred at the
+/// nominal) holds of the mixture. n_nodes, n_covariance_nodes: the flown nodes, recorded.
+MixtureEllipse gas_mass_mixture_ellipse(const std::vector<PlaneGaussian>& mixture, int n_nodes, int n_covariance_nodes,
+                                        double lat0_deg, double lon0_deg, double altitude_m,
+                                        const Eigen::Matrix2d& lincov_m2, double k, double probability,
+                                        double weight_left_out);
+
 /// Fills ellipses[k].mixture of `r`, the LinCov dispersion of `simulator`'s nominal ascent for
 /// `models` (compute_lincov_dispersion or dispersion_from_rows of LinCovPlan::propagate), and
 /// r.mixture_note (docs/dispersion.md, "The gas-mass mixture"). `options.nodes` balloons are re-flown

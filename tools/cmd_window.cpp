@@ -8,7 +8,7 @@
 #include "model/balloon.hpp"
 #include "model/dispersion.hpp"
 #include "model/ellipse.hpp"
-#include "model/float_drift.hpp"
+#include "model/float_dispersion.hpp"
 #include "model/float_phase.hpp"
 #include "model/gas_mass_mixture.hpp"
 #include "model/lincov.hpp"
@@ -84,7 +84,9 @@ struct WindowRow {
     model::Ellipse ellipse;
     std::optional<model::ProbabilityEstimate> p_target;           // the default: the mixture's where there is one
     std::optional<model::ProbabilityEstimate> p_target_gaussian;  // LinCov's single Gaussian at the nominal point
-    std::optional<model::MixtureEllipse> mixture;                 // the gas-mass mixture at the drop
+    std::optional<model::MixtureEllipse> mixture;                 // the gas-mass mixture (drop or float row)
+    std::string mixture_missing;  // float: why the row has no mixture (its P(target) is the single Gaussian's)
+    double mixture_covariance_extrapolated_weight = 0.0;  // float: model::FloatRow::covariance_extrapolated_weight
     // Float: the e-folding times in time of the wind errors used, and where they came from.
     std::optional<double> float_tau_u_h, float_tau_v_h;
     std::string float_tau_source, float_tau_note;
@@ -448,16 +450,13 @@ private:
         so.thermal = model::parse_thermal_mode(m_thermal);
         const model::AscentSimulator simulator(balloon, so);
         const model::LinCovPlan plan(simulator, field, static_cast<double>(launch), m_lincov);
-        model::LinCovResult l = plan.propagate(models);
         // The nominal ascent is written every step_s, so its last point of a flight stopped by the
         // profiles' top is up to a step's climb below the top.
-        if (!l.nominal.points.empty() && !l.nominal.complete) top_m = l.nominal.points.back().altitude_m;
-        if (l.rows.size() < 2) throw DataError("the ascent is too short for a dispersion");
+        if (const model::Trajectory& t = plan.nominal(); !t.points.empty() && !t.complete)
+            top_m = t.points.back().altitude_m;
 
         LaunchResult res;
         res.launch = launch;
-        res.track = l.nominal.points;
-        res.note = l.note;
         const double k = model::ellipse_scale_for_probability(m_probability);
         const auto make_row = [&](const std::string& event, double t_s, double lat, double lon, double alt, double ve,
                                   double vn, double c) {
@@ -479,6 +478,10 @@ private:
             return w;
         };
         if (m_drop_altitude_m) {
+            model::LinCovResult l = plan.propagate(models);
+            if (l.rows.size() < 2) throw DataError("the ascent is too short for a dispersion");
+            res.track = l.nominal.points;
+            res.note = l.note;
             model::DispersionOptions o;
             o.probability = m_probability;
             o.altitudes_m = {*m_drop_altitude_m};
@@ -498,52 +501,44 @@ private:
                 w.p_target = model::mixture_probability_inside(*target, *e.mixture, d.lat_deg, d.lon_deg, d.altitude_m);
             return res;
         }
-        // Float: from the end of the linearised ascent, the wind error at the float altitude is
-        // Gauss-Markov in time (docs/planning.md, "Float phase"), started from LinCov's covariance of
-        // (E, N, du, dv) there: the wind-error states of the ascent are the wind error at float entry.
-        if (!l.nominal.reached_float)
-            throw DataError(fmt::format("the ascent does not reach float ({})", l.nominal.stop_reason));
-        const model::TrajectoryPoint& float_start = l.nominal.points.back();
-        const auto drift =
-            model::drift_at_float(field, static_cast<double>(launch), float_start, *m_float_hours * 3600.0, 3600.0);
+        // Float (docs/planning.md, "Float phase"): the single Gaussian and the gas-mass mixture carried through the
+        // float at every hour (model::float_dispersion).
         const ErrorModelSource::WindTau& tau = in.tau;
-        const std::string& tau_source = in.tau_source;
         model::FloatErrorModel fm;
         fm.r0_u_m2_s2 = models.u.r0;
         fm.r0_v_m2_s2 = models.v.r0;
         fm.tau_u_s = tau.tau_u_h * 3600.0;
         fm.tau_v_s = tau.tau_v_h * 3600.0;
         fm.corr_uv = models.uv_correlation;
-        if (!l.end_position_wind_cov)
-            throw DataError("the linearised ascent ends without a row at its last point (no float entry state)");
-        model::FloatState p = *l.end_position_wind_cov;
-        // The entry is at the last linearised row, which the nominal reaches a few minutes before the float
-        // criterion (Vz 1 against 0.1 m/s) where its float track starts: the float model over that gap first, so
-        // each row's covariance is at the row's time.
-        const double gap_s = float_start.time_s - l.rows.back().time_s;
-        if (gap_s > 0.0) p = model::propagate_float(p, fm, gap_s);
-        // Without the entry's position-wind cross-covariance (the earlier simplification), for comparison.
-        model::FloatState p_no_cross = model::FloatState::Zero();
-        p_no_cross.topLeftCorner<2, 2>() = l.end_position_wind_cov->topLeftCorner<2, 2>();
-        p_no_cross(2, 2) = fm.r0_u_m2_s2;
-        p_no_cross(3, 3) = fm.r0_v_m2_s2;
-        p_no_cross(2, 3) = p_no_cross(3, 2) = fm.corr_uv * std::sqrt(fm.r0_u_m2_s2 * fm.r0_v_m2_s2);
-        if (gap_s > 0.0) p_no_cross = model::propagate_float(p_no_cross, fm, gap_s);
-        res.float_entry = *l.end_position_wind_cov;
-        const model::FloatStep step = model::float_step(fm, 3600.0);
-        for (std::size_t h = 0; h < drift.size(); ++h) {
-            p = step.phi * p * step.phi.transpose() + step.q;
-            p_no_cross = step.phi * p_no_cross * step.phi.transpose() + step.q;
-            const auto& q = drift[h];
+        model::FloatDispersionOptions fo;
+        fo.float_hours = *m_float_hours;
+        fo.probability = m_probability;
+        fo.lincov = m_lincov;
+        fo.mixture = m_mixture;
+        const model::FloatDispersion f =
+            model::float_dispersion(simulator, field, static_cast<double>(launch), models, fm, fo, &plan);
+        res.track = f.ascent.points;
+        res.note = f.note;
+        if (!f.mixture_note.empty()) res.note += (res.note.empty() ? "" : "; ") + f.mixture_note;
+        res.float_entry = f.entry;
+        for (std::size_t h = 0; h < f.rows.size(); ++h) {
+            const model::FloatRow& r = f.rows[h];
+            const auto& q = r.point;
             res.rows.push_back(make_row(fmt::format("float+{}h", h + 1), q.time_s, q.lat_deg, q.lon_deg, q.altitude_m,
-                                        p(0, 0), p(1, 1), p(0, 1)));
-            res.rows.back().float_tau_u_h = tau.tau_u_h;
-            res.rows.back().float_tau_v_h = tau.tau_v_h;
-            res.rows.back().float_tau_source = tau_source;
-            res.rows.back().float_tau_note = tau.source;
-            res.rows.back().sigma_zero_entry_cross_m = {std::sqrt(p_no_cross(0, 0)), std::sqrt(p_no_cross(1, 1))};
+                                        r.cov_m2(0, 0), r.cov_m2(1, 1), r.cov_m2(0, 1)));
+            WindowRow& w = res.rows.back();
+            w.float_tau_u_h = tau.tau_u_h;
+            w.float_tau_v_h = tau.tau_v_h;
+            w.float_tau_source = in.tau_source;
+            w.float_tau_note = tau.source;
+            w.sigma_zero_entry_cross_m = {r.sigma_east_zero_entry_cross_m, r.sigma_north_zero_entry_cross_m};
+            w.mixture = r.mixture;
+            w.mixture_missing = r.mixture_missing;
+            w.mixture_covariance_extrapolated_weight = r.covariance_extrapolated_weight;
+            if (target && r.mixture)
+                w.p_target = model::mixture_probability_inside(*target, *r.mixture, q.lat_deg, q.lon_deg, q.altitude_m);
         }
-        res.track.insert(res.track.end(), drift.begin(), drift.end());
+        res.track.insert(res.track.end(), f.drift.begin(), f.drift.end());
         return res;
     }
 
@@ -596,7 +591,8 @@ private:
                                 "run's altitudes) of each launch's models lead";
             j["float_note"] =
                 "wind error at the float altitude Gauss-Markov in time (docs/planning.md), started from LinCov's "
-                "covariance of (E, N, du, dv) at the end of the ascent (float_entry_corr); "
+                "covariance of (E, N, du, dv) at the end of the ascent (float_entry_corr); gas_mass_mixture: the "
+                "gas-mass nodes each flown to its own float, their own entry states carried to the row's time; "
                 "sigma_*_zero_entry_cross_m: the same with the entry's position-wind covariance taken as 0";
         } else {
             j["drop_altitude_m"] = *m_drop_altitude_m;
@@ -604,9 +600,11 @@ private:
         if (!m_target.empty()) {
             j["target"] = m_target;
             j["p_target_rule"] =
-                "p_target: at the drop, the gas-mass mixture's (the sum over its nodes of weight x the node's "
-                "Gaussian integrated over the area; p_target_method 'mixture'), in float LinCov's Gaussian "
-                "('gaussian'); p_target_gaussian: LinCov's single Gaussian centred at the nominal point";
+                "p_target: the gas-mass mixture's (the sum over its components of weight x the component's "
+                "Gaussian integrated over the area; p_target_method 'mixture'), at the drop and at each hour of "
+                "float (the mixture carried through the float); where a row has none (gas_mass_mixture_missing says "
+                "why) LinCov's single Gaussian ('gaussian'); p_target_gaussian: LinCov's single Gaussian centred at "
+                "the nominal point";
         }
         nlohmann::ordered_json launches = nlohmann::ordered_json::array();
         for (const auto& r : results)
@@ -635,6 +633,9 @@ private:
                     e["p_target_gaussian_error_bound"] = w.p_target_gaussian->error_bound;
                 }
                 if (w.mixture) e["gas_mass_mixture"] = report::mixture_json(*w.mixture);
+                if (!w.mixture_missing.empty()) e["gas_mass_mixture_missing"] = w.mixture_missing;
+                if (w.mixture_covariance_extrapolated_weight > 0.0)
+                    e["gas_mass_mixture_covariance_extrapolated_weight"] = w.mixture_covariance_extrapolated_weight;
                 if (w.float_tau_u_h) {
                     e["float_tau_u_h"] = *w.float_tau_u_h;
                     e["float_tau_v_h"] = *w.float_tau_v_h;

@@ -196,6 +196,46 @@ TEST(CliWindow, FloatPhaseSigmaGrowsEveryHour) {
     }
 }
 
+// Float rows' P(target) is the gas-mass mixture carried through the float (p_target_method "mixture", the
+// mixture's summary beside it); without a gas-mass error that mixture is the single Gaussian: the same P.
+TEST(CliWindow, FloatRowsTakeTheMixtureThroughFloatAndWithoutAGasMassErrorItIsTheGaussian) {
+    const auto dir = temp_dir("cli-window-float-mixture");
+    const auto float_window = [&](const fs::path& out, const std::string& extra) {
+        return run_bdisp("window " + common() +
+                         " --from 2007-02-21T06:00Z --to 2007-02-21T06:00Z --float-hours 2 --float-tau-h 36 "
+                         "--no-plots " +
+                         extra + " --out '" + out.string() + "'");
+    };
+    const auto first = float_window(dir / "a", "");
+    ASSERT_EQ(first.exit_code, 0) << first.err;
+    const auto l = nlohmann::json::parse(slurp(dir / "a" / "window.json"))["launches"][0];
+    const double lat = l["lat_deg"], lon = l["lon_deg"], s_m = l["sigma_east_m"];
+    const fs::path square =
+        write_target_square(dir, "square.geojson", lat, lon + s_m / (111000.0 * std::cos(lat * M_PI / 180.0)),
+                            s_m / 111000.0, s_m / (111000.0 * std::cos(lat * M_PI / 180.0)));
+    for (const bool gas : {true, false}) {
+        const fs::path out = dir / (gas ? "gas" : "none");
+        const auto r = float_window(out, "--target '" + square.string() + "'" + (gas ? "" : " --gas-mass-error 0"));
+        ASSERT_EQ(r.exit_code, 0) << r.err;
+        const auto launches = nlohmann::json::parse(slurp(out / "window.json"))["launches"];
+        ASSERT_EQ(launches.size(), 2u);
+        for (const auto& w : launches) {
+            EXPECT_EQ(w["p_target_method"], "mixture") << w.dump();
+            ASSERT_TRUE(w.contains("gas_mass_mixture")) << w.dump();
+            EXPECT_EQ(w["gas_mass_mixture"]["n_nodes"], gas ? 9 : 1);
+            const double p = w["p_target"], pg = w["p_target_gaussian"];
+            if (w["event"] == "float+1h") {  // the square about the first hour's point (the second has drifted on)
+                EXPECT_GT(pg, 0.1);
+                EXPECT_LT(pg, 0.9);
+            }
+            if (gas)
+                EXPECT_NEAR(p, pg, 0.05);  // the mixture moves it by about 0.01 (docs/planning.md)
+            else
+                EXPECT_EQ(p, pg);
+        }
+    }
+}
+
 // A window of the 12 UTC launch alone: the 12 UTC run's first step is valid at 18 UTC, so the launch flies
 // the 00 UTC run at lead 12 h, as it does in the 06-18 UTC window (the one decode of the window starts
 // from the run before the latest one issued at or before its first launch when that one does not cover it).

@@ -1,0 +1,198 @@
+// The float rows (model/float_dispersion.hpp): the single Gaussian against the closed form of the float
+// model from LinCov's entry state, the mixture without a gas-mass error against the single Gaussian, and the
+// gas-mass nodes' offsets through float against the closed form of a wind that blows only above a level.
+
+#include "core/geodesy.hpp"
+#include "model/balloon.hpp"
+#include "model/float_dispersion.hpp"
+#include "model/float_phase.hpp"
+#include "model/gas_mass_mixture.hpp"
+#include "model/lincov.hpp"
+#include "model/target_area.hpp"
+
+#include <fmt/core.h>
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <numbers>
+#include <string>
+#include <utility>
+
+using namespace bdisp::model;
+
+namespace {
+
+Balloon sample_balloon() {
+    return load_balloon(std::filesystem::path(BDISP_SOURCE_DIR) / "samples/balloon-dtft1.json");
+}
+
+// Wind errors only (R0 in m^2/s^2, Z in m), no temperature or pressure error.
+PropagationModels wind_errors(double r0_m2_s2, double z_m) {
+    PropagationModels m;
+    m.u = {r0_m2_s2, z_m};
+    m.v = {0.6 * r0_m2_s2, 1.5 * z_m};
+    m.t = {0.0, 1000.0};
+    m.p = {0.0, 1000.0};
+    return m;
+}
+
+FloatErrorModel float_errors(const PropagationModels& m) {
+    FloatErrorModel f;
+    f.r0_u_m2_s2 = m.u.r0;
+    f.r0_v_m2_s2 = m.v.r0;
+    f.tau_u_s = 8.0 * 3600.0;
+    f.tau_v_s = 20.0 * 3600.0;
+    return f;
+}
+
+constexpr double launch_s = 1.2e9;
+
+}  // namespace
+
+// The float model from the entry (E0, dE0) with wind error du0: E(t) = E0 + tau (1 - e^(-t/tau)) du0 + noise, so
+//   Var E(t) = Var E0 + 2 tau (1 - phi) cov(E0, du0) + tau^2 (1 - phi)^2 (Var du0 - R0) + 2 R0 tau^2 (t/tau - 1 + phi)
+// (phi = e^(-t/tau); the last term the stationary start's, docs/planning.md "Float phase"), t the time from
+// LinCov's last row to the row. Without a gas-mass error the mixture is one node, the nominal's Gaussian exactly.
+TEST(FloatDispersion, SingleGaussianIsTheFloatModelsClosedFormAndTheMixtureWithoutGasMassErrorIsIt) {
+    const Balloon b = sample_balloon();
+    const StandardAtmosphereField atm(WindProfile({{0.0, 3.0, -1.0}, {12000.0, 25.0, 8.0}, {30000.0, -5.0, 2.0}}));
+    const AscentSimulator sim(b, SimulationOptions{});
+    const PropagationModels m = wind_errors(2.0, 2000.0);  // sigma_gas_mass_kg 0
+    const FloatErrorModel fm = float_errors(m);
+    FloatDispersionOptions o;
+    o.float_hours = 4;
+    const FloatDispersion f = float_dispersion(sim, atm, launch_s, m, fm, o);
+    ASSERT_EQ(f.rows.size(), 4U);
+    const FloatState& e = f.entry;
+    const auto closed = [&](int i, double tau, double r0, double t) {
+        const double one_minus_phi = -std::expm1(-t / tau);
+        return e(i, i) + 2.0 * tau * one_minus_phi * e(i, i + 2) +
+               tau * tau * one_minus_phi * one_minus_phi * (e(i + 2, i + 2) - r0) +
+               float_position_variance_m2(r0, tau, t);
+    };
+    for (std::size_t h = 0; h < f.rows.size(); ++h) {
+        const FloatRow& r = f.rows[h];
+        EXPECT_NEAR(r.time_s, f.ascent.points.back().time_s + 3600.0 * static_cast<double>(h + 1), 1e-6);
+        const double t = r.time_s - f.entry_time_s;
+        EXPECT_NEAR(r.cov_m2(0, 0), closed(0, fm.tau_u_s, fm.r0_u_m2_s2, t), 1e-9 * r.cov_m2(0, 0)) << h;
+        EXPECT_NEAR(r.cov_m2(1, 1), closed(1, fm.tau_v_s, fm.r0_v_m2_s2, t), 1e-9 * r.cov_m2(1, 1)) << h;
+        ASSERT_TRUE(r.mixture.has_value()) << r.mixture_missing;
+        const MixtureEllipse& x = *r.mixture;
+        ASSERT_EQ(x.components.size(), 1U);
+        EXPECT_EQ(x.components[0].weight, 1.0);
+        EXPECT_EQ(x.components[0].mean_east_m, 0.0);
+        EXPECT_EQ(x.components[0].mean_north_m, 0.0);
+        EXPECT_EQ(x.components[0].var_east_m2, r.cov_m2(0, 0));
+        EXPECT_EQ(x.components[0].var_north_m2, r.cov_m2(1, 1));
+        EXPECT_EQ(x.components[0].cov_east_north_m2, r.cov_m2(0, 1));
+        // A square of half-side sigma_E centred half a sigma east of the row's point.
+        const double k_lon = bdisp::metres_per_degree_lon(r.point.lat_deg, r.point.altitude_m),
+                     k_lat = bdisp::metres_per_degree_lat(r.point.lat_deg, r.point.altitude_m);
+        const double s = std::sqrt(r.cov_m2(0, 0)), w = r.point.lon_deg + (0.5 * s - s) / k_lon,
+                     east = r.point.lon_deg + 1.5 * s / k_lon, south = r.point.lat_deg - s / k_lat,
+                     north = r.point.lat_deg + s / k_lat;
+        const TargetArea area = parse_target_area(
+            fmt::format(R"({{"type": "Polygon", "coordinates": [[[{0}, {2}], [{1}, {2}], [{1}, {3}], [{0}, {3}], [{0}, {2}]]]}})",
+                        w, east, south, north),
+            "test square");
+        const ProbabilityEstimate g = probability_inside(area, r.point.lat_deg, r.point.lon_deg, r.point.altitude_m,
+                                                         r.cov_m2(0, 0), r.cov_m2(1, 1), r.cov_m2(0, 1));
+        const ProbabilityEstimate p =
+            mixture_probability_inside(area, x, r.point.lat_deg, r.point.lon_deg, r.point.altitude_m);
+        EXPECT_GT(g.probability, 0.05);
+        EXPECT_LT(g.probability, 0.95);
+        EXPECT_EQ(p.probability, g.probability) << h;
+    }
+}
+
+// A wind that blows only above a level z1 below every node's float (east, U; a 200 m ramp up to it): below z1 the
+// balloons stay at the launch point, above it each drifts east at U, on its ascent or in float alike, at its own
+// latitude (the launch's: no north wind). So a node's longitude at a time t is the integral of
+// U(z_j(s)) / m_lon(phi, z_j(s)) over its own altitude history z_j (its re-flown ascent, written every 0.5 s,
+// trapezoid rule; then its float altitude from its float start on), and its offset from the nominal at a row
+// (lambda_j - lambda_0) m_lon(phi, z_0): about U times its delay to z1, the closed form in the float-entry time
+// difference. The mixture's components at xi = -5 and +5 (the fine grid's ends) are those nodes. The
+// covariance of the heaviest node (in float before every row) is its own LinCov entry state carried by the
+// float model from its own last row to the row's time (one propagate_float call).
+TEST(FloatDispersion, NodeOffsetsAreTheWindAboveALevelTimesTheirDelayToIt) {
+    const Balloon b = sample_balloon();
+    const double z1_m = 20000.0, u_m_s = 12.0;
+    const WindProfile wind({{0.0, 0.0, 0.0}, {z1_m - 100.0, 0.0, 0.0}, {z1_m + 100.0, u_m_s, 0.0}, {40000.0, u_m_s, 0.0}});
+    const StandardAtmosphereField atm(wind);
+    const AscentSimulator sim(b, SimulationOptions{});
+    PropagationModels m = wind_errors(1.0, 2000.0);
+    m.sigma_gas_mass_kg = b.gas_mass_kg * 0.03 / 3.0;  // a large error: the light node floats after the first row
+    const FloatErrorModel fm = float_errors(m);
+    FloatDispersionOptions o;
+    o.float_hours = 3;
+    const FloatDispersion f = float_dispersion(sim, atm, launch_s, m, fm, o);
+    const double lat = b.launch_lat_deg;
+    // Degrees of longitude east of the launch at time t_s of the balloon with gas mass M0 + sigma_M xi.
+    const auto longitude_at = [&](double xi, double t_s) {
+        Balloon bb = b;
+        bb.gas_mass_kg += m.sigma_gas_mass_kg * xi;
+        SimulationOptions so;
+        so.output_dt_s = 0.5;
+        const Trajectory t = AscentSimulator(bb, so).run(atm, launch_s);
+        EXPECT_TRUE(t.reached_float) << xi;
+        const auto rate = [&](double z) { return wind.at(z).u_m_s / bdisp::metres_per_degree_lon(lat, z); };
+        double lon = 0.0;
+        for (std::size_t i = 1; i < t.points.size() && t.points[i - 1].time_s < t_s; ++i) {
+            const TrajectoryPoint& p = t.points[i - 1];
+            const TrajectoryPoint& q = t.points[i];
+            const double end_s = std::min(q.time_s, t_s), f_end = (end_s - p.time_s) / (q.time_s - p.time_s);
+            const double z_end = p.altitude_m + f_end * (q.altitude_m - p.altitude_m);
+            lon += 0.5 * (rate(p.altitude_m) + rate(z_end)) * (end_s - p.time_s);
+        }
+        const TrajectoryPoint& last = t.points.back();
+        if (t_s > last.time_s) lon += rate(last.altitude_m) * (t_s - last.time_s);
+        return std::pair<double, double>{lon, last.time_s};
+    };
+    // The heaviest node's own LinCov (atmospheric errors alone).
+    Balloon heavy = b;
+    heavy.gas_mass_kg += m.sigma_gas_mass_kg * gas_mass_xi_max;
+    PropagationModels atmospheric = m;
+    atmospheric.sigma_gas_mass_kg = 0.0;
+    const LinCovResult lh = lincov_dispersion(AscentSimulator(heavy, SimulationOptions{}), atm, launch_s, atmospheric);
+    ASSERT_TRUE(lh.end_position_wind_cov.has_value());
+    bool ascending_seen = false;
+    for (const FloatRow& r : f.rows) {
+        ASSERT_TRUE(r.mixture.has_value()) << r.mixture_missing;
+        const MixtureEllipse& x = *r.mixture;
+        const double m_lon = bdisp::metres_per_degree_lon(r.point.lat_deg, r.point.altitude_m);
+        const auto [lon0, float0_s] = longitude_at(0.0, r.time_s);
+        for (const double xi : {-gas_mass_xi_max, gas_mass_xi_max}) {
+            const auto [lon, float_s] = longitude_at(xi, r.time_s);
+            const double want_m = (lon - lon0) * m_lon;
+            const MixtureEllipse::Component& c = xi < 0.0 ? x.components.front() : x.components.back();
+            std::printf("float row %.0f s: xi %+.0f floats %+.0f s after the nominal, offset %.1f m east, %.1f m "
+                        "north (closed form %.1f m east)\n",
+                        r.time_s, xi, float_s - float0_s, c.mean_east_m, c.mean_north_m, want_m);
+            // 5 m: the ascent integrator's tolerance on the longitude (1e-7 degrees per step, about 1 cm, over the
+            // thousands of steps of an ascent; the node flies at LinCov's 10 s output, the closed form at 0.5 s).
+            EXPECT_NEAR(c.mean_east_m, want_m, 5.0) << xi;
+            EXPECT_NEAR(c.mean_north_m, 0.0, 1e-6) << xi;
+            EXPECT_GT(std::abs(want_m), 1000.0);
+        }
+        const FloatState p = propagate_float(*lh.end_position_wind_cov, fm, r.time_s - lh.rows.back().time_s);
+        const MixtureEllipse::Component& c = x.components.back();
+        EXPECT_NEAR(c.var_east_m2, p(0, 0), 1e-9 * p(0, 0));
+        EXPECT_NEAR(c.var_north_m2, p(1, 1), 1e-9 * p(1, 1));
+        EXPECT_NEAR(c.cov_east_north_m2, p(0, 1), 1e-9 * std::sqrt(p(0, 0) * p(1, 1)));
+        // Nodes still in their linearised ascent: the weight beyond the lightest node with a covariance, one of
+        // the normal weights Phi(xi_j) - Phi(-5).
+        if (r.covariance_extrapolated_weight > 0.0) {
+            ascending_seen = true;
+            bool one_of = false;
+            for (const double xi : gas_mass_flight_nodes(o.mixture.nodes))
+                one_of = one_of || std::abs(r.covariance_extrapolated_weight -
+                                            0.5 * (std::erfc(-xi / std::numbers::sqrt2) -
+                                                   std::erfc(gas_mass_xi_max / std::numbers::sqrt2))) < 1e-12;
+            EXPECT_TRUE(one_of) << r.covariance_extrapolated_weight;
+        }
+    }
+    EXPECT_TRUE(ascending_seen) << "the light node should still be ascending at the first row";
+}
