@@ -28,7 +28,7 @@ ErrorDraw::Values ErrorDraw::at(double x) const noexcept {
 
 namespace {
 
-// Independent streams per (seed, run, variable): 0 u, 1 v, 2 T, 3 p, 4 gas mass.
+// Independent streams per (seed, run, variable): 0 u, 1 v, 2 T, 3 p, 4 gas mass, 5 the float's wind error.
 Rng stream(std::uint64_t seed, std::int64_t run, int variable) {
     return Rng(derive_seed(seed, {0x6d63 /* "mc" */, run, variable}));
 }
@@ -95,6 +95,44 @@ ErrorDraw draw_errors_along_time(const PropagationModels& m, std::span<const dou
         }
     }
     d.dm_kg = draw_gas_mass(m, seed, run);
+    return d;
+}
+
+FloatWindErrorSteps::FloatWindErrorSteps(const FloatErrorModel& m, double step_s) : m_step_s(step_s) {
+    if (!(m.tau_u_s > 0.0) || !(m.tau_v_s > 0.0) || !(m.r0_u_m2_s2 >= 0.0) || !(m.r0_v_m2_s2 >= 0.0) ||
+        !(std::abs(m.corr_uv) <= 1.0))
+        throw DataError("the float wind error needs positive e-folding times, variances >= 0 and |rho| <= 1");
+    if (!(step_s > 0.0)) throw DataError(fmt::format("the float wind error needs a positive step, not {} s", step_s));
+    m_phi_u = std::exp(-step_s / m.tau_u_s);
+    m_phi_v = std::exp(-step_s / m.tau_v_s);
+    const double cov_uv = m.corr_uv * std::sqrt(m.r0_u_m2_s2 * m.r0_v_m2_s2);
+    Eigen::Matrix2d w;
+    w << m.r0_u_m2_s2 * (1.0 - m_phi_u * m_phi_u), cov_uv * (1.0 - m_phi_u * m_phi_v),
+        cov_uv * (1.0 - m_phi_u * m_phi_v), m.r0_v_m2_s2 * (1.0 - m_phi_v * m_phi_v);
+    // LDLT keeps a semi-definite w (ρ = ±1, a zero variance, τ = infinity) usable.
+    const Eigen::LDLT<Eigen::Matrix2d> ldlt(w);
+    m_noise_root = ldlt.transpositionsP().transpose() * Eigen::Matrix2d(ldlt.matrixL()) *
+                   ldlt.vectorD().cwiseMax(0.0).cwiseSqrt().asDiagonal();
+}
+
+void FloatWindErrorSteps::fill(std::vector<double>& du, std::vector<double>& dv, Rng& rng) const {
+    for (std::size_t k = 1; k < du.size() && k < dv.size(); ++k) {
+        const double a = rng.normal();  // in this order: a function's arguments are evaluated in any order
+        const double b = rng.normal();
+        const Eigen::Vector2d e = m_noise_root * Eigen::Vector2d(a, b);
+        du[k] = m_phi_u * du[k - 1] + e(0);
+        dv[k] = m_phi_v * dv[k - 1] + e(1);
+    }
+}
+
+FloatWindErrorDraw draw_float_wind_error(const FloatWindErrorSteps& steps, double du0_m_s, double dv0_m_s,
+                                         std::size_t n, std::uint64_t seed, std::int64_t run) {
+    FloatWindErrorDraw d;
+    d.step_s = steps.step_s();
+    d.du_m_s.assign(std::max<std::size_t>(n, 1), du0_m_s);
+    d.dv_m_s.assign(std::max<std::size_t>(n, 1), dv0_m_s);
+    Rng r = stream(seed, run, 5);
+    steps.fill(d.du_m_s, d.dv_m_s, r);
     return d;
 }
 

@@ -5,6 +5,7 @@
 
 #include "model/ascent_simulator.hpp"
 #include "model/atmosphere_field.hpp"
+#include "model/error_draw.hpp"
 #include "model/float_phase.hpp"
 
 #include <Eigen/Dense>
@@ -13,6 +14,21 @@
 #include <vector>
 
 namespace bdisp::model {
+
+/// The forecast atmosphere plus a float wind error given on a uniform time grid from t0_s (Unix seconds),
+/// linear in time between its points and constant beyond its ends; the rest of the air as the forecast's
+/// (at a fixed altitude only the wind moves the balloon).
+class FloatWindErrorField final : public AtmosphereField {
+public:
+    FloatWindErrorField(const AtmosphereField& base, double t0_s, const FloatWindErrorDraw& error)
+        : m_base(base), m_t0_s(t0_s), m_error(error) {}
+    AtmosphereSample at(double lat_deg, double lon_deg, double altitude_m, double time_s) const override;
+
+private:
+    const AtmosphereField& m_base;
+    double m_t0_s;
+    const FloatWindErrorDraw& m_error;
+};
 
 /// The sample statistics of the position offset from the nominal drift at one time.
 struct FloatMonteCarloRow {
@@ -24,11 +40,8 @@ struct FloatMonteCarloRow {
 /// `runs` dispersed float drifts from `start` (the nominal float entry, time since launch) for
 /// `duration_s`, seeded by `seed` (the same seed, the same numbers). Each run draws the state
 /// (E, N, δu, δv) at float entry from N(0, p0) (Cholesky of p0: m, m, m/s, m/s), then on the grid
-/// t_k = start.time_s + k dt (dt = step_s) the wind error follows
-///   δ_{k+1} = φ δ_k + w_k,  φ = e^(−dt/τ) per axis,
-/// with w_k Gaussian of Var w_u = R0_u (1 − φ_u²), Var w_v = R0_v (1 − φ_v²) and
-/// cov(w_u, w_v) = ρ √(R0_u R0_v) (1 − φ_u φ_v): exact in distribution at the grid times for any dt
-/// (the stationary cross-covariance is kept). The run is flown by drift_at_float (RK4, steps of
+/// t_k = start.time_s + k dt (dt = step_s) the wind error follows the exact AR(1) steps of
+/// FloatWindErrorSteps (the stationary cross-covariance is kept). The run is flown by drift_at_float (RK4, steps of
 /// step_s) in `atmosphere` plus the error, linear in time between grid points, from the start moved
 /// by (E, N). Rows every `output_dt_s`: the offset from the nominal drift (the same flight without
 /// error) in the tangent plane at the nominal point. p0 positive semi-definite, runs >= 2 (else

@@ -7,6 +7,7 @@
 #include "model/atmosphere_field.hpp"
 #include "model/dispersion.hpp"
 #include "model/error_draw.hpp"
+#include "model/float_phase.hpp"
 
 #include <array>
 #include <cstdint>
@@ -33,6 +34,21 @@ private:
     double m_launch_time_s;
 };
 
+/// The float phase of the Monte Carlo: each run flies its ascent to its own float, then drifts at its
+/// float altitude in the forecast wind plus its float wind error, a Gauss-Markov process in time
+/// (FloatWindErrorSteps) STARTED from the run's own drawn ascent error at its float altitude (the error
+/// the balloon felt on arrival). docs/dispersion.md, "Through the float".
+struct MonteCarloFloatOptions {
+    /// The wind error at the float altitude: R0 per axis (m²/s²), τ per axis (s, > 0, +infinity allowed),
+    /// the lag-0 u-v correlation. For the continuity at entry its R0 and ρ should be the ascent draw's (the
+    /// models' u and v R0 and uv_correlation): the entry value is a draw of that distribution.
+    FloatErrorModel model;
+    /// Where the float positions are taken: these times after the NOMINAL float start (s, > 0, increasing);
+    /// bdisp window's float rows are at 3600 h for h = 1..N.
+    std::vector<double> after_float_s;
+    double step_s = 60.0;  ///< the AR(1) grid of the wind error and the drift's RK4 step (drift_at_float)
+};
+
 struct MonteCarloOptions {
     int runs = 1000;
     std::uint64_t seed = 1;
@@ -43,6 +59,8 @@ struct MonteCarloOptions {
     /// Called after each finished run with (runs done, runs in all), serialised; may be empty.
     /// Progress only: the results do not depend on it.
     std::function<void(int, int)> on_progress;
+    /// With a float phase the runs fly to float (not only to the highest altitude) and go on drifting.
+    std::optional<MonteCarloFloatOptions> float_phase;
 };
 
 /// One run's positions at the asked altitudes. A run that floats (or stops) below an altitude has
@@ -54,6 +72,17 @@ struct MonteCarloRun {
     std::vector<bool> reached;            ///< per altitude: the run got there
     std::vector<double> stop_altitude_m;  ///< per altitude: where the position was taken
     std::string failure;                  ///< why the run stopped early, if it did
+    // With a float phase:
+    /// Per float time: the position then (at float, or still ascending), nullopt when the run had stopped
+    /// before (it never reached float) or its drift failed.
+    std::vector<std::optional<std::pair<double, double>>> float_lat_lon_deg;
+    std::vector<bool> float_drifting;  ///< per float time: at float (true) or still ascending (false)
+    bool reached_float = false;
+    double float_entry_time_s = 0.0;  ///< since launch, where its float criterion fired
+    double float_altitude_m = 0.0;
+    std::pair<double, double> float_entry_lat_lon_deg{0.0, 0.0};
+    /// The wind error at entry: the run's ascent draw at its float altitude (m/s), where its float error starts.
+    double float_entry_du_m_s = 0.0, float_entry_dv_m_s = 0.0;
 };
 
 /// Statistics at one altitude, offsets from the nominal (forecast) position in metres.
@@ -78,10 +107,29 @@ struct CoverageRow {
     double sigma_ratio_north() const { return sample_sigma_north_m / analytic_sigma_north_m; }
 };
 
+/// Sample statistics at one float time, offsets from the nominal's drift position in metres (tangent plane
+/// at the nominal point, at the nominal's float altitude).
+struct FloatCoverageRow {
+    double time_s = 0.0;         ///< since launch
+    double after_float_s = 0.0;  ///< after the nominal float start
+    int n_runs = 0;              ///< all runs
+    int n_floating = 0;          ///< at float at this time
+    int n_ascending = 0;         ///< still ascending: taken at their ascent position at this time
+    int n_failed = 0;            ///< without a position (stopped before float, or the drift failed)
+    double sample_mean_east_m = 0.0, sample_mean_north_m = 0.0;
+    double sample_sigma_east_m = 0.0, sample_sigma_north_m = 0.0;  ///< RMS about the nominal (as CoverageRow's)
+    double sample_std_east_m = 0.0, sample_std_north_m = 0.0;      ///< about the sample mean (n - 1)
+    double sample_correlation = 0.0;                               ///< about the sample mean
+};
+
 struct MonteCarloResult {
     std::vector<std::pair<double, double>> nominal_lat_lon_deg;  ///< per altitude
     std::vector<MonteCarloRun> runs;
     std::vector<CoverageRow> rows;
+    // With a float phase:
+    std::optional<TrajectoryPoint> nominal_float_start;  ///< the nominal's float entry (its ascent's last point)
+    std::vector<TrajectoryPoint> nominal_float;          ///< per float time: the nominal's drift position
+    std::vector<FloatCoverageRow> float_rows;
 };
 
 /// Runs the Monte Carlo. `simulator` holds the nominal balloon (its gas mass is perturbed per run);
@@ -127,5 +175,22 @@ struct TargetArea;  // model/target_area.hpp
 /// it counts outside: it was never there), and the analytic probability of the ellipse's Gaussian.
 std::vector<TargetCoverage> target_coverage(const MonteCarloResult& mc, const DispersionResult& nominal,
                                             const TargetArea& area);
+
+/// The analytic distribution at one float time: the single Gaussian (about the nominal point) and, where
+/// there is one, the gas-mass mixture (offsets from the same nominal point).
+struct FloatAnalyticRow {
+    double lat_deg = 0.0, lon_deg = 0.0, altitude_m = 0.0;  ///< the nominal's position at that time
+    double var_east_m2 = 0.0, var_north_m2 = 0.0, cov_east_north_m2 = 0.0;
+    std::optional<MixtureEllipse> mixture;
+};
+
+/// Per float time of `mc` (TargetCoverage::altitude_m holds the nominal's float altitude), the fraction of
+/// ALL runs inside `area` at that time (a run still ascending counts where it is; one without a position
+/// counts outside), and, when `analytic` has a row per float time (same order), its probability (the
+/// mixture's where it has one, else the Gaussian's); an empty `analytic` leaves the probabilities 0 and the
+/// method "".
+std::vector<TargetCoverage> float_target_coverage(const MonteCarloResult& mc,
+                                                  const std::vector<FloatAnalyticRow>& analytic,
+                                                  const TargetArea& area);
 
 }  // namespace bdisp::model

@@ -1,4 +1,5 @@
 #include "core/error.hpp"
+#include "core/geodesy.hpp"
 #include "model/balloon.hpp"
 #include "model/monte_carlo.hpp"
 #include "model/sensitivity.hpp"
@@ -7,6 +8,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
+#include <limits>
 #include <numbers>
 
 using namespace bdisp::model;
@@ -176,4 +179,136 @@ TEST(TargetCoverage, ARunThatDidNotReachTheAltitudeIsNotInsideTheTarget) {
     EXPECT_DOUBLE_EQ(c[0].inside_frac, 0.25);
     // The square is +-8.5 km east and +-11.1 km north of the point: with sigma 1 km the Gaussian holds ~1.
     EXPECT_GT(c[0].probability, 0.999999);
+}
+
+namespace {
+
+// Wind errors only (no T, p or gas-mass error), in a standard atmosphere with a uniform wind and the gas at
+// the air's temperature (no sun: the ascent does not depend on where the balloon is), so every run rises
+// as the nominal and its float entry differs only by the wind error's push.
+struct WindOnlyFloat {
+    Balloon balloon = sample_balloon();
+    StandardAtmosphereField atmosphere;
+    AscentSimulator sim;
+    double launch = 1172311200.0;  // 2007-02-24T10:00Z
+    PropagationModels models;
+    MonteCarloOptions options;
+
+    WindOnlyFloat(double u_m_s, const ExponentialModel& u, const ExponentialModel& v, double tau_s, int runs)
+        : atmosphere(WindProfile::constant(u_m_s, 0.0)), sim(balloon, [] {
+              SimulationOptions o;
+              o.thermal = ThermalMode::air;
+              return o;
+          }()) {
+        models.u = u;
+        models.v = v;
+        models.t = {0.0, 1000.0};
+        models.p = {0.0, 1000.0};
+        models.sigma_gas_mass_kg = 0.0;
+        options.runs = runs;
+        options.seed = 5;
+        options.altitudes_m = {20000.0};
+        options.threads = 2;
+        MonteCarloFloatOptions f;
+        f.model = {u.r0, v.r0, tau_s, tau_s, 0.0};
+        f.after_float_s = {3600.0, 7200.0, 10800.0};
+        options.float_phase = f;
+    }
+
+    MonteCarloResult run() const {
+        const Trajectory nominal = sim.run(atmosphere, launch);
+        const auto sens = analytic_sensitivities(balloon, nominal.points, 11000.0);
+        DispersionOptions dopt;
+        dopt.altitudes_m = options.altitudes_m;
+        return run_monte_carlo(sim, atmosphere, launch, models,
+                               compute_dispersion(to_table(nominal.points, sens), models, dopt), options);
+    }
+};
+
+}  // namespace
+
+// With only a wind error and tau -> infinity the float wind error of a run is frozen at its entry value, so
+// its float offset grows by exactly (entry error) x (time): here east only (no north error anywhere, so the
+// runs stay on the nominal's parallel and the metres per degree are the nominal's). The entry value is the
+// run's own ascent draw at its float altitude (continuity), drawn again here from (seed, run).
+TEST(MonteCarloThroughFloat, AFrozenWindErrorMovesEachRunByItsEntryErrorTimesTheTime) {
+    const WindOnlyFloat s(15.0, {4.0, 1500.0}, {0.0, 1500.0}, std::numeric_limits<double>::infinity(), 8);
+    const MonteCarloResult r = s.run();
+    ASSERT_TRUE(r.nominal_float_start.has_value());
+    ASSERT_EQ(r.float_rows.size(), 3u);
+    const TrajectoryPoint& n0 = *r.nominal_float_start;
+    EXPECT_GT(n0.altitude_m, 25000.0);
+    for (std::size_t k = 0; k < 3; ++k) {
+        EXPECT_NEAR(r.float_rows[k].time_s, n0.time_s + 3600.0 * static_cast<double>(k + 1), 1e-9);
+        EXPECT_EQ(r.float_rows[k].n_floating, 8);
+        // The nominal drifts east at 15 m/s along its parallel.
+        EXPECT_NEAR(r.nominal_float[k].lat_deg, n0.lat_deg, 1e-12);
+        EXPECT_NEAR(std::remainder(r.nominal_float[k].lon_deg - n0.lon_deg, 360.0) *
+                        bdisp::metres_per_degree_lon(n0.lat_deg, n0.altitude_m),
+                    15.0 * 3600.0 * static_cast<double>(k + 1), 1e-6);
+    }
+    for (std::size_t i = 0; i < r.runs.size(); ++i) {
+        const MonteCarloRun& run = r.runs[i];
+        ASSERT_TRUE(run.reached_float);
+        const ErrorDraw draw = draw_errors_along_altitude(s.models, s.balloon.launch_altitude_m - 100.0, 40000.0,
+                                                          s.options.draw_step_m, s.options.seed, static_cast<int>(i));
+        EXPECT_EQ(run.float_entry_du_m_s, draw.at(run.float_altitude_m).du_m_s) << i;
+        EXPECT_EQ(run.float_entry_dv_m_s, 0.0);
+        EXPECT_NEAR(run.float_altitude_m, n0.altitude_m, 1e-3);
+        EXPECT_NEAR(run.float_entry_time_s, n0.time_s, 1e-3);
+        const double m_lon = bdisp::metres_per_degree_lon(n0.lat_deg, n0.altitude_m);
+        const double entry_east = std::remainder(run.float_entry_lat_lon_deg.second - n0.lon_deg, 360.0) * m_lon;
+        for (std::size_t k = 0; k < 3; ++k) {
+            ASSERT_TRUE(run.float_lat_lon_deg[k].has_value());
+            const double t = r.float_rows[k].time_s - run.float_entry_time_s;
+            const double east =
+                std::remainder(run.float_lat_lon_deg[k]->second - r.nominal_float[k].lon_deg, 360.0) * m_lon;
+            // The entry offset plus the run's own error times the time since its entry (the nominal's
+            // entry a fraction of a millisecond apart: 15 m/s x 1e-3 s at most).
+            EXPECT_NEAR(east, entry_east + run.float_entry_du_m_s * t - 15.0 * (run.float_entry_time_s - n0.time_s),
+                        1e-6)
+                << i << " " << k;
+            EXPECT_DOUBLE_EQ(run.float_lat_lon_deg[k]->first, n0.lat_deg);
+        }
+    }
+    // The same on one thread, to the bit.
+    WindOnlyFloat one(15.0, {4.0, 1500.0}, {0.0, 1500.0}, std::numeric_limits<double>::infinity(), 8);
+    one.options.threads = 1;
+    const MonteCarloResult r1 = one.run();
+    for (std::size_t i = 0; i < r.runs.size(); ++i)
+        for (std::size_t k = 0; k < 3; ++k)
+            EXPECT_EQ(*r1.runs[i].float_lat_lon_deg[k], *r.runs[i].float_lat_lon_deg[k]);
+}
+
+// With a finite tau, the float offset since entry is the integral of a stationary Gauss-Markov process started
+// at its stationary variance (the ascent draw's R0 at the float altitude): its variance is the closed form
+// 2 R0 tau^2 (t/tau - 1 + e^(-t/tau)) (float_position_variance_m2). 600 runs: the sample sigma within 3 of
+// its standard errors, 1/sqrt(2 n) = 2.9 % relative.
+TEST(MonteCarloThroughFloat, TheFloatSpreadSinceEntryIsTheGaussMarkovClosedForm) {
+    const double tau_s = 2.0 * 3600.0;
+    const WindOnlyFloat s(0.0, {4.0, 3000.0}, {2.25, 3000.0}, tau_s, 600);
+    const MonteCarloResult r = s.run();
+    ASSERT_EQ(r.float_rows.size(), 3u);
+    const TrajectoryPoint& n0 = *r.nominal_float_start;
+    const double m_lon = bdisp::metres_per_degree_lon(n0.lat_deg, n0.altitude_m);
+    const double m_lat = bdisp::metres_per_degree_lat(n0.lat_deg, n0.altitude_m);
+    const double n = static_cast<double>(r.runs.size());
+    for (std::size_t k = 0; k < 3; ++k) {
+        double see = 0.0, snn = 0.0;
+        for (const MonteCarloRun& run : r.runs) {
+            ASSERT_TRUE(run.float_lat_lon_deg[k].has_value());
+            const double de =
+                std::remainder(run.float_lat_lon_deg[k]->second - run.float_entry_lat_lon_deg.second, 360.0) * m_lon;
+            const double dn = (run.float_lat_lon_deg[k]->first - run.float_entry_lat_lon_deg.first) * m_lat;
+            see += de * de;
+            snn += dn * dn;
+        }
+        const double t = r.float_rows[k].after_float_s;
+        const double ratio_e = std::sqrt(see / n / float_position_variance_m2(4.0, tau_s, t));
+        const double ratio_n = std::sqrt(snn / n / float_position_variance_m2(2.25, tau_s, t));
+        EXPECT_NEAR(ratio_e, 1.0, 3.0 / std::sqrt(2.0 * n)) << t;
+        EXPECT_NEAR(ratio_n, 1.0, 3.0 / std::sqrt(2.0 * n)) << t;
+        std::printf("float +%.0f h: sample/closed-form sigma since entry E %.4f N %.4f\n", t / 3600.0, ratio_e,
+                    ratio_n);
+    }
 }
