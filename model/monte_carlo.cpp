@@ -137,6 +137,7 @@ void fly_float(const AscentSimulator& simulator, const Balloon& balloon, const A
                const std::vector<double>& times_s, std::uint64_t seed, std::int64_t index, MonteCarloRun& run) {
     run.float_lat_lon_deg.assign(times_s.size(), std::nullopt);
     run.float_drifting.assign(times_s.size(), false);
+    run.float_point_altitude_m.assign(times_s.size(), 0.0);
     if (ascent.points.empty()) return;
     const TrajectoryPoint& last = ascent.points.back();
     run.reached_float = ascent.reached_float;
@@ -144,8 +145,10 @@ void fly_float(const AscentSimulator& simulator, const Balloon& balloon, const A
     std::vector<double> drift_times;
     for (std::size_t k = 0; k < times_s.size(); ++k) {
         if (times_s[k] < last.time_s) {
-            if (const auto p = ascent_point_at(simulator, balloon, ascent_field, launch_time_s, times_s[k]))
+            if (const auto p = ascent_point_at(simulator, balloon, ascent_field, launch_time_s, times_s[k])) {
                 run.float_lat_lon_deg[k] = {{p->lat_deg, p->lon_deg}};
+                run.float_point_altitude_m[k] = p->altitude_m;
+            }
         } else if (ascent.reached_float) {
             drift_times.push_back(times_s[k]);
         }
@@ -167,6 +170,7 @@ void fly_float(const AscentSimulator& simulator, const Balloon& balloon, const A
         for (std::size_t k = times_s.size() - drift_times.size(), j = 0; j < at.size(); ++k, ++j) {
             run.float_lat_lon_deg[k] = {{at[j].lat_deg, at[j].lon_deg}};
             run.float_drifting[k] = true;
+            run.float_point_altitude_m[k] = at[j].altitude_m;
         }
     } catch (const DataError& e) {
         run.failure = e.what();
@@ -186,10 +190,10 @@ std::vector<std::pair<double, double>> float_offsets_m(const MonteCarloResult& r
     return out;
 }
 
-FloatCoverageRow float_coverage_row(const MonteCarloResult& r, std::size_t k) {
+FloatCoverageRow float_coverage_row(const MonteCarloResult& r, std::size_t k, double after_float_s) {
     FloatCoverageRow c;
     c.time_s = r.nominal_float[k].time_s;
-    c.after_float_s = c.time_s - r.nominal_float_start->time_s;
+    c.after_float_s = after_float_s;
     for (const auto& run : r.runs) {
         ++c.n_runs;
         if (k >= run.float_lat_lon_deg.size() || !run.float_lat_lon_deg[k])
@@ -311,6 +315,7 @@ MonteCarloResult run_monte_carlo(const AscentSimulator& simulator, const Atmosph
                 } catch (const DataError& e) {
                     run.float_lat_lon_deg.assign(float_times_s.size(), std::nullopt);
                     run.float_drifting.assign(float_times_s.size(), false);
+                    run.float_point_altitude_m.assign(float_times_s.size(), 0.0);
                     run.lat_lon_deg.assign(o.altitudes_m.size(), std::nullopt);
                     run.reached.assign(o.altitudes_m.size(), false);
                     run.stop_altitude_m.assign(o.altitudes_m.size(), 0.0);
@@ -409,7 +414,8 @@ MonteCarloResult run_monte_carlo(const AscentSimulator& simulator, const Atmosph
         }
         r.rows.push_back(c);
     }
-    for (std::size_t k = 0; k < float_times_s.size(); ++k) r.float_rows.push_back(float_coverage_row(r, k));
+    for (std::size_t k = 0; k < float_times_s.size(); ++k)
+        r.float_rows.push_back(float_coverage_row(r, k, fo->after_float_s[k]));
     return r;
 }
 

@@ -76,7 +76,8 @@ struct MonteCarloRun {
     /// Per float time: the position then (at float, or still ascending), nullopt when the run had stopped
     /// before (it never reached float) or its drift failed.
     std::vector<std::optional<std::pair<double, double>>> float_lat_lon_deg;
-    std::vector<bool> float_drifting;  ///< per float time: at float (true) or still ascending (false)
+    std::vector<bool> float_drifting;            ///< per float time: at float (true) or still ascending (false)
+    std::vector<double> float_point_altitude_m;  ///< per float time: its altitude then (0 without a position)
     bool reached_float = false;
     double float_entry_time_s = 0.0;  ///< since launch, where its float criterion fired
     double float_altitude_m = 0.0;

@@ -326,20 +326,41 @@ void draw_dispersion_map(const model::TrajectoryTable& t, const model::Dispersio
 namespace bdisp::report {
 
 std::string monte_carlo_points_csv(const model::MonteCarloResult& mc, const std::vector<double>& altitudes_m) {
-    std::string s = "run,altitude_m,lat_deg,lon_deg,east_m,north_m,gas_mass_error_kg,reached,stop_altitude_m\n";
-    for (std::size_t i = 0; i < mc.runs.size(); ++i)
+    std::string s = "run,altitude_m,lat_deg,lon_deg,east_m,north_m,gas_mass_error_kg,reached,stop_altitude_m,event\n";
+    for (std::size_t i = 0; i < mc.runs.size(); ++i) {
+        const model::MonteCarloRun& run = mc.runs[i];
         for (std::size_t k = 0; k < altitudes_m.size(); ++k) {
-            const auto& p = mc.runs[i].lat_lon_deg[k];
+            const auto& p = run.lat_lon_deg[k];
             if (!p) continue;
             const auto [lat0, lon0] = mc.nominal_lat_lon_deg[k];
             const double east = std::remainder(p->second - lon0, 360.0) * metres_per_degree_lon(lat0, altitudes_m[k]);
             const double north = (p->first - lat0) * metres_per_degree_lat(lat0, altitudes_m[k]);
-            const bool reached = k < mc.runs[i].reached.size() && mc.runs[i].reached[k];
-            const double stop = k < mc.runs[i].stop_altitude_m.size() ? mc.runs[i].stop_altitude_m[k] : altitudes_m[k];
-            s += fmt::format("{},{:.1f},{:.7f},{:.7f},{:.2f},{:.2f},{:.4f},{},{:.1f}\n", i, altitudes_m[k], p->first,
-                             p->second, east, north, mc.runs[i].gas_mass_error_kg, reached ? 1 : 0, stop);
+            const bool reached = k < run.reached.size() && run.reached[k];
+            const double stop = k < run.stop_altitude_m.size() ? run.stop_altitude_m[k] : altitudes_m[k];
+            s += fmt::format("{},{:.1f},{:.7f},{:.7f},{:.2f},{:.2f},{:.4f},{},{:.1f},altitude\n", i, altitudes_m[k],
+                             p->first, p->second, east, north, run.gas_mass_error_kg, reached ? 1 : 0, stop);
         }
+        // The float times: altitude_m the nominal's float altitude, reached 1 at float (0 still ascending),
+        // stop_altitude_m where the run is then; offsets from the nominal's drift.
+        for (std::size_t k = 0; k < mc.nominal_float.size() && k < run.float_lat_lon_deg.size(); ++k) {
+            const auto& p = run.float_lat_lon_deg[k];
+            if (!p) continue;
+            const model::TrajectoryPoint& n = mc.nominal_float[k];
+            const double east =
+                std::remainder(p->second - n.lon_deg, 360.0) * metres_per_degree_lon(n.lat_deg, n.altitude_m);
+            const double north = (p->first - n.lat_deg) * metres_per_degree_lat(n.lat_deg, n.altitude_m);
+            s += fmt::format("{},{:.1f},{:.7f},{:.7f},{:.2f},{:.2f},{:.4f},{},{:.1f},{}\n", i, n.altitude_m, p->first,
+                             p->second, east, north, run.gas_mass_error_kg, run.float_drifting[k] ? 1 : 0,
+                             run.float_point_altitude_m[k], float_event_name(mc.float_rows[k].after_float_s));
+        }
+    }
     return s;
+}
+
+std::string float_event_name(double after_float_s) {
+    const double h = after_float_s / 3600.0;
+    return std::abs(h - std::round(h)) < 1e-9 ? fmt::format("float+{:.0f}h", h)
+                                              : fmt::format("float+{:g}s", after_float_s);
 }
 
 void draw_monte_carlo(const model::MonteCarloResult& mc, const model::DispersionResult& nominal,

@@ -64,7 +64,13 @@ namespace bdisp::report {
 void draw_monte_carlo(const model::MonteCarloResult& mc, const model::DispersionResult& nominal,
                       const std::string& context, const std::filesystem::path& out);
 
-/// points.csv: run, altitude_m, lat_deg, lon_deg, east_m, north_m (from the nominal position), gas_mass_error_kg.
+/// points.csv: run, altitude_m, lat_deg, lon_deg, east_m, north_m (from the nominal position), gas_mass_error_kg,
+/// reached, stop_altitude_m, event ("altitude", or "float+Nh" for the float times of a Monte Carlo through float:
+/// altitude_m the nominal's float altitude, reached 1 at float and 0 still ascending, stop_altitude_m the run's
+/// altitude then, offsets from the nominal's drift position).
 std::string monte_carlo_points_csv(const model::MonteCarloResult& mc, const std::vector<double>& altitudes_m);
+
+/// The name of a float row: "float+Nh" after N whole hours of float, else "float+Ts".
+std::string float_event_name(double after_float_s);
 
 }  // namespace bdisp::report

@@ -41,7 +41,11 @@ public:
             "covariance, paper and wind-only ellipses over ALL runs (a run that floats below an altitude is\n"
             "evaluated where it floats). With --target, the fraction of all runs inside the area beside\n"
             "the analytic probability of the covariance ellipse's Gaussian. Deterministic for a --seed on\n"
-            "any number of --threads. See docs/dispersion.md.");
+            "any number of --threads. With --float-hours N every run flies on to its own float and drifts\n"
+            "there N hours in the forecast wind plus a wind error that is Gauss-Markov in time (tau from the\n"
+            "catalog or --float-tau-h), started from the run's own ascent error at its float altitude; the\n"
+            "float rows (float+1h ... float+Nh, after the nominal's float start) give the sample mean and\n"
+            "sigma of the offsets and, with --target, the fraction inside. See docs/dispersion.md.");
         m_source.add_options(m_app, false);
         m_app
             .add_option("--lead-h,--lead", m_lead_opt,
@@ -92,6 +96,16 @@ public:
         m_app.add_option("--target", m_target,
                          "target area (GeoJSON Polygon or MultiPolygon, holes allowed): the fraction of runs inside "
                          "beside the analytic probability");
+        m_app
+            .add_option("--float-hours", m_float_hours,
+                        "also fly every run on through float: its positions after 1, 2, ..., N hours of float (after "
+                        "the nominal's float start), h")
+            ->check(number_range(1, 240));
+        m_app
+            .add_option("--float-tau-h", m_float_tau_h,
+                        "with --float-hours: e-folding time of the wind error at the float altitude, h (Gauss-Markov "
+                        "in time; default: the catalog's temporal statistic of the lead, as bdisp window takes it)")
+            ->check(open_number_range(0.0, 1e6));
         m_app.add_option("--out", m_out, "output directory")->required();
         m_app.add_flag("--force", m_force, "overwrite the outputs in --out");
         m_app.add_flag("--no-plots", m_no_plots, "skip montecarlo.png");
@@ -156,6 +170,14 @@ public:
         mo.axis = m_axis == "time" ? model::ErrorAxis::time : model::ErrorAxis::altitude;
         mo.altitudes_m = m_altitudes_m;
         mo.threads = m_threads;
+        ErrorModelSource::WindTau tau;
+        if (m_float_hours) {
+            tau = m_source.float_tau(m_float_tau_h, m_lead_h);
+            model::MonteCarloFloatOptions f;
+            f.model = float_error_model(models, tau);
+            for (int h = 1; h <= *m_float_hours; ++h) f.after_float_s.push_back(3600.0 * h);
+            mo.float_phase = f;
+        }
         ProgressLine line("montecarlo", m_progress.enabled());
         if (line.enabled()) mo.on_progress = [&line](int done, int total) { line.count(done, total, "runs"); };
         model::DispersionResult analytic;
@@ -175,8 +197,10 @@ public:
         line.finish();
         for (const std::string& note : analytic_notes) say("{}", note);
         const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-        std::vector<model::TargetCoverage> in_target;
+        std::vector<model::TargetCoverage> in_target, in_target_float;
         if (target) in_target = model::target_coverage(mc, analytic, *target);
+        const std::vector<model::FloatAnalyticRow> float_analytic;  // the analytic float rows: not yet
+        if (target && m_float_hours) in_target_float = model::float_target_coverage(mc, float_analytic, *target);
 
         create_output_folder(out);
         {
@@ -262,6 +286,54 @@ public:
                 row["target_probability_gaussian_error"] = t.probability_gaussian_error;
             }
         }
+        if (m_float_hours) {
+            j["float_hours"] = *m_float_hours;
+            if (m_float_tau_h) j["float_tau_h"] = *m_float_tau_h;
+            j["float_tau_u_h"] = tau.tau_u_h;
+            j["float_tau_v_h"] = tau.tau_v_h;
+            j["float_tau_source"] = tau.source;
+            j["float_rule"] =
+                "every run flies its ascent to its own float, then drifts at its float altitude in the forecast wind "
+                "plus a wind error Gauss-Markov in time (R0 and the u-v correlation of the lead's u and v models, "
+                "tau float_tau_u_h/float_tau_v_h), started from the run's own drawn ascent error at its float "
+                "altitude (exact AR(1) steps of 60 s); the T and p errors do not move a balloon at a fixed altitude "
+                "and are not drawn at float. A float row is at the nominal's float start + N h (time_since_launch_s); "
+                "a run still ascending then is taken at its ascent position (n_ascending), one that never floated or "
+                "whose drift left the forecast counts as failed (n_failed). Offsets from the nominal's drift "
+                "position; sample_sigma about the nominal, sample_std about the sample mean";
+            j["nominal_float_start_time_s"] = mc.nominal_float_start->time_s;
+            j["nominal_float_altitude_m"] = mc.nominal_float_start->altitude_m;
+            j["float_rows"] = nlohmann::ordered_json::array();
+            for (std::size_t k = 0; k < mc.float_rows.size(); ++k) {
+                const model::FloatCoverageRow& r = mc.float_rows[k];
+                const model::TrajectoryPoint& n = mc.nominal_float[k];
+                nlohmann::ordered_json row = {{"event", report::float_event_name(r.after_float_s)},
+                                              {"time_since_launch_s", r.time_s},
+                                              {"after_float_s", r.after_float_s},
+                                              {"nominal_lat_deg", n.lat_deg},
+                                              {"nominal_lon_deg", n.lon_deg},
+                                              {"nominal_altitude_m", n.altitude_m},
+                                              {"n_runs", r.n_runs},
+                                              {"n_floating", r.n_floating},
+                                              {"n_ascending", r.n_ascending},
+                                              {"n_failed", r.n_failed},
+                                              {"sample_mean_east_m", r.sample_mean_east_m},
+                                              {"sample_mean_north_m", r.sample_mean_north_m},
+                                              {"sample_sigma_east_m", r.sample_sigma_east_m},
+                                              {"sample_sigma_north_m", r.sample_sigma_north_m},
+                                              {"sample_std_east_m", r.sample_std_east_m},
+                                              {"sample_std_north_m", r.sample_std_north_m},
+                                              {"sample_correlation", r.sample_correlation}};
+                if (target) {
+                    const model::TargetCoverage& t = in_target_float[k];
+                    row["target_n_inside"] = t.n_inside;
+                    row["target_n_with_position"] = t.n_reached;
+                    row["target_inside_frac"] = t.inside_frac;
+                    row["target_inside_interval_95"] = {t.interval_95[0], t.interval_95[1]};
+                }
+                j["float_rows"].push_back(std::move(row));
+            }
+        }
         {
             std::ofstream f(out / "coverage.json", std::ios::trunc);
             f << j.dump(2) << "\n";
@@ -293,6 +365,22 @@ public:
                     t.altitude_m, t.n_inside, t.n_runs, 100 * t.inside_frac, 100 * t.interval_95[0],
                     100 * t.interval_95[1], m_method, t.method, t.probability, t.probability_error,
                     t.probability_gaussian);
+        if (m_format == "table")
+            for (std::size_t k = 0; k < mc.float_rows.size(); ++k) {
+                const model::FloatCoverageRow& r = mc.float_rows[k];
+                fmt::print(
+                    "{:>9}: {} at float, {} ascending, {} without a position; offset mean E {:+.0f} m N {:+.0f} m, "
+                    "sigma about the nominal E {:.0f} m N {:.0f} m, correlation {:+.2f}\n",
+                    report::float_event_name(r.after_float_s), r.n_floating, r.n_ascending, r.n_failed,
+                    r.sample_mean_east_m, r.sample_mean_north_m, r.sample_sigma_east_m, r.sample_sigma_north_m,
+                    r.sample_correlation);
+                if (target) {
+                    const model::TargetCoverage& t = in_target_float[k];
+                    fmt::print("{:>9}: {}/{} runs inside the target ({:.1f}%, 95% interval {:.1f}-{:.1f}%)\n",
+                               report::float_event_name(r.after_float_s), t.n_inside, t.n_runs, 100 * t.inside_frac,
+                               100 * t.interval_95[0], 100 * t.interval_95[1]);
+                }
+            }
         say("{} runs in {:.1f} s ({} failed)", m_runs, seconds, failed);
         int n_left_area = 0;
         for (const auto& r : mc.runs) n_left_area += r.failure.find("leaves the forecast area") != std::string::npos;
@@ -325,6 +413,11 @@ protected:
             throw UsageError("--altitudes-m must increase");
         m_atmosphere.validate();
         m_source.validate();
+        if (m_float_tau_h && !m_float_hours) throw UsageError("--float-tau-h needs --float-hours");
+        if (m_float_hours && !m_float_tau_h && !m_source.from_catalog())
+            throw UsageError(
+                "--float-hours with --models FILE needs --float-tau-h (the e-folding time of the wind error at "
+                "float): a models file holds no temporal statistic; a catalog of bdisp stats does");
         if (!m_lead_opt && !m_atmosphere.has_forecast())
             throw UsageError(
                 "--lead-h is needed unless --forecast gives the run the launch flies on (the lead is then --launch "
@@ -363,6 +456,8 @@ private:
     double m_lead_h = 0.0, m_probability = 0.997, m_gas_error_frac = 0.02;
     std::vector<double> m_altitudes_m;
     int m_runs = 1000, m_threads = 2;
+    std::optional<int> m_float_hours;
+    std::optional<double> m_float_tau_h;
     std::uint64_t m_seed = 1;
     bool m_force = false, m_no_plots = false;
     ProgressFlags m_progress;

@@ -196,6 +196,30 @@ ErrorModelSource::WindTau ErrorModelSource::wind_tau(double lead_h) const {
     return w;
 }
 
+ErrorModelSource::WindTau ErrorModelSource::float_tau(std::optional<double> tau_h, double lead_h) const {
+    if (tau_h) {
+        WindTau w;
+        w.tau_u_h = w.tau_v_h = *tau_h;
+        w.source = fmt::format("--float-tau-h {:g}", *tau_h);
+        return w;
+    }
+    try {
+        return wind_tau(lead_h);
+    } catch (const DataError& e) {
+        throw DataError(fmt::format("{}; give --float-tau-h", e.what()));
+    }
+}
+
+model::FloatErrorModel float_error_model(const model::PropagationModels& models, const ErrorModelSource::WindTau& tau) {
+    model::FloatErrorModel fm;
+    fm.r0_u_m2_s2 = models.u.r0;
+    fm.r0_v_m2_s2 = models.v.r0;
+    fm.tau_u_s = tau.tau_u_h * 3600.0;
+    fm.tau_v_s = tau.tau_v_h * 3600.0;
+    fm.corr_uv = models.uv_correlation;
+    return fm;
+}
+
 std::vector<double> ErrorModelSource::stored_leads() const {
     std::set<double> leads;
     if (!m_models.empty()) {

@@ -5,6 +5,7 @@
 
 #include "core/datetime.hpp"
 #include "model/error_propagation.hpp"
+#include "model/float_phase.hpp"
 #include "model/lincov.hpp"
 
 #include <CLI/CLI.hpp>
@@ -55,6 +56,9 @@ public:
         std::string source;
     };
     WindTau wind_tau(double lead_h) const;
+    /// The float's e-folding times as the commands take them: `tau_h` for u and v when given (--float-tau-h),
+    /// else wind_tau(lead_h) (its DataError ending "; give --float-tau-h").
+    WindTau float_tau(std::optional<double> tau_h, double lead_h) const;
     /// What was used, for summary.json / coverage.json.
     const nlohmann::ordered_json& provenance() const noexcept { return m_provenance; }
 
@@ -64,6 +68,10 @@ private:
     mutable model::ParameterUncertainty m_uncertainty;
     mutable std::optional<std::pair<double, double>> m_site_lat_lon;
 };
+
+/// The wind error at the float altitude: the lead's u and v R0 and u-v correlation (those of the ascent's u and v
+/// errors, where the float's starts) with the e-folding times `tau`.
+model::FloatErrorModel float_error_model(const model::PropagationModels& models, const ErrorModelSource::WindTau& tau);
 
 /// The lead of `leads_h` nearest to `lead_h` (of two equally near, the longer: its errors are the
 /// larger), for a launch whose lead falls between stored ones. `leads_h` not empty.

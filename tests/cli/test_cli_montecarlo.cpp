@@ -82,6 +82,50 @@ TEST(CliMonteCarlo, BadUsageIsExitTwo) {
     EXPECT_EQ(run_bdisp("montecarlo --help").exit_code, 0);
 }
 
+// --float-hours: every run flies on through float; coverage.json's float_rows (float+1h, float+2h) count every
+// run, points.csv has a row per run and float hour beside the altitudes' (event column), the same bytes on one
+// thread and two, and the float flags' misuse is exit 2 naming the flag.
+TEST(CliMonteCarlo, FloatHoursFlyEveryRunOnThroughFloat) {
+    const auto dir = temp_dir("cli-mc-float");
+    const std::string src = BDISP_SOURCE_DIR;
+    const std::string base = "montecarlo --models '" + write_models(dir).string() + "' --lead-h 18 --balloon '" + src +
+                             "/samples/balloon-dtft1.json' --launch 2007-02-24T10:00Z --wind-profile '" + src +
+                             "/samples/wind-profile-arbatax.csv' --runs 12 --seed 3 --altitudes-m 20000 --no-plots";
+    std::string points[2];
+    for (const int threads : {1, 2}) {
+        const fs::path out = dir / ("t" + std::to_string(threads));
+        const auto r = run_bdisp(base + " --float-hours 2 --float-tau-h 12 --threads " + std::to_string(threads) +
+                                 " --out '" + out.string() + "'");
+        ASSERT_EQ(r.exit_code, 0) << r.err;
+        EXPECT_NE(r.out.find("float+2h: 12 at float"), std::string::npos) << r.out;
+        const auto j = nlohmann::json::parse(slurp(out / "coverage.json"));
+        EXPECT_EQ(j["float_hours"], 2);
+        EXPECT_EQ(j["float_tau_u_h"], 12.0);
+        ASSERT_EQ(j["float_rows"].size(), 2u);
+        for (int h = 0; h < 2; ++h) {
+            const auto& row = j["float_rows"][h];
+            EXPECT_EQ(row["event"], "float+" + std::to_string(h + 1) + "h");
+            EXPECT_NEAR(row["time_since_launch_s"].get<double>() - j["nominal_float_start_time_s"].get<double>(),
+                        3600.0 * (h + 1), 1e-6);
+            EXPECT_EQ(row["n_runs"], 12);
+            EXPECT_EQ(row["n_floating"].get<int>() + row["n_ascending"].get<int>() + row["n_failed"].get<int>(), 12);
+            EXPECT_GT(row["sample_sigma_east_m"].get<double>(), 0.0);
+        }
+        // The spread grows through the float.
+        EXPECT_GT(j["float_rows"][1]["sample_std_east_m"].get<double>(), j["float_rows"][0]["sample_std_east_m"]);
+        points[threads - 1] = slurp(out / "points.csv");
+        EXPECT_EQ(std::count(points[threads - 1].begin(), points[threads - 1].end(), '\n'), 1 + 12 * 3);
+        EXPECT_NE(points[threads - 1].find(",float+2h\n"), std::string::npos);
+    }
+    EXPECT_EQ(points[0], points[1]);
+    const auto no_hours = run_bdisp(base + " --float-tau-h 12 --out '" + (dir / "x").string() + "'");
+    EXPECT_EQ(no_hours.exit_code, 2);
+    EXPECT_NE(no_hours.err.find("--float-tau-h needs --float-hours"), std::string::npos) << no_hours.err;
+    const auto no_tau = run_bdisp(base + " --float-hours 2 --out '" + (dir / "y").string() + "'");
+    EXPECT_EQ(no_tau.exit_code, 2);
+    EXPECT_NE(no_tau.err.find("--float-tau-h"), std::string::npos) << no_tau.err;
+}
+
 TEST(CliPlotSensitivity, DrawsAnalyticAndNumericAlongTheSampleAscent) {
     const auto dir = temp_dir("cli-plot-sens");
     const std::string src = BDISP_SOURCE_DIR;
