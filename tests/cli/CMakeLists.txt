@@ -50,6 +50,14 @@ bdisp_add_test(test_cli_window_slow SOURCES test_cli_window.cpp LIBS bdisp::core
   LABELS slow FILTER "CliWindowAcceptance.*")
 target_compile_definitions(test_cli_window_slow PRIVATE BDISP_SLOW_TESTS=1)
 add_dependencies(test_cli_window_slow bdisp)
+# Window's float rows against the Monte Carlo through float: one launch of 400 runs in the default suite; three
+# launches of 6000 runs labelled slow (docs/planning.md, "Window against the Monte Carlo").
+bdisp_add_test(test_cli_window_float_mc SOURCES test_cli_window_float_mc.cpp LIBS bdisp::core nlohmann_json::nlohmann_json)
+add_dependencies(test_cli_window_float_mc bdisp)
+bdisp_add_test(test_cli_window_float_mc_slow SOURCES test_cli_window_float_mc.cpp
+  LIBS bdisp::core nlohmann_json::nlohmann_json LABELS slow)
+target_compile_definitions(test_cli_window_float_mc_slow PRIVATE BDISP_SLOW_TESTS=1)
+add_dependencies(test_cli_window_float_mc_slow bdisp)
 # bdisp under mpirun (label mpi): skipped where mpirun is absent; ./run installs openmpi-bin.
 bdisp_add_test(test_cli_mpi SOURCES test_cli_mpi.cpp archive.cpp ${PROJECT_SOURCE_DIR}/tests/ingest/fixtures.cpp
   LIBS bdisp::db bdisp::ingest LABELS mpi)

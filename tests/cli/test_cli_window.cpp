@@ -5,6 +5,7 @@
 #include "tests/support/cli.hpp"
 #include "tests/support/shared_folder.hpp"
 #include "tests/support/target_square.hpp"
+#include "tests/support/window_archive.hpp"
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -30,22 +31,8 @@ namespace {
 
 const std::string src = BDISP_SOURCE_DIR;
 
-// Three days of 00/12 UTC runs with steps 6..30 h around Arbatax, written once for the suite.
-const fs::path& archive() {
-    static const fs::path dir = [] {
-        const fs::path d = temp_dir("cli-window-archive");
-        const auto r = run_bdisp("synth --out '" + (d / "arch").string() +
-                                 "' --start 2007-02-20 --days 3 --steps 6,12,18,24,30 --area 44/3/36/17 --grid-step 1");
-        if (r.exit_code != 0) throw std::runtime_error("synth failed: " + r.err);
-        return d / "arch";
-    }();
-    return dir;
-}
-
-std::string common() {
-    return "--forecast '" + (archive() / "fc").string() + "' --balloon '" + src +
-           "/samples/balloon-dtft1.json' --models '" + (archive() / "truth.json").string() + "'";
-}
+const fs::path& archive() { return bdisp::test::window_archive(); }
+std::string common() { return bdisp::test::window_archive_flags(); }
 
 // The window of the launches 06, 12 and 18 UTC of 2007-02-21 dropping at 25 km, written to `out`.
 std::string three_launch_window(const fs::path& out, const std::string& extra) {
