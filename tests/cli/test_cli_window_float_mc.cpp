@@ -69,7 +69,8 @@ std::vector<std::pair<double, double>> points_of(const fs::path& csv, const std:
         std::stringstream s(line);
         std::string x;
         while (std::getline(s, x, ',')) f.push_back(x);
-        if (f.at(col.at("event")) == event) out.emplace_back(std::stod(f[col.at("lat_deg")]), std::stod(f[col.at("lon_deg")]));
+        if (f.at(col.at("event")) == event)
+            out.emplace_back(std::stod(f[col.at("lat_deg")]), std::stod(f[col.at("lon_deg")]));
     }
     return out;
 }
@@ -91,8 +92,8 @@ void check_float_rows(const std::vector<std::string>& launches, int runs, const 
             const double s = bdisp::test::larger_semi_axis_m(l["sigma_east_m"], l["sigma_north_m"], l["correlation"]);
             const double m_lat = 111132.0, m_lon = 111320.0 * std::cos(lat * M_PI / 180.0);
             const double c_lon = lon + s / m_lon, h_lat = 1.5 * s / m_lat, h_lon = 1.5 * s / m_lon;
-            targets[event] = write_target_square(dir, "t" + std::to_string(i) + "-" + tag + "h.geojson", lat, c_lon,
-                                                 h_lat, h_lon);
+            targets[event] =
+                write_target_square(dir, "t" + std::to_string(i) + "-" + tag + "h.geojson", lat, c_lon, h_lat, h_lon);
             boxes[event] = {lat - h_lat, lat + h_lat, c_lon - h_lon, c_lon + h_lon};
             const nlohmann::json wt =
                 float_window(dir / ("w" + std::to_string(i) + tag), "--target '" + targets[event].string() + "'");
@@ -101,13 +102,13 @@ void check_float_rows(const std::vector<std::string>& launches, int runs, const 
         const auto& l1 = row_of(w, launch, "float+1h");
         const fs::path out = dir / ("mc" + std::to_string(i));
         // window decodes +-6 deg by default: the same area here, so that no run's float leaves it.
-        const auto mc = run_bdisp("montecarlo " + common() + " --base " + l1["base_utc"].get<std::string>() +
-                                  " --launch " + launch + " --lead-h " +
-                                  std::to_string(l1["models_lead_h"].get<double>()) + " --runs " +
-                                  std::to_string(runs) + " --seed " + std::to_string(11 + i) +
-                                  " --threads 2 --area-deg 6 --altitudes-m 25000 --float-hours 3 --float-tau-h 36 "
-                                  "--no-plots --target '" +
-                                  targets["float+1h"].string() + "' --out '" + out.string() + "'");
+        const auto mc =
+            run_bdisp("montecarlo " + common() + " --base " + l1["base_utc"].get<std::string>() + " --launch " +
+                      launch + " --lead-h " + std::to_string(l1["models_lead_h"].get<double>()) + " --runs " +
+                      std::to_string(runs) + " --seed " + std::to_string(11 + i) +
+                      " --threads 2 --area-deg 6 --altitudes-m 25000 --float-hours 3 --float-tau-h 36 "
+                      "--no-plots --target '" +
+                      targets["float+1h"].string() + "' --out '" + out.string() + "'");
         ASSERT_EQ(mc.exit_code, 0) << mc.err;
         const auto j = nlohmann::json::parse(slurp(out / "coverage.json"));
         ASSERT_EQ(j["float_rows"].size(), 3u);
