@@ -68,32 +68,33 @@ struct FloatNode {
     std::vector<TrajectoryPoint> ascent;
     double float_start_s = 0.0, entry_time_s = 0.0;
     std::vector<std::optional<TrajectoryPoint>> drift;
+    std::string drift_left;  // why its drift has no point at the later rows (it left the field)
     std::vector<std::optional<FloatState>> cov;
 };
 
 // The node's float track at the rows t_h = nominal_float_start_s + h hours at or after its own float start
-// `start`: drift_at_float to the first such row, then hourly.
+// `start`: drift_at_float to the first such row, then hour by hour. Where its drift leaves the field the rows
+// after have no point and `left` says why.
 std::vector<std::optional<TrajectoryPoint>> node_drift(const AtmosphereField& forecast, double launch_time_s,
                                                        const TrajectoryPoint& start, double nominal_float_start_s,
-                                                       int n) {
+                                                       int n, std::string& left) {
     std::vector<std::optional<TrajectoryPoint>> out(static_cast<std::size_t>(n));
     int k = 1;  // the first row at or after the node's float start
     if (start.time_s > nominal_float_start_s + hour_s)
         k = static_cast<int>(std::ceil((start.time_s - nominal_float_start_s) / hour_s));
-    if (k > n) return out;
-    const double first_s = nominal_float_start_s + hour_s * k, d_s = first_s - start.time_s;
     TrajectoryPoint q = start;
-    if (d_s > 1e-6) {
-        q = drift_at_float(forecast, launch_time_s, start, d_s, d_s).back();
-    } else {
-        q.time_s = first_s;
-    }
-    out[static_cast<std::size_t>(k - 1)] = q;
-    if (k < n) {
-        const std::vector<TrajectoryPoint> rest =
-            drift_at_float(forecast, launch_time_s, q, hour_s * (n - k), hour_s);
-        for (std::size_t i = 0; i < rest.size() && static_cast<int>(i) + k < n; ++i)
-            out[static_cast<std::size_t>(k) + i] = rest[i];
+    try {
+        for (int h = k; h <= n; ++h) {
+            const double d_s = nominal_float_start_s + hour_s * h - q.time_s;
+            if (d_s > 1e-6) {
+                q = drift_at_float(forecast, launch_time_s, q, d_s, d_s).back();
+            } else {
+                q.time_s = nominal_float_start_s + hour_s * h;
+            }
+            out[static_cast<std::size_t>(h - 1)] = q;
+        }
+    } catch (const DataError& e) {
+        left = e.what();
     }
     return out;
 }
@@ -138,8 +139,10 @@ FloatDispersion float_dispersion(const AscentSimulator& simulator, const Atmosph
     no_cross(2, 2) = float_model.r0_u_m2_s2;
     no_cross(3, 3) = float_model.r0_v_m2_s2;
     no_cross(2, 3) = no_cross(3, 2) = float_model.corr_uv * std::sqrt(float_model.r0_u_m2_s2 * float_model.r0_v_m2_s2);
-    const std::vector<std::optional<FloatState>> p = float_covariances(out.entry, out.entry_time_s, t0_s, n, float_model);
-    const std::vector<std::optional<FloatState>> p0 = float_covariances(no_cross, out.entry_time_s, t0_s, n, float_model);
+    const std::vector<std::optional<FloatState>> p =
+        float_covariances(out.entry, out.entry_time_s, t0_s, n, float_model);
+    const std::vector<std::optional<FloatState>> p0 =
+        float_covariances(no_cross, out.entry_time_s, t0_s, n, float_model);
     for (std::size_t h = 0; h < out.drift.size(); ++h) {
         FloatRow r;
         r.point = out.drift[h];
@@ -158,9 +161,10 @@ FloatDispersion float_dispersion(const AscentSimulator& simulator, const Atmosph
     const bool one = xi_flown.size() == 1;
     const std::size_t stride =
         one ? 1
-            : (xi_flown.size() - 1) / static_cast<std::size_t>(gas_mass_covariance_count(
-                                          static_cast<int>(xi_flown.size()), options.mixture.covariance_nodes) -
-                                      1);
+            : (xi_flown.size() - 1) /
+                  static_cast<std::size_t>(
+                      gas_mass_covariance_count(static_cast<int>(xi_flown.size()), options.mixture.covariance_nodes) -
+                      1);
     PropagationModels atmospheric = models;
     atmospheric.sigma_gas_mass_kg = 0.0;
     SimulationOptions plain_options = simulator.options();
@@ -179,7 +183,8 @@ FloatDispersion float_dispersion(const AscentSimulator& simulator, const Atmosph
             if (node.xi == 0.0) {
                 // The nominal balloon: the nominal's plan, ascent and float track.
                 const LinCovResult a = plan.propagate(atmospheric);
-                if (!a.end_position_wind_cov) throw DataError("its linearised ascent ends without a row at its last point");
+                if (!a.end_position_wind_cov)
+                    throw DataError("its linearised ascent ends without a row at its last point");
                 node.ascent = out.ascent.points;
                 node.float_start_s = t0_s;
                 node.entry_time_s = out.entry_time_s;
@@ -188,15 +193,14 @@ FloatDispersion float_dispersion(const AscentSimulator& simulator, const Atmosph
             } else {
                 Trajectory t;
                 if (node.covariance) {
-                    LinCovResult a = LinCovPlan(AscentSimulator(b, simulator.options()), forecast, launch_time_s,
-                                                options.lincov)
-                                         .propagate(atmospheric);
+                    LinCovResult a =
+                        LinCovPlan(AscentSimulator(b, simulator.options()), forecast, launch_time_s, options.lincov)
+                            .propagate(atmospheric);
                     if (a.nominal.reached_float && (!a.end_position_wind_cov || a.rows.empty()))
                         throw DataError("its linearised ascent ends without a row at its last point");
                     if (a.nominal.reached_float) {
                         node.entry_time_s = a.rows.back().time_s;
-                        node.cov = float_covariances(*a.end_position_wind_cov, node.entry_time_s, t0_s, n,
-                                                     float_model);
+                        node.cov = float_covariances(*a.end_position_wind_cov, node.entry_time_s, t0_s, n, float_model);
                     }
                     t = std::move(a.nominal);
                 } else {
@@ -205,7 +209,7 @@ FloatDispersion float_dispersion(const AscentSimulator& simulator, const Atmosph
                 if (!t.reached_float || t.points.empty())
                     throw DataError(fmt::format("it does not reach float ({})", t.stop_reason));
                 node.float_start_s = t.points.back().time_s;
-                node.drift = node_drift(forecast, launch_time_s, t.points.back(), t0_s, n);
+                node.drift = node_drift(forecast, launch_time_s, t.points.back(), t0_s, n, node.drift_left);
                 node.ascent = std::move(t.points);
             }
         } catch (const DataError& e) {
@@ -225,8 +229,8 @@ FloatDispersion float_dispersion(const AscentSimulator& simulator, const Atmosph
                   "carries to each row's time, each node's offset its own position at that time; offsets and "
                   "covariances interpolated (piecewise cubic, monotone) in xi and integrated over xi ~ N(0, 1) on a "
                   "fine grid (the weight {:.2g} beyond +-{:g} left out)",
-                  xi_flown.size(), xi_flown.front(), xi_flown.back(), sigma_m,
-                  (xi_flown.size() - 1) / stride + 1, tail, gas_mass_xi_max);
+                  xi_flown.size(), xi_flown.front(), xi_flown.back(), sigma_m, (xi_flown.size() - 1) / stride + 1, tail,
+                  gas_mass_xi_max);
     if (!failed.empty()) {
         out.mixture_note += "; none at any row: " + failed;
         for (FloatRow& r : out.rows) r.mixture_missing = failed;
@@ -243,10 +247,11 @@ FloatDispersion float_dispersion(const AscentSimulator& simulator, const Atmosph
             std::optional<std::pair<double, double>> pos;
             if (node.drift[h])
                 pos = std::pair<double, double>{node.drift[h]->lat_deg, node.drift[h]->lon_deg};
-            else
+            else if (r.time_s <= node.float_start_s)
                 pos = position_at_time(node.ascent, r.time_s);
             if (!pos) {
-                r.mixture_missing = fmt::format("the node xi = {:+.2f} has no position at the row's time", node.xi);
+                r.mixture_missing = fmt::format("the node xi = {:+.2f} has no position at the row's time{}", node.xi,
+                                                node.drift_left.empty() ? "" : ": " + node.drift_left);
                 break;
             }
             // A covariance node still in its linearised ascent at the row's time (a light one, later into float):

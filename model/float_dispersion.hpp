@@ -19,15 +19,15 @@
 namespace bdisp::model {
 
 struct FloatDispersionOptions {
-    int float_hours = 6;          ///< rows after 1, 2, ..., float_hours h of float (1..240)
-    double probability = 0.997;   ///< what the ellipses hold, in (0, 1)
-    LinCovOptions lincov;         ///< of the nominal and of every node
+    int float_hours = 6;            ///< rows after 1, 2, ..., float_hours h of float (1..240)
+    double probability = 0.997;     ///< what the ellipses hold, in (0, 1)
+    LinCovOptions lincov;           ///< of the nominal and of every node
     GasMassMixtureOptions mixture;  ///< nodes 0: no mixture
 };
 
 /// One hour of float.
 struct FloatRow {
-    double time_s = 0.0;  ///< since launch: the nominal's float start + h hours
+    double time_s = 0.0;    ///< since launch: the nominal's float start + h hours
     TrajectoryPoint point;  ///< the nominal's position there (its float drift)
     /// The single Gaussian: LinCov's entry state of the nominal propagated by the float model to time_s, its
     /// (E, N) block, m^2.
@@ -66,8 +66,8 @@ struct FloatDispersion {
 /// ascent while it has not reached float) minus the nominal's; a plain node's covariance interpolated in xi.
 /// A covariance node still in its linearised ascent at a row's time (its last row later) takes its position on
 /// its ascent and the covariance interpolated in xi from the nodes that have one then
-/// (FloatRow::covariance_extrapolated_weight bounds the effect). sigma_M = 0: the mixture is the single Gaussian (one node).
-/// Throws DataError when the nominal does not reach float, its ascent is too short for LinCov, or its drift
+/// (FloatRow::covariance_extrapolated_weight bounds the effect). sigma_M = 0: the mixture is the single Gaussian (one
+/// node). Throws DataError when the nominal does not reach float, its ascent is too short for LinCov, or its drift
 /// leaves the field; a node that cannot fly leaves every row without a mixture (the note says why).
 FloatDispersion float_dispersion(const AscentSimulator& simulator, const AtmosphereField& forecast,
                                  double launch_time_s, const PropagationModels& models,

@@ -95,8 +95,9 @@ TEST(FloatDispersion, SingleGaussianIsTheFloatModelsClosedFormAndTheMixtureWitho
                      east = r.point.lon_deg + 1.5 * s / k_lon, south = r.point.lat_deg - s / k_lat,
                      north = r.point.lat_deg + s / k_lat;
         const TargetArea area = parse_target_area(
-            fmt::format(R"({{"type": "Polygon", "coordinates": [[[{0}, {2}], [{1}, {2}], [{1}, {3}], [{0}, {3}], [{0}, {2}]]]}})",
-                        w, east, south, north),
+            fmt::format(
+                R"({{"type": "Polygon", "coordinates": [[[{0}, {2}], [{1}, {2}], [{1}, {3}], [{0}, {3}], [{0}, {2}]]]}})",
+                w, east, south, north),
             "test square");
         const ProbabilityEstimate g = probability_inside(area, r.point.lat_deg, r.point.lon_deg, r.point.altitude_m,
                                                          r.cov_m2(0, 0), r.cov_m2(1, 1), r.cov_m2(0, 1));
@@ -120,7 +121,8 @@ TEST(FloatDispersion, SingleGaussianIsTheFloatModelsClosedFormAndTheMixtureWitho
 TEST(FloatDispersion, NodeOffsetsAreTheWindAboveALevelTimesTheirDelayToIt) {
     const Balloon b = sample_balloon();
     const double z1_m = 20000.0, u_m_s = 12.0;
-    const WindProfile wind({{0.0, 0.0, 0.0}, {z1_m - 100.0, 0.0, 0.0}, {z1_m + 100.0, u_m_s, 0.0}, {40000.0, u_m_s, 0.0}});
+    const WindProfile wind(
+        {{0.0, 0.0, 0.0}, {z1_m - 100.0, 0.0, 0.0}, {z1_m + 100.0, u_m_s, 0.0}, {40000.0, u_m_s, 0.0}});
     const StandardAtmosphereField atm(wind);
     const AscentSimulator sim(b, SimulationOptions{});
     PropagationModels m = wind_errors(1.0, 2000.0);
@@ -168,9 +170,10 @@ TEST(FloatDispersion, NodeOffsetsAreTheWindAboveALevelTimesTheirDelayToIt) {
             const auto [lon, float_s] = longitude_at(xi, r.time_s);
             const double want_m = (lon - lon0) * m_lon;
             const MixtureEllipse::Component& c = xi < 0.0 ? x.components.front() : x.components.back();
-            std::printf("float row %.0f s: xi %+.0f floats %+.0f s after the nominal, offset %.1f m east, %.1f m "
-                        "north (closed form %.1f m east)\n",
-                        r.time_s, xi, float_s - float0_s, c.mean_east_m, c.mean_north_m, want_m);
+            std::printf(
+                "float row %.0f s: xi %+.0f floats %+.0f s after the nominal, offset %.1f m east, %.1f m "
+                "north (closed form %.1f m east)\n",
+                r.time_s, xi, float_s - float0_s, c.mean_east_m, c.mean_north_m, want_m);
             // 5 m: the ascent integrator's tolerance on the longitude (1e-7 degrees per step, about 1 cm, over the
             // thousands of steps of an ascent; the node flies at LinCov's 10 s output, the closed form at 0.5 s).
             EXPECT_NEAR(c.mean_east_m, want_m, 5.0) << xi;
