@@ -2,6 +2,7 @@
 // model from LinCov's entry state, the mixture without a gas-mass error against the single Gaussian, and the
 // gas-mass nodes' offsets through float against the closed form of a wind that blows only above a level.
 
+#include "core/error.hpp"
 #include "core/geodesy.hpp"
 #include "model/balloon.hpp"
 #include "model/float_dispersion.hpp"
@@ -9,6 +10,7 @@
 #include "model/gas_mass_mixture.hpp"
 #include "model/lincov.hpp"
 #include "model/target_area.hpp"
+#include "tests/support/east_edge_field.hpp"
 
 #include <fmt/core.h>
 #include <gtest/gtest.h>
@@ -198,4 +200,34 @@ TEST(FloatDispersion, NodeOffsetsAreTheWindAboveALevelTimesTheirDelayToIt) {
         }
     }
     EXPECT_TRUE(ascending_seen) << "the light node should still be ascending at the first row";
+}
+
+using bdisp::test::EastEdgeField;
+
+// The heavy nodes float first and drift ahead (east) of the nominal: with the air ending 15 km east of the
+// nominal's last row they leave between the second and the third row. The rows before keep the mixture, the
+// third has none and says which node left and why; its single Gaussian is untouched.
+TEST(FloatDispersion, ANodeWhoseDriftLeavesTheAirLosesTheMixtureOnlyAfterItLeft) {
+    const Balloon b = sample_balloon();
+    const StandardAtmosphereField atm(WindProfile({{0.0, 0.0, 0.0}, {19900.0, 0.0, 0.0}, {20100.0, 12.0, 0.0}}));
+    const AscentSimulator sim(b, SimulationOptions{});
+    PropagationModels m = wind_errors(1.0, 2000.0);
+    m.sigma_gas_mass_kg = b.gas_mass_kg * 0.03 / 3.0;
+    FloatDispersionOptions o;
+    o.float_hours = 3;
+    const FloatDispersion whole = float_dispersion(sim, atm, launch_s, m, float_errors(m), o);
+    const FloatRow& last = whole.rows.back();
+    const double edge = last.point.lon_deg + 15000.0 / bdisp::metres_per_degree_lon(last.point.lat_deg, 0.0);
+    ASSERT_GT(whole.rows[1].mixture->components.back().mean_east_m + 43200.0, 15000.0);  // beyond it at row 3
+    const EastEdgeField air(atm, edge);
+    const FloatDispersion f = float_dispersion(sim, air, launch_s, m, float_errors(m), o);
+    ASSERT_EQ(f.rows.size(), 3U);
+    EXPECT_TRUE(f.rows[0].mixture.has_value()) << f.rows[0].mixture_missing;
+    EXPECT_TRUE(f.rows[1].mixture.has_value()) << f.rows[1].mixture_missing;
+    EXPECT_FALSE(f.rows[2].mixture.has_value());
+    // The first node in xi that has left: +2.94 and +5 both are beyond the edge by then.
+    EXPECT_NE(f.rows[2].mixture_missing.find("the node xi = +2.94"), std::string::npos) << f.rows[2].mixture_missing;
+    EXPECT_NE(f.rows[2].mixture_missing.find("leaves the test area"), std::string::npos) << f.rows[2].mixture_missing;
+    EXPECT_NE(f.mixture_note.find("none at float+3h"), std::string::npos) << f.mixture_note;
+    for (std::size_t h = 0; h < 3; ++h) EXPECT_EQ(f.rows[h].cov_m2, whole.rows[h].cov_m2);
 }

@@ -6,6 +6,7 @@
 #include "model/balloon.hpp"
 #include "model/gas_mass_mixture.hpp"
 #include "model/lincov.hpp"
+#include "tests/support/east_edge_field.hpp"
 #include "tests/support/synth_models.hpp"
 
 #include <gtest/gtest.h>
@@ -242,24 +243,7 @@ TEST(GasMassMixture, ConvergesInTheNodeCountOnANightAscent) {
     }
 }
 
-namespace {
-
-// The night toy's air, ending east of a meridian as a decoded forecast area ends (forecast::AreaAtmosphereField).
-class EastEdgeField final : public AtmosphereField {
-public:
-    EastEdgeField(const AtmosphereField& base, double edge_lon_deg) : m_base(base), m_edge_lon_deg(edge_lon_deg) {}
-    AtmosphereSample at(double lat_deg, double lon_deg, double altitude_m, double time_s) const override {
-        if (lon_deg > m_edge_lon_deg)
-            throw bdisp::DataError("the trajectory leaves the test area at " + std::to_string(lon_deg) + "E");
-        return m_base.at(lat_deg, lon_deg, altitude_m, time_s);
-    }
-
-private:
-    const AtmosphereField& m_base;
-    double m_edge_lon_deg;
-};
-
-}  // namespace
+using bdisp::test::EastEdgeField;
 
 TEST(GasMassMixture, AnAltitudeANodeCannotReachSaysWhyItsFlightEnded) {
     // The node xi = -5 (less gas: slower, further east at night) leaves the field east of the nominal's 28 km
