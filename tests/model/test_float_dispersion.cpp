@@ -2,6 +2,7 @@
 // model from LinCov's entry state, the mixture without a gas-mass error against the single Gaussian, and the
 // gas-mass nodes' offsets through float against the closed form of a wind that blows only above a level.
 
+#include "core/error.hpp"
 #include "core/geodesy.hpp"
 #include "model/balloon.hpp"
 #include "model/float_dispersion.hpp"
@@ -9,6 +10,7 @@
 #include "model/gas_mass_mixture.hpp"
 #include "model/lincov.hpp"
 #include "model/target_area.hpp"
+#include "tests/support/east_edge_field.hpp"
 
 #include <fmt/core.h>
 #include <gtest/gtest.h>
@@ -95,8 +97,9 @@ TEST(FloatDispersion, SingleGaussianIsTheFloatModelsClosedFormAndTheMixtureWitho
                      east = r.point.lon_deg + 1.5 * s / k_lon, south = r.point.lat_deg - s / k_lat,
                      north = r.point.lat_deg + s / k_lat;
         const TargetArea area = parse_target_area(
-            fmt::format(R"({{"type": "Polygon", "coordinates": [[[{0}, {2}], [{1}, {2}], [{1}, {3}], [{0}, {3}], [{0}, {2}]]]}})",
-                        w, east, south, north),
+            fmt::format(
+                R"({{"type": "Polygon", "coordinates": [[[{0}, {2}], [{1}, {2}], [{1}, {3}], [{0}, {3}], [{0}, {2}]]]}})",
+                w, east, south, north),
             "test square");
         const ProbabilityEstimate g = probability_inside(area, r.point.lat_deg, r.point.lon_deg, r.point.altitude_m,
                                                          r.cov_m2(0, 0), r.cov_m2(1, 1), r.cov_m2(0, 1));
@@ -120,7 +123,8 @@ TEST(FloatDispersion, SingleGaussianIsTheFloatModelsClosedFormAndTheMixtureWitho
 TEST(FloatDispersion, NodeOffsetsAreTheWindAboveALevelTimesTheirDelayToIt) {
     const Balloon b = sample_balloon();
     const double z1_m = 20000.0, u_m_s = 12.0;
-    const WindProfile wind({{0.0, 0.0, 0.0}, {z1_m - 100.0, 0.0, 0.0}, {z1_m + 100.0, u_m_s, 0.0}, {40000.0, u_m_s, 0.0}});
+    const WindProfile wind(
+        {{0.0, 0.0, 0.0}, {z1_m - 100.0, 0.0, 0.0}, {z1_m + 100.0, u_m_s, 0.0}, {40000.0, u_m_s, 0.0}});
     const StandardAtmosphereField atm(wind);
     const AscentSimulator sim(b, SimulationOptions{});
     PropagationModels m = wind_errors(1.0, 2000.0);
@@ -168,9 +172,10 @@ TEST(FloatDispersion, NodeOffsetsAreTheWindAboveALevelTimesTheirDelayToIt) {
             const auto [lon, float_s] = longitude_at(xi, r.time_s);
             const double want_m = (lon - lon0) * m_lon;
             const MixtureEllipse::Component& c = xi < 0.0 ? x.components.front() : x.components.back();
-            std::printf("float row %.0f s: xi %+.0f floats %+.0f s after the nominal, offset %.1f m east, %.1f m "
-                        "north (closed form %.1f m east)\n",
-                        r.time_s, xi, float_s - float0_s, c.mean_east_m, c.mean_north_m, want_m);
+            std::printf(
+                "float row %.0f s: xi %+.0f floats %+.0f s after the nominal, offset %.1f m east, %.1f m "
+                "north (closed form %.1f m east)\n",
+                r.time_s, xi, float_s - float0_s, c.mean_east_m, c.mean_north_m, want_m);
             // 5 m: the ascent integrator's tolerance on the longitude (1e-7 degrees per step, about 1 cm, over the
             // thousands of steps of an ascent; the node flies at LinCov's 10 s output, the closed form at 0.5 s).
             EXPECT_NEAR(c.mean_east_m, want_m, 5.0) << xi;
@@ -195,4 +200,34 @@ TEST(FloatDispersion, NodeOffsetsAreTheWindAboveALevelTimesTheirDelayToIt) {
         }
     }
     EXPECT_TRUE(ascending_seen) << "the light node should still be ascending at the first row";
+}
+
+using bdisp::test::EastEdgeField;
+
+// The heavy nodes float first and drift ahead (east) of the nominal: with the air ending 15 km east of the
+// nominal's last row they leave between the second and the third row. The rows before keep the mixture, the
+// third has none and says which node left and why; its single Gaussian is untouched.
+TEST(FloatDispersion, ANodeWhoseDriftLeavesTheAirLosesTheMixtureOnlyAfterItLeft) {
+    const Balloon b = sample_balloon();
+    const StandardAtmosphereField atm(WindProfile({{0.0, 0.0, 0.0}, {19900.0, 0.0, 0.0}, {20100.0, 12.0, 0.0}}));
+    const AscentSimulator sim(b, SimulationOptions{});
+    PropagationModels m = wind_errors(1.0, 2000.0);
+    m.sigma_gas_mass_kg = b.gas_mass_kg * 0.03 / 3.0;
+    FloatDispersionOptions o;
+    o.float_hours = 3;
+    const FloatDispersion whole = float_dispersion(sim, atm, launch_s, m, float_errors(m), o);
+    const FloatRow& last = whole.rows.back();
+    const double edge = last.point.lon_deg + 15000.0 / bdisp::metres_per_degree_lon(last.point.lat_deg, 0.0);
+    ASSERT_GT(whole.rows[1].mixture->components.back().mean_east_m + 43200.0, 15000.0);  // beyond it at row 3
+    const EastEdgeField air(atm, edge);
+    const FloatDispersion f = float_dispersion(sim, air, launch_s, m, float_errors(m), o);
+    ASSERT_EQ(f.rows.size(), 3U);
+    EXPECT_TRUE(f.rows[0].mixture.has_value()) << f.rows[0].mixture_missing;
+    EXPECT_TRUE(f.rows[1].mixture.has_value()) << f.rows[1].mixture_missing;
+    EXPECT_FALSE(f.rows[2].mixture.has_value());
+    // The first node in xi that has left: +2.94 and +5 both are beyond the edge by then.
+    EXPECT_NE(f.rows[2].mixture_missing.find("the node xi = +2.94"), std::string::npos) << f.rows[2].mixture_missing;
+    EXPECT_NE(f.rows[2].mixture_missing.find("leaves the test area"), std::string::npos) << f.rows[2].mixture_missing;
+    EXPECT_NE(f.mixture_note.find("none at float+3h"), std::string::npos) << f.mixture_note;
+    for (std::size_t h = 0; h < 3; ++h) EXPECT_EQ(f.rows[h].cov_m2, whole.rows[h].cov_m2);
 }
