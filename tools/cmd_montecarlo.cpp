@@ -3,6 +3,7 @@
 #include "core/datetime.hpp"
 #include "core/error.hpp"
 #include "core/files.hpp"
+#include "model/float_dispersion.hpp"
 #include "model/lincov.hpp"
 #include "model/monte_carlo.hpp"
 #include "model/sensitivity.hpp"
@@ -45,7 +46,8 @@ public:
             "there N hours in the forecast wind plus a wind error that is Gauss-Markov in time (tau from the\n"
             "catalog or --float-tau-h), started from the run's own ascent error at its float altitude; the\n"
             "float rows (float+1h ... float+Nh, after the nominal's float start) give the sample mean and\n"
-            "sigma of the offsets and, with --target, the fraction inside. See docs/dispersion.md.");
+            "sigma of the offsets beside window's analytic float rows and, with --target, the fraction\n"
+            "inside beside window's P(target). See docs/dispersion.md.");
         m_source.add_options(m_app, false);
         m_app
             .add_option("--lead-h,--lead", m_lead_opt,
@@ -152,7 +154,18 @@ public:
         // The analytic dispersion, on the calling thread while the other threads already fly runs. Its
         // notes are said once the runs are done, below the progress line's final count: in the same
         // order whichever finishes first.
+        ErrorModelSource::WindTau tau;
+        std::optional<model::MonteCarloFloatOptions> float_options;
+        if (m_float_hours) {
+            tau = m_source.float_tau(m_float_tau_h, m_lead_h);
+            float_options.emplace();
+            float_options->model = float_error_model(models, tau);
+            for (int h = 1; h <= *m_float_hours; ++h) float_options->after_float_s.push_back(3600.0 * h);
+        }
         std::vector<std::string> analytic_notes;
+        // With --float-hours also the float rows' analytic, window's (model::float_dispersion: LinCov's single
+        // Gaussian and the gas-mass mixture through float), computed in the same call.
+        std::optional<model::FloatDispersion> float_analytic_result;
         auto compute_analytic = [&]() {
             model::DispersionResult result =
                 analytic_dispersion(simulator, *atmosphere, launch_s, models, dopt, balloon);
@@ -161,6 +174,17 @@ public:
                 if (std::string advice = m_atmosphere.widen_area_advice(); !advice.empty())
                     analytic_notes.push_back(std::move(advice));
             if (!result.mixture_note.empty()) analytic_notes.push_back(result.mixture_note);
+            if (float_options) {
+                model::FloatDispersionOptions fo;
+                fo.float_hours = *m_float_hours;
+                fo.probability = m_probability;
+                fo.lincov = m_lincov;
+                fo.mixture = m_mixture;
+                float_analytic_result =
+                    model::float_dispersion(simulator, *atmosphere, launch_s, models, float_options->model, fo);
+                if (!float_analytic_result->mixture_note.empty())
+                    analytic_notes.push_back("float: " + float_analytic_result->mixture_note);
+            }
             return result;
         };
 
@@ -170,14 +194,7 @@ public:
         mo.axis = m_axis == "time" ? model::ErrorAxis::time : model::ErrorAxis::altitude;
         mo.altitudes_m = m_altitudes_m;
         mo.threads = m_threads;
-        ErrorModelSource::WindTau tau;
-        if (m_float_hours) {
-            tau = m_source.float_tau(m_float_tau_h, m_lead_h);
-            model::MonteCarloFloatOptions f;
-            f.model = float_error_model(models, tau);
-            for (int h = 1; h <= *m_float_hours; ++h) f.after_float_s.push_back(3600.0 * h);
-            mo.float_phase = f;
-        }
+        if (float_options) mo.float_phase = *float_options;
         ProgressLine line("montecarlo", m_progress.enabled());
         if (line.enabled()) mo.on_progress = [&line](int done, int total) { line.count(done, total, "runs"); };
         model::DispersionResult analytic;
@@ -199,7 +216,15 @@ public:
         const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
         std::vector<model::TargetCoverage> in_target, in_target_float;
         if (target) in_target = model::target_coverage(mc, analytic, *target);
-        const std::vector<model::FloatAnalyticRow> float_analytic;  // the analytic float rows: not yet
+        std::vector<model::FloatAnalyticRow> float_analytic;  // per float row, window's analytic
+        if (float_analytic_result) {
+            if (float_analytic_result->rows.size() != mc.float_rows.size())
+                throw DataError(fmt::format("the float analytic has {} rows, the Monte Carlo {}",
+                                            float_analytic_result->rows.size(), mc.float_rows.size()));
+            for (const model::FloatRow& r : float_analytic_result->rows)
+                float_analytic.push_back({r.point.lat_deg, r.point.lon_deg, r.point.altitude_m, r.cov_m2(0, 0),
+                                          r.cov_m2(1, 1), r.cov_m2(0, 1), r.mixture});
+        }
         if (target && m_float_hours) in_target_float = model::float_target_coverage(mc, float_analytic, *target);
 
         create_output_folder(out);
@@ -300,7 +325,11 @@ public:
                 "and are not drawn at float. A float row is at the nominal's float start + N h (time_since_launch_s); "
                 "a run still ascending then is taken at its ascent position (n_ascending), one that never floated or "
                 "whose drift left the forecast counts as failed (n_failed). Offsets from the nominal's drift "
-                "position; sample_sigma about the nominal, sample_std about the sample mean";
+                "position; sample_sigma about the nominal, sample_std about the sample mean. analytic_*, "
+                "gas_mass_mixture and "
+                "target_probability*: bdisp window's float rows (model::float_dispersion: LinCov's entry state carried "
+                "by the float model, and the gas-mass mixture carried through float; LinCov's whatever --method), "
+                "target_probability the mixture's where the row has one (target_probability_method)";
             j["nominal_float_start_time_s"] = mc.nominal_float_start->time_s;
             j["nominal_float_altitude_m"] = mc.nominal_float_start->altitude_m;
             j["float_rows"] = nlohmann::ordered_json::array();
@@ -324,12 +353,26 @@ public:
                                               {"sample_std_east_m", r.sample_std_east_m},
                                               {"sample_std_north_m", r.sample_std_north_m},
                                               {"sample_correlation", r.sample_correlation}};
+                const model::FloatAnalyticRow& a = float_analytic[k];
+                const double ase = std::sqrt(a.var_east_m2), asn = std::sqrt(a.var_north_m2);
+                row["analytic_sigma_east_m"] = ase;
+                row["analytic_sigma_north_m"] = asn;
+                row["analytic_correlation"] = ase > 0.0 && asn > 0.0 ? a.cov_east_north_m2 / (ase * asn) : 0.0;
+                row["sigma_ratio_east"] = r.sample_sigma_east_m / ase;
+                row["sigma_ratio_north"] = r.sample_sigma_north_m / asn;
+                row["gas_mass_mixture"] = a.mixture ? report::mixture_json(*a.mixture) : nlohmann::ordered_json();
+                row["gas_mass_mixture_missing"] = float_analytic_result->rows[k].mixture_missing;
                 if (target) {
                     const model::TargetCoverage& t = in_target_float[k];
                     row["target_n_inside"] = t.n_inside;
                     row["target_n_with_position"] = t.n_reached;
                     row["target_inside_frac"] = t.inside_frac;
                     row["target_inside_interval_95"] = {t.interval_95[0], t.interval_95[1]};
+                    row["target_probability"] = t.probability;
+                    row["target_probability_error"] = t.probability_error;
+                    row["target_probability_method"] = t.method;
+                    row["target_probability_gaussian"] = t.probability_gaussian;
+                    row["target_probability_gaussian_error"] = t.probability_gaussian_error;
                 }
                 j["float_rows"].push_back(std::move(row));
             }
@@ -370,15 +413,20 @@ public:
                 const model::FloatCoverageRow& r = mc.float_rows[k];
                 fmt::print(
                     "{:>9}: {} at float, {} ascending, {} without a position; offset mean E {:+.0f} m N {:+.0f} m, "
-                    "sigma about the nominal E {:.0f} m N {:.0f} m, correlation {:+.2f}\n",
+                    "sigma about the nominal E {:.0f} m N {:.0f} m (sample/lincov {:.3f}, {:.3f}), correlation "
+                    "{:+.2f}\n",
                     report::float_event_name(r.after_float_s), r.n_floating, r.n_ascending, r.n_failed,
                     r.sample_mean_east_m, r.sample_mean_north_m, r.sample_sigma_east_m, r.sample_sigma_north_m,
-                    r.sample_correlation);
+                    r.sample_sigma_east_m / std::sqrt(float_analytic[k].var_east_m2),
+                    r.sample_sigma_north_m / std::sqrt(float_analytic[k].var_north_m2), r.sample_correlation);
                 if (target) {
                     const model::TargetCoverage& t = in_target_float[k];
-                    fmt::print("{:>9}: {}/{} runs inside the target ({:.1f}%, 95% interval {:.1f}-{:.1f}%)\n",
-                               report::float_event_name(r.after_float_s), t.n_inside, t.n_runs, 100 * t.inside_frac,
-                               100 * t.interval_95[0], 100 * t.interval_95[1]);
+                    fmt::print(
+                        "{:>9}: {}/{} runs inside the target ({:.1f}%, 95% interval {:.1f}-{:.1f}%); lincov {} "
+                        "P(target) = {:.4f} (+-{:.1g}), its single Gaussian's {:.4f}\n",
+                        report::float_event_name(r.after_float_s), t.n_inside, t.n_runs, 100 * t.inside_frac,
+                        100 * t.interval_95[0], 100 * t.interval_95[1], t.method, t.probability, t.probability_error,
+                        t.probability_gaussian);
                 }
             }
         say("{} runs in {:.1f} s ({} failed)", m_runs, seconds, failed);

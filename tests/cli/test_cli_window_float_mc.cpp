@@ -85,7 +85,8 @@ void check_float_rows(const std::vector<std::string>& launches, int runs, const 
         const std::map<std::string, std::string> events = {{"float+1h", "1"}, {"float+3h", "3"}};
         std::map<std::string, Box> boxes;
         std::map<std::string, fs::path> targets;
-        std::map<std::string, double> p;
+        std::map<std::string, double> p, p_gaussian;
+        std::map<std::string, std::string> method;
         for (const auto& [event, tag] : events) {
             const auto& l = row_of(w, launch, event);
             const double lat = l["lat_deg"], lon = l["lon_deg"];
@@ -97,7 +98,10 @@ void check_float_rows(const std::vector<std::string>& launches, int runs, const 
             boxes[event] = {lat - h_lat, lat + h_lat, c_lon - h_lon, c_lon + h_lon};
             const nlohmann::json wt =
                 float_window(dir / ("w" + std::to_string(i) + tag), "--target '" + targets[event].string() + "'");
-            p[event] = row_of(wt, launch, event)["p_target"];
+            const auto& lt = row_of(wt, launch, event);
+            p[event] = lt["p_target"];
+            p_gaussian[event] = lt["p_target_gaussian"];
+            method[event] = lt["p_target_method"];
         }
         const auto& l1 = row_of(w, launch, "float+1h");
         const fs::path out = dir / ("mc" + std::to_string(i));
@@ -122,17 +126,28 @@ void check_float_rows(const std::vector<std::string>& launches, int runs, const 
             EXPECT_EQ(row["n_failed"], 0) << launch << event;
             long inside = 0;
             for (const auto& [lat, lon] : points_of(out / "points.csv", event)) inside += boxes[event].holds(lat, lon);
+            // montecarlo's analytic float rows are window's (one library function, model::float_dispersion).
+            EXPECT_NEAR(row["analytic_sigma_east_m"].get<double>(), l["sigma_east_m"].get<double>(),
+                        1e-9 * l["sigma_east_m"].get<double>())
+                << launch << event;
+            EXPECT_NEAR(row["analytic_sigma_north_m"].get<double>(), l["sigma_north_m"].get<double>(),
+                        1e-9 * l["sigma_north_m"].get<double>())
+                << launch << event;
             if (event == "float+1h") {
                 EXPECT_EQ(row["target_n_inside"], inside) << launch;
+                EXPECT_NEAR(row["target_probability"].get<double>(), p[event], 1e-6) << launch;
+                EXPECT_NEAR(row["target_probability_gaussian"].get<double>(), p_gaussian[event], 1e-6) << launch;
+                EXPECT_EQ(row["target_probability_method"], method[event]) << launch;
             }
             const double frac = static_cast<double>(inside) / runs;
             const double se = std::sqrt(p[event] * (1.0 - p[event]) / runs);
             EXPECT_NEAR(frac, p[event], 3.0 * se) << launch << " " << event;
             std::printf(
-                "%s %s: window P(target) %.4f (%s); Monte Carlo %ld/%d = %.4f (%+.2f SE, 3 SE = %.4f); sample/window "
-                "sigma E %.3f N %.3f; sample mean E %+.0f m N %+.0f m; %d ascending\n",
-                launch.c_str(), event.c_str(), p[event], l.value("p_target_method", "gaussian").c_str(), inside, runs,
-                frac, (frac - p[event]) / se, 3.0 * se,
+                "%s %s: window P(target) %.4f (%s; single Gaussian %.4f, %+.2f SE); Monte Carlo %ld/%d = %.4f (%+.2f "
+                "SE, 3 SE = %.4f); sample/window sigma E %.3f N %.3f; sample mean E %+.0f m N %+.0f m; %d ascending\n",
+                launch.c_str(), event.c_str(), p[event], method[event].c_str(), p_gaussian[event],
+                (frac - p_gaussian[event]) / std::sqrt(p_gaussian[event] * (1.0 - p_gaussian[event]) / runs), inside,
+                runs, frac, (frac - p[event]) / se, 3.0 * se,
                 row["sample_sigma_east_m"].get<double>() / l["sigma_east_m"].get<double>(),
                 row["sample_sigma_north_m"].get<double>() / l["sigma_north_m"].get<double>(),
                 row["sample_mean_east_m"].get<double>(), row["sample_mean_north_m"].get<double>(),
