@@ -45,15 +45,19 @@ std::vector<std::optional<FloatState>> float_covariances(const FloatState& entry
     return out;
 }
 
-// (lat, lon) at time t_s on `points` (increasing time), linear in time between them; nullopt outside.
-std::optional<std::pair<double, double>> position_at_time(const std::vector<TrajectoryPoint>& points, double t_s) {
+// (lat, lon, altitude) at time t_s on `points` (increasing time), linear in time between them; nullopt outside.
+struct PlacedAt {
+    double lat_deg, lon_deg, altitude_m;
+};
+std::optional<PlacedAt> position_at_time(const std::vector<TrajectoryPoint>& points, double t_s) {
     for (std::size_t i = 1; i < points.size(); ++i) {
         const TrajectoryPoint& a = points[i - 1];
         const TrajectoryPoint& b = points[i];
         if (a.time_s <= t_s && t_s <= b.time_s && b.time_s > a.time_s) {
             const double f = (t_s - a.time_s) / (b.time_s - a.time_s);
-            return std::pair<double, double>{a.lat_deg + f * (b.lat_deg - a.lat_deg),
-                                             a.lon_deg + f * std::remainder(b.lon_deg - a.lon_deg, 360.0)};
+            return PlacedAt{a.lat_deg + f * (b.lat_deg - a.lat_deg),
+                            a.lon_deg + f * std::remainder(b.lon_deg - a.lon_deg, 360.0),
+                            a.altitude_m + f * (b.altitude_m - a.altitude_m)};
         }
     }
     return std::nullopt;
@@ -65,6 +69,7 @@ std::optional<std::pair<double, double>> position_at_time(const std::vector<Traj
 struct FloatNode {
     double xi = 0.0;
     bool covariance = false;
+    Balloon balloon;
     std::vector<TrajectoryPoint> ascent;
     double float_start_s = 0.0, entry_time_s = 0.0;
     std::vector<std::optional<TrajectoryPoint>> drift;
@@ -177,7 +182,8 @@ FloatDispersion float_dispersion(const AscentSimulator& simulator, const Atmosph
         FloatNode node;
         node.xi = xi_flown[j];
         node.covariance = j % stride == 0;
-        Balloon b = simulator.balloon();
+        Balloon& b = node.balloon;
+        b = simulator.balloon();
         b.gas_mass_kg += sigma_m * node.xi;
         try {
             if (node.xi == 0.0) {
@@ -244,9 +250,9 @@ FloatDispersion float_dispersion(const AscentSimulator& simulator, const Atmosph
         std::vector<bool> has_covariance;
         std::vector<double> ascending;  // the covariance nodes still in their linearised ascent at the row's time
         for (const FloatNode& node : nodes) {
-            std::optional<std::pair<double, double>> pos;
+            std::optional<PlacedAt> pos;
             if (node.drift[h])
-                pos = std::pair<double, double>{node.drift[h]->lat_deg, node.drift[h]->lon_deg};
+                pos = PlacedAt{node.drift[h]->lat_deg, node.drift[h]->lon_deg, node.drift[h]->altitude_m};
             else if (r.time_s <= node.float_start_s)
                 pos = position_at_time(node.ascent, r.time_s);
             if (!pos) {
@@ -254,13 +260,29 @@ FloatDispersion float_dispersion(const AscentSimulator& simulator, const Atmosph
                                                 node.drift_left.empty() ? "" : ": " + node.drift_left);
                 break;
             }
-            // A covariance node still in its linearised ascent at the row's time (a light one, later into float):
-            // its position is its ascent's, its covariance the interpolant's of the nodes that have one then.
-            const bool covariance_here = node.covariance && node.cov[h].has_value();
-            if (node.covariance && !covariance_here) ascending.push_back(node.xi);
             PlaneGaussian c;
-            c.mean_m = {std::remainder(pos->second - lon0, 360.0) * m_lon, (pos->first - lat0) * m_lat};
+            c.mean_m = {std::remainder(pos->lon_deg - lon0, 360.0) * m_lon, (pos->lat_deg - lat0) * m_lat};
+            bool covariance_here = node.covariance && node.cov[h].has_value();
             if (covariance_here) c.cov_m2 = node.cov[h]->topLeftCorner<2, 2>();
+            if (node.covariance && !covariance_here) {
+                // A covariance node still in its linearised ascent at the row's time (a light one, later into
+                // float): its LinCov stopped where its ascent is at that time (to_altitude_m, an exact stop) ends
+                // with a row there, whose entry state is the position at that fixed time.
+                SimulationOptions so = simulator.options();
+                so.to_altitude_m = pos->altitude_m;
+                try {
+                    const LinCovResult a =
+                        LinCovPlan(AscentSimulator(node.balloon, so), forecast, launch_time_s, options.lincov)
+                            .propagate(atmospheric);
+                    if (a.end_position_wind_cov && !a.rows.empty() && std::abs(a.rows.back().time_s - r.time_s) < 1.0) {
+                        c.cov_m2 = a.end_position_wind_cov->topLeftCorner<2, 2>();
+                        covariance_here = true;
+                    }
+                } catch (const DataError&) {
+                    // Its covariance is then the interpolant's, and the weight beyond says what that can move.
+                }
+                if (!covariance_here) ascending.push_back(node.xi);
+            }
             flown.push_back(c);
             has_covariance.push_back(covariance_here);
         }
@@ -278,9 +300,9 @@ FloatDispersion float_dispersion(const AscentSimulator& simulator, const Atmosph
             std::string list;
             for (const double x : ascending) list += fmt::format("{}{:+.2f}", list.empty() ? "" : ", ", x);
             out.mixture_note += fmt::format(
-                "; at float+{}h the node(s) xi = {} are still in their linearised ascent: their positions their "
-                "ascents', their covariances extrapolated in xi from xi = {:+.2f} .. {:+.2f} (the weight {:.2g} "
-                "beyond, what this can move P)",
+                "; at float+{}h the node(s) xi = {} are still in their linearised ascent and their LinCov stopped "
+                "there has no row at the row's time: their covariances extrapolated in xi from xi = {:+.2f} .. "
+                "{:+.2f} (the weight {:.2g} beyond, what this can move P)",
                 h + 1, list, xi_a, xi_b, r.covariance_extrapolated_weight);
         }
         std::vector<PlaneGaussian> mixture;

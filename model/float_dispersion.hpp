@@ -39,9 +39,10 @@ struct FloatRow {
     std::optional<MixtureEllipse> mixture;
     /// Why the row has no mixture (empty when it has one, or when none was asked: mixture.nodes 0).
     std::string mixture_missing;
-    /// > 0 when covariance nodes are still in their linearised ascent at time_s (light nodes, later into float):
-    /// their covariances are extrapolated in xi from the nodes that have one then, and this normal weight of
-    /// the xi beyond those bounds what that can move any probability of the mixture.
+    /// > 0 when a covariance node still in its linearised ascent at time_s has no fixed-time covariance there
+    /// (its LinCov stopped at its altitude at time_s failed or ends elsewhere): its covariance is then
+    /// extrapolated in xi from the nodes that have one, and this normal weight of the xi beyond those bounds what
+    /// that can move any probability of the mixture.
     double covariance_extrapolated_weight = 0.0;
 };
 
@@ -65,10 +66,11 @@ struct FloatDispersion {
 /// model to the row's time; a node's offset is its own position at the row's time (its float drift, or its
 /// ascent while it has not reached float) minus the nominal's; a plain node's covariance interpolated in xi.
 /// A covariance node still in its linearised ascent at a row's time (its last row later) takes its position on
-/// its ascent and the covariance interpolated in xi from the nodes that have one then
-/// (FloatRow::covariance_extrapolated_weight bounds the effect). sigma_M = 0: the mixture is the single Gaussian (one
-/// node). Throws DataError when the nominal does not reach float, its ascent is too short for LinCov, or its drift
-/// leaves the field; a node that cannot fly leaves every row without a mixture (the note says why).
+/// its ascent and the fixed-time covariance of its LinCov stopped at its altitude at that time (the ascent
+/// stopped exactly there: its entry state); should that fail, the covariance interpolated in xi from the nodes
+/// that have one (FloatRow::covariance_extrapolated_weight bounds the effect). sigma_M = 0: the mixture is the single
+/// Gaussian (one node). Throws DataError when the nominal does not reach float, its ascent is too short for LinCov, or
+/// its drift leaves the field; a node that cannot fly leaves every row without a mixture (the note says why).
 FloatDispersion float_dispersion(const AscentSimulator& simulator, const AtmosphereField& forecast,
                                  double launch_time_s, const PropagationModels& models,
                                  const FloatErrorModel& float_model, const FloatDispersionOptions& options,

@@ -22,6 +22,7 @@
 #include <numbers>
 #include <string>
 #include <utility>
+#include <vector>
 
 using namespace bdisp::model;
 
@@ -119,7 +120,8 @@ TEST(FloatDispersion, SingleGaussianIsTheFloatModelsClosedFormAndTheMixtureWitho
 // (lambda_j - lambda_0) m_lon(phi, z_0): about U times its delay to z1, the closed form in the float-entry time
 // difference. The mixture's components at xi = -5 and +5 (the fine grid's ends) are those nodes. The
 // covariance of the heaviest node (in float before every row) is its own LinCov entry state carried by the
-// float model from its own last row to the row's time (one propagate_float call).
+// float model from its own last row to the row's time (one propagate_float call); the light node is still
+// ascending at every row and has its own fixed-time covariance (no extrapolation).
 TEST(FloatDispersion, NodeOffsetsAreTheWindAboveALevelTimesTheirDelayToIt) {
     const Balloon b = sample_balloon();
     const double z1_m = 20000.0, u_m_s = 12.0;
@@ -162,7 +164,6 @@ TEST(FloatDispersion, NodeOffsetsAreTheWindAboveALevelTimesTheirDelayToIt) {
     atmospheric.sigma_gas_mass_kg = 0.0;
     const LinCovResult lh = lincov_dispersion(AscentSimulator(heavy, SimulationOptions{}), atm, launch_s, atmospheric);
     ASSERT_TRUE(lh.end_position_wind_cov.has_value());
-    bool ascending_seen = false;
     for (const FloatRow& r : f.rows) {
         ASSERT_TRUE(r.mixture.has_value()) << r.mixture_missing;
         const MixtureEllipse& x = *r.mixture;
@@ -187,19 +188,8 @@ TEST(FloatDispersion, NodeOffsetsAreTheWindAboveALevelTimesTheirDelayToIt) {
         EXPECT_NEAR(c.var_east_m2, p(0, 0), 1e-9 * p(0, 0));
         EXPECT_NEAR(c.var_north_m2, p(1, 1), 1e-9 * p(1, 1));
         EXPECT_NEAR(c.cov_east_north_m2, p(0, 1), 1e-9 * std::sqrt(p(0, 0) * p(1, 1)));
-        // Nodes still in their linearised ascent: the weight beyond the lightest node with a covariance, one of
-        // the normal weights Phi(xi_j) - Phi(-5).
-        if (r.covariance_extrapolated_weight > 0.0) {
-            ascending_seen = true;
-            bool one_of = false;
-            for (const double xi : gas_mass_flight_nodes(o.mixture.nodes))
-                one_of = one_of || std::abs(r.covariance_extrapolated_weight -
-                                            0.5 * (std::erfc(-xi / std::numbers::sqrt2) -
-                                                   std::erfc(gas_mass_xi_max / std::numbers::sqrt2))) < 1e-12;
-            EXPECT_TRUE(one_of) << r.covariance_extrapolated_weight;
-        }
+        EXPECT_EQ(r.covariance_extrapolated_weight, 0.0);  // the light node's own fixed-time covariance
     }
-    EXPECT_TRUE(ascending_seen) << "the light node should still be ascending at the first row";
 }
 
 using bdisp::test::EastEdgeField;
@@ -230,4 +220,60 @@ TEST(FloatDispersion, ANodeWhoseDriftLeavesTheAirLosesTheMixtureOnlyAfterItLeft)
     EXPECT_NE(f.rows[2].mixture_missing.find("leaves the test area"), std::string::npos) << f.rows[2].mixture_missing;
     EXPECT_NE(f.mixture_note.find("none at float+3h"), std::string::npos) << f.mixture_note;
     for (std::size_t h = 0; h < 3; ++h) EXPECT_EQ(f.rows[h].cov_m2, whole.rows[h].cov_m2);
+}
+
+// A node still climbing at the row's time, in calm air with wind errors alone: its east error at that fixed time
+// is E(t) = int_0^t du(z(s)) k(s) ds (k = (N + z(t)) / (N + z(s)), longitude back to metres at its altitude at
+// t), du Gauss-Markov in altitude along its monotonic climb, so
+//   Var E(t) = R0_u int_0^t int_0^t exp(-|z(s) - z(s')| / Z_u) k(s) k(s') ds ds'
+// (likewise north with M, R0_v, Z_v), by the trapezoid rule on its re-flown ascent written every 4 s. The
+// mixture's component at xi = -5 (the fine grid's end) is that node.
+TEST(FloatDispersion, ANodeStillClimbingHasTheFixedTimeVarianceOfItsOwnClimb) {
+    const Balloon b = sample_balloon();
+    const StandardAtmosphereField calm;
+    const AscentSimulator sim(b, SimulationOptions{});
+    PropagationModels m = wind_errors(1.0, 2000.0);
+    m.sigma_gas_mass_kg = b.gas_mass_kg * 0.03 / 3.0;  // the xi = -5 node floats hours after the nominal
+    FloatDispersionOptions o;
+    o.float_hours = 2;
+    const FloatDispersion f = float_dispersion(sim, calm, launch_s, m, float_errors(m), o);
+    Balloon light = b;
+    light.gas_mass_kg -= gas_mass_xi_max * m.sigma_gas_mass_kg;
+    SimulationOptions so;
+    so.output_dt_s = 4.0;
+    const Trajectory t = AscentSimulator(light, so).run(calm, launch_s);
+    ASSERT_TRUE(t.reached_float);
+    const double lat = b.launch_lat_deg;
+    for (const FloatRow& r : f.rows) {
+        ASSERT_LT(r.time_s, t.points.back().time_s - 600.0) << "the light node must still climb at the row";
+        ASSERT_TRUE(r.mixture.has_value()) << r.mixture_missing;
+        EXPECT_EQ(r.covariance_extrapolated_weight, 0.0);
+        std::vector<double> z, w;  // altitudes up to the row's time and trapezoid weights
+        for (std::size_t i = 0; i < t.points.size() && t.points[i].time_s <= r.time_s; ++i)
+            z.push_back(t.points[i].altitude_m);
+        const double dt = so.output_dt_s;
+        w.assign(z.size(), dt);
+        w.front() = w.back() = 0.5 * dt;
+        const auto variance = [&](double r0, double length_m, bool east) {
+            const auto radius = [&](double h) {
+                return east ? bdisp::metres_per_degree_lon(lat, h) : bdisp::metres_per_degree_lat(lat, h);
+            };
+            std::vector<double> k;  // trapezoid weight times (N + z(t)) / (N + z(s))
+            for (std::size_t i = 0; i < z.size(); ++i) k.push_back(w[i] * radius(z.back()) / radius(z[i]));
+            double v = 0.0;
+            for (std::size_t i = 0; i < z.size(); ++i) {
+                v += k[i] * k[i];
+                for (std::size_t j = 0; j < i; ++j)
+                    v += 2.0 * k[i] * k[j] * std::exp(-std::abs(z[i] - z[j]) / length_m);
+            }
+            return r0 * v;
+        };
+        const MixtureEllipse::Component& c = r.mixture->components.front();
+        const double ve = variance(m.u.r0, m.u.z_m, true), vn = variance(m.v.r0, m.v.z_m, false);
+        std::printf("row %.0f s, the light node at %.0f m: sigma_E %.1f m (closed form %.1f), sigma_N %.1f m (%.1f)\n",
+                    r.time_s, z.back(), std::sqrt(c.var_east_m2), std::sqrt(ve), std::sqrt(c.var_north_m2),
+                    std::sqrt(vn));
+        EXPECT_NEAR(std::sqrt(c.var_east_m2), std::sqrt(ve), 0.01 * std::sqrt(ve));
+        EXPECT_NEAR(std::sqrt(c.var_north_m2), std::sqrt(vn), 0.01 * std::sqrt(vn));
+    }
 }

@@ -12,7 +12,8 @@ namespace bdisp::test {
 /// `base` west of edge_lon_deg; east of it at() throws DataError("the trajectory leaves the test area at ...E").
 class EastEdgeField final : public model::AtmosphereField {
 public:
-    EastEdgeField(const model::AtmosphereField& base, double edge_lon_deg) : m_base(base), m_edge_lon_deg(edge_lon_deg) {}
+    EastEdgeField(const model::AtmosphereField& base, double edge_lon_deg)
+        : m_base(base), m_edge_lon_deg(edge_lon_deg) {}
     model::AtmosphereSample at(double lat_deg, double lon_deg, double altitude_m, double time_s) const override {
         if (lon_deg > m_edge_lon_deg)
             throw DataError("the trajectory leaves the test area at " + std::to_string(lon_deg) + "E");
