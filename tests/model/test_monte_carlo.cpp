@@ -312,3 +312,69 @@ TEST(MonteCarloThroughFloat, TheFloatSpreadSinceEntryIsTheGaussMarkovClosedForm)
                     ratio_n);
     }
 }
+
+// A run that has not reached float at a float row's time is taken where its ascent is then: against the same
+// run flown here from its own (seed, run) draws with an output every second, interpolated linearly in time to
+// the row's time (within 10 cm: the drawn wind changes the drift's speed by up to ~0.05 m/s^2, which a
+// linear interpolation over 1 s misses by ~1 cm, and the integrator's tolerance is 1e-7). 30 s after the nominal's
+// float the gas-mass error leaves some runs still ascending and others floating.
+TEST(MonteCarloThroughFloat, ARunStillAscendingAtAFloatTimeIsTakenOnItsAscent) {
+    const Balloon balloon = sample_balloon();
+    const StandardAtmosphereField atmosphere(WindProfile::constant(15.0, 5.0));
+    const AscentSimulator sim(balloon, SimulationOptions{});
+    const double launch = 1172311200.0;  // 2007-02-24T10:00Z
+    const PropagationModels models = test_models();
+    MonteCarloOptions o;
+    o.runs = 16;
+    o.seed = 9;
+    o.altitudes_m = {20000.0};
+    o.threads = 2;
+    MonteCarloFloatOptions f;
+    f.model = {models.u.r0, models.v.r0, 6 * 3600.0, 6 * 3600.0, 0.0};
+    f.after_float_s = {30.0, 600.0};
+    o.float_phase = f;
+    const Trajectory nominal = sim.run(atmosphere, launch);
+    DispersionOptions dopt;
+    dopt.altitudes_m = o.altitudes_m;
+    const auto analytic = compute_dispersion(
+        to_table(nominal.points, analytic_sensitivities(balloon, nominal.points, 11000.0)), models, dopt);
+    const MonteCarloResult r = run_monte_carlo(sim, atmosphere, launch, models, analytic, o);
+    ASSERT_EQ(r.float_rows.size(), 2u);
+    const double t_row = r.float_rows[0].time_s;
+    EXPECT_GT(r.float_rows[0].n_ascending, 0);
+    EXPECT_GT(r.float_rows[0].n_floating, 0);
+    EXPECT_EQ(r.float_rows[0].n_ascending + r.float_rows[0].n_floating, o.runs);
+    int checked = 0;
+    for (std::size_t i = 0; i < r.runs.size(); ++i) {
+        const MonteCarloRun& run = r.runs[i];
+        ASSERT_TRUE(run.reached_float);
+        ASSERT_TRUE(run.float_lat_lon_deg[0].has_value());
+        EXPECT_EQ(run.float_drifting[0], run.float_entry_time_s <= t_row) << i;
+        if (run.float_drifting[0]) continue;
+        Balloon b = balloon;
+        b.gas_mass_kg += run.gas_mass_error_kg;
+        const ErrorDraw draw = draw_errors_along_altitude(models, balloon.launch_altitude_m - 100.0, 40000.0,
+                                                          o.draw_step_m, o.seed, static_cast<int>(i));
+        EXPECT_EQ(draw.dm_kg, run.gas_mass_error_kg);
+        const ErrorDrawField field(atmosphere, draw, launch);
+        SimulationOptions dense;
+        dense.output_dt_s = 1.0;
+        const Trajectory t = AscentSimulator(b, dense).run(field, launch);
+        std::size_t k = 1;
+        while (k < t.points.size() && t.points[k].time_s < t_row) ++k;
+        ASSERT_LT(k, t.points.size());
+        const TrajectoryPoint &p0 = t.points[k - 1], &p1 = t.points[k];
+        const double w = (t_row - p0.time_s) / (p1.time_s - p0.time_s);
+        const double lat = p0.lat_deg + w * (p1.lat_deg - p0.lat_deg), lon = p0.lon_deg + w * (p1.lon_deg - p0.lon_deg);
+        EXPECT_NEAR(run.float_lat_lon_deg[0]->first, lat, 1e-6) << i;
+        EXPECT_NEAR(run.float_lat_lon_deg[0]->second, lon, 1e-6) << i;
+        EXPECT_LT(run.float_point_altitude_m[0], run.float_altitude_m) << i;
+        ++checked;
+    }
+    EXPECT_EQ(checked, r.float_rows[0].n_ascending);
+    std::printf("still ascending 30 s and 600 s after the nominal's float: %d and %d of %d runs\n",
+                r.float_rows[0].n_ascending, r.float_rows[1].n_ascending, o.runs);
+    // Ten minutes on, fewer still ascend.
+    EXPECT_LT(r.float_rows[1].n_ascending, r.float_rows[0].n_ascending);
+    EXPECT_EQ(r.float_rows[1].n_ascending + r.float_rows[1].n_floating, o.runs);
+}
