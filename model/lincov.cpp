@@ -14,6 +14,8 @@
 #include <array>
 #include <cmath>
 #include <limits>
+#include <memory>
+#include <mutex>
 #include <optional>
 #include <type_traits>
 
@@ -977,8 +979,15 @@ Eigen::Matrix<double, 2, lincov::count> fixed_time_position_map(const Trajectory
 
 }  // namespace
 
+struct LinCovPlan::StepCache {
+    std::mutex mutex;
+    std::array<double, lincov::n_gm> z_m{};
+    std::shared_ptr<const void> steps;  // std::vector<lincov::BlockStep>, one per m_steps
+};
+
 LinCovPlan::LinCovPlan(const AscentSimulator& simulator, const AtmosphereField& forecast, double launch_time_s,
-                       const LinCovOptions& options) {
+                       const LinCovOptions& options)
+    : m_step_cache(std::make_shared<StepCache>()) {
     if (!(options.step_s > 0.0)) throw DataError(fmt::format("the LinCov step must be > 0 s, not {}", options.step_s));
     SimulationOptions so = simulator.options();
     so.output_dt_s = options.step_s;
@@ -1214,6 +1223,23 @@ LinCovResult LinCovPlan::propagate(const PropagationModels& models) const {
         if (sources.size() == 5)
             joint.emplace(cov[4], std::array<Eigen::Index, 4>{e_dt, e_dp, e_dts, e_dps}, sources[4].stationary);
         const std::array<double, lincov::n_gm> z{models.u.z_m, models.v.z_m, models.t.z_m, models.p.z_m};
+        // The steps' transitions for these lengths: from the cache when the last propagation had them.
+        using BlockSteps = std::vector<lincov::BlockStep>;
+        std::shared_ptr<const BlockSteps> block_steps;
+        {
+            const std::lock_guard<std::mutex> lock(m_step_cache->mutex);
+            if (m_step_cache->steps && m_step_cache->z_m == z)
+                block_steps = std::static_pointer_cast<const BlockSteps>(m_step_cache->steps);
+        }
+        if (!block_steps) {
+            auto fresh = std::make_shared<BlockSteps>();
+            fresh->reserve(m_steps.size());
+            for (const Step& st : m_steps) fresh->push_back(lincov::block_step(st.a_mid, z, st.dz_m, st.dt_s));
+            block_steps = fresh;
+            const std::lock_guard<std::mutex> lock(m_step_cache->mutex);
+            m_step_cache->z_m = z;
+            m_step_cache->steps = block_steps;
+        }
         auto row = [&](std::size_t k) {
             if (!(pts[k].v_up_m_s > 0.0)) return;
             const auto terms = [&](const Eigen::Matrix<double, 2, lincov::count>& j) {
@@ -1235,7 +1261,8 @@ LinCovResult LinCovPlan::propagate(const PropagationModels& models) const {
             }
         };
         row(0);
-        for (const Step& st : m_steps) {
+        for (std::size_t i = 0; i < m_steps.size(); ++i) {
+            const Step& st = m_steps[i];
             if (st.saltation) {
                 // The design-volume event: dX+ = S dX-, S = I + u v^T (u on the physical states: f+ - f-).
                 wind.saltate(st.u, st.v);
@@ -1244,7 +1271,7 @@ LinCovResult LinCovPlan::propagate(const PropagationModels& models) const {
                 if (joint) joint->saltate(st.u, st.v);
                 gas_column += st.u * st.v.dot(gas_column);
             }
-            const lincov::BlockStep step = lincov::block_step(st.a_mid, z, st.dz_m, st.dt_s);
+            const lincov::BlockStep& step = (*block_steps)[i];
             wind.step(step);
             pressure.step(step);
             temperature.step(step);

@@ -23,6 +23,7 @@
 
 #include <array>
 #include <cstdint>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -174,6 +175,11 @@ private:
     bool m_thermal = true;
     LinCovPropagation m_propagation = LinCovPropagation::blocks;
     std::string m_note;
+    /// The block propagation's step transitions (exponentials) of the last Gauss-Markov lengths propagated: they
+    /// depend on the plan and the lengths Z alone, so a second propagation with the same Z (the gas-mass
+    /// mixture's centre node after the nominal's) reuses them. A cache only, shared by copies; thread-safe.
+    struct StepCache;
+    std::shared_ptr<StepCache> m_step_cache;
 };
 
 /// The position-error covariance at every point of the nominal ascent of `simulator` in
