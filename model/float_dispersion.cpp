@@ -129,7 +129,26 @@ FloatDispersion float_dispersion(const AscentSimulator& simulator, const Atmosph
     FloatDispersion out;
     const TrajectoryPoint& float_start = l.nominal.points.back();
     const double t0_s = float_start.time_s;
-    out.drift = drift_at_float(forecast, launch_time_s, float_start, n * hour_s, hour_s);
+    // Where the nominal's drift leaves the field, the rows before it are kept: the most whole hours it drifts
+    // inside (drift_at_float fails for every longer drift once it fails for one; its first hours are those of
+    // the whole drift, the same steps from the same start), and drift_end says why the later rows are missing.
+    try {
+        out.drift = drift_at_float(forecast, launch_time_s, float_start, n * hour_s, hour_s);
+    } catch (const DataError& e) {
+        int inside = 0, outside = n;  // drifts of `inside` hours stay in the field, of `outside` hours leave it
+        while (outside - inside > 1) {
+            const int mid = (inside + outside) / 2;
+            try {
+                (void)drift_at_float(forecast, launch_time_s, float_start, mid * hour_s, hour_s);
+                inside = mid;
+            } catch (const DataError&) {
+                outside = mid;
+            }
+        }
+        if (inside == 0) throw;
+        out.drift = drift_at_float(forecast, launch_time_s, float_start, inside * hour_s, hour_s);
+        out.drift_end = fmt::format("the float rows end after {} h of the {} asked: {}", inside, n, e.what());
+    }
     if (!l.end_position_wind_cov)
         throw DataError("the linearised ascent ends without a row at its last point (no float entry state)");
     out.entry = *l.end_position_wind_cov;

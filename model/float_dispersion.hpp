@@ -51,8 +51,11 @@ struct FloatDispersion {
     std::vector<TrajectoryPoint> drift;  ///< the nominal's float, one point per row
     std::string note;                    ///< LinCov's note on the nominal ascent
     std::string mixture_note;            ///< how the mixture was computed, and where it is missing
-    FloatState entry;                    ///< LinCov's cov(E, N, du, dv) at the nominal's last row
-    double entry_time_s = 0.0;           ///< that row's time since launch
+    /// Why there are fewer rows than float_hours (the nominal's drift left the field after as many whole
+    /// hours as there are rows); empty when every hour has its row.
+    std::string drift_end;
+    FloatState entry;           ///< LinCov's cov(E, N, du, dv) at the nominal's last row
+    double entry_time_s = 0.0;  ///< that row's time since launch
     std::vector<FloatRow> rows;
 };
 
@@ -70,7 +73,9 @@ struct FloatDispersion {
 /// stopped exactly there: its entry state); should that fail, the covariance interpolated in xi from the nodes
 /// that have one (FloatRow::covariance_extrapolated_weight bounds the effect). sigma_M = 0: the mixture is the single
 /// Gaussian (one node). Throws DataError when the nominal does not reach float, its ascent is too short for LinCov, or
-/// its drift leaves the field; a node that cannot fly leaves every row without a mixture (the note says why).
+/// its drift leaves the field within the first hour; a drift that leaves it later keeps the rows of the whole hours
+/// before (FloatDispersion::drift_end says so). A node that cannot fly leaves every row without a mixture (the note
+/// says why).
 FloatDispersion float_dispersion(const AscentSimulator& simulator, const AtmosphereField& forecast,
                                  double launch_time_s, const PropagationModels& models,
                                  const FloatErrorModel& float_model, const FloatDispersionOptions& options,

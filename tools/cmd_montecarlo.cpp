@@ -219,8 +219,11 @@ public:
         std::vector<model::FloatAnalyticRow> float_analytic;  // per float row, window's analytic
         if (float_analytic_result) {
             if (float_analytic_result->rows.size() != mc.float_rows.size())
-                throw DataError(fmt::format("the float analytic has {} rows, the Monte Carlo {}",
-                                            float_analytic_result->rows.size(), mc.float_rows.size()));
+                throw DataError(fmt::format("the float analytic has {} rows, the Monte Carlo {}{}",
+                                            float_analytic_result->rows.size(), mc.float_rows.size(),
+                                            float_analytic_result->drift_end.empty()
+                                                ? std::string()
+                                                : ": " + float_analytic_result->drift_end));
             for (const model::FloatRow& r : float_analytic_result->rows)
                 float_analytic.push_back({r.point.lat_deg, r.point.lon_deg, r.point.altitude_m, r.cov_m2(0, 0),
                                           r.cov_m2(1, 1), r.cov_m2(0, 1), r.mixture});

@@ -106,6 +106,7 @@ struct LaunchResult {
     std::vector<WindowRow> rows;
     std::string note;
     std::optional<model::FloatState> float_entry;  // cov(E, N, du, dv) at float entry
+    std::string float_end;  // why it has fewer float rows than --float-hours (model::FloatDispersion::drift_end)
 };
 
 class WindowCommand final : public Command {
@@ -260,6 +261,8 @@ public:
                 failed.push_back(fmt::format("{}: {}", format_iso8601(launches[i]), why[i]));
         }
         for (const auto& f : failed) say("launch {}", f);
+        for (const auto& r : results)
+            if (!r.float_end.empty()) say("launch {}: {}", format_iso8601(r.launch), r.float_end);
         if (results.empty()) throw DataError("no launch of the window could be evaluated");
 
         fs::create_directories(out);
@@ -520,6 +523,8 @@ private:
         res.track = f.ascent.points;
         res.note = f.note;
         if (!f.mixture_note.empty()) res.note += (res.note.empty() ? "" : "; ") + f.mixture_note;
+        if (!f.drift_end.empty()) res.note += (res.note.empty() ? "" : "; ") + f.drift_end;
+        res.float_end = f.drift_end;
         res.float_entry = f.entry;
         for (std::size_t h = 0; h < f.rows.size(); ++h) {
             const model::FloatRow& r = f.rows[h];
@@ -723,8 +728,17 @@ private:
         report::Series sn{"sigma north", {}, {}, "linespoints", "pt 5 ps 0.6"};
         report::Series pt{"P(target) x 100", {}, {}, "linespoints", "pt 9 ps 0.8 lw 2"};
         const bool per_hour = m_float_hours.has_value();
+        // The drop, or the last hour of float: of the launches that have every hour asked (a launch whose drift
+        // left the forecast earlier has fewer rows and is left off the charts, as the title says), or, where none
+        // has, of each launch's last hour.
+        const auto full = [&](const LaunchResult& r) {
+            return !per_hour || r.rows.size() >= static_cast<std::size_t>(*m_float_hours);
+        };
+        const long n_full = std::count_if(results.begin(), results.end(), full);
+        const auto shown = [&](const LaunchResult& r) { return n_full == 0 || full(r); };
         for (const auto& r : results) {
-            const WindowRow& w = r.rows.back();  // the drop, or the last hour of float
+            if (!shown(r)) continue;
+            const WindowRow& w = r.rows.back();
             const double x = static_cast<double>(r.launch - m_from_s) / 3600.0;
             se.x.push_back(x);
             se.y.push_back(w.sigma_east_m() / 1000.0);
@@ -735,7 +749,10 @@ private:
                 pt.y.push_back(100.0 * w.p_target->probability);
             }
         }
-        if (per_hour) sig.title += fmt::format(" (after {} h of float)", *m_float_hours);
+        if (per_hour && n_full > 0) sig.title += fmt::format(" (after {} h of float)", *m_float_hours);
+        if (per_hour && n_full == 0) sig.title += " (after the last hour of float each launch has)";
+        if (const auto n_short = static_cast<long>(results.size()) - n_full; per_hour && n_full > 0 && n_short > 0)
+            sig.title += fmt::format("; {} launch(es) whose drift left the forecast earlier not shown", n_short);
         if (se.x.size() == 1) sig.extra_commands.push_back(fmt::format("set xrange [{}:{}]", se.x[0] - 1, se.x[0] + 1));
         sig.series = {se, sn};
         if (!pt.x.empty()) sig.series.push_back(pt);
@@ -768,6 +785,7 @@ private:
                 }
         bool first = true;
         for (const auto& r : results) {
+            if (!shown(r)) continue;
             const WindowRow& w = r.rows.back();
             report::Series s{first ? "ellipses" : "", {}, {}, "lines", "lc rgb '#1f77b4'"};
             first = false;

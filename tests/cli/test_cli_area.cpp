@@ -204,18 +204,31 @@ TEST(CliArea, AWindowWhoseFlightLeavesTheAreaIsFlownAgainOnTwiceTheArea) {
 
 // The same float over a regional archive that ends at 17 E (36-44 N, 3-17 E): the default +-6 degrees already
 // reach past it in longitude, so the drift leaves the files' grid, and a wider decode would hold nothing more.
-// The window is not decoded again in vain (before, it was flown at +-12, +-24 and +-30 degrees), and the
-// failure names where the grid ends.
+// The window is not decoded again in vain (before, it was flown at +-12, +-24 and +-30 degrees, and then the
+// launch failed whole): the failure names where the grid ends, and the launch keeps the whole hours of float
+// before its drift left, those of a window that asks for only that many.
 TEST(CliArea, AWindowIsNotDecodedWiderWhereTheForecastFilesGridEndsInsideTheArea) {
     const auto dir = temp_dir("cli-area-window-grid-ends");
     const auto r = float_window_on_new_archive(dir, "44/3/36/17", 10, dir / "w");
-    EXPECT_EQ(r.exit_code, 1) << r.err;
+    ASSERT_EQ(r.exit_code, 0) << r.err;
     EXPECT_EQ(count_of(r.err, "decoding +-"), 0u) << r.err;
     EXPECT_EQ(count_of(r.err, "which ends inside the decoded area (+-6 deg around the site) on every side"), 1u)
         << r.err;
     EXPECT_NE(r.err.find("the forecast files' grid ends there"), std::string::npos) << r.err;
     // The box of the points with a profile is inside the files' 36-44 N, 3-17 E.
     expect_box_within(r.err, "the forecast's profiles hold ", 36.0, 44.0, 3.0, 17.0);
+    const auto at = r.err.find("the float rows end after ");
+    ASSERT_NE(at, std::string::npos) << r.err;
+    const int hours = std::stoi(r.err.substr(at + std::string("the float rows end after ").size()));
+    ASSERT_GE(hours, 1);
+    ASSERT_LT(hours, 10);
+    EXPECT_NE(r.err.find(" h of the 10 asked: the float drift left"), std::string::npos) << r.err;
+    const std::string kept = bdisp::test::slurp(dir / "w" / "window.csv");
+    EXPECT_EQ(count_of(kept, ",float+"), static_cast<std::size_t>(hours)) << kept;
+    const auto asked = run_bdisp(float_window(dir / "a", hours, dir / "asked"));
+    ASSERT_EQ(asked.exit_code, 0) << asked.err;
+    EXPECT_EQ(asked.err.find("the float rows end after"), std::string::npos) << asked.err;
+    EXPECT_EQ(kept, bdisp::test::slurp(dir / "asked" / "window.csv"));
 }
 
 // A synth grid of +-0.7 degrees around Arbatax inside predict's default +-3 degree lattice: the ascent leaves the

@@ -277,3 +277,36 @@ TEST(FloatDispersion, ANodeStillClimbingHasTheFixedTimeVarianceOfItsOwnClimb) {
         EXPECT_NEAR(std::sqrt(c.var_north_m2), std::sqrt(vn), 0.01 * std::sqrt(vn));
     }
 }
+
+// The nominal's own drift leaving the air: 12 m/s east above 20 km, the air ending 21.6 km (half an hour of
+// drift) east of the nominal's second row. The rows of the first two hours are those of the whole field exactly
+// (the same steps from the same start), the later ones are missing and drift_end says why; air that ends before
+// the first hour leaves no row, and float_dispersion throws.
+TEST(FloatDispersion, ANominalDriftThatLeavesTheAirKeepsTheWholeHoursBefore) {
+    const Balloon b = sample_balloon();
+    const StandardAtmosphereField atm(WindProfile({{0.0, 0.0, 0.0}, {19900.0, 0.0, 0.0}, {20100.0, 12.0, 0.0}}));
+    const AscentSimulator sim(b, SimulationOptions{});
+    const PropagationModels m = wind_errors(1.0, 2000.0);
+    FloatDispersionOptions o;
+    o.float_hours = 5;
+    o.mixture.nodes = 0;
+    const FloatDispersion whole = float_dispersion(sim, atm, launch_s, m, float_errors(m), o);
+    ASSERT_EQ(whole.rows.size(), 5U);
+    EXPECT_TRUE(whole.drift_end.empty()) << whole.drift_end;
+    const TrajectoryPoint& second = whole.rows[1].point;
+    const double edge = second.lon_deg + 21600.0 / bdisp::metres_per_degree_lon(second.lat_deg, second.altitude_m);
+    const EastEdgeField air(atm, edge);
+    const FloatDispersion f = float_dispersion(sim, air, launch_s, m, float_errors(m), o);
+    ASSERT_EQ(f.rows.size(), 2U);
+    ASSERT_EQ(f.drift.size(), 2U);
+    for (std::size_t h = 0; h < 2; ++h) {
+        EXPECT_EQ(f.rows[h].cov_m2, whole.rows[h].cov_m2);
+        EXPECT_EQ(f.rows[h].point.lon_deg, whole.rows[h].point.lon_deg);
+        EXPECT_EQ(f.rows[h].time_s, whole.rows[h].time_s);
+    }
+    EXPECT_NE(f.drift_end.find("the float rows end after 2 h of the 5 asked"), std::string::npos) << f.drift_end;
+    EXPECT_NE(f.drift_end.find("leaves the test area"), std::string::npos) << f.drift_end;
+    const TrajectoryPoint& start = whole.ascent.points.back();
+    const EastEdgeField early(atm, start.lon_deg + 0.5 * 43200.0 / bdisp::metres_per_degree_lon(start.lat_deg, 0.0));
+    EXPECT_THROW((void)float_dispersion(sim, early, launch_s, m, float_errors(m), o), bdisp::DataError);
+}
