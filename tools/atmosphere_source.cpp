@@ -210,7 +210,8 @@ std::unique_ptr<model::AtmosphereField> AtmosphereSource::build_forecast(
     // Without --area-deg, a grid that holds the whole default area (a global field, or a wider
     // regional one) is decoded again over the flight's reach when that is wider.
     if (m_area_option->count() == 0 && fc.n_sites_missing == 0) {
-        const auto reach = flight_reach(balloon, launch, fc, m_top_fill.enabled());
+        auto reach = flight_reach(balloon, launch, fc, m_top_fill.enabled());
+        reach.second += m_float_duration_s;
         forecast::ForecastArea wider = m_area;
         wider.half_width_deg =
             flight_area_half_width_deg(reach.first, reach.second, wider.spacing_deg, m_area.half_width_deg);
@@ -220,9 +221,10 @@ std::unique_ptr<model::AtmosphereField> AtmosphereSource::build_forecast(
             fmt::print(stderr,
                        "bdisp {}: the forecast's grid holds more than the default area (+-{:g} deg) and the "
                        "flight may reach {:.0f} km (max wind {:.1f} m/s x {:.0f} s of flight on the launch "
-                       "site's profile): decoding +-{:g} deg around the site, spacing {:g} deg (--area-deg "
+                       "site's profile{}): decoding +-{:g} deg around the site, spacing {:g} deg (--area-deg "
                        "chooses)\n",
                        command, m_area.half_width_deg, reach.first * reach.second / 1000.0, reach.first, reach.second,
+                       m_float_duration_s > 0.0 ? fmt::format(", {:g} s of them at float", m_float_duration_s) : "",
                        wider.half_width_deg, wider.spacing_deg);
             m_area_used = wider;
             ProgressLine again(command, progress);

@@ -66,6 +66,9 @@ public:
     /// (tools/progress.hpp). Throws DataError.
     std::unique_ptr<model::AtmosphereField> build(const model::Balloon& balloon, UtcSeconds launch,
                                                   const std::string& command, bool progress = false) const;
+    /// The flight drifts this long at float after its ascent (montecarlo --float-hours): without --area-deg,
+    /// the reach a wide grid is decoded over is the fastest wind times the ascent's duration plus this.
+    void set_float_duration_s(double s) noexcept { m_float_duration_s = s; }
     /// A short description for outputs ("forecast run 2007-02-23T12:00:00Z", "standard atmosphere").
     const std::string& description() const noexcept { return m_description; }
     /// Whether --forecast was given (the run, hence the lead of a launch, is then known after build()).
@@ -119,6 +122,7 @@ private:
     std::unique_ptr<model::AtmosphereField> build_other(const model::Balloon& balloon,
                                                         const std::string& command) const;
     TopFill m_top_fill;
+    double m_float_duration_s = 0.0;
     /// --area-deg and --area-spacing-deg, to know whether they were given.
     CLI::Option* m_area_option = nullptr;
     CLI::Option* m_spacing_option = nullptr;

@@ -128,6 +128,7 @@ public:
         model::Balloon balloon = model::load_balloon(m_balloon);
         if (const std::string note = m_launch_site.apply(balloon); !note.empty())
             say("launch site from the command line: {}", note);
+        if (m_float_hours) m_atmosphere.set_float_duration_s(*m_float_hours * 3600.0);
         const auto atmosphere = m_atmosphere.build(balloon, m_launch_s, "montecarlo", m_progress.enabled());
         std::string lead_note;
         m_lead_h = launch_models_lead(m_source, m_lead_opt, m_atmosphere.base_time_used(), m_launch_s, lead_note);

@@ -248,3 +248,33 @@ TEST(CliArea, AFlightThatLeavesTheForecastFilesGridInsideTheAreaIsToldAWiderArea
     // The box holds profiles only within the synth grid's 39.2-40.6 N, 9.2-10.6 E.
     expect_box_within(r.err, "the flight reached the edge of the forecast files' grid (", 39.2, 40.6, 9.2, 10.6);
 }
+
+// montecarlo --float-hours: the reach a grid wider than the default area is decoded over includes the float's
+// hours (before, only the ascent's: +-3 degrees, and 18 of 2000 runs of 3 h of float left the area). The stated
+// time is the ascent on the launch site's profile (predict --profile-only) plus the 3 h.
+TEST(CliArea, MonteCarloThroughFloatDecodesOverTheReachOfTheFloatToo) {
+    const auto dir = temp_dir("cli-area-mc-float");
+    make_archive(dir / "a", "44/3/36/17", "6,12,18,24", 1.0);
+    const std::string balloon = "--balloon '" + std::string(BDISP_SOURCE_DIR) + "/samples/balloon-dtft1.json'";
+    const std::string launch = " --base 2007-02-21T00:00Z --launch 2007-02-21T12:00Z --forecast " + q(dir / "a" / "fc");
+    const auto r = run_bdisp("montecarlo " + balloon + launch + " --models " + q(dir / "a" / "truth.json") +
+                             " --lead-h 12 --runs 20 --float-hours 3 --float-tau-h 36 --altitudes-m 20000 "
+                             "--no-plots --out " +
+                             q(dir / "mc"));
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    ASSERT_NE(r.err.find(" s of flight on the launch site's profile, 10800 s of them at float): decoding +-"),
+              std::string::npos)
+        << r.err;
+    const double wind = number_after(r.err, "(max wind ");
+    const double flight_s = number_after(r.err, " m/s x ");
+    const double half_width = number_after(r.err, "decoding +-");
+    const auto p =
+        run_bdisp("predict " + balloon + launch + " --sensitivity none --profile-only --out " + q(dir / "p.csv"));
+    ASSERT_EQ(p.exit_code, 0) << p.err;
+    const Track site = read_track(dir / "p.csv");
+    EXPECT_NEAR(wind, *std::max_element(site.wind_m_s.begin(), site.wind_m_s.end()), 0.06);
+    EXPECT_NEAR(flight_s, site.time_s.back() + 10800.0, 0.5);
+    const double reach_deg = wind * flight_s / (6371000.0 * std::numbers::pi / 180.0);
+    EXPECT_NEAR(half_width, std::ceil((reach_deg + 0.5) / 0.5) * 0.5, 0.51);
+    EXPECT_GT(half_width, 3.0);
+}
