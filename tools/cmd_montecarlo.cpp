@@ -30,6 +30,21 @@ namespace {
 
 namespace fs = std::filesystem;
 
+/// The target fields of one coverage.json row (an altitude's or a float hour's): the runs inside, out of those
+/// counted (`counted_key`: target_n_reached at an altitude, target_n_with_position at a float hour), the fraction
+/// with its exact interval, and the analytic probabilities.
+void add_target_fields(nlohmann::ordered_json& row, const model::TargetCoverage& t, const char* counted_key) {
+    row["target_n_inside"] = t.n_inside;
+    row[counted_key] = t.n_reached;
+    row["target_inside_frac"] = t.inside_frac;
+    row["target_inside_interval_95"] = {t.interval_95[0], t.interval_95[1]};
+    row["target_probability"] = t.probability;
+    row["target_probability_error"] = t.probability_error;
+    row["target_probability_method"] = t.method;
+    row["target_probability_gaussian"] = t.probability_gaussian;
+    row["target_probability_gaussian_error"] = t.probability_gaussian_error;
+}
+
 class MonteCarloCommand final : public Command {
 public:
     MonteCarloCommand()
@@ -302,17 +317,8 @@ public:
                  {"sample_mean_north_m", r.sample_mean_north_m},
                  {"gas_mass_mixture", mixture}});
             if (target) {
-                const model::TargetCoverage& t = in_target[static_cast<std::size_t>(&r - mc.rows.data())];
-                auto& row = j["rows"].back();
-                row["target_n_inside"] = t.n_inside;
-                row["target_n_reached"] = t.n_reached;
-                row["target_inside_frac"] = t.inside_frac;
-                row["target_inside_interval_95"] = {t.interval_95[0], t.interval_95[1]};
-                row["target_probability"] = t.probability;
-                row["target_probability_error"] = t.probability_error;
-                row["target_probability_method"] = t.method;
-                row["target_probability_gaussian"] = t.probability_gaussian;
-                row["target_probability_gaussian_error"] = t.probability_gaussian_error;
+                add_target_fields(j["rows"].back(), in_target[static_cast<std::size_t>(&r - mc.rows.data())],
+                                  "target_n_reached");
             }
         }
         if (m_float_hours) {
@@ -366,18 +372,7 @@ public:
                 row["sigma_ratio_north"] = r.sample_sigma_north_m / asn;
                 row["gas_mass_mixture"] = a.mixture ? report::mixture_json(*a.mixture) : nlohmann::ordered_json();
                 row["gas_mass_mixture_missing"] = float_analytic_result->rows[k].mixture_missing;
-                if (target) {
-                    const model::TargetCoverage& t = in_target_float[k];
-                    row["target_n_inside"] = t.n_inside;
-                    row["target_n_with_position"] = t.n_reached;
-                    row["target_inside_frac"] = t.inside_frac;
-                    row["target_inside_interval_95"] = {t.interval_95[0], t.interval_95[1]};
-                    row["target_probability"] = t.probability;
-                    row["target_probability_error"] = t.probability_error;
-                    row["target_probability_method"] = t.method;
-                    row["target_probability_gaussian"] = t.probability_gaussian;
-                    row["target_probability_gaussian_error"] = t.probability_gaussian_error;
-                }
+                if (target) add_target_fields(row, in_target_float[k], "target_n_with_position");
                 j["float_rows"].push_back(std::move(row));
             }
         }

@@ -507,12 +507,7 @@ private:
         // Float (docs/planning.md, "Float phase"): the single Gaussian and the gas-mass mixture carried through the
         // float at every hour (model::float_dispersion).
         const ErrorModelSource::WindTau& tau = in.tau;
-        model::FloatErrorModel fm;
-        fm.r0_u_m2_s2 = models.u.r0;
-        fm.r0_v_m2_s2 = models.v.r0;
-        fm.tau_u_s = tau.tau_u_h * 3600.0;
-        fm.tau_v_s = tau.tau_v_h * 3600.0;
-        fm.corr_uv = models.uv_correlation;
+        const model::FloatErrorModel fm = float_error_model(models, tau);
         model::FloatDispersionOptions fo;
         fo.float_hours = *m_float_hours;
         fo.probability = m_probability;
