@@ -133,42 +133,92 @@ std::vector<fs::path> forecast_files(const std::vector<fs::path>& paths, std::ve
 namespace {
 
 // The reference times of the messages of `files`, read from their bytes (ingest::reference_time_s)
-// without ecCodes: all of them, and the latest at or before `launch`. `usable` is false when a file is
-// not a regular file (a pipe or a device is read once, by the decode, in its worker, which a timeout
-// supervises), a message's time cannot be read, or a file cannot be walked (the decode names what is
-// wrong): the decode then reads every message.
+// without ecCodes: all of them and each file's. `usable` is false when a file is not a regular file (a
+// pipe or a device is read once, by the decode, in its worker, which a timeout supervises), a message's
+// time cannot be read, or a file cannot be walked (the decode names what is wrong): the decode then
+// reads every message.
 struct ReferenceScan {
+    std::vector<fs::path> paths;  // the files scanned
     bool usable = true;
     std::set<UtcSeconds> times;
-    std::optional<UtcSeconds> latest_at_or_before;
+    /// When usable, per file of `paths`: its fields' reference times and their number. A file none of
+    /// whose times the decode may want is not read again (skip_file): it passes every field over.
+    struct File {
+        std::set<UtcSeconds> times;
+        long n_fields = 0;
+    };
+    std::vector<File> files;
+    std::optional<UtcSeconds> latest_at_or_before(UtcSeconds launch) const {
+        auto it = times.upper_bound(launch);
+        if (it == times.begin()) return std::nullopt;
+        return *std::prev(it);
+    }
+    /// True when the scan read file `i` and every one of its fields fails `may_want` (of its reference time).
+    template <class MayWant>
+    bool skip_file(std::size_t i, const MayWant& may_want) const {
+        return usable && i < files.size() &&
+               std::none_of(files[i].times.begin(), files[i].times.end(), [&](UtcSeconds t) { return may_want(t); });
+    }
 };
 
-ReferenceScan scan_reference_times(const std::vector<fs::path>& files, UtcSeconds launch) {
+ReferenceScan scan_files(const std::vector<fs::path>& files) {
     ReferenceScan scan;
+    scan.paths = files;
     try {
         for (const auto& f : files) {
             std::error_code ec;
             if (!fs::is_regular_file(f, ec)) {
                 scan.usable = false;
-                return scan;
+                break;
             }
             ingest::GribFile file(f, true);
+            ReferenceScan::File& this_file = scan.files.emplace_back();
             while (file.next([&](const ingest::GribFieldBytes& field) {
                 const std::optional<UtcSeconds> t = ingest::reference_time_s(field.bytes);
                 if (!t) {
                     scan.usable = false;
                 } else {
                     scan.times.insert(*t);
-                    if (*t <= launch && (!scan.latest_at_or_before || *t > *scan.latest_at_or_before))
-                        scan.latest_at_or_before = t;
+                    this_file.times.insert(*t);
                 }
                 return false;
             })) {
             }
+            this_file.n_fields = file.messages_read();
         }
     } catch (const DataError&) {
         scan.usable = false;
     }
+    if (!scan.usable) scan.files.clear();
+    return scan;
+}
+
+}  // namespace
+
+// The scans of one command, by their list of files (a window decodes its files again from an earlier run,
+// or over a wider area).
+struct ReferenceScans {
+    std::mutex mutex;
+    std::vector<std::shared_ptr<const ReferenceScan>> scans;
+};
+
+std::shared_ptr<ReferenceScans> make_reference_scans() { return std::make_shared<ReferenceScans>(); }
+
+namespace {
+
+// The scan of `files`: the one of `decoding.scans` with the same files, else a new one (kept there).
+std::shared_ptr<const ReferenceScan> scan_reference_times(const std::vector<fs::path>& files,
+                                                          const ForecastDecoding& decoding) {
+    if (!decoding.scans) return std::make_shared<const ReferenceScan>(scan_files(files));
+    ReferenceScans& memo = *decoding.scans;
+    {
+        const std::lock_guard<std::mutex> lock(memo.mutex);
+        for (const auto& s : memo.scans)
+            if (s->paths == files) return s;
+    }
+    auto scan = std::make_shared<const ReferenceScan>(scan_files(files));
+    const std::lock_guard<std::mutex> lock(memo.mutex);
+    memo.scans.push_back(scan);
     return scan;
 }
 
@@ -186,20 +236,30 @@ ForecastProfiles load_forecast_profiles(const std::vector<fs::path>& paths, doub
     // decode_forecast_lattices: with --base that run's reference time; else those from the latest
     // reference time at or before the launch to the launch. When that time is no forecast's (an
     // analysis beside the forecasts) or the asked run is not found, every message is decoded.
-    const ReferenceScan scan = scan_reference_times(files, launch_time);
+    const std::shared_ptr<const ReferenceScan> scan_ptr = scan_reference_times(files, decoding);
+    const ReferenceScan& scan = *scan_ptr;
     std::optional<ingest::ReferenceWindow> window;
     if (base_time)
         window = ingest::ReferenceWindow{*base_time, *base_time};
-    else if (scan.usable && scan.latest_at_or_before)
-        window = ingest::ReferenceWindow{*scan.latest_at_or_before, launch_time};
+    else if (const auto latest = scan.latest_at_or_before(launch_time); scan.usable && latest)
+        window = ingest::ReferenceWindow{*latest, launch_time};
     ValuesByKey by_key;
     ForecastProfiles out;
     const auto decode = [&](const std::optional<ingest::ReferenceWindow>& w) {
         by_key.clear();
-        out.n_files = out.n_messages = 0;
-        for (const auto& f : files) {
+        out.n_files = out.n_files_read = out.n_messages = 0;
+        for (std::size_t i = 0; i < files.size(); ++i) {
+            const fs::path& f = files[i];
+            // A file all of whose messages the window passes over is not read again: its fields count as read.
+            if (w && scan.skip_file(i, [&](UtcSeconds t) { return t >= w->first_s && t <= w->last_s; })) {
+                ++out.n_files;
+                out.n_messages += scan.files[i].n_fields;
+                if (decoding.on_file) decoding.on_file(out.n_files, static_cast<long>(files.size()));
+                continue;
+            }
             const ingest::FileDecodeResult r = isolated ? isolated->decode_file(f, w) : decoder.decode_file(f, {}, w);
             ++out.n_files;
+            ++out.n_files_read;
             out.n_messages += r.n_messages;
             if (decoding.on_file) decoding.on_file(out.n_files, static_cast<long>(files.size()));
             for (const auto& v : r.values)
@@ -684,7 +744,18 @@ ForecastLatticeSet decode_forecast_lattices(const std::vector<fs::path>& paths, 
     std::unordered_map<std::string, GridStencils> grids;        // by GribMessage::grid_key, across files
     ingest::ConceptCache concepts;
     KnownKinds kinds;  // across files, as the grids
-    long n_messages = 0, n_decoded = 0;
+    long n_messages = 0, n_decoded = 0, n_files_read = 0;
+    // Only the messages of the runs the window can use get an ecCodes handle (most of the cost of a small
+    // message): a first pass reads the reference time of every message from its bytes, and the latest one at
+    // or before the first launch bounds the runs from below. Where that time turns out to be no forecast's
+    // (an analysis beside the forecasts), or no run or not the asked one is found (the error lists the runs),
+    // every message is decoded, as without the pass. A file none of whose messages the window may want is not
+    // read again (an archive of one file per run: most of its files).
+    const std::shared_ptr<const ReferenceScan> scan_ptr = scan_reference_times(files, decoding);
+    const ReferenceScan& scan = *scan_ptr;
+    const bool pass_over_first = base_time || scan.usable;
+    const std::optional<UtcSeconds> pass_below_first =
+        base_time || !scan.usable ? std::nullopt : scan.latest_at_or_before(first_launch);
     const auto decode_files = [&](bool pass_over, std::optional<UtcSeconds> pass_below) {
         file_names.clear();
         outside.assign(n_sites, false);
@@ -692,12 +763,23 @@ ForecastLatticeSet decode_forecast_lattices(const std::vector<fs::path>& paths, 
         passed_over.clear();
         decoded.clear();
         floor_run.reset();
-        n_messages = n_decoded = 0;
-        for (const auto& f : files) {
+        n_messages = n_decoded = n_files_read = 0;
+        for (std::size_t i = 0; i < files.size(); ++i) {
+            const fs::path& f = files[i];
             const RunFilter filter{base_time, first_launch, last_launch,    floor_run,
                                    pass_over, pass_below,   decoding.member};
-            FileLattice r = decoding.workers ? decode_lattice_in_worker(*decoding.workers, f, shape, filter)
-                                             : decode_lattice_file(f, shape, filter, grids, concepts, kinds, {});
+            FileLattice r;
+            if (pass_over && scan.skip_file(i, [&](UtcSeconds t) { return filter.may_want(t); })) {
+                // What decode_lattice_file gives such a file: every field passed over, by its reference time.
+                r.n_messages = scan.files[i].n_fields;
+                r.passed_over.assign(scan.files[i].times.begin(), scan.files[i].times.end());
+                r.outside.assign(n_sites, 0);
+                r.floor_run = filter.floor_run;
+            } else {
+                r = decoding.workers ? decode_lattice_in_worker(*decoding.workers, f, shape, filter)
+                                     : decode_lattice_file(f, shape, filter, grids, concepts, kinds, {});
+                ++n_files_read;
+            }
             file_names.push_back(f.string());
             if (decoding.on_file)
                 decoding.on_file(static_cast<long>(file_names.size()), static_cast<long>(files.size()));
@@ -717,41 +799,10 @@ ForecastLatticeSet decode_forecast_lattices(const std::vector<fs::path>& paths, 
             }
         }
     };
-    // Only the messages of the runs the window can use get an ecCodes handle (most of the cost of a small
-    // message): a first pass reads the reference time of every message from its bytes, and the latest one at
-    // or before the first launch bounds the runs from below. Where that time turns out to be no forecast's
-    // (an analysis beside the forecasts), or no run or not the asked one is found (the error lists the runs),
-    // every message is decoded, as without the pass.
-    std::optional<UtcSeconds> pass_below;
-    bool pass_over = true;
-    if (!base_time) {
-        try {
-            for (const auto& f : files) {
-                // Only regular files: a pipe or a device is read once, by the decode (in its worker, which a
-                // timeout supervises).
-                std::error_code ec;
-                if (!fs::is_regular_file(f, ec)) {
-                    pass_over = false;
-                    break;
-                }
-                ingest::GribFile file(f, true);
-                while (file.next([&](const ingest::GribFieldBytes& field) {
-                    const std::optional<UtcSeconds> t = ingest::reference_time_s(field.bytes);
-                    if (!t)
-                        pass_over = false;
-                    else if (*t <= first_launch && (!pass_below || *t > *pass_below))
-                        pass_below = t;
-                    return false;
-                })) {
-                }
-            }
-        } catch (const DataError&) {
-            pass_over = false;  // the decode names what is wrong with the file
-        }
-    }
-    decode_files(pass_over, pass_below);
-    if (pass_over && (seen.empty() ||
-                      (base_time ? !seen.count(*base_time) : (pass_below && (!floor_run || *floor_run < *pass_below)))))
+    decode_files(pass_over_first, pass_below_first);
+    if (pass_over_first &&
+        (seen.empty() ||
+         (base_time ? !seen.count(*base_time) : (pass_below_first && (!floor_run || *floor_run < *pass_below_first)))))
         decode_files(false, std::nullopt);
     if (outside[centre])
         throw DataError(
@@ -775,6 +826,7 @@ ForecastLatticeSet decode_forecast_lattices(const std::vector<fs::path>& paths, 
         others.erase(run);
         l.other_runs.assign(others.begin(), others.end());
         l.n_files = static_cast<long>(files.size());
+        l.n_files_read = n_files_read;
         l.n_messages = n_messages;
         l.n_messages_decoded = n_decoded;
         l.sites.resize(n_sites);

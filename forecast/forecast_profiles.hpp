@@ -30,8 +30,17 @@ std::vector<std::filesystem::path> forecast_files(const std::vector<std::filesys
 /// or a hang of ecCodes on a corrupt file is one sentence ("ecCodes crashed on message N of FILE (signal 11, SIGSEGV)",
 /// "decoding FILE stopped after T s") and not the end of the process. The results are the same bit for bit. The worker
 /// runs lattice_decode_handler for the lattice.
+/// The reference times of the messages of forecast files, read once from their headers (the first pass of
+/// every decode below) and kept for the next decode of the same files: a window decodes them again from an
+/// earlier run, or over a wider area. Thread-safe. The files are taken not to change in between.
+struct ReferenceScans;
+std::shared_ptr<ReferenceScans> make_reference_scans();
+
 struct ForecastDecoding {
     std::shared_ptr<const ingest::WorkerPool> workers;  ///< null: in this process
+    /// Where the decodes of one command keep their first pass over the files' headers (make_reference_scans);
+    /// null: each decode reads the headers itself.
+    std::shared_ptr<ReferenceScans> scans;
     /// Called after each file is decoded with (files decoded, files in all); progress only.
     std::function<void(long, long)> on_file;
     /// The forecast flown: the ensemble member of this GRIB `number` (0: the deterministic or the
@@ -51,6 +60,9 @@ struct ForecastProfiles {
     std::vector<SiteProfile> profiles;   ///< one per step, sorted by valid time
     std::vector<UtcSeconds> other_runs;  ///< base times present but not used
     long n_files = 0;
+    /// Of them, those decoded: the others hold only runs the launch cannot use, by the reference times
+    /// of their messages' headers, and are not read past those.
+    long n_files_read = 0;
     long n_messages = 0;
 };
 
@@ -83,6 +95,9 @@ struct ForecastLattice {
     std::vector<std::vector<SiteProfile>> sites;
     std::vector<UtcSeconds> other_runs;
     long n_files = 0;
+    /// Of them, those decoded: the others hold only runs the window cannot use, by the reference times
+    /// of their messages' headers, and are not read past those.
+    long n_files_read = 0;
     long n_messages = 0;          ///< in the files
     long n_messages_decoded = 0;  ///< classified and read: those of the runs the decode could use
     long n_sites_missing = 0;

@@ -13,6 +13,7 @@
 #include <cstring>
 #include <fstream>
 #include <span>
+#include <vector>
 
 #include <fcntl.h>
 #include <sys/stat.h>
@@ -23,15 +24,41 @@ namespace bdisp::ingest {
 // The reader under a GribFile's FILE* (fopencookie): reads with pread at its own position and
 // hashes the bytes it reads that extend the run of bytes read from the start of the file, so that
 // a file read whole, by whatever steps and re-reads, has its content hash without a second read.
+// This reader holds the last block it read (block_bytes): read_raw_message seeks between a message's
+// header and its tail, and glibc's FILE* over a cookie discards its buffer on every seek and reads it
+// again, which read the demo archive's 600-byte messages 8 KiB at a time, 13 times over, one pread each
+// (docs/ingest.md, "Reading a file"). Unbuffered, its fread takes the bytes one call at a time.
 struct GribFile::HashingReader {
+    static constexpr std::size_t block_bytes = std::size_t{64} << 10;
+    static constexpr std::size_t stdio_buffer_bytes = 2048;
     int fd = -1;
     off64_t pos = 0;
     std::uint64_t hashed_to = 0;  // bytes [0, hashed_to) were read and hashed, in order
     Xxh64 hash;
+    std::vector<char> block;  // the file's bytes [block_at, block_at + block.size())
+    off64_t block_at = 0;
+
+    // Up to n bytes at pos: from the block, or straight into buf for a read as long as a block, or
+    // from a new block read at pos.
+    ssize_t fetch(char* buf, size_t n) {
+        const off64_t block_end = block_at + static_cast<off64_t>(block.size());
+        if (pos < block_at || pos >= block_end) {
+            if (n >= block_bytes) return ::pread(fd, buf, n, pos);
+            block.resize(block_bytes);
+            const ssize_t got = ::pread(fd, block.data(), block_bytes, pos);
+            block.resize(got > 0 ? static_cast<std::size_t>(got) : 0);
+            block_at = pos;
+            if (got <= 0) return got;
+        }
+        const auto offset = static_cast<std::size_t>(pos - block_at);
+        const std::size_t k = std::min(n, block.size() - offset);
+        std::memcpy(buf, block.data() + offset, k);
+        return static_cast<ssize_t>(k);
+    }
 
     static ssize_t read(void* cookie, char* buf, size_t n) {
         auto* r = static_cast<HashingReader*>(cookie);
-        const ssize_t got = ::pread(r->fd, buf, n, r->pos);
+        const ssize_t got = r->fetch(buf, n);
         if (got <= 0) return got;
         const auto from = static_cast<std::uint64_t>(r->pos), to = from + static_cast<std::uint64_t>(got);
         if (from <= r->hashed_to && r->hashed_to < to) {
@@ -87,6 +114,8 @@ GribFile::GribFile(const std::filesystem::path& path, bool headers_only)
         ::close(fd);
         throw DataError("cannot open GRIB file " + m_path + ": " + std::strerror(err));
     }
+    // A small buffer: every seek discards it (see HashingReader) and refills it from the reader's block.
+    std::setvbuf(m_file.get(), nullptr, _IOFBF, HashingReader::stdio_buffer_bytes);
     m_reader = reader.release();  // m_file's close deletes it
 }
 

@@ -40,6 +40,7 @@ void add_member_option(CLI::App& app, long& member) {
 forecast::ForecastDecoding forecast_decoding(double timeout_s, bool no_isolation, long member) {
     forecast::ForecastDecoding d;
     d.member = member;
+    d.scans = forecast::make_reference_scans();  // the command's decodes read the files' headers once
     if (!no_isolation) {
         ingest::IsolationOptions isolation;
         isolation.timeout_s = timeout_s;
@@ -184,6 +185,12 @@ std::unique_ptr<model::AtmosphereField> AtmosphereSource::build_forecast(
     auto others = [](const std::vector<UtcSeconds>& o) {
         return o.empty() ? std::string{} : fmt::format("; {} other run(s) ignored", o.size());
     };
+    // The files the scan of their headers found to hold only other runs are not read past those.
+    auto files_read = [](long n_read, long n_files) {
+        return n_read == n_files
+                   ? std::string{}
+                   : fmt::format(", {} of them read past their headers: the others hold only other runs", n_read);
+    };
     const std::string member = member_text();
     ProgressLine line(command, progress);
     if (line.enabled())
@@ -194,9 +201,9 @@ std::unique_ptr<model::AtmosphereField> AtmosphereSource::build_forecast(
                                              balloon.launch_altitude_m, base, 3.0 * 3600.0, decoding);
         line.finish();
         fmt::print(stderr,
-                   "bdisp {}: forecast run {}{} at the launch site ({} step(s), {} message(s) in {} file(s)){}\n",
+                   "bdisp {}: forecast run {}{} at the launch site ({} step(s), {} message(s) in {} file(s){}){}\n",
                    command, format_iso8601(fc.base_time), member, fc.profiles.size(), fc.n_messages, fc.n_files,
-                   others(fc.other_runs));
+                   files_read(fc.n_files_read, fc.n_files), others(fc.other_runs));
         m_description = "forecast run " + format_iso8601(fc.base_time) + member + ", site profile";
         m_base_used = fc.base_time;
         m_top_fill.apply(fc.profiles, command, m_description);
@@ -240,10 +247,11 @@ std::unique_ptr<model::AtmosphereField> AtmosphereSource::build_forecast(
     }
     fmt::print(stderr,
                "bdisp {}: forecast run {}{} on {} x {} points {:.2f}..{:.2f}N {:.2f}..{:.2f}E ({} without a "
-               "complete profile; {} of the {} message(s) in {} file(s) decoded){}\n",
+               "complete profile; {} of the {} message(s) in {} file(s) decoded{}){}\n",
                command, format_iso8601(fc.base_time), member, fc.lats_deg.size(), fc.lons_deg.size(),
                fc.lats_deg.front(), fc.lats_deg.back(), fc.lons_deg.front(), fc.lons_deg.back(), fc.n_sites_missing,
-               fc.n_messages_decoded, fc.n_messages, fc.n_files, others(fc.other_runs));
+               fc.n_messages_decoded, fc.n_messages, fc.n_files, files_read(fc.n_files_read, fc.n_files),
+               others(fc.other_runs));
     m_description = "forecast run " + format_iso8601(fc.base_time) + member + ", interpolated horizontally";
     m_base_used = fc.base_time;
     m_top_fill.apply(fc, command, m_description);

@@ -24,7 +24,8 @@ namespace bdisp::tools {
 /// supervised worker process (docs/robustness.md). `what_fails`: "the file" (ingest goes on with
 /// the next one), "the command".
 void add_isolation_options(CLI::App& app, double& timeout_s, bool& no_isolation, const std::string& what_fails);
-/// How those options say to decode: null workers with --no-isolation, else a pool.
+/// How those options say to decode: null workers with --no-isolation, else a pool; one first pass over the
+/// files' headers for every decode of the command (forecast::ForecastDecoding::scans).
 forecast::ForecastDecoding forecast_decoding(double timeout_s, bool no_isolation, long member = 0);
 
 /// --member: the ensemble member flown (forecast::ForecastDecoding::member).
