@@ -297,3 +297,50 @@ TEST(ByteFloor, AFileReadWholeHasItsContentHashAndOneReadAtTheByteFloorHasNone) 
     EXPECT_EQ(w.n_used, 3);
     EXPECT_EQ(SiteDecoder(39.9, 9.7, nearest).decode_file(path).content_hash, truth);
 }
+
+// GribFile reads through a block of the file (64 KiB) that its seeks between a message's header and its
+// tail stay inside: 600 small messages (about 600 bytes each, as an archive's regional fields) with junk
+// between, 5 blocks and more, many of them across a block's edge. Read whole, each message's bytes are
+// the file's at its offset and the content hash is the file's; read headers only, the same messages at
+// the same offsets, their header bytes the file's (and a content hash, where one is given, the file's).
+TEST(ByteFloor, SmallMessagesAcrossTheReadersBlocksAreTheFilesBytes) {
+    test::TempDir dir;
+    const fs::path path = dir / "regional.grib2";
+    GridDefinition grid;
+    grid.north_deg = 45.0;
+    grid.west_deg = 0.0;
+    grid.south_deg = 36.0;
+    grid.east_deg = 19.0;
+    grid.step_deg = 1.0;
+    GribWriter writer(2, grid, 16);
+    std::vector<double> values(writer.latitudes_deg().size());
+    std::string bytes;
+    std::vector<std::size_t> offsets;
+    for (int i = 0; i < 600; ++i) {
+        for (std::size_t k = 0; k < values.size(); ++k) values[k] = 250.0 + 0.1 * i + 0.01 * static_cast<double>(k);
+        offsets.push_back(bytes.size());
+        writer.encode({"fc", 1'700'000'000 + 43200L * (i % 7), 6, 130, 100 + i}, values, bytes);
+        bytes += std::string(static_cast<std::size_t>(i % 13), 'x');  // junk of 0..12 bytes between
+    }
+    ASSERT_GT(bytes.size(), 5u * 65536u);
+    std::ofstream(path, std::ios::binary) << bytes;
+    const std::string truth = fmt::format("{:016x}", xxh64(std::as_bytes(std::span<const char>(bytes))));
+    for (const bool headers_only : {false, true}) {
+        GribFile f(path, headers_only);
+        std::size_t n = 0;
+        while (auto m = f.next()) {
+            ASSERT_LT(n, offsets.size());
+            EXPECT_EQ(m->offset, offsets[n]) << "message " << n + 1;
+            EXPECT_EQ(m->headers_only, headers_only);
+            ASSERT_LE(m->offset + m->bytes.size(), bytes.size());
+            EXPECT_EQ(std::memcmp(m->bytes.data(), bytes.data() + m->offset, m->bytes.size()), 0)
+                << "message " << n + 1 << (headers_only ? ", headers only" : "");
+            ++n;
+        }
+        EXPECT_EQ(n, offsets.size());
+        // Headers only, the packed values of 600-byte messages lie inside the blocks read for their headers:
+        // where every byte was read the hash is given, and it is the file's.
+        if (headers_only && f.content_hash().empty()) continue;
+        EXPECT_EQ(f.content_hash(), truth) << (headers_only ? "headers only" : "whole");
+    }
+}
