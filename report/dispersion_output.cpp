@@ -10,6 +10,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <utility>
 
 namespace bdisp::report {
 
@@ -153,13 +154,33 @@ nlohmann::ordered_json summary_json(const model::DispersionResult& r, const nloh
     return j;
 }
 
-std::vector<GeoPoint> ellipse_ring(const model::EllipseAtAltitude& e, const model::Ellipse& shape, int n_points) {
+std::vector<GeoPoint> ellipse_ring(const model::Ellipse& shape, double lat0_deg, double lon0_deg, double altitude_m,
+                                   double east_m, double north_m, int n_points) {
+    const double m_lat = metres_per_degree_lat(lat0_deg, altitude_m),
+                 m_lon = metres_per_degree_lon(lat0_deg, altitude_m);
     std::vector<GeoPoint> ring;
     for (const auto& [east, north] : model::ellipse_outline(shape, n_points))
-        ring.push_back({e.row.lat_deg + north / metres_per_degree_lat(e.row.lat_deg, e.row.altitude_m),
-                        e.row.lon_deg + east / metres_per_degree_lon(e.row.lat_deg, e.row.altitude_m),
-                        e.row.altitude_m});
+        ring.push_back({lat0_deg + (north_m + north) / m_lat, lon0_deg + (east_m + east) / m_lon, altitude_m});
     return ring;
+}
+
+std::vector<GeoPoint> ellipse_ring(const model::EllipseAtAltitude& e, const model::Ellipse& shape, int n_points) {
+    return ellipse_ring(shape, e.row.lat_deg, e.row.lon_deg, e.row.altitude_m, 0.0, 0.0, n_points);
+}
+
+GeoFeature mixture_ellipse_feature(const model::MixtureEllipse& m, double lat0_deg, double lon0_deg, double altitude_m,
+                                   std::string name) {
+    GeoFeature f{GeoFeature::Kind::polygon,
+                 std::move(name),
+                 ellipse_ring(m.ellipse, lat0_deg, lon0_deg, altitude_m, m.mean_east_m, m.mean_north_m),
+                 mixture_json(m),
+                 {}};
+    f.properties["altitude_m"] = altitude_m;
+    f.properties["ellipse_kind"] = "gas-mass mixture";
+    f.properties["semi_major_m"] = m.ellipse.semi_major_m;
+    f.properties["semi_minor_m"] = m.ellipse.semi_minor_m;
+    f.properties["azimuth_deg"] = m.ellipse.azimuth_deg;
+    return f;
 }
 
 std::vector<GeoFeature> dispersion_features(const model::TrajectoryTable& t, const model::DispersionResult& r,
@@ -197,25 +218,10 @@ std::vector<GeoFeature> dispersion_features(const model::TrajectoryTable& t, con
         centre.properties = {{"altitude_m", e.row.altitude_m}, {"time_s", e.row.time_s}};
         if (launch_utc_s) centre.properties["time_utc"] = format_iso8601_ms(*launch_utc_s + e.row.time_s);
         f.push_back(centre);
-        if (e.mixture) {
-            // The gas-mass mixture's ellipse, centred at the mixture mean (docs/dispersion.md).
-            const model::MixtureEllipse& m = *e.mixture;
-            const double m_lat = metres_per_degree_lat(e.row.lat_deg, e.row.altitude_m),
-                         m_lon = metres_per_degree_lon(e.row.lat_deg, e.row.altitude_m);
-            GeoFeature mix{
-                GeoFeature::Kind::polygon,
-                fmt::format("gas-mass mixture ellipse at {:.0f} m (P = {:.4g})", e.row.altitude_m, m.probability),
-                {},
-                {},
-                {}};
-            for (const auto& [east, north] : model::ellipse_outline(m.ellipse, 72))
-                mix.points.push_back({e.row.lat_deg + (m.mean_north_m + north) / m_lat,
-                                      e.row.lon_deg + (m.mean_east_m + east) / m_lon, e.row.altitude_m});
-            mix.properties = mixture_json(m);
-            mix.properties["altitude_m"] = e.row.altitude_m;
-            mix.properties["ellipse_kind"] = "gas-mass mixture";
-            f.push_back(mix);
-        }
+        if (e.mixture)  // the gas-mass mixture's ellipse, centred at the mixture mean (docs/dispersion.md)
+            f.push_back(mixture_ellipse_feature(*e.mixture, e.row.lat_deg, e.row.lon_deg, e.row.altitude_m,
+                                                fmt::format("gas-mass mixture ellipse at {:.0f} m (P = {:.4g})",
+                                                            e.row.altitude_m, e.mixture->probability)));
     }
     return f;
 }

@@ -27,8 +27,21 @@ nlohmann::ordered_json summary_json(const model::DispersionResult& r, const nloh
 /// numerical error, and what the LinCov ellipse holds of the mixture.
 nlohmann::ordered_json mixture_json(const model::MixtureEllipse& m);
 
-/// The ellipse as a lat/lon ring at its altitude (n points), from east/north offsets in metres.
+/// `shape` as a lat/lon ring of n points at `altitude_m`, centred `east_m`, `north_m` (m) from (lat0, lon0): the
+/// offsets in the plane tangent at (lat0, lon0), metres per degree there at the altitude (core/geodesy.hpp), the
+/// plane of LinCov's east/north offsets and of a gas-mass mixture's mean offset (MixtureEllipse::centre_lat_deg).
+std::vector<GeoPoint> ellipse_ring(const model::Ellipse& shape, double lat0_deg, double lon0_deg, double altitude_m,
+                                   double east_m = 0.0, double north_m = 0.0, int n_points = 72);
+
+/// The ellipse as a lat/lon ring at its altitude (n points), centred at the row's nominal position.
 std::vector<GeoPoint> ellipse_ring(const model::EllipseAtAltitude& e, const model::Ellipse& shape, int n_points = 72);
+
+/// The gas-mass mixture's ellipse as a polygon named `name`, centred at the mixture mean (`m`'s offsets from the
+/// nominal position lat0, lon0 at `altitude_m`): the ellipse whose P the mixture holds, for dispersion.geojson/kml
+/// and window.geojson/kml. Properties: mixture_json(m), altitude_m, ellipse_kind "gas-mass mixture", and the
+/// ellipse's semi_major_m, semi_minor_m, azimuth_deg.
+GeoFeature mixture_ellipse_feature(const model::MixtureEllipse& m, double lat0_deg, double lon0_deg, double altitude_m,
+                                   std::string name);
 
 /// The track and the ellipses at the asked altitudes as features (GeoJSON/KML). With
 /// `launch_utc_s` (the UTC instant of time_s = 0, seconds since 1970) the track carries the time

@@ -143,9 +143,12 @@ void draw(const std::vector<Figure>& figures, const Layout& layout, const fs::pa
             script +=
                 fmt::format("set multiplot layout {},{} title {}\n", layout.rows, layout.columns, quote(layout.title));
         for (const Figure& f : figures)
-            // What one panel sets does not carry into the next (gnuplot's default tick format is "% h").
+            // What one panel sets does not carry into the next (gnuplot's default tick format is "% h"), its
+            // ranges included: window's one-launch chart sets an xrange of hours, and its map in km then showed
+            // nothing of that range ("all points y value undefined").
             script += figure_script(f, data, data_path, block) +
-                      "unset label\nunset arrow\nunset logscale\nset format x '% h'\nset format y '% h'\n";
+                      "unset label\nunset arrow\nunset logscale\nset autoscale\nset format x '% h'\nset format y "
+                      "'% h'\n";
         if (figures.size() > 1 || !layout.title.empty()) script += "unset multiplot\n";
         script += "set output\n";
     }

@@ -542,9 +542,15 @@ private:
         return res;
     }
 
+    /// True when the row's default P(target) and ellipse are the gas-mass mixture's (nodes flown, components
+    /// made); else LinCov's single Gaussian at the nominal point.
+    static bool has_mixture(const WindowRow& w) {
+        return w.mixture && w.mixture->n_nodes > 0 && !w.mixture->components.empty();
+    }
+
     static std::string p_target_method(const WindowRow& w) {
         if (!w.p_target) return "";
-        return w.mixture && w.mixture->n_nodes > 0 && !w.mixture->components.empty() ? "mixture" : "gaussian";
+        return has_mixture(w) ? "mixture" : "gaussian";
     }
 
     std::string csv(const std::vector<LaunchResult>& results) const {
@@ -697,15 +703,31 @@ private:
                 pt.properties["event"] = w.event;
                 if (w.p_target) pt.properties["p_target"] = w.p_target->probability;
                 f.push_back(pt);
+                // LinCov's single Gaussian at the nominal point; then, where the row has one, the gas-mass mixture's
+                // ellipse about its mean: the one whose P(target) the row reports (docs/planning.md).
                 report::GeoFeature e;
                 e.kind = report::GeoFeature::Kind::polygon;
-                e.name = fmt::format("ellipse {} {} (P = {:.4g})", w.event, when, m_probability);
-                const double kx = metres_per_degree_lon(w.lat_deg, w.altitude_m);
-                const double ky = metres_per_degree_lat(w.lat_deg, w.altitude_m);
-                for (const auto& [east, north] : model::ellipse_outline(w.ellipse, 72))
-                    e.points.push_back({w.lat_deg + north / ky, w.lon_deg + east / kx, w.altitude_m});
-                e.properties = pt.properties;
+                e.name =
+                    fmt::format("single Gaussian (LinCov) ellipse {} {} (P = {:.4g})", w.event, when, m_probability);
+                e.points = report::ellipse_ring(w.ellipse, w.lat_deg, w.lon_deg, w.altitude_m);
+                // p_target only where this is the row's default (no mixture); p_target_gaussian always.
+                e.properties = {{"launch_utc", when}, {"event", w.event}};
+                if (w.p_target && !has_mixture(w)) e.properties["p_target"] = w.p_target->probability;
+                if (w.p_target_gaussian) e.properties["p_target_gaussian"] = w.p_target_gaussian->probability;
+                e.properties["ellipse_kind"] = "single Gaussian (LinCov)";
+                e.properties["probability"] = m_probability;
+                e.properties["semi_major_m"] = w.ellipse.semi_major_m;
+                e.properties["semi_minor_m"] = w.ellipse.semi_minor_m;
+                e.properties["azimuth_deg"] = w.ellipse.azimuth_deg;
                 f.push_back(std::move(e));
+                if (!has_mixture(w)) continue;
+                report::GeoFeature mix = report::mixture_ellipse_feature(
+                    *w.mixture, w.lat_deg, w.lon_deg, w.altitude_m,
+                    fmt::format("gas-mass mixture ellipse {} {} (P = {:.4g})", w.event, when, w.mixture->probability));
+                mix.properties["launch_utc"] = when;
+                mix.properties["event"] = w.event;
+                if (w.p_target) mix.properties["p_target"] = w.p_target->probability;
+                f.push_back(std::move(mix));
             }
         }
         return f;
@@ -778,14 +800,25 @@ private:
                     }
                     map.series.push_back(std::move(s));
                 }
-        bool first = true;
+        // Each shown launch's default ellipse, the one whose P(target) the window reports: the gas-mass mixture's
+        // about its mean, or LinCov's single Gaussian at the nominal point where the row has no mixture. The legend
+        // names each kind once.
+        bool named_mixture = false, named_gaussian = false;
         for (const auto& r : results) {
             if (!shown(r)) continue;
             const WindowRow& w = r.rows.back();
-            report::Series s{first ? "ellipses" : "", {}, {}, "lines", "lc rgb '#1f77b4'"};
-            first = false;
-            const auto [cx, cy] = en(w.lat_deg, w.lon_deg);
-            auto outline = model::ellipse_outline(w.ellipse, 72);
+            const bool mixture = has_mixture(w);
+            bool& named = mixture ? named_mixture : named_gaussian;
+            report::Series s{
+                named ? "" : (mixture ? "ellipses (gas-mass mixture)" : "ellipses (single Gaussian, LinCov)"),
+                {},
+                {},
+                "lines",
+                mixture ? "lc rgb '#1f77b4'" : "dt 2 lc rgb '#d62728'"};
+            named = true;
+            const auto [cx, cy] =
+                mixture ? en(w.mixture->centre_lat_deg, w.mixture->centre_lon_deg) : en(w.lat_deg, w.lon_deg);
+            auto outline = model::ellipse_outline(mixture ? w.mixture->ellipse : w.ellipse, 72);
             outline.push_back(outline.front());
             for (const auto& [east, north] : outline) {
                 s.x.push_back(cx + east / 1000.0);

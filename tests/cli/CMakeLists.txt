@@ -43,7 +43,7 @@ set_tests_properties(verify182.coverage PROPERTIES FIXTURES_REQUIRED verify182 L
 find_package(PNG REQUIRED)
 bdisp_add_test(test_cli_report SOURCES test_cli_report.cpp test_cli_launch_site.cpp test_cli_sources.cpp test_cli_progress.cpp test_cli_area.cpp test_cli_fill_top.cpp LIBS nlohmann_json::nlohmann_json PNG::PNG)
 add_dependencies(test_cli_report bdisp)
-bdisp_add_test(test_cli_window SOURCES test_cli_window.cpp LIBS bdisp::core nlohmann_json::nlohmann_json)
+bdisp_add_test(test_cli_window SOURCES test_cli_window.cpp test_cli_window_maps.cpp LIBS bdisp::core nlohmann_json::nlohmann_json)
 add_dependencies(test_cli_window bdisp)
 # Window's P(target) against montecarlo --target, 3 launches of 1000 runs (docs/planning.md), labelled slow.
 bdisp_add_test(test_cli_window_slow SOURCES test_cli_window.cpp LIBS bdisp::core nlohmann_json::nlohmann_json
