@@ -17,6 +17,7 @@
 
 #include <algorithm>
 #include <array>
+#include <atomic>
 #include <cmath>
 #include <cstdint>
 #include <functional>
@@ -24,6 +25,7 @@
 #include <map>
 #include <mutex>
 #include <set>
+#include <thread>
 #include <unordered_map>
 
 namespace bdisp::forecast {
@@ -719,13 +721,73 @@ ingest::WorkerHandler lattice_decode_handler() {
 }
 
 struct ForecastLatticeSet::Run {
-    ForecastLattice lattice;
+    ForecastLattice lattice;  // its sites assembled on first use (assemble())
     std::size_t centre = 0;
     std::string missing_at_centre;  // what the launch site's incomplete steps lack
     bool taken = false;
     std::once_flag field_once;
     std::shared_ptr<const AreaAtmosphereField> field;
+    // What the assembly reads, released once it is done.
+    std::vector<LatticeMessage> messages;
+    std::shared_ptr<const std::vector<std::string>> file_names;
+    std::shared_ptr<const std::vector<bool>> outside;
+    double launch_altitude_m = 0.0;
+    std::once_flag assembled;
+    void assemble();
 };
+
+// The run's profile at every lattice point, from its messages' values there.
+void ForecastLatticeSet::Run::assemble() {
+    ForecastLattice& l = lattice;
+    const UtcSeconds run = l.base_time;
+    const std::size_t n_sites = l.lats_deg.size() * l.lons_deg.size();
+    l.sites.resize(n_sites);
+    // The run's values as the assembler takes them, built once (each with its file and slot) and
+    // reused at every lattice point with only the values changed; a point where a message has no
+    // value (a bitmap, the edge of a grid) gets a copy without it.
+    ValuesByKey all;
+    std::vector<FieldValue*> slot_of(messages.size());
+    for (const auto& m : messages) {
+        FieldValue fv;
+        fv.key = m.slot.key;
+        fv.level_type = m.slot.level_type;
+        fv.level = m.slot.level;
+        fv.variable = m.slot.variable;
+        fv.message_index = m.message_index;
+        fv.file = (*file_names)[m.file_id];
+        fv.pv = m.pv;
+        all[fv.key].push_back(std::move(fv));
+    }
+    {
+        std::map<ProfileKey, std::size_t> next_of_key;
+        for (std::size_t i = 0; i < messages.size(); ++i) {
+            const ProfileKey& key = messages[i].slot.key;
+            slot_of[i] = &all[key][next_of_key[key]++];
+        }
+    }
+    for (std::size_t s = 0; s < n_sites; ++s) {
+        if (!(*outside)[s]) {
+            bool complete = true;
+            for (std::size_t i = 0; i < messages.size(); ++i) {
+                slot_of[i]->value = messages[i].site_values[s];
+                complete = complete && !std::isnan(slot_of[i]->value);
+            }
+            ValuesByKey some;
+            if (!complete)
+                for (const auto& [key, values] : all)
+                    for (const auto& v : values)
+                        if (!std::isnan(v.value)) some[key].push_back(v);
+            std::vector<std::string> site_missing;
+            l.sites[s] = assemble_run(complete ? all : some, run, launch_altitude_m, site_missing);
+            if (s == centre && !site_missing.empty()) missing_at_centre = site_missing.front();
+        }
+        if (l.sites[s].empty()) ++l.n_sites_missing;
+    }
+    messages.clear();
+    messages.shrink_to_fit();
+    file_names.reset();
+    outside.reset();
+}
 
 ForecastLatticeSet decode_forecast_lattices(const std::vector<fs::path>& paths, double lat_deg, double lon_deg,
                                             UtcSeconds first_launch, UtcSeconds last_launch, double launch_altitude_m,
@@ -813,6 +875,8 @@ ForecastLatticeSet decode_forecast_lattices(const std::vector<fs::path>& paths, 
     ForecastLatticeSet out;
     out.m_base = base_time;
     out.m_all_runs.assign(seen.begin(), seen.end());
+    const auto names = std::make_shared<const std::vector<std::string>>(std::move(file_names));
+    const auto outside_points = std::make_shared<const std::vector<bool>>(std::move(outside));
     out.m_n_files = files.size();
     for (auto& [run, messages] : decoded) {
         auto r = std::make_shared<ForecastLatticeSet::Run>();
@@ -829,48 +893,10 @@ ForecastLatticeSet decode_forecast_lattices(const std::vector<fs::path>& paths, 
         l.n_files_read = n_files_read;
         l.n_messages = n_messages;
         l.n_messages_decoded = n_decoded;
-        l.sites.resize(n_sites);
-        // The run's values as the assembler takes them, built once (each with its file and slot) and
-        // reused at every lattice point with only the values changed; a point where a message has no
-        // value (a bitmap, the edge of a grid) gets a copy without it.
-        ValuesByKey all;
-        std::vector<FieldValue*> slot_of(messages.size());
-        for (const auto& m : messages) {
-            FieldValue fv;
-            fv.key = m.slot.key;
-            fv.level_type = m.slot.level_type;
-            fv.level = m.slot.level;
-            fv.variable = m.slot.variable;
-            fv.message_index = m.message_index;
-            fv.file = file_names[m.file_id];
-            fv.pv = m.pv;
-            all[fv.key].push_back(std::move(fv));
-        }
-        {
-            std::map<ProfileKey, std::size_t> next_of_key;
-            for (std::size_t i = 0; i < messages.size(); ++i) {
-                const ProfileKey& key = messages[i].slot.key;
-                slot_of[i] = &all[key][next_of_key[key]++];
-            }
-        }
-        for (std::size_t s = 0; s < n_sites; ++s) {
-            if (!outside[s]) {
-                bool complete = true;
-                for (std::size_t i = 0; i < messages.size(); ++i) {
-                    slot_of[i]->value = messages[i].site_values[s];
-                    complete = complete && !std::isnan(slot_of[i]->value);
-                }
-                ValuesByKey some;
-                if (!complete)
-                    for (const auto& [key, values] : all)
-                        for (const auto& v : values)
-                            if (!std::isnan(v.value)) some[key].push_back(v);
-                std::vector<std::string> site_missing;
-                l.sites[s] = assemble_run(complete ? all : some, run, launch_altitude_m, site_missing);
-                if (s == centre && !site_missing.empty()) r->missing_at_centre = site_missing.front();
-            }
-            if (l.sites[s].empty()) ++l.n_sites_missing;
-        }
+        r->messages = std::move(messages);
+        r->file_names = names;
+        r->outside = outside_points;
+        r->launch_altitude_m = launch_altitude_m;
         out.m_runs.push_back(std::move(r));
     }
     return out;
@@ -897,12 +923,31 @@ ForecastLatticeSet::Run& ForecastLatticeSet::run(UtcSeconds base) const {
     for (const auto& r : m_runs)
         if (r->lattice.base_time == base) {
             if (r->taken) throw DataError("the lattice of forecast run " + format_iso8601(base) + " was moved out");
+            std::call_once(r->assembled, [&] { r->assemble(); });
             return *r;
         }
     throw DataError("the forecast run " + format_iso8601(base) + " was not decoded");
 }
 
 const ForecastLattice& ForecastLatticeSet::lattice(UtcSeconds base) const { return run(base).lattice; }
+
+void ForecastLatticeSet::assemble_all(int threads) const {
+    std::atomic<std::size_t> next{0};
+    const auto worker = [&] {
+        for (std::size_t i = next++; i < m_runs.size(); i = next++) {
+            Run& r = *m_runs[i];
+            if (r.taken) continue;
+            try {
+                std::call_once(r.assembled, [&] { r.assemble(); });
+            } catch (...) {
+                // said at the run's first use (lattice, field_for), where call_once tries it again
+            }
+        }
+    };
+    std::vector<std::jthread> pool;
+    for (int t = 1; t < std::min<int>(threads, static_cast<int>(m_runs.size())); ++t) pool.emplace_back(worker);
+    worker();
+}
 
 namespace {
 

@@ -152,8 +152,12 @@ public:
     /// The run a launch at `launch_time` uses: the --base run when one was asked, else the latest
     /// decoded run issued at or before the launch. Throws DataError (as load_forecast_lattice).
     UtcSeconds run_for(UtcSeconds launch_time) const;
-    /// The lattice of a decoded run (`run` from runs()); throws DataError for another run.
+    /// The lattice of a decoded run (`run` from runs()); throws DataError for another run. Its profiles are
+    /// assembled from the decoded values on first use (thread-safe), or by assemble_all.
     const ForecastLattice& lattice(UtcSeconds run) const;
+    /// Assembles the profiles of every decoded run now, on up to `threads` threads (a run by one of them:
+    /// the same lattices on any number). A run that cannot be assembled throws at its first use instead.
+    void assemble_all(int threads) const;
     /// The horizontally interpolated field of the run `launch_time` uses, checked to cover the
     /// launch within `time_margin_s`; built on first use and shared by every launch of that run
     /// (thread-safe). Throws DataError.

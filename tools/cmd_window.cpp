@@ -229,7 +229,7 @@ public:
         // node with 3.3% less gas flies 1.5 times as long at night): a window in which a flight leaves it is
         // decoded again over twice the area and flown again whole (docs/planning.md, "Runs and leads").
         while (true) {
-            decode_window(balloon);
+            decode_and_assemble(balloon);
             sweep(balloon, launches, target, stored, flown, why);
             const auto left = [](const std::string& s) { return s.find(leaves_area) != std::string::npos; };
             bool any = false;
@@ -266,13 +266,29 @@ public:
         if (results.empty()) throw DataError("no launch of the window could be evaluated");
 
         fs::create_directories(out);
-        write_text(out / "window.csv", csv(results));
+        // The KML (about 5 MB for 48 launches) is formatted on a second thread beside the other files.
         const nlohmann::ordered_json summary = json(results, failed);
-        write_text(out / "window.json", summary.dump(2) + "\n");
         const auto features = geo_features(results, target);
-        write_text(out / "window.geojson", report::to_geojson(features));
-        write_text(out / "window.kml", report::to_kml(features, "bdisp launch window"));
-        if (!m_no_plots) draw(results, target, out / "window.png");
+        std::string kml;
+        std::exception_ptr kml_failed;
+        const auto format_kml = [&] {
+            try {
+                kml = report::to_kml(features, "bdisp launch window");
+            } catch (...) {
+                kml_failed = std::current_exception();
+            }
+        };
+        {
+            std::jthread beside;
+            if (m_threads > 1) beside = std::jthread(format_kml);
+            write_text(out / "window.csv", csv(results));
+            write_text(out / "window.json", summary.dump(2) + "\n");
+            write_text(out / "window.geojson", report::to_geojson(features));
+            if (!m_no_plots) draw(results, target, out / "window.png");
+        }
+        if (m_threads <= 1) format_kml();
+        if (kml_failed) std::rethrow_exception(kml_failed);
+        write_text(out / "window.kml", kml);
         if (m_format == "json")
             fmt::print("{}\n", summary.dump(2));
         else
@@ -350,6 +366,12 @@ private:
         const std::vector<UtcSeconds>& others = m_set->lattice(runs.front()).other_runs;
         const auto before = std::lower_bound(others.begin(), others.end(), runs.front());
         if (before != others.begin()) m_set = decode(*std::prev(before));
+    }
+
+    /// decode_window's runs with their profiles assembled, each by one of --threads threads.
+    void decode_and_assemble(const model::Balloon& balloon) {
+        decode_window(balloon);
+        m_set->assemble_all(m_threads);
     }
 
     /// The field of the latest decoded run issued at or before `launch` whose steps cover it, built

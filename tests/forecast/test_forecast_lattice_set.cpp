@@ -241,3 +241,32 @@ TEST(ForecastLatticeSet, TheDecodesOfOneCommandReadTheFilesHeadersOnce) {
     }
     fs::remove_all(dir);
 }
+
+// A run's profiles are assembled on first use, or by assemble_all on several threads: the same lattices
+// either way, bit for bit, and the field values the archive's formula.
+TEST(ForecastLatticeSet, AssemblingEveryRunOnTwoThreadsGivesTheLatticesOfFirstUse) {
+    const ForecastLatticeSet lazy =
+        decode_forecast_lattices({archive()}, lat, lon, day1 + 6 * hour, day1 + 27 * hour, 0.0);
+    const ForecastLatticeSet all =
+        decode_forecast_lattices({archive()}, lat, lon, day1 + 6 * hour, day1 + 27 * hour, 0.0);
+    all.assemble_all(2);
+    ASSERT_EQ(all.runs().size(), 3u);
+    for (const UtcSeconds run : all.runs()) {
+        const ForecastLattice &a = all.lattice(run), &b = lazy.lattice(run);
+        ASSERT_EQ(a.sites.size(), b.sites.size());
+        EXPECT_EQ(a.n_sites_missing, b.n_sites_missing);
+        for (std::size_t s = 0; s < a.sites.size(); ++s) {
+            ASSERT_EQ(a.sites[s].size(), b.sites[s].size());
+            for (std::size_t k = 0; k < a.sites[s].size(); ++k) {
+                EXPECT_EQ(u_at_500(a, s, k), u_at_500(b, s, k));
+                const test::ArchiveField f{"fc", run, static_cast<long>(6 * k), "u", 500};
+                if (s % 11 == 0) {
+                    EXPECT_NEAR(
+                        u_at_500(a, s, k),
+                        test::archive_value(f, a.lats_deg[s / a.lons_deg.size()], a.lons_deg[s % a.lons_deg.size()]),
+                        5e-3);
+                }
+            }
+        }
+    }
+}
