@@ -187,9 +187,11 @@ std::unique_ptr<model::AtmosphereField> AtmosphereSource::build_forecast(
     };
     // The files the scan of their headers found to hold only other runs are not read past those.
     auto files_read = [](long n_read, long n_files) {
-        return n_read == n_files
-                   ? std::string{}
-                   : fmt::format(", {} of them read past their headers: the others hold only other runs", n_read);
+        return n_read == n_files ? std::string{}
+                                 : fmt::format(
+                                       ", from {} of the files: the others hold only other runs and were read to their "
+                                       "headers only",
+                                       n_read);
     };
     const std::string member = member_text();
     ProgressLine line(command, progress);

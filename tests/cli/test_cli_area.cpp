@@ -278,3 +278,24 @@ TEST(CliArea, MonteCarloThroughFloatDecodesOverTheReachOfTheFloatToo) {
     EXPECT_NEAR(half_width, std::ceil((reach_deg + 0.5) / 0.5) * 0.5, 0.51);
     EXPECT_GT(half_width, 3.0);
 }
+
+// predict on an archive of one file per run (synth: runs 00 and 12 UTC of two days, 4 files) decodes only the
+// file of the run before the launch past its headers, and says so with the number of files; with --base, that
+// run's file. The number of files is the test's own count of the archive's folder.
+TEST(CliArea, PredictReadsOnlyTheFileOfTheRunItUsesPastItsHeaders) {
+    const auto dir = temp_dir("cli-area-files-read");
+    make_archive(dir / "a", "44/3/36/17", "6,12,18,24", 1.0);
+    std::size_t n_files = 0;
+    for (const auto& e : std::filesystem::directory_iterator(dir / "a" / "fc")) n_files += e.is_regular_file() ? 1 : 0;
+    ASSERT_GE(n_files, 3u);
+    const std::string predict = "predict --balloon '" + std::string(BDISP_SOURCE_DIR) +
+                                "/samples/balloon-dtft1.json' --sensitivity none --forecast " + q(dir / "a" / "fc");
+    const std::string said =
+        " file(s) decoded, from 1 of the files: the others hold only other runs and were read to their headers only";
+    for (const std::string& when : {std::string(" --launch 2007-02-21T15:00Z"),
+                                    std::string(" --launch 2007-02-21T15:00Z --base 2007-02-20T12:00Z")}) {
+        const auto r = run_bdisp(predict + when + " --out " + q(dir / "t.csv") + " --force");
+        ASSERT_EQ(r.exit_code, 0) << r.err;
+        EXPECT_NE(r.err.find("in " + std::to_string(n_files) + said), std::string::npos) << r.err;
+    }
+}
