@@ -184,9 +184,7 @@ private:
 /// forecast area", which ends a simulated flight there.
 class AreaAtmosphereField final : public model::AtmosphereField {
 public:
-    /// Throws DataError when the lattice has fewer than 2 x 2 points. An empty launch cell is not checked
-    /// here: the flight's first look-up there throws at()'s "leaves the forecast area" (the loaders check
-    /// that the launch site itself has a profile).
+    /// Throws DataError for fewer than 2 x 2 points; an empty launch cell is not checked (at() there throws).
     explicit AreaAtmosphereField(ForecastLattice lattice);
     model::AtmosphereSample at(double lat_deg, double lon_deg, double altitude_m, double time_s) const override;
     const ForecastLattice& lattice() const noexcept { return m_lattice; }
