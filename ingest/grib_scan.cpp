@@ -429,6 +429,15 @@ std::vector<GribFieldBytes> check_grib1(Bytes m, std::size_t total, bool tail_77
         bad(fmt::format("its sections end at byte {} but it declares a length of {} bytes", pos + len4 + 4, total));
     const unsigned bpv = bds[10];
     check_bits_per_value(bpv);
+    // Octet 4's flag 0x10 (additional flags at octet 14) on grid-point simple packing (no 0x40, no 0x80) is
+    // the matrix of values at each point (code table 11): no field bdisp reads, and ecCodes 2.28 aborts the
+    // process (an assertion in its bitmap accessor) on a message that claims it without its matrix sections
+    // (fuzz_grib, 2026-12-21).
+    if ((bds[3] & 0xD0) == 0x10)
+        bad(
+            fmt::format("its data section's flags (0x{:02x}) ask for a matrix of values at each grid point, "
+                        "which bdisp does not read",
+                        bds[3]));
     if (points && bitmap_bits && *bitmap_bits < *points)
         bad(fmt::format("its bitmap holds {} bits for a grid of {} points", *bitmap_bits, *points));
     const bool grid_simple = (bds[3] & 0xC0) == 0;

@@ -169,6 +169,28 @@ TEST(GribScan, Grib1SectionsThatDoNotAddUpAreRefused) {
     expect_refused(m, "its sections end at byte");
 }
 
+// fuzz_grib (2026-12-21): a GRIB1 BDS whose flags (octet 4) add "additional flags at octet 14" (0x10) to
+// grid-point simple packing claims a matrix of values at each point; ecCodes 2.28 aborted the process on it
+// (an assertion in its bitmap accessor). bdisp refuses it by its flags before ecCodes sees it; second-order
+// packing (0x40 with 0x10, ECMWF's GRIB1) is not refused.
+TEST(GribScan, Grib1MatrixOfValuesFlagIsRefusedBeforeECCodesSeesIt) {
+    auto h = test::make_message("regular_ll_pl_grib1", {{"shortName", std::string("t")}, {"level", 500L}});
+    test::fill_values(h.get(), [](double lat, double) { return 250.0 + lat; });
+    Bytes m = message_bytes(h.get());
+    const auto s4 = static_cast<std::size_t>(key(h.get(), "offsetSection4"));
+    ASSERT_EQ(m[s4 + 3] & 0xF0, 0);  // grid point, simple, floating point, no additional flags
+    Bytes matrix = m;
+    matrix[s4 + 3] |= 0x10;
+    expect_refused(matrix, "ask for a matrix of values at each grid point");
+    Bytes second_order = m;
+    second_order[s4 + 3] |= 0x50;
+    try {
+        (void)check_and_split_message(second_order);
+    } catch (const DataError& e) {
+        EXPECT_EQ(std::string(e.what()).find("matrix of values"), std::string::npos) << e.what();
+    }
+}
+
 TEST(GribFile, DevZeroEndsQuicklyWithNoGribMessageFound) {
     GribFile f("/dev/zero");
     try {
